@@ -1,0 +1,342 @@
+// fbd: owns one shared-memory blackboard. Creates the segment, watches every attached process
+// (pidfd: a death is seen at once) and reclaims what a dead one held, publishes its own health
+// under sys/, and removes the segment on SIGINT/SIGTERM.
+#include <CLI/CLI.hpp>
+
+#include <cerrno>
+#include <cstdarg>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <map>
+#include <sys/epoll.h>
+#include <sys/file.h>
+#include <sys/signalfd.h>
+#include <sys/syscall.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include "shared.hpp"
+#include "var_access.hpp"
+
+using namespace fb;
+using namespace fb::detail;
+
+namespace {
+
+std::string g_name;
+
+void logf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+void logf(const char *fmt, ...) {
+  char buf[1024];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(buf, sizeof buf, fmt, ap);
+  va_end(ap);
+  std::fprintf(stderr, "fbd[%s]: %s\n", g_name.c_str(), buf);
+}
+
+Result<std::uint64_t> parse_size(const std::string &s) {
+  char *end = nullptr;
+  errno = 0;
+  unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+  if (end == s.c_str() || errno) return Error{Errc::invalid_argument, ""};
+  std::string suf(end);
+  if (suf == "" || suf == "B") {
+  } else if (suf == "K" || suf == "k" || suf == "KiB") {
+    v <<= 10;
+  } else if (suf == "M" || suf == "MiB") {
+    v <<= 20;
+  } else {
+    return Error{Errc::invalid_argument, ""};
+  }
+  return std::uint64_t(v);
+}
+
+int pidfd_open(pid_t pid) { return int(syscall(SYS_pidfd_open, pid, 0)); }
+
+struct Tracked {
+  std::int32_t pid;
+  int fd;
+};
+
+class Daemon {
+public:
+  Daemon(std::shared_ptr<Shared> s) : s_(std::move(s)), bb_(Access::make(s_)) {}
+
+  int run() {
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGTERM);
+    sigprocmask(SIG_BLOCK, &mask, nullptr);
+    sfd_ = signalfd(-1, &mask, SFD_CLOEXEC);
+    tfd_ = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
+    itimerspec its{{0, 10'000'000}, {0, 10'000'000}}; // 10 ms: new attachers tracked promptly
+    timerfd_settime(tfd_, 0, &its, nullptr);
+    ep_ = epoll_create1(EPOLL_CLOEXEC);
+    add_fd(sfd_, -1);
+    add_fd(tfd_, -2);
+    publish_static();
+    int ticks = 0;
+    for (;;) {
+      epoll_event ev[16];
+      int n = epoll_wait(ep_, ev, 16, -1);
+      for (int i = 0; i < n; ++i) {
+        int tag = int(ev[i].data.u64 & 0xffffffff);
+        if (tag == -1) {
+          signalfd_siginfo si;
+          if (read(sfd_, &si, sizeof si) > 0)
+            logf("signal %s: shutting down", strsignal(int(si.ssi_signo)));
+          return 0;
+        }
+        if (tag == -2) {
+          std::uint64_t exp;
+          if (read(tfd_, &exp, sizeof exp) < 0) continue;
+          track_new();
+          if (++ticks % 10 == 0) housekeeping();
+          continue;
+        }
+        on_exit(tag);
+      }
+    }
+  }
+
+  void shutdown() {
+    Header &h = *s_->hdr;
+    h.shutdown.store(1, std::memory_order_seq_cst);
+    // Wake every waiter so it sees the shutdown instead of sleeping on a dead blackboard.
+    for (std::uint32_t i = 0; i < h.capacity; ++i) {
+      s_->var(i).notify.fetch_add(1);
+      futex_wake(s_->var(i).notify);
+    }
+    h.clock_tick.fetch_add(1);
+    futex_wake(h.clock_tick);
+    h.ack.fetch_add(1);
+    futex_wake(h.ack);
+  }
+
+private:
+  void add_fd(int fd, int tag) {
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.u64 = std::uint32_t(tag);
+    epoll_ctl(ep_, EPOLL_CTL_ADD, fd, &ev);
+  }
+
+  void track_new() {
+    for (int i = 0; i < kMaxProcesses; ++i) {
+      if (i == s_->slot) continue;
+      ProcSlot &p = s_->proc(i);
+      std::uint32_t st = p.state.load(std::memory_order_acquire);
+      std::int32_t pid = p.pid.load();
+      auto it = tracked_.find(i);
+      if (it != tracked_.end() && (st != kProcAlive || it->second.pid != pid)) {
+        // Detached cleanly (or the slot was re-used): stop watching the old process.
+        close(it->second.fd);
+        tracked_.erase(it);
+        it = tracked_.end();
+        publish_proc(i);
+      }
+      if (st != kProcAlive || it != tracked_.end()) continue;
+      int fd = pidfd_open(pid);
+      if (fd < 0) { // gone before we looked
+        died(i, pid);
+        continue;
+      }
+      tracked_[i] = {pid, fd};
+      add_fd(fd, i);
+      logf("attached: %s (pid %d, slot %d)", p.name, pid, i);
+      publish_proc(i);
+    }
+  }
+
+  void on_exit(int slot) {
+    auto it = tracked_.find(slot);
+    if (it == tracked_.end()) return;
+    Tracked t = it->second;
+    epoll_ctl(ep_, EPOLL_CTL_DEL, t.fd, nullptr);
+    close(t.fd);
+    tracked_.erase(it);
+    ProcSlot &p = s_->proc(slot);
+    if (p.state.load() == kProcAlive && p.pid.load() == t.pid) died(slot, t.pid);
+  }
+
+  void died(int slot, std::int32_t pid) {
+    ProcSlot &p = s_->proc(slot);
+    std::uint32_t expect = kProcAlive;
+    if (p.pid.load() != pid || !p.state.compare_exchange_strong(expect, kProcDying)) return;
+    std::int64_t t0 = mono_ns();
+    Reclaimed r = reclaim(*s_, slot);
+    p.dead_ns.store(std::uint64_t(mono_ns()));
+    p.state.store(kProcDead, std::memory_order_release);
+    std::uint64_t deaths = s_->hdr->deaths.fetch_add(1) + 1;
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "pid=%d name=%s reclaimed locks=%d views=%d loans=%d subs=%d in %.3f ms", pid,
+                  p.name, r.locks, r.views, r.loans, r.subs, double(mono_ns() - t0) / 1e6);
+    logf("process died: %s", msg);
+    (void)bb_.set("sys/procs/deaths", std::int64_t(deaths));
+    (void)bb_.set("sys/procs/last_death", std::string(msg));
+    publish_proc(slot);
+  }
+
+  void publish_proc(int slot) {
+    ProcSlot &p = s_->proc(slot);
+    std::uint32_t st = p.state.load();
+    const char *state = st == kProcAlive ? (p.hung.load() ? "hung" : "alive")
+                        : st == kProcFree ? "detached"
+                                          : "dead";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "pid=%d name=%s state=%s", p.pid.load(), p.name, state);
+    (void)bb_.set("sys/proc/" + std::to_string(slot), std::string(buf));
+  }
+
+  void publish_static() {
+    Header &h = *s_->hdr;
+    (void)bb_.set("sys/clock", std::string(h.clock_external ? "external" : "wall"));
+    (void)bb_.set("sys/vars/capacity", std::int64_t(h.user_capacity));
+    (void)bb_.set("sys/pid", std::int64_t(getpid()));
+    for (std::uint32_t p = 0; p < h.pool_count; ++p) {
+      std::string base = "sys/pool/" + std::to_string(p) + "/";
+      (void)bb_.set(base + "chunk_size", std::int64_t(h.pools[p].chunk_size));
+      (void)bb_.set(base + "count", std::int64_t(h.pools[p].count));
+    }
+    housekeeping();
+  }
+
+  void housekeeping() {
+    Header &h = *s_->hdr;
+    int freed = sweep(*s_);
+    if (freed) logf("sweep freed %d orphaned chunk(s)", freed);
+    std::int64_t now = mono_ns();
+    int alive = 0;
+    for (int i = 0; i < kMaxProcesses; ++i) {
+      ProcSlot &p = s_->proc(i);
+      if (p.state.load() != kProcAlive) continue;
+      ++alive;
+      std::uint32_t to = p.heartbeat_timeout_ms.load();
+      bool hung = to && now - std::int64_t(p.heartbeat_ns.load()) > std::int64_t(to) * 1'000'000;
+      if (hung != bool(p.hung.load())) {
+        p.hung.store(hung);
+        logf("%s (pid %d) %s", p.name, p.pid.load(), hung ? "missed its heartbeat: hung" : "recovered");
+        publish_proc(i);
+      }
+    }
+    (void)bb_.set("sys/uptime_s", double(now - h.epoch_mono_ns) / 1e9);
+    (void)bb_.set("sys/clock_ns", std::int64_t(s_->now()));
+    (void)bb_.set("sys/vars/used", std::int64_t(h.vars_used.load()));
+    (void)bb_.set("sys/procs/attached", std::int64_t(alive));
+    for (std::uint32_t p = 0; p < h.pool_count; ++p) {
+      std::int64_t used = 0;
+      for (std::uint32_t k = 0; k < h.pools[p].count; ++k)
+        used += meta_state(s_->chunk(h.pools[p].first_chunk + k).meta.load()) != kChunkFree;
+      (void)bb_.set("sys/pool/" + std::to_string(p) + "/used", used);
+    }
+  }
+
+  std::shared_ptr<Shared> s_;
+  Blackboard bb_;
+  int sfd_ = -1, tfd_ = -1, ep_ = -1;
+  std::map<int, Tracked> tracked_;
+};
+
+} // namespace
+
+int main(int argc, char **argv) {
+  CLI::App app{"fbd: the followball shared-memory blackboard daemon"};
+  std::string name = Blackboard::default_name();
+  std::uint32_t capacity = 1024;
+  std::vector<std::string> pools;
+  std::string mode_s = "0660";
+  std::string clock = "wall";
+  app.add_option("-n,--name", name, "blackboard name (default $FB_BLACKBOARD or 'default')");
+  app.add_option("--capacity", capacity, "user variables the blackboard holds")
+      ->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--pool", pools, "blob pool SIZE:COUNT (SIZE in bytes, or with K/M); repeatable")
+      ->take_all();
+  app.add_option("--mode", mode_s, "segment permissions, octal")->capture_default_str();
+  app.add_option("--clock", clock, "blackboard clock: wall or external (driven by a simulator)")
+      ->check(CLI::IsMember({"wall", "external"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return app.exit(e);
+  }
+  g_name = name;
+  if (auto st = validate_blackboard_name(name); !st) {
+    std::fprintf(stderr, "fbd: %s\n", st.message().c_str());
+    return 1;
+  }
+  SegmentConfig cfg;
+  cfg.capacity = capacity;
+  cfg.external_clock = clock == "external";
+  char *end = nullptr;
+  unsigned long mode = std::strtoul(mode_s.c_str(), &end, 8);
+  if (end == mode_s.c_str() || *end || mode > 0777) {
+    std::fprintf(stderr, "fbd: bad --mode '%s': expected octal permissions like 0660\n",
+                 mode_s.c_str());
+    return 1;
+  }
+  cfg.mode = unsigned(mode);
+  if (pools.empty()) pools = {"4K:64", "1M:16"};
+  for (auto &p : pools) {
+    auto colon = p.find(':');
+    auto size = colon == std::string::npos ? Result<std::uint64_t>(Errc::invalid_argument, "")
+                                           : parse_size(p.substr(0, colon));
+    char *e2 = nullptr;
+    unsigned long count = colon == std::string::npos ? 0 : std::strtoul(p.c_str() + colon + 1, &e2, 10);
+    if (!size || *size == 0 || *size > (1ull << 30) || count == 0 || count > 65536 || !e2 || *e2 ||
+        cfg.pools.size() >= std::size_t(kMaxPools)) {
+      std::fprintf(stderr,
+                   "fbd: bad --pool '%s': expected SIZE:COUNT, SIZE 1..1G bytes (K/M allowed), "
+                   "COUNT 1..65536, at most %d pools\n",
+                   p.c_str(), kMaxPools);
+      return 1;
+    }
+    cfg.pools.emplace_back(*size, std::uint32_t(count));
+  }
+  // One fbd per name: an flock the kernel drops when we die, so a crashed fbd never blocks the
+  // next one, and a live one is never displaced.
+  std::string lock_path = segment_path(name) + ".lock";
+  int lfd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (lfd < 0) {
+    std::fprintf(stderr, "fbd: cannot open %s: %s\n", lock_path.c_str(), std::strerror(errno));
+    return 1;
+  }
+  if (flock(lfd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[32] = {};
+    if (pread(lfd, buf, sizeof buf - 1, 0) < 0) buf[0] = 0;
+    std::fprintf(stderr, "fbd: blackboard '%s' already has a live fbd (pid %s); refusing to start "
+                         "a second one\n", name.c_str(), buf[0] ? buf : "?");
+    return 1;
+  }
+  std::string pidtxt = std::to_string(getpid());
+  if (ftruncate(lfd, 0) != 0 || pwrite(lfd, pidtxt.data(), pidtxt.size(), 0) < 0) {
+  }
+  std::string path = segment_path(name);
+  if (access(path.c_str(), F_OK) == 0) {
+    logf("replacing the stale segment %s left by a dead fbd", path.c_str());
+    unlink(path.c_str());
+  }
+  auto s = create_segment(name, cfg);
+  if (!s) {
+    std::fprintf(stderr, "fbd: %s\n", s.message().c_str());
+    return 1;
+  }
+  std::string pool_txt;
+  for (auto &[sz, n] : cfg.pools) pool_txt += " " + std::to_string(sz) + "x" + std::to_string(n);
+  logf("ready: %s, %u variables, pools%s, clock %s, %.1f MiB, mode %04o", path.c_str(), capacity,
+       pool_txt.c_str(), clock.c_str(), double((*s)->size) / 1048576.0, cfg.mode);
+  int rc;
+  {
+    Daemon d(*s);
+    rc = d.run();
+    d.shutdown();
+  }
+  unlink(path.c_str());
+  unlink(lock_path.c_str());
+  logf("segment removed; bye");
+  return rc;
+}

@@ -1,0 +1,176 @@
+// fb::Blackboard: one process's attachment to a shared-memory blackboard owned by fbd.
+//
+//   auto bb = fb::Blackboard::attach("default", "BallPerception").value();
+//   auto x = bb.declare("BallPerception/x", fb::Type::float64).value();
+//   bb.write(x, 0.25);                       // any process may write any variable
+//   double v = bb.read_as<double>(x)->value; // never blocks, never torn, O(1) by handle
+//
+// Thread-safe: one Blackboard may be used from many threads. Do not use it across fork().
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "fb/blob.hpp"
+#include "fb/result.hpp"
+#include "fb/subscription.hpp"
+#include "fb/types.hpp"
+
+namespace fb {
+
+namespace detail {
+struct Access;
+}
+
+// Refers to one declared variable; a removed (even if re-declared) variable invalidates it.
+struct Handle {
+  std::uint32_t index = UINT32_MAX;
+  std::uint32_t gen = 0;
+  bool valid() const { return index != UINT32_MAX; }
+  friend bool operator==(const Handle &, const Handle &) = default;
+};
+
+// A typed read with no allocation, for the hot path.
+template <class T> struct Read {
+  T value{};
+  std::uint64_t seq = 0;
+  std::uint64_t stamp_ns = 0;
+};
+
+struct VarInfo {
+  std::string name;
+  Type type = Type::none;
+  std::uint64_t seq = 0;
+  std::uint64_t stamp_ns = 0;
+  std::int32_t writer_pid = 0;
+  std::string writer;
+  std::string link_src; // non-empty when connect()ed
+};
+
+struct LinkInfo {
+  std::string src, dst;
+  double gain = 1, offset = 0;
+};
+
+enum class ClockMode : std::uint8_t { wall, external };
+
+struct PoolInfo {
+  std::uint64_t chunk_size = 0;
+  std::uint32_t count = 0;
+  std::uint32_t used = 0;
+};
+
+struct ProcessInfo {
+  int slot = -1;
+  std::int32_t pid = 0;
+  std::string name;
+  std::string state; // alive, hung, dead
+  std::uint64_t attach_ns = 0, heartbeat_ns = 0;
+};
+
+struct DaemonInfo {
+  std::string name;
+  std::int32_t pid = 0;
+  std::uint32_t layout_version = 0;
+  std::uint64_t segment_bytes = 0;
+  std::uint32_t capacity = 0, used = 0;
+  std::vector<PoolInfo> pools;
+  ClockMode clock = ClockMode::wall;
+  std::uint64_t now_ns = 0;
+  std::uint64_t deaths = 0; // processes found dead since fbd started
+};
+
+class Blackboard {
+public:
+  // "" -> default_name(). process_name shows up as the writer of this process's writes.
+  static Result<Blackboard> attach(std::string_view name = {}, std::string_view process_name = {});
+  // $FB_BLACKBOARD, else "default".
+  static std::string default_name();
+
+  Blackboard(Blackboard &&) noexcept;
+  Blackboard &operator=(Blackboard &&) noexcept;
+  ~Blackboard();
+
+  // --- variables -------------------------------------------------------------------------
+  // Declaring an existing variable of the same type returns its handle; another type is an error.
+  Result<Handle> declare(std::string_view name, Type type);
+  Result<Handle> find(std::string_view name) const;
+  Status remove(std::string_view name);
+  Result<Type> type(Handle h) const;
+  std::string name(Handle h) const;
+
+  Status write(Handle h, bool v);
+  Status write(Handle h, std::int64_t v);
+  Status write(Handle h, int v) { return write(h, std::int64_t{v}); }
+  Status write(Handle h, double v);
+  Status write(Handle h, std::string_view v);
+  Status write(Handle h, const char *v) { return write(h, std::string_view{v}); }
+  Status write(Handle h, std::span<const double> v);
+  Status write(Handle h, const Value &v);
+  // By name: declares on first write with the value's type.
+  Status set(std::string_view name, const Value &v);
+
+  Result<Sample> read(Handle h) const;
+  Result<Sample> get(std::string_view name) const;
+  // bool, std::int64_t or double: numeric variables convert (a link's result included).
+  template <class T> Result<Read<T>> read_as(Handle h) const;
+
+  // --- batch (ALMemory getListData / insertListData) ---------------------------------------
+  // All samples are from one instant: no variable changed between the first and the last read.
+  Result<std::vector<Sample>> read_many(std::span<const Handle> hs) const;
+  // Each write is atomic per variable, applied in order; stops at the first error.
+  Status write_many(std::span<const std::pair<Handle, Value>> writes);
+  // Variables whose name matches a glob (fnmatch: *, ?, [..]), sorted by name.
+  std::vector<VarInfo> list(std::string_view glob = "*") const;
+
+  // --- links (the paper's direct connection BallPerception/x -> Head/pan) ------------------
+  // Reads of numeric dst return gain*src+offset and dst's subscribers wake when src changes.
+  Status connect(std::string_view src, std::string_view dst, double gain = 1, double offset = 0);
+  Status disconnect(std::string_view dst);
+  std::vector<LinkInfo> links() const;
+
+  // --- blobs -------------------------------------------------------------------------------
+  Result<BlobLoan> loan(Handle h, std::size_t bytes);
+  Status publish(BlobLoan &&loan);
+  Result<BlobView> view(Handle h) const;
+
+  // --- waiting -----------------------------------------------------------------------------
+  // Returns the variable's seq once it is > after_seq (a link's source counts), or timeout.
+  Result<std::uint64_t> wait_for_change(std::string_view name, std::uint64_t after_seq,
+                                        Deadline deadline) const;
+  Result<Subscription> subscribe(Handle h, OnChange policy = {});
+  Result<Subscription> subscribe_periodic(Periodic policy);
+
+  // --- the blackboard clock ----------------------------------------------------------------
+  std::uint64_t now_ns() const;
+  ClockMode clock_mode() const;
+  // External clock only (the simulator): sets the time to t_ns, releases every periodic
+  // subscriber due by then and, for lockstep ones, returns once all of them have ack()ed.
+  Status step_clock_to(std::uint64_t t_ns, Deadline deadline = kForever);
+  // Earliest due time of any lockstep subscriber (UINT64_MAX if none).
+  std::uint64_t next_due_ns() const;
+
+  // --- introspection -----------------------------------------------------------------------
+  DaemonInfo daemon_info() const;
+  std::vector<ProcessInfo> processes() const;
+  // Tells fbd this process is alive; with a timeout set, missing it marks the process hung.
+  void heartbeat(std::uint32_t timeout_ms = 0);
+  int slot() const;
+  const std::string &blackboard_name() const;
+
+private:
+  friend struct detail::Access;
+  explicit Blackboard(std::shared_ptr<detail::Shared> s);
+  std::shared_ptr<detail::Shared> s_;
+};
+
+extern template Result<Read<bool>> Blackboard::read_as<bool>(Handle) const;
+extern template Result<Read<std::int64_t>> Blackboard::read_as<std::int64_t>(Handle) const;
+extern template Result<Read<double>> Blackboard::read_as<double>(Handle) const;
+
+} // namespace fb

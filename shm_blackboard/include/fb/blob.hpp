@@ -1,0 +1,83 @@
+// Zero-copy blobs: a writer loans a chunk from a pool, fills it in place and publishes it; readers
+// hold read-only views of the chunk itself. Chunks are reclaimed when the last view goes, or when
+// the process that held a loan or a view dies (fbd clears its holder bit).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+
+namespace fb {
+
+enum class PixelFormat : std::uint32_t { none = 0, bgr8, rgb8, hsv8, yuv422, gray8 };
+const char *pixel_format_name(PixelFormat f);
+
+// The small typed header every blob carries; images fill width..frame, other blobs leave them 0.
+struct BlobHeader {
+  std::uint32_t size = 0; // payload bytes
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+  std::uint32_t stride = 0; // bytes per row
+  PixelFormat format = PixelFormat::none;
+  std::uint32_t reserved = 0;
+  std::uint64_t capture_ns = 0; // blackboard clock when captured
+  std::uint64_t frame = 0;
+};
+
+namespace detail {
+struct Shared;
+}
+
+// A chunk loaned for writing. Fill data() and header(), then Blackboard::publish(std::move(loan)).
+// Dropped unpublished, the chunk goes back to its pool.
+class BlobLoan {
+public:
+  BlobLoan() = default;
+  BlobLoan(BlobLoan &&o) noexcept;
+  BlobLoan &operator=(BlobLoan &&o) noexcept;
+  BlobLoan(const BlobLoan &) = delete;
+  BlobLoan &operator=(const BlobLoan &) = delete;
+  ~BlobLoan();
+
+  std::span<std::byte> data() const { return {data_, capacity_}; }
+  std::size_t capacity() const { return capacity_; }
+  BlobHeader &header() { return header_; }
+  bool valid() const { return shared_ != nullptr; }
+
+private:
+  friend class Blackboard;
+  std::shared_ptr<detail::Shared> shared_;
+  std::uint32_t var_ = 0, var_gen_ = 0, chunk_ = 0, chunk_gen_ = 0;
+  std::byte *data_ = nullptr;
+  std::size_t capacity_ = 0;
+  BlobHeader header_;
+};
+
+// A read-only view of a published blob. The bytes stay valid and unchanged while it is held.
+class BlobView {
+public:
+  BlobView() = default;
+  BlobView(BlobView &&o) noexcept;
+  BlobView &operator=(BlobView &&o) noexcept;
+  BlobView(const BlobView &) = delete;
+  BlobView &operator=(const BlobView &) = delete;
+  ~BlobView();
+
+  std::span<const std::byte> data() const { return {data_, header_.size}; }
+  const BlobHeader &header() const { return header_; }
+  std::uint64_t seq() const { return seq_; }
+  std::uint64_t stamp_ns() const { return stamp_; }
+  bool valid() const { return shared_ != nullptr; }
+
+private:
+  friend class Blackboard;
+  void release();
+  std::shared_ptr<detail::Shared> shared_;
+  std::uint32_t chunk_ = 0;
+  const std::byte *data_ = nullptr;
+  BlobHeader header_;
+  std::uint64_t seq_ = 0, stamp_ = 0;
+};
+
+} // namespace fb

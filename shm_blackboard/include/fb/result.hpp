@@ -1,0 +1,93 @@
+// Errors as values: every blackboard call that can fail returns Status or Result<T>, and the
+// message names the input and what was expected, so tools can print it as is.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <variant>
+
+namespace fb {
+
+enum class Errc : std::uint8_t {
+  ok = 0,
+  invalid_argument, // malformed name, value out of range, bad option
+  not_found,        // variable, blackboard, subscription
+  type_mismatch,    // write or link of another type
+  full,             // variable table, subscription table, process registry
+  pool_exhausted,   // no free blob chunk of the size asked for
+  too_large,        // string / vector / blob over its limit
+  no_daemon,        // no segment, or its fbd is dead
+  version_mismatch, // segment made by another layout version
+  permission,       // shm mode forbids access
+  exists,           // second fbd on a name
+  cycle,            // connect() would close a loop
+  removed,          // handle refers to a variable that was removed
+  timeout,          // deadline passed
+  system,           // an OS call failed unexpectedly (errno in the message)
+};
+
+const char *errc_name(Errc e);
+
+struct Error {
+  Errc code = Errc::ok;
+  std::string message;
+};
+
+class [[nodiscard]] Status {
+public:
+  Status() = default;
+  Status(Error e) : err_(std::move(e)) {}
+  Status(Errc c, std::string msg) : err_{c, std::move(msg)} {}
+  bool ok() const { return err_.code == Errc::ok; }
+  explicit operator bool() const { return ok(); }
+  Errc code() const { return err_.code; }
+  const std::string &message() const { return err_.message; }
+  const Error &error() const { return err_; }
+
+private:
+  Error err_;
+};
+
+template <class T> class [[nodiscard]] Result {
+public:
+  Result(T v) : v_(std::move(v)) {}
+  Result(Error e) : v_(std::move(e)) {}
+  Result(Errc c, std::string msg) : v_(Error{c, std::move(msg)}) {}
+  Result(Status s) : v_(s.error()) {}
+  bool ok() const { return v_.index() == 0; }
+  explicit operator bool() const { return ok(); }
+  T &value() & {
+    check();
+    return std::get<0>(v_);
+  }
+  const T &value() const & {
+    check();
+    return std::get<0>(v_);
+  }
+  T &&value() && {
+    check();
+    return std::get<0>(std::move(v_));
+  }
+  T &operator*() & { return value(); }
+  const T &operator*() const & { return value(); }
+  T *operator->() { return &value(); }
+  const T *operator->() const { return &value(); }
+  Errc code() const { return ok() ? Errc::ok : std::get<1>(v_).code; }
+  const std::string &message() const {
+    static const std::string empty;
+    return ok() ? empty : std::get<1>(v_).message;
+  }
+  const Error &error() const { return std::get<1>(v_); }
+  Status status() const { return ok() ? Status{} : Status{std::get<1>(v_)}; }
+
+private:
+  void check() const {
+    if (!ok())
+      throw std::runtime_error(std::get<1>(v_).message);
+  }
+  std::variant<T, Error> v_;
+};
+
+} // namespace fb

@@ -1,0 +1,54 @@
+// The value types a variable can hold, their limits, and the variable-name rule.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "fb/result.hpp"
+
+namespace fb {
+
+enum class Type : std::uint8_t { none = 0, boolean, int64, float64, string, vector, blob };
+
+const char *type_name(Type t);
+// Parses "bool", "int", "double", "string", "vector", "blob" (and the long spellings).
+Result<Type> parse_type(std::string_view s);
+
+inline constexpr std::size_t kMaxNameLen = 63;    // Part/part, bytes
+inline constexpr std::size_t kMaxStringLen = 255; // bytes
+inline constexpr std::size_t kMaxVectorLen = 64;  // doubles
+inline constexpr int kMaxProcesses = 128;         // attached at once (registry slots)
+
+// 1-63 chars of [A-Za-z0-9_.-] and '/', no empty part: "BallPerception/x", "Motion/Synchro".
+Status validate_name(std::string_view name);
+
+// A blob's value as a reader sees it: which chunk, not its bytes (see blob.hpp for views).
+struct BlobRef {
+  std::uint32_t size = 0; // payload bytes published
+  std::uint32_t chunk = 0;
+};
+
+using Value = std::variant<std::monostate, bool, std::int64_t, double, std::string,
+                           std::vector<double>, BlobRef>;
+
+Type type_of(const Value &v);
+// Renders a value for people and scripts: vectors as JSON arrays, strings bare.
+std::string to_string(const Value &v);
+
+// One consistent read of a variable: value and metadata from the same write.
+struct Sample {
+  std::string name;
+  Type type = Type::none;
+  Value value;
+  std::uint64_t seq = 0;      // +1 per write; 0 = declared, never written
+  std::uint64_t stamp_ns = 0; // blackboard clock at the write
+  std::int32_t writer_pid = 0;
+  std::string writer; // writer's process name, "" if unknown
+};
+
+} // namespace fb

@@ -1,0 +1,56 @@
+// hoofs-level building blocks: futex wait/wake on words shared between processes, a robust
+// process-shared mutex, and the monotonic clock. Never FUTEX_PRIVATE_FLAG: waiters and wakers live
+// in different processes (libstdc++'s std::atomic::wait is process-private, hence not used).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <ctime>
+#include <pthread.h>
+
+namespace fb::detail {
+
+inline std::int64_t mono_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+inline std::int64_t to_mono_ns(std::chrono::steady_clock::time_point t) {
+  // steady_clock is CLOCK_MONOTONIC in libstdc++.
+  if (t == std::chrono::steady_clock::time_point::max())
+    return INT64_MAX;
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+// Sleeps while *word == expected, until woken or the absolute CLOCK_MONOTONIC deadline (INT64_MAX:
+// none). Returns false on timeout. Spurious returns are allowed: callers re-check their condition.
+bool futex_wait(std::atomic<std::uint32_t> &word, std::uint32_t expected,
+                std::int64_t deadline_mono_ns);
+void futex_wake(std::atomic<std::uint32_t> &word, int count = INT32_MAX);
+
+inline void cpu_relax() { __builtin_ia32_pause(); }
+
+// pthread robust, process-shared mutex living in shared memory. A holder that dies hands the lock
+// to the next locker, which marks it consistent: critical sections are written so that a crash at
+// any point leaves the protected data usable.
+struct RobustMutex {
+  pthread_mutex_t m;
+  void init();
+  void lock();
+  void unlock() { pthread_mutex_unlock(&m); }
+};
+
+class LockGuard {
+public:
+  explicit LockGuard(RobustMutex &m) : m_(m) { m_.lock(); }
+  ~LockGuard() { m_.unlock(); }
+  LockGuard(const LockGuard &) = delete;
+  LockGuard &operator=(const LockGuard &) = delete;
+
+private:
+  RobustMutex &m_;
+};
+
+} // namespace fb::detail

@@ -1,0 +1,157 @@
+// The shared-memory segment: one fixed layout, created by fbd, mapped by every process.
+//
+//   Header | ProcSlot[128] | SubSlot[max_subs] | LinkSlot[max_links] | hash[hash_cap]
+//          | VarSlot[capacity] | ChunkSlot[total_chunks] | chunk payloads (pool by pool)
+//
+// Everything is addressed by index or offset, never by pointer, so each process may map the
+// segment anywhere. Bump kLayoutVersion on any change here.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+
+#include "fb/blob.hpp"
+#include "fb/types.hpp"
+#include "futex.hpp"
+
+namespace fb::detail {
+
+inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
+inline constexpr std::uint32_t kLayoutVersion = 1;
+inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
+inline constexpr int kMaxPools = 8;
+inline constexpr std::uint32_t kMaxSubs = 1024;
+inline constexpr std::uint32_t kMaxLinks = 256;
+inline constexpr int kLinkDepth = 16;
+// Variable slots fbd adds above --capacity for its own sys/ variables.
+inline constexpr std::uint32_t kSysReserve = std::uint32_t(kMaxProcesses) + 64;
+
+// --- variable control word -------------------------------------------------------------------
+// ctrl = seq << 8 | owner. owner: 0 = unlocked, 1..128 = registry slot+1 writing, kDirty =
+// unlocked after a writer died mid-write. A write goes to buf[(seq+1) & 1] while buf[seq & 1]
+// keeps the last complete value, so readers never wait on a writer, live or dead. kDirty keeps
+// the "a write is in progress" meaning for readers that started on the older buffer, so a dead
+// writer's half-written buffer can never validate (see read_words()).
+inline constexpr std::uint64_t kOwnerMask = 0xff;
+inline constexpr std::uint64_t kDirty = 0xff;
+inline std::uint64_t ctrl_seq(std::uint64_t c) { return c >> 8; }
+inline std::uint64_t ctrl_owner(std::uint64_t c) { return c & kOwnerMask; }
+
+struct VarBuffer {
+  // [0] stamp_ns, [1] writer pid << 32 | writer slot << 16 | len, [2..] payload. Accessed only
+  // through std::atomic_ref (relaxed) because readers copy it while a writer may overwrite it.
+  std::uint64_t words[2 + kValueWords];
+};
+
+struct alignas(64) VarSlot {
+  std::atomic<std::uint64_t> ctrl;
+  std::atomic<std::uint32_t> notify;  // futex word: +1 per write (and per linked source write)
+  std::atomic<std::uint32_t> waiters; // blocked subscribers; may over-count after a crash, never under
+  std::atomic<std::uint32_t> gen;     // odd: declared. Bumped on declare and on remove.
+  std::atomic<std::uint32_t> type;
+  std::atomic<std::uint32_t> link_src; // dst side: src index + 1, 0 = not linked
+  std::atomic<std::uint32_t> link_out; // src side: number of links reading this variable
+  std::atomic<std::uint64_t> gain_bits, offset_bits;
+  char name[kMaxNameLen + 1];
+  VarBuffer buf[2];
+};
+
+enum ProcState : std::uint32_t { kProcFree = 0, kProcAlive = 1, kProcDying = 2, kProcDead = 3 };
+
+struct alignas(64) ProcSlot {
+  std::atomic<std::uint32_t> state;
+  std::atomic<std::uint32_t> hung;
+  std::atomic<std::int32_t> pid;
+  std::atomic<std::uint32_t> heartbeat_timeout_ms;
+  std::atomic<std::uint64_t> start_time; // /proc/PID/stat starttime: tells pid reuse apart
+  std::atomic<std::uint64_t> attach_ns;
+  std::atomic<std::uint64_t> heartbeat_ns;
+  std::atomic<std::uint64_t> dead_ns;
+  char name[32];
+};
+
+enum SubKind : std::uint32_t { kSubChange = 1, kSubPeriodic = 2 };
+
+struct alignas(64) SubSlot {
+  std::atomic<std::uint32_t> owner; // registry slot + 1; 0 = free
+  std::atomic<std::uint32_t> kind;
+  std::atomic<std::uint32_t> var;
+  std::atomic<std::uint32_t> waiting; // 1 while counted in var's waiters
+  std::atomic<std::uint32_t> lockstep;
+  std::atomic<std::int32_t> order;
+  std::atomic<std::uint64_t> period_ns;
+  std::atomic<std::uint64_t> next_due_ns;
+  std::atomic<std::uint64_t> delivered;
+};
+
+struct alignas(64) LinkSlot {
+  std::atomic<std::uint32_t> used;
+  std::atomic<std::uint32_t> src;
+  std::atomic<std::uint32_t> dst;
+};
+
+// --- chunk meta word -------------------------------------------------------------------------
+// gen << 32 | owner << 2 | state. A PUBLISHED chunk is "referenced" while its variable's buffer
+// still holds it at a seq a reader may be on; it is freed when it is unreferenced and no process
+// holds a view (holder bits, one per registry slot, so a dead holder is cleared exactly).
+enum ChunkState : std::uint64_t { kChunkFree = 0, kChunkLoaned = 1, kChunkPublished = 2 };
+inline std::uint64_t chunk_meta(std::uint64_t state, std::uint64_t owner, std::uint64_t gen) {
+  return gen << 32 | owner << 2 | state;
+}
+inline std::uint64_t meta_state(std::uint64_t m) { return m & 3; }
+inline std::uint64_t meta_owner(std::uint64_t m) { return (m >> 2) & 0xff; }
+inline std::uint32_t meta_gen(std::uint64_t m) { return std::uint32_t(m >> 32); }
+
+struct alignas(64) ChunkSlot {
+  std::atomic<std::uint64_t> meta;
+  std::atomic<std::uint64_t> holders[2];
+  std::atomic<std::uint32_t> var; // where it is (to be) published
+  std::atomic<std::uint32_t> var_gen;
+  std::atomic<std::uint64_t> pub_seq;
+  std::uint64_t data_offset;
+  std::uint64_t capacity;
+  std::uint32_t pool;
+  BlobHeader header; // written by the loaner before publish, immutable after
+};
+
+struct PoolDesc {
+  std::uint64_t chunk_size;
+  std::uint32_t count;
+  std::uint32_t first_chunk;
+  std::atomic<std::uint32_t> cursor;
+};
+
+struct alignas(64) Header {
+  std::atomic<std::uint64_t> magic; // stored last by fbd
+  std::uint32_t layout_version;
+  std::uint32_t header_size;
+  std::uint64_t total_size;
+  char name[72];
+  std::int32_t daemon_pid;
+  std::uint64_t daemon_start_time;
+  std::uint32_t capacity, user_capacity, hash_cap, total_chunks, pool_count;
+  PoolDesc pools[kMaxPools];
+  std::uint64_t procs_off, subs_off, links_off, hash_off, vars_off, chunks_off;
+
+  RobustMutex meta_lock; // declare/remove, links, registry, subscription table
+  std::atomic<std::uint32_t> vars_used;
+  std::atomic<std::uint32_t> var_cursor; // never-used slots are handed out first
+  std::atomic<std::uint32_t> shutdown;   // fbd is going away: waiters return an error
+  std::atomic<std::uint32_t> registry_change;
+  std::atomic<std::uint64_t> deaths;
+
+  // The blackboard clock. wall: CLOCK_MONOTONIC - epoch. external: clock_now, set by a driver.
+  std::uint32_t clock_external;
+  std::atomic<std::uint64_t> clock_now;
+  std::atomic<std::uint32_t> clock_tick;    // futex: +1 whenever time or release_order moves
+  std::atomic<std::int32_t> release_order;  // lockstep: subscribers with order <= it may step
+  std::atomic<std::uint32_t> ack;           // futex: +1 per periodic ack or removed subscriber
+  std::int64_t epoch_mono_ns;
+};
+
+// Test hook: called in the middle of a write (after half the payload is stored), so a test can
+// SIGKILL a writer at the worst moment.
+extern std::atomic<void (*)()> g_mid_write_hook;
+
+} // namespace fb::detail

@@ -1,0 +1,305 @@
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <sstream>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "shared.hpp"
+
+namespace fb::detail {
+
+std::atomic<void (*)()> g_mid_write_hook{nullptr};
+
+static std::uint64_t align_up(std::uint64_t v, std::uint64_t a) { return (v + a - 1) / a * a; }
+
+std::string segment_path(const std::string &name) { return "/dev/shm/fb." + name; }
+
+Status validate_blackboard_name(std::string_view name) {
+  bool ok = !name.empty() && name.size() <= 64;
+  for (char c : name)
+    ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                c == '_' || c == '.' || c == '-');
+  if (!ok)
+    return {Errc::invalid_argument, "bad blackboard name '" + std::string(name) +
+                                        "': expected 1-64 chars of [A-Za-z0-9_.-]"};
+  return {};
+}
+
+struct Offsets {
+  std::uint64_t procs, subs, links, hash, vars, chunks, data, total;
+  std::uint32_t hash_cap, total_chunks;
+};
+
+static Offsets compute(const SegmentConfig &cfg) {
+  Offsets o{};
+  std::uint32_t hcap = 16;
+  const std::uint64_t cap = std::uint64_t(cfg.capacity) + kSysReserve;
+  while (hcap < cap * 2) hcap <<= 1;
+  o.hash_cap = hcap;
+  o.total_chunks = 0;
+  for (auto &p : cfg.pools) o.total_chunks += p.second;
+  std::uint64_t off = align_up(sizeof(Header), 64);
+  o.procs = off;
+  off = align_up(off + sizeof(ProcSlot) * kMaxProcesses, 64);
+  o.subs = off;
+  off = align_up(off + sizeof(SubSlot) * kMaxSubs, 64);
+  o.links = off;
+  off = align_up(off + sizeof(LinkSlot) * kMaxLinks, 64);
+  o.hash = off;
+  off = align_up(off + sizeof(std::uint32_t) * hcap, 64);
+  o.vars = off;
+  off = align_up(off + sizeof(VarSlot) * cap, 64);
+  o.chunks = off;
+  off = align_up(off + sizeof(ChunkSlot) * std::uint64_t(o.total_chunks), 4096);
+  o.data = off;
+  for (auto &p : cfg.pools) off += align_up(p.first, 64) * p.second;
+  o.total = align_up(off, 4096);
+  return o;
+}
+
+std::uint64_t layout_size(const SegmentConfig &cfg, std::uint32_t *hash_cap) {
+  Offsets o = compute(cfg);
+  if (hash_cap) *hash_cap = o.hash_cap;
+  return o.total;
+}
+
+bool pid_alive(std::int32_t pid) {
+  if (pid <= 0) return false;
+  return kill(pid, 0) == 0 || errno == EPERM;
+}
+
+std::uint64_t proc_start_time(std::int32_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto p = s.rfind(')');
+  if (p == std::string::npos) return 0;
+  std::istringstream in(s.substr(p + 2));
+  std::string field;
+  // Fields after the command: state is field 3; starttime is field 22.
+  for (int i = 3; i <= 22 && in >> field; ++i)
+    if (i == 22) return std::strtoull(field.c_str(), nullptr, 10);
+  return 0;
+}
+
+std::uint64_t Shared::now() const {
+  if (hdr->clock_external) return hdr->clock_now.load(std::memory_order_acquire);
+  return std::uint64_t(mono_ns() - hdr->epoch_mono_ns);
+}
+
+Shared::~Shared() {
+  if (!base) return;
+  if (slot >= 0) {
+    ProcSlot &p = proc(slot);
+    // Our subscriptions, loans and views are gone (they hold this object), so only the slot.
+    for (std::uint32_t i = 0; i < kMaxSubs; ++i)
+      if (sub(i).owner.load() == std::uint32_t(slot + 1)) sub(i).owner.store(0);
+    p.state.store(kProcFree, std::memory_order_release);
+    hdr->registry_change.fetch_add(1);
+  }
+  munmap(base, size);
+}
+
+static Status register_process(Shared &s) {
+  LockGuard g(s.hdr->meta_lock);
+  int pick = -1;
+  std::uint64_t oldest = UINT64_MAX;
+  for (int i = 0; i < kMaxProcesses; ++i) {
+    ProcSlot &p = s.proc(i);
+    std::uint32_t st = p.state.load();
+    if (st == kProcFree) {
+      pick = i;
+      break;
+    }
+    if (st == kProcDead && p.dead_ns.load() < oldest) {
+      oldest = p.dead_ns.load();
+      pick = i;
+    }
+  }
+  if (pick < 0)
+    return {Errc::full, "blackboard '" + s.bb_name + "': all " + std::to_string(kMaxProcesses) +
+                            " process slots are in use"};
+  ProcSlot &p = s.proc(pick);
+  std::int32_t pid = getpid();
+  p.pid.store(pid);
+  p.start_time.store(proc_start_time(pid));
+  p.attach_ns.store(s.now());
+  p.heartbeat_ns.store(std::uint64_t(mono_ns()));
+  p.heartbeat_timeout_ms.store(0);
+  p.hung.store(0);
+  p.dead_ns.store(0);
+  std::memset(p.name, 0, sizeof p.name);
+  std::strncpy(p.name, s.proc_name.c_str(), sizeof p.name - 1);
+  p.state.store(kProcAlive, std::memory_order_release);
+  s.slot = pick;
+  s.pid = pid;
+  s.hdr->registry_change.fetch_add(1);
+  futex_wake(s.hdr->registry_change);
+  return {};
+}
+
+Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const SegmentConfig &cfg) {
+  if (auto st = validate_blackboard_name(name); !st) return st.error();
+  Offsets o = compute(cfg);
+  std::string path = segment_path(name);
+  std::string tmp = path + ".init." + std::to_string(getpid());
+  // Built under a temporary name and renamed into place: an attacher sees a whole segment or none.
+  int fd = open(tmp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, cfg.mode);
+  if (fd < 0)
+    return Error{Errc::system, "cannot create " + tmp + ": " + std::strerror(errno)};
+  fchmod(fd, cfg.mode); // umask must not narrow the mode asked for
+  if (ftruncate(fd, off_t(o.total)) != 0) {
+    int e = errno;
+    close(fd);
+    unlink(tmp.c_str());
+    return Error{Errc::system, "cannot size " + tmp + " to " + std::to_string(o.total) +
+                                   " bytes: " + std::strerror(e) + " (is /dev/shm large enough?)"};
+  }
+  void *m = mmap(nullptr, o.total, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  if (m == MAP_FAILED) {
+    unlink(tmp.c_str());
+    return Error{Errc::system, "cannot map " + tmp + ": " + std::strerror(errno)};
+  }
+  auto s = std::make_shared<Shared>();
+  s->bb_name = name;
+  s->proc_name = "fbd";
+  s->base = static_cast<std::byte *>(m);
+  s->size = o.total;
+  s->owner = true;
+  Header *h = new (m) Header{};
+  s->hdr = h;
+  h->layout_version = kLayoutVersion;
+  h->header_size = sizeof(Header);
+  h->total_size = o.total;
+  std::strncpy(h->name, name.c_str(), sizeof h->name - 1);
+  h->daemon_pid = getpid();
+  h->daemon_start_time = proc_start_time(getpid());
+  h->capacity = cfg.capacity + kSysReserve;
+  h->user_capacity = cfg.capacity;
+  h->hash_cap = o.hash_cap;
+  h->total_chunks = o.total_chunks;
+  h->pool_count = std::uint32_t(cfg.pools.size());
+  h->procs_off = o.procs;
+  h->subs_off = o.subs;
+  h->links_off = o.links;
+  h->hash_off = o.hash;
+  h->vars_off = o.vars;
+  h->chunks_off = o.chunks;
+  h->meta_lock.init();
+  h->clock_external = cfg.external_clock ? 1 : 0;
+  h->epoch_mono_ns = mono_ns();
+  h->release_order.store(INT32_MAX);
+  std::uint64_t data = o.data;
+  std::uint32_t chunk = 0;
+  for (std::size_t p = 0; p < cfg.pools.size(); ++p) {
+    PoolDesc &pd = h->pools[p];
+    pd.chunk_size = cfg.pools[p].first;
+    pd.count = cfg.pools[p].second;
+    pd.first_chunk = chunk;
+    for (std::uint32_t k = 0; k < pd.count; ++k, ++chunk) {
+      ChunkSlot &c = s->chunk(chunk);
+      new (&c) ChunkSlot{};
+      c.data_offset = data;
+      c.capacity = pd.chunk_size;
+      c.pool = std::uint32_t(p);
+      data += align_up(pd.chunk_size, 64);
+    }
+  }
+  for (std::uint32_t i = 0; i < h->capacity; ++i) new (&s->var(i)) VarSlot{};
+  s->view_counts.assign(o.total_chunks, 0);
+  h->magic.store(kMagic, std::memory_order_release);
+  if (rename(tmp.c_str(), path.c_str()) != 0) {
+    int e = errno;
+    unlink(tmp.c_str());
+    return Error{Errc::system, "cannot publish " + path + ": " + std::strerror(e)};
+  }
+  if (auto st = register_process(*s); !st) return st.error();
+  return s;
+}
+
+Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
+  if (auto st = validate_blackboard_name(name); !st) return st.error();
+  std::string path = segment_path(name);
+  int fd = open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) {
+    int e = errno;
+    if (e == ENOENT)
+      return Error{Errc::no_daemon, "no blackboard '" + name + "': is fbd running?"};
+    if (e == EACCES) {
+      struct stat sb{};
+      stat(path.c_str(), &sb);
+      char mode[8];
+      std::snprintf(mode, sizeof mode, "%04o", unsigned(sb.st_mode & 07777));
+      return Error{Errc::permission, "blackboard '" + name + "': permission denied on " + path +
+                                         " (mode " + mode + ", owner uid " +
+                                         std::to_string(sb.st_uid) + ", gid " +
+                                         std::to_string(sb.st_gid) + ")"};
+    }
+    return Error{Errc::system, "cannot open " + path + ": " + std::strerror(e)};
+  }
+  struct stat sb{};
+  fstat(fd, &sb);
+  if (std::uint64_t(sb.st_size) < sizeof(Header)) {
+    close(fd);
+    return Error{Errc::version_mismatch,
+                 "blackboard '" + name + "': " + path + " is too small to be a blackboard"};
+  }
+  void *m = mmap(nullptr, std::size_t(sb.st_size), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  if (m == MAP_FAILED)
+    return Error{Errc::system, "cannot map " + path + ": " + std::strerror(errno)};
+  auto s = std::make_shared<Shared>();
+  s->bb_name = name;
+  s->base = static_cast<std::byte *>(m);
+  s->size = std::size_t(sb.st_size);
+  s->hdr = static_cast<Header *>(m);
+  Header *h = s->hdr;
+  if (h->magic.load(std::memory_order_acquire) != kMagic)
+    return Error{Errc::version_mismatch, "blackboard '" + name + "': " + path +
+                                             " is not a followball blackboard (bad magic)"};
+  if (h->layout_version != kLayoutVersion || h->header_size != sizeof(Header))
+    return Error{Errc::version_mismatch,
+                 "blackboard '" + name + "' has layout version " +
+                     std::to_string(h->layout_version) + ", this library speaks " +
+                     std::to_string(kLayoutVersion) + ": restart fbd with the same build"};
+  if (h->total_size != s->size)
+    return Error{Errc::version_mismatch, "blackboard '" + name + "': segment size mismatch"};
+  if (!pid_alive(h->daemon_pid) || proc_start_time(h->daemon_pid) != h->daemon_start_time)
+    return Error{Errc::no_daemon, "blackboard '" + name + "' is stale: its fbd (pid " +
+                                      std::to_string(h->daemon_pid) +
+                                      ") is dead; start fbd again"};
+  if (h->shutdown.load())
+    return Error{Errc::no_daemon, "blackboard '" + name + "' is shutting down"};
+  s->view_counts.assign(h->total_chunks, 0);
+  return s;
+}
+
+} // namespace fb::detail
+
+namespace fb {
+
+std::string Blackboard::default_name() {
+  const char *e = std::getenv("FB_BLACKBOARD");
+  return (e && *e) ? e : "default";
+}
+
+Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view process_name) {
+  std::string n = name.empty() ? default_name() : std::string(name);
+  auto s = detail::open_segment(n);
+  if (!s) return s.error();
+  std::string pn(process_name);
+  if (pn.empty()) {
+    std::ifstream f("/proc/self/comm");
+    std::getline(f, pn);
+  }
+  (*s)->proc_name = pn;
+  if (auto st = detail::register_process(**s); !st) return st.error();
+  return Blackboard(std::move(*s));
+}
+
+} // namespace fb

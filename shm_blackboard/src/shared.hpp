@@ -1,0 +1,80 @@
+// Process-local state of one attachment, and the segment operations fbd needs (create, reclaim a
+// dead process, sweep). Internal: components use fb/blackboard.hpp.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "fb/blackboard.hpp"
+#include "layout.hpp"
+
+namespace fb::detail {
+
+struct Shared {
+  std::string bb_name;
+  std::string proc_name;
+  std::byte *base = nullptr;
+  std::size_t size = 0;
+  Header *hdr = nullptr;
+  int slot = -1; // registry slot, -1 = not registered (fbd while creating)
+  std::int32_t pid = 0; // cached: getpid() is a syscall on current glibc
+  bool owner = false;
+  std::mutex view_mu; // guards view_counts: several views of one chunk share one holder bit
+  std::vector<std::uint32_t> view_counts;
+
+  ~Shared();
+  ProcSlot &proc(int i) const { return reinterpret_cast<ProcSlot *>(base + hdr->procs_off)[i]; }
+  SubSlot &sub(std::uint32_t i) const {
+    return reinterpret_cast<SubSlot *>(base + hdr->subs_off)[i];
+  }
+  LinkSlot &link(std::uint32_t i) const {
+    return reinterpret_cast<LinkSlot *>(base + hdr->links_off)[i];
+  }
+  std::atomic<std::uint32_t> &hash(std::uint32_t i) const {
+    return reinterpret_cast<std::atomic<std::uint32_t> *>(base + hdr->hash_off)[i];
+  }
+  VarSlot &var(std::uint32_t i) const {
+    return reinterpret_cast<VarSlot *>(base + hdr->vars_off)[i];
+  }
+  ChunkSlot &chunk(std::uint32_t i) const {
+    return reinterpret_cast<ChunkSlot *>(base + hdr->chunks_off)[i];
+  }
+  std::byte *chunk_data(std::uint32_t i) const { return base + chunk(i).data_offset; }
+  std::uint64_t now() const;
+};
+
+struct SegmentConfig {
+  std::uint32_t capacity = 1024;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> pools; // chunk size, count
+  unsigned mode = 0660;
+  bool external_clock = false;
+};
+
+std::string segment_path(const std::string &name); // /dev/shm/fb.NAME
+Status validate_blackboard_name(std::string_view name);
+// Creates and initialises the segment (the caller holds the daemon lock) and maps it.
+Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const SegmentConfig &cfg);
+Result<std::shared_ptr<Shared>> open_segment(const std::string &name);
+std::uint64_t layout_size(const SegmentConfig &cfg, std::uint32_t *hash_cap = nullptr);
+
+bool pid_alive(std::int32_t pid);
+std::uint64_t proc_start_time(std::int32_t pid); // 0 if unknown
+
+// fbd's side. reclaim(): a dead process's write locks, views, loans and subscriptions. sweep():
+// frees chunks orphaned by a crash at any point of a publish (a backstop, idempotent).
+struct Reclaimed {
+  int locks = 0, views = 0, loans = 0, subs = 0;
+};
+Reclaimed reclaim(Shared &s, int slot);
+int sweep(Shared &s);
+void try_free_chunk(Shared &s, std::uint32_t c);
+bool slot_dead(const Shared &s, int slot);
+
+struct Access {
+  static Blackboard make(std::shared_ptr<Shared> s) { return Blackboard(std::move(s)); }
+  static Shared &shared(Blackboard &b) { return *b.s_; }
+};
+
+} // namespace fb::detail

@@ -1,0 +1,142 @@
+// The hot path: locking, writing and reading one variable's double buffer.
+//
+// Why a double buffer with an owner field rather than a plain seqlock: a seqlock writer killed
+// mid-write leaves the sequence odd and every reader spinning forever. Here the last complete
+// value always sits in the buffer the writer is *not* touching, so readers never wait on a
+// writer, and a dead writer's lock is taken over by the next writer (or cleared by fbd).
+#pragma once
+
+#include <bit>
+#include <cstring>
+#include <sched.h>
+
+#include "shared.hpp"
+
+namespace fb::detail {
+
+using Word = std::atomic_ref<std::uint64_t>;
+inline std::uint64_t ld(const std::uint64_t &w) {
+  return Word(const_cast<std::uint64_t &>(w)).load(std::memory_order_relaxed);
+}
+inline void st(std::uint64_t &w, std::uint64_t v) { Word(w).store(v, std::memory_order_relaxed); }
+
+bool slot_dead(const Shared &s, int slot);
+std::string writer_name(const Shared &s, std::uint32_t slot, std::int32_t pid);
+
+// Takes the variable's write lock. Returns the control word as it was (its seq).
+inline std::uint64_t lock_var(const Shared &s, VarSlot &v) {
+  const std::uint64_t me = std::uint64_t(s.slot + 1);
+  for (std::uint32_t i = 0;; ++i) {
+    std::uint64_t c = v.ctrl.load(std::memory_order_relaxed);
+    std::uint64_t owner = ctrl_owner(c);
+    if (owner == 0 || owner == kDirty) {
+      if (v.ctrl.compare_exchange_weak(c, (c & ~kOwnerMask) | me, std::memory_order_acquire)) {
+        // Our buffer stores must not become visible before the owner field (readers' fences).
+        std::atomic_thread_fence(std::memory_order_release);
+        return c & ~kOwnerMask;
+      }
+      continue;
+    }
+    if (i >= 256 && (i & 255) == 0 && slot_dead(s, int(owner) - 1)) {
+      // The holder died mid-write: its half-written buffer is the one we overwrite anyway.
+      if (v.ctrl.compare_exchange_strong(c, (c & ~kOwnerMask) | me, std::memory_order_acquire)) {
+        std::atomic_thread_fence(std::memory_order_release);
+        return c & ~kOwnerMask;
+      }
+      continue;
+    }
+    if (i < 2048) cpu_relax();
+    else sched_yield();
+  }
+}
+
+void propagate_links(Shared &s, std::uint32_t src, int depth);
+
+inline void notify_var(Shared &s, std::uint32_t idx, VarSlot &v) {
+  v.notify.fetch_add(1, std::memory_order_seq_cst);
+  // Pairs with the subscriber's waiters increment before its re-check (Dekker, both seq_cst).
+  if (v.waiters.load(std::memory_order_seq_cst)) futex_wake(v.notify);
+  if (v.link_out.load(std::memory_order_relaxed)) propagate_links(s, idx, 0);
+}
+
+inline Status check_handle(const Shared &s, Handle h) {
+  if (!h.valid() || h.index >= s.hdr->capacity)
+    return {Errc::invalid_argument, "invalid variable handle"};
+  return {};
+}
+
+Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want);
+Status removed_error(const Shared &s, Handle h);
+
+inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data,
+                          std::size_t nwords, std::uint16_t len) {
+  if (auto e = check_handle(s, h); !e) return e;
+  VarSlot &v = s.var(h.index);
+  if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
+  Type vt = Type(v.type.load(std::memory_order_relaxed));
+  if (vt != t) return type_error(s, h.index, vt, t);
+  std::uint64_t c = lock_var(s, v);
+  if (v.gen.load(std::memory_order_acquire) != h.gen) {
+    v.ctrl.store(c | kDirty, std::memory_order_release); // nothing written, but be conservative
+    return removed_error(s, h);
+  }
+  std::uint64_t seq = ctrl_seq(c);
+  VarBuffer &b = v.buf[(seq + 1) & 1];
+  st(b.words[0], s.now());
+  st(b.words[1], std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
+  std::size_t half = nwords / 2;
+  for (std::size_t i = 0; i < half; ++i) st(b.words[2 + i], data[i]);
+  if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed)) hook();
+  for (std::size_t i = half; i < nwords; ++i) st(b.words[2 + i], data[i]);
+  v.ctrl.store((seq + 1) << 8, std::memory_order_release);
+  notify_var(s, h.index, v);
+  return {};
+}
+
+inline std::size_t payload_words(Type t, std::uint16_t len) {
+  switch (t) {
+  case Type::string: return std::min<std::size_t>((len + 7) / 8, kValueWords);
+  case Type::vector: return std::min<std::size_t>(len, kValueWords);
+  case Type::blob: return 2;
+  default: return 1;
+  }
+}
+
+// Copies the last complete value of v: out[0..1] header words, out[2..] payload. Returns its seq
+// (0: never written). Lock-free: retries only if a writer lapped us onto our own buffer.
+inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
+  for (;;) {
+    std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
+    std::uint64_t seq = ctrl_seq(c);
+    if (seq == 0) return 0;
+    const VarBuffer &b = v.buf[seq & 1];
+    out[0] = ld(b.words[0]);
+    out[1] = ld(b.words[1]);
+    std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
+    for (std::size_t i = 0; i < n; ++i) out[2 + i] = ld(b.words[2 + i]);
+    std::atomic_thread_fence(std::memory_order_acquire);
+    std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
+    std::uint64_t s2 = ctrl_seq(c2);
+    // Same seq: any writer is on the other buffer. seq+1 with no owner: the next write went to
+    // the other buffer and no one has started on ours. Anything else may have overwritten ours.
+    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0)) return seq;
+    cpu_relax();
+  }
+}
+
+// A linked variable's control word is its source's (what its reads follow).
+inline std::uint64_t effective_ctrl(const Shared &s, std::uint32_t idx) {
+  for (int d = 0; d <= kLinkDepth; ++d) {
+    const VarSlot &v = s.var(idx);
+    std::uint32_t l = v.link_src.load(std::memory_order_acquire);
+    if (!l) return v.ctrl.load(std::memory_order_acquire) & ~kOwnerMask;
+    idx = l - 1;
+  }
+  return 0;
+}
+
+Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint64_t &seq,
+                   std::uint64_t &stamp, bool want_bool);
+Result<Sample> read_sample(const Shared &s, Handle h, int depth);
+
+} // namespace fb::detail
