@@ -1,1 +1,15 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+function(fb_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE fb_blackboard_internal GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+                                             FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(${name} fbd)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+endfunction()
+
+fb_test(blackboard_test)
+fb_test(multiprocess_test)
+fb_test(subscription_test)

@@ -459,6 +459,9 @@ DaemonInfo Blackboard::daemon_info() const {
   d.clock = h.clock_external ? ClockMode::external : ClockMode::wall;
   d.now_ns = s_->now();
   d.deaths = h.deaths.load();
+  for (std::uint32_t i = 0; i < kMaxSubs; ++i) d.subscriptions += s_->sub(i).owner.load() != 0;
+  for (std::uint32_t i = 0; i < kMaxLinks; ++i) d.links += s_->link(i).used.load() != 0;
+  for (int i = 0; i < kMaxProcesses; ++i) d.processes += s_->proc(i).state.load() == kProcAlive;
   for (std::uint32_t p = 0; p < h.pool_count; ++p) {
     PoolInfo pi;
     pi.chunk_size = h.pools[p].chunk_size;

@@ -193,7 +193,8 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   h->meta_lock.init();
   h->clock_external = cfg.external_clock ? 1 : 0;
   h->epoch_mono_ns = mono_ns();
-  h->release_order.store(INT32_MAX);
+  // External clock: no lockstep step before the driver's first step_clock_to.
+  h->release_order.store(cfg.external_clock ? INT32_MIN : INT32_MAX);
   std::uint64_t data = o.data;
   std::uint32_t chunk = 0;
   for (std::size_t p = 0; p < cfg.pools.size(); ++p) {

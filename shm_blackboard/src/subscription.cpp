@@ -294,31 +294,38 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
                                         "): the clock is at " + std::to_string(now) +
                                         " and never goes back"};
   const std::int64_t dl = to_mono_ns(deadline);
+  // Between steps nothing lockstep may run (release_order stays at INT32_MIN), so a subscriber
+  // that joins late takes its first step at the next step_clock_to, in order, like the others.
   h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
   h.clock_now.store(t, std::memory_order_seq_cst);
+  h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake(h.clock_tick); // free-running (non-lockstep) periodic subscribers
+  Status result;
   for (;;) {
     std::int32_t o;
     if (!pending(*s_, t, INT32_MAX, &o, nullptr)) break;
     h.release_order.store(o, std::memory_order_seq_cst);
     h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(h.clock_tick);
+    bool timed_out = false;
     for (;;) {
       std::uint32_t a = h.ack.load(std::memory_order_seq_cst);
       std::uint32_t who = 0;
       if (!pending(*s_, t, o, nullptr, &who)) break;
       if (!futex_wait(h.ack, a, dl) && h.ack.load() == a) {
         ProcSlot &p = s_->proc(int(who));
-        return {Errc::timeout, "step_clock_to: process '" +
-                                   std::string(p.name, strnlen(p.name, sizeof p.name)) +
-                                   "' (pid " + std::to_string(p.pid.load()) +
-                                   ") did not ack its tick at t=" + std::to_string(t) + " ns"};
+        result = {Errc::timeout, "step_clock_to: process '" +
+                                     std::string(p.name, strnlen(p.name, sizeof p.name)) +
+                                     "' (pid " + std::to_string(p.pid.load()) +
+                                     ") did not ack its tick at t=" + std::to_string(t) + " ns"};
+        timed_out = true;
+        break;
       }
     }
+    if (timed_out) break;
   }
-  h.release_order.store(INT32_MAX, std::memory_order_seq_cst);
-  h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
-  futex_wake(h.clock_tick);
-  return {};
+  h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
+  return result;
 }
 
 std::uint64_t Blackboard::next_due_ns() const {

@@ -83,6 +83,7 @@ struct DaemonInfo {
   ClockMode clock = ClockMode::wall;
   std::uint64_t now_ns = 0;
   std::uint64_t deaths = 0; // processes found dead since fbd started
+  std::uint32_t subscriptions = 0, links = 0, processes = 0;
 };
 
 class Blackboard {
@@ -110,7 +111,9 @@ public:
   Status write(Handle h, double v);
   Status write(Handle h, std::string_view v);
   Status write(Handle h, const char *v) { return write(h, std::string_view{v}); }
+  Status write(Handle h, const std::string &v) { return write(h, std::string_view{v}); }
   Status write(Handle h, std::span<const double> v);
+  Status write(Handle h, const std::vector<double> &v) { return write(h, std::span<const double>(v)); }
   Status write(Handle h, const Value &v);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);

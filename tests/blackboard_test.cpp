@@ -1,0 +1,283 @@
+// The blackboard API in one process against a real fbd: types, errors, links, batch, blobs.
+#include "fb_test_util.hpp"
+
+#include <cmath>
+#include <cstring>
+
+using namespace fb;
+using namespace fbtest;
+
+class BlackboardTest : public ::testing::Test {
+protected:
+  void SetUp() override { ASSERT_TRUE(fbd.ready()); }
+  Fbd fbd{{"--capacity", "64", "--pool", "4K:4", "--pool", "1M:2"}};
+  Blackboard bb = fbd.attach("BlackboardTest");
+};
+
+TEST_F(BlackboardTest, EveryTypeRoundTripsWithSeqStampAndWriter) {
+  auto b = bb.declare("T/bool", Type::boolean).value();
+  auto i = bb.declare("T/int", Type::int64).value();
+  auto d = bb.declare("T/double", Type::float64).value();
+  auto s = bb.declare("T/string", Type::string).value();
+  auto v = bb.declare("T/vector", Type::vector).value();
+  EXPECT_EQ(bb.read(d)->seq, 0u) << "declared, never written";
+  ASSERT_TRUE(bb.write(b, true));
+  ASSERT_TRUE(bb.write(i, std::int64_t(-42)));
+  ASSERT_TRUE(bb.write(d, 0.25));
+  ASSERT_TRUE(bb.write(s, "orange"));
+  std::vector<double> vec{1, 2, 3};
+  ASSERT_TRUE(bb.write(v, std::span<const double>(vec)));
+  EXPECT_EQ(std::get<bool>(bb.read(b)->value), true);
+  EXPECT_EQ(std::get<std::int64_t>(bb.read(i)->value), -42);
+  EXPECT_EQ(std::get<double>(bb.read(d)->value), 0.25);
+  EXPECT_EQ(std::get<std::string>(bb.read(s)->value), "orange");
+  EXPECT_EQ(std::get<std::vector<double>>(bb.read(v)->value), vec);
+  auto smp = bb.read(d).value();
+  EXPECT_EQ(smp.seq, 1u);
+  EXPECT_EQ(smp.writer, "BlackboardTest");
+  EXPECT_EQ(smp.writer_pid, getpid());
+  EXPECT_GT(smp.stamp_ns, 0u);
+  ASSERT_TRUE(bb.write(d, 0.5));
+  auto smp2 = bb.read(d).value();
+  EXPECT_EQ(smp2.seq, 2u);
+  EXPECT_GE(smp2.stamp_ns, smp.stamp_ns);
+  EXPECT_EQ(bb.read_as<double>(d)->value, 0.5);
+  EXPECT_EQ(bb.read_as<double>(i)->value, -42.0) << "int widens to double on read";
+  EXPECT_EQ(bb.read_as<std::int64_t>(i)->value, -42);
+  EXPECT_EQ(bb.read_as<bool>(d).code(), Errc::type_mismatch);
+  EXPECT_EQ(bb.read_as<double>(s).code(), Errc::type_mismatch);
+}
+
+TEST_F(BlackboardTest, PaperNamesAreValidAndBadNamesAreRejectedWithTheName) {
+  EXPECT_TRUE(bb.declare("BallPerception/x", Type::float64));
+  EXPECT_TRUE(bb.declare("Motion/Synchro", Type::int64));
+  EXPECT_TRUE(bb.declare("a.b-c_d/E9", Type::int64));
+  for (const std::string &bad : std::vector<std::string>{"", "/x", "x/", "a//b", "has space", "ünï", std::string(64, 'a'),
+                          std::string("nul\0x", 5), "semi;colon"}) {
+    auto r = bb.declare(bad, Type::float64);
+    EXPECT_EQ(r.code(), Errc::invalid_argument) << bad;
+    EXPECT_NE(r.message().find("bad variable name"), std::string::npos) << r.message();
+  }
+  EXPECT_TRUE(bb.declare(std::string(63, 'a'), Type::int64)) << "63 chars is the limit";
+}
+
+TEST_F(BlackboardTest, WriteOfAnotherTypeIsAnErrorAndChangesNothing) {
+  auto d = bb.declare("T/x", Type::float64).value();
+  ASSERT_TRUE(bb.write(d, 1.5));
+  auto st = bb.write(d, std::int64_t(3));
+  EXPECT_EQ(st.code(), Errc::type_mismatch);
+  EXPECT_NE(st.message().find("'T/x' is double, not int"), std::string::npos) << st.message();
+  EXPECT_EQ(bb.read(d)->seq, 1u);
+  EXPECT_EQ(std::get<double>(bb.read(d)->value), 1.5);
+  EXPECT_EQ(bb.declare("T/x", Type::string).code(), Errc::type_mismatch);
+  EXPECT_EQ(bb.set("T/x", std::string("no")).code(), Errc::type_mismatch);
+  EXPECT_EQ(bb.declare("T/x", Type::float64)->index, d.index) << "same type: same variable";
+}
+
+TEST_F(BlackboardTest, LimitsOnStringsAndVectors) {
+  auto s = bb.declare("T/s", Type::string).value();
+  EXPECT_TRUE(bb.write(s, std::string(255, 'x')));
+  auto st = bb.write(s, std::string(256, 'x'));
+  EXPECT_EQ(st.code(), Errc::too_large);
+  EXPECT_EQ(std::get<std::string>(bb.read(s)->value), std::string(255, 'x'));
+  auto v = bb.declare("T/v", Type::vector).value();
+  std::vector<double> ok(64, 1.0), big(65, 1.0);
+  EXPECT_TRUE(bb.write(v, std::span<const double>(ok)));
+  EXPECT_EQ(bb.write(v, std::span<const double>(big)).code(), Errc::too_large);
+  EXPECT_EQ(std::get<std::vector<double>>(bb.read(v)->value).size(), 64u);
+}
+
+TEST_F(BlackboardTest, CapacityFullIsAClearErrorAndRemoveFreesASlot) {
+  std::vector<std::string> names;
+  Status last;
+  for (int k = 0; k < 100; ++k) {
+    std::string n = "Fill/v" + std::to_string(k);
+    auto h = bb.declare(n, Type::int64);
+    if (!h) {
+      last = h.status();
+      break;
+    }
+    names.push_back(n);
+  }
+  EXPECT_EQ(last.code(), Errc::full);
+  EXPECT_NE(last.message().find("--capacity"), std::string::npos) << last.message();
+  EXPECT_LE(names.size(), 64u);
+  ASSERT_TRUE(bb.remove(names[3]));
+  EXPECT_TRUE(bb.declare("Fill/again", Type::int64));
+}
+
+TEST_F(BlackboardTest, RemovedVariableInvalidatesHandles) {
+  auto h = bb.declare("T/gone", Type::int64).value();
+  ASSERT_TRUE(bb.write(h, std::int64_t(1)));
+  ASSERT_TRUE(bb.remove("T/gone"));
+  EXPECT_EQ(bb.read(h).code(), Errc::removed);
+  EXPECT_EQ(bb.write(h, std::int64_t(2)).code(), Errc::removed);
+  EXPECT_EQ(bb.find("T/gone").code(), Errc::not_found);
+  EXPECT_EQ(bb.remove("T/gone").code(), Errc::not_found);
+  auto h2 = bb.declare("T/gone", Type::string).value();
+  EXPECT_EQ(bb.read(h2)->seq, 0u) << "a re-declared variable starts empty";
+  EXPECT_EQ(bb.read(h).code(), Errc::removed) << "old handle stays invalid";
+}
+
+TEST_F(BlackboardTest, SetDeclaresOnFirstWriteAndListFiltersByGlob) {
+  ASSERT_TRUE(bb.set("BallPerception/x", 0.1));
+  ASSERT_TRUE(bb.set("BallPerception/y", -0.2));
+  ASSERT_TRUE(bb.set("BallPerception/n", std::int64_t(40)));
+  ASSERT_TRUE(bb.set("Head/pan", 0.0));
+  auto l = bb.list("BallPerception/*");
+  ASSERT_EQ(l.size(), 3u);
+  EXPECT_EQ(l[0].name, "BallPerception/n");
+  EXPECT_EQ(l[0].type, Type::int64);
+  EXPECT_EQ(l[2].name, "BallPerception/y");
+  EXPECT_EQ(l[2].seq, 1u);
+  EXPECT_EQ(l[2].writer, "BlackboardTest");
+  EXPECT_EQ(bb.list("Head/*").size(), 1u);
+  EXPECT_TRUE(eventually([&] { return bb.list("sys/*").size() >= 5; })) << "fbd publishes its health";
+}
+
+TEST_F(BlackboardTest, BatchReadIsOneSnapshotAndBatchWriteAppliesInOrder) {
+  auto a = bb.declare("B/a", Type::int64).value();
+  auto b = bb.declare("B/b", Type::float64).value();
+  std::vector<std::pair<Handle, Value>> w{{a, std::int64_t(7)}, {b, 2.5}};
+  ASSERT_TRUE(bb.write_many(w));
+  Handle hs[] = {a, b};
+  auto r = bb.read_many(hs).value();
+  EXPECT_EQ(std::get<std::int64_t>(r[0].value), 7);
+  EXPECT_EQ(std::get<double>(r[1].value), 2.5);
+  std::vector<std::pair<Handle, Value>> bad{{a, std::int64_t(8)}, {b, std::string("x")}};
+  EXPECT_EQ(bb.write_many(bad).code(), Errc::type_mismatch);
+  EXPECT_EQ(std::get<std::int64_t>(bb.read(a)->value), 8) << "writes before the error stay";
+}
+
+TEST_F(BlackboardTest, LinksTransformReadsAndRefuseCyclesAndMismatches) {
+  auto x = bb.declare("BallPerception/x", Type::float64).value();
+  auto pan = bb.declare("Head/pan", Type::float64).value();
+  auto label = bb.declare("Head/label", Type::string).value();
+  (void)label;
+  ASSERT_TRUE(bb.write(pan, 0.9));
+  ASSERT_TRUE(bb.connect("BallPerception/x", "Head/pan", 2.0, 0.5));
+  ASSERT_TRUE(bb.write(x, 0.25));
+  EXPECT_DOUBLE_EQ(bb.read_as<double>(pan)->value, 1.0);
+  EXPECT_DOUBLE_EQ(std::get<double>(bb.read(pan)->value), 1.0);
+  EXPECT_EQ(bb.read(pan)->seq, bb.read(x)->seq) << "a link reads its source's seq";
+  EXPECT_EQ(bb.connect("Head/pan", "BallPerception/x").code(), Errc::cycle);
+  EXPECT_EQ(bb.connect("Head/pan", "Head/pan").code(), Errc::cycle);
+  EXPECT_EQ(bb.connect("BallPerception/x", "Head/label").code(), Errc::type_mismatch);
+  EXPECT_EQ(bb.connect("Nope/x", "Head/pan").code(), Errc::not_found);
+  auto links = bb.links();
+  ASSERT_EQ(links.size(), 1u);
+  EXPECT_EQ(links[0].src, "BallPerception/x");
+  EXPECT_EQ(links[0].gain, 2.0);
+  // Chains compose, and a cycle through the chain is refused.
+  auto tilt = bb.declare("Head/tilt", Type::float64).value();
+  ASSERT_TRUE(bb.connect("Head/pan", "Head/tilt", -1.0, 0.0));
+  EXPECT_DOUBLE_EQ(bb.read_as<double>(tilt)->value, -1.0);
+  EXPECT_EQ(bb.connect("Head/tilt", "BallPerception/x").code(), Errc::cycle);
+  ASSERT_TRUE(bb.disconnect("Head/pan"));
+  EXPECT_DOUBLE_EQ(bb.read_as<double>(pan)->value, 0.9) << "own value back after disconnect";
+  EXPECT_EQ(bb.disconnect("Head/pan").code(), Errc::not_found);
+}
+
+TEST_F(BlackboardTest, LinkWakesTheDestinationsSubscribers) {
+  auto x = bb.declare("BallPerception/x", Type::float64).value();
+  auto pan = bb.declare("Head/pan", Type::float64).value();
+  ASSERT_TRUE(bb.connect("BallPerception/x", "Head/pan"));
+  auto sub = bb.subscribe(pan).value();
+  std::thread w([&] { (void)bb.write(x, 0.75); });
+  auto got = sub.wait(after(5s));
+  w.join();
+  ASSERT_TRUE(got.ok());
+  EXPECT_TRUE(*got);
+  EXPECT_DOUBLE_EQ(bb.read_as<double>(pan)->value, 0.75);
+  auto seq = bb.wait_for_change("Head/pan", 0, after(1s));
+  EXPECT_EQ(seq.value(), 1u);
+}
+
+TEST_F(BlackboardTest, WaitForChangeTimesOutWithAClearError) {
+  ASSERT_TRUE(bb.set("W/x", 1.0));
+  auto r = bb.wait_for_change("W/x", 1, after(50ms));
+  EXPECT_EQ(r.code(), Errc::timeout);
+  EXPECT_NE(r.message().find("W/x"), std::string::npos);
+  EXPECT_EQ(bb.wait_for_change("W/missing", 0, after(50ms)).code(), Errc::not_found);
+  EXPECT_EQ(bb.wait_for_change("W/x", 0, after(50ms)).value(), 1u) << "already past";
+}
+
+TEST_F(BlackboardTest, BlobIsWrittenOnceAndReadInPlace) {
+  auto img = bb.declare("Camera/image", Type::blob).value();
+  const std::size_t n = 640 * 480 * 3;
+  auto loan = bb.loan(img, n).value();
+  ASSERT_GE(loan.capacity(), n);
+  std::byte *where = loan.data().data();
+  std::memset(where, 0x5a, n);
+  loan.header() = {std::uint32_t(n), 640, 480, 1920, PixelFormat::bgr8, 0, 123, 7};
+  ASSERT_TRUE(bb.publish(std::move(loan)));
+  auto v1 = bb.view(img).value();
+  auto v2 = bb.view(img).value();
+  EXPECT_EQ(v1.data().data(), where) << "readers see the writer's bytes, not a copy";
+  EXPECT_EQ(v2.data().data(), where);
+  EXPECT_EQ(v1.header().width, 640u);
+  EXPECT_EQ(v1.header().format, PixelFormat::bgr8);
+  EXPECT_EQ(v1.header().frame, 7u);
+  EXPECT_EQ(v1.data().size(), n);
+  EXPECT_EQ(v1.data()[n - 1], std::byte{0x5a});
+  // While views are held, a new frame goes to another chunk and the old bytes stay intact.
+  auto loan2 = bb.loan(img, n).value();
+  EXPECT_NE(loan2.data().data(), where);
+  std::memset(loan2.data().data(), 0x11, n);
+  loan2.header().size = std::uint32_t(n);
+  ASSERT_TRUE(bb.publish(std::move(loan2)));
+  EXPECT_EQ(v1.data()[0], std::byte{0x5a});
+  EXPECT_EQ(bb.view(img)->data()[0], std::byte{0x11});
+  EXPECT_EQ(bb.read(img)->seq, 2u);
+}
+
+TEST_F(BlackboardTest, PoolExhaustionAndOversizeAreErrorsNotCrashes) {
+  auto img = bb.declare("Camera/image", Type::blob).value();
+  auto a = bb.loan(img, 100000).value();
+  auto b = bb.loan(img, 100000).value();
+  auto c = bb.loan(img, 100000);
+  EXPECT_EQ(c.code(), Errc::pool_exhausted);
+  EXPECT_NE(c.message().find("Camera/image"), std::string::npos) << c.message();
+  EXPECT_EQ(bb.loan(img, 2u << 20).code(), Errc::too_large);
+  auto small = bb.loan(img, 100);
+  EXPECT_TRUE(small) << "small blobs use the small pool";
+  { BlobLoan drop = std::move(a); }
+  EXPECT_TRUE(bb.loan(img, 100000)) << "a dropped loan goes back to the pool";
+  auto d = bb.declare("T/d", Type::float64).value();
+  EXPECT_EQ(bb.loan(d, 10).code(), Errc::type_mismatch);
+}
+
+TEST_F(BlackboardTest, ChunksReturnToThePoolWhenViewsAndValuesGo) {
+  auto img = bb.declare("Blob/b", Type::blob).value();
+  auto used = [&] {
+    std::uint32_t u = 0;
+    for (auto &p : bb.daemon_info().pools) u += p.used;
+    return u;
+  };
+  const std::uint32_t base = used();
+  for (int k = 0; k < 50; ++k) {
+    auto l = bb.loan(img, 1000).value();
+    l.header().size = 1000;
+    ASSERT_TRUE(bb.publish(std::move(l))) << k;
+    auto v = bb.view(img).value();
+    EXPECT_EQ(v.seq(), std::uint64_t(k + 1));
+  }
+  EXPECT_LE(used(), base + 2) << "only the current and the previous value hold chunks";
+  ASSERT_TRUE(bb.remove("Blob/b"));
+  EXPECT_EQ(used(), base);
+}
+
+TEST_F(BlackboardTest, DaemonInfoDescribesTheSegment) {
+  auto d = bb.daemon_info();
+  EXPECT_EQ(d.name, fbd.name());
+  EXPECT_EQ(d.pid, fbd.pid());
+  EXPECT_EQ(d.capacity, 64u);
+  ASSERT_EQ(d.pools.size(), 2u);
+  EXPECT_EQ(d.pools[0].chunk_size, 4096u);
+  EXPECT_EQ(d.pools[1].count, 2u);
+  EXPECT_EQ(d.clock, ClockMode::wall);
+  bool found = false;
+  for (auto &p : bb.processes()) found |= p.name == "BlackboardTest" && p.pid == getpid();
+  EXPECT_TRUE(found);
+  EXPECT_TRUE(eventually([&] { return bb.get("sys/uptime_s").ok(); }));
+}

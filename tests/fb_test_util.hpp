@@ -1,0 +1,128 @@
+// Test support: a real fbd per test (unique name, so tests run in parallel), child processes, and
+// condition waits with deadlines (never a bare sleep as synchronisation).
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <functional>
+#include <spawn.h>
+#include <string>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+#include <vector>
+
+#include "fb/blackboard.hpp"
+
+extern char **environ;
+
+namespace fbtest {
+
+using namespace std::chrono_literals;
+
+inline std::string bin(const std::string &name) { return std::string(FB_BIN_DIR) + "/" + name; }
+
+inline std::string unique_name(const char *tag = "t") {
+  static std::atomic<int> n{0};
+  const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string t = info ? info->name() : "x";
+  for (auto &c : t)
+    if (!isalnum(static_cast<unsigned char>(c))) c = '_';
+  return std::string(tag) + "_" + t.substr(0, 24) + "_" + std::to_string(getpid()) + "_" +
+         std::to_string(n++);
+}
+
+// Polls cond until true or the deadline; returns cond's final value.
+inline bool eventually(const std::function<bool()> &cond,
+                       std::chrono::milliseconds limit = std::chrono::milliseconds(10000)) {
+  auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (cond()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return cond();
+}
+
+inline pid_t spawn(const std::vector<std::string> &argv, int stderr_fd = -1) {
+  std::vector<char *> a;
+  for (auto &s : argv) a.push_back(const_cast<char *>(s.c_str()));
+  a.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  if (stderr_fd >= 0) posix_spawn_file_actions_adddup2(&fa, stderr_fd, 2);
+  pid_t pid = -1;
+  int r = posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  return r == 0 ? pid : -1;
+}
+
+// Waits for pid to exit; returns its wait status, or -1 if still running at the deadline.
+inline int wait_exit(pid_t pid, std::chrono::milliseconds limit = std::chrono::milliseconds(20000)) {
+  int status = -1;
+  bool done = eventually([&] { return waitpid(pid, &status, WNOHANG) == pid; }, limit);
+  return done ? status : -1;
+}
+
+// A real fbd process on a unique blackboard name.
+class Fbd {
+public:
+  explicit Fbd(std::vector<std::string> extra = {}, std::string name = unique_name("bb"))
+      : name_(std::move(name)) {
+    std::vector<std::string> argv{bin("fbd"), "--name", name_};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    pid_ = spawn(argv);
+    ready_ = eventually([&] { return fb::Blackboard::attach(name_, "probe").ok(); });
+  }
+  ~Fbd() { stop(); }
+  Fbd(const Fbd &) = delete;
+  Fbd &operator=(const Fbd &) = delete;
+
+  bool ready() const { return ready_; }
+  const std::string &name() const { return name_; }
+  pid_t pid() const { return pid_; }
+  // SIGTERM and wait; returns the exit status.
+  int stop(int sig = SIGTERM) {
+    if (pid_ <= 0) return 0;
+    kill(pid_, sig);
+    int st = wait_exit(pid_);
+    if (st == -1) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, &st, 0);
+    }
+    pid_ = -1;
+    return st;
+  }
+  fb::Blackboard attach(const char *proc = "test") const {
+    auto b = fb::Blackboard::attach(name_, proc);
+    if (!b) throw std::runtime_error(b.message());
+    return std::move(*b);
+  }
+
+private:
+  std::string name_;
+  pid_t pid_ = -1;
+  bool ready_ = false;
+};
+
+// Runs fn in a forked child process; the child's exit code is fn's return value. Call it before
+// the parent starts threads; the child must attach on its own.
+inline pid_t fork_child(const std::function<int()> &fn) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    int rc = 99;
+    try {
+      rc = fn();
+    } catch (...) {
+      rc = 98;
+    }
+    _exit(rc);
+  }
+  return pid;
+}
+
+inline int exit_code(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : -1; }
+
+} // namespace fbtest

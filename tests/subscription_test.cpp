@@ -1,0 +1,159 @@
+// Subscriptions: rate limits with latest-value semantics, on-change filtering, periodic ticks on
+// the wall clock, and lockstep on an external clock (deterministic order, acknowledgement).
+#include "fb_test_util.hpp"
+
+using namespace fb;
+using namespace fbtest;
+
+TEST(Subscription, RateLimitedCoalescesAndAlwaysDeliversTheLatest) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  { ASSERT_TRUE(fbd.attach().declare("R/x", Type::int64)); }
+  auto bb = fbd.attach("sub");
+  auto h = bb.find("R/x").value();
+  auto sub = bb.subscribe(h, {Trigger::on_write, 20.0}).value();
+  const int kWrites = 2000;
+  pid_t w = fork_child([&] {
+    auto b = fbd.attach("writer");
+    auto x = b.find("R/x").value();
+    // ~1 kHz for ~2 s: write, then wait on nothing but time (the rate is the point).
+    for (int k = 1; k <= kWrites; ++k) {
+      if (!b.write(x, std::int64_t(k))) return 1;
+      std::this_thread::sleep_for(1ms);
+    }
+    return 0;
+  });
+  int wakes = 0;
+  std::int64_t last = 0;
+  auto t0 = std::chrono::steady_clock::now();
+  while (last < kWrites) {
+    auto got = sub.wait(after(10s));
+    ASSERT_TRUE(got.ok() && *got) << "writer stalled";
+    ++wakes;
+    auto v = bb.read_as<std::int64_t>(h)->value;
+    EXPECT_GE(v, last);
+    last = v;
+  }
+  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(exit_code(wait_exit(w)), 0);
+  EXPECT_EQ(last, kWrites) << "the final write is delivered";
+  EXPECT_LT(wakes, kWrites / 4) << "intermediate writes were coalesced";
+  EXPECT_LE(wakes, int(secs * 20 * 1.5) + 3) << wakes << " wakes in " << secs << " s at max 20 Hz";
+  EXPECT_GT(sub.missed(), 0u);
+}
+
+TEST(Subscription, OnChangeSkipsWritesOfTheSameValue) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  auto h = bb.declare("C/x", Type::float64).value();
+  ASSERT_TRUE(bb.write(h, 1.0));
+  auto every = bb.subscribe(h, {Trigger::on_write}).value();
+  auto change = bb.subscribe(h, {Trigger::on_change}).value();
+  ASSERT_TRUE(bb.write(h, 1.0));
+  EXPECT_TRUE(every.wait(after(1s)).value());
+  EXPECT_FALSE(change.wait(after(50ms)).value()) << "same value: no change";
+  ASSERT_TRUE(bb.write(h, 2.0));
+  EXPECT_TRUE(change.wait(after(1s)).value());
+}
+
+TEST(Subscription, PeriodicOnTheWallClockTicksAtItsRate) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  auto sub = bb.subscribe_periodic({100.0, false}).value();
+  auto t0 = std::chrono::steady_clock::now();
+  std::uint64_t prev = 0;
+  int ticks = 0;
+  while (std::chrono::steady_clock::now() - t0 < 500ms) {
+    ASSERT_TRUE(sub.wait(after(1s)).value());
+    if (ticks) {
+      EXPECT_GT(sub.tick_ns(), prev);
+    }
+    prev = sub.tick_ns();
+    sub.ack();
+    ++ticks;
+  }
+  EXPECT_GE(ticks, 25) << "sanity only: 100 Hz for 0.5 s";
+  EXPECT_LE(ticks, 60);
+  sub.set_hz(10);
+  ASSERT_TRUE(sub.wait(after(1s)).value());
+  sub.ack();
+  auto t1 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(sub.wait(after(1s)).value());
+  EXPECT_GE(std::chrono::steady_clock::now() - t1, 50ms) << "new rate from the next tick";
+}
+
+TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  {
+    auto bb = fbd.attach();
+    ASSERT_TRUE(bb.declare("L/a", Type::int64));
+    ASSERT_TRUE(bb.declare("L/b", Type::int64));
+    ASSERT_TRUE(bb.declare("L/ready", Type::int64));
+  }
+  // Component A (order 0) counts ticks into L/a; B (order 1) copies L/a into L/b on the same
+  // tick. Only ordered, acknowledged stepping makes L/b == L/a after every step.
+  auto component = [&](const char *name, int order) {
+    return fork_child([&, name, order] {
+      auto bb = fbd.attach(name);
+      auto a = bb.find("L/a").value(), b = bb.find("L/b").value();
+      auto ready = bb.find("L/ready").value();
+      auto sub = bb.subscribe_periodic({10.0, true, order}).value();
+      std::int64_t n = 0;
+      (void)bb.write(ready, bb.read_as<std::int64_t>(ready)->value + 1);
+      for (;;) {
+        auto got = sub.wait(after(20s));
+        if (!got.ok()) return 0; // fbd went away: done
+        if (!*got) return 1;
+        if (order == 0) (void)bb.write(a, ++n);
+        else (void)bb.write(b, bb.read_as<std::int64_t>(a)->value);
+        sub.ack();
+      }
+    });
+  };
+  pid_t pa = component("A", 0);
+  pid_t pb = component("B", 1);
+  auto bb = fbd.attach("sim");
+  auto a = bb.find("L/a").value(), b = bb.find("L/b").value();
+  ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX && bb.daemon_info().subscriptions >= 2; }));
+  // Both subscribed (their first tick is due at t=0).
+  for (int step = 0; step <= 20; ++step) {
+    std::uint64_t t = std::uint64_t(step) * 100'000'000;
+    ASSERT_TRUE(bb.step_clock_to(t, after(20s))) << step;
+    std::int64_t va = bb.read_as<std::int64_t>(a)->value, vb = bb.read_as<std::int64_t>(b)->value;
+    EXPECT_EQ(va, step + 1) << "one step per 100 ms tick of sim time";
+    EXPECT_EQ(vb, va) << "B stepped after A within the tick";
+  }
+  EXPECT_EQ(bb.now_ns(), 2'000'000'000u);
+  EXPECT_EQ(bb.step_clock_to(0).code(), Errc::invalid_argument) << "time never goes back";
+  fbd.stop();
+  EXPECT_EQ(exit_code(wait_exit(pa)), 0);
+  EXPECT_EQ(exit_code(wait_exit(pb)), 0);
+}
+
+TEST(Subscription, StepClockOnAWallClockBlackboardIsRefused) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  auto st = bb.step_clock_to(1000);
+  EXPECT_EQ(st.code(), Errc::invalid_argument);
+  EXPECT_NE(st.message().find("--clock external"), std::string::npos);
+  EXPECT_EQ(bb.subscribe_periodic({0.0}).code(), Errc::invalid_argument);
+  auto h = bb.declare("X/y", Type::int64).value();
+  EXPECT_EQ(bb.subscribe(h, {Trigger::on_write, -1}).code(), Errc::invalid_argument);
+}
+
+TEST(Subscription, WaitersGetAnErrorWhenFbdShutsDown) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  auto h = bb.declare("Q/x", Type::int64).value();
+  auto sub = bb.subscribe(h).value();
+  std::thread t([&] { fbd.stop(); });
+  Result<bool> got = sub.wait(after(20s));
+  while (got.ok() && *got) got = sub.wait(after(20s)); // shutdown bumps every word once
+  t.join();
+  EXPECT_EQ(got.code(), Errc::no_daemon);
+}
