@@ -226,7 +226,7 @@ private:
     }
     (void)bb_.set("sys/uptime_s", double(now - h.epoch_mono_ns) / 1e9);
     (void)bb_.set("sys/clock_ns", std::int64_t(s_->now()));
-    (void)bb_.set("sys/vars/used", std::int64_t(h.vars_used.load()));
+    (void)bb_.set("sys/vars/used", std::int64_t(h.vars_used.load() - h.sys_vars_used.load()));
     (void)bb_.set("sys/procs/attached", std::int64_t(alive));
     for (std::uint32_t p = 0; p < h.pool_count; ++p) {
       std::int64_t used = 0;

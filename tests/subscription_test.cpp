@@ -91,7 +91,8 @@ TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
     auto bb = fbd.attach();
     ASSERT_TRUE(bb.declare("L/a", Type::int64));
     ASSERT_TRUE(bb.declare("L/b", Type::int64));
-    ASSERT_TRUE(bb.declare("L/ready", Type::int64));
+    ASSERT_TRUE(bb.declare("L/ready/A", Type::boolean));
+    ASSERT_TRUE(bb.declare("L/ready/B", Type::boolean));
   }
   // Component A (order 0) counts ticks into L/a; B (order 1) copies L/a into L/b on the same
   // tick. Only ordered, acknowledged stepping makes L/b == L/a after every step.
@@ -99,10 +100,9 @@ TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
     return fork_child([&, name, order] {
       auto bb = fbd.attach(name);
       auto a = bb.find("L/a").value(), b = bb.find("L/b").value();
-      auto ready = bb.find("L/ready").value();
       auto sub = bb.subscribe_periodic({10.0, true, order}).value();
       std::int64_t n = 0;
-      (void)bb.write(ready, bb.read_as<std::int64_t>(ready)->value + 1);
+      (void)bb.set(std::string("L/ready/") + name, true); // subscribed
       for (;;) {
         auto got = sub.wait(after(20s));
         if (!got.ok()) return 0; // fbd went away: done
@@ -117,8 +117,9 @@ TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
   pid_t pb = component("B", 1);
   auto bb = fbd.attach("sim");
   auto a = bb.find("L/a").value(), b = bb.find("L/b").value();
-  ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX && bb.daemon_info().subscriptions >= 2; }));
-  // Both subscribed (their first tick is due at t=0).
+  ASSERT_TRUE(bb.wait_for_change("L/ready/A", 0, after(10s)));
+  ASSERT_TRUE(bb.wait_for_change("L/ready/B", 0, after(10s)));
+  // Both subscribed; their first tick is due at t=0.
   for (int step = 0; step <= 20; ++step) {
     std::uint64_t t = std::uint64_t(step) * 100'000'000;
     ASSERT_TRUE(bb.step_clock_to(t, after(20s))) << step;

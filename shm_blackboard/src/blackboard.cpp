@@ -81,8 +81,8 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
     return Handle{idx, v.gen.load()};
   }
   // User variables may fill user_capacity; fbd's own sys/ variables use the reserve above it.
-  std::uint32_t used = s.hdr->vars_used.load();
-  std::uint32_t limit = user ? s.hdr->user_capacity : s.hdr->capacity;
+  std::uint32_t used = s.hdr->vars_used.load() - s.hdr->sys_vars_used.load();
+  std::uint32_t limit = s.hdr->user_capacity;
   if (user && used >= limit)
     return Error{Errc::full, "cannot declare '" + std::string(name) + "': blackboard '" +
                                  s.bb_name + "' is full (" + std::to_string(limit) +
@@ -108,6 +108,7 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   v.type.store(std::uint32_t(type));
   v.link_src.store(0);
   v.link_out.store(0);
+  v.reserved.store(user ? 0 : 1);
   std::memset(v.name, 0, sizeof v.name);
   std::memcpy(v.name, name.data(), name.size());
   std::uint32_t gen = v.gen.load() + 1; // odd: declared
@@ -115,6 +116,7 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   // Inserted last: a crash above leaves an unreachable slot, never a half-made variable.
   hash_insert_locked(s, name, pick);
   s.hdr->vars_used.fetch_add(1);
+  if (!user) s.hdr->sys_vars_used.fetch_add(1);
   return Handle{pick, gen};
 }
 
@@ -163,6 +165,7 @@ Status Blackboard::remove(std::string_view name) {
     c1 = std::uint32_t(std::atomic_ref<std::uint64_t>(v.buf[1].words[2]).load() >> 32);
     v.gen.fetch_add(1); // even: free
     s_->hdr->vars_used.fetch_sub(1);
+    if (v.reserved.load()) s_->hdr->sys_vars_used.fetch_sub(1);
     // Wake its subscribers so they see the removal.
     v.notify.fetch_add(1);
     futex_wake(v.notify);
@@ -455,7 +458,7 @@ DaemonInfo Blackboard::daemon_info() const {
   d.layout_version = h.layout_version;
   d.segment_bytes = h.total_size;
   d.capacity = h.user_capacity;
-  d.used = h.vars_used.load();
+  d.used = h.vars_used.load() - h.sys_vars_used.load();
   d.clock = h.clock_external ? ClockMode::external : ClockMode::wall;
   d.now_ns = s_->now();
   d.deaths = h.deaths.load();

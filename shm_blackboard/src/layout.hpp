@@ -52,6 +52,7 @@ struct alignas(64) VarSlot {
   std::atomic<std::uint32_t> type;
   std::atomic<std::uint32_t> link_src; // dst side: src index + 1, 0 = not linked
   std::atomic<std::uint32_t> link_out; // src side: number of links reading this variable
+  std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
   std::atomic<std::uint64_t> gain_bits, offset_bits;
   char name[kMaxNameLen + 1];
   VarBuffer buf[2];
@@ -136,6 +137,7 @@ struct alignas(64) Header {
 
   RobustMutex meta_lock; // declare/remove, links, registry, subscription table
   std::atomic<std::uint32_t> vars_used;
+  std::atomic<std::uint32_t> sys_vars_used; // of vars_used, fbd's own (the reserve)
   std::atomic<std::uint32_t> var_cursor; // never-used slots are handed out first
   std::atomic<std::uint32_t> shutdown;   // fbd is going away: waiters return an error
   std::atomic<std::uint32_t> registry_change;
