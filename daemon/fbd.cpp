@@ -70,8 +70,7 @@ public:
     sigemptyset(&mask);
     sigaddset(&mask, SIGINT);
     sigaddset(&mask, SIGTERM);
-    sigprocmask(SIG_BLOCK, &mask, nullptr);
-    sfd_ = signalfd(-1, &mask, SFD_CLOEXEC);
+    sfd_ = signalfd(-1, &mask, SFD_CLOEXEC); // blocked since main(): none is lost
     tfd_ = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
     itimerspec its{{0, 10'000'000}, {0, 10'000'000}}; // 10 ms: new attachers tracked promptly
     timerfd_settime(tfd_, 0, &its, nullptr);
@@ -265,6 +264,12 @@ int main(int argc, char **argv) {
     return app.exit(e);
   }
   g_name = name;
+  // Blocked before the segment exists, so a signal that arrives while we set up still removes it.
+  sigset_t mask;
+  sigemptyset(&mask);
+  sigaddset(&mask, SIGINT);
+  sigaddset(&mask, SIGTERM);
+  sigprocmask(SIG_BLOCK, &mask, nullptr);
   if (auto st = validate_blackboard_name(name); !st) {
     std::fprintf(stderr, "fbd: %s\n", st.message().c_str());
     return 1;

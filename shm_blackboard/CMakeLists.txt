@@ -11,3 +11,8 @@ set_target_properties(fb_blackboard PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(fb_blackboard_internal INTERFACE)
 target_include_directories(fb_blackboard_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(fb_blackboard_internal INTERFACE fb_blackboard)
+
+add_executable(fb-hello examples/hello_blackboard.cpp)
+target_link_libraries(fb-hello PRIVATE fb_blackboard)
+add_executable(fb-bbdemo examples/bbdemo.cpp)
+target_link_libraries(fb-bbdemo PRIVATE fb_blackboard)

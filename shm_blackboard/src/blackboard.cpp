@@ -161,8 +161,8 @@ Status Blackboard::remove(std::string_view name) {
       }
     }
     blob = Type(v.type.load()) == Type::blob;
-    c0 = std::uint32_t(std::atomic_ref<std::uint64_t>(v.buf[0].words[2]).load() >> 32);
-    c1 = std::uint32_t(std::atomic_ref<std::uint64_t>(v.buf[1].words[2]).load() >> 32);
+    c0 = std::uint32_t(ld(vw(v, 0, 2)) >> 32);
+    c1 = std::uint32_t(ld(vw(v, 1, 2)) >> 32);
     v.gen.fetch_add(1); // even: free
     s_->hdr->vars_used.fetch_sub(1);
     if (v.reserved.load()) s_->hdr->sys_vars_used.fetch_sub(1);

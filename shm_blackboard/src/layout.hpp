@@ -38,13 +38,13 @@ inline constexpr std::uint64_t kDirty = 0xff;
 inline std::uint64_t ctrl_seq(std::uint64_t c) { return c >> 8; }
 inline std::uint64_t ctrl_owner(std::uint64_t c) { return c & kOwnerMask; }
 
-struct VarBuffer {
-  // [0] stamp_ns, [1] writer pid << 32 | writer slot << 16 | len, [2..] payload. Accessed only
-  // through std::atomic_ref (relaxed) because readers copy it while a writer may overwrite it.
-  std::uint64_t words[2 + kValueWords];
-};
-
+// A variable is two buffers (see ctrl above) whose words are, by index: 0 stamp_ns, 1 writer
+// pid << 32 | slot << 16 | len, 2.. payload. Line 0 holds everything a scalar read or write
+// touches (control, notify, both stamps and both first payload words), so a scalar ping-pong
+// moves one cache line per direction. All buffer words are accessed through std::atomic_ref
+// (relaxed) because readers copy them while a writer may overwrite them.
 struct alignas(64) VarSlot {
+  // --- line 0
   std::atomic<std::uint64_t> ctrl;
   std::atomic<std::uint32_t> notify;  // futex word: +1 per write (and per linked source write)
   std::atomic<std::uint32_t> waiters; // blocked subscribers; may over-count after a crash, never under
@@ -52,11 +52,30 @@ struct alignas(64) VarSlot {
   std::atomic<std::uint32_t> type;
   std::atomic<std::uint32_t> link_src; // dst side: src index + 1, 0 = not linked
   std::atomic<std::uint32_t> link_out; // src side: number of links reading this variable
-  std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
+  std::uint64_t stamp[2];
+  std::uint64_t word0[2];
+  // --- line 1..
+  std::uint64_t info[2];
   std::atomic<std::uint64_t> gain_bits, offset_bits;
+  std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
   char name[kMaxNameLen + 1];
-  VarBuffer buf[2];
+  std::uint64_t rest[2][kValueWords - 1];
 };
+static_assert(offsetof(VarSlot, word0) + sizeof(VarSlot::word0) <= 64, "line 0 overflows");
+
+// Word i of buffer b (see VarSlot).
+inline std::uint64_t &vw(VarSlot &v, std::uint64_t b, std::size_t i) {
+  b &= 1;
+  switch (i) {
+  case 0: return v.stamp[b];
+  case 1: return v.info[b];
+  case 2: return v.word0[b];
+  default: return v.rest[b][i - 3];
+  }
+}
+inline const std::uint64_t &vw(const VarSlot &v, std::uint64_t b, std::size_t i) {
+  return vw(const_cast<VarSlot &>(v), b, i);
+}
 
 enum ProcState : std::uint32_t { kProcFree = 0, kProcAlive = 1, kProcDying = 2, kProcDead = 3 };
 

@@ -63,10 +63,9 @@ Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint6
     if (!st) return st;
     out = gain * x + off;
   } else {
-    std::uint64_t w[3];
-    seq = read_words(v, t, w);
-    stamp = w[0];
-    out = seq ? word_to_double(t, w[2]) : 0.0;
+    std::uint64_t w0 = 0;
+    seq = read_scalar(v, stamp, w0);
+    out = seq ? word_to_double(t, w0) : 0.0;
     if (!seq) stamp = 0;
   }
   if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
@@ -86,7 +85,7 @@ Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
     auto st = read_number(s, h, depth, d, out.seq, out.stamp_ns, false);
     if (!st) return st.error();
     const VarSlot &src = s.var(link - 1);
-    std::uint64_t w[3];
+    std::uint64_t w[2 + kValueWords];
     read_words(src, Type(src.type.load()), w);
     out.writer_pid = std::int32_t(w[1] >> 32);
     out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);

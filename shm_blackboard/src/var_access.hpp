@@ -81,13 +81,15 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
     return removed_error(s, h);
   }
   std::uint64_t seq = ctrl_seq(c);
-  VarBuffer &b = v.buf[(seq + 1) & 1];
-  st(b.words[0], s.now());
-  st(b.words[1], std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
-  std::size_t half = nwords / 2;
-  for (std::size_t i = 0; i < half; ++i) st(b.words[2 + i], data[i]);
+  const std::uint64_t b = seq + 1;
+  st(vw(v, b, 0), s.now());
+  st(vw(v, b, 1), std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
+  std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
+  const std::size_t half = nwords / 2;
+  if (nwords) st(v.word0[b & 1], data[0]);
+  for (std::size_t i = 1; i < half; ++i) st(rest[i], data[i]);
   if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed)) hook();
-  for (std::size_t i = half; i < nwords; ++i) st(b.words[2 + i], data[i]);
+  for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i) st(rest[i], data[i]);
   v.ctrl.store((seq + 1) << 8, std::memory_order_release);
   notify_var(s, h.index, v);
   return {};
@@ -109,16 +111,34 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
     std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
     std::uint64_t seq = ctrl_seq(c);
     if (seq == 0) return 0;
-    const VarBuffer &b = v.buf[seq & 1];
-    out[0] = ld(b.words[0]);
-    out[1] = ld(b.words[1]);
+    const std::uint64_t b = seq;
+    out[0] = ld(vw(v, b, 0));
+    out[1] = ld(vw(v, b, 1));
     std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
-    for (std::size_t i = 0; i < n; ++i) out[2 + i] = ld(b.words[2 + i]);
+    const std::uint64_t *rest = v.rest[b & 1] - 1;
+    if (n) out[2] = ld(v.word0[b & 1]);
+    for (std::size_t i = 1; i < n; ++i) out[2 + i] = ld(rest[i]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
     // Same seq: any writer is on the other buffer. seq+1 with no owner: the next write went to
     // the other buffer and no one has started on ours. Anything else may have overwritten ours.
+    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0)) return seq;
+    cpu_relax();
+  }
+}
+
+// The scalar fast path: stamp and first payload word, both on line 0.
+inline std::uint64_t read_scalar(const VarSlot &v, std::uint64_t &stamp, std::uint64_t &w0) {
+  for (;;) {
+    std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
+    std::uint64_t seq = ctrl_seq(c);
+    if (seq == 0) return 0;
+    stamp = ld(v.stamp[seq & 1]);
+    w0 = ld(v.word0[seq & 1]);
+    std::atomic_thread_fence(std::memory_order_acquire);
+    std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
+    std::uint64_t s2 = ctrl_seq(c2);
     if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0)) return seq;
     cpu_relax();
   }

@@ -1,0 +1,31 @@
+# Shared by scripts/demo, scripts/test, scripts/bench: install what is missing, configure, build.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+# Debian packages the build, the tests and the benchmarks need.
+FB_PACKAGES=(build-essential cmake ninja-build pkg-config
+  libgtest-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
+  cyclonedds-dev cyclonedds-tools libopencv-dev libeigen3-dev libsimbody-dev
+  iceoryx libiceoryx-posh-dev gnuplot-nox)
+
+fb_install_deps() {
+  local missing=()
+  for p in "${FB_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if ((${#missing[@]})); then
+    echo "== installing: ${missing[*]}"
+    local SUDO=""
+    [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+}
+
+# fb_build DIR [cmake args...]
+fb_build() {
+  local dir="$1"; shift
+  cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" > "$dir.configure.log" 2>&1 \
+    || { cat "$dir.configure.log"; return 1; }
+  cmake --build "$dir" -j "$(nproc)"
+}
