@@ -4,3 +4,18 @@ add_dependencies(fb-bench fbd)
 # Keeps the benchmark building and running; its figures are never a pass condition.
 add_test(NAME bench_quick COMMAND fb-bench --quick)
 set_tests_properties(bench_quick PROPERTIES TIMEOUT 300 LABELS bench)
+
+# Peers, built when their Debian packages are there (scripts/ install them).
+find_package(iceoryx_posh CONFIG QUIET)
+if(iceoryx_posh_FOUND)
+  add_executable(fb-bench-iceoryx peers/iceoryx_pp.cpp)
+  target_link_libraries(fb-bench-iceoryx PRIVATE iceoryx_posh::iceoryx_posh)
+  add_dependencies(fb-bench fb-bench-iceoryx)
+endif()
+find_package(CycloneDDS CONFIG QUIET)
+if(CycloneDDS_FOUND)
+  idlc_generate(TARGET fb_bench_pingpong_idl FILES peers/PingPong.idl)
+  add_executable(fb-bench-cyclonedds peers/cyclone_pp.c)
+  target_link_libraries(fb-bench-cyclonedds PRIVATE fb_bench_pingpong_idl CycloneDDS::ddsc)
+  add_dependencies(fb-bench fb-bench-cyclonedds)
+endif()

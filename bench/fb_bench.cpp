@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <fcntl.h>
 #include <linux/futex.h>
 #include <sched.h>
@@ -234,6 +235,265 @@ std::vector<Stats> fb_scalar(const std::string &bb_name, bool contended) {
                     std::string("write(double) by handle, no subscriber; ") + m)};
 }
 
+
+// --- peers: separate executables (their own processes), one result line each ------------------
+
+std::string g_bin_dir;
+
+bool exists(const std::string &p) { return access(p.c_str(), X_OK) == 0; }
+
+std::optional<Stats> run_peer(const std::vector<std::string> &argv, const std::string &case_name,
+                              const std::string &system, const std::string &method) {
+  std::string cmd;
+  for (auto &a : argv) cmd += "'" + a + "' ";
+  cmd += "2>/dev/null";
+  FILE *f = popen(cmd.c_str(), "r");
+  if (!f) return std::nullopt;
+  char line[512] = {};
+  bool got = std::fgets(line, sizeof line, f) != nullptr;
+  int rc = pclose(f);
+  Stats s;
+  if (!got || rc != 0 ||
+      std::sscanf(line, "%lf %lf %lf %lf %lf %zu", &s.p50, &s.p90, &s.p99, &s.max, &s.mean, &s.n) != 6) {
+    std::fprintf(stderr, "fb-bench: %s failed (rc %d)\n", system.c_str(), rc);
+    return std::nullopt;
+  }
+  s.case_name = case_name;
+  s.system = system;
+  s.unit = "us";
+  s.method = method;
+  return s;
+}
+
+// RouDi for the iceoryx peer: started and stopped here, with pools for the payload sweep.
+struct Roudi {
+  pid_t pid = -1;
+  std::string cfg = "/tmp/fb-bench-roudi.toml";
+  Roudi() {
+    std::ofstream c(cfg);
+    c << "[general]\nversion = 1\n[[segment]]\n"
+         "[[segment.mempool]]\nsize = 128\ncount = 2000\n"
+         "[[segment.mempool]]\nsize = 1152\ncount = 64\n"
+         "[[segment.mempool]]\nsize = 65664\ncount = 32\n"
+         "[[segment.mempool]]\nsize = 921728\ncount = 16\n"
+         "[[segment.mempool]]\nsize = 4194432\ncount = 8\n";
+    c.close();
+    pid = fork();
+    if (pid == 0) {
+      int devnull = open("/dev/null", O_WRONLY);
+      dup2(devnull, 1);
+      dup2(devnull, 2);
+      execlp("iox-roudi", "iox-roudi", "-c", cfg.c_str(), "-m", "off", "-l", "off", nullptr);
+      _exit(127);
+    }
+    // RouDi is ready when its management segment exists.
+    for (int i = 0; i < 5000 && access("/dev/shm/iceoryx_mgmt", F_OK) != 0; ++i)
+      std::this_thread::sleep_for(1ms);
+  }
+  ~Roudi() {
+    if (pid > 0) {
+      kill(pid, SIGTERM);
+      waitpid(pid, nullptr, 0);
+    }
+    unlink(cfg.c_str());
+  }
+};
+
+// --- payload sweep: publish N bytes, the echo answers with an 8-byte scalar --------------------
+
+const std::vector<std::size_t> kPayloads = {8, 1024, 65536, 640 * 480 * 3, 4u << 20};
+
+Stats fb_payload(const std::string &bb_name, std::size_t bytes) {
+  {
+    auto bb = fb::Blackboard::attach(bb_name, "setup").value();
+    (void)bb.remove("Frame/img");
+    (void)bb.remove("Frame/ack");
+    (void)bb.declare("Frame/img", fb::Type::blob);
+    (void)bb.declare("Frame/ack", fb::Type::int64);
+  }
+  const std::int64_t total = g_rounds + g_warmup;
+  int ready[2];
+  if (pipe(ready) != 0) std::exit(1);
+  pid_t echo = fork();
+  if (echo == 0) {
+    pin(1);
+    auto bb = fb::Blackboard::attach(bb_name, "viewer").value();
+    auto img = bb.find("Frame/img").value(), ack = bb.find("Frame/ack").value();
+    auto sub = bb.subscribe(img).value();
+    char c = 1;
+    if (write(ready[1], &c, 1) != 1) _exit(1);
+    for (std::int64_t k = 1; k <= total;) {
+      (void)sub.wait();
+      auto v = bb.view(img);
+      if (!v) continue;
+      std::int64_t got;
+      std::memcpy(&got, v->data().data(), 8); // read in place
+      if (got < k) continue;
+      k = got + 1;
+      (void)bb.write(ack, got);
+    }
+    _exit(0);
+  }
+  pin(0);
+  auto bb = fb::Blackboard::attach(bb_name, "publisher").value();
+  auto img = bb.find("Frame/img").value(), ack = bb.find("Frame/ack").value();
+  auto sub = bb.subscribe(ack).value();
+  char c;
+  if (read(ready[0], &c, 1) != 1) std::exit(1);
+  std::vector<double> rtt;
+  for (std::int64_t k = 1; k <= total; ++k) {
+    std::int64_t t0 = now_ns();
+    auto l = bb.loan(img, bytes).value();
+    std::memcpy(l.data().data(), &k, 8); // the frame is produced in place: no copy
+    l.header().size = std::uint32_t(bytes);
+    (void)bb.publish(std::move(l));
+    while (bb.read_as<std::int64_t>(ack)->value != k) (void)sub.wait();
+    std::int64_t t1 = now_ns();
+    if (k > g_warmup) rtt.push_back(double(t1 - t0) / 1000.0);
+  }
+  waitpid(echo, nullptr, 0);
+  close(ready[0]);
+  close(ready[1]);
+  return summarize(rtt, "payload_" + std::to_string(bytes), "fb-blob", "us",
+                   kMethodRtt() + "; loan, write 8 B in place, publish; echo views it in place and "
+                                  "answers with a scalar (blocking subscriptions)");
+}
+
+// The copy baseline: the same exchange where the payload is memcpy'd into shared memory and out
+// again (what a copying transport pays), woken by raw futexes.
+Stats memcpy_payload(std::size_t bytes) {
+  std::size_t sz = 4096 + bytes;
+  void *m = mmap(nullptr, sz, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  auto *l = new (m) Line{};
+  auto *buf = static_cast<char *>(m) + 4096;
+  const std::uint32_t total = std::uint32_t(g_rounds + g_warmup);
+  pid_t echo = fork();
+  if (echo == 0) {
+    pin(1);
+    std::vector<char> priv(bytes);
+    for (std::uint32_t k = 1; k <= total; ++k) {
+      while (l->ping.load(std::memory_order_acquire) != k) futex_wait(&l->ping, k - 1);
+      std::memcpy(priv.data(), buf, bytes);
+      l->pong.store(k, std::memory_order_release);
+      futex_wake(&l->pong);
+    }
+    _exit(0);
+  }
+  pin(0);
+  std::vector<char> src(bytes, 1);
+  std::vector<double> rtt;
+  for (std::uint32_t k = 1; k <= total; ++k) {
+    std::int64_t t0 = now_ns();
+    std::memcpy(buf, src.data(), bytes);
+    l->ping.store(k, std::memory_order_release);
+    futex_wake(&l->ping);
+    while (l->pong.load(std::memory_order_acquire) != k) futex_wait(&l->pong, k - 1);
+    std::int64_t t1 = now_ns();
+    if (k > std::uint32_t(g_warmup)) rtt.push_back(double(t1 - t0) / 1000.0);
+  }
+  waitpid(echo, nullptr, 0);
+  munmap(m, sz);
+  return summarize(rtt, "payload_" + std::to_string(bytes), "memcpy", "us",
+                   kMethodRtt() + "; memcpy in and out of shared memory, raw futex wake-ups");
+}
+
+// --- fan-out: one writer, k blocked subscriber processes -------------------------------------
+
+std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
+  const int rounds = std::max(200, g_rounds / 20);
+  {
+    auto bb = fb::Blackboard::attach(bb_name, "setup").value();
+    (void)bb.remove("Fan/x");
+    (void)bb.declare("Fan/x", fb::Type::int64);
+    for (int i = 0; i < k; ++i) {
+      (void)bb.remove("Fan/lat/" + std::to_string(i));
+      (void)bb.declare("Fan/lat/" + std::to_string(i), fb::Type::blob);
+      (void)bb.remove("Fan/ready/" + std::to_string(i));
+    }
+  }
+  std::vector<pid_t> kids;
+  for (int i = 0; i < k; ++i) {
+    pid_t p = fork();
+    if (p == 0) {
+      auto bb = fb::Blackboard::attach(bb_name, "fan").value();
+      auto x = bb.find("Fan/x").value();
+      auto out = bb.find("Fan/lat/" + std::to_string(i)).value();
+      auto sub = bb.subscribe(x).value();
+      (void)bb.set("Fan/ready/" + std::to_string(i), true);
+      std::vector<double> lat(std::size_t(rounds), 0);
+      std::int64_t seen = 0;
+      while (seen < rounds) {
+        if (!sub.wait(fb::after(20s)).value()) break;
+        auto r = bb.read_as<std::int64_t>(x).value();
+        double l = double(bb.now_ns() - r.stamp_ns) / 1000.0;
+        if (r.value > seen && r.value <= rounds) lat[std::size_t(r.value - 1)] = l;
+        seen = r.value;
+      }
+      auto loan = bb.loan(out, lat.size() * sizeof(double)).value();
+      std::memcpy(loan.data().data(), lat.data(), lat.size() * sizeof(double));
+      loan.header().size = std::uint32_t(lat.size() * sizeof(double));
+      (void)bb.publish(std::move(loan));
+      _exit(0);
+    }
+    kids.push_back(p);
+  }
+  auto bb = fb::Blackboard::attach(bb_name, "fan-writer").value();
+  for (int i = 0; i < k; ++i)
+    (void)bb.wait_for_change("Fan/ready/" + std::to_string(i), 0, fb::after(30s));
+  auto x = bb.find("Fan/x").value();
+  std::vector<double> cost;
+  for (std::int64_t r = 1; r <= rounds; ++r) {
+    std::int64_t t0 = now_ns();
+    (void)bb.write(x, r);
+    std::int64_t t1 = now_ns();
+    cost.push_back(double(t1 - t0) / 1000.0);
+    // Paced so every subscriber is back asleep: this measures wake-up, not backlog.
+    std::this_thread::sleep_for(std::chrono::microseconds(200 + 50 * k));
+  }
+  for (pid_t p : kids) waitpid(p, nullptr, 0);
+  std::vector<double> last(std::size_t(rounds), 0);
+  for (int i = 0; i < k; ++i) {
+    auto v = bb.view(bb.find("Fan/lat/" + std::to_string(i)).value());
+    if (!v) continue;
+    const double *d = reinterpret_cast<const double *>(v->data().data());
+    for (int r = 0; r < rounds; ++r) last[std::size_t(r)] = std::max(last[std::size_t(r)], d[r]);
+  }
+  std::string m = std::to_string(rounds) + " writes paced " + std::to_string(200 + 50 * k) +
+                  " us apart to " + std::to_string(k) +
+                  " blocked subscriber processes (2 cores); latency = subscriber's clock at wake "
+                  "minus the write stamp, max over subscribers per write";
+  return {summarize(last, "fanout_" + std::to_string(k), "fb-blocking", "us", m),
+          summarize(cost, "fanout_" + std::to_string(k) + "_writer", "fb-blocking", "us",
+                    "duration of write() with the futex wake of all subscribers; " + m)};
+}
+
+// --- variables: lookup and write cost as the table fills --------------------------------------
+
+std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
+  FbdProc fbd(bin_dir, {"--capacity", std::to_string(n + 16)});
+  auto bb = fb::Blackboard::attach(fbd.name, "vars").value();
+  std::vector<fb::Handle> hs;
+  for (int i = 0; i < n; ++i) hs.push_back(bb.declare("V/v" + std::to_string(i), fb::Type::float64).value());
+  std::vector<double> look, wr;
+  const int reps = std::max(1, 20000 / n);
+  for (int rep = 0; rep < std::min(reps * n, 20000); ++rep) {
+    int i = rep % n;
+    std::string nm = "V/v" + std::to_string(i);
+    std::int64_t t0 = now_ns();
+    auto h = bb.find(nm);
+    std::int64_t t1 = now_ns();
+    (void)bb.write(hs[std::size_t(i)], double(rep));
+    std::int64_t t2 = now_ns();
+    if (!h) std::exit(5);
+    look.push_back(double(t1 - t0));
+    wr.push_back(double(t2 - t1));
+  }
+  std::string m = std::to_string(n) + " variables declared; each op timed alone with CLOCK_MONOTONIC "
+                  "(includes ~20-40 ns of clock read)";
+  return {summarize(look, "vars_" + std::to_string(n) + "_lookup", "fb", "ns", "find(name); " + m),
+          summarize(wr, "vars_" + std::to_string(n) + "_write", "fb", "ns", "write(handle); " + m)};
+}
+
 std::string machine() {
   utsname u{};
   uname(&u);
@@ -295,17 +555,49 @@ int main(int argc, char **argv) {
     rows.push_back(std::move(s));
   };
   std::printf("machine: %s\n", machine().c_str());
-  if (want("limit-spin")) add(limit_pingpong(false));
-  if (want("limit-futex")) add(limit_pingpong(true));
+  if (want("limit-spin") || want("pingpong")) add(limit_pingpong(false));
+  if (want("limit-futex") || want("pingpong")) add(limit_pingpong(true));
   {
-    FbdProc fbd(bin_dir);
-    if (want("fb-blocking")) add(fb_pingpong(fbd.name, fb::WaitMode::block));
-    if (want("fb-spin")) add(fb_pingpong(fbd.name, fb::WaitMode::spin));
-    if (want("fb-adaptive")) add(fb_pingpong(fbd.name, fb::WaitMode::adaptive));
+    FbdProc fbd(bin_dir, {"--pool", "4K:64", "--pool", "1M:16", "--pool", "4M:4", "--capacity", "512"});
+    if (want("fb-blocking") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::block));
+    if (want("fb-spin") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::spin));
+    if (want("fb-adaptive") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::adaptive));
     if (want("scalar"))
       for (bool c : {false, true})
         for (auto &s : fb_scalar(fbd.name, c)) add(s);
+    if (want("payload"))
+      for (auto b : kPayloads) {
+        add(fb_payload(fbd.name, b));
+        add(memcpy_payload(b));
+      }
+    if (want("fanout"))
+      for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
+        for (auto &s : fb_fanout(fbd.name, k)) add(s);
   }
+  if (want("vars"))
+    for (int n : quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
+      for (auto &s : fb_vars(bin_dir, n)) add(s);
+  std::string rounds = std::to_string(g_rounds), warm = std::to_string(g_warmup);
+  if ((want("iceoryx") || want("pingpong") || want("payload")) && exists(bin_dir + "/fb-bench-iceoryx")) {
+    Roudi roudi;
+    std::string m = kMethodRtt() + "; iceoryx 2.0.3 untyped pub/sub, loan+publish, take+release, "
+                    "queue 1; RouDi started by fb-bench";
+    for (const char *mode : {"waitset", "spin"})
+      if (want("iceoryx") || want("pingpong"))
+        if (auto r = run_peer({bin_dir + "/fb-bench-iceoryx", mode, rounds, warm, "8"}, "pingpong_8B",
+                              std::string("iceoryx-") + mode, m + " (" + mode + ")"))
+          add(*r);
+    if (want("payload") || want("iceoryx"))
+      for (auto b : kPayloads)
+        if (auto r = run_peer({bin_dir + "/fb-bench-iceoryx", "waitset", rounds, warm, std::to_string(b)},
+                              "payload_" + std::to_string(b), "iceoryx-loan", m + "; N-byte loan, 8 B written"))
+          add(*r);
+  }
+  if ((want("cyclonedds") || want("pingpong")) && exists(bin_dir + "/fb-bench-cyclonedds"))
+    if (auto r = run_peer({bin_dir + "/fb-bench-cyclonedds", rounds, warm, "8"}, "pingpong_8B", "cyclonedds",
+                          kMethodRtt() + "; Cyclone DDS 0.10 C API on loopback, reliable keep-last-1, "
+                                         "waitset wake-up"))
+      add(*r);
   if (!json_out.empty()) {
     std::ofstream o(json_out);
     o << "{\n  \"machine\": \"" << json_escape(machine()) << "\",\n  \"quick\": "
