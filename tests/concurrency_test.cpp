@@ -51,7 +51,9 @@ TEST(Concurrency, BlobViewsStayIntactWhileThePublisherRuns) {
   std::atomic<bool> stop{false};
   std::atomic<int> bad{0}, views{0};
   std::thread pub([&] {
-    for (int k = 1; k <= 3000; ++k) {
+    // At least 3000 frames, and on until the readers got a few hundred views (or 20 s).
+    auto end = std::chrono::steady_clock::now() + 20s;
+    for (int k = 1; (k <= 3000 || views < 300) && std::chrono::steady_clock::now() < end; ++k) {
       auto l = bb.loan(img, 4096);
       if (!l) continue; // pool briefly exhausted by readers: skip a frame
       std::memset(l->data().data(), k & 0xff, 4096);
