@@ -25,5 +25,6 @@ enable_testing()
 
 add_subdirectory(shm_blackboard)
 add_subdirectory(daemon)
+add_subdirectory(components)
 add_subdirectory(tests)
 add_subdirectory(bench)

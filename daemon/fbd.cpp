@@ -168,13 +168,16 @@ private:
     if (p.pid.load() != pid || !p.state.compare_exchange_strong(expect, kProcDying)) return;
     std::int64_t t0 = mono_ns();
     Reclaimed r = reclaim(*s_, slot);
+    int comps = release_components_of(bb_, slot, pid);
     p.dead_ns.store(std::uint64_t(mono_ns()));
     p.state.store(kProcDead, std::memory_order_release);
     std::uint64_t deaths = s_->hdr->deaths.fetch_add(1) + 1;
     char msg[256];
     std::snprintf(msg, sizeof msg,
-                  "pid=%d name=%s reclaimed locks=%d views=%d loans=%d subs=%d in %.3f ms", pid,
-                  p.name, r.locks, r.views, r.loans, r.subs, double(mono_ns() - t0) / 1e6);
+                  "pid=%d name=%s reclaimed locks=%d views=%d loans=%d subs=%d components=%d in "
+                  "%.3f ms",
+                  pid, p.name, r.locks, r.views, r.loans, r.subs, comps,
+                  double(mono_ns() - t0) / 1e6);
     logf("process died: %s", msg);
     (void)bb_.set("sys/procs/deaths", std::int64_t(deaths));
     (void)bb_.set("sys/procs/last_death", std::string(msg));

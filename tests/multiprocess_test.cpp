@@ -16,12 +16,17 @@ TEST(MultiProcess, WritersAndReadersNeverSeeATornValue) {
     ASSERT_TRUE(bb.declare("Torn/vec", Type::vector));
     ASSERT_TRUE(bb.declare("Torn/str", Type::string));
     ASSERT_TRUE(bb.declare("Torn/done", Type::int64));
+    ASSERT_TRUE(bb.declare("Torn/go0", Type::boolean));
+    ASSERT_TRUE(bb.declare("Torn/go1", Type::boolean));
   }
   const int kWrites = 20000;
   std::vector<pid_t> kids;
   for (int w = 0; w < 2; ++w)
     kids.push_back(fork_child([&, w] {
       auto bb = fbd.attach(("writer" + std::to_string(w)).c_str());
+      // Start once both readers read, so the writes overlap the reads.
+      if (!bb.wait_for_change("Torn/go0", 0, after(20s)) || !bb.wait_for_change("Torn/go1", 0, after(20s)))
+        return 4;
       auto v = bb.find("Torn/vec").value();
       auto s = bb.find("Torn/str").value();
       std::vector<double> vec(64);
@@ -41,8 +46,9 @@ TEST(MultiProcess, WritersAndReadersNeverSeeATornValue) {
       }
     }));
   for (int r = 0; r < 2; ++r)
-    kids.push_back(fork_child([&] {
+    kids.push_back(fork_child([&, r] {
       auto bb = fbd.attach("reader");
+      (void)bb.set("Torn/go" + std::to_string(r), true);
       auto v = bb.find("Torn/vec").value();
       auto s = bb.find("Torn/str").value();
       std::uint64_t last_v = 0, last_s = 0;

@@ -18,7 +18,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 1;
+inline constexpr std::uint32_t kLayoutVersion = 2;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -135,6 +135,40 @@ struct alignas(64) ChunkSlot {
   BlobHeader header; // written by the loaner before publish, immutable after
 };
 
+// --- the activation tree (see fb/activation.hpp); every field is used under meta_lock ---------
+inline constexpr int kMaxActuators = 32;
+struct HolderRec {
+  std::uint32_t kind; // 0 none, 1 component, 2 operator
+  char name[32];
+};
+struct ParamRec {
+  char name[24];
+  std::uint32_t type;
+  std::uint32_t var, gen; // Name/param/P
+  double def, min, max;
+};
+struct alignas(64) CompSlot {
+  std::uint32_t used;
+  std::atomic<std::uint32_t> state; // fb::ComponentState
+  std::int32_t pid;
+  std::int32_t proc_slot;
+  char name[32];
+  double default_hz;
+  std::uint32_t state_var, state_gen, freq_var, freq_gen;
+  std::uint32_t n_act;
+  char act[4][24];
+  HolderRec holders[8];
+  HolderRec previous[8]; // holders at the crash, for a restart to restore
+  std::uint32_t n_params;
+  ParamRec params[16];
+  std::uint64_t activations;
+};
+struct ActSlot {
+  std::uint32_t used;
+  char name[24];
+  std::int32_t holder; // component slot + 1
+};
+
 struct PoolDesc {
   std::uint64_t chunk_size;
   std::uint32_t count;
@@ -152,7 +186,7 @@ struct alignas(64) Header {
   std::uint64_t daemon_start_time;
   std::uint32_t capacity, user_capacity, hash_cap, total_chunks, pool_count;
   PoolDesc pools[kMaxPools];
-  std::uint64_t procs_off, subs_off, links_off, hash_off, vars_off, chunks_off;
+  std::uint64_t procs_off, subs_off, links_off, hash_off, vars_off, chunks_off, comps_off, acts_off;
 
   RobustMutex meta_lock; // declare/remove, links, registry, subscription table
   std::atomic<std::uint32_t> vars_used;

@@ -31,7 +31,7 @@ Status validate_blackboard_name(std::string_view name) {
 }
 
 struct Offsets {
-  std::uint64_t procs, subs, links, hash, vars, chunks, data, total;
+  std::uint64_t procs, subs, links, comps, acts, hash, vars, chunks, data, total;
   std::uint32_t hash_cap, total_chunks;
 };
 
@@ -50,6 +50,10 @@ static Offsets compute(const SegmentConfig &cfg) {
   off = align_up(off + sizeof(SubSlot) * kMaxSubs, 64);
   o.links = off;
   off = align_up(off + sizeof(LinkSlot) * kMaxLinks, 64);
+  o.comps = off;
+  off = align_up(off + sizeof(CompSlot) * 64, 64);
+  o.acts = off;
+  off = align_up(off + sizeof(ActSlot) * kMaxActuators, 64);
   o.hash = off;
   off = align_up(off + sizeof(std::uint32_t) * hcap, 64);
   o.vars = off;
@@ -190,6 +194,8 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   h->hash_off = o.hash;
   h->vars_off = o.vars;
   h->chunks_off = o.chunks;
+  h->comps_off = o.comps;
+  h->acts_off = o.acts;
   h->meta_lock.init();
   h->clock_external = cfg.external_clock ? 1 : 0;
   h->epoch_mono_ns = mono_ns();

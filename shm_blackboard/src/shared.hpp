@@ -72,6 +72,9 @@ int sweep(Shared &s);
 void try_free_chunk(Shared &s, std::uint32_t c);
 bool slot_dead(const Shared &s, int slot);
 
+// fbd, on a process death: its components are crashed, their actuators and subtrees released.
+int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid);
+
 struct Access {
   static Blackboard make(std::shared_ptr<Shared> s) { return Blackboard(std::move(s)); }
   static Shared &shared(Blackboard &b) { return *b.s_; }

@@ -45,6 +45,8 @@ Subscription &Subscription::operator=(Subscription &&o) noexcept {
     last_delivery_ns_ = o.last_delivery_ns_;
     tick_ns_ = o.tick_ns_;
     missed_ = o.missed_;
+    last_interrupt_ = o.last_interrupt_;
+    interrupted_ = o.interrupted_;
     o.shared_.reset();
   }
   return *this;
@@ -116,6 +118,13 @@ Result<Subscription> Blackboard::subscribe_periodic(Periodic policy) {
   out.slot_ = *slot;
   out.periodic_ = true;
   out.periodic_cfg_ = policy;
+  if (policy.interrupt.valid()) {
+    if (policy.interrupt.index >= s_->hdr->capacity) {
+      out.release();
+      return Error{Errc::invalid_argument, "subscribe_periodic: bad interrupt handle"};
+    }
+    out.last_interrupt_ = s_->var(policy.interrupt.index).notify.load(std::memory_order_acquire);
+  }
   return out;
 }
 
@@ -185,7 +194,17 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
   }
 }
 
+bool Subscription::interrupt_changed() {
+  if (!periodic_cfg_.interrupt.valid()) return false;
+  std::uint32_t n = shared_->var(periodic_cfg_.interrupt.index).notify.load(std::memory_order_acquire);
+  if (n == last_interrupt_) return false;
+  last_interrupt_ = n;
+  interrupted_ = true;
+  return true;
+}
+
 Result<bool> Subscription::wait_tick(Deadline deadline) {
+  interrupted_ = false;
   Shared &s = *shared_;
   Header &h = *s.hdr;
   SubSlot &sub = s.sub(slot_);
@@ -199,6 +218,7 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
         return Error{Errc::no_daemon, "blackboard '" + s.bb_name + "' shut down"};
       std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
       std::uint64_t now = h.clock_now.load(std::memory_order_seq_cst);
+      if (interrupt_changed()) return true;
       if (now >= due && (!lockstep || order <= h.release_order.load(std::memory_order_seq_cst))) {
         tick_ns_ = now;
         sub.delivered.fetch_add(1, std::memory_order_relaxed);
@@ -212,16 +232,31 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
       if (!futex_wait(h.clock_tick, t, dl) && h.clock_tick.load() == t) return false;
     }
   }
-  // Wall clock: the due time is a CLOCK_MONOTONIC instant; a timed sleep is the wait.
+  // Wall clock: the due time is a CLOCK_MONOTONIC instant; a timed sleep is the wait (on the
+  // interrupt variable's futex word when there is one, so a write to it ends the sleep).
   std::int64_t due_mono = h.epoch_mono_ns + std::int64_t(due);
   std::int64_t target = std::min(due_mono, dl);
   WaitMode mode = periodic_cfg_.mode;
+  VarSlot *iv = periodic_cfg_.interrupt.valid() ? &s.var(periodic_cfg_.interrupt.index) : nullptr;
   if (mode == WaitMode::block) {
-    sleep_until_mono(target);
+    if (iv) {
+      while (mono_ns() < target) {
+        if (interrupt_changed()) return true;
+        iv->waiters.fetch_add(1, std::memory_order_seq_cst);
+        if (iv->notify.load(std::memory_order_seq_cst) == last_interrupt_)
+          futex_wait(iv->notify, last_interrupt_, target);
+        iv->waiters.fetch_sub(1, std::memory_order_seq_cst);
+      }
+    } else {
+      sleep_until_mono(target);
+    }
   } else {
     if (mode == WaitMode::adaptive) sleep_until_mono(target - std::int64_t(periodic_cfg_.spin_us) * 1000);
-    while (mono_ns() < target) cpu_relax();
+    while (mono_ns() < target)
+      if (interrupt_changed()) return true;
+      else cpu_relax();
   }
+  if (interrupt_changed()) return true;
   if (mono_ns() < due_mono) return false;
   tick_ns_ = due;
   sub.delivered.fetch_add(1, std::memory_order_relaxed);

@@ -1,5 +1,6 @@
 #include "fb/types.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 
@@ -23,6 +24,7 @@ const char *errc_name(Errc e) {
   case Errc::cycle: return "cycle";
   case Errc::removed: return "removed";
   case Errc::timeout: return "timeout";
+  case Errc::refused: return "refused";
   case Errc::system: return "system";
   }
   return "?";
@@ -117,15 +119,9 @@ Type type_of(const Value &v) {
 static std::string fmt_double(double d) {
   if (std::isnan(d)) return "nan";
   if (std::isinf(d)) return d > 0 ? "inf" : "-inf";
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", d);
-  // Shortest form that round-trips.
-  for (int p = 1; p <= 17; ++p) {
-    char c[40];
-    std::snprintf(c, sizeof c, "%.*g", p, d);
-    if (std::strtod(c, nullptr) == d) return c;
-  }
-  return b;
+  char b[64];
+  auto r = std::to_chars(b, b + sizeof b, d); // shortest form that round-trips
+  return std::string(b, r.ptr);
 }
 
 std::string to_string(const Value &v) {

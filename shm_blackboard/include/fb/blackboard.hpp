@@ -27,14 +27,6 @@ namespace detail {
 struct Access;
 }
 
-// Refers to one declared variable; a removed (even if re-declared) variable invalidates it.
-struct Handle {
-  std::uint32_t index = UINT32_MAX;
-  std::uint32_t gen = 0;
-  bool valid() const { return index != UINT32_MAX; }
-  friend bool operator==(const Handle &, const Handle &) = default;
-};
-
 // A typed read with no allocation, for the hot path.
 template <class T> struct Read {
   T value{};

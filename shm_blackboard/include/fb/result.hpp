@@ -25,6 +25,7 @@ enum class Errc : std::uint8_t {
   cycle,            // connect() would close a loop
   removed,          // handle refers to a variable that was removed
   timeout,          // deadline passed
+  refused,          // a valid request the current state forbids (an actuator is held)
   system,           // an OS call failed unexpectedly (errno in the message)
 };
 

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "fb/result.hpp"
+#include "fb/types.hpp"
 
 namespace fb {
 
@@ -38,6 +39,9 @@ struct Periodic {
   int order = 0;
   WaitMode mode = WaitMode::block;
   std::uint32_t spin_us = 50;
+  // A write to this variable cuts a wait short (interrupted() is then true): how a component's
+  // runtime hears "deactivated" without waiting for its next tick.
+  Handle interrupt{};
 };
 
 namespace detail {
@@ -65,9 +69,12 @@ public:
   // On-write: writes coalesced into the last wake. Periodic: ticks skipped because a step overran.
   std::uint64_t missed() const { return missed_; }
   bool valid() const { return shared_ != nullptr; }
+  // Periodic: the last wait returned because Periodic::interrupt was written, not for a tick.
+  bool interrupted() const { return interrupted_; }
 
 private:
   friend class Blackboard;
+  bool interrupt_changed();
   Result<bool> wait_change(Deadline deadline);
   Result<bool> wait_tick(Deadline deadline);
   void release();
@@ -81,6 +88,8 @@ private:
   std::uint64_t last_value_hash_ = 0;
   std::int64_t last_delivery_ns_ = 0;
   std::uint64_t tick_ns_ = 0, missed_ = 0;
+  std::uint32_t last_interrupt_ = 0;
+  bool interrupted_ = false;
 };
 
 } // namespace fb

@@ -27,6 +27,14 @@ inline constexpr int kMaxProcesses = 128;         // attached at once (registry 
 // 1-63 chars of [A-Za-z0-9_.-] and '/', no empty part: "BallPerception/x", "Motion/Synchro".
 Status validate_name(std::string_view name);
 
+// Refers to one declared variable; a removed (even if re-declared) variable invalidates it.
+struct Handle {
+  std::uint32_t index = UINT32_MAX;
+  std::uint32_t gen = 0;
+  bool valid() const { return index != UINT32_MAX; }
+  friend bool operator==(const Handle &, const Handle &) = default;
+};
+
 // A blob's value as a reader sees it: which chunk, not its bytes (see blob.hpp for views).
 struct BlobRef {
   std::uint32_t size = 0; // payload bytes published

@@ -1,0 +1,8 @@
+# fb_component: the component runtime (a component = one process; see fb/component.hpp).
+add_library(fb_component src/component.cpp)
+target_include_directories(fb_component PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fb_component PUBLIC fb_blackboard CLI11::CLI11)
+
+find_package(tomlplusplus REQUIRED)
+add_executable(fb-launch launch/fb_launch.cpp)
+target_link_libraries(fb-launch PRIVATE fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)

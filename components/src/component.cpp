@@ -1,0 +1,326 @@
+#include "fb/component.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <pthread.h>
+#include <thread>
+
+namespace fb {
+
+namespace {
+
+std::string esc(const std::string &s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (c == '\n') {
+      o += "\\n";
+      continue;
+    }
+    o += c;
+  }
+  return o;
+}
+
+std::string num(double d) { return to_string(Value{d}); }
+
+// "./x" names a variable under the component's own name (so --name instances do not collide).
+std::string full(const std::string &comp, const std::string &var) {
+  return var.rfind("./", 0) == 0 ? comp + "/" + var.substr(2) : var;
+}
+
+std::int64_t mono_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+double cpu_s() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + double(ts.tv_nsec) / 1e9;
+}
+
+} // namespace
+
+std::string contract_json(const Contract &c) {
+  auto ports = [&](const std::vector<Port> &ps) {
+    std::string o = "[";
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      o += (i ? "," : "");
+      o += "{\"name\":\"" + esc(full(c.name, ps[i].name)) + "\",\"type\":\"" +
+           type_name(ps[i].type) + "\",\"doc\":\"" + esc(ps[i].doc) + "\"";
+      if (ps[i].min != 0 || ps[i].max != 0)
+        o += ",\"min\":" + num(ps[i].min) + ",\"max\":" + num(ps[i].max);
+      o += "}";
+    }
+    return o + "]";
+  };
+  std::string o = "{\"name\":\"" + esc(c.name) + "\",\"doc\":\"" + esc(c.doc) +
+                  "\",\"freq_hz\":" + num(c.freq_hz) + ",\"order\":" + std::to_string(c.order) +
+                  ",\"actuators\":[";
+  for (std::size_t i = 0; i < c.actuators.size(); ++i)
+    o += (i ? ",\"" : "\"") + esc(c.actuators[i]) + "\"";
+  o += "],\"inputs\":" + ports(c.inputs) + ",\"outputs\":" + ports(c.outputs) + ",\"params\":[";
+  for (std::size_t i = 0; i < c.params.size(); ++i) {
+    auto &p = c.params[i];
+    o += (i ? "," : "");
+    o += "{\"name\":\"" + esc(p.name) + "\",\"type\":\"" + type_name(p.type) +
+         "\",\"default\":" + num(p.def) + ",\"min\":" + num(p.min) + ",\"max\":" + num(p.max) +
+         ",\"doc\":\"" + esc(p.doc) + "\"}";
+  }
+  o += "],\"children\":[";
+  for (std::size_t i = 0; i < c.children.size(); ++i)
+    o += (i ? ",\"" : "\"") + esc(c.children[i]) + "\"";
+  return o + "]}";
+}
+
+double Component::param(std::string_view p) const {
+  for (auto &[n, h] : params_)
+    if (n == p) {
+      auto r = bb_->read_as<double>(h);
+      return r ? r->value : 0.0;
+    }
+  return 0.0;
+}
+
+Handle Component::port(std::string_view var) const {
+  for (auto &[n, h] : ports_)
+    if (n == var) return h;
+  return {};
+}
+
+Status Component::activate(std::string_view child, const Settings &s) {
+  return fb::activate(*bb_, child, name(), false, s);
+}
+Status Component::deactivate(std::string_view child) {
+  return fb::deactivate(*bb_, child, name(), false);
+}
+Status Component::modulate(std::string_view child, const Settings &s) {
+  return fb::modulate(*bb_, child, s);
+}
+Status Component::connect(std::string_view src, std::string_view dst, double gain, double offset) {
+  return bb_->connect(src, dst, gain, offset);
+}
+
+// Per-step statistics over a sliding window, like ROS 2 topic statistics.
+class Stats {
+public:
+  Stats(Blackboard &bb, const std::string &n) : bb_(bb) {
+    for (const char *k : {"rate_hz", "jitter_us_min", "jitter_us_max", "jitter_us_mean",
+                          "jitter_us_std", "step_us_mean", "step_us_max", "cpu_s"})
+      d_.push_back(bb.declare(n + "/stats/" + k, Type::float64).value());
+    overruns_ = bb.declare(n + "/stats/overruns", Type::int64).value();
+    steps_ = bb.declare(n + "/stats/steps", Type::int64).value();
+  }
+  void reset() {
+    periods_.clear();
+    durations_.clear();
+    last_start_ = 0;
+  }
+  void record(std::uint64_t start_ns, double step_us, double period_s, std::uint64_t steps) {
+    if (last_start_) periods_.push_back(double(start_ns - last_start_) / 1e9);
+    last_start_ = start_ns;
+    durations_.push_back(step_us);
+    if (periods_.size() > 100) periods_.erase(periods_.begin());
+    if (durations_.size() > 100) durations_.erase(durations_.begin());
+    if (step_us > period_s * 1e6) ++overruns_n_;
+    // Publish at most ~100 times a second.
+    if (++since_ > std::max(1.0, 0.01 / period_s)) {
+      since_ = 0;
+      publish(period_s, steps);
+    }
+  }
+  void publish(double period_s, std::uint64_t steps) {
+    double mean = 0, mn = 1e30, mx = -1e30, var = 0;
+    for (double p : periods_) mean += p;
+    if (!periods_.empty()) mean /= double(periods_.size());
+    for (double p : periods_) {
+      double j = (p - period_s) * 1e6;
+      mn = std::min(mn, j);
+      mx = std::max(mx, j);
+      var += (p - mean) * (p - mean);
+    }
+    double sd = periods_.size() > 1 ? std::sqrt(var / double(periods_.size() - 1)) * 1e6 : 0;
+    double dm = 0, dmax = 0;
+    for (double d : durations_) {
+      dm += d;
+      dmax = std::max(dmax, d);
+    }
+    if (!durations_.empty()) dm /= double(durations_.size());
+    bool have = !periods_.empty();
+    double vals[] = {have ? 1.0 / mean : 0, have ? mn : 0, have ? mx : 0,
+                     have ? (mean - period_s) * 1e6 : 0, sd, dm, dmax, cpu_s()};
+    for (std::size_t i = 0; i < d_.size(); ++i) (void)bb_.write(d_[i], vals[i]);
+    (void)bb_.write(overruns_, std::int64_t(overruns_n_));
+    (void)bb_.write(steps_, std::int64_t(steps));
+  }
+
+private:
+  Blackboard &bb_;
+  std::vector<Handle> d_;
+  Handle overruns_, steps_;
+  std::vector<double> periods_, durations_;
+  std::uint64_t last_start_ = 0;
+  std::uint64_t overruns_n_ = 0;
+  double since_ = 1e9;
+};
+
+class Runtime {
+public:
+  static int run(int argc, char **argv, Contract contract, std::unique_ptr<Component> comp) {
+    CLI::App app{contract.name + ": " + (contract.doc.empty() ? "a followball component" : contract.doc)};
+    RunOptions o;
+    app.add_option("-b,--blackboard", o.blackboard, "blackboard name (default $FB_BLACKBOARD or 'default')");
+    app.add_option("--name", o.name, "register under another name (several instances)");
+    bool print = false;
+    app.add_flag("--contract", print, "print the contract as JSON and exit");
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError &e) {
+      return app.exit(e);
+    }
+    if (!o.name.empty()) contract.name = o.name;
+    if (print) {
+      std::printf("%s\n", contract_json(contract).c_str());
+      return 0;
+    }
+    return run(o, std::move(contract), std::move(comp));
+  }
+
+  static int run(const RunOptions &o, Contract contract, std::unique_ptr<Component> comp) {
+    if (!o.name.empty()) contract.name = o.name;
+    // Signals go to a thread that unregisters us, which wakes whatever the main loop waits on.
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &mask, nullptr);
+    auto att = Blackboard::attach(o.blackboard, contract.name);
+    if (!att) {
+      std::fprintf(stderr, "%s: %s\n", contract.name.c_str(), att.message().c_str());
+      return 4;
+    }
+    Blackboard bb = std::move(*att);
+    comp->bb_ = &bb;
+    comp->contract_ = contract;
+    const std::string &n = contract.name;
+    for (auto *ports : {&contract.inputs, &contract.outputs})
+      for (auto &p : *ports) {
+        auto h = bb.declare(full(n, p.name), p.type);
+        if (!h) {
+          std::fprintf(stderr, "%s: %s\n", n.c_str(), h.message().c_str());
+          return 1;
+        }
+        comp->ports_.emplace_back(full(n, p.name), *h);
+      }
+    Registration reg{n, contract.freq_hz, contract.actuators, contract.params};
+    if (auto st = register_component(bb, reg); !st) {
+      std::fprintf(stderr, "%s: %s\n", n.c_str(), st.message().c_str());
+      return st.code() == Errc::exists ? 3 : 1;
+    }
+    for (auto &p : contract.params)
+      comp->params_.emplace_back(p.name, bb.find(n + "/param/" + p.name).value());
+    publish_contract(bb, contract);
+    std::atomic<bool> stop{false};
+    std::thread sig([&] {
+      int s = 0;
+      sigwait(&mask, &s);
+      stop = true;
+      (void)unregister_component(bb, n);
+    });
+    sig.detach();
+    int rc = loop(bb, *comp, contract, stop);
+    if (!stop) (void)unregister_component(bb, n);
+    return rc;
+  }
+
+private:
+  static void publish_contract(Blackboard &bb, const Contract &c) {
+    std::string js = contract_json(c);
+    auto h = bb.declare(c.name + "/contract", Type::blob);
+    if (!h) return;
+    auto l = bb.loan(*h, js.size());
+    if (!l) return;
+    std::memcpy(l->data().data(), js.data(), js.size());
+    l->header().size = std::uint32_t(js.size());
+    (void)bb.publish(std::move(*l));
+  }
+
+  static int loop(Blackboard &bb, Component &c, const Contract &k, std::atomic<bool> &stop) {
+    const std::string &n = k.name;
+    Handle state_h = bb.find(n + "/state").value();
+    Handle freq_h = bb.find(n + "/freq").value();
+    Stats stats(bb, n);
+    while (!stop) {
+      std::uint64_t seq = bb.read(state_h)->seq;
+      auto info = component(bb, n);
+      if (!info) return 4;
+      if (info->state == ComponentState::active) {
+        c.on_activate();
+        stats.reset();
+        int rc = active(bb, c, k, state_h, freq_h, stats, stop);
+        c.on_deactivate();
+        (void)finish_deactivation(bb, n);
+        if (rc) return rc;
+        continue;
+      }
+      if (info->state == ComponentState::deactivating) { // activated and dropped before we ran
+        (void)finish_deactivation(bb, n);
+        continue;
+      }
+      if (info->state != ComponentState::inactive) return 0; // unregistered: exit
+      auto w = bb.wait_for_change(n + "/state", seq, kForever);
+      if (!w && w.code() != Errc::timeout) return w.code() == Errc::no_daemon ? 0 : 4;
+    }
+    return 0;
+  }
+
+  static int active(Blackboard &bb, Component &c, const Contract &k, Handle state_h, Handle freq_h,
+                    Stats &stats, std::atomic<bool> &stop) {
+    double hz = bb.read_as<double>(freq_h)->value;
+    if (!(hz > 0)) hz = k.freq_hz;
+    Periodic p{hz, bb.clock_mode() == ClockMode::external, k.order, WaitMode::block, 50, state_h};
+    auto sub = bb.subscribe_periodic(p);
+    if (!sub) {
+      std::fprintf(stderr, "%s: %s\n", k.name.c_str(), sub.message().c_str());
+      return 1;
+    }
+    while (!stop) {
+      auto info = component(bb, k.name);
+      if (!info || info->state != ComponentState::active) return 0;
+      auto r = sub->wait(kForever);
+      if (!r) return r.code() == Errc::no_daemon ? 0 : 4;
+      if (sub->interrupted() || !*r) continue; // the state moved: look again
+      double f = bb.read_as<double>(freq_h)->value;
+      if (f > 0 && f != hz) { // a new Name/freq takes effect from this step on
+        hz = f;
+        sub->set_hz(hz);
+      }
+      std::uint64_t start = bb.now_ns();
+      std::int64_t t0 = mono_ns();
+      c.step();
+      std::int64_t t1 = mono_ns();
+      ++c.steps_;
+      sub->ack();
+      stats.record(start, double(t1 - t0) / 1000.0, 1.0 / hz, c.steps_);
+      bb.heartbeat();
+    }
+    return 0;
+  }
+};
+
+int run_component(int argc, char **argv, Contract contract, std::unique_ptr<Component> c) {
+  return Runtime::run(argc, argv, std::move(contract), std::move(c));
+}
+int run_component(const RunOptions &o, Contract contract, std::unique_ptr<Component> c) {
+  return Runtime::run(o, std::move(contract), std::move(c));
+}
+
+} // namespace fb

@@ -1,0 +1,94 @@
+// The activation tree (the paper's §IV): which components are active, who activated them, which
+// actuators they hold. Kept in the segment and changed only under its robust lock, so granting is
+// atomic across processes: of two activations racing for the same actuator, exactly one wins.
+//
+// A component is registered by its own process (fb::run_component does it). Any process may then
+// activate, deactivate and modulate it: a parent component, or an operator (fbctl), whose hold
+// lasts until an explicit deactivate. Holds are counted: a component held by two parents stays
+// active until both let go. When a holder deactivates or dies, what it activated is released
+// recursively unless another holder still holds it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "fb/blackboard.hpp"
+
+namespace fb {
+
+inline constexpr int kMaxComponents = 64;
+inline constexpr int kMaxHolders = 8;
+inline constexpr int kMaxActuatorsPerComponent = 4;
+inline constexpr int kMaxParams = 16;
+
+enum class ComponentState : std::uint32_t {
+  not_running = 0, // never registered, or its process exited cleanly
+  inactive,
+  active,
+  deactivating, // asked to stop; runs on_deactivate, then releases its actuators
+  crashed,      // its process died while registered
+};
+const char *state_name(ComponentState s);
+
+struct ParamSpec {
+  std::string name;
+  Type type = Type::float64; // bool, int or double
+  double def = 0, min = 0, max = 0;
+  std::string doc;
+};
+
+// What a component's process registers (the runtime fills it from the component's Contract).
+struct Registration {
+  std::string name;
+  double default_hz = 10;
+  std::vector<std::string> actuators;
+  std::vector<ParamSpec> params;
+};
+
+struct Holder {
+  std::string name;      // a component's name, or the operator's ("fbctl")
+  bool component = true; // false: an operator hold
+};
+
+struct ComponentInfo {
+  std::string name;
+  ComponentState state = ComponentState::not_running;
+  std::int32_t pid = 0;
+  bool alive = false; // its process runs
+  double freq_hz = 0;
+  std::vector<std::string> actuators;
+  std::vector<Holder> holders;   // who activated it (empty unless active/deactivating)
+  std::vector<Holder> previous;  // holders when it crashed, for a restart to restore
+  std::vector<ParamSpec> params;
+  std::uint64_t activations = 0; // times it went active
+};
+
+// Parameters and frequency an activation or a modulation sets. freq_hz 0: keep.
+struct Settings {
+  double freq_hz = 0;
+  std::vector<std::pair<std::string, Value>> params;
+};
+
+// The component side (normally through fb::run_component).
+Status register_component(Blackboard &bb, const Registration &r);
+// After on_deactivate: state inactive, actuators released.
+Status finish_deactivation(Blackboard &bb, std::string_view name);
+// A clean exit: state not_running, holds and actuators released.
+Status unregister_component(Blackboard &bb, std::string_view name);
+
+// Anyone. requester: the activating component's name, or an operator name with operator=true.
+Status activate(Blackboard &bb, std::string_view child, std::string_view requester,
+                bool operator_hold, const Settings &s = {}, Deadline wait_release = after(std::chrono::seconds(1)));
+// A component requester drops its hold; an operator drops every hold (forces it off).
+Status deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
+                  bool operator_hold);
+// Range-checked writes of Child/param/P and Child/freq; nothing is written if any is bad.
+Status modulate(Blackboard &bb, std::string_view child, const Settings &s);
+
+Result<ComponentInfo> component(const Blackboard &bb, std::string_view name);
+std::vector<ComponentInfo> components(const Blackboard &bb);
+
+} // namespace fb
