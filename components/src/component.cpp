@@ -220,6 +220,7 @@ public:
         }
         comp->ports_.emplace_back(full(n, p.name), *h);
       }
+    publish_contract(bb, contract); // before registering: a registered component has a contract
     Registration reg{n, contract.freq_hz, contract.actuators, contract.params};
     if (auto st = register_component(bb, reg); !st) {
       std::fprintf(stderr, "%s: %s\n", n.c_str(), st.message().c_str());
@@ -227,7 +228,6 @@ public:
     }
     for (auto &p : contract.params)
       comp->params_.emplace_back(p.name, bb.find(n + "/param/" + p.name).value());
-    publish_contract(bb, contract);
     std::atomic<bool> stop{false};
     std::thread sig([&] {
       int s = 0;

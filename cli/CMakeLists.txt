@@ -1,0 +1,11 @@
+find_package(nlohmann_json REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_executable(fbctl fbctl.cpp)
+target_link_libraries(fbctl PRIVATE fb_blackboard CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_executable(fb-imgdump imgdump.cpp)
+target_link_libraries(fb-imgdump PRIVATE fb_blackboard ${OpenCV_LIBS})
+add_dependencies(fbctl fb-imgdump)
+# Bash completion, next to the binaries: source build/bin/fbctl-completion.bash
+configure_file(fbctl-completion.bash ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/fbctl-completion.bash COPYONLY)
+install(TARGETS fbctl fb-imgdump RUNTIME DESTINATION bin)
+install(FILES fbctl-completion.bash DESTINATION share/bash-completion/completions RENAME fbctl)

@@ -1,0 +1,62 @@
+// fb-imgdump: writes an image blob of the blackboard as PNG (fbctl get NAME --out FILE runs it).
+//   fb-imgdump [-b NAME] VARIABLE FILE        exit 0 ok, 1 not an image / cannot write, 2 no such
+//                                             variable or no value, 4 no blackboard
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "fb/blackboard.hpp"
+
+using namespace fb;
+
+static int fail(int rc, const std::string &m) {
+  std::fprintf(stderr, "fbctl: %s\n", m.c_str());
+  return rc;
+}
+
+int main(int argc, char **argv) {
+  std::string bbn = Blackboard::default_name();
+  int a = 1;
+  if (argc > 2 && std::string(argv[1]) == "-b") {
+    bbn = argv[2];
+    a = 3;
+  }
+  if (argc - a != 2) return fail(1, "usage: fb-imgdump [-b NAME] VARIABLE FILE");
+  std::string name = argv[a], file = argv[a + 1];
+  auto b = Blackboard::attach(bbn, "fb-imgdump");
+  if (!b) return fail(4, b.message());
+  auto h = b->find(name);
+  if (!h) return fail(2, h.message());
+  auto v = b->view(*h);
+  if (!v) return fail(v.code() == Errc::type_mismatch ? 1 : 2, v.message());
+  const BlobHeader &bh = v->header();
+  int type, bpp;
+  switch (bh.format) {
+  case PixelFormat::bgr8:
+  case PixelFormat::rgb8:
+  case PixelFormat::hsv8: type = CV_8UC3, bpp = 3; break;
+  case PixelFormat::gray8: type = CV_8UC1, bpp = 1; break;
+  case PixelFormat::yuv422: type = CV_8UC2, bpp = 2; break;
+  default: return fail(1, "blob '" + name + "' has no image header (pixel format none): cannot write PNG");
+  }
+  std::size_t stride = bh.stride ? bh.stride : std::size_t(bh.width) * std::size_t(bpp);
+  if (!bh.width || !bh.height || stride * bh.height > v->data().size())
+    return fail(1, "blob '" + name + "': header says " + std::to_string(bh.width) + "x" +
+                       std::to_string(bh.height) + " but holds " + std::to_string(v->data().size()) +
+                       " bytes");
+  cv::Mat m(int(bh.height), int(bh.width), type, const_cast<std::byte *>(v->data().data()), stride);
+  cv::Mat bgr;
+  if (bh.format == PixelFormat::rgb8) cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
+  else if (bh.format == PixelFormat::hsv8) cv::cvtColor(m, bgr, cv::COLOR_HSV2BGR_FULL);
+  else if (bh.format == PixelFormat::yuv422) cv::cvtColor(m, bgr, cv::COLOR_YUV2BGR_YUYV);
+  else bgr = m;
+  try {
+    if (!cv::imwrite(file, bgr)) return fail(1, "cannot write '" + file + "'");
+  } catch (const cv::Exception &e) {
+    return fail(1, "cannot write '" + file + "': " + e.what());
+  }
+  return 0;
+}
