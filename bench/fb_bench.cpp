@@ -22,6 +22,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include <fb/activation.hpp>
 #include <fb/blackboard.hpp>
 
 #include "pingpong.hpp"
@@ -494,6 +495,106 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
           summarize(wr, "vars_" + std::to_string(n) + "_write", "fb", "ns", "write(handle); " + m)};
 }
 
+
+// --- components: step-period jitter and activation latency -------------------------------------
+
+// Lateness of each periodic wake against its due time: the mechanism every component's step()
+// rides on. Measured in a child process pinned to cpu0, optionally with a busy loop on cpu1.
+Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded) {
+  pid_t hog = -1;
+  if (loaded) {
+    hog = fork();
+    if (hog == 0) {
+      pin(1);
+      std::atomic<std::uint64_t> x{0};
+      for (;;) x.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  int fds[2];
+  if (pipe(fds) != 0) std::exit(1);
+  pid_t child = fork();
+  if (child == 0) {
+    pin(0);
+    auto bb = fb::Blackboard::attach(bb_name, "jitter").value();
+    auto sub = bb.subscribe_periodic({hz, false}).value();
+    std::vector<double> late;
+    for (int i = 0; i < ticks + 3; ++i) {
+      if (!sub.wait(fb::after(5s)).value()) break;
+      double l = double(std::int64_t(bb.now_ns()) - std::int64_t(sub.tick_ns())) / 1000.0;
+      if (i >= 3) late.push_back(l);
+      sub.ack();
+    }
+    std::size_t n = late.size();
+    if (write(fds[1], &n, sizeof n) != sizeof n) _exit(1);
+    if (n && write(fds[1], late.data(), n * sizeof(double)) != ssize_t(n * sizeof(double))) _exit(1);
+    _exit(0);
+  }
+  std::size_t n = 0;
+  std::vector<double> late;
+  if (read(fds[0], &n, sizeof n) == sizeof n && n < 1000000) {
+    late.resize(n);
+    std::size_t got = 0;
+    while (got < n * sizeof(double)) {
+      ssize_t r = read(fds[0], reinterpret_cast<char *>(late.data()) + got, n * sizeof(double) - got);
+      if (r <= 0) break;
+      got += std::size_t(r);
+    }
+  }
+  waitpid(child, nullptr, 0);
+  close(fds[0]);
+  close(fds[1]);
+  if (hog > 0) {
+    kill(hog, SIGKILL);
+    waitpid(hog, nullptr, 0);
+  }
+  char hzs[16];
+  std::snprintf(hzs, sizeof hzs, "%g", hz);
+  return summarize(late, std::string("step_jitter_") + hzs + "hz", loaded ? "fb-loaded" : "fb", "us",
+                   "lateness of each periodic wake after its due time (blackboard wall clock), " +
+                       std::to_string(ticks) + " ticks after 3 warm-up, subscriber on cpu0, " +
+                       (loaded ? "a busy loop on cpu1" : "machine otherwise idle"));
+}
+
+// Request -> first step: activate() a component process, timed to the stamp of its first step's
+// write (both on the blackboard clock).
+Stats activation_latency(const std::string &bin_dir, const std::string &bb_name, int rounds) {
+  pid_t comp = fork();
+  if (comp == 0) {
+    std::string exe = bin_dir + "/fb-test-component";
+    int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, 2);
+    execl(exe.c_str(), exe.c_str(), "-b", bb_name.c_str(), "--name", "Lat", "--hz", "100", nullptr);
+    _exit(127);
+  }
+  auto bb = fb::Blackboard::attach(bb_name, "activator").value();
+  std::vector<double> lat;
+  for (int i = 0; i < 5000; ++i) {
+    auto c = fb::component(bb, "Lat");
+    if (c && c->state == fb::ComponentState::inactive) break;
+    std::this_thread::sleep_for(1ms);
+  }
+  for (int r = 0; r < rounds; ++r) {
+    auto h = bb.find("Lat/out/steps");
+    std::uint64_t seq = h ? bb.read(*h)->seq : 0;
+    std::uint64_t t0 = bb.now_ns();
+    if (!fb::activate(bb, "Lat", "bench", true)) break;
+    if (!bb.wait_for_change("Lat/out/steps", seq, fb::after(5s))) break;
+    auto s = bb.get("Lat/out/steps").value();
+    lat.push_back(double(s.stamp_ns - t0) / 1000.0);
+    (void)fb::deactivate(bb, "Lat", "bench", true);
+    for (int i = 0; i < 5000; ++i) {
+      auto c = fb::component(bb, "Lat");
+      if (c && c->state == fb::ComponentState::inactive) break;
+      std::this_thread::sleep_for(100us);
+    }
+  }
+  kill(comp, SIGTERM);
+  waitpid(comp, nullptr, 0);
+  return summarize(lat, "activation_latency", "fb", "us",
+                   "activate() of a component process at 100 Hz to the stamp of its first step's "
+                   "write; " + std::to_string(rounds) + " activations, deactivated in between");
+}
+
 std::string machine() {
   utsname u{};
   uname(&u);
@@ -570,6 +671,11 @@ int main(int argc, char **argv) {
         add(fb_payload(fbd.name, b));
         add(memcpy_payload(b));
       }
+    if (want("jitter"))
+      for (bool loaded : {false, true})
+        for (double hz : {10.0, 100.0, 1000.0})
+          add(step_jitter(fbd.name, hz, quick ? int(hz / 5) + 2 : int(hz * 3), loaded));
+    if (want("activation")) add(activation_latency(bin_dir, fbd.name, quick ? 5 : 50));
     if (want("fanout"))
       for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
         for (auto &s : fb_fanout(fbd.name, k)) add(s);

@@ -5,11 +5,25 @@
 #include <fstream>
 
 #include "fb/activation.hpp"
+#include "shared.hpp"
 
 using namespace fb;
 using namespace fbtest;
 
 namespace {
+
+// Who holds the segment's lock (diagnostics for a wedged test): "tid N (cmdline)".
+std::string lock_owner(const std::string &bb_name) {
+  auto s = detail::open_segment(bb_name);
+  if (!s) return "?";
+  int tid = (*s)->hdr->meta_lock.m.__data.__owner;
+  std::ifstream f("/proc/" + std::to_string(tid) + "/status");
+  std::string line, name = "(gone)";
+  while (std::getline(f, line))
+    if (line.rfind("Tgid:", 0) == 0) name = "process " + line.substr(5);
+  return "tid " + std::to_string(tid) + " " + name;
+}
+std::string g_bb_name;
 
 // A component process, SIGTERMed and reaped at scope exit.
 struct Proc {
@@ -21,6 +35,8 @@ struct Proc {
     if (pid > 0) {
       kill(pid, SIGTERM);
       if (wait_exit(pid, std::chrono::milliseconds(5000)) == -1) {
+        ADD_FAILURE() << "component " << pid << " ignored SIGTERM; lock held by "
+                      << lock_owner(g_bb_name);
         kill(pid, SIGKILL);
         waitpid(pid, nullptr, 0);
       }
@@ -30,7 +46,10 @@ struct Proc {
 
 class Components : public ::testing::Test {
 protected:
-  void SetUp() override { ASSERT_TRUE(fbd.ready()); }
+  void SetUp() override {
+    ASSERT_TRUE(fbd.ready());
+    g_bb_name = fbd.name();
+  }
   Proc start(const std::string &name, std::vector<std::string> extra = {}) {
     std::vector<std::string> argv{bin("fb-test-component"), "-b", fbd.name(), "--name", name};
     argv.insert(argv.end(), extra.begin(), extra.end());

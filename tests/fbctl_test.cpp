@@ -54,7 +54,11 @@ struct Proc {
   ~Proc() {
     if (pid > 0) {
       kill(pid, SIGTERM);
-      wait_exit(pid, std::chrono::milliseconds(5000));
+      if (wait_exit(pid, std::chrono::milliseconds(5000)) == -1) {
+        ADD_FAILURE() << "component " << pid << " ignored SIGTERM";
+        kill(pid, SIGKILL);
+        waitpid(pid, nullptr, 0);
+      }
     }
   }
 };

@@ -229,15 +229,31 @@ public:
     for (auto &p : contract.params)
       comp->params_.emplace_back(p.name, bb.find(n + "/param/" + p.name).value());
     std::atomic<bool> stop{false};
+    // 0: no signal, 1: the signal thread is unregistering, 2: done, 3: main exits. Main must not
+    // unmap the segment while the signal thread holds its lock: a lock held in memory that is no
+    // longer mapped when the thread dies is never handed on (the kernel cannot mark it).
+    std::atomic<int> phase{0};
     std::thread sig([&] {
       int s = 0;
       sigwait(&mask, &s);
-      stop = true;
+      int idle = 0;
+      if (!phase.compare_exchange_strong(idle, 1)) return; // main is already on its way out
       (void)unregister_component(bb, n);
+      phase = 2;
+      phase.notify_all();
+      stop = true;
+      // A step that never returns must not keep the process alive: the launcher waits on us.
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      std::fprintf(stderr, "%s: step() did not return within 2 s of %s; exiting\n", n.c_str(),
+                   strsignal(s));
+      std::_Exit(0);
     });
     sig.detach();
     int rc = loop(bb, *comp, contract, stop);
-    if (!stop) (void)unregister_component(bb, n);
+    int idle = 0;
+    if (phase.compare_exchange_strong(idle, 3)) (void)unregister_component(bb, n);
+    for (int p = phase; p == 1; p = phase) phase.wait(1); // let the signal thread finish
+    // (the detached thread then only sleeps; process exit ends it)
     return rc;
   }
 

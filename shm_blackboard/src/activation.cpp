@@ -386,6 +386,7 @@ Status activate(Blackboard &bb, std::string_view child, std::string_view request
     if (!w && w.code() == Errc::timeout)
       return {Errc::refused, "cannot activate '" + std::string(child) + "': '" + wait_on +
                                  "' is still deactivating (on_deactivate did not finish in time)"};
+    if (!w) return w.status(); // fbd gone, variable removed: never spin on it
   }
 }
 
