@@ -464,7 +464,7 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
                   " blocked subscriber processes (2 cores); latency = subscriber's clock at wake "
                   "minus the write stamp, max over subscribers per write";
   return {summarize(last, "fanout_" + std::to_string(k), "fb-blocking", "us", m),
-          summarize(cost, "fanout_" + std::to_string(k) + "_writer", "fb-blocking", "us",
+          summarize(cost, "fanout_" + std::to_string(k), "fb-blocking-writer", "us",
                     "duration of write() with the futex wake of all subscribers; " + m)};
 }
 
@@ -491,8 +491,8 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
   }
   std::string m = std::to_string(n) + " variables declared; each op timed alone with CLOCK_MONOTONIC "
                   "(includes ~20-40 ns of clock read)";
-  return {summarize(look, "vars_" + std::to_string(n) + "_lookup", "fb", "ns", "find(name); " + m),
-          summarize(wr, "vars_" + std::to_string(n) + "_write", "fb", "ns", "write(handle); " + m)};
+  return {summarize(look, "vars_" + std::to_string(n), "fb-lookup", "ns", "find(name); " + m),
+          summarize(wr, "vars_" + std::to_string(n), "fb-write", "ns", "write(handle); " + m)};
 }
 
 

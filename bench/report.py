@@ -56,7 +56,7 @@ if a and b:
 md += ["", "Methods:", ""]
 seen = set()
 for r in rows:
-    key = (r["case"].split("_")[0], r["system"])
+    key = (r["case"].rstrip("0123456789_hzB"), r["system"])
     if key in seen:
         continue
     seen.add(key)
@@ -114,12 +114,12 @@ plot {', '.join(plots)}
 """)
 # 3. fan-out: latency to the last subscriber and writer cost against subscribers.
 fan = sorted((int(r["case"].split("_")[1]), r) for r in rows
-             if r["case"].startswith("fanout_") and not r["case"].endswith("_writer"))
+             if r["case"].startswith("fanout_") and r["system"] == "fb-blocking")
 if fan:
     dat = os.path.join(out, "fanout.dat")
     with open(dat, "w") as f:
         for k, r in fan:
-            w = find(f"fanout_{k}_writer", r["system"])
+            w = find(f"fanout_{k}", "fb-blocking-writer")
             f.write(f"{k} {r['p50_us']} {r['p99_us']} {w['p50_us'] if w else 0}\n")
     gnuplot(f"""set terminal pngcairo size 900,500
 set output '{out}/fanout.png'
@@ -131,12 +131,12 @@ set key top left
 plot '{dat}' using 1:2 with linespoints title 'latency to last wake p50', '' using 1:3 with linespoints title 'latency to last wake p99', '' using 1:4 with linespoints title 'writer cost p50'
 """)
 # 4. variables: lookup and write cost against table size.
-vs = sorted((int(r["case"].split("_")[1]), r) for r in rows if r["case"].startswith("vars_") and r["case"].endswith("_lookup"))
+vs = sorted((int(r["case"].split("_")[1]), r) for r in rows if r["case"].startswith("vars_") and r["system"] == "fb-lookup")
 if vs:
     dat = os.path.join(out, "vars.dat")
     with open(dat, "w") as f:
         for k, r in vs:
-            w = find(f"vars_{k}_write", "fb")
+            w = find(f"vars_{k}", "fb-write")
             f.write(f"{k} {r['p50_ns']} {w['p50_ns'] if w else 0}\n")
     gnuplot(f"""set terminal pngcairo size 900,500
 set output '{out}/vars.png'

@@ -1,0 +1,51 @@
+// The robot's I/O contract: the blackboard variables, types and units a Nao exposes, whichever
+// backend (the Simbody simulator, a video file, a real robot) stands behind them. Perception and
+// actuation components use these names only, so the same code runs on robot and simulator.
+//
+// | variable              | type   | unit / meaning                                              | who writes |
+// |-----------------------|--------|-------------------------------------------------------------|------------|
+// | Camera/image          | blob   | image header (width, height, stride, format, capture_ns, frame) | backend |
+// | Camera/resolution     | string | "640x480", "320x240" or "160x120" (NaoCam kVGA/kQVGA/kQQVGA) | anyone     |
+// | Camera/colorspace     | string | "BGR", "HSV" or "YUV422"                                     | anyone     |
+// | Camera/fps            | int    | frames per second, 1..30                                     | anyone     |
+// | Camera/active         | string | "top" or "bottom" (NaoCam's camera switch)                   | anyone     |
+// | HeadYaw/position      | double | rad, + = left; limits ±2.0857                                | backend    |
+// | HeadPitch/position    | double | rad, + = down; limits −0.672 … +0.515                        | backend    |
+// | HeadYaw/velocity      | double | rad/s command, clamped to ±8.27 (changeAngles-like)          | Head       |
+// | HeadPitch/velocity    | double | rad/s command, clamped to ±7.19                              | Head       |
+// | HeadYaw/target        | double | rad, with HeadYaw/speed (fraction 0..1): setAngles           | anyone     |
+// | HeadPitch/target      | double | rad, with HeadPitch/speed                                    | anyone     |
+// | Walk/target           | vector | [vx, vy, wtheta] as fractions in [−1, 1] of the walk's maxima (setWalkTargetVelocity); all 0 = stop | Turn, GoStraight |
+// | Walk/odometry         | vector | [x m, y m, theta rad] since start, in the odometry frame     | backend    |
+// | Motion/Synchro        | int    | ms of the robot clock (the paper's motion tick)              | backend    |
+//
+// The last written of velocity and target decides a head joint's mode. Out-of-range commands are
+// clamped and counted (Sim/clamped).
+#pragma once
+
+#include <string_view>
+
+namespace fb::nao {
+
+inline constexpr std::string_view kCameraImage = "Camera/image";
+inline constexpr std::string_view kCameraResolution = "Camera/resolution";
+inline constexpr std::string_view kCameraColorspace = "Camera/colorspace";
+inline constexpr std::string_view kCameraFps = "Camera/fps";
+inline constexpr std::string_view kCameraActive = "Camera/active";
+inline constexpr std::string_view kHeadYawPosition = "HeadYaw/position";
+inline constexpr std::string_view kHeadPitchPosition = "HeadPitch/position";
+inline constexpr std::string_view kHeadYawVelocity = "HeadYaw/velocity";
+inline constexpr std::string_view kHeadPitchVelocity = "HeadPitch/velocity";
+inline constexpr std::string_view kHeadYawTarget = "HeadYaw/target";
+inline constexpr std::string_view kHeadPitchTarget = "HeadPitch/target";
+inline constexpr std::string_view kHeadYawSpeed = "HeadYaw/speed";
+inline constexpr std::string_view kHeadPitchSpeed = "HeadPitch/speed";
+inline constexpr std::string_view kWalkTarget = "Walk/target";
+inline constexpr std::string_view kWalkOdometry = "Walk/odometry";
+inline constexpr std::string_view kMotionSynchro = "Motion/Synchro";
+
+// Joint limits and speeds (Aldebaran documentation; URDF velocity limits).
+inline constexpr double kHeadYawMin = -2.0857, kHeadYawMax = 2.0857, kHeadYawMaxSpeed = 8.27;
+inline constexpr double kHeadPitchMin = -0.672, kHeadPitchMax = 0.515, kHeadPitchMaxSpeed = 7.19;
+
+} // namespace fb::nao

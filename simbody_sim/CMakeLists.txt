@@ -1,0 +1,15 @@
+find_package(Simbody REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+# Simbody 3.7's headers do not compile as C++20 with g++ 12, and Debian built it without NDEBUG
+# (some inline classes change layout under NDEBUG: Release builds would segfault in
+# realizeTopology()). So the one file that includes Simbody is C++17 with -UNDEBUG.
+add_library(fb_sim_world STATIC world.cpp)
+set_target_properties(fb_sim_world PROPERTIES CXX_STANDARD 17 POSITION_INDEPENDENT_CODE ON)
+target_compile_options(fb_sim_world PRIVATE -UNDEBUG -Wno-array-bounds)
+target_include_directories(fb_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fb_sim_world PUBLIC fb_nao_io PRIVATE ${Simbody_LIBRARIES})
+
+add_library(fb_sim_render STATIC render.cpp)
+target_include_directories(fb_sim_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fb_sim_render PUBLIC fb_nao_io ${OpenCV_LIBS})

@@ -1,0 +1,112 @@
+#include "render.hpp"
+
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <vector>
+
+namespace fb::sim {
+
+namespace {
+
+constexpr double kNear = 0.02;
+
+// Sutherland-Hodgman against the plane x = kNear in camera coordinates.
+std::vector<Eigen::Vector3d> clip_near(const std::vector<Eigen::Vector3d> &poly) {
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    const Eigen::Vector3d &a = poly[i], &b = poly[(i + 1) % poly.size()];
+    bool ain = a.x() >= kNear, bin = b.x() >= kNear;
+    if (ain) out.push_back(a);
+    if (ain != bin) {
+      double t = (kNear - a.x()) / (b.x() - a.x());
+      out.push_back(a + t * (b - a));
+    }
+  }
+  return out;
+}
+
+void fill_ground_poly(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
+                      const std::vector<Eigen::Vector2d> &world_xy, const cv::Scalar &color) {
+  std::vector<Eigen::Vector3d> pc;
+  for (auto &p : world_xy) pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
+  auto clipped = clip_near(pc);
+  if (clipped.size() < 3) return;
+  std::vector<cv::Point> pts;
+  for (auto &p : clipped) {
+    auto uv = cam.project(p);
+    if (!uv) continue;
+    // 4-bit sub-pixel precision; far points clamp to keep integer maths sane.
+    double u = std::clamp(uv->x(), -1e5, 1e5), v = std::clamp(uv->y(), -1e5, 1e5);
+    pts.emplace_back(int(std::lround(u * 16)), int(std::lround(v * 16)));
+  }
+  if (pts.size() >= 3) cv::fillPoly(img, std::vector<std::vector<cv::Point>>{pts}, color, cv::LINE_AA, 4);
+}
+
+void ground_line(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
+                 Eigen::Vector2d a, Eigen::Vector2d b, double width_m) {
+  // A line is a thin ground quad, so it shrinks with distance like the real paint.
+  Eigen::Vector2d d = (b - a).normalized(), n(-d.y(), d.x());
+  n *= width_m / 2;
+  fill_ground_poly(img, cam, Tcw, {a - n, b - n, b + n, a + n}, cv::Scalar(245, 245, 245));
+}
+
+} // namespace
+
+void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera, const Field &f,
+            const Eigen::Vector3d &ball, const Look &look, std::uint64_t seed, cv::Mat &out) {
+  if (out.empty() || out.cols != cam.width || out.rows != cam.height || out.type() != CV_8UC3)
+    out.create(cam.height, cam.width, CV_8UC3);
+  const Eigen::Isometry3d Tcw = T_world_camera.inverse();
+  out.setTo(cv::Scalar(150, 140, 130)); // walls / sky
+  double L = f.length / 2 + f.border, W = f.width / 2 + f.border;
+  fill_ground_poly(out, cam, Tcw, {{-L, -W}, {L, -W}, {L, W}, {-L, W}}, cv::Scalar(40, 120, 30));
+  if (f.lines) {
+    double l = f.length / 2, w = f.width / 2, lw = 0.05;
+    ground_line(out, cam, Tcw, {-l, -w}, {l, -w}, lw);
+    ground_line(out, cam, Tcw, {l, -w}, {l, w}, lw);
+    ground_line(out, cam, Tcw, {l, w}, {-l, w}, lw);
+    ground_line(out, cam, Tcw, {-l, w}, {-l, -w}, lw);
+    ground_line(out, cam, Tcw, {0, -w}, {0, w}, lw);
+    // Centre circle as a polygon of short segments.
+    const int n = 48;
+    for (int i = 0; i < n; ++i) {
+      double a0 = 2 * M_PI * i / n, a1 = 2 * M_PI * (i + 1) / n;
+      ground_line(out, cam, Tcw, {0.75 * std::cos(a0), 0.75 * std::sin(a0)},
+                  {0.75 * std::cos(a1), 0.75 * std::sin(a1)}, lw);
+    }
+  }
+  // The ball: a disc of the sphere's apparent radius at its centre's projection, shaded from a
+  // light above (same hue throughout, so colour thresholds see all of it).
+  Eigen::Vector3d pc = Tcw * ball;
+  double dist = pc.norm();
+  if (pc.x() > kNear && dist > look.ball_radius) {
+    auto uv = cam.project(pc);
+    double r = cam.fx() * std::tan(std::asin(look.ball_radius / dist));
+    if (uv && r > 0.3) {
+      const int shift = 4;
+      cv::Point c(int(std::lround(uv->x() * 16)), int(std::lround(uv->y() * 16)));
+      cv::Vec3b base = look.ball_bgr;
+      cv::circle(out, c, int(std::lround(r * 16)), cv::Scalar(base[0] * 0.75, base[1] * 0.75, base[2] * 0.8),
+                 cv::FILLED, cv::LINE_AA, shift);
+      if (r > 3) {
+        cv::Point hl(int(std::lround((uv->x()) * 16)), int(std::lround((uv->y() - 0.25 * r) * 16)));
+        cv::circle(out, hl, int(std::lround(r * 0.6 * 16)), cv::Scalar(base[0], base[1], base[2]),
+                   cv::FILLED, cv::LINE_AA, shift);
+      }
+    }
+  }
+  if (look.brightness != 1.0) out.convertTo(out, -1, look.brightness, 0);
+  if (look.blur > 0) cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur);
+  if (look.noise_sigma > 0) {
+    cv::Mat noise(out.size(), CV_16SC3);
+    cv::theRNG().state = seed ? seed : 1;
+    cv::randn(noise, 0, look.noise_sigma);
+    cv::Mat tmp;
+    out.convertTo(tmp, CV_16SC3);
+    tmp += noise;
+    tmp.convertTo(out, CV_8UC3);
+  }
+}
+
+} // namespace fb::sim

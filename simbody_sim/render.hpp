@@ -1,0 +1,32 @@
+// The simulated camera: a pinhole view of the field, its lines and the ball, drawn with OpenCV.
+// No Simbody here (C++20 like the rest); the simulator passes in poses.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <opencv2/core.hpp>
+
+#include "fb/nao/camera.hpp"
+
+namespace fb::sim {
+
+struct Field {
+  double length = 9.0, width = 6.0; // SPL today; 6 x 4 for 2009
+  double border = 0.7;              // carpet beyond the lines
+  bool lines = true;
+};
+
+struct Look {
+  cv::Vec3b ball_bgr{0, 110, 255}; // orange
+  double ball_radius = 0.0325;     // 65 mm
+  double noise_sigma = 0;          // Gaussian pixel noise, grey levels
+  double blur = 0;                 // Gaussian blur sigma, px
+  double brightness = 1.0;         // lighting change
+};
+
+// Renders into `out` (CV_8UC3 BGR, camera.width x camera.height; may wrap a blob in place).
+void render(const nao::CameraModel &camera, const Eigen::Isometry3d &T_world_camera,
+            const Field &field, const Eigen::Vector3d &ball, const Look &look, std::uint64_t seed,
+            cv::Mat &out);
+
+} // namespace fb::sim
