@@ -595,6 +595,35 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
                    "write; " + std::to_string(rounds) + " activations, deactivated in between");
 }
 
+
+// --- fb-sim real-time factor: lockstep, as fast as the machine allows ---------------------------
+
+std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
+  std::vector<Stats> out;
+  for (bool camera : {true, false}) {
+    FbdProc fbd(bin_dir, {"--clock", "external"});
+    std::string cmd = "'" + bin_dir + "/fb-sim' -b " + fbd.name + " --lockstep --duration " +
+                      std::to_string(secs) + (camera ? "" : " --no-camera") + " 2>&1";
+    FILE *f = popen(cmd.c_str(), "r");
+    char line[512];
+    double rtf = 0, wall = 0, sim = 0;
+    while (f && std::fgets(line, sizeof line, f))
+      if (std::sscanf(line, "fb-sim: %lf s simulated in %lf s (real-time factor %lf", &sim, &wall, &rtf) == 3) break;
+    if (f) pclose(f);
+    Stats s;
+    s.case_name = "sim_rtf";
+    s.system = camera ? "fb-sim-640x480@30" : "fb-sim-physics";
+    s.unit = "x";
+    s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
+    s.n = 1;
+    s.method = std::to_string(secs) + " s of sim time in lockstep (fbd --clock external, no component), " +
+               (camera ? "640x480 BGR frames rendered at 30 fps into Camera/image" : "no camera") +
+               "; figure = sim time / wall time of the fb-sim process";
+    out.push_back(s);
+  }
+  return out;
+}
+
 std::string machine() {
   utsname u{};
   uname(&u);
@@ -649,7 +678,7 @@ int main(int argc, char **argv) {
   };
   std::vector<Stats> rows;
   auto add = [&](Stats s) {
-    std::printf("%-14s %-16s p50 %9.3f  p90 %9.3f  p99 %9.3f  max %10.3f %s  (n=%zu)\n",
+    std::printf("%-20s %-18s p50 %9.3f  p90 %9.3f  p99 %9.3f  max %10.3f %s  (n=%zu)\n",
                 s.case_name.c_str(), s.system.c_str(), s.p50, s.p90, s.p99, s.max, s.unit.c_str(),
                 s.n);
     std::fflush(stdout);
@@ -680,6 +709,8 @@ int main(int argc, char **argv) {
       for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
         for (auto &s : fb_fanout(fbd.name, k)) add(s);
   }
+  if (want("sim") && exists(bin_dir + "/fb-sim"))
+    for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
   if (want("vars"))
     for (int n : quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(bin_dir, n)) add(s);
@@ -710,7 +741,7 @@ int main(int argc, char **argv) {
       << (quick ? "true" : "false") << ",\n  \"rows\": [\n";
     for (std::size_t i = 0; i < rows.size(); ++i) {
       auto &r = rows[i];
-      const char *u = r.unit == "ns" ? "ns" : "us";
+      const char *u = r.unit.c_str(); // us, ns, or x (a ratio: sim_rtf)
       char buf[1024];
       std::snprintf(buf, sizeof buf,
                     "    {\"case\": \"%s\", \"system\": \"%s\", \"p50_%s\": %.4f, \"p90_%s\": %.4f, "

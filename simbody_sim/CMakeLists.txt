@@ -13,3 +13,7 @@ target_link_libraries(fb_sim_world PUBLIC fb_nao_io PRIVATE ${Simbody_LIBRARIES}
 add_library(fb_sim_render STATIC render.cpp)
 target_include_directories(fb_sim_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(fb_sim_render PUBLIC fb_nao_io ${OpenCV_LIBS})
+
+find_package(tomlplusplus REQUIRED)
+add_executable(fb-sim fb_sim.cpp)
+target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)

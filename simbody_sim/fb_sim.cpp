@@ -1,0 +1,320 @@
+// fb-sim: the simulated Nao on the blackboard. Executes the nao_io motion commands in a Simbody
+// world, renders the active camera into Camera/image (zero-copy, at Camera/fps), publishes joint
+// positions, odometry, Motion/Synchro and ground truth under sim/, and writes a CSV trajectory
+// and a top-down PNG of the run.
+//   fb-sim [-b NAME] [--scenario FILE] [--realtime | --lockstep] [--duration S] [--csv F] [--png F]
+//          [--no-camera]
+// --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
+// due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
+#include <CLI/CLI.hpp>
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <cstring>
+#include <cstdio>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "fb/blackboard.hpp"
+#include "fb/nao/camera.hpp"
+#include "fb/nao/io.hpp"
+#include "render.hpp"
+#include "world.hpp"
+
+using namespace fb;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct Scenario {
+  sim::WorldConfig world;
+  std::string camera = "v3", field = "spl";
+  double noise = 0, blur = 0, duration = 60;
+  std::uint64_t seed = 1;
+};
+
+struct Bad {
+  std::string msg;
+};
+
+double num(const toml::table &t, const char *k, double def, const std::string &ctx, const std::string &file) {
+  const toml::node *n = t.get(k);
+  if (!n) return def;
+  if (!n->is_number())
+    throw Bad{file + ":" + std::to_string(n->source().begin.line) + ": key '" + ctx + k + "': expected a number"};
+  return n->value<double>().value();
+}
+
+Scenario load(const std::string &file) {
+  Scenario s;
+  if (file.empty()) return s;
+  toml::table t;
+  try {
+    t = toml::parse_file(file);
+  } catch (const toml::parse_error &e) {
+    throw Bad{file + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description())};
+  } catch (const std::exception &e) {
+    throw Bad{file + ": " + e.what()};
+  }
+  for (auto &[k, v] : t) {
+    static const char *known[] = {"robot", "head", "ball", "camera", "field", "noise", "blur", "duration", "seed"};
+    bool ok = false;
+    for (auto *n : known) ok |= k.str() == n;
+    if (!ok)
+      throw Bad{file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" + std::string(k.str()) +
+                "' (expected robot, head, ball, camera, field, noise, blur, duration, seed)"};
+  }
+  auto tab = [&](const char *k) -> const toml::table * {
+    const toml::node *n = t.get(k);
+    if (!n) return nullptr;
+    if (!n->is_table()) throw Bad{file + ":" + std::to_string(n->source().begin.line) + ": key '" + k + "': expected a table { ... }"};
+    return n->as_table();
+  };
+  if (auto *r = tab("robot")) {
+    s.world.robot.x = num(*r, "x", 0, "robot.", file);
+    s.world.robot.y = num(*r, "y", 0, "robot.", file);
+    s.world.robot.theta = num(*r, "theta", 0, "robot.", file);
+  }
+  if (auto *h = tab("head")) {
+    s.world.head_yaw = num(*h, "yaw", 0, "head.", file);
+    s.world.head_pitch = num(*h, "pitch", 0.3, "head.", file);
+  }
+  if (auto *b = tab("ball")) {
+    s.world.ball = {num(*b, "x", 1, "ball.", file), num(*b, "y", 0, "ball.", file)};
+    s.world.ball_velocity = {num(*b, "vx", 0, "ball.", file), num(*b, "vy", 0, "ball.", file)};
+  }
+  if (auto *c = t.get("camera")) {
+    if (!c->is_string() || (c->as_string()->get() != "v3" && c->as_string()->get() != "v4"))
+      throw Bad{file + ":" + std::to_string(c->source().begin.line) + ": key 'camera': expected \"v3\" or \"v4\""};
+    s.camera = c->as_string()->get();
+  }
+  if (auto *f = t.get("field")) {
+    if (!f->is_string() || (f->as_string()->get() != "spl" && f->as_string()->get() != "2009"))
+      throw Bad{file + ":" + std::to_string(f->source().begin.line) + ": key 'field': expected \"spl\" (9x6 m) or \"2009\" (6x4 m)"};
+    s.field = f->as_string()->get();
+  }
+  s.noise = num(t, "noise", 0, "", file);
+  s.blur = num(t, "blur", 0, "", file);
+  s.duration = num(t, "duration", 60, "", file);
+  if (s.duration <= 0) throw Bad{file + ": key 'duration': expected seconds > 0"};
+  if (s.noise < 0 || s.blur < 0) throw Bad{file + ": keys 'noise' and 'blur' must be >= 0"};
+  s.seed = std::uint64_t(num(t, "seed", 1, "", file));
+  return s;
+}
+
+// A variable this process reads, and the seq it last acted on.
+struct In {
+  Handle h;
+  std::uint64_t seq = 0;
+};
+
+} // namespace
+
+int main(int argc, char **argv) {
+  CLI::App app{"fb-sim: a simulated Nao (Simbody + OpenCV) on the blackboard"};
+  std::string bb_name = Blackboard::default_name(), scen_file, csv_file, png_file;
+  bool realtime = false, lockstep = false, no_camera = false;
+  double duration = 0;
+  app.add_option("-b,--blackboard", bb_name, "blackboard name");
+  app.add_option("--scenario", scen_file, "scenario file (TOML)");
+  auto *rt = app.add_flag("--realtime", realtime, "pace to the wall clock");
+  app.add_flag("--lockstep", lockstep, "drive the blackboard clock with sim time (fbd --clock external)")->excludes(rt);
+  app.add_option("--duration", duration, "seconds of sim time (overrides the scenario)");
+  app.add_option("--csv", csv_file, "write the trajectory here");
+  app.add_option("--png", png_file, "write a top-down picture of the run here");
+  app.add_flag("--no-camera", no_camera, "physics only: publish no frames (for measuring)");
+  CLI11_PARSE(app, argc, argv);
+  Scenario sc;
+  try {
+    sc = load(scen_file);
+  } catch (const Bad &b) {
+    std::fprintf(stderr, "fb-sim: %s\n", b.msg.c_str());
+    return 1;
+  }
+  if (duration > 0) sc.duration = duration;
+  auto att = Blackboard::attach(bb_name, "fb-sim");
+  if (!att) {
+    std::fprintf(stderr, "fb-sim: %s\n", att.message().c_str());
+    return 4;
+  }
+  Blackboard &bb = *att;
+  if (lockstep && bb.clock_mode() != ClockMode::external) {
+    std::fprintf(stderr, "fb-sim: --lockstep needs a blackboard on an external clock (fbd --clock external)\n");
+    return 1;
+  }
+  if (!lockstep && bb.clock_mode() == ClockMode::external) lockstep = true; // someone must drive it
+  sim::World world(sc.world);
+  sim::Field field;
+  if (sc.field == "2009") field.length = 6, field.width = 4;
+  sim::Look look;
+  look.noise_sigma = sc.noise;
+  look.blur = sc.blur;
+  auto decl = [&](std::string_view n, Type t) {
+    auto h = bb.declare(n, t);
+    if (!h) {
+      std::fprintf(stderr, "fb-sim: %s\n", h.message().c_str());
+      std::exit(1);
+    }
+    return *h;
+  };
+  Handle image = decl(nao::kCameraImage, Type::blob), yaw_pos = decl(nao::kHeadYawPosition, Type::float64),
+         pitch_pos = decl(nao::kHeadPitchPosition, Type::float64), odo = decl(nao::kWalkOdometry, Type::vector),
+         synchro = decl(nao::kMotionSynchro, Type::int64), active_cam = decl(nao::kCameraActive, Type::string),
+         resolution = decl(nao::kCameraResolution, Type::string), fps_h = decl(nao::kCameraFps, Type::int64),
+         colorspace = decl(nao::kCameraColorspace, Type::string);
+  In walk{decl(nao::kWalkTarget, Type::vector)}, yaw_v{decl(nao::kHeadYawVelocity, Type::float64)},
+      pitch_v{decl(nao::kHeadPitchVelocity, Type::float64)}, yaw_t{decl(nao::kHeadYawTarget, Type::float64)},
+      pitch_t{decl(nao::kHeadPitchTarget, Type::float64)};
+  Handle yaw_s = decl(nao::kHeadYawSpeed, Type::float64), pitch_s = decl(nao::kHeadPitchSpeed, Type::float64);
+  Handle gt_robot = decl("sim/robot", Type::vector), gt_ball = decl("sim/ball", Type::vector),
+         gt_dist = decl("sim/ball_distance", Type::float64), gt_bearing = decl("sim/ball_bearing", Type::float64),
+         gt_time = decl("sim/time_s", Type::float64), clamped = decl("Sim/clamped", Type::int64);
+  if (bb.read(active_cam)->seq == 0) (void)bb.write(active_cam, "top");
+  if (bb.read(resolution)->seq == 0) (void)bb.write(resolution, "640x480");
+  if (bb.read(fps_h)->seq == 0) (void)bb.write(fps_h, std::int64_t(30));
+  if (bb.read(colorspace)->seq == 0) (void)bb.write(colorspace, "BGR");
+  const double dt = 0.01;
+  std::ofstream csv;
+  if (!csv_file.empty()) {
+    csv.open(csv_file);
+    csv << "t,robot_x,robot_y,robot_theta,head_yaw,head_pitch,ball_x,ball_y,ball_distance,ball_bearing\n";
+  }
+  std::vector<cv::Point2d> robot_path, ball_path;
+  std::vector<double> robot_heading;
+  std::uint64_t frame = 0;
+  double next_frame = 0;
+  auto wall0 = std::chrono::steady_clock::now();
+  const std::uint64_t clock0 = lockstep ? bb.now_ns() : 0;
+  cv::Mat scratch;
+  for (int k = 0;; ++k) {
+    const double t = k * dt;
+    // Publish the world as it is at t.
+    auto r = world.robot();
+    auto b = world.ball();
+    double dx = b[0] - r.x, dy = b[1] - r.y;
+    double dist = std::hypot(dx, dy), bearing = std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI);
+    (void)bb.write(yaw_pos, world.head_yaw());
+    (void)bb.write(pitch_pos, world.head_pitch());
+    (void)bb.write(odo, std::vector<double>{r.x - sc.world.robot.x, r.y - sc.world.robot.y, r.theta - sc.world.robot.theta});
+    (void)bb.write(synchro, std::int64_t(std::llround(t * 1000)));
+    (void)bb.write(gt_robot, std::vector<double>{r.x, r.y, r.theta});
+    (void)bb.write(gt_ball, std::vector<double>{b[0], b[1], b[2]});
+    (void)bb.write(gt_dist, dist);
+    (void)bb.write(gt_bearing, bearing);
+    (void)bb.write(gt_time, t);
+    (void)bb.write(clamped, std::int64_t(world.clamped()));
+    if (!no_camera && t + 1e-9 >= next_frame) {
+      std::int64_t fps = std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30);
+      next_frame += 1.0 / double(fps);
+      int w = 640, h = 480;
+      std::string res = bb.read(resolution) ? to_string(bb.read(resolution)->value) : "640x480";
+      if (res == "320x240") w = 320, h = 240;
+      else if (res == "160x120") w = 160, h = 120;
+      bool bottom = to_string(bb.read(active_cam)->value) == "bottom";
+      nao::CameraModel cam = sc.camera == "v4" ? nao::CameraModel::v4(w, h) : nao::CameraModel::v3(w, h);
+      auto T = nao::camera_pose(r.x, r.y, r.theta, world.head_yaw(), world.head_pitch(), bottom);
+      std::string cs = to_string(bb.read(colorspace)->value);
+      auto loan = bb.loan(image, std::size_t(w) * std::size_t(h) * 3);
+      if (loan) {
+        // Rendered straight into the chunk readers will view: no copy of the frame.
+        cv::Mat m(h, w, CV_8UC3, loan->data().data());
+        sim::render(cam, T, field, Eigen::Vector3d(b[0], b[1], b[2]), look, sc.seed * 1000003 + frame, m);
+        PixelFormat pf = PixelFormat::bgr8;
+        std::uint32_t size = std::uint32_t(w * h * 3), stride = std::uint32_t(w * 3);
+        if (cs == "HSV") {
+          cv::cvtColor(m, m, cv::COLOR_BGR2HSV);
+          pf = PixelFormat::hsv8;
+        } else if (cs == "YUV422") {
+          // YUV422 (YUYV) as NaoCam delivers it; OpenCV 4.6 only converts the other way.
+          cv::Mat yuv;
+          cv::cvtColor(m, yuv, cv::COLOR_BGR2YUV);
+          auto *dst = reinterpret_cast<std::uint8_t *>(loan->data().data());
+          for (int yy = 0; yy < h; ++yy)
+            for (int xx = 0; xx + 1 < w; xx += 2) {
+              auto a = yuv.at<cv::Vec3b>(yy, xx), c = yuv.at<cv::Vec3b>(yy, xx + 1);
+              std::uint8_t *o = dst + (std::size_t(yy) * std::size_t(w) + std::size_t(xx)) * 2;
+              o[0] = a[0];
+              o[1] = std::uint8_t((a[1] + c[1]) / 2);
+              o[2] = c[0];
+              o[3] = std::uint8_t((a[2] + c[2]) / 2);
+            }
+          pf = PixelFormat::yuv422;
+          size = std::uint32_t(w * h * 2);
+          stride = std::uint32_t(w * 2);
+        }
+        loan->header() = {size, std::uint32_t(w), std::uint32_t(h), stride, pf, 0, bb.now_ns(), frame++};
+        (void)bb.publish(std::move(*loan));
+      }
+    }
+    if (csv.is_open())
+      csv << t << "," << r.x << "," << r.y << "," << r.theta << "," << world.head_yaw() << ","
+          << world.head_pitch() << "," << b[0] << "," << b[1] << "," << dist << "," << bearing << "\n";
+    if (k % 10 == 0) {
+      robot_path.emplace_back(r.x, r.y);
+      robot_heading.push_back(r.theta);
+      ball_path.emplace_back(b[0], b[1]);
+    }
+    if (t + 1e-9 >= sc.duration) break;
+    // Let every component due at t step on what we just published.
+    if (lockstep) {
+      auto st = bb.step_clock_to(clock0 + std::uint64_t(std::llround(t * 1e9)), after(30s));
+      if (!st) {
+        std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
+        return st.code() == Errc::no_daemon ? 4 : 1;
+      }
+    } else if (realtime) {
+      std::this_thread::sleep_until(wall0 + std::chrono::microseconds(std::int64_t((t + dt) * 1e6)));
+    }
+    // Their commands.
+    auto fresh = [&](In &in) {
+      auto s = bb.read(in.h);
+      if (!s || s->seq == in.seq || s->seq == 0) return false;
+      in.seq = s->seq;
+      return true;
+    };
+    if (fresh(walk)) {
+      auto v = std::get<std::vector<double>>(bb.read(walk.h)->value);
+      v.resize(3, 0.0);
+      world.set_walk(v[0], v[1], v[2]);
+    }
+    bool yv = fresh(yaw_v), pv = fresh(pitch_v), yt = fresh(yaw_t), pt = fresh(pitch_t);
+    if (yt || pt) {
+      auto sp = [&](Handle h) {
+        auto s = bb.read_as<double>(h);
+        return s && s->seq ? s->value : 1.0;
+      };
+      world.set_head_target(bb.read_as<double>(yaw_t.h)->value, sp(yaw_s), bb.read_as<double>(pitch_t.h)->value,
+                            sp(pitch_s));
+    } else if (yv || pv) {
+      world.set_head_velocity(bb.read_as<double>(yaw_v.h)->value, bb.read_as<double>(pitch_v.h)->value);
+    }
+    world.advance_to(t + dt);
+  }
+  if (lockstep) (void)bb.step_clock_to(clock0 + std::uint64_t(std::llround(sc.duration * 1e9)), after(30s));
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  std::fprintf(stderr, "fb-sim: %.2f s simulated in %.2f s (real-time factor %.1f), %llu frames, %ld steps\n",
+               sc.duration, wall, sc.duration / wall, (unsigned long long)frame, world.steps());
+  if (!png_file.empty()) {
+    const double scale = 80; // px per m
+    int W = int((field.length + 2 * field.border) * scale), H = int((field.width + 2 * field.border) * scale);
+    cv::Mat img(H, W, CV_8UC3, cv::Scalar(40, 120, 30));
+    auto px = [&](cv::Point2d p) {
+      return cv::Point(int((p.x + field.length / 2 + field.border) * scale), int((field.width / 2 + field.border - p.y) * scale));
+    };
+    cv::rectangle(img, px({-field.length / 2, field.width / 2}), px({field.length / 2, -field.width / 2}), cv::Scalar(245, 245, 245), 2);
+    cv::line(img, px({0, field.width / 2}), px({0, -field.width / 2}), cv::Scalar(245, 245, 245), 2);
+    cv::circle(img, px({0, 0}), int(0.75 * scale), cv::Scalar(245, 245, 245), 2);
+    for (std::size_t i = 1; i < ball_path.size(); ++i) cv::line(img, px(ball_path[i - 1]), px(ball_path[i]), cv::Scalar(0, 110, 255), 2);
+    for (std::size_t i = 1; i < robot_path.size(); ++i) cv::line(img, px(robot_path[i - 1]), px(robot_path[i]), cv::Scalar(255, 80, 40), 2);
+    for (std::size_t i = 0; i < robot_path.size(); i += 5) {
+      cv::Point2d tip = robot_path[i] + cv::Point2d(0.15 * std::cos(robot_heading[i]), 0.15 * std::sin(robot_heading[i]));
+      cv::line(img, px(robot_path[i]), px(tip), cv::Scalar(255, 255, 0), 1);
+    }
+    if (!ball_path.empty()) cv::circle(img, px(ball_path.back()), 5, cv::Scalar(0, 110, 255), cv::FILLED);
+    if (!robot_path.empty()) cv::circle(img, px(robot_path.back()), 6, cv::Scalar(255, 80, 40), cv::FILLED);
+    if (!cv::imwrite(png_file, img)) std::fprintf(stderr, "fb-sim: cannot write %s\n", png_file.c_str());
+  }
+  return 0;
+}

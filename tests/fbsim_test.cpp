@@ -1,0 +1,126 @@
+// fb-sim as a process on a real blackboard: lockstep stepping of components on sim time,
+// determinism, the nao_io commands executed, camera frames published, bad scenarios refused.
+#include "fb_test_util.hpp"
+
+#include <fstream>
+
+#include "fb/activation.hpp"
+
+using namespace fb;
+using namespace fbtest;
+
+namespace {
+
+std::string slurp(const std::string &p) {
+  std::ifstream f(p);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+std::string scenario(const std::string &body) {
+  std::string file = "/tmp/" + unique_name("scen") + ".toml";
+  std::ofstream(file) << body;
+  return file;
+}
+
+int run_sim(const std::string &bb, std::vector<std::string> args, std::string *err = nullptr) {
+  char e[] = "/tmp/fbsim_err_XXXXXX";
+  int fd = mkstemp(e);
+  std::vector<std::string> argv{bin("fb-sim"), "-b", bb};
+  argv.insert(argv.end(), args.begin(), args.end());
+  pid_t p = spawn(argv, fd);
+  int rc = exit_code(wait_exit(p, std::chrono::milliseconds(120000)));
+  close(fd);
+  if (err) *err = slurp(e);
+  unlink(e);
+  return rc;
+}
+
+} // namespace
+
+TEST(FbSim, LockstepStepsComponentsOnSimulatedTime) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  pid_t a = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "A", "--hz", "10"});
+  ASSERT_TRUE(eventually([&] {
+    auto c = component(bb, "A");
+    return c && c->state == ComponentState::inactive;
+  }));
+  ASSERT_TRUE(activate(bb, "A", "tester", true));
+  ASSERT_TRUE(eventually([&] { return bb.daemon_info().subscriptions >= 1; }));
+  std::string err;
+  EXPECT_EQ(run_sim(fbd.name(), {"--duration", "2"}, &err), 0) << err;
+  EXPECT_EQ(std::get<double>(bb.get("sim/time_s")->value), 2.0);
+  EXPECT_EQ(std::get<std::int64_t>(bb.get("A/out/steps")->value), 21) << "t = 0, 0.1, ..., 2.0 s";
+  EXPECT_EQ(std::get<std::int64_t>(bb.get("Motion/Synchro")->value), 2000) << "ms";
+  kill(a, SIGTERM);
+  wait_exit(a);
+}
+
+TEST(FbSim, TheSameScenarioGivesTheSameTrajectory) {
+  std::string scen = scenario("ball = { x = 1.2, y = -0.3, vx = -0.3, vy = 0.4 }\nrobot = { theta = 0.5 }\nduration = 3\nnoise = 4\nseed = 9\n");
+  std::string csv[2];
+  for (int i = 0; i < 2; ++i) {
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    auto bb = fbd.attach("tester");
+    ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{0.5, 0, 0.3}));
+    csv[i] = "/tmp/" + unique_name("traj") + ".csv";
+    std::string err;
+    ASSERT_EQ(run_sim(fbd.name(), {"--scenario", scen, "--csv", csv[i]}, &err), 0) << err;
+  }
+  std::string a = slurp(csv[0]), b = slurp(csv[1]);
+  EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 300);
+  EXPECT_EQ(a, b) << "identical CSV";
+  for (auto &c : csv) unlink(c.c_str());
+  unlink(scen.c_str());
+}
+
+TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{1, 0, 0}));
+  ASSERT_TRUE(bb.set("HeadYaw/velocity", 9.0)); // over 8.27: clamped and counted
+  ASSERT_TRUE(bb.set("HeadPitch/velocity", 0.0));
+  std::string png = "/tmp/" + unique_name("top") + ".png";
+  std::string err;
+  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2", "--png", png}, &err), 0) << err;
+  auto robot = std::get<std::vector<double>>(bb.get("sim/robot")->value);
+  EXPECT_GT(robot[0], 0.2) << "walked forward";
+  EXPECT_LT(robot[0], 0.3) << "no faster than 0.15 m/s";
+  EXPECT_NEAR(std::get<double>(bb.get("HeadYaw/position")->value), 2.0857, 1e-6) << "at its limit";
+  EXPECT_GE(std::get<std::int64_t>(bb.get("Sim/clamped")->value), 1);
+  auto img = bb.view(bb.find("Camera/image").value()).value();
+  EXPECT_EQ(img.header().width, 640u);
+  EXPECT_EQ(img.header().height, 480u);
+  EXPECT_EQ(img.header().format, PixelFormat::bgr8);
+  EXPECT_NEAR(double(img.header().frame), 60, 2) << "30 fps for 2 s";
+  EXPECT_GT(slurp(png).size(), 1000u) << "top-down picture written";
+  unlink(png.c_str());
+}
+
+TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  struct Case {
+    std::string body, expect;
+  } cases[] = {{"ball = { x = \"far\" }\n", ":1: key 'ball.x': expected a number"},
+               {"camera = \"v9\"\n", ":1: key 'camera': expected \"v3\" or \"v4\""},
+               {"speed = 3\n", ":1: unknown key 'speed'"},
+               {"duration = -1\n", "key 'duration': expected seconds > 0"},
+               {"robot = 3\n", ":1: key 'robot': expected a table"},
+               {"[[[\n", ":1:"}};
+  for (auto &c : cases) {
+    std::string f = scenario(c.body), err;
+    EXPECT_EQ(run_sim(fbd.name(), {"--scenario", f}, &err), 1) << c.body;
+    EXPECT_NE(err.find(c.expect), std::string::npos) << err;
+    unlink(f.c_str());
+  }
+  Fbd wall;
+  ASSERT_TRUE(wall.ready());
+  std::string err;
+  EXPECT_EQ(run_sim(wall.name(), {"--lockstep", "--duration", "1"}, &err), 1);
+  EXPECT_NE(err.find("--clock external"), std::string::npos) << err;
+  EXPECT_EQ(run_sim(unique_name("none"), {"--duration", "1"}, &err), 4);
+}
