@@ -26,21 +26,33 @@ std::vector<Eigen::Vector3d> clip_near(const std::vector<Eigen::Vector3d> &poly)
   return out;
 }
 
+// Projects ground polygons (clipped at the near plane) and fills them as one shape; nested
+// contours make holes (a ring).
+void fill_ground(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
+                 const std::vector<std::vector<Eigen::Vector2d>> &polys, const cv::Scalar &color,
+                 int line_type = cv::LINE_AA) {
+  std::vector<std::vector<cv::Point>> contours;
+  for (auto &world_xy : polys) {
+    std::vector<Eigen::Vector3d> pc;
+    for (auto &p : world_xy) pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
+    auto clipped = clip_near(pc);
+    if (clipped.size() < 3) continue;
+    std::vector<cv::Point> pts;
+    for (auto &p : clipped) {
+      auto uv = cam.project(p);
+      if (!uv) continue;
+      // 4-bit sub-pixel precision; far points clamp to keep integer maths sane.
+      double u = std::clamp(uv->x(), -1e5, 1e5), v = std::clamp(uv->y(), -1e5, 1e5);
+      pts.emplace_back(int(std::lround(u * 16)), int(std::lround(v * 16)));
+    }
+    if (pts.size() >= 3) contours.push_back(std::move(pts));
+  }
+  if (!contours.empty()) cv::fillPoly(img, contours, color, line_type, 4);
+}
+
 void fill_ground_poly(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
                       const std::vector<Eigen::Vector2d> &world_xy, const cv::Scalar &color) {
-  std::vector<Eigen::Vector3d> pc;
-  for (auto &p : world_xy) pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
-  auto clipped = clip_near(pc);
-  if (clipped.size() < 3) return;
-  std::vector<cv::Point> pts;
-  for (auto &p : clipped) {
-    auto uv = cam.project(p);
-    if (!uv) continue;
-    // 4-bit sub-pixel precision; far points clamp to keep integer maths sane.
-    double u = std::clamp(uv->x(), -1e5, 1e5), v = std::clamp(uv->y(), -1e5, 1e5);
-    pts.emplace_back(int(std::lround(u * 16)), int(std::lround(v * 16)));
-  }
-  if (pts.size() >= 3) cv::fillPoly(img, std::vector<std::vector<cv::Point>>{pts}, color, cv::LINE_AA, 4);
+  fill_ground(img, cam, Tcw, {world_xy}, color);
 }
 
 void ground_line(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
@@ -60,7 +72,7 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
   const Eigen::Isometry3d Tcw = T_world_camera.inverse();
   out.setTo(cv::Scalar(150, 140, 130)); // walls / sky
   double L = f.length / 2 + f.border, W = f.width / 2 + f.border;
-  fill_ground_poly(out, cam, Tcw, {{-L, -W}, {L, -W}, {L, W}, {-L, W}}, cv::Scalar(40, 120, 30));
+  fill_ground(out, cam, Tcw, {{{-L, -W}, {L, -W}, {L, W}, {-L, W}}}, cv::Scalar(40, 120, 30), cv::LINE_8);
   if (f.lines) {
     double l = f.length / 2, w = f.width / 2, lw = 0.05;
     ground_line(out, cam, Tcw, {-l, -w}, {l, -w}, lw);
@@ -68,13 +80,14 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
     ground_line(out, cam, Tcw, {l, w}, {-l, w}, lw);
     ground_line(out, cam, Tcw, {-l, w}, {-l, -w}, lw);
     ground_line(out, cam, Tcw, {0, -w}, {0, w}, lw);
-    // Centre circle as a polygon of short segments.
-    const int n = 48;
-    for (int i = 0; i < n; ++i) {
-      double a0 = 2 * M_PI * i / n, a1 = 2 * M_PI * (i + 1) / n;
-      ground_line(out, cam, Tcw, {0.75 * std::cos(a0), 0.75 * std::sin(a0)},
-                  {0.75 * std::cos(a1), 0.75 * std::sin(a1)}, lw);
+    // Centre circle: a ring, outer and inner contour in one fill.
+    std::vector<Eigen::Vector2d> outer, inner;
+    for (int i = 0; i < 48; ++i) {
+      double a = 2 * M_PI * i / 48;
+      outer.emplace_back((0.75 + lw / 2) * std::cos(a), (0.75 + lw / 2) * std::sin(a));
+      inner.emplace_back((0.75 - lw / 2) * std::cos(a), (0.75 - lw / 2) * std::sin(a));
     }
+    fill_ground(out, cam, Tcw, {outer, inner}, cv::Scalar(245, 245, 245));
   }
   // The ball: a disc of the sphere's apparent radius at its centre's projection, shaded from a
   // light above (same hue throughout, so colour thresholds see all of it).
