@@ -6,3 +6,12 @@ target_link_libraries(fb_component PUBLIC fb_blackboard CLI11::CLI11)
 find_package(tomlplusplus REQUIRED)
 add_executable(fb-launch launch/fb_launch.cpp)
 target_link_libraries(fb-launch PRIVATE fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)
+
+# The FollowBall behaviour: five components, one process each.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+foreach(c ball_perception head turn go_straight follow_ball)
+  string(REPLACE "_" "" exe ${c})
+  add_executable(fb-${exe} followball/${c}.cpp)
+  target_link_libraries(fb-${exe} PRIVATE fb_component fb_nao_io)
+endforeach()
+target_link_libraries(fb-ballperception PRIVATE ${OpenCV_LIBS})

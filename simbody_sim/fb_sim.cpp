@@ -9,7 +9,9 @@
 #include <CLI/CLI.hpp>
 #include <toml++/toml.h>
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <cstdio>
 #include <fstream>
@@ -27,6 +29,9 @@ using namespace fb;
 using namespace std::chrono_literals;
 
 namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; } // ends the run cleanly: the CSV and PNG still get written
 
 struct Scenario {
   sim::WorldConfig world;
@@ -120,12 +125,15 @@ int main(int argc, char **argv) {
   app.add_option("-b,--blackboard", bb_name, "blackboard name");
   app.add_option("--scenario", scen_file, "scenario file (TOML)");
   auto *rt = app.add_flag("--realtime", realtime, "pace to the wall clock");
-  app.add_flag("--lockstep", lockstep, "drive the blackboard clock with sim time (fbd --clock external)")->excludes(rt);
+  app.add_flag("--lockstep", lockstep, "drive the blackboard clock with sim time (fbd --clock external)");
+  (void)rt; // --realtime with an external clock: lockstep, paced to the wall clock
   app.add_option("--duration", duration, "seconds of sim time (overrides the scenario)");
   app.add_option("--csv", csv_file, "write the trajectory here");
   app.add_option("--png", png_file, "write a top-down picture of the run here");
   app.add_flag("--no-camera", no_camera, "physics only: publish no frames (for measuring)");
   CLI11_PARSE(app, argc, argv);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   Scenario sc;
   try {
     sc = load(scen_file);
@@ -264,7 +272,9 @@ int main(int argc, char **argv) {
         std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
         return st.code() == Errc::no_daemon ? 4 : 1;
       }
-    } else if (realtime) {
+    }
+    if (g_stop) break;
+    if (realtime) {
       std::this_thread::sleep_until(wall0 + std::chrono::microseconds(std::int64_t((t + dt) * 1e6)));
     }
     // Their commands.

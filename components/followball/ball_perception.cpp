@@ -1,0 +1,74 @@
+// BallPerception (the paper's §V-A): the orange pixels of Camera/image, read in place.
+// HSV threshold, then the largest connected blob (so noise specks and other orange bits do not
+// drag the centroid), whose centroid is written normalised to [-1,1]: x to the right, y down,
+// (0,0) the image centre (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels.
+#include <opencv2/imgproc.hpp>
+
+#include "fb/component.hpp"
+#include "fb/nao/io.hpp"
+
+using namespace fb;
+
+class BallPerception : public Component {
+public:
+  static Contract contract() {
+    return {.name = "BallPerception",
+            .doc = "finds the orange ball in the camera image",
+            .freq_hz = 10,
+            .order = 0,
+            .actuators = {},
+            .inputs = {{std::string(nao::kCameraImage), Type::blob, "camera frame (BGR or HSV)"}},
+            .outputs = {{"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
+                        {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
+                        {"./n", Type::int64, "pixels of the ball blob"},
+                        {"./seen", Type::boolean, "n >= min_pixels"},
+                        {"./ms", Type::float64, "processing time of the last frame, ms"}},
+            .params = {{"h_min", Type::int64, 5, 0, 179, "hue lower bound (OpenCV 0..179)"},
+                       {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
+                       {"s_min", Type::int64, 120, 0, 255, "saturation lower bound"},
+                       {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
+                       {"min_pixels", Type::int64, 20, 1, 100000, "smallest blob that counts as the ball"}}};
+  }
+  void on_activate() override { img_ = bb().find(std::string(nao::kCameraImage)).value(); }
+  void step() override {
+    auto t0 = std::chrono::steady_clock::now();
+    auto v = bb().view(img_);
+    if (!v) return publish(0, 0, 0, t0);
+    const BlobHeader &h = v->header();
+    if (h.width == 0 || (h.format != PixelFormat::bgr8 && h.format != PixelFormat::hsv8)) return publish(0, 0, 0, t0);
+    cv::Mat frame(int(h.height), int(h.width), CV_8UC3, const_cast<std::byte *>(v->data().data()),
+                  h.stride ? h.stride : h.width * 3);
+    if (h.format == PixelFormat::bgr8) {
+      cv::cvtColor(frame, hsv_, cv::COLOR_BGR2HSV);
+    } else {
+      hsv_ = frame; // already HSV: used in place
+    }
+    cv::inRange(hsv_, cv::Scalar(param("h_min"), param("s_min"), param("v_min")),
+                cv::Scalar(param("h_max"), 255, 255), mask_);
+    int n = cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
+    int best = -1, best_area = 0;
+    for (int i = 1; i < n; ++i) {
+      int a = stats_.at<int>(i, cv::CC_STAT_AREA);
+      if (a > best_area) best_area = a, best = i;
+    }
+    if (best < 0 || best_area < int(param("min_pixels"))) return publish(0, 0, best_area, t0);
+    double cx = centroids_.at<double>(best, 0), cy = centroids_.at<double>(best, 1);
+    publish((cx - (h.width - 1) / 2.0) / (h.width / 2.0), (cy - (h.height - 1) / 2.0) / (h.height / 2.0),
+            best_area, t0);
+  }
+
+private:
+  void publish(double x, double y, int n, std::chrono::steady_clock::time_point t0) {
+    bool seen = n >= int(param("min_pixels"));
+    (void)bb().write(port("BallPerception/x"), seen ? x : 0.0);
+    (void)bb().write(port("BallPerception/y"), seen ? y : 0.0);
+    (void)bb().write(port("BallPerception/n"), std::int64_t(n));
+    (void)bb().write(port("BallPerception/seen"), seen);
+    (void)bb().write(port("BallPerception/ms"),
+                     std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  Handle img_;
+  cv::Mat hsv_, mask_, labels_, stats_, centroids_;
+};
+
+int main(int argc, char **argv) { return run_component<BallPerception>(argc, argv); }
