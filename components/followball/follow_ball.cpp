@@ -38,7 +38,7 @@ public:
                         {"Head/scan", Type::boolean, "sweep the head"}},
             .params = {{"yaw_turn", Type::float64, 0.35, 0, 2, "|yaw| above: TURN, rad"},
                        {"yaw_walk", Type::float64, 0.15, 0, 2, "|yaw| below: WALK again, rad"},
-                       {"yaw_stop", Type::float64, 0.10, 0, 2, "|bearing| within: may STOP, rad"},
+                       {"yaw_stop", Type::float64, 0.035, 0, 2, "|bearing| within: may STOP, rad"},
                        {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52, "top-camera pitch above (ball low in the image): switch to bottom"},
                        {"pitch_top", Type::float64, -0.25, -0.7, 0.52, "bottom-camera pitch below: back to top"},
                        {"pitch_stop", Type::float64, 0.42, -0.7, 0.52, "bottom-camera pitch above: STOP (~0.25 m)"},

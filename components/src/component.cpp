@@ -221,7 +221,7 @@ public:
         comp->ports_.emplace_back(full(n, p.name), *h);
       }
     publish_contract(bb, contract); // before registering: a registered component has a contract
-    Registration reg{n, contract.freq_hz, contract.actuators, contract.params};
+    Registration reg{n, contract.freq_hz, contract.order, contract.actuators, contract.params};
     if (auto st = register_component(bb, reg); !st) {
       std::fprintf(stderr, "%s: %s\n", n.c_str(), st.message().c_str());
       return st.code() == Errc::exists ? 3 : 1;
@@ -308,6 +308,12 @@ private:
       std::fprintf(stderr, "%s: %s\n", k.name.c_str(), sub.message().c_str());
       return 1;
     }
+    (void)set_ticking(bb, k.name, true);
+    struct Untick { // however active() ends, it is not ticking any more
+      Blackboard &bb;
+      const std::string &n;
+      ~Untick() { (void)set_ticking(bb, n, false); }
+    } untick{bb, k.name};
     while (!stop) {
       auto info = component(bb, k.name);
       if (!info || info->state != ComponentState::active) return 0;

@@ -251,6 +251,8 @@ Status register_component(Blackboard &bb, const Registration &reg) {
   c.pid = s.pid;
   c.proc_slot = s.slot;
   c.default_hz = reg.default_hz;
+  c.order = reg.order;
+  c.ticking.store(0);
   c.n_act = std::uint32_t(reg.actuators.size());
   for (std::size_t a = 0; a < reg.actuators.size(); ++a) put(c.act[a], reg.actuators[a]);
   c.n_params = std::uint32_t(reg.params.size());
@@ -283,6 +285,20 @@ Status finish_deactivation(Blackboard &bb, std::string_view name) {
     r.release_actuators(i);
     r.set_state(i, ComponentState::inactive);
   }
+  return {};
+}
+
+Status set_ticking(Blackboard &bb, std::string_view name, bool ticking) {
+  Shared &s = Access::shared(bb);
+  {
+    LockGuard g(s.hdr->meta_lock);
+    Registry r{s, bb};
+    int i = r.find(name);
+    if (i < 0) return not_registered(s, name);
+    r.c(i).ticking.store(ticking ? 1 : 0, std::memory_order_seq_cst);
+  }
+  s.hdr->ack.fetch_add(1, std::memory_order_seq_cst); // a lockstep driver may be waiting on it
+  futex_wake(s.hdr->ack);
   return {};
 }
 

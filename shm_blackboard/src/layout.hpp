@@ -150,6 +150,11 @@ struct ParamRec {
 struct alignas(64) CompSlot {
   std::uint32_t used;
   std::atomic<std::uint32_t> state; // fb::ComponentState
+  // Lockstep: 1 once the active component's runtime has its periodic subscription. A step of an
+  // external clock waits for active components that are not ticking yet, so an activation made
+  // during a tick takes effect at a tick that does not depend on process scheduling.
+  std::atomic<std::uint32_t> ticking;
+  std::int32_t order;
   std::int32_t pid;
   std::int32_t proc_slot;
   char name[32];

@@ -300,6 +300,21 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order, st
                     std::uint32_t *who) {
   bool any = false;
   if (min_order) *min_order = INT32_MAX;
+  // Components activated but not yet subscribed: wait for them, they are due now.
+  const CompSlot *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
+  for (int i = 0; i < 64; ++i) {
+    const CompSlot &c = comps[i];
+    if (!std::atomic_ref<std::uint32_t>(const_cast<std::uint32_t &>(c.used)).load(std::memory_order_acquire)) continue;
+    // Active but not ticking yet. (Deactivating components are not waited for: see the notes of
+    // issue [followball]; it wedged a run once and the cause is not found yet.)
+    std::uint32_t st = c.state.load(std::memory_order_seq_cst);
+    if (st != 2 /* active */ || c.ticking.load(std::memory_order_seq_cst)) continue;
+    if (slot_dead(s, c.proc_slot) || s.proc(c.proc_slot).pid.load() != c.pid) continue;
+    if (c.order > max_order) continue;
+    any = true;
+    if (who) *who = std::uint32_t(c.proc_slot);
+    if (min_order) *min_order = std::min(*min_order, std::int32_t(c.order));
+  }
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     const SubSlot &sub = s.sub(i);
     std::uint32_t owner = sub.owner.load(std::memory_order_acquire);

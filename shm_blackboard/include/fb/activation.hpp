@@ -44,6 +44,7 @@ struct ParamSpec {
 struct Registration {
   std::string name;
   double default_hz = 10;
+  int order = 0; // step order within a lockstep tick
   std::vector<std::string> actuators;
   std::vector<ParamSpec> params;
 };
@@ -76,8 +77,10 @@ struct Settings {
 Status register_component(Blackboard &bb, const Registration &r);
 // After on_deactivate: state inactive, actuators released.
 Status finish_deactivation(Blackboard &bb, std::string_view name);
-// A clean exit: state not_running, holds and actuators released.
+// A clean exit: state exited, holds and actuators released.
 Status unregister_component(Blackboard &bb, std::string_view name);
+// The runtime has (true) or has dropped (false) its periodic subscription while active.
+Status set_ticking(Blackboard &bb, std::string_view name, bool ticking);
 
 // Anyone. requester: the activating component's name, or an operator name with operator=true.
 Status activate(Blackboard &bb, std::string_view child, std::string_view requester,
