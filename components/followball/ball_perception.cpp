@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fb/component.hpp"
+#include "ball_detector.hpp"
 #include "fb/nao/io.hpp"
 
 using namespace fb;
@@ -43,18 +44,10 @@ public:
     } else {
       hsv_ = frame; // already HSV: used in place
     }
-    cv::inRange(hsv_, cv::Scalar(param("h_min"), param("s_min"), param("v_min")),
-                cv::Scalar(param("h_max"), 255, 255), mask_);
-    int n = cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
-    int best = -1, best_area = 0;
-    for (int i = 1; i < n; ++i) {
-      int a = stats_.at<int>(i, cv::CC_STAT_AREA);
-      if (a > best_area) best_area = a, best = i;
-    }
-    if (best < 0 || best_area < int(param("min_pixels"))) return publish(0, 0, best_area, t0);
-    double cx = centroids_.at<double>(best, 0), cy = centroids_.at<double>(best, 1);
-    publish((cx - (h.width - 1) / 2.0) / (h.width / 2.0), (cy - (h.height - 1) / 2.0) / (h.height / 2.0),
-            best_area, t0);
+    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
+                     int(param("min_pixels"))};
+    BallSeen b = det_.detect(hsv_, t);
+    publish(b.x, b.y, b.n, t0);
   }
 
 private:
@@ -68,7 +61,8 @@ private:
                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Handle img_;
-  cv::Mat hsv_, mask_, labels_, stats_, centroids_;
+  cv::Mat hsv_;
+  BallDetector det_;
 };
 
 int main(int argc, char **argv) { return run_component<BallPerception>(argc, argv); }

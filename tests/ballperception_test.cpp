@@ -1,0 +1,74 @@
+// BallPerception's detector on rendered frames with ground truth: centroid error <= 0.02
+// (normalised), detection whenever >= 20 ball pixels are visible, none without the ball.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "../components/followball/ball_detector.hpp"
+#include "fb/nao/camera.hpp"
+#include "render.hpp"
+
+using namespace fb;
+
+TEST(BallPerception, CentroidMatchesGroundTruthAndDetectsSmallBalls) {
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> dist(0.3, 5.0), bear(-0.5, 0.5), pitch(0.0, 0.5), yaw(-0.3, 0.3);
+  nao::CameraModel cam = nao::CameraModel::v3();
+  sim::Field field;
+  sim::Look look;
+  cv::Mat bgr, hsv;
+  BallDetector det;
+  int visible = 0, detected = 0, checked = 0;
+  double worst = 0;
+  for (int k = 0; k < 300; ++k) {
+    double d = dist(rng), b = bear(rng);
+    Eigen::Vector3d ball(d * std::cos(b), d * std::sin(b), look.ball_radius);
+    auto T = nao::camera_pose(0, 0, 0, yaw(rng), pitch(rng), k % 3 == 0);
+    sim::render(cam, T, field, ball, look, std::uint64_t(k), bgr);
+    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+    BallSeen s = det.detect(hsv, {});
+    Eigen::Vector3d pc = T.inverse() * ball;
+    auto uv = cam.project(pc);
+    double r = pc.x() > 0 ? cam.fx() * std::tan(std::asin(look.ball_radius / pc.norm())) : 0;
+    // Wholly inside the image and at least 20 px: must be found, centroid within 0.02.
+    bool inside = uv && uv->x() - r > 1 && uv->x() + r < cam.width - 2 && uv->y() - r > 1 &&
+                  uv->y() + r < cam.height - 2;
+    bool no_ball = !uv || uv->x() + r < 0 || uv->x() - r > cam.width || uv->y() + r < 0 || uv->y() - r > cam.height;
+    if (inside && M_PI * r * r >= 20) {
+      ++visible;
+      detected += s.seen;
+      auto g = cam.normalized(uv->x(), uv->y());
+      if (s.seen) {
+        worst = std::max({worst, std::abs(s.x - g.x()), std::abs(s.y - g.y())});
+        ++checked;
+      }
+    }
+    if (no_ball) {
+      EXPECT_FALSE(s.seen) << "no ball in view, frame " << k;
+    }
+  }
+  EXPECT_GT(visible, 50);
+  EXPECT_EQ(detected, visible) << "every ball of >= 20 px found";
+  EXPECT_LE(worst, 0.02) << "worst normalised centroid error over " << checked << " frames";
+  std::printf("[ BallPerception ] %d/%d visible balls found, worst centroid error %.4f\n", detected, visible, worst);
+}
+
+TEST(BallPerception, NoiseSpecksDoNotMoveTheCentroid) {
+  nao::CameraModel cam = nao::CameraModel::v3();
+  sim::Look look;
+  look.noise_sigma = 12;
+  cv::Mat bgr, hsv;
+  auto T = nao::camera_pose(0, 0, 0, 0, 0.3, false);
+  Eigen::Vector3d ball(1.5, 0.3, look.ball_radius);
+  sim::render(cam, T, sim::Field{}, ball, look, 7, bgr);
+  // A few stray orange specks far from the ball.
+  for (int i = 0; i < 5; ++i) cv::circle(bgr, cv::Point(40 + 100 * i, 440), 2, cv::Scalar(0, 110, 255), cv::FILLED);
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  BallDetector det;
+  BallSeen s = det.detect(hsv, {});
+  auto uv = cam.project(T.inverse() * ball);
+  ASSERT_TRUE(s.seen);
+  auto g = cam.normalized(uv->x(), uv->y());
+  EXPECT_NEAR(s.x, g.x(), 0.02);
+  EXPECT_NEAR(s.y, g.y(), 0.02);
+}
