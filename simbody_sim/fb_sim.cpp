@@ -131,6 +131,8 @@ int main(int argc, char **argv) {
   app.add_option("--csv", csv_file, "write the trajectory here");
   app.add_option("--png", png_file, "write a top-down picture of the run here");
   app.add_flag("--no-camera", no_camera, "physics only: publish no frames (for measuring)");
+  std::string until;
+  app.add_option("--until", until, "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP)");
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -142,6 +144,16 @@ int main(int argc, char **argv) {
     return 1;
   }
   if (duration > 0) sc.duration = duration;
+  std::string until_var, until_val;
+  if (!until.empty()) {
+    auto eq = until.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::fprintf(stderr, "fb-sim: bad --until '%s': expected VAR=VALUE\n", until.c_str());
+      return 1;
+    }
+    until_var = until.substr(0, eq);
+    until_val = until.substr(eq + 1);
+  }
   auto att = Blackboard::attach(bb_name, "fb-sim");
   if (!att) {
     std::fprintf(stderr, "fb-sim: %s\n", att.message().c_str());
@@ -178,7 +190,11 @@ int main(int argc, char **argv) {
   Handle yaw_s = decl(nao::kHeadYawSpeed, Type::float64), pitch_s = decl(nao::kHeadPitchSpeed, Type::float64);
   Handle gt_robot = decl("sim/robot", Type::vector), gt_ball = decl("sim/ball", Type::vector),
          gt_dist = decl("sim/ball_distance", Type::float64), gt_bearing = decl("sim/ball_bearing", Type::float64),
-         gt_time = decl("sim/time_s", Type::float64), clamped = decl("Sim/clamped", Type::int64);
+         gt_time = decl("sim/time_s", Type::float64), clamped = decl("Sim/clamped", Type::int64),
+         overlap_h = decl("sim/overlap_cycles", Type::int64), violations_h = decl("sim/head_limit_violations", Type::int64),
+         done_h = decl("sim/done", Type::boolean);
+  (void)bb.write(done_h, false);
+  std::int64_t overlap = 0, violations = 0;
   if (bb.read(active_cam)->seq == 0) (void)bb.write(active_cam, "top");
   if (bb.read(resolution)->seq == 0) (void)bb.write(resolution, "640x480");
   if (bb.read(fps_h)->seq == 0) (void)bb.write(fps_h, std::int64_t(30));
@@ -196,8 +212,10 @@ int main(int argc, char **argv) {
   auto wall0 = std::chrono::steady_clock::now();
   const std::uint64_t clock0 = lockstep ? bb.now_ns() : 0;
   cv::Mat scratch;
+  double last_t = 0;
   for (int k = 0;; ++k) {
     const double t = k * dt;
+    last_t = t;
     // Publish the world as it is at t.
     auto r = world.robot();
     auto b = world.ball();
@@ -264,6 +282,21 @@ int main(int argc, char **argv) {
       robot_heading.push_back(r.theta);
       ball_path.emplace_back(b[0], b[1]);
     }
+    // The judge's counters: Turn and GoStraight active in the same cycle; head outside its range.
+    auto is_active = [&](const char *n) {
+      auto v = bb.get(n);
+      return v && v->seq && to_string(v->value) == "active";
+    };
+    if (is_active("Turn/state") && is_active("GoStraight/state")) ++overlap;
+    if (world.head_yaw() < nao::kHeadYawMin - 1e-9 || world.head_yaw() > nao::kHeadYawMax + 1e-9 ||
+        world.head_pitch() < nao::kHeadPitchMin - 1e-9 || world.head_pitch() > nao::kHeadPitchMax + 1e-9)
+      ++violations;
+    (void)bb.write(overlap_h, overlap);
+    (void)bb.write(violations_h, violations);
+    if (!until_var.empty()) {
+      auto v = bb.get(until_var);
+      if (v && v->seq && to_string(v->value) == until_val) break;
+    }
     if (t + 1e-9 >= sc.duration) break;
     // Let every component due at t step on what we just published.
     if (lockstep) {
@@ -302,8 +335,11 @@ int main(int argc, char **argv) {
     }
     world.advance_to(t + dt);
   }
-  if (lockstep) (void)bb.step_clock_to(clock0 + std::uint64_t(std::llround(sc.duration * 1e9)), after(30s));
+  // The last published instant gets its components' step too.
+  if (lockstep) (void)bb.step_clock_to(clock0 + std::uint64_t(std::llround(last_t * 1e9)), after(30s));
+  (void)bb.write(done_h, true);
   double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  sc.duration = last_t;
   std::fprintf(stderr, "fb-sim: %.2f s simulated in %.2f s (real-time factor %.1f), %llu frames, %ld steps\n",
                sc.duration, wall, sc.duration / wall, (unsigned long long)frame, world.steps());
   if (!png_file.empty()) {

@@ -35,7 +35,7 @@ gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS
 fb_test(fbsim_test)
 add_dependencies(fbsim_test fb-sim)
 fb_test(followball_test)
-add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball)
+add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval)
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_sim_render GTest::gtest_main)
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)

@@ -103,3 +103,17 @@ TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
   EXPECT_DOUBLE_EQ(d.update(1.0, 0.5, 0.1), -5.0) << "derivative on the measurement";
   EXPECT_DOUBLE_EQ(d.update(-3.0, 0.5, 0.1), 0.0) << "a setpoint jump does not kick";
 }
+
+TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
+  std::string json = "/tmp/" + unique_name("eval") + ".json", png = "/tmp/" + unique_name("eval") + ".png";
+  pid_t p = spawn({bin("fb-eval"), "--random", "2", "--seed", "3", "--json", json, "--png", png});
+  ASSERT_EQ(exit_code(wait_exit(p, std::chrono::milliseconds(240000))), 0);
+  std::ifstream f(json);
+  std::string js((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  for (const char *k : {"\"runs\": 2", "\"successes\"", "\"success_rate\"", "\"time_to_ball_s\"", "\"oracle_ratio_p50\"",
+                        "\"turn_gostraight_overlap_cycles\": 0", "\"head_limit_violations\": 0", "\"per_run\""})
+    EXPECT_NE(js.find(k), std::string::npos) << k << " in " << js;
+  EXPECT_EQ(access(png.c_str(), F_OK), 0);
+  unlink(json.c_str());
+  unlink(png.c_str());
+}

@@ -35,7 +35,8 @@ public:
                        {"kp_tilt", Type::float64, 1.5, 0, 20, "rad/s per unit of tilt error"},
                        {"max_speed", Type::float64, 0.4, 0, 1, "fraction of the joints' top speed"},
                        {"scan_speed", Type::float64, 1.5, 0, 8, "rad/s while scanning"},
-                       {"scan_pitch", Type::float64, 0.2, -0.6, 0.5, "pitch while scanning, rad"}}};
+                       {"scan_pitch", Type::float64, 0.45, -0.6, 0.5, "near pitch while scanning, rad (sees ~0.5-3.8 m)"},
+                       {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"}}};
   }
   void on_activate() override {
     pan_.reset();
@@ -68,10 +69,13 @@ public:
       return;
     }
     if (read_bool("Head/scan")) {
-      if (yaw > 1.8) dir_ = -1;
-      if (yaw < -1.8) dir_ = 1;
+      // Sweep left and right, alternately looking near (scan_pitch) and far (scan_pitch_far):
+      // one pitch alone cannot see both 0.5 m and 5 m away.
+      if (yaw > 1.8 && dir_ > 0) dir_ = -1, far_ = !far_;
+      if (yaw < -1.8 && dir_ < 0) dir_ = 1, far_ = !far_;
       yaw_rate = dir_ * param("scan_speed");
-      pitch_rate = std::clamp(3.0 * (param("scan_pitch") - pitch), -2.0, 2.0);
+      double want = far_ ? param("scan_pitch_far") : param("scan_pitch");
+      pitch_rate = std::clamp(4.0 * (want - pitch), -3.0, 3.0);
     } else {
       double pan = read_num("Head/pan"), tilt = read_num("Head/tilt");
       // Ball right of centre (pan > 0) needs the yaw to go negative (right); below (tilt > 0)
@@ -98,7 +102,7 @@ private:
   }
   Pid pan_, tilt_;
   double last_ = 0;
-  bool bottom_ = false;
+  bool bottom_ = false, far_ = false;
   int dir_ = 1;
 };
 
