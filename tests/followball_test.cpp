@@ -117,3 +117,74 @@ TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
   unlink(json.c_str());
   unlink(png.c_str());
 }
+
+// FollowBall alone, its children stood in for by test components (same names and actuators), the
+// robot's state injected on the blackboard: every transition of the FSM.
+TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("injector");
+  std::vector<pid_t> kids;
+  for (auto [n, a] : std::vector<std::pair<const char *, const char *>>{
+           {"BallPerception", ""}, {"Head", "head"}, {"Turn", "legs"}, {"GoStraight", "legs"}}) {
+    std::vector<std::string> argv{bin("fb-test-component"), "-b", fbd.name(), "--name", n};
+    if (*a) argv.insert(argv.end(), {"--actuators", a});
+    kids.push_back(spawn(argv));
+  }
+  kids.push_back(spawn({bin("fb-followball"), "-b", fbd.name()}));
+  for (const char *n : {"BallPerception", "Head", "Turn", "GoStraight", "FollowBall"})
+    ASSERT_TRUE(eventually([&] {
+      auto c = component(bb, n);
+      return c && c->state == ComponentState::inactive;
+    })) << n;
+  auto set = [&](const char *n, Value v) { ASSERT_TRUE(bb.set(n, v)) << n; };
+  auto state_is = [&](const char *s) {
+    return eventually([&] {
+      auto v = bb.get("FollowBall/state");
+      return v && v->seq && to_string(v->value) == s;
+    });
+  };
+  auto active = [&](const char *n) { return component(bb, n)->state == ComponentState::active; };
+  // What the real BallPerception and Head declare (the stand-ins do not).
+  for (const char *n : {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt"}) set(n, 0.0);
+  set("BallPerception/seen", false);
+  set("HeadYaw/position", 0.0);
+  set("HeadPitch/position", 0.1);
+  set("Camera/active", std::string("top"));
+  ASSERT_TRUE(activate(bb, "FollowBall", "injector", true));
+  EXPECT_TRUE(state_is("SEARCH"));
+  EXPECT_TRUE(eventually([&] { return active("Head") && active("BallPerception"); }));
+  EXPECT_EQ(bb.links().size(), 2u) << "x -> pan, y -> tilt";
+  EXPECT_TRUE(std::get<bool>(bb.get("Head/scan")->value));
+  // Ball seen far to the left: TURN, rotation negative (= left, the paper's sign).
+  set("BallPerception/seen", true);
+  set("HeadYaw/position", 1.0);
+  EXPECT_TRUE(state_is("TURN"));
+  EXPECT_TRUE(eventually([&] { return active("Turn") && !active("GoStraight"); }));
+  EXPECT_TRUE(eventually([&] { return std::get<double>(bb.get("Turn/rotation")->value) < -0.5; }));
+  EXPECT_FALSE(std::get<bool>(bb.get("Head/scan")->value));
+  // Facing it: WALK; GoStraight replaces Turn on the legs.
+  set("HeadYaw/position", 0.02);
+  EXPECT_TRUE(state_is("WALK"));
+  EXPECT_TRUE(eventually([&] { return active("GoStraight") && !active("Turn"); }));
+  EXPECT_DOUBLE_EQ(std::get<double>(bb.get("GoStraight/translation")->value), 1.0);
+  // Looking down hard with the top camera and the ball low in the image: switch to the bottom.
+  set("HeadPitch/position", 0.5);
+  set("BallPerception/y", 0.5);
+  EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "bottom"; }));
+  // Bottom camera, pitch at the feet, straight ahead: STOP, both walk components off.
+  set("HeadPitch/position", 0.45);
+  EXPECT_TRUE(state_is("STOP"));
+  EXPECT_TRUE(eventually([&] { return !active("GoStraight") && !active("Turn"); }));
+  // Lost: SEARCH again, top camera.
+  set("BallPerception/seen", false);
+  EXPECT_TRUE(state_is("SEARCH"));
+  EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
+  EXPECT_GE(std::get<std::int64_t>(bb.get("FollowBall/transitions")->value), 5);
+  ASSERT_TRUE(deactivate(bb, "FollowBall", "injector", true));
+  EXPECT_TRUE(eventually([&] { return !active("Head") && !active("BallPerception"); })) << "its subtree goes with it";
+  for (pid_t k : kids) {
+    kill(k, SIGTERM);
+    wait_exit(k);
+  }
+}
