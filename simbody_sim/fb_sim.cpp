@@ -212,7 +212,7 @@ int main(int argc, char **argv) {
   auto wall0 = std::chrono::steady_clock::now();
   const std::uint64_t clock0 = lockstep ? bb.now_ns() : 0;
   cv::Mat scratch;
-  double last_t = 0;
+  double last_t = 0, render_s = 0, physics_s = 0;
   for (int k = 0;; ++k) {
     const double t = k * dt;
     last_t = t;
@@ -246,6 +246,12 @@ int main(int argc, char **argv) {
       if (loan) {
         // Rendered straight into the chunk readers will view: no copy of the frame.
         cv::Mat m(h, w, CV_8UC3, loan->data().data());
+        auto r0 = std::chrono::steady_clock::now();
+        struct AddTime {
+          double &acc;
+          std::chrono::steady_clock::time_point t0;
+          ~AddTime() { acc += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+        } timer{render_s, r0};
         sim::render(cam, T, field, Eigen::Vector3d(b[0], b[1], b[2]), look, sc.seed * 1000003 + frame, m);
         PixelFormat pf = PixelFormat::bgr8;
         std::uint32_t size = std::uint32_t(w * h * 3), stride = std::uint32_t(w * 3);
@@ -333,7 +339,9 @@ int main(int argc, char **argv) {
     } else if (yv || pv) {
       world.set_head_velocity(bb.read_as<double>(yaw_v.h)->value, bb.read_as<double>(pitch_v.h)->value);
     }
+    auto p0 = std::chrono::steady_clock::now();
     world.advance_to(t + dt);
+    physics_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - p0).count();
   }
   // The last published instant gets its components' step too.
   if (lockstep) (void)bb.step_clock_to(clock0 + std::uint64_t(std::llround(last_t * 1e9)), after(30s));
@@ -342,6 +350,8 @@ int main(int argc, char **argv) {
   sc.duration = last_t;
   std::fprintf(stderr, "fb-sim: %.2f s simulated in %.2f s (real-time factor %.1f), %llu frames, %ld steps\n",
                sc.duration, wall, sc.duration / wall, (unsigned long long)frame, world.steps());
+  std::fprintf(stderr, "fb-sim: physics %.3f s, rendering %.3f s (%.2f ms/frame)\n", physics_s, render_s,
+               frame ? 1000 * render_s / double(frame) : 0.0);
   if (!png_file.empty()) {
     const double scale = 80; // px per m
     int W = int((field.length + 2 * field.border) * scale), H = int((field.width + 2 * field.border) * scale);

@@ -30,7 +30,7 @@ std::vector<Eigen::Vector3d> clip_near(const std::vector<Eigen::Vector3d> &poly)
 // contours make holes (a ring).
 void fill_ground(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
                  const std::vector<std::vector<Eigen::Vector2d>> &polys, const cv::Scalar &color,
-                 int line_type = cv::LINE_AA) {
+                 int line_type = cv::LINE_8) { // AA on big polygons costs more than it shows
   std::vector<std::vector<cv::Point>> contours;
   for (auto &world_xy : polys) {
     std::vector<Eigen::Vector3d> pc;
