@@ -4,6 +4,7 @@
 #include <Simbody.h>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "fb/nao/io.hpp"
 
@@ -65,7 +66,7 @@ struct World::Impl {
   CompliantContactSubsystem contact{system, tracker};
   MobilizedBody::Free ball;
   MobilizedBody::Planar torso;
-  Motion::Steady *motion = nullptr;
+  std::optional<Motion::Steady> motion; // a handle: the mobilized body owns the motion itself
   std::unique_ptr<RungeKuttaMersonIntegrator> integ;
   std::unique_ptr<TimeStepper> ts;
   // Walk and head state (the control tick updates them).
@@ -147,7 +148,7 @@ World::World(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
         Transform(Vec3(0.06, side, 0.05)),
         ContactSurface(ContactGeometry::Sphere(0.04), mat).joinClique(robot_clique));
   w.torso = MobilizedBody::Planar(w.matter.Ground(), Transform(), torso_body, Transform());
-  w.motion = new Motion::Steady(w.torso, 0);
+  w.motion.emplace(w.torso, 0);
   w.system.addEventHandler(new Controller(w));
   w.system.realizeTopology();
   State s = w.system.getDefaultState();
