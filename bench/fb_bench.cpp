@@ -25,7 +25,12 @@
 #include <fb/activation.hpp>
 #include <fb/blackboard.hpp>
 
+#include <opencv2/imgproc.hpp>
+
+#include "../components/followball/ball_detector.hpp"
+#include "fb/nao/camera.hpp"
 #include "pingpong.hpp"
+#include "render.hpp"
 
 using namespace fbbench;
 using namespace std::chrono_literals;
@@ -624,6 +629,30 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
   return out;
 }
 
+
+// --- BallPerception: ms per 640x480 frame (cvtColor to HSV, threshold, largest blob) ----------
+
+Stats ballperception_frame(int frames) {
+  fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
+  cv::Mat bgr, hsv;
+  fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{},
+                  Eigen::Vector3d(1.5, 0.2, 0.0325), fb::sim::Look{}, 1, bgr);
+  fb::BallDetector det;
+  std::vector<double> ms;
+  for (int i = 0; i < frames + 10; ++i) {
+    std::int64_t t0 = now_ns();
+    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+    auto r = det.detect(hsv, {});
+    std::int64_t t1 = now_ns();
+    if (!r.seen) std::exit(6);
+    if (i >= 10) ms.push_back(double(t1 - t0) / 1e6);
+  }
+  return summarize(ms, "ballperception_frame", "fb", "ms",
+                   "BallPerception's per-frame work on a rendered 640x480 BGR frame: cvtColor to HSV, "
+                   "inRange, connectedComponentsWithStats, largest blob; " + std::to_string(frames) +
+                   " frames after 10 warm-up, one core");
+}
+
 std::string machine() {
   utsname u{};
   uname(&u);
@@ -709,6 +738,7 @@ int main(int argc, char **argv) {
       for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
         for (auto &s : fb_fanout(fbd.name, k)) add(s);
   }
+  if (want("ballperception")) add(ballperception_frame(quick ? 20 : 300));
   if (want("sim") && exists(bin_dir + "/fb-sim"))
     for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
   if (want("vars"))

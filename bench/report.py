@@ -11,7 +11,7 @@ rows = data["rows"]
 
 
 def val(r, q):
-    for u in ("us", "ns", "x"):
+    for u in ("us", "ns", "ms", "x"):
         if f"{q}_{u}" in r:
             return r[f"{q}_{u}"], u
     return None, None
