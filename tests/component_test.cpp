@@ -190,12 +190,16 @@ TEST_F(Components, AParentCrashReleasesItsSubtree) {
   auto a = start("A", {"--actuators", "legs"}), p = start("P", {"--children", "A"});
   ASSERT_TRUE(activate(bb, "P", "tester", true));
   ASSERT_TRUE(becomes("A", ComponentState::active));
+  ASSERT_TRUE(eventually([&] { return out("A/out/steps") > 0; })) << "A is running";
   kill(p.pid, SIGKILL);
   wait_exit(p.pid);
   p.pid = -1;
   EXPECT_TRUE(becomes("P", ComponentState::crashed));
   EXPECT_TRUE(becomes("A", ComponentState::inactive)) << "released with its dead parent";
-  EXPECT_TRUE(eventually([&] { return std::get<bool>(bb.get("A/out/stopped")->value); }));
+  EXPECT_TRUE(eventually([&] {
+    auto v = bb.get("A/out/stopped");
+    return v && v->seq && std::get<bool>(v->value);
+  }));
   auto pc = component(bb, "P").value();
   ASSERT_EQ(pc.previous.size(), 1u);
   EXPECT_EQ(pc.previous[0].name, "tester") << "kept for a restart to restore";
