@@ -178,7 +178,8 @@ TEST_F(Crash, BlockedSubscriberKilledIsReclaimedAndWritesGoOn) {
   kill(child, SIGKILL);
   wait_exit(child);
   ASSERT_TRUE(eventually([&] { return bb.daemon_info().subscriptions == subs0; }, 5000ms));
-  EXPECT_EQ(bb.daemon_info().deaths, 1u);
+  // fbd counts the death after reclaiming (subscriptions first).
+  EXPECT_TRUE(eventually([&] { return bb.daemon_info().deaths == 1u; }, 5000ms));
   EXPECT_TRUE(bb.write(x, std::int64_t(5)));
   bool dead_listed = false;
   for (auto &p : bb.processes()) dead_listed |= p.name == "subscriber" && p.state == "dead";
