@@ -25,6 +25,7 @@
 #include <fb/activation.hpp>
 #include <fb/blackboard.hpp>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "../components/followball/ball_detector.hpp"
@@ -633,6 +634,7 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
 // --- BallPerception: ms per 640x480 frame (cvtColor to HSV, threshold, largest blob) ----------
 
 Stats ballperception_frame(int frames) {
+  cv::setNumThreads(1); // the aim is per core
   fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
   cv::Mat bgr, hsv;
   fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{},
