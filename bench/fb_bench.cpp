@@ -40,19 +40,6 @@ namespace {
 
 int g_rounds = 20000, g_warmup = 2000;
 
-std::int64_t now_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-void pin(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu % int(std::thread::hardware_concurrency()), &set);
-  sched_setaffinity(0, sizeof set, &set);
-}
-
 void futex_wait(std::atomic<std::uint32_t> *w, std::uint32_t v) {
   syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(w), FUTEX_WAIT, v, nullptr, nullptr, 0);
 }

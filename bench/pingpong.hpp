@@ -4,10 +4,27 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <ctime>
+#include <sched.h>
+#include <thread>
 #include <string>
 #include <vector>
 
 namespace fbbench {
+
+inline std::int64_t now_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// Pinger on cpu0, echo on cpu1, for every system alike.
+inline void pin(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu % int(std::thread::hardware_concurrency()), &set);
+  sched_setaffinity(0, sizeof set, &set);
+}
 
 struct Stats {
   std::string case_name, system;

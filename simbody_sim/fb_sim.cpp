@@ -13,6 +13,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstring>
+#include <optional>
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -195,6 +196,19 @@ int main(int argc, char **argv) {
          done_h = decl("sim/done", Type::boolean);
   (void)bb.write(done_h, false);
   std::int64_t overlap = 0, violations = 0;
+  // Variables other processes declare, maybe after we start: looked up by name until found, then
+  // read by handle (a name lookup takes the segment lock; this runs every 10 ms tick).
+  std::optional<Handle> turn_state, go_state, until_h;
+  auto lazy = [&](std::optional<Handle> &h, const std::string &name) {
+    if (!h)
+      if (auto f = bb.find(name)) h = *f;
+    return h.has_value();
+  };
+  auto is_active = [&](std::optional<Handle> &h) {
+    if (!lazy(h, &h == &turn_state ? "Turn/state" : "GoStraight/state")) return false;
+    auto v = bb.read(*h);
+    return v && v->seq && to_string(v->value) == "active";
+  };
   if (bb.read(active_cam)->seq == 0) (void)bb.write(active_cam, "top");
   if (bb.read(resolution)->seq == 0) (void)bb.write(resolution, "640x480");
   if (bb.read(fps_h)->seq == 0) (void)bb.write(fps_h, std::int64_t(30));
@@ -235,7 +249,8 @@ int main(int argc, char **argv) {
       std::int64_t fps = std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30);
       next_frame += 1.0 / double(fps);
       int w = 640, h = 480;
-      std::string res = bb.read(resolution) ? to_string(bb.read(resolution)->value) : "640x480";
+      auto rs = bb.read(resolution);
+      std::string res = rs ? to_string(rs->value) : "640x480";
       if (res == "320x240") w = 320, h = 240;
       else if (res == "160x120") w = 160, h = 120;
       bool bottom = to_string(bb.read(active_cam)->value) == "bottom";
@@ -289,18 +304,14 @@ int main(int argc, char **argv) {
       ball_path.emplace_back(b[0], b[1]);
     }
     // The judge's counters: Turn and GoStraight active in the same cycle; head outside its range.
-    auto is_active = [&](const char *n) {
-      auto v = bb.get(n);
-      return v && v->seq && to_string(v->value) == "active";
-    };
-    if (is_active("Turn/state") && is_active("GoStraight/state")) ++overlap;
+    if (is_active(turn_state) && is_active(go_state)) ++overlap;
     if (world.head_yaw() < nao::kHeadYawMin - 1e-9 || world.head_yaw() > nao::kHeadYawMax + 1e-9 ||
         world.head_pitch() < nao::kHeadPitchMin - 1e-9 || world.head_pitch() > nao::kHeadPitchMax + 1e-9)
       ++violations;
     (void)bb.write(overlap_h, overlap);
     (void)bb.write(violations_h, violations);
     if (!until_var.empty()) {
-      auto v = bb.get(until_var);
+      auto v = lazy(until_h, until_var) ? bb.read(*until_h) : Result<Sample>(Errc::not_found, "");
       if (v && v->seq && to_string(v->value) == until_val) break;
     }
     if (t + 1e-9 >= sc.duration) break;

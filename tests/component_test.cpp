@@ -292,11 +292,7 @@ TEST(ComponentsLockstep, ComponentsStepOnSimulatedTime) {
   ASSERT_TRUE(activate(bb, "B", "sim", true));
   // The runtime subscribes on activation; its first tick is due at once.
   ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX; }));
-  ASSERT_TRUE(eventually([&] {
-    int n = 0;
-    for (int k = 0; k < 2; ++k) n += 0;
-    return bb.daemon_info().subscriptions >= 2;
-  }));
+  ASSERT_TRUE(eventually([&] { return bb.daemon_info().subscriptions >= 2; }));
   for (int step = 0; step <= 20; ++step)
     ASSERT_TRUE(bb.step_clock_to(std::uint64_t(step) * 50'000'000, after(20s))) << step;
   // 0..1 s of sim time: A at 10 Hz steps at 0, 0.1, ..., 1.0; B at 5 Hz at 0, 0.2, ..., 1.0.

@@ -47,7 +47,6 @@ TEST_F(Crash, WriterKilledMidWriteLeavesTheLastCompleteValueAndNoLock) {
   EXPECT_EQ(r.seq, 1u);
   EXPECT_EQ(std::get<std::vector<double>>(r.value), ones) << "the half-written value never shows";
   ASSERT_TRUE(eventually([&] { return bb.daemon_info().deaths == 1; }, 5000ms));
-  auto last = bb.get("sys/procs/last_death");
   ASSERT_TRUE(eventually([&] { return bb.get("sys/procs/last_death").ok(); }));
   EXPECT_NE(to_string(bb.get("sys/procs/last_death")->value).find("doomed-writer"),
             std::string::npos);
@@ -85,7 +84,7 @@ TEST_F(Crash, ReaderKilledHoldingAViewGivesItsChunkBack) {
     l->header().size = 640 * 480 * 3;
     return bb.publish(std::move(*l));
   };
-  auto held = bb.declare("K/held", Type::boolean).value();
+  ASSERT_TRUE(bb.declare("K/held", Type::boolean));
   const std::uint32_t base = pool_used(bb);
   ASSERT_TRUE(publish(1));
   pid_t child = fork_child([&] {
@@ -107,7 +106,6 @@ TEST_F(Crash, ReaderKilledHoldingAViewGivesItsChunkBack) {
       << "used=" << pool_used(bb);
   EXPECT_TRUE(publish(5));
   EXPECT_EQ(std::to_integer<int>(bb.view(img)->data()[0]), 5);
-  (void)held;
 }
 
 TEST_F(Crash, LoanerKilledGivesItsChunkBack) {

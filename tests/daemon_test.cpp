@@ -15,17 +15,10 @@ using namespace fbtest;
 
 namespace {
 
-// Runs a command, returns {exit status, stderr}.
+// Runs a command, returns {exit code, stderr}.
 std::pair<int, std::string> run(const std::vector<std::string> &argv) {
-  char path[] = "/tmp/fbtest_stderr_XXXXXX";
-  int fd = mkstemp(path);
-  pid_t p = spawn(argv, fd);
-  int st = wait_exit(p);
-  close(fd);
-  std::ifstream f(path);
-  std::string err((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  unlink(path);
-  return {st, err};
+  auto r = run_capture(argv);
+  return {r.rc, r.err};
 }
 
 bool exists(const std::string &p) { return access(p.c_str(), F_OK) == 0; }
@@ -42,7 +35,7 @@ TEST(Daemon, ASecondFbdOnTheSameNameIsRefused) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto [st, err] = run({bin("fbd"), "--name", fbd.name()});
-  EXPECT_EQ(exit_code(st), 1);
+  EXPECT_EQ(st, 1);
   EXPECT_NE(err.find("already has a live fbd"), std::string::npos) << err;
   EXPECT_TRUE(fbd.attach().declare("Still/works", Type::int64)) << "the first one is untouched";
 }
@@ -111,12 +104,12 @@ TEST(Daemon, BadArgumentsAreNamedAndNothingIsCreated) {
     std::vector<std::string> argv{bin("fbd"), "--name", name};
     argv.insert(argv.end(), c.args.begin(), c.args.end());
     auto [st, err] = run(argv);
-    EXPECT_NE(exit_code(st), 0) << c.args[0];
+    EXPECT_NE(st, 0) << c.args[0];
     EXPECT_NE(err.find(c.expect), std::string::npos) << err;
     EXPECT_FALSE(exists(detail::segment_path(name)));
   }
   auto [st, err] = run({bin("fbd"), "--name", "has space"});
-  EXPECT_EQ(exit_code(st), 1);
+  EXPECT_EQ(st, 1);
   EXPECT_NE(err.find("bad blackboard name 'has space'"), std::string::npos) << err;
 }
 

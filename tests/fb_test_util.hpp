@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
 #include <chrono>
 #include <csignal>
 #include <functional>
@@ -64,6 +65,53 @@ inline int wait_exit(pid_t pid, std::chrono::milliseconds limit = std::chrono::m
   int status = -1;
   bool done = eventually([&] { return waitpid(pid, &status, WNOHANG) == pid; }, limit);
   return done ? status : -1;
+}
+
+// Runs a command to its end, capturing stdout and stderr: {exit code (-1 if still running at the
+// deadline, then killed), out, err}.
+struct Captured {
+  int rc = -1;
+  std::string out, err;
+};
+inline std::string slurp_file(const std::string &p) {
+  std::FILE *f = std::fopen(p.c_str(), "rb");
+  std::string s;
+  if (!f) return s;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) s.append(buf, n);
+  std::fclose(f);
+  return s;
+}
+inline Captured run_capture(const std::vector<std::string> &argv,
+                            std::chrono::milliseconds limit = std::chrono::milliseconds(20000)) {
+  char o[] = "/tmp/fbtest_out_XXXXXX", e[] = "/tmp/fbtest_err_XXXXXX";
+  int fo = mkstemp(o), fe = mkstemp(e);
+  std::vector<char *> a;
+  for (auto &x : argv) a.push_back(const_cast<char *>(x.c_str()));
+  a.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fo, 1);
+  posix_spawn_file_actions_adddup2(&fa, fe, 2);
+  pid_t pid;
+  Captured r;
+  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) == 0) {
+    int st = wait_exit(pid, limit);
+    if (st == -1) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    } else {
+      r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    }
+  }
+  posix_spawn_file_actions_destroy(&fa);
+  close(fo);
+  close(fe);
+  r.out = slurp_file(o);
+  r.err = slurp_file(e);
+  unlink(o);
+  unlink(e);
+  return r;
 }
 
 // A real fbd process on a unique blackboard name.

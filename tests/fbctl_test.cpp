@@ -13,39 +13,14 @@ using namespace fbtest;
 
 namespace {
 
-struct Out {
-  int rc = -1;
-  std::string out, err;
-};
+using Out = Captured;
 
-std::string slurp(const std::string &p) {
-  std::ifstream f(p);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
+std::string slurp(const std::string &p) { return slurp_file(p); }
 
 Out run(const std::vector<std::string> &args) {
-  char o[] = "/tmp/fbctl_out_XXXXXX", e[] = "/tmp/fbctl_err_XXXXXX";
-  int fo = mkstemp(o), fe = mkstemp(e);
   std::vector<std::string> argv{bin("fbctl")};
   argv.insert(argv.end(), args.begin(), args.end());
-  std::vector<char *> a;
-  for (auto &s : argv) a.push_back(s.data());
-  a.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, fo, 1);
-  posix_spawn_file_actions_adddup2(&fa, fe, 2);
-  pid_t pid;
-  Out r;
-  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) == 0) r.rc = exit_code(wait_exit(pid));
-  posix_spawn_file_actions_destroy(&fa);
-  close(fo);
-  close(fe);
-  r.out = slurp(o);
-  r.err = slurp(e);
-  unlink(o);
-  unlink(e);
-  return r;
+  return run_capture(argv);
 }
 
 struct Proc {

@@ -11,10 +11,7 @@ using namespace fbtest;
 
 namespace {
 
-std::string slurp(const std::string &p) {
-  std::ifstream f(p);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
+std::string slurp(const std::string &p) { return slurp_file(p); }
 
 std::string scenario(const std::string &body) {
   std::string file = "/tmp/" + unique_name("scen") + ".toml";
@@ -23,16 +20,11 @@ std::string scenario(const std::string &body) {
 }
 
 int run_sim(const std::string &bb, std::vector<std::string> args, std::string *err = nullptr) {
-  char e[] = "/tmp/fbsim_err_XXXXXX";
-  int fd = mkstemp(e);
   std::vector<std::string> argv{bin("fb-sim"), "-b", bb};
   argv.insert(argv.end(), args.begin(), args.end());
-  pid_t p = spawn(argv, fd);
-  int rc = exit_code(wait_exit(p, std::chrono::milliseconds(120000)));
-  close(fd);
-  if (err) *err = slurp(e);
-  unlink(e);
-  return rc;
+  auto r = run_capture(argv, std::chrono::milliseconds(120000));
+  if (err) *err = r.err;
+  return r.rc;
 }
 
 } // namespace

@@ -21,22 +21,9 @@ TEST(Readme, ApiExampleIsQuotedVerbatimAndRuns) {
       << "README.md must quote shm_blackboard/examples/hello_blackboard.cpp verbatim";
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
-  char path[] = "/tmp/fbtest_hello_XXXXXX";
-  int fd = mkstemp(path);
-  std::vector<std::string> argv{bin("fb-hello"), fbd.name()};
-  std::vector<char *> a;
-  for (auto &s : argv) a.push_back(s.data());
-  a.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, fd, 1);
-  pid_t pid;
-  ASSERT_EQ(posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ), 0);
-  posix_spawn_file_actions_destroy(&fa);
-  EXPECT_EQ(exit_code(wait_exit(pid)), 0);
-  close(fd);
-  std::string out = slurp(path);
-  unlink(path);
+  auto r = run_capture({bin("fb-hello"), fbd.name()});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  const std::string &out = r.out;
   EXPECT_NE(out.find("Head/pan = 0.40 (seq 1)"), std::string::npos) << out;
 }
 

@@ -20,20 +20,12 @@
 #include "iceoryx_posh/popo/wait_set.hpp"
 #include "iceoryx_posh/runtime/posh_runtime.hpp"
 
+#include "../pingpong.hpp"
+
+using fbbench::now_ns;
+using fbbench::pin;
+
 namespace {
-
-std::int64_t now_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-void pin(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu % int(std::thread::hardware_concurrency()), &set);
-  sched_setaffinity(0, sizeof set, &set);
-}
 
 // Waits for one sample and returns its first 8 bytes (the round number).
 std::uint64_t receive(iox::popo::UntypedSubscriber &sub, iox::popo::WaitSet<> *ws) {
@@ -123,11 +115,7 @@ int main(int argc, char **argv) {
   int st = 0;
   waitpid(echo, &st, 0);
   if (rc || rtt.empty()) return 2;
-  std::sort(rtt.begin(), rtt.end());
-  auto q = [&](double p) { return rtt[std::min(rtt.size() - 1, std::size_t(p * double(rtt.size())))]; };
-  double sum = 0;
-  for (double x : rtt) sum += x;
-  std::printf("%.4f %.4f %.4f %.4f %.4f %zu\n", q(0.5), q(0.9), q(0.99), rtt.back(),
-              sum / double(rtt.size()), rtt.size());
+  auto q = fbbench::summarize(rtt, "", "", "us", ""); // the same percentiles as fb-bench's
+  std::printf("%.4f %.4f %.4f %.4f %.4f %zu\n", q.p50, q.p90, q.p99, q.max, q.mean, q.n);
   return 0;
 }

@@ -314,12 +314,22 @@ private:
       const std::string &n;
       ~Untick() { (void)set_ticking(bb, n, false); }
     } untick{bb, k.name};
+    // The registry (under the segment lock) is asked only when Name/state moved: every change of
+    // it since subscribe_periodic() interrupts the wait, so the step path stays lock-free.
+    bool check = true;
     while (!stop) {
-      auto info = component(bb, k.name);
-      if (!info || info->state != ComponentState::active) return 0;
+      if (check) {
+        auto info = component(bb, k.name);
+        if (!info || info->state != ComponentState::active) return 0;
+        check = false;
+      }
       auto r = sub->wait(kForever);
       if (!r) return r.code() == Errc::no_daemon ? 0 : 4;
-      if (sub->interrupted() || !*r) continue; // the state moved: look again
+      if (sub->interrupted()) {
+        check = true; // the state moved: look again
+        continue;
+      }
+      if (!*r) continue;
       double f = bb.read_as<double>(freq_h)->value;
       if (f > 0 && f != hz) { // a new Name/freq takes effect from this step on
         hz = f;

@@ -18,7 +18,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 2;
+inline constexpr std::uint32_t kLayoutVersion = 3;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -198,7 +198,6 @@ struct alignas(64) Header {
   std::atomic<std::uint32_t> sys_vars_used; // of vars_used, fbd's own (the reserve)
   std::atomic<std::uint32_t> var_cursor; // never-used slots are handed out first
   std::atomic<std::uint32_t> shutdown;   // fbd is going away: waiters return an error
-  std::atomic<std::uint32_t> registry_change;
   std::atomic<std::uint64_t> deaths;
 
   // The blackboard clock. wall: CLOCK_MONOTONIC - epoch. external: clock_now, set by a driver.

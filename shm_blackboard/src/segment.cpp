@@ -103,7 +103,6 @@ Shared::~Shared() {
     for (std::uint32_t i = 0; i < kMaxSubs; ++i)
       if (sub(i).owner.load() == std::uint32_t(slot + 1)) sub(i).owner.store(0);
     p.state.store(kProcFree, std::memory_order_release);
-    hdr->registry_change.fetch_add(1);
   }
   munmap(base, size);
 }
@@ -141,8 +140,6 @@ static Status register_process(Shared &s) {
   p.state.store(kProcAlive, std::memory_order_release);
   s.slot = pick;
   s.pid = pid;
-  s.hdr->registry_change.fetch_add(1);
-  futex_wake(s.hdr->registry_change);
   return {};
 }
 
