@@ -618,6 +618,32 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
 }
 
 
+// --- a whole FollowBall scenario: fb-sim and the five components, each its own process ---------
+
+Stats followball_rtf(const std::string &bin_dir, int runs) {
+  std::string json = "/tmp/fb_bench_eval_" + std::to_string(getpid()) + ".json";
+  std::string cmd = "'" + bin_dir + "/fb-eval' --random " + std::to_string(runs) + " --seed 7 --json " + json +
+                    " >/dev/null 2>&1";
+  double rtf = NAN;
+  if (std::system(cmd.c_str()) == 0) {
+    std::ifstream in(json);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    auto at = text.find("\"rtf_p50\": ");
+    if (at != std::string::npos) rtf = std::strtod(text.c_str() + at + 11, nullptr);
+  }
+  std::remove(json.c_str());
+  Stats s;
+  s.case_name = "followball_rtf";
+  s.system = "fb-eval";
+  s.unit = "x";
+  s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
+  s.n = runs;
+  s.method = "fb-eval --random " + std::to_string(runs) +
+             " --seed 7: fbd, fb-sim (640x480@30 BGR) and the five components as processes in lockstep; "
+             "figure = p50 over runs of sim time to STOP / wall time from fb-launch's start";
+  return s;
+}
+
 // --- BallPerception: ms per 640x480 frame (cvtColor to HSV, threshold, largest blob) ----------
 
 Stats ballperception_frame(int frames) {
@@ -730,6 +756,7 @@ int main(int argc, char **argv) {
   if (want("ballperception")) add(ballperception_frame(quick ? 20 : 300));
   if (want("sim") && exists(bin_dir + "/fb-sim"))
     for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
+  if (want("followball") && !quick && exists(bin_dir + "/fb-eval")) add(followball_rtf(bin_dir, 5));
   if (want("vars"))
     for (int n : quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(bin_dir, n)) add(s);

@@ -3,3 +3,13 @@ find_package(Eigen3 REQUIRED)
 add_library(fb_nao_io INTERFACE)
 target_include_directories(fb_nao_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fb_nao_io INTERFACE Eigen3::Eigen)
+
+# fb_nao_frame: the camera backends' frame conversion (OpenCV).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+add_library(fb_nao_frame STATIC src/frame.cpp)
+target_include_directories(fb_nao_frame PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fb_nao_frame PUBLIC fb_nao_io fb_blackboard ${OpenCV_LIBS})
+
+# fb-video: the `video` backend (camera from a file or /dev/videoN; motion commands recorded).
+add_executable(fb-video video/fb_video.cpp)
+target_link_libraries(fb-video PRIVATE fb_nao_frame fb_blackboard CLI11::CLI11)

@@ -16,4 +16,4 @@ target_link_libraries(fb_sim_render PUBLIC fb_nao_io ${OpenCV_LIBS})
 
 find_package(tomlplusplus REQUIRED)
 add_executable(fb-sim fb_sim.cpp)
-target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)
+target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_nao_frame fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)

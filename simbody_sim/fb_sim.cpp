@@ -22,6 +22,7 @@
 
 #include "fb/blackboard.hpp"
 #include "fb/nao/camera.hpp"
+#include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
 #include "render.hpp"
 #include "world.hpp"
@@ -249,10 +250,7 @@ int main(int argc, char **argv) {
       std::int64_t fps = std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30);
       next_frame += 1.0 / double(fps);
       int w = 640, h = 480;
-      auto rs = bb.read(resolution);
-      std::string res = rs ? to_string(rs->value) : "640x480";
-      if (res == "320x240") w = 320, h = 240;
-      else if (res == "160x120") w = 160, h = 120;
+      if (auto rs = bb.read(resolution)) (void)nao::parse_resolution(to_string(rs->value), w, h);
       bool bottom = to_string(bb.read(active_cam)->value) == "bottom";
       nao::CameraModel cam = sc.camera == "v4" ? nao::CameraModel::v4(w, h) : nao::CameraModel::v3(w, h);
       auto T = nao::camera_pose(r.x, r.y, r.theta, world.head_yaw(), world.head_pitch(), bottom);
@@ -268,30 +266,8 @@ int main(int argc, char **argv) {
           ~AddTime() { acc += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
         } timer{render_s, r0};
         sim::render(cam, T, field, Eigen::Vector3d(b[0], b[1], b[2]), look, sc.seed * 1000003 + frame, m);
-        PixelFormat pf = PixelFormat::bgr8;
-        std::uint32_t size = std::uint32_t(w * h * 3), stride = std::uint32_t(w * 3);
-        if (cs == "HSV") {
-          cv::cvtColor(m, m, cv::COLOR_BGR2HSV);
-          pf = PixelFormat::hsv8;
-        } else if (cs == "YUV422") {
-          // YUV422 (YUYV) as NaoCam delivers it; OpenCV 4.6 only converts the other way.
-          cv::Mat yuv;
-          cv::cvtColor(m, yuv, cv::COLOR_BGR2YUV);
-          auto *dst = reinterpret_cast<std::uint8_t *>(loan->data().data());
-          for (int yy = 0; yy < h; ++yy)
-            for (int xx = 0; xx + 1 < w; xx += 2) {
-              auto a = yuv.at<cv::Vec3b>(yy, xx), c = yuv.at<cv::Vec3b>(yy, xx + 1);
-              std::uint8_t *o = dst + (std::size_t(yy) * std::size_t(w) + std::size_t(xx)) * 2;
-              o[0] = a[0];
-              o[1] = std::uint8_t((a[1] + c[1]) / 2);
-              o[2] = c[0];
-              o[3] = std::uint8_t((a[2] + c[2]) / 2);
-            }
-          pf = PixelFormat::yuv422;
-          size = std::uint32_t(w * h * 2);
-          stride = std::uint32_t(w * 2);
-        }
-        loan->header() = {size, std::uint32_t(w), std::uint32_t(h), stride, pf, 0, bb.now_ns(), frame++};
+        auto lay = nao::to_colorspace(m, cs);
+        loan->header() = {lay.size, std::uint32_t(w), std::uint32_t(h), lay.stride, lay.format, 0, bb.now_ns(), frame++};
         (void)bb.publish(std::move(*loan));
       }
     }

@@ -39,3 +39,5 @@ add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gos
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_sim_render GTest::gtest_main)
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+fb_test(video_test fb_sim_render fb_nao_frame)
+add_dependencies(video_test fb-video fb-ballperception fb-head)

@@ -18,7 +18,7 @@ public:
             .freq_hz = 10,
             .order = 0,
             .actuators = {},
-            .inputs = {{std::string(nao::kCameraImage), Type::blob, "camera frame (BGR or HSV)"}},
+            .inputs = {{std::string(nao::kCameraImage), Type::blob, "camera frame (BGR, HSV or YUV422)"}},
             .outputs = {{"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
                         {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
                         {"./n", Type::int64, "pixels of the ball blob"},
@@ -36,13 +36,20 @@ public:
     auto v = bb().view(img_);
     if (!v) return publish(0, 0, 0, t0);
     const BlobHeader &h = v->header();
-    if (h.width == 0 || (h.format != PixelFormat::bgr8 && h.format != PixelFormat::hsv8)) return publish(0, 0, 0, t0);
-    cv::Mat frame(int(h.height), int(h.width), CV_8UC3, const_cast<std::byte *>(v->data().data()),
-                  h.stride ? h.stride : h.width * 3);
+    if (h.width == 0) return publish(0, 0, 0, t0);
+    auto *px = const_cast<std::byte *>(v->data().data());
     if (h.format == PixelFormat::bgr8) {
-      cv::cvtColor(frame, hsv_, cv::COLOR_BGR2HSV);
+      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), hsv_,
+                   cv::COLOR_BGR2HSV);
+    } else if (h.format == PixelFormat::hsv8) {
+      hsv_ = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3); // in place
+    } else if (h.format == PixelFormat::yuv422) {
+      // The real Nao's native format (YUYV): one conversion to BGR on the way to HSV.
+      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride ? h.stride : h.width * 2), bgr_,
+                   cv::COLOR_YUV2BGR_YUYV);
+      cv::cvtColor(bgr_, hsv_, cv::COLOR_BGR2HSV);
     } else {
-      hsv_ = frame; // already HSV: used in place
+      return publish(0, 0, 0, t0);
     }
     BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
                      int(param("min_pixels"))};
@@ -61,7 +68,7 @@ private:
                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Handle img_;
-  cv::Mat hsv_;
+  cv::Mat hsv_, bgr_;
   BallDetector det_;
 };
 

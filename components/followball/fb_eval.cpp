@@ -34,7 +34,7 @@ struct Run {
   double dist0 = 0, bearing0 = 0;
   bool rolling = false, noisy = false;
   bool success = false, stopped = false;
-  double time = 0, distance = 0, bearing = 0, oracle = 0;
+  double time = 0, distance = 0, bearing = 0, oracle = 0, wall = 0; // wall: start of fb-launch to the end
   std::int64_t overlap = 0, violations = 0;
   std::string error;
 };
@@ -80,6 +80,7 @@ void run_one(Run &r, const std::string &dir, int idx) {
                         << "[[component]]\nname = \"FollowBall\"\nbinary = \"fb-followball\"\n"
                         << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \""
                         << r.scenario << "\", \"--duration\", \"60\", \"--until\", \"FollowBall/state=STOP\"]\n";
+  auto wall0 = std::chrono::steady_clock::now();
   pid_t l = spawn({bin_dir() + "/fb-launch", launch, "--name", name});
   std::optional<fb::Blackboard> bb;
   auto end = std::chrono::steady_clock::now() + 300s;
@@ -103,6 +104,7 @@ void run_one(Run &r, const std::string &dir, int idx) {
     done = v && v->seq && std::get<bool>(v->value);
   }
   if (bb && done) {
+    r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     r.time = num(*bb, "sim/time_s");
     r.distance = num(*bb, "sim/ball_distance");
     r.bearing = num(*bb, "sim/ball_bearing");
@@ -191,11 +193,12 @@ int main(int argc, char **argv) {
   }
   int ok = 0;
   std::int64_t overlap = 0, violations = 0;
-  std::vector<double> times, ratios;
+  std::vector<double> times, ratios, rtfs;
   for (auto &r : runs) {
     ok += r.success;
     overlap += r.overlap;
     violations += r.violations;
+    if (r.wall > 0) rtfs.push_back(r.time / r.wall);
     if (r.success) {
       times.push_back(r.time);
       if (r.oracle > 0) ratios.push_back(r.time / r.oracle);
@@ -206,6 +209,7 @@ int main(int argc, char **argv) {
                    ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(times, 0.5)) + ", \"p90\": " + jnum(pct(times, 0.9)) +
                    ", \"max\": " + jnum(times.empty() ? NAN : *std::max_element(times.begin(), times.end())) +
                    "},\n  \"oracle_ratio_p50\": " + jnum(pct(ratios, 0.5)) +
+                   ",\n  \"rtf_p50\": " + jnum(pct(rtfs, 0.5)) +
                    ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(overlap) +
                    ",\n  \"head_limit_violations\": " + std::to_string(violations) + ",\n  \"seed\": " + std::to_string(seed) +
                    ",\n  \"per_run\": [\n";
@@ -214,7 +218,7 @@ int main(int argc, char **argv) {
     js += "    {\"name\": \"" + r.name + "\", \"success\": " + (r.success ? "true" : "false") +
           ", \"time_s\": " + jnum(r.time) + ", \"distance_m\": " + jnum(r.distance) + ", \"bearing_deg\": " +
           jnum(r.bearing * 180 / M_PI) + ", \"start_distance_m\": " + jnum(r.dist0) + ", \"start_bearing_deg\": " +
-          jnum(r.bearing0 * 180 / M_PI) + ", \"oracle_s\": " + jnum(r.oracle) + ", \"rolling\": " +
+          jnum(r.bearing0 * 180 / M_PI) + ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) + ", \"rolling\": " +
           (r.rolling ? "true" : "false") + ", \"noise\": " + (r.noisy ? "true" : "false") +
           ", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" + r.error + "\"}" +
           (i + 1 < runs.size() ? ",\n" : "\n");
