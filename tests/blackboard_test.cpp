@@ -1,6 +1,8 @@
 // The blackboard API in one process against a real fbd: types, errors, links, batch, blobs.
 #include "fb_test_util.hpp"
+#include "fb/waitset.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -280,4 +282,56 @@ TEST_F(BlackboardTest, DaemonInfoDescribesTheSegment) {
   for (auto &p : bb.processes()) found |= p.name == "BlackboardTest" && p.pid == getpid();
   EXPECT_TRUE(found);
   EXPECT_TRUE(eventually([&] { return bb.get("sys/uptime_s").ok(); }));
+}
+
+TEST_F(BlackboardTest, ReplicaWritesKeepTheOriginsSeqAndStamp) {
+  auto d = bb.declare("R/double", Type::float64).value();
+  auto s = bb.declare("R/string", Type::string).value();
+  ASSERT_TRUE(bb.write_replica(d, Value{1.5}, 7, 12345));
+  auto r = bb.read(d).value();
+  EXPECT_EQ(r.seq, 7u) << "an odd jump (0 -> 7)";
+  EXPECT_EQ(r.stamp_ns, 12345u);
+  EXPECT_EQ(std::get<double>(r.value), 1.5);
+  ASSERT_TRUE(bb.write_replica(d, Value{2.5}, 9, 222)); // an even jump: two buffer writes
+  r = bb.read(d).value();
+  EXPECT_EQ(r.seq, 9u);
+  EXPECT_EQ(std::get<double>(r.value), 2.5);
+  ASSERT_TRUE(bb.write_replica(d, Value{3.5}, 4, 333)); // behind: seqs only move forward
+  EXPECT_EQ(bb.read(d)->seq, 10u);
+  ASSERT_TRUE(bb.write(d, 4.5)); // local writes go on from there
+  EXPECT_EQ(bb.read(d)->seq, 11u);
+  ASSERT_TRUE(bb.write_replica(s, Value{std::string("orange")}, 2, 5));
+  EXPECT_EQ(std::get<std::string>(bb.read(s)->value), "orange");
+  EXPECT_FALSE(bb.write_replica(s, Value{1.0}, 3, 6)) << "type mismatch";
+  EXPECT_EQ(bb.read(s)->seq, 2u);
+}
+
+TEST_F(BlackboardTest, WaitSetWakesOnAnyOfItsVariables) {
+  std::vector<Handle> hs;
+  for (int i = 0; i < 5; ++i) hs.push_back(bb.declare("W/v" + std::to_string(i), Type::int64).value());
+  WaitSet ws(bb);
+  for (auto h : hs) ASSERT_TRUE(ws.attach(h));
+  ASSERT_TRUE(ws.attach(hs[0])) << "twice is a no-op";
+  EXPECT_EQ(ws.size(), 5u);
+  EXPECT_TRUE(ws.wait(after(20ms))->empty()) << "nothing written: the deadline";
+  ASSERT_TRUE(bb.write(hs[3], 1));
+  ASSERT_TRUE(bb.write(hs[1], 1));
+  auto got = ws.wait(after(5s)).value();
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0], hs[1]);
+  EXPECT_EQ(got[1], hs[3]);
+  // A write from another thread while blocked.
+  std::thread t([&] { (void)bb.write(hs[4], 2); });
+  got = ws.wait(after(5s)).value();
+  t.join();
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0], hs[4]);
+  // A link's source write wakes the linked variable's waiters.
+  ASSERT_TRUE(bb.connect("W/v0", "W/v2"));
+  (void)ws.wait(after(10ms)); // the connect's own wake, if any
+  ASSERT_TRUE(bb.write(hs[0], 5));
+  got = ws.wait(after(5s)).value();
+  EXPECT_NE(std::find(got.begin(), got.end(), hs[2]), got.end());
+  ws.detach(hs[0]);
+  EXPECT_EQ(ws.size(), 4u);
 }

@@ -236,6 +236,34 @@ Status Blackboard::write(Handle h, const Value &v) {
   }
 }
 
+Status Blackboard::write_replica(Handle h, const Value &v, std::uint64_t origin_seq,
+                                 std::uint64_t origin_stamp_ns) {
+  const Replica rep{origin_seq, origin_stamp_ns};
+  std::uint64_t w[kValueWords] = {};
+  switch (v.index()) {
+  case 1: w[0] = std::get<bool>(v) ? 1 : 0; return write_words(*s_, h, Type::boolean, w, 1, 0, &rep);
+  case 2:
+    w[0] = std::bit_cast<std::uint64_t>(std::get<std::int64_t>(v));
+    return write_words(*s_, h, Type::int64, w, 1, 0, &rep);
+  case 3:
+    w[0] = std::bit_cast<std::uint64_t>(std::get<double>(v));
+    return write_words(*s_, h, Type::float64, w, 1, 0, &rep);
+  case 4: {
+    auto &str = std::get<std::string>(v);
+    if (str.size() > kMaxStringLen) return write(h, std::string_view(str)); // the same error
+    std::memcpy(w, str.data(), str.size());
+    return write_words(*s_, h, Type::string, w, (str.size() + 7) / 8, std::uint16_t(str.size()), &rep);
+  }
+  case 5: {
+    auto &vec = std::get<std::vector<double>>(v);
+    if (vec.size() > kMaxVectorLen) return write(h, std::span<const double>(vec));
+    if (!vec.empty()) std::memcpy(w, vec.data(), vec.size() * 8);
+    return write_words(*s_, h, Type::vector, w, vec.size(), std::uint16_t(vec.size()), &rep);
+  }
+  default: return write(h, v); // blob or empty: write()'s error
+  }
+}
+
 Status Blackboard::set(std::string_view name, const Value &v) {
   Type t = type_of(v);
   if (t == Type::none || t == Type::blob)

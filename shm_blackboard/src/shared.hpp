@@ -78,6 +78,7 @@ int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid);
 struct Access {
   static Blackboard make(std::shared_ptr<Shared> s) { return Blackboard(std::move(s)); }
   static Shared &shared(Blackboard &b) { return *b.s_; }
+  static std::shared_ptr<Shared> ptr(const Blackboard &b) { return b.s_; }
 };
 
 } // namespace fb::detail

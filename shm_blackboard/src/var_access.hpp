@@ -68,8 +68,14 @@ inline Status check_handle(const Shared &s, Handle h) {
 Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want);
 Status removed_error(const Shared &s, Handle h);
 
+// A bridge's write of a value that was written elsewhere first: it keeps the origin's stamp and,
+// where the origin's seq is ahead of ours, its seq too (seqs only move forward).
+struct Replica {
+  std::uint64_t seq = 0, stamp_ns = 0;
+};
+
 inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data,
-                          std::size_t nwords, std::uint16_t len) {
+                          std::size_t nwords, std::uint16_t len, const Replica *rep = nullptr) {
   if (auto e = check_handle(s, h); !e) return e;
   VarSlot &v = s.var(h.index);
   if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
@@ -80,17 +86,29 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
     v.ctrl.store(c | kDirty, std::memory_order_release); // nothing written, but be conservative
     return removed_error(s, h);
   }
-  std::uint64_t seq = ctrl_seq(c);
-  const std::uint64_t b = seq + 1;
-  st(vw(v, b, 0), s.now());
-  st(vw(v, b, 1), std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
-  std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
-  const std::size_t half = nwords / 2;
-  if (nwords) st(v.word0[b & 1], data[0]);
-  for (std::size_t i = 1; i < half; ++i) st(rest[i], data[i]);
-  if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed)) hook();
-  for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i) st(rest[i], data[i]);
-  v.ctrl.store((seq + 1) << 8, std::memory_order_release);
+  const std::uint64_t seq = ctrl_seq(c);
+  std::uint64_t next = seq + 1;
+  if (rep && rep->seq > next) next = rep->seq;
+  const std::uint64_t stamp = rep ? rep->stamp_ns : s.now();
+  auto fill = [&](std::uint64_t b) {
+    st(vw(v, b, 0), stamp);
+    st(vw(v, b, 1), std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
+    std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
+    const std::size_t half = nwords / 2;
+    if (nwords) st(v.word0[b & 1], data[0]);
+    for (std::size_t i = 1; i < half; ++i) st(rest[i], data[i]);
+    if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed)) hook();
+    for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i) st(rest[i], data[i]);
+  };
+  if (((next - seq) & 1) == 0) {
+    // An even jump would land on the buffer readers are copying (buf[seq & 1]). So publish the
+    // value at next-1 first, still holding the lock: readers then take that buffer while we
+    // write the other one.
+    fill(next - 1);
+    v.ctrl.store((next - 1) << 8 | std::uint64_t(s.slot + 1), std::memory_order_release);
+  }
+  fill(next);
+  v.ctrl.store(next << 8, std::memory_order_release);
   notify_var(s, h.index, v);
   return {};
 }

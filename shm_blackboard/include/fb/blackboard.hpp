@@ -107,6 +107,9 @@ public:
   Status write(Handle h, std::span<const double> v);
   Status write(Handle h, const std::vector<double> &v) { return write(h, std::span<const double>(v)); }
   Status write(Handle h, const Value &v);
+  // For bridges: writes a value that was first written on another blackboard, keeping its
+  // stamp and, if the origin's seq is ahead of this variable's, its seq (seqs never go back).
+  Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq, std::uint64_t origin_stamp_ns);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);
 

@@ -1,0 +1,80 @@
+#include "fb/waitset.hpp"
+
+#include <cerrno>
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <thread>
+#include <unistd.h>
+
+#include "futex.hpp"
+#include "shared.hpp"
+
+namespace fb {
+
+using namespace detail;
+
+WaitSet::WaitSet(const Blackboard &bb) : s_(Access::ptr(bb)) {}
+
+Status WaitSet::attach(Handle h) {
+  if (!h.valid() || h.index >= s_->hdr->capacity) return {Errc::invalid_argument, "WaitSet: invalid handle"};
+  for (auto &e : entries_)
+    if (e.h == h) return {};
+  if (entries_.size() >= kCapacity)
+    return {Errc::full, "WaitSet: " + std::to_string(kCapacity) + " variables already attached"};
+  entries_.push_back({h, s_->var(h.index).notify.load(std::memory_order_acquire)});
+  return {};
+}
+
+void WaitSet::detach(Handle h) {
+  std::erase_if(entries_, [&](const Entry &e) { return e.h == h; });
+}
+
+Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
+  const std::int64_t dl = to_mono_ns(deadline);
+  std::vector<Handle> out;
+  auto collect = [&] {
+    for (auto &e : entries_) {
+      VarSlot &v = s_->var(e.h.index);
+      std::uint32_t cur = v.notify.load(std::memory_order_seq_cst);
+      if (cur != e.last_notify || v.gen.load(std::memory_order_acquire) != e.h.gen) {
+        e.last_notify = cur;
+        out.push_back(e.h);
+      }
+    }
+    return !out.empty();
+  };
+  std::vector<futex_waitv> fw;
+  for (;;) {
+    if (s_->hdr->shutdown.load(std::memory_order_relaxed))
+      return Error{Errc::no_daemon, "blackboard '" + s_->bb_name + "' shut down"};
+    if (collect()) return out;
+    if (dl != INT64_MAX && mono_ns() >= dl) return out;
+    // As in Subscription::wait: counted before the re-check, so a writer (notify++, then a
+    // waiters load; both seq_cst) cannot slip between them.
+    fw.clear();
+    for (auto &e : entries_) {
+      VarSlot &v = s_->var(e.h.index);
+      v.waiters.fetch_add(1, std::memory_order_seq_cst);
+      // FUTEX_32 without FUTEX_PRIVATE_FLAG: the writers are other processes.
+      fw.push_back({e.last_notify, reinterpret_cast<std::uint64_t>(&v.notify), FUTEX_32, 0});
+    }
+    bool ready = collect();
+    if (!ready) {
+      timespec ts{}, *tsp = nullptr;
+      if (dl != INT64_MAX) {
+        ts.tv_sec = dl / 1'000'000'000;
+        ts.tv_nsec = dl % 1'000'000'000;
+        tsp = &ts;
+      }
+      long r = fw.empty() ? -1 : syscall(SYS_futex_waitv, fw.data(), unsigned(fw.size()), 0u, tsp, CLOCK_MONOTONIC);
+      if (r == -1 && (errno == ENOSYS || fw.empty())) {
+        // A kernel before 5.16 (or nothing attached): poll, still bounded by the deadline.
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+    for (auto &e : entries_) s_->var(e.h.index).waiters.fetch_sub(1, std::memory_order_seq_cst);
+    if (ready) return out;
+  }
+}
+
+} // namespace fb
