@@ -24,6 +24,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "remote.hpp"
 
 using json = nlohmann::json;
 using namespace fb;
@@ -61,6 +62,7 @@ void check(const Status &s) {
 
 std::string g_bb;
 bool g_json = false;
+bool g_remote = false;
 
 Blackboard &bb() {
   static std::optional<Blackboard> b;
@@ -485,6 +487,7 @@ json comp_json(const ComponentInfo &c) {
             {"alive", c.alive},     {"freq_hz", c.freq_hz},         {"actuators", c.actuators},
             {"holders", h},         {"activations", c.activations}};
   auto stat = [&](const char *k) {
+    if (g_remote) return json(nullptr); // stats are variables: `fbctl --remote get Name/stats/...`
     auto s = bb().get(c.name + "/stats/" + k);
     return s && s->seq ? to_json(s->value) : json(nullptr);
   };
@@ -547,8 +550,7 @@ void print_tree(const std::vector<ComponentInfo> &cs, const std::string &n, cons
   }
 }
 
-void show_tree() {
-  auto cs = components(bb());
+void show_tree(const std::vector<ComponentInfo> &cs) {
   if (g_json) {
     json a = json::array();
     for (auto &c : cs) a.push_back(comp_json(c));
@@ -577,12 +579,12 @@ void show_tree() {
 }
 
 void cmd_tree(bool watch) {
-  if (!watch) return show_tree();
+  if (!watch) return show_tree(components(bb()));
   auto tick = bb().subscribe_periodic({2.0, false});
   if (!tick) fail(tick.error());
   for (;;) {
     std::printf("\033[H\033[2J");
-    show_tree();
+    show_tree(components(bb()));
     std::fflush(stdout);
     auto w = tick->wait();
     if (!w) fail(w.error());
@@ -749,12 +751,140 @@ void cmd_daemon() {
 
 } // namespace
 
+// --- fbctl --remote: the same verbs through fb-bridge over DDS --------------------------------
+
+fb::dds::Options g_dds;
+
+remote::Client &rc() {
+  static std::unique_ptr<remote::Client> c;
+  if (!c) {
+    auto r = remote::Client::open(g_dds, g_bb);
+    if (!r) fail(r.error());
+    c = std::move(*r);
+  }
+  return *c;
+}
+
+std::vector<std::pair<std::string, double>> remote_params(const std::vector<std::string> &kvs, double freq) {
+  std::vector<std::pair<std::string, double>> ps;
+  if (freq > 0) ps.emplace_back("freq", freq);
+  for (auto &kv : kvs) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) fail(1, "bad setting '" + printable(kv) + "': expected PARAM=VALUE");
+    std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
+    double d;
+    if (v == "true" || v == "false") d = v == "true";
+    else if (!parse_double(v, d)) fail(1, "bad value '" + printable(v) + "' for " + k + ": expected a number or true/false");
+    ps.emplace_back(k, d);
+  }
+  return ps;
+}
+
+void remote_ls(const std::string &glob) {
+  auto vs = rc().snapshot(glob.empty() ? "*" : glob);
+  if (!vs) fail(vs.error());
+  if (g_json) {
+    json a = json::array();
+    for (auto &v : *vs) a.push_back(sample_json(v));
+    out_json(a);
+    return;
+  }
+  // No AGE column: stamps are on the remote blackboard's clock.
+  std::printf("%-34s %-7s %-40s %9s  %s\n", "NAME", "TYPE", "VALUE", "SEQ", "WRITER");
+  for (auto &v : *vs)
+    std::printf("%-34s %-7s %-40s %9llu  %s\n", v.name.c_str(), type_name(v.type), abridged(v.value).c_str(),
+                (unsigned long long)v.seq, v.writer.empty() ? (v.seq ? "?" : "-") : v.writer.c_str());
+}
+
+void remote_get(const std::vector<std::string> &names, bool lng) {
+  std::vector<Sample> ss;
+  for (auto &n : names) {
+    if (auto st = validate_name(n); !st) fail(st.error());
+    auto vs = rc().snapshot(n);
+    if (!vs) fail(vs.error());
+    if (vs->empty()) fail(2, "no variable '" + n + "' published by the fb-bridge of blackboard '" + g_bb + "'");
+    ss.push_back(vs->front());
+  }
+  if (g_json) {
+    json a = json::array();
+    for (auto &s : ss) a.push_back(sample_json(s));
+    out_json(names.size() == 1 ? a[0] : a);
+    return;
+  }
+  for (auto &s : ss) {
+    std::string v = s.value.index() == 0 ? "" : to_string(s.value);
+    if (lng)
+      std::printf("%s %s seq=%llu stamp_ns=%llu writer=%s(%d)\n", v.c_str(), type_name(s.type),
+                  (unsigned long long)s.seq, (unsigned long long)s.stamp_ns, s.writer.c_str(), s.writer_pid);
+    else std::printf("%s\n", v.c_str());
+  }
+}
+
+void remote_set(const std::string &name, const std::string &value, const std::string &type) {
+  if (auto st = validate_name(name); !st) fail(st.error());
+  Type t;
+  if (!type.empty()) {
+    auto want = parse_type(type);
+    if (!want) fail(want.error());
+    t = *want;
+  } else {
+    auto vs = rc().snapshot(name); // its type, if the bridge publishes it
+    t = vs && !vs->empty() ? vs->front().type : infer(value);
+  }
+  if (t == Type::blob) fail(1, "blobs cannot be set from the command line");
+  check(rc().set(name, parse_as("'" + name + "' (" + type_name(t) + ")", value, t)));
+}
+
+void remote_ps() {
+  auto cs = rc().components();
+  if (!cs) fail(cs.error());
+  auto bs = rc().bridges();
+  if (g_json) {
+    json c = json::array(), b = json::array();
+    for (auto &x : *cs) c.push_back(comp_json(x));
+    for (auto &x : bs)
+      b.push_back({{"origin", x.origin}, {"blackboard", x.blackboard}, {"host", x.host}, {"pid", x.pid},
+                   {"alive", x.alive}, {"published", x.published}, {"received", x.received},
+                   {"rejected", x.rejected}, {"allow_write", x.allow_write}});
+    out_json({{"components", c}, {"bridges", b}});
+    return;
+  }
+  std::printf("%-16s %-12s %7s %8s %-10s %s\n", "COMPONENT", "STATE", "PID", "FREQ", "ACTUATORS", "HELD BY");
+  for (auto &c : *cs) {
+    std::string acts, held;
+    for (auto &a : c.actuators) acts += (acts.empty() ? "" : ",") + a;
+    for (auto &h : c.holders) held += (held.empty() ? "" : ",") + h.name + (h.component ? "" : "(op)");
+    std::printf("%-16s %-12s %7d %7.1fH %-10s %s\n", c.name.c_str(), state_name(c.state), c.pid, c.freq_hz,
+                acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
+  }
+  std::printf("\n%-40s %-16s %7s %-6s %9s %9s %9s\n", "BRIDGE", "BLACKBOARD", "PID", "STATE", "PUBLISHED", "RECEIVED",
+              "REJECTED");
+  for (auto &b : bs)
+    std::printf("%-40s %-16s %7d %-6s %9llu %9llu %9llu\n", b.origin.c_str(), b.blackboard.c_str(), b.pid,
+                b.alive ? "alive" : "lost", (unsigned long long)b.published, (unsigned long long)b.received,
+                (unsigned long long)b.rejected);
+}
+
+void remote_watch(const std::vector<std::string> &names, int count) {
+  int printed = 0;
+  check(rc().watch(names, [&](const Sample &s) {
+    if (g_json) std::cout << sample_json(s).dump() << "\n";
+    else std::printf("%s = %s  (seq %llu, %s)\n", s.name.c_str(), to_string(s.value).c_str(),
+                     (unsigned long long)s.seq, s.writer.c_str());
+    std::fflush(stdout);
+    return count == 0 || ++printed < count;
+  }));
+}
+
 int main(int argc, char **argv) {
   CLI::App app{"fbctl: see and steer a running followball system.\n"
                "Exit status: 0 ok, 1 usage or malformed input, 2 not found, 3 refused, 4 no daemon, 5 timeout."};
   app.require_subcommand(1);
   g_bb = Blackboard::default_name();
   app.add_option("-b,--blackboard", g_bb, "blackboard name (default $FB_BLACKBOARD or 'default')");
+  app.add_flag("--remote", g_remote, "through fb-bridge over DDS, no shared memory (ls get watch ps tree set activate deactivate modulate connect disconnect)");
+  app.add_option("--domain", g_dds.domain, "DDS domain id (with --remote)")->check(CLI::Range(0, 230));
+  app.add_flag("--loopback", g_dds.loopback, "the shipped loopback DDS configuration (with --remote)");
   auto json_flag = [&](CLI::App *c) { c->add_flag("--json", g_json, "machine-readable output"); };
 
   std::string glob, type, until, out, src, dst, file, comp;
@@ -833,6 +963,33 @@ int main(int argc, char **argv) {
     return rc == 0 ? 0 : 1;
   }
   try {
+    if (g_remote) {
+      if (ls->parsed()) remote_ls(glob);
+      else if (get->parsed()) {
+        if (!out.empty()) fail(1, "get --out is not available with --remote");
+        remote_get(names, lng);
+      } else if (set->parsed()) remote_set(one, value, type);
+      else if (wat->parsed()) remote_watch(names, count);
+      else if (ps->parsed()) remote_ps();
+      else if (tree->parsed()) {
+        if (watch) fail(1, "tree --watch is not available with --remote");
+        auto cs = rc().components();
+        if (!cs) fail(cs.error());
+        show_tree(*cs);
+      } else if (act->parsed()) {
+        if (period != 0 && !(period > 0)) fail(1, "bad --period: expected milliseconds > 0");
+        check(rc().activate(comp, remote_params(kvs, period > 0 ? 1000.0 / period : freq)));
+      } else if (dea->parsed()) check(rc().deactivate(comp));
+      else if (mod->parsed()) check(rc().modulate(comp, remote_params(kvs, 0)));
+      else if (con->parsed()) check(rc().connect(src, dst, gain, offset));
+      else if (dis->parsed()) check(rc().disconnect(dst));
+      else {
+        for (auto *sc : app.get_subcommands())
+          fail(1, "'" + sc->get_name() + "' is not available with --remote (ls, get, watch, ps, tree, set, "
+                  "activate, deactivate, modulate, connect and disconnect are)");
+      }
+      return 0;
+    }
     if (ls->parsed()) cmd_ls(glob, lng);
     else if (get->parsed()) cmd_get(names, lng, out);
     else if (set->parsed()) cmd_set(one, value, type);

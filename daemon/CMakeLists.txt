@@ -1,2 +1,20 @@
 add_executable(fbd fbd.cpp)
 target_link_libraries(fbd PRIVATE fb_blackboard_internal CLI11::CLI11)
+
+# fb-bridge and fb_dds (shared with fbctl --remote): the blackboard on Cyclone DDS.
+find_package(CycloneDDS REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+idlc_generate(TARGET fb_dds_idl FILES bridge/followball.idl)
+file(READ bridge/loopback.xml FB_LOOPBACK_XML)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp.in
+     "namespace fb::dds { extern const char *const kLoopbackConfig = R\"fbxml(@FB_LOOPBACK_XML@)fbxml\"; }\n")
+configure_file(${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS bridge/loopback.xml)
+add_library(fb_dds STATIC bridge/dds_link.cpp ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp)
+target_include_directories(fb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
+target_link_libraries(fb_dds PUBLIC fb_dds_idl CycloneDDS::ddsc fb_blackboard)
+set_target_properties(fb_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(fb-bridge bridge/fb_bridge.cpp)
+target_include_directories(fb-bridge PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fb-bridge PRIVATE fb_dds fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})

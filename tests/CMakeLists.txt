@@ -41,3 +41,5 @@ target_link_libraries(ballperception_test PRIVATE fb_sim_render GTest::gtest_mai
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
+fb_test(bridge_test fb_dds nlohmann_json::nlohmann_json)
+add_dependencies(bridge_test fb-bridge fbctl fb-head)

@@ -1,0 +1,60 @@
+// The pieces fb-bridge and fbctl --remote share: the participant (with the loopback
+// configuration when asked), the six topics with their QoS (see followball.idl), and
+// conversions between blackboard values and their DDS form.
+#pragma once
+
+#include <dds/dds.h>
+
+#include <cstring>
+#include <string>
+#include <string_view>
+
+#include "fb/result.hpp"
+#include "fb/types.hpp"
+#include "followball.h"
+
+namespace fb::dds {
+
+struct Options {
+  std::uint32_t domain = 0;
+  bool loopback = false; // the shipped loopback.xml; otherwise $CYCLONEDDS_URI or Cyclone's defaults
+};
+
+// The loopback configuration (loopback.xml, compiled in).
+extern const char *const kLoopbackConfig;
+
+struct Link {
+  dds_entity_t participant = 0;
+  dds_entity_t state = 0, stream = 0, component = 0, bridge = 0, command = 0, reply = 0; // topics
+};
+
+// Creates the domain and participant, and the topics. Error: the reason, for people.
+Result<Link> open(const Options &o);
+
+// QoS of each topic (caller deletes with dds_delete_qos).
+dds_qos_t *qos_state();     // reliable, transient-local, keep-last 1
+dds_qos_t *qos_stream();    // best-effort, volatile, keep-last 1
+dds_qos_t *qos_bridge();    // as state, plus liveliness automatic 2 s
+dds_qos_t *qos_command();   // reliable, volatile, keep-last 64
+
+template <std::size_t N> void put(char (&dst)[N], std::string_view s) {
+  std::size_t n = std::min(s.size(), N - 1);
+  std::memcpy(dst, s.data(), n);
+  dst[n] = 0;
+}
+template <std::size_t N> std::string get(const char (&src)[N]) { return std::string(src, strnlen(src, N)); }
+
+// Scalars, strings and vectors (blobs are the bridge's business). The vector case points into v:
+// keep v alive while the sample is in use.
+bool to_dds(const Value &v, fb_dds_VarValue &out);
+// false: a kind the blackboard has no type for, or a blob.
+bool from_dds(const fb_dds_VarValue &in, Value &out);
+Type type_of(const fb_dds_VarValue &in);
+
+// "host:blackboard:pid" (cut to 63 bytes).
+std::string origin_id(std::string_view blackboard);
+
+// fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
+bool glob(std::string_view pattern, std::string_view s);
+
+} // namespace fb::dds

@@ -1,0 +1,332 @@
+// fb-bridge on real Cyclone DDS over loopback: two fbd (two names) and two bridges per test, a
+// DDS domain per test process so tests run in parallel without hearing each other.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <nlohmann/json.hpp>
+
+#include "dds_link.hpp"
+#include "fb/activation.hpp"
+#include "fb_test_util.hpp"
+
+using namespace fb;
+using namespace fbtest;
+using json = nlohmann::json;
+
+namespace {
+
+std::string domain() { return std::to_string(10 + getpid() % 200); }
+
+// An fb-bridge process; its stderr goes to a log shown when a test fails.
+class BridgeProc {
+public:
+  BridgeProc(const std::string &bb, std::vector<std::string> args) : log_("/tmp/" + unique_name("bridgelog") + ".txt") {
+    std::vector<std::string> argv{bin("fb-bridge"), "-b", bb, "--loopback", "--domain", domain()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    int fd = open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_ = spawn(argv, fd);
+    close(fd);
+  }
+  ~BridgeProc() {
+    stop();
+    unlink(log_.c_str());
+  }
+  void stop(int sig = SIGTERM) {
+    if (pid_ <= 0) return;
+    kill(pid_, sig);
+    if (wait_exit(pid_) == -1) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    pid_ = -1;
+  }
+  std::string log() const { return slurp_file(log_); }
+
+private:
+  std::string log_;
+  pid_t pid_ = -1;
+};
+
+double num(Blackboard &bb, const std::string &n) {
+  auto s = bb.get(n);
+  if (!s || !s->seq) return NAN;
+  if (auto *d = std::get_if<double>(&s->value)) return *d;
+  if (auto *i = std::get_if<std::int64_t>(&s->value)) return double(*i);
+  return NAN;
+}
+
+std::string str(Blackboard &bb, const std::string &n) {
+  auto s = bb.get(n);
+  return s && s->seq ? to_string(s->value) : "";
+}
+
+Captured fbctl_remote(const std::string &bb, std::vector<std::string> args) {
+  std::vector<std::string> argv{bin("fbctl"), "--remote", "--loopback", "--domain", domain(), "-b", bb};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return run_capture(argv);
+}
+
+} // namespace
+
+// A variable written on A appears on B with its seq and stamp; strings written before B's bridge
+// started arrive too (transient-local); what B is not allowed to take is rejected and counted.
+TEST(Bridge, VariablesCrossWithSeqAndStampAndLateJoinersGetTheSnapshot) {
+  Fbd a, b;
+  ASSERT_TRUE(a.ready() && b.ready());
+  auto ba = a.attach("writer"), bb = b.attach("reader");
+  ASSERT_TRUE(ba.set("Robot/name", std::string("nao-1"))); // a state, before any bridge
+  BridgeProc pa(a.name(), {"--publish", "*"});
+  auto x = ba.declare("Head/pan", Type::float64).value();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(ba.write(x, 0.1 * i));
+  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "Head/*", "--allow-write", "Robot/*"});
+  EXPECT_TRUE(eventually([&] { return str(bb, "Robot/name") == "nao-1"; }, 15s)) << "late joiner: " << pb.log();
+  ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s)) << pb.log();
+  // Streams are volatile: the next write crosses, with A's seq and stamp.
+  ASSERT_TRUE(eventually([&] {
+    (void)ba.write(x, 0.75);
+    return eventually([&] { return num(bb, "Head/pan") == 0.75; }, 200ms);
+  }, 15s)) << pb.log();
+  auto sa = ba.get("Head/pan").value(), sb = bb.get("Head/pan").value();
+  EXPECT_EQ(sb.seq, sa.seq);
+  EXPECT_EQ(sb.stamp_ns, sa.stamp_ns);
+  EXPECT_EQ(sb.writer, "fb-bridge");
+  // Not allowed on B: sys/ and anything outside --allow-write.
+  ASSERT_TRUE(ba.set("Other/thing", std::string("x")));
+  EXPECT_TRUE(eventually([&] { return pb.log().find("rejected 'Other/thing'") != std::string::npos; }, 15s)) << pb.log();
+  EXPECT_FALSE(bb.find("Other/thing").ok());
+  EXPECT_GE(num(bb, "Bridge/rejected"), 1);
+  EXPECT_NE(str(bb, "sys/clock"), "") << "B's own fbd still owns sys/";
+  EXPECT_EQ(num(bb, "sys/pid"), double(b.pid())) << "not overwritten by A's";
+}
+
+// The remote-broker case: Head runs on B (the PC), the robot's blackboard A gets its joint
+// commands through two mirroring bridges; A takes only what --allow-write names; no echo loops.
+TEST(Bridge, AComponentOnBDrivesAnAllowedActuatorOnA) {
+  Fbd a, b;
+  ASSERT_TRUE(a.ready() && b.ready());
+  auto ba = a.attach("robot"), bb = b.attach("pc");
+  ASSERT_TRUE(ba.set("HeadYaw/position", 0.0));
+  ASSERT_TRUE(ba.set("HeadPitch/position", 0.0));
+  BridgeProc pa(a.name(), {"--mirror", "*", "--allow-write", "HeadYaw/velocity", "--allow-write", "HeadPitch/velocity"});
+  BridgeProc pb(b.name(), {"--mirror", "*", "--allow-write", "*"});
+  pid_t head = spawn({bin("fb-head"), "-b", b.name()});
+  ASSERT_TRUE(eventually([&] { return component(bb, "Head").ok(); })) << "Head registers on B";
+  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bb, "HeadYaw/position")); }, 15s)) << pb.log();
+  ASSERT_TRUE(bb.set("Head/pan", 0.5));
+  ASSERT_TRUE(activate(bb, "Head", "test", true));
+  // Head on B commands the neck; the command lands on A.
+  EXPECT_TRUE(eventually([&] { return num(ba, "HeadYaw/velocity") < -0.1; }, 15s)) << pa.log() << pb.log();
+  // Outside A's allow list: rejected, counted, not written.
+  ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{1, 0, 0}));
+  EXPECT_TRUE(eventually([&] { return pa.log().find("rejected 'Walk/target'") != std::string::npos; }, 15s)) << pa.log();
+  EXPECT_FALSE(ba.find("Walk/target").ok());
+  EXPECT_GE(num(ba, "Bridge/rejected"), 1);
+  // No echo: once Head stops, the counts of writes settle on both sides.
+  ASSERT_TRUE(deactivate(bb, "Head", "test", true));
+  auto settled = [&] {
+    double r0 = num(ba, "Bridge/received"), p0 = num(bb, "Bridge/received");
+    std::this_thread::sleep_for(300ms); // a window to look for echoes in, not a synchronisation
+    return num(ba, "Bridge/received") == r0 && num(bb, "Bridge/received") == p0;
+  };
+  EXPECT_TRUE(eventually(settled, 15s)) << "a loop keeps the bridges busy";
+  EXPECT_EQ(ba.get("HeadYaw/velocity")->seq, bb.get("HeadYaw/velocity")->seq);
+  kill(head, SIGTERM);
+  EXPECT_NE(wait_exit(head), -1);
+}
+
+// Kill one bridge: the other keeps running and shows the peer lost (liveliness); restart it:
+// the peer is back and what changed meanwhile arrives (the snapshot again).
+TEST(Bridge, KillAndRestartResyncs) {
+  Fbd a, b;
+  ASSERT_TRUE(a.ready() && b.ready());
+  auto ba = a.attach("robot"), bb = b.attach("pc");
+  auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
+  ASSERT_TRUE(ba.set("Mode/state", std::string("one")));
+  ASSERT_TRUE(eventually([&] { return str(bb, "Mode/state") == "one"; }, 15s)) << pb.log();
+  ASSERT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 15s)) << str(bb, "Bridge/peers");
+  pa->stop(SIGKILL);
+  EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":lost"; }, 20s))
+      << "liveliness: " << str(bb, "Bridge/peers") << pb.log();
+  ASSERT_TRUE(ba.set("Mode/state", std::string("two"))); // while A's bridge is down
+  pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+  EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 20s)) << str(bb, "Bridge/peers");
+  EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "two"; }, 15s)) << pb.log();
+  // B kept running throughout: it still answers and still takes in.
+  ASSERT_TRUE(ba.set("Mode/other", 3.5));
+  EXPECT_TRUE(eventually([&] {
+    (void)ba.set("Mode/other", 3.5);
+    return num(bb, "Mode/other") == 3.5;
+  }, 15s));
+}
+
+// fbctl --remote: reads with no shared memory, writes and commands where allowed.
+TEST(Bridge, FbctlRemote) {
+  Fbd a;
+  ASSERT_TRUE(a.ready());
+  auto ba = a.attach("robot");
+  pid_t turn = spawn({bin("fb-test-component"), "-b", a.name(), "--name", "Turn", "--actuators", "legs"});
+  ASSERT_TRUE(eventually([&] { return component(ba, "Turn").ok(); }));
+  ASSERT_TRUE(ba.set("Head/pan", 0.25));
+  ASSERT_TRUE(ba.set("Secret/x", 1.0));
+  BridgeProc pa(a.name(), {"--publish", "Head/*", "--publish", "Turn/*", "--allow-write", "Head/pan",
+                           "--allow-write", "activate:Turn", "--allow-write", "deactivate:Turn", "--allow-write", "modulate:*"});
+  auto r = fbctl_remote(a.name(), {"get", "Head/pan", "--json"});
+  ASSERT_EQ(r.rc, 0) << r.err << pa.log();
+  auto j = json::parse(r.out);
+  EXPECT_EQ(j["value"], 0.25);
+  EXPECT_EQ(j["seq"], 1);
+  r = fbctl_remote(a.name(), {"ls"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("Head/pan"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("Secret/x"), std::string::npos) << "only what the bridge publishes is visible";
+  r = fbctl_remote(a.name(), {"set", "Head/pan", "0.5"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(num(ba, "Head/pan"), 0.5);
+  r = fbctl_remote(a.name(), {"set", "Secret/x", "2"});
+  EXPECT_EQ(r.rc, 3) << "refused";
+  EXPECT_NE(r.err.find("does not allow 'Secret/x'"), std::string::npos) << r.err;
+  EXPECT_EQ(num(ba, "Secret/x"), 1.0);
+  r = fbctl_remote(a.name(), {"activate", "Turn", "--freq", "20"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(component(ba, "Turn")->state, ComponentState::active);
+  EXPECT_EQ(component(ba, "Turn")->freq_hz, 20);
+  EXPECT_TRUE(eventually([&] {
+    auto p = fbctl_remote(a.name(), {"ps", "--json"});
+    if (p.rc != 0) return false;
+    auto pj = json::parse(p.out, nullptr, false);
+    return pj.is_object() && pj["components"].size() == 1 && pj["components"][0]["state"] == "active";
+  }, 15s));
+  r = fbctl_remote(a.name(), {"tree"});
+  EXPECT_NE(r.out.find("└─ Turn [active"), std::string::npos) << r.out;
+  r = fbctl_remote(a.name(), {"modulate", "Turn", "freq=5"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(component(ba, "Turn")->freq_hz, 5);
+  r = fbctl_remote(a.name(), {"deactivate", "Turn"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(eventually([&] { return component(ba, "Turn")->state == ComponentState::inactive; }));
+  r = fbctl_remote(a.name(), {"connect", "Head/pan", "Head/tilt"});
+  EXPECT_EQ(r.rc, 3) << "connect:Head/tilt is not allowed";
+  r = fbctl_remote(a.name(), {"get", "Nope/x"});
+  EXPECT_EQ(r.rc, 2);
+  r = fbctl_remote(a.name(), {"dump"});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("not available with --remote"), std::string::npos) << r.err;
+  r = fbctl_remote("no_such_blackboard", {"ls"});
+  EXPECT_EQ(r.rc, 4);
+  EXPECT_NE(r.err.find("no fb-bridge for blackboard 'no_such_blackboard'"), std::string::npos) << r.err;
+  kill(turn, SIGTERM);
+  EXPECT_NE(wait_exit(turn), -1);
+}
+
+// Samples from the network that are malformed are rejected and counted; a flood is held to the
+// pattern's rate; images cross as JPEG.
+TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
+  Fbd a, b;
+  ASSERT_TRUE(a.ready() && b.ready());
+  auto ba = a.attach("robot"), bb = b.attach("pc");
+  ASSERT_TRUE(bb.set("Typed/x", 1.0));
+  BridgeProc pa(a.name(), {"--publish", "Flood/*@20", "--publish", "Camera/*", "--image", "jpeg"});
+  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
+  // A raw DDS participant plays a broken peer.
+  dds::Options o;
+  o.loopback = true;
+  o.domain = std::uint32_t(std::stoi(domain()));
+  auto link = dds::open(o);
+  ASSERT_TRUE(link) << link.message();
+  dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream();
+  dds_entity_t w = dds_create_writer(link->participant, link->state, qs, nullptr);
+  dds_entity_t rx = dds_create_reader(link->participant, link->stream, qx, nullptr);
+  dds_delete_qos(qs);
+  dds_delete_qos(qx);
+  auto send = [&](const char *name, const Value &v) {
+    fb_dds_Variable s;
+    std::memset(&s, 0, sizeof s);
+    dds::put(s.blackboard, "evil");
+    dds::put(s.name, name);
+    dds::put(s.origin, "evil:1");
+    s.seq = 1;
+    if (v.index() == 0) s.value._d = fb_dds_KIND_NONE;
+    else (void)dds::to_dds(v, s.value);
+    return dds_write(w, &s) == DDS_RETCODE_OK;
+  };
+  ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s));
+  dds_publication_matched_status_t pm{};
+  ASSERT_TRUE(eventually([&] {
+    dds_get_publication_matched_status(w, &pm);
+    return pm.current_count >= 1;
+  }, 15s));
+  ASSERT_TRUE(send("bad name!", Value{1.0}));
+  ASSERT_TRUE(send("Typed/x", Value{std::string("not a number")}));
+  ASSERT_TRUE(send("Empty/x", Value{}));
+  ASSERT_TRUE(send("Good/x", Value{2.0}));
+  EXPECT_TRUE(eventually([&] { return num(bb, "Good/x") == 2.0; }, 15s)) << pb.log();
+  EXPECT_GE(num(bb, "Bridge/rejected"), 3) << pb.log();
+  EXPECT_EQ(num(bb, "Typed/x"), 1.0);
+  EXPECT_FALSE(bb.find("Empty/x").ok());
+  std::string log = pb.log();
+  EXPECT_NE(log.find("'bad name!'"), std::string::npos) << log;
+  EXPECT_NE(log.find("'Typed/x'"), std::string::npos) << log;
+
+  // A flood of writes on A goes out at most 20 per second.
+  auto f = ba.declare("Flood/x", Type::int64).value();
+  std::atomic<bool> stop{false};
+  std::thread flood([&] {
+    for (std::int64_t i = 0; !stop; ++i) (void)ba.write(f, i);
+  });
+  int samples = 0;
+  std::int64_t first = 0, last = 0;
+  auto end = std::chrono::steady_clock::now() + 3s;
+  while (std::chrono::steady_clock::now() < end && samples < 40) {
+    void *buf[16] = {};
+    dds_sample_info_t info[16];
+    int n = dds_take(rx, buf, info, 16, 16);
+    for (int i = 0; i < n; ++i) {
+      auto *v = static_cast<fb_dds_Variable *>(buf[i]);
+      if (!info[i].valid_data || dds::get(v->name) != "Flood/x") continue;
+      std::int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+      if (!samples++) first = t;
+      last = t;
+    }
+    if (n > 0) dds_return_loan(rx, buf, n);
+    std::this_thread::sleep_for(1ms);
+  }
+  stop = true;
+  flood.join();
+  ASSERT_GE(samples, 5) << "the flood got through at all";
+  double span = double(last - first) / 1e9;
+  EXPECT_LE(samples - 1, 20 * span * 1.1 + 1) << samples << " samples in " << span << " s";
+  EXPECT_GT(ba.get("Flood/x")->seq, std::uint64_t(samples) * 10) << "far more writes than samples";
+
+  // An image as JPEG: same size, close in value.
+  auto img = ba.declare("Camera/image", Type::blob).value();
+  const std::uint32_t W = 160, H = 120;
+  auto put_frame = [&] {
+    auto loan = ba.loan(img, W * H * 3).value();
+    auto *p = reinterpret_cast<std::uint8_t *>(loan.data().data());
+    for (std::uint32_t y = 0; y < H; ++y)
+      for (std::uint32_t x = 0; x < W; ++x) {
+        p[(y * W + x) * 3 + 0] = std::uint8_t(x);
+        p[(y * W + x) * 3 + 1] = std::uint8_t(y * 2);
+        p[(y * W + x) * 3 + 2] = 128;
+      }
+    loan.header() = {W * H * 3, W, H, W * 3, PixelFormat::bgr8, 0, ba.now_ns(), 7};
+    return ba.publish(std::move(loan)).ok();
+  };
+  ASSERT_TRUE(eventually([&] {
+    if (!put_frame()) return false;
+    return eventually([&] { return bb.find("Camera/image").ok() && bb.view(bb.find("Camera/image").value()).ok(); }, 300ms);
+  }, 15s)) << pb.log();
+  auto v = bb.view(bb.find("Camera/image").value()).value();
+  EXPECT_EQ(v.header().width, W);
+  EXPECT_EQ(v.header().height, H);
+  EXPECT_EQ(v.header().format, PixelFormat::bgr8);
+  EXPECT_EQ(v.header().frame, 7u);
+  ASSERT_EQ(v.data().size(), std::size_t(W * H * 3));
+  double err = 0;
+  auto *q = reinterpret_cast<const std::uint8_t *>(v.data().data());
+  for (std::uint32_t y = 0; y < H; ++y)
+    for (std::uint32_t x = 0; x < W; ++x) err += std::abs(int(q[(y * W + x) * 3 + 0]) - int(x));
+  EXPECT_LT(err / (W * H), 4.0) << "mean JPEG error on the blue channel";
+  dds_delete(link->participant);
+}
