@@ -105,8 +105,8 @@ Stats limit_pingpong(bool futex) {
 struct FbdProc {
   std::string name;
   pid_t pid = -1;
-  explicit FbdProc(const std::string &bin_dir, std::vector<std::string> extra = {}) {
-    name = "bench_" + std::to_string(getpid());
+  explicit FbdProc(const std::string &bin_dir, std::vector<std::string> extra = {}, const std::string &tag = "") {
+    name = "bench_" + std::to_string(getpid()) + tag;
     pid = fork();
     if (pid == 0) {
       std::vector<std::string> argv{bin_dir + "/fbd", "--name", name};
@@ -618,6 +618,166 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
 }
 
 
+// --- fb-bridge: two blackboards joined by two mirroring bridges over Cyclone DDS on loopback ----
+
+struct Proc {
+  pid_t pid = -1;
+  Proc(const std::vector<std::string> &argv) {
+    pid = fork();
+    if (pid == 0) {
+      std::vector<char *> a;
+      for (auto &x : argv) a.push_back(const_cast<char *>(x.c_str()));
+      a.push_back(nullptr);
+      int devnull = open("/dev/null", O_WRONLY);
+      dup2(devnull, 2);
+      execv(a[0], a.data());
+      _exit(127);
+    }
+  }
+  ~Proc() {
+    kill(pid, SIGTERM);
+    waitpid(pid, nullptr, 0);
+  }
+  double cpu_s() const { // utime + stime from /proc
+    std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+    std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    auto close = s.rfind(')');
+    if (close == std::string::npos) return 0;
+    std::istringstream in(s.substr(close + 2));
+    std::string x;
+    unsigned long long ut = 0, st = 0;
+    for (int i = 3; i <= 15 && in >> x; ++i) {
+      if (i == 14) ut = std::stoull(x);
+      if (i == 15) st = std::stoull(x);
+    }
+    return double(ut + st) / double(sysconf(_SC_CLK_TCK));
+  }
+};
+
+std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool quick) {
+  std::vector<Stats> out;
+  FbdProc a(bin_dir, {}, "_a"), b(bin_dir, {}, "_b");
+  const std::string dom = std::to_string(100 + getpid() % 100);
+  Proc ba({bin_dir + "/fb-bridge", "-b", a.name, "--loopback", "--domain", dom, "--mirror", "PP/*", "--allow-write",
+           "PP/pong", "--publish", "Camera/*", "--image", "jpeg"});
+  Proc bb({bin_dir + "/fb-bridge", "-b", b.name, "--loopback", "--domain", dom, "--mirror", "PP/*", "--allow-write",
+           "PP/ping", "--subscribe", "Camera/*", "--allow-write", "Camera/*"});
+  auto A = fb::Blackboard::attach(a.name, "bench-ping").value();
+  auto ping = A.declare("PP/ping", fb::Type::int64).value(), pong = A.declare("PP/pong", fb::Type::int64).value();
+  // The echo on B: every PP/ping it sees goes back as PP/pong.
+  pid_t echo = fork();
+  if (echo == 0) {
+    auto B = fb::Blackboard::attach(b.name, "bench-echo").value();
+    auto bp = B.declare("PP/ping", fb::Type::int64).value(), bq = B.declare("PP/pong", fb::Type::int64).value();
+    auto sub = B.subscribe(bp).value();
+    for (;;) {
+      auto w = sub.wait(fb::after(std::chrono::seconds(5)));
+      if (!w || !*w) _exit(0);
+      (void)B.write(bq, B.read_as<std::int64_t>(bp)->value);
+    }
+  }
+  auto sub = A.subscribe(pong).value();
+  auto round = [&](std::int64_t k, std::chrono::milliseconds limit) {
+    (void)A.write(ping, k);
+    auto end = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < end) {
+      auto w = sub.wait(std::min(end, fb::after(limit)));
+      if (!w) return false;
+      if (A.read_as<std::int64_t>(pong)->value == k) return true;
+    }
+    return false;
+  };
+  // Discovery and matching: until a round gets through.
+  std::int64_t k = 1;
+  bool up = false;
+  for (int i = 0; i < 300 && !up; ++i) up = round(k++, std::chrono::milliseconds(100));
+  if (!up) {
+    std::fprintf(stderr, "fb-bench: the bridges did not connect\n");
+    kill(echo, SIGKILL);
+    waitpid(echo, nullptr, 0);
+    return out;
+  }
+  std::vector<double> rtt;
+  int lost = 0;
+  for (int i = 0; i < rounds + 200; ++i) {
+    auto t0 = now_ns();
+    bool ok = round(k++, std::chrono::milliseconds(200)); // a lost best-effort sample: the next round
+    if (!ok) {
+      ++lost;
+      continue;
+    }
+    if (i >= 200) rtt.push_back(double(now_ns() - t0) / 1000.0);
+  }
+  out.push_back(summarize(rtt, "pingpong_8B", "fb-bridge-x2", "us",
+                          "round trip A -> bridge -> DDS -> bridge -> B -> bridge -> DDS -> bridge -> A: an int64 "
+                          "written on blackboard A, echoed by a process on blackboard B; fb-bridge --mirror on "
+                          "both, Cyclone DDS 0.10 loopback, best-effort stream topic; " + std::to_string(lost) +
+                          " rounds lost and retried"));
+  // Updates per second: A writes as fast as it can for 2 s; what B takes in (keep-last-1 coalesces).
+  {
+    auto B = fb::Blackboard::attach(b.name, "bench-count").value();
+    auto recv0 = B.read_as<std::int64_t>(B.find("Bridge/received").value())->value;
+    auto t0 = now_ns();
+    std::int64_t n = 0;
+    while (now_ns() - t0 < (quick ? 300'000'000 : 2'000'000'000)) (void)A.write(ping, k + n++);
+    // The tail in flight.
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    auto recv1 = B.read_as<std::int64_t>(B.find("Bridge/received").value())->value;
+    double secs = double(now_ns() - t0) / 1e9;
+    Stats s;
+    s.case_name = "bridge_updates";
+    s.system = "fb-bridge";
+    s.unit = "x";
+    s.p50 = s.p90 = s.p99 = s.max = s.mean = double(recv1 - recv0) / secs;
+    s.n = std::size_t(n);
+    s.method = "updates per second taken in on B while A's writer floods one int64 variable (" + std::to_string(n) +
+               " writes); best-effort keep-last-1, so the bridge sends the latest as fast as DDS takes it";
+    out.push_back(s);
+  }
+  kill(echo, SIGKILL);
+  waitpid(echo, nullptr, 0);
+  // A 640x480 BGR stream at 30 Hz for 3 s, JPEG: frames that arrive and the bridges' CPU.
+  {
+    auto img = A.declare("Camera/image", fb::Type::blob).value();
+    auto B = fb::Blackboard::attach(b.name, "bench-img").value();
+    cv::Mat frame(480, 640, CV_8UC3);
+    fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
+    fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{}, Eigen::Vector3d(2, 0.3, 0.0325),
+                fb::sim::Look{}, 1, frame);
+    double c0 = ba.cpu_s() + bb.cpu_s();
+    std::uint64_t seq0 = 0;
+    if (auto h = B.find("Camera/image"))
+      if (auto v = B.view(*h)) seq0 = v->header().frame;
+    const int frames = quick ? 15 : 90;
+    auto t0 = now_ns();
+    for (int i = 0; i < frames; ++i) {
+      auto loan = A.loan(img, 640 * 480 * 3).value();
+      std::memcpy(loan.data().data(), frame.data, 640 * 480 * 3);
+      loan.header() = {640 * 480 * 3, 640, 480, 640 * 3, fb::PixelFormat::bgr8, 0, A.now_ns(), std::uint64_t(1000 + i)};
+      (void)A.publish(std::move(loan));
+      std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + (i + 1) * 33'333'333LL)));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    double wall = double(now_ns() - t0) / 1e9, cpu = ba.cpu_s() + bb.cpu_s() - c0;
+    std::uint64_t last = 0;
+    if (auto h = B.find("Camera/image"))
+      if (auto v = B.view(*h)) last = v->header().frame;
+    (void)seq0;
+    Stats s;
+    s.case_name = "bridge_image_30hz";
+    s.system = "fb-bridge-jpeg";
+    s.unit = "x";
+    s.p50 = s.p90 = s.p99 = s.max = s.mean = 100 * cpu / wall;
+    s.n = std::size_t(frames);
+    s.method = "640x480 BGR frames published at 30 Hz on A for " + std::to_string(frames / 30) +
+               " s, JPEG q80 across two bridges (default --image-hz 15 caps it); figure = % of one core used by both "
+               "bridge processes together; last frame seen on B: " + std::to_string(last) + " of " +
+               std::to_string(1000 + frames - 1);
+    out.push_back(s);
+  }
+  return out;
+}
+
 // --- a whole FollowBall scenario: fb-sim and the five components, each its own process ---------
 
 Stats followball_rtf(const std::string &bin_dir, int runs) {
@@ -757,6 +917,8 @@ int main(int argc, char **argv) {
   if (want("sim") && exists(bin_dir + "/fb-sim"))
     for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
   if (want("followball") && !quick && exists(bin_dir + "/fb-eval")) add(followball_rtf(bin_dir, 5));
+  if (want("bridge") && exists(bin_dir + "/fb-bridge"))
+    for (auto &s : bridge_cases(bin_dir, quick ? 200 : g_rounds / 5, quick)) add(s);
   if (want("vars"))
     for (int n : quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(bin_dir, n)) add(s);
