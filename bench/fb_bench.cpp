@@ -806,26 +806,42 @@ Stats followball_rtf(const std::string &bin_dir, int runs) {
 
 // --- BallPerception: ms per 640x480 frame (cvtColor to HSV, threshold, largest blob) ----------
 
-Stats ballperception_frame(int frames) {
+std::vector<Stats> ballperception_frame(int frames) {
   cv::setNumThreads(1); // the aim is per core
   fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
   cv::Mat bgr, hsv;
   fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{},
                   Eigen::Vector3d(1.5, 0.2, 0.0325), fb::sim::Look{}, 1, bgr);
   fb::BallDetector det;
-  std::vector<double> ms;
-  for (int i = 0; i < frames + 10; ++i) {
-    std::int64_t t0 = now_ns();
-    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-    auto r = det.detect(hsv, {});
-    std::int64_t t1 = now_ns();
-    if (!r.seen) std::exit(6);
-    if (i >= 10) ms.push_back(double(t1 - t0) / 1e6);
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  std::vector<Stats> out;
+  // BGR (the sim's default), HSV (Camera/colorspace = HSV), and the old whole-frame way.
+  for (int mode : {0, 1, 2}) {
+    std::vector<double> ms;
+    for (int i = 0; i < frames + 10; ++i) {
+      std::int64_t t0 = now_ns();
+      fb::BallSeen r;
+      if (mode == 0) r = det.detect_bgr(bgr, {});
+      else if (mode == 1) r = det.detect(hsv, {});
+      else {
+        cv::Mat h2, mask, lab, st, ce;
+        cv::cvtColor(bgr, h2, cv::COLOR_BGR2HSV);
+        cv::inRange(h2, cv::Scalar(5, 120, 70), cv::Scalar(25, 255, 255), mask);
+        r.seen = cv::connectedComponentsWithStats(mask, lab, st, ce, 8, CV_32S) > 1;
+      }
+      std::int64_t t1 = now_ns();
+      if (!r.seen) std::exit(6);
+      if (i >= 10) ms.push_back(double(t1 - t0) / 1e6);
+    }
+    const char *sys = mode == 0 ? "fb-bgr" : mode == 1 ? "fb-hsv" : "opencv-whole-frame";
+    const char *how = mode == 0   ? "BGR frame: colour table on a half-resolution grid, labels, full-resolution box of the largest blob"
+                      : mode == 1 ? "HSV frame (Camera/colorspace = HSV): thresholds on the grid, labels, box"
+                                  : "reference: cvtColor to HSV, inRange and connectedComponentsWithStats on the whole frame";
+    out.push_back(summarize(ms, "ballperception_frame", sys, "ms",
+                            std::string("BallPerception's per-frame work on a rendered 640x480 frame, one core; ") + how +
+                                "; " + std::to_string(frames) + " frames after 10 warm-up"));
   }
-  return summarize(ms, "ballperception_frame", "fb", "ms",
-                   "BallPerception's per-frame work on a rendered 640x480 BGR frame: cvtColor to HSV, "
-                   "inRange, connectedComponentsWithStats, largest blob; " + std::to_string(frames) +
-                   " frames after 10 warm-up, one core");
+  return out;
 }
 
 std::string machine() {
@@ -913,7 +929,8 @@ int main(int argc, char **argv) {
       for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
         for (auto &s : fb_fanout(fbd.name, k)) add(s);
   }
-  if (want("ballperception")) add(ballperception_frame(quick ? 20 : 300));
+  if (want("ballperception"))
+    for (auto &s : ballperception_frame(quick ? 20 : 300)) add(s);
   if (want("sim") && exists(bin_dir + "/fb-sim"))
     for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
   if (want("followball") && !quick && exists(bin_dir + "/fb-eval")) add(followball_rtf(bin_dir, 5));

@@ -26,7 +26,8 @@ TEST(BallPerception, CentroidMatchesGroundTruthAndDetectsSmallBalls) {
     auto T = nao::camera_pose(0, 0, 0, yaw(rng), pitch(rng), k % 3 == 0);
     sim::render(cam, T, field, ball, look, std::uint64_t(k), bgr);
     cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-    BallSeen s = det.detect(hsv, {});
+    // Both paths: HSV frames thresholded directly, BGR frames through the colour table.
+    BallSeen s = k % 2 ? det.detect(hsv, {}) : det.detect_bgr(bgr, {});
     Eigen::Vector3d pc = T.inverse() * ball;
     auto uv = cam.project(pc);
     double r = pc.x() > 0 ? cam.fx() * std::tan(std::asin(look.ball_radius / pc.norm())) : 0;
@@ -65,10 +66,11 @@ TEST(BallPerception, NoiseSpecksDoNotMoveTheCentroid) {
   for (int i = 0; i < 5; ++i) cv::circle(bgr, cv::Point(40 + 100 * i, 440), 2, cv::Scalar(0, 110, 255), cv::FILLED);
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   BallDetector det;
-  BallSeen s = det.detect(hsv, {});
   auto uv = cam.project(T.inverse() * ball);
-  ASSERT_TRUE(s.seen);
   auto g = cam.normalized(uv->x(), uv->y());
-  EXPECT_NEAR(s.x, g.x(), 0.02);
-  EXPECT_NEAR(s.y, g.y(), 0.02);
+  for (BallSeen s : {det.detect(hsv, {}), det.detect_bgr(bgr, {})}) {
+    ASSERT_TRUE(s.seen);
+    EXPECT_NEAR(s.x, g.x(), 0.02);
+    EXPECT_NEAR(s.y, g.y(), 0.02);
+  }
 }

@@ -1,7 +1,8 @@
 // BallPerception (the paper's §V-A): the orange pixels of Camera/image, read in place.
-// HSV threshold, then the largest connected blob (so noise specks and other orange bits do not
-// drag the centroid), whose centroid is written normalised to [-1,1]: x to the right, y down,
-// (0,0) the image centre (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels.
+// HSV threshold (for BGR frames through a colour table built from it, see ball_detector.hpp), then
+// the largest connected blob (so noise specks and other orange bits do not drag the centroid),
+// whose centroid is written normalised to [-1,1]: x to the right, y down, (0,0) the image centre
+// (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels.
 #include <opencv2/imgproc.hpp>
 
 #include "fb/component.hpp"
@@ -38,22 +39,22 @@ public:
     const BlobHeader &h = v->header();
     if (h.width == 0) return publish(0, 0, 0, t0);
     auto *px = const_cast<std::byte *>(v->data().data());
+    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
+                     int(param("min_pixels"))};
+    BallSeen b;
+    // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
-      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), hsv_,
-                   cv::COLOR_BGR2HSV);
+      b = det_.detect_bgr(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), t);
     } else if (h.format == PixelFormat::hsv8) {
-      hsv_ = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3); // in place
+      b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), t);
     } else if (h.format == PixelFormat::yuv422) {
-      // The real Nao's native format (YUYV): one conversion to BGR on the way to HSV.
+      // The real Nao's native format (YUYV): one conversion to BGR first.
       cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride ? h.stride : h.width * 2), bgr_,
                    cv::COLOR_YUV2BGR_YUYV);
-      cv::cvtColor(bgr_, hsv_, cv::COLOR_BGR2HSV);
+      b = det_.detect_bgr(bgr_, t);
     } else {
       return publish(0, 0, 0, t0);
     }
-    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
-                     int(param("min_pixels"))};
-    BallSeen b = det_.detect(hsv_, t);
     publish(b.x, b.y, b.n, t0);
   }
 
@@ -68,7 +69,7 @@ private:
                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Handle img_;
-  cv::Mat hsv_, bgr_;
+  cv::Mat bgr_;
   BallDetector det_;
 };
 

@@ -35,18 +35,20 @@ public:
                         {"./transitions", Type::int64, "state changes so far"},
                         {"Turn/rotation", Type::float64, "-1 left .. 1 right", -1, 1},
                         {"GoStraight/translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
+                        {"GoStraight/heading", Type::float64, "steering while walking, -1 left .. 1 right", -1, 1},
                         {"Head/scan", Type::boolean, "sweep the head"}},
-            .params = {{"yaw_turn", Type::float64, 0.35, 0, 2, "|yaw| above: TURN, rad"},
-                       {"yaw_walk", Type::float64, 0.15, 0, 2, "|yaw| below: WALK again, rad"},
-                       {"yaw_stop", Type::float64, 0.035, 0, 2, "|bearing| within: may STOP, rad"},
+            .params = {{"yaw_turn", Type::float64, 0.9, 0, 2, "|yaw| above: TURN, rad"},
+                       {"yaw_walk", Type::float64, 0.5, 0, 2, "|yaw| below: WALK again, rad"},
+                       {"yaw_stop", Type::float64, 0.08, 0, 2, "|bearing| within: may STOP, rad"},
                        {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52, "top-camera pitch above (ball low in the image): switch to bottom"},
                        {"pitch_top", Type::float64, -0.25, -0.7, 0.52, "bottom-camera pitch below: back to top"},
                        {"pitch_stop", Type::float64, 0.42, -0.7, 0.52, "bottom-camera pitch above: STOP (~0.25 m)"},
                        {"turn_gain", Type::float64, 3.0, 0, 10, "Turn/rotation = -gain * yaw / MAX_PAN"},
-                       {"walk_near", Type::float64, 0.35, 0, 1, "translation with the bottom camera"},
+                       {"steer_gain", Type::float64, 3.0, 0, 20, "GoStraight/heading = -gain * yaw (rad)"},
+                       {"walk_near", Type::float64, 0.85, 0, 1, "translation with the bottom camera"},
                        {"lost_steps", Type::int64, 2, 0, 100, "steps without the ball before SEARCH"},
                        {"half_fov", Type::float64, 0.417, 0, 1, "half the camera's horizontal field of view, rad"},
-                       {"scan_steps", Type::int64, 6, 0, 100, "SEARCH steps sweeping before turning"}},
+                       {"scan_steps", Type::int64, 3, 0, 100, "SEARCH steps sweeping before turning"}},
             .children = {"BallPerception", "Head", "Turn", "GoStraight"}};
   }
 
@@ -87,7 +89,10 @@ public:
     }
     // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
     if (state_ == "TURN") (void)bb().write(port("Turn/rotation"), std::clamp(-param("turn_gain") * yaw / kMaxPan, -1.0, 1.0));
-    if (state_ == "WALK") (void)bb().write(port("GoStraight/translation"), bottom ? param("walk_near") : 1.0);
+    if (state_ == "WALK") {
+      (void)bb().write(port("GoStraight/translation"), bottom ? param("walk_near") : 1.0);
+      (void)bb().write(port("GoStraight/heading"), std::clamp(-param("steer_gain") * yaw, -1.0, 1.0));
+    }
     if (state_ == "SEARCH") {
       ++search_;
       if (search_ == int(param("scan_steps"))) { // swept without luck: turn in place too

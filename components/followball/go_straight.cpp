@@ -1,4 +1,5 @@
-// GoStraight: GoStraight/translation in [-1,1], -1 back, +1 ahead, to the walk's forward speed.
+// GoStraight: GoStraight/translation in [-1,1], -1 back, +1 ahead, to the walk's forward speed;
+// GoStraight/heading in [-1,1] (-1 left, the paper's rotation convention) bends the walk.
 #include "walk_component.hpp"
 
 using namespace fb;
@@ -12,11 +13,13 @@ public:
             .freq_hz = 5,
             .order = 1,
             .actuators = {"legs"},
-            .inputs = {{"./translation", Type::float64, "-1 back .. 1 ahead", -1, 1}},
-            .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[vx, 0, 0] fractions"}},
+            .inputs = {{"./translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
+                       {"./heading", Type::float64, "steer while walking: -1 left .. 1 right", -1, 1}},
+            .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[vx, 0, wtheta] fractions"}},
             .params = {{"kp", Type::float64, 1.0, 0, 20, "proportional gain"},
                        {"ki", Type::float64, 0.0, 0, 10, "integral gain"},
-                       {"max", Type::float64, 1.0, 0, 1, "largest speed fraction"}}};
+                       {"max", Type::float64, 1.0, 0, 1, "largest speed fraction"},
+                       {"steer_max", Type::float64, 1.0, 0, 1, "turn-rate fraction at heading = ±1"}}};
   }
 };
 

@@ -1,6 +1,6 @@
 // Turn and GoStraight (§V-C, §V-D) share their shape: one input in [-1,1], one PID, one axis of
 // Walk/target; both hold the actuator `legs`, so arbitration never lets them run together, and
-// both stop the walk when deactivated.
+// both stop the walk when deactivated. GoStraight also steers by GoStraight/heading.
 #pragma once
 
 #include <cmath>
@@ -28,6 +28,13 @@ public:
     double u = pid_.update(e, -e, dt);
     std::vector<double> target{0, 0, 0};
     target[std::size_t(axis_)] = sign_ * u;
+    if (axis_ == 0) {
+      // GoStraight steers while it walks (beyond the paper, whose robot stopped to turn): the
+      // heading error turns the walk into an arc instead of a stop-and-turn.
+      auto hd = bb().read_as<double>(port(name() + "/heading"));
+      double h = hd && std::isfinite(hd->value) ? std::clamp(hd->value, -1.0, 1.0) : 0.0;
+      target[2] = -h * param("steer_max");
+    }
     (void)bb().write(port(std::string(nao::kWalkTarget)), target);
   }
   void on_deactivate() override {

@@ -116,7 +116,13 @@ int main(int argc, char **argv) {
 
   cv::VideoCapture cap;
   bool is_index = !source.empty() && source.find_first_not_of("0123456789") == std::string::npos;
-  if (is_index ? !cap.open(std::stoi(source)) : !cap.open(source)) {
+  // Named backends, not CAP_ANY: trying every backend drags in GStreamer and libdc1394 (libusb),
+  // which print noise and leak, for sources they cannot open anyway.
+  bool opened = false;
+  if (is_index) opened = cap.open(std::stoi(source), cv::CAP_V4L2);
+  else if (source.rfind("/dev/video", 0) == 0) opened = cap.open(source, cv::CAP_V4L2);
+  else opened = cap.open(source, cv::CAP_FFMPEG) || cap.open(source, cv::CAP_OPENCV_MJPEG);
+  if (!opened) {
     std::fprintf(stderr, "fb-video: cannot open --source '%s': expected a readable video file, /dev/videoN or a camera index\n",
                  source.c_str());
     return 1;
