@@ -713,29 +713,38 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
                           "written on blackboard A, echoed by a process on blackboard B; fb-bridge --mirror on "
                           "both, Cyclone DDS 0.10 loopback, best-effort stream topic; " + std::to_string(lost) +
                           " rounds lost and retried"));
-  // Updates per second: A writes as fast as it can for 2 s; what B takes in (keep-last-1 coalesces).
-  {
-    auto B = fb::Blackboard::attach(b.name, "bench-count").value();
-    auto recv0 = B.read_as<std::int64_t>(B.find("Bridge/received").value())->value;
-    auto t0 = now_ns();
-    std::int64_t n = 0;
-    while (now_ns() - t0 < (quick ? 300'000'000 : 2'000'000'000)) (void)A.write(ping, k + n++);
-    // The tail in flight.
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    auto recv1 = B.read_as<std::int64_t>(B.find("Bridge/received").value())->value;
-    double secs = double(now_ns() - t0) / 1e9;
-    Stats s;
-    s.case_name = "bridge_updates";
-    s.system = "fb-bridge";
-    s.unit = "x";
-    s.p50 = s.p90 = s.p99 = s.max = s.mean = double(recv1 - recv0) / secs;
-    s.n = std::size_t(n);
-    s.method = "updates per second taken in on B while A's writer floods one int64 variable (" + std::to_string(n) +
-               " writes); best-effort keep-last-1, so the bridge sends the latest as fast as DDS takes it";
-    out.push_back(s);
-  }
   kill(echo, SIGKILL);
   waitpid(echo, nullptr, 0);
+  // Updates per second: A offers writes evenly spaced (a sleep per write, so the writer leaves the
+  // 2 cores to the bridges); what B takes in (best-effort keep-last-1 coalesces the rest).
+  {
+    auto B = fb::Blackboard::attach(b.name, "bench-count").value();
+    auto recv_h = B.find("Bridge/received").value();
+    for (int per_ms : {1, 5, 20}) {
+      auto recv0 = B.read_as<std::int64_t>(recv_h)->value;
+      auto t0 = now_ns();
+      std::int64_t n = 0;
+      const std::int64_t dur = quick ? 300'000'000 : 2'000'000'000;
+      const std::int64_t period = 1'000'000 / per_ms;
+      while (now_ns() - t0 < dur) {
+        (void)A.write(ping, k + n++);
+        std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + n * period)));
+      }
+      double secs = double(now_ns() - t0) / 1e9;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200)); // the tail in flight
+      auto recv1 = B.read_as<std::int64_t>(recv_h)->value;
+      Stats s;
+      s.case_name = "bridge_updates_" + std::to_string(per_ms * 1000);
+      s.system = "fb-bridge";
+      s.unit = "x";
+      s.p50 = s.p90 = s.p99 = s.max = s.mean = double(recv1 - recv0) / secs;
+      s.n = std::size_t(n);
+      s.method = "updates per second taken in on B while A offers " + std::to_string(per_ms * 1000) +
+                 " writes/s of one int64, evenly spaced (" + std::to_string(n) +
+                 " writes); best-effort keep-last-1: what is not carried is coalesced, the latest always arrives";
+      out.push_back(s);
+    }
+  }
   // A 640x480 BGR stream at 30 Hz for 3 s, JPEG: frames that arrive and the bridges' CPU.
   {
     auto img = A.declare("Camera/image", fb::Type::blob).value();

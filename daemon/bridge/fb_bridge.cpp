@@ -136,8 +136,17 @@ public:
     r_bridge_ = dds_create_reader(link_.participant, link_.bridge, qbr, nullptr);
     dds_delete_qos(qbr);
     if (!cfg_.subscribe.empty()) {
-      r_state_ = dds_create_reader(link_.participant, link_.state, qs, nullptr);
-      r_stream_ = dds_create_reader(link_.participant, link_.stream, qx, nullptr);
+      // Variables are taken in on Cyclone's receive thread (a listener), not handed to a waitset
+      // thread: one thread wake less per hop. Taking in never blocks (a blackboard write), so the
+      // receive thread is not held up; commands, which may wait, go to the inbound thread.
+      dds_listener_t *l = dds_create_listener(this);
+      dds_lset_data_available(l, [](dds_entity_t r, void *arg) {
+        auto *self = static_cast<Bridge *>(arg);
+        self->drain(r, [self](void *p) { self->variable(*static_cast<fb_dds_Variable *>(p)); });
+      });
+      r_state_ = dds_create_reader(link_.participant, link_.state, qs, l);
+      r_stream_ = dds_create_reader(link_.participant, link_.stream, qx, l);
+      dds_delete_listener(l);
     }
     for (auto *q : {qs, qx, qb, qc}) dds_delete_qos(q);
     auto decl = [&](const char *n, Type t) { return bb_.declare(n, t).value(); };
@@ -408,7 +417,7 @@ private:
   void inbound() {
     dds_entity_t ws = dds_create_waitset(link_.participant);
     std::vector<dds_entity_t> conds;
-    for (dds_entity_t r : {r_cmd_, r_state_, r_stream_}) {
+    for (dds_entity_t r : {r_cmd_}) {
       if (!r) continue;
       dds_entity_t c = dds_create_readcondition(r, DDS_ANY_STATE);
       dds_waitset_attach(ws, c, r);
@@ -417,8 +426,6 @@ private:
     while (!g_stop) {
       dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(100));
       drain(r_cmd_, [this](void *p) { command(*static_cast<fb_dds_Command *>(p)); });
-      if (r_state_) drain(r_state_, [this](void *p) { variable(*static_cast<fb_dds_Variable *>(p)); });
-      if (r_stream_) drain(r_stream_, [this](void *p) { variable(*static_cast<fb_dds_Variable *>(p)); });
     }
     dds_delete(ws);
   }
@@ -459,6 +466,7 @@ private:
     std::string origin = dds::get(s.origin);
     {
       // The quiet resend, or a peer's resend on (re)joining: applied once.
+      std::lock_guard lk(applied_mu_); // listeners may run on more than one receive thread
       auto &last = applied_[name];
       if (last.first == origin && last.second == s.seq) return;
       last = {origin, s.seq};
@@ -788,6 +796,7 @@ private:
   std::map<std::string, std::string> comp_fp_;
   std::map<std::string, bool> peer_origin_;
   std::map<std::string, std::pair<std::string, std::uint64_t>> applied_; // name -> (origin, seq) last taken in
+  std::mutex applied_mu_;
   std::string last_peers_ = "-";
   std::deque<std::pair<std::string, std::shared_ptr<fb_dds_Reply>>> recent_;
   std::mutex log_mu_;
