@@ -825,6 +825,7 @@ std::vector<Stats> ballperception_frame(int frames) {
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   std::vector<Stats> out;
   // BGR (the sim's default), HSV (Camera/colorspace = HSV), and the old whole-frame way.
+  cv::Mat h2, mask, lab, st, ce; // the reference's scratch, reused like the detector's
   for (int mode : {0, 1, 2}) {
     std::vector<double> ms;
     for (int i = 0; i < frames + 10; ++i) {
@@ -833,7 +834,6 @@ std::vector<Stats> ballperception_frame(int frames) {
       if (mode == 0) r = det.detect_bgr(bgr, {});
       else if (mode == 1) r = det.detect(hsv, {});
       else {
-        cv::Mat h2, mask, lab, st, ce;
         cv::cvtColor(bgr, h2, cv::COLOR_BGR2HSV);
         cv::inRange(h2, cv::Scalar(5, 120, 70), cv::Scalar(25, 255, 255), mask);
         r.seen = cv::connectedComponentsWithStats(mask, lab, st, ce, 8, CV_32S) > 1;
