@@ -7,13 +7,15 @@ _fbctl() {
   local i verb=""
   for ((i = 1; i < COMP_CWORD; i++)); do
     case "${COMP_WORDS[i]}" in
-      -b|--blackboard) bb=(-b "${COMP_WORDS[i+1]}"); ((i++)) ;;
+      -b|--blackboard) bb+=(-b "${COMP_WORDS[i+1]}"); ((i++)) ;;
+      --domain) bb+=(--domain "${COMP_WORDS[i+1]}"); ((i++)) ;;
+      --remote|--loopback) bb+=("${COMP_WORDS[i]}") ;;
       -*) ;;
       *) [ -z "$verb" ] && verb="${COMP_WORDS[i]}" ;;
     esac
   done
   if [ -z "$verb" ]; then
-    COMPREPLY=($(compgen -W "$verbs -b --blackboard --help" -- "$cur"))
+    COMPREPLY=($(compgen -W "$verbs -b --blackboard --remote --domain --loopback --help" -- "$cur"))
     return
   fi
   case "$verb" in

@@ -32,22 +32,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-int exit_for(Errc e) {
-  switch (e) {
-  case Errc::ok: return 0;
-  case Errc::not_found:
-  case Errc::removed: return 2;
-  case Errc::refused:
-  case Errc::exists:
-  case Errc::full:
-  case Errc::pool_exhausted: return 3;
-  case Errc::no_daemon:
-  case Errc::version_mismatch:
-  case Errc::permission: return 4;
-  case Errc::timeout: return 5;
-  default: return 1;
-  }
-}
 
 struct Fail {
   int code;
@@ -55,7 +39,7 @@ struct Fail {
 };
 
 [[noreturn]] void fail(int code, const std::string &msg) { throw Fail{code, msg}; }
-[[noreturn]] void fail(const Error &e) { throw Fail{exit_for(e.code), e.message}; }
+[[noreturn]] void fail(const Error &e) { throw Fail{exit_status(e.code), e.message}; }
 void check(const Status &s) {
   if (!s) fail(s.error());
 }
@@ -240,6 +224,23 @@ void write_png(const std::string &name, const std::string &file) {
   fail(1, "cannot run " + helper + ": " + std::strerror(errno));
 }
 
+// get's output, local or remote: bare values, --long with metadata, --json (one object for one name).
+void print_samples(const std::vector<Sample> &ss, bool lng) {
+  if (g_json) {
+    json a = json::array();
+    for (auto &s : ss) a.push_back(sample_json(s));
+    out_json(ss.size() == 1 ? a[0] : a);
+    return;
+  }
+  for (auto &s : ss) {
+    std::string v = s.value.index() == 0 ? "" : to_string(s.value);
+    if (lng)
+      std::printf("%s %s seq=%llu stamp_ns=%llu writer=%s(%d)\n", v.c_str(), type_name(s.type),
+                  (unsigned long long)s.seq, (unsigned long long)s.stamp_ns, s.writer.c_str(), s.writer_pid);
+    else std::printf("%s\n", v.c_str());
+  }
+}
+
 void cmd_get(const std::vector<std::string> &names, bool lng, const std::string &png) {
   if (!png.empty()) {
     if (names.size() != 1) fail(1, "get --out takes exactly one variable");
@@ -252,20 +253,7 @@ void cmd_get(const std::vector<std::string> &names, bool lng, const std::string 
     if (!s) fail(s.error());
     ss.push_back(*s);
   }
-  if (g_json) {
-    json a = json::array();
-    for (auto &s : ss) a.push_back(sample_json(s));
-    out_json(names.size() == 1 ? a[0] : a);
-    return;
-  }
-  for (auto &s : ss) {
-    std::string v = s.value.index() == 0 ? "" : to_string(s.value);
-    if (lng)
-      std::printf("%s %s seq=%llu stamp_ns=%llu writer=%s(%d)\n", v.c_str(), type_name(s.type),
-                  (unsigned long long)s.seq, (unsigned long long)s.stamp_ns, s.writer.c_str(),
-                  s.writer_pid);
-    else std::printf("%s\n", v.c_str());
-  }
+  print_samples(ss, lng);
 }
 
 void cmd_set(const std::string &name, const std::string &value, const std::string &type) {
@@ -805,19 +793,7 @@ void remote_get(const std::vector<std::string> &names, bool lng) {
     if (vs->empty()) fail(2, "no variable '" + n + "' published by the fb-bridge of blackboard '" + g_bb + "'");
     ss.push_back(vs->front());
   }
-  if (g_json) {
-    json a = json::array();
-    for (auto &s : ss) a.push_back(sample_json(s));
-    out_json(names.size() == 1 ? a[0] : a);
-    return;
-  }
-  for (auto &s : ss) {
-    std::string v = s.value.index() == 0 ? "" : to_string(s.value);
-    if (lng)
-      std::printf("%s %s seq=%llu stamp_ns=%llu writer=%s(%d)\n", v.c_str(), type_name(s.type),
-                  (unsigned long long)s.seq, (unsigned long long)s.stamp_ns, s.writer.c_str(), s.writer_pid);
-    else std::printf("%s\n", v.c_str());
-  }
+  print_samples(ss, lng);
 }
 
 void remote_set(const std::string &name, const std::string &value, const std::string &type) {

@@ -136,6 +136,7 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
         case 2: return {Errc::not_found, msg};
         case 3: return {Errc::refused, msg};
         case 4: return {Errc::no_daemon, msg};
+        case 5: return {Errc::timeout, msg};
         default: return {Errc::invalid_argument, msg};
         }
       }

@@ -141,23 +141,28 @@ TEST(Bridge, KillAndRestartResyncs) {
   ASSERT_TRUE(a.ready() && b.ready());
   auto ba = a.attach("robot"), bb = b.attach("pc");
   auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
-  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
+  auto pb = std::make_unique<BridgeProc>(b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
   ASSERT_TRUE(ba.set("Mode/state", std::string("one")));
-  ASSERT_TRUE(eventually([&] { return str(bb, "Mode/state") == "one"; }, 15s)) << pb.log();
+  ASSERT_TRUE(eventually([&] { return str(bb, "Mode/state") == "one"; }, 15s)) << pb->log();
   ASSERT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 15s)) << str(bb, "Bridge/peers");
   pa->stop(SIGKILL);
   EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":lost"; }, 20s))
-      << "liveliness: " << str(bb, "Bridge/peers") << pb.log();
+      << "liveliness: " << str(bb, "Bridge/peers") << pb->log();
   ASSERT_TRUE(ba.set("Mode/state", std::string("two"))); // while A's bridge is down
   pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
   EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 20s)) << str(bb, "Bridge/peers");
-  EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "two"; }, 15s)) << pb.log();
+  EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "two"; }, 15s)) << pb->log();
   // B kept running throughout: it still answers and still takes in.
   ASSERT_TRUE(ba.set("Mode/other", 3.5));
   EXPECT_TRUE(eventually([&] {
     (void)ba.set("Mode/other", 3.5);
     return num(bb, "Mode/other") == 3.5;
   }, 15s));
+  // The other side: B's bridge killed, A changes, B's bridge back: it catches up from A.
+  pb->stop(SIGKILL);
+  ASSERT_TRUE(ba.set("Mode/state", std::string("three")));
+  pb = std::make_unique<BridgeProc>(b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
+  EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "three"; }, 15s)) << pb->log();
 }
 
 // fbctl --remote: reads with no shared memory, writes and commands where allowed.

@@ -69,20 +69,6 @@ bool parse_pattern(const std::string &opt, const std::string &s, Pattern &p, std
   return true;
 }
 
-int reply_code(Errc e) { // as fbctl's exit codes
-  switch (e) {
-  case Errc::ok: return 0;
-  case Errc::not_found:
-  case Errc::removed: return 2;
-  case Errc::refused:
-  case Errc::exists:
-  case Errc::full:
-  case Errc::pool_exhausted: return 3;
-  case Errc::no_daemon: return 4;
-  default: return 1;
-  }
-}
-
 // A local variable this bridge publishes.
 struct Out {
   Handle h;
@@ -541,7 +527,7 @@ private:
     std::vector<fb_dds_Variable> vars;
     std::vector<std::vector<double>> keep; // vectors the snapshot's samples point into
     Status st = execute(c, vars, keep);
-    rep->code = reply_code(st.code());
+    rep->code = exit_status(st.code());
     dds::put(rep->message, st ? "ok" : st.message());
     rep->variables._buffer = vars.data();
     rep->variables._length = rep->variables._maximum = std::uint32_t(vars.size());

@@ -31,6 +31,26 @@ enum class Errc : std::uint8_t {
 
 const char *errc_name(Errc e);
 
+// The exit status followball's tools give for an error (fbctl's contract; fb-bridge answers
+// remote commands with the same codes): 0 ok, 1 bad input, 2 not found, 3 refused, 4 no
+// daemon, 5 timeout.
+inline int exit_status(Errc e) {
+  switch (e) {
+  case Errc::ok: return 0;
+  case Errc::not_found:
+  case Errc::removed: return 2;
+  case Errc::refused:
+  case Errc::exists:
+  case Errc::full:
+  case Errc::pool_exhausted: return 3;
+  case Errc::no_daemon:
+  case Errc::version_mismatch:
+  case Errc::permission: return 4;
+  case Errc::timeout: return 5;
+  default: return 1;
+  }
+}
+
 struct Error {
   Errc code = Errc::ok;
   std::string message;
