@@ -667,6 +667,7 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
   // The echo on B: every PP/ping it sees goes back as PP/pong.
   pid_t echo = fork();
   if (echo == 0) {
+    pin(1); // as the raw Cyclone ping-pong: pinger on cpu0, echo on cpu1
     auto B = fb::Blackboard::attach(b.name, "bench-echo").value();
     auto bp = B.declare("PP/ping", fb::Type::int64).value(), bq = B.declare("PP/pong", fb::Type::int64).value();
     auto sub = B.subscribe(bp).value();
@@ -677,6 +678,7 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     }
   }
   auto sub = A.subscribe(pong).value();
+  pin(0);
   auto round = [&](std::int64_t k, std::chrono::milliseconds limit) {
     (void)A.write(ping, k);
     auto end = std::chrono::steady_clock::now() + limit;
@@ -784,6 +786,10 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
                std::to_string(1000 + frames - 1);
     out.push_back(s);
   }
+  cpu_set_t all;
+  CPU_ZERO(&all);
+  for (int c = 0; c < int(sysconf(_SC_NPROCESSORS_ONLN)); ++c) CPU_SET(c, &all);
+  sched_setaffinity(0, sizeof all, &all); // unpinned again for the cases after this one
   return out;
 }
 

@@ -34,7 +34,7 @@ target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_m
 gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
 fb_test(fbsim_test)
 add_dependencies(fbsim_test fb-sim)
-fb_test(followball_test)
+fb_test(followball_test nlohmann_json::nlohmann_json)
 add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval)
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_sim_render GTest::gtest_main)

@@ -1,10 +1,11 @@
-// The whole behaviour, every component its own process, in lockstep from fixed scenarios: the
-// ball is reached (<= 0.25 m, within ±10° of the heading, FollowBall in STOP), and Turn and
-// GoStraight are never active together. Plus the PID on its own.
+// The whole behaviour, every component its own process, in lockstep from fixed scenarios (run by
+// fb-eval): the ball is reached (<= 0.25 m, within ±10° of the heading, FollowBall in STOP), and
+// Turn and GoStraight are never active together in any 10 ms tick. Plus the PID on its own.
 #include "fb_test_util.hpp"
 
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "../components/followball/pid.hpp"
 #include "fb/activation.hpp"
@@ -17,52 +18,32 @@ namespace {
 struct Outcome {
   bool stopped = false;
   double distance = 0, bearing = 0, t = 0;
-  int overlap = 0;
+  std::int64_t overlap = 0;
+  std::string error;
 };
 
+// fb-eval runs the scenario (fb-launch: fbd, the five components, fb-sim in lockstep) and judges
+// it; fb-sim counts Turn/GoStraight overlap on every 10 ms tick.
 Outcome run_scenario(const std::string &body) {
   std::string name = unique_name("fbl");
-  std::string scen = "/tmp/" + name + ".scen.toml", launch = "/tmp/" + name + ".toml";
+  std::string scen = "/tmp/" + name + ".scen.toml", out = "/tmp/" + name + ".json";
   std::ofstream(scen) << body;
-  std::ofstream(launch) << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n"
-                        << "[[component]]\nname = \"BallPerception\"\nbinary = \"fb-ballperception\"\n"
-                        << "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n"
-                        << "[[component]]\nname = \"Turn\"\nbinary = \"fb-turn\"\n"
-                        << "[[component]]\nname = \"GoStraight\"\nbinary = \"fb-gostraight\"\n"
-                        << "[[component]]\nname = \"FollowBall\"\nbinary = \"fb-followball\"\n"
-                        << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \"" << scen
-                        << "\", \"--duration\", \"60\"]\n";
-  pid_t l = spawn({bin("fb-launch"), launch, "--name", name});
+  auto r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out}, std::chrono::milliseconds(240000));
   Outcome o;
-  std::optional<Blackboard> bb;
-  // Watch until STOP or the end of the 60 s of sim time. Turn/GoStraight overlap is checked on
-  // every change of either state variable.
-  eventually([&] {
-    if (!bb) {
-      auto r = Blackboard::attach(name, "judge");
-      if (r) bb.emplace(std::move(*r));
-      return false;
-    }
-    auto t = bb->get("Turn/state"), g = bb->get("GoStraight/state");
-    if (t && g && to_string(t->value) == "active" && to_string(g->value) == "active") ++o.overlap;
-    auto st = bb->get("FollowBall/state");
-    auto time = bb->get("sim/time_s");
-    if (time && time->seq) o.t = std::get<double>(time->value);
-    if (st && st->seq && to_string(st->value) == "STOP" && o.t > 0.5) {
-      o.stopped = true;
-      return true;
-    }
-    return o.t >= 60.0;
-  }, std::chrono::milliseconds(120000));
-  if (bb) {
-    if (auto d = bb->get("sim/ball_distance"); d && d->seq) o.distance = std::get<double>(d->value);
-    if (auto b = bb->get("sim/ball_bearing"); b && b->seq) o.bearing = std::get<double>(b->value);
+  auto j = nlohmann::json::parse(slurp_file(out), nullptr, false);
+  if (r.rc != 0 || !j.is_object() || j["per_run"].size() != 1) {
+    o.error = "fb-eval failed (rc " + std::to_string(r.rc) + "): " + r.err;
+  } else {
+    auto &p = j["per_run"][0];
+    o.stopped = p["stopped"].get<bool>();
+    o.t = p["time_s"].is_number() ? p["time_s"].get<double>() : 0;
+    o.distance = p["distance_m"].is_number() ? p["distance_m"].get<double>() : 1e9;
+    o.bearing = p["bearing_deg"].is_number() ? p["bearing_deg"].get<double>() * M_PI / 180 : 1e9;
+    o.overlap = p["overlap_cycles"].get<std::int64_t>();
+    o.error = p["error"].get<std::string>();
   }
-  bb.reset();
-  kill(l, SIGTERM);
-  wait_exit(l, std::chrono::milliseconds(30000));
   unlink(scen.c_str());
-  unlink(launch.c_str());
+  unlink(out.c_str());
   return o;
 }
 
@@ -72,6 +53,7 @@ class Reaches : public ::testing::TestWithParam<std::pair<const char *, const ch
 
 TEST_P(Reaches, TheBall) {
   Outcome o = run_scenario(GetParam().second);
+  ASSERT_EQ(o.error, "");
   EXPECT_TRUE(o.stopped) << "no STOP within 60 s of sim time (t=" << o.t << ")";
   EXPECT_LE(o.distance, 0.25);
   EXPECT_LE(std::abs(o.bearing), 10 * M_PI / 180);

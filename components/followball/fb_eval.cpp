@@ -216,6 +216,7 @@ int main(int argc, char **argv) {
   for (std::size_t i = 0; i < runs.size(); ++i) {
     auto &r = runs[i];
     js += "    {\"name\": \"" + r.name + "\", \"success\": " + (r.success ? "true" : "false") +
+          ", \"stopped\": " + (r.stopped ? "true" : "false") +
           ", \"time_s\": " + jnum(r.time) + ", \"distance_m\": " + jnum(r.distance) + ", \"bearing_deg\": " +
           jnum(r.bearing * 180 / M_PI) + ", \"start_distance_m\": " + jnum(r.dist0) + ", \"start_bearing_deg\": " +
           jnum(r.bearing0 * 180 / M_PI) + ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) + ", \"rolling\": " +

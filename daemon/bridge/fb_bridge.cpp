@@ -827,6 +827,9 @@ int main(int argc, char **argv) {
       if (dst == &cfg.publish && list == &mir) cfg.subscribe.push_back(p);
     }
   }
+  if (!cfg.subscribe.empty() && cfg.allow.empty())
+    std::fprintf(stderr, "fb-bridge: warning: --subscribe/--mirror without --allow-write: every sample "
+                         "taken from the network will be rejected (add --allow-write GLOB)\n");
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   auto bb = Blackboard::attach(cfg.bb_name, "fb-bridge");
