@@ -756,9 +756,6 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{}, Eigen::Vector3d(2, 0.3, 0.0325),
                 fb::sim::Look{}, 1, frame);
     double c0 = ba.cpu_s() + bb.cpu_s();
-    std::uint64_t seq0 = 0;
-    if (auto h = B.find("Camera/image"))
-      if (auto v = B.view(*h)) seq0 = v->header().frame;
     const int frames = quick ? 15 : 90;
     auto t0 = now_ns();
     for (int i = 0; i < frames; ++i) {
@@ -773,7 +770,6 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     std::uint64_t last = 0;
     if (auto h = B.find("Camera/image"))
       if (auto v = B.view(*h)) last = v->header().frame;
-    (void)seq0;
     Stats s;
     s.case_name = "bridge_image_30hz";
     s.system = "fb-bridge-jpeg";

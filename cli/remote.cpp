@@ -48,6 +48,8 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
   c->r_comp_ = dds_create_reader(link->participant, link->component, qs, nullptr);
   c->r_bridge_ = dds_create_reader(link->participant, link->bridge, qb, nullptr);
   for (auto *q : {qc, qs, qb}) dds_delete_qos(q);
+  c->ws_reply_ = dds_create_waitset(link->participant);
+  dds_waitset_attach(c->ws_reply_, dds_create_readcondition(c->r_reply_, DDS_ANY_STATE), 0);
   // The bridge's fb_bridge sample is transient-local: it arrives as soon as we match.
   auto end = std::chrono::steady_clock::now() + wait;
   for (;;) {
@@ -119,7 +121,10 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
   while (std::chrono::steady_clock::now() < end) {
     if (dds_write(w_cmd_, cmd.get()) != DDS_RETCODE_OK) return {Errc::system, "cannot send the command over DDS"};
     auto retry = std::chrono::steady_clock::now() + 500ms;
-    while (std::chrono::steady_clock::now() < retry) {
+    for (auto now = std::chrono::steady_clock::now(); now < retry; now = std::chrono::steady_clock::now()) {
+      // Woken by the reply's arrival (or any reply: others' are skipped below).
+      dds_waitset_wait(ws_reply_, nullptr, 0,
+                       std::chrono::duration_cast<std::chrono::nanoseconds>(retry - now).count());
       void *samples[8] = {};
       dds_sample_info_t info[8];
       int n = dds_take(r_reply_, samples, info, 8, 8);
@@ -141,7 +146,6 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
         }
       }
       if (n > 0) dds_return_loan(r_reply_, samples, n);
-      std::this_thread::sleep_for(1ms);
     }
   }
   return {Errc::timeout, "fb-bridge for '" + bb_ + "' did not answer within 5 s"};

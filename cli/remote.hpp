@@ -52,7 +52,7 @@ private:
   dds::Link link_;
   std::string bb_, me_;
   std::uint64_t next_id_ = 1;
-  dds_entity_t w_cmd_ = 0, r_reply_ = 0, r_comp_ = 0, r_bridge_ = 0;
+  dds_entity_t w_cmd_ = 0, r_reply_ = 0, r_comp_ = 0, r_bridge_ = 0, ws_reply_ = 0;
 };
 
 } // namespace fb::remote

@@ -88,9 +88,9 @@ struct Out {
 constexpr std::int64_t kQuietResendNs = 100'000'000;
 
 // Strings, booleans, contracts, component states, parameters and frequencies are states
-// (reliable, late joiners get them); numbers, vectors and images are streams.
-bool is_state(const std::string &name, Type t, bool image) {
-  if (t == Type::string || t == Type::boolean || (t == Type::blob && !image)) return true;
+// (reliable, late joiners get them); numbers, vectors and other blobs (images) are streams.
+bool is_state(const std::string &name, Type t) {
+  if (t == Type::string || t == Type::boolean) return true;
   return dds::glob("*/state", name) || dds::glob("*/contract", name) || dds::glob("*/param/*", name) ||
          dds::glob("*/freq", name);
 }
@@ -165,7 +165,7 @@ public:
         publish_info();
         next_info = mono_ns() + 1'000'000'000;
       }
-      if (pid_t d = bb_.daemon_info().pid; d > 0 && kill(d, 0) != 0 && errno == ESRCH) {
+      if (fbd_pid_ > 0 && kill(fbd_pid_, 0) != 0 && errno == ESRCH) {
         std::fprintf(stderr, "fb-bridge[%s]: fbd is gone\n", cfg_.bb_name.c_str());
         dead_ = true;
       }
@@ -208,10 +208,7 @@ private:
       o.h = *h;
       o.name = v.name;
       o.type = v.type;
-      bool image = false;
-      if (v.type == Type::blob)
-        if (auto view = bb_.view(*h)) image = view->header().width > 0;
-      o.state = is_state(v.name, v.type, image || v.name == "Camera/image");
+      o.state = is_state(v.name, v.type);
       double hz = p->max_hz > 0 ? p->max_hz : (v.type == Type::blob && !o.state ? cfg_.image_hz : 0);
       o.min_interval_ns = hz > 0 ? std::int64_t(1e9 / hz) : 0;
       std::size_t idx = outs_.size();
@@ -792,6 +789,7 @@ private:
   std::uint64_t started_ns_ = std::uint64_t(
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
   std::atomic<bool> dead_{false};
+  pid_t fbd_pid_ = bb_.daemon_info().pid; // fbd owns the segment for its whole life
 };
 
 } // namespace

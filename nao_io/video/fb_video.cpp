@@ -50,7 +50,8 @@ public:
     auto sub = bb_.subscribe(h);
     if (!sub) return;
     threads_.emplace_back([this, h, s = std::move(*sub)]() mutable {
-      std::uint64_t last = bb_.read(h) ? bb_.read(h)->seq : 0;
+      auto first = bb_.read(h);
+      std::uint64_t last = first ? first->seq : 0;
       for (;;) {
         bool stopping = stop_.load();
         auto w = s.wait(after(50ms));
