@@ -256,7 +256,8 @@ void cmd_get(const std::vector<std::string> &names, bool lng, const std::string 
   print_samples(ss, lng);
 }
 
-void cmd_set(const std::string &name, const std::string &value, const std::string &type) {
+void cmd_set(const std::string &name, const std::string &value, const std::string &type,
+             bool force) {
   if (auto st = validate_name(name); !st) fail(st.error());
   auto h = bb().find(name);
   Type t;
@@ -282,7 +283,11 @@ void cmd_set(const std::string &name, const std::string &value, const std::strin
     if (!d) fail(d.error());
     h = d;
   }
-  check(bb().write(*h, v));
+  if (!force) return check(bb().write(*h, v));
+  // An operator override of an actuator's holder: allowed, said here and logged by fbd.
+  check(bb().write_forced(*h, v));
+  std::fprintf(stderr, "fbctl: forced write of '%s' (logged by fbd if an actuator held it)\n",
+               name.c_str());
 }
 
 void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
@@ -468,11 +473,15 @@ void cmd_wait(const std::string &name, const std::string &until, double timeout)
   }
 }
 
+// A hung component is still active in the registry; what an operator must see is that it hangs.
+const char *shown_state(const ComponentInfo &c) { return c.hung ? "hung" : state_name(c.state); }
+
 json comp_json(const ComponentInfo &c) {
   json h = json::array(), p = json::array();
   for (auto &x : c.holders) h.push_back({{"name", x.name}, {"component", x.component}});
   json j = {{"name", c.name},       {"state", state_name(c.state)}, {"pid", c.pid},
-            {"alive", c.alive},     {"freq_hz", c.freq_hz},         {"actuators", c.actuators},
+            {"alive", c.alive},     {"hung", c.hung},               {"freq_hz", c.freq_hz},
+            {"actuators", c.actuators},
             {"holders", h},         {"activations", c.activations}};
   auto stat = [&](const char *k) {
     if (g_remote) return json(nullptr); // stats are variables: `fbctl --remote get Name/stats/...`
@@ -515,11 +524,20 @@ void cmd_ps() {
           if (bb().clock_mode() == ClockMode::wall && alive_s > 0) cpu_pct = 100 * cpu / alive_s;
         }
     }
-    bool active = c.state == ComponentState::active;
-    std::printf("%-16s %-12s %7d %7.1fH %7.1fH %8.0fu %8.0fu %6.1f %-10s %s\n", c.name.c_str(),
-                state_name(c.state), c.pid, c.freq_hz, active ? f("rate_hz") : 0.0,
-                active ? f("jitter_us_max") : 0.0, f("step_us_mean"), cpu_pct,
-                acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
+    // Only a component that is stepping has a rate: a hung, inactive or crashed one shows '-'
+    // instead of the last figure it published.
+    bool stepping = c.state == ComponentState::active && c.alive && !c.hung;
+    auto fig = [&](double v, const char *unit) {
+      char b[32];
+      if (!stepping || !std::isfinite(v)) return std::string("-");
+      std::snprintf(b, sizeof b, "%.1f%s", v, unit);
+      return std::string(b);
+    };
+    std::string state = shown_state(c);
+    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6.1f %-10s %s\n", c.name.c_str(),
+                state.c_str(), c.pid, c.freq_hz, fig(f("rate_hz"), "H").c_str(),
+                fig(f("jitter_us_max"), "u").c_str(), fig(f("step_us_mean"), "u").c_str(),
+                cpu_pct, acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-5s %7s %-20s %s\n", "SLOT", "PID", "PROCESS", "STATE");
   for (auto &p : procs)
@@ -532,7 +550,7 @@ void print_tree(const std::vector<ComponentInfo> &cs, const std::string &n, cons
     bool child = false;
     for (auto &h : c.holders) child |= h.component && h.name == n;
     if (!child) continue;
-    std::printf("%s└─ %s [%s, %.1f Hz]%s\n", pre.c_str(), c.name.c_str(), state_name(c.state),
+    std::printf("%s└─ %s [%s, %.1f Hz]%s\n", pre.c_str(), c.name.c_str(), shown_state(c),
                 c.freq_hz, c.holders.size() > 1 ? " (shared)" : "");
     if (seen.insert(c.name).second) print_tree(cs, c.name, pre + "   ", seen);
   }
@@ -556,13 +574,13 @@ void show_tree(const std::vector<ComponentInfo> &cs) {
       bool held = false;
       for (auto &h : c.holders) held |= !h.component && h.name == op;
       if (!held) continue;
-      std::printf("└─ %s [%s, %.1f Hz]\n", c.name.c_str(), state_name(c.state), c.freq_hz);
+      std::printf("└─ %s [%s, %.1f Hz]\n", c.name.c_str(), shown_state(c), c.freq_hz);
       if (seen.insert(c.name).second) print_tree(cs, c.name, "   ", seen);
     }
   }
   std::string idle;
   for (auto &c : cs)
-    if (c.holders.empty()) idle += " " + c.name + "[" + state_name(c.state) + "]";
+    if (c.holders.empty()) idle += " " + c.name + "[" + shown_state(c) + "]";
   if (!idle.empty()) std::printf("not in the tree:%s\n", idle.c_str());
 }
 
@@ -883,6 +901,9 @@ int main(int argc, char **argv) {
   set->add_option("NAME", one, "variable")->required();
   set->add_option("VALUE", value, "value; vectors as a JSON array")->required();
   set->add_option("--type", type, "bool, int, double, string or vector");
+  bool force = false;
+  set->add_flag("--force", force,
+                "write an actuator's command although a component holds it (logged by fbd)");
   auto *wat = app.add_subcommand("watch", "print on change");
   wat->add_option("NAME", names, "variables")->required();
   wat->add_option("--hz", hz, "at most this many lines per second");
@@ -968,7 +989,7 @@ int main(int argc, char **argv) {
     }
     if (ls->parsed()) cmd_ls(glob, lng);
     else if (get->parsed()) cmd_get(names, lng, out);
-    else if (set->parsed()) cmd_set(one, value, type);
+    else if (set->parsed()) cmd_set(one, value, type, force);
     else if (wat->parsed()) cmd_watch(names, hz, count);
     else if (hzc->parsed()) cmd_hz(one, window, duration);
     else if (wai->parsed()) cmd_wait(one, until, timeout);

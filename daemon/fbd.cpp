@@ -94,6 +94,7 @@ public:
           std::uint64_t exp;
           if (read(tfd_, &exp, sizeof exp) < 0) continue;
           track_new();
+          check_hung();
           if (++ticks % 10 == 0) housekeeping();
           continue;
         }
@@ -102,19 +103,9 @@ public:
     }
   }
 
-  void shutdown() {
-    Header &h = *s_->hdr;
-    h.shutdown.store(1, std::memory_order_seq_cst);
-    // Wake every waiter so it sees the shutdown instead of sleeping on a dead blackboard.
-    for (std::uint32_t i = 0; i < h.capacity; ++i) {
-      s_->var(i).notify.fetch_add(1);
-      futex_wake(s_->var(i).notify);
-    }
-    h.clock_tick.fetch_add(1);
-    futex_wake(h.clock_tick);
-    h.ack.fetch_add(1);
-    futex_wake(h.ack);
-  }
+  // Every waiter of every kind wakes with an error (see liveness.cpp); the segment is removed
+  // after this, so nobody can attach to a blackboard that is going away.
+  void shutdown() { announce_gone(*s_, kGoneShutdown); }
 
 private:
   void add_fd(int fd, int tag) {
@@ -214,18 +205,8 @@ private:
     if (freed) logf("sweep freed %d orphaned chunk(s)", freed);
     std::int64_t now = mono_ns();
     int alive = 0;
-    for (int i = 0; i < kMaxProcesses; ++i) {
-      ProcSlot &p = s_->proc(i);
-      if (p.state.load() != kProcAlive) continue;
-      ++alive;
-      std::uint32_t to = p.heartbeat_timeout_ms.load();
-      bool hung = to && now - std::int64_t(p.heartbeat_ns.load()) > std::int64_t(to) * 1'000'000;
-      if (hung != bool(p.hung.load())) {
-        p.hung.store(hung);
-        logf("%s (pid %d) %s", p.name, p.pid.load(), hung ? "missed its heartbeat: hung" : "recovered");
-        publish_proc(i);
-      }
-    }
+    for (int i = 0; i < kMaxProcesses; ++i) alive += s_->proc(i).state.load() == kProcAlive;
+    log_overrides();
     (void)bb_.set("sys/uptime_s", double(now - h.epoch_mono_ns) / 1e9);
     (void)bb_.set("sys/clock_ns", std::int64_t(s_->now()));
     (void)bb_.set("sys/vars/used", std::int64_t(h.vars_used.load() - h.sys_vars_used.load()));
@@ -238,8 +219,68 @@ private:
     }
   }
 
+  // On the wall clock a process is hung when its last heartbeat is older than its timeout. On an
+  // external clock a component waits for ticks as long as the driver takes, so there it is hung
+  // when it has owed a lockstep tick (due and released) for longer than its timeout.
+  bool owes_tick(int slot) const {
+    const Header &h = *s_->hdr;
+    std::uint64_t now = h.clock_now.load();
+    std::int32_t released = h.release_order.load();
+    for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
+      const SubSlot &sub = s_->sub(i);
+      if (sub.owner.load() != std::uint32_t(slot + 1) || sub.kind.load() != kSubPeriodic ||
+          !sub.lockstep.load())
+        continue;
+      if (sub.next_due_ns.load() <= now && sub.order.load() <= released) return true;
+    }
+    return false;
+  }
+
+  void check_hung() {
+    std::int64_t now = mono_ns();
+    for (int i = 0; i < kMaxProcesses; ++i) {
+      ProcSlot &p = s_->proc(i);
+      if (p.state.load() != kProcAlive) {
+        owed_since_[i] = 0;
+        continue;
+      }
+      std::uint32_t to = p.heartbeat_timeout_ms.load();
+      std::int64_t since = std::int64_t(p.heartbeat_ns.load());
+      if (to && s_->hdr->clock_external) {
+        if (!owes_tick(i)) owed_since_[i] = 0;
+        else if (!owed_since_[i]) owed_since_[i] = now;
+        since = owed_since_[i] ? std::max(since, owed_since_[i]) : now;
+      }
+      bool hung = to && now - since > std::int64_t(to) * 1'000'000;
+      if (hung == bool(p.hung.load())) continue;
+      p.hung.store(hung);
+      std::int32_t pid = p.pid.load();
+      int n = hung ? suspend_actuators_of(bb_, i, pid) : resume_actuators_of(bb_, i, pid);
+      logf("%s (pid %d) %s%s", p.name, pid,
+           hung ? "missed its heartbeat: hung" : "recovered",
+           n ? (hung ? "; its actuators are at their safe values and released"
+                     : "; its actuators are given back")
+             : "");
+      publish_proc(i);
+    }
+  }
+
+  void log_overrides() {
+    const auto *acts = reinterpret_cast<const ActSlot *>(s_->base + s_->hdr->acts_off);
+    for (int a = 0; a < kMaxActuators; ++a) {
+      std::uint64_t n = std::atomic_ref<std::uint64_t>(const_cast<std::uint64_t &>(acts[a].overrides)).load();
+      if (n == overrides_[a]) continue;
+      overrides_[a] = n;
+      logf("operator override of actuator '%.*s' by %.*s (%llu so far)", int(sizeof acts[a].name),
+           acts[a].name, int(sizeof acts[a].override_by), acts[a].override_by,
+           (unsigned long long)n);
+    }
+  }
+
   std::shared_ptr<Shared> s_;
   Blackboard bb_;
+  std::int64_t owed_since_[kMaxProcesses] = {};
+  std::uint64_t overrides_[kMaxActuators] = {};
   int sfd_ = -1, tfd_ = -1, ep_ = -1;
   std::map<int, Tracked> tracked_;
 };

@@ -60,7 +60,7 @@ int main(int argc, char **argv) {
              .doc = "test component",
              .freq_hz = hz,
              .order = order,
-             .actuators = acts,
+             .actuators = {acts.begin(), acts.end()},
              .inputs = {},
              .outputs = {{"./out/steps", Type::int64, "steps taken"},
                          {"./out/activations", Type::int64, "times activated"},

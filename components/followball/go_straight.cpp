@@ -1,5 +1,6 @@
 // GoStraight: GoStraight/translation in [-1,1], -1 back, +1 ahead, to the walk's forward speed;
 // GoStraight/heading in [-1,1] (-1 left, the paper's rotation convention) bends the walk.
+#include "fb/nao/actuators.hpp"
 #include "walk_component.hpp"
 
 using namespace fb;
@@ -12,7 +13,7 @@ public:
             .doc = "walks straight ahead or back",
             .freq_hz = 5,
             .order = 1,
-            .actuators = {"legs"},
+            .actuators = {fb::nao::legs()},
             .inputs = {{"./translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
                        {"./heading", Type::float64, "steer while walking: -1 left .. 1 right", -1, 1}},
             .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[vx, 0, wtheta] fractions"}},

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "fb/component.hpp"
+#include "fb/nao/actuators.hpp"
 #include "fb/nao/io.hpp"
 #include "pid.hpp"
 
@@ -17,7 +18,7 @@ public:
             .doc = "centres the ball in the image with the neck",
             .freq_hz = 10,
             .order = 1,
-            .actuators = {"head"},
+            .actuators = {fb::nao::head()},
             .inputs = {{"./pan", Type::float64, "horizontal error, + = ball right of centre", -1, 1},
                        {"./tilt", Type::float64, "vertical error, + = ball below centre", -1, 1},
                        {"./scan", Type::boolean, "sweep instead of tracking"},

@@ -1,5 +1,6 @@
 // Turn: Turn/rotation in [-1,1], -1 turns left, +1 right (the paper's convention), to the walk's
 // turn rate.
+#include "fb/nao/actuators.hpp"
 #include "walk_component.hpp"
 
 using namespace fb;
@@ -12,7 +13,7 @@ public:
             .doc = "turns the robot in place",
             .freq_hz = 5,
             .order = 1,
-            .actuators = {"legs"},
+            .actuators = {fb::nao::legs()},
             .inputs = {{"./rotation", Type::float64, "turn error: -1 left .. 1 right", -1, 1}},
             .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[0, 0, wtheta] fractions"}},
             .params = {{"kp", Type::float64, 2.0, 0, 20, "proportional gain"},

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <mutex>
 #include <pthread.h>
 #include <thread>
 
@@ -66,7 +67,7 @@ std::string contract_json(const Contract &c) {
                   "\",\"freq_hz\":" + num(c.freq_hz) + ",\"order\":" + std::to_string(c.order) +
                   ",\"actuators\":[";
   for (std::size_t i = 0; i < c.actuators.size(); ++i)
-    o += (i ? ",\"" : "\"") + esc(c.actuators[i]) + "\"";
+    o += (i ? ",\"" : "\"") + esc(c.actuators[i].name) + "\"";
   o += "],\"inputs\":" + ports(c.inputs) + ",\"outputs\":" + ports(c.outputs) + ",\"params\":[";
   for (std::size_t i = 0; i < c.params.size(); ++i) {
     auto &p = c.params[i];
@@ -112,12 +113,22 @@ Status Component::connect(std::string_view src, std::string_view dst, double gai
 // Per-step statistics over a sliding window, like ROS 2 topic statistics.
 class Stats {
 public:
-  Stats(Blackboard &bb, const std::string &n) : bb_(bb) {
+  // Declared before the component registers, so it can fail cleanly.
+  static Result<Stats> make(Blackboard &bb, const std::string &n) {
+    Stats st(bb);
     for (const char *k : {"rate_hz", "jitter_us_min", "jitter_us_max", "jitter_us_mean",
-                          "jitter_us_std", "step_us_mean", "step_us_max", "cpu_s"})
-      d_.push_back(bb.declare(n + "/stats/" + k, Type::float64).value());
-    overruns_ = bb.declare(n + "/stats/overruns", Type::int64).value();
-    steps_ = bb.declare(n + "/stats/steps", Type::int64).value();
+                          "jitter_us_std", "step_us_mean", "step_us_max", "cpu_s"}) {
+      auto h = bb.declare(n + "/stats/" + k, Type::float64);
+      if (!h) return h.error();
+      st.d_.push_back(*h);
+    }
+    auto o = bb.declare(n + "/stats/overruns", Type::int64);
+    if (!o) return o.error();
+    auto s = bb.declare(n + "/stats/steps", Type::int64);
+    if (!s) return s.error();
+    st.overruns_ = *o;
+    st.steps_ = *s;
+    return st;
   }
   void reset() {
     periods_.clear();
@@ -157,13 +168,14 @@ public:
     bool have = !periods_.empty();
     double vals[] = {have ? 1.0 / mean : 0, have ? mn : 0, have ? mx : 0,
                      have ? (mean - period_s) * 1e6 : 0, sd, dm, dmax, cpu_s()};
-    for (std::size_t i = 0; i < d_.size(); ++i) (void)bb_.write(d_[i], vals[i]);
-    (void)bb_.write(overruns_, std::int64_t(overruns_n_));
-    (void)bb_.write(steps_, std::int64_t(steps));
+    for (std::size_t i = 0; i < d_.size(); ++i) (void)bb_->write(d_[i], vals[i]);
+    (void)bb_->write(overruns_, std::int64_t(overruns_n_));
+    (void)bb_->write(steps_, std::int64_t(steps));
   }
 
 private:
-  Blackboard &bb_;
+  explicit Stats(Blackboard &bb) : bb_(&bb) {}
+  Blackboard *bb_;
   std::vector<Handle> d_;
   Handle overruns_, steps_;
   std::vector<double> periods_, durations_;
@@ -172,6 +184,9 @@ private:
   double since_ = 1e9;
 };
 
+// Exit statuses of a component process (see fb/component.hpp).
+enum Exit { kOk = 0, kBadInput = 1, kRefused = 3, kGone = 4 };
+
 class Runtime {
 public:
   static int run(int argc, char **argv, Contract contract, std::unique_ptr<Component> comp) {
@@ -179,6 +194,12 @@ public:
     RunOptions o;
     app.add_option("-b,--blackboard", o.blackboard, "blackboard name (default $FB_BLACKBOARD or 'default')");
     app.add_option("--name", o.name, "register under another name (several instances)");
+    app.add_flag("--reattach", o.reattach,
+                 "when fbd goes away, wait for a new one and register again (inactive)");
+    app.add_option("--heartbeat-ms", o.heartbeat_ms,
+                   "while active, fbd marks it hung after this long without a step "
+                   "(default 3 periods + 100 ms)")
+        ->check(CLI::Range(1.0, 3.6e6));
     bool print = false;
     app.add_flag("--contract", print, "print the contract as JSON and exit");
     try {
@@ -202,62 +223,122 @@ public:
     sigaddset(&mask, SIGINT);
     sigaddset(&mask, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &mask, nullptr);
-    auto att = Blackboard::attach(o.blackboard, contract.name);
-    if (!att) {
-      std::fprintf(stderr, "%s: %s\n", contract.name.c_str(), att.message().c_str());
-      return 4;
-    }
-    Blackboard bb = std::move(*att);
-    comp->bb_ = &bb;
-    comp->contract_ = contract;
-    const std::string &n = contract.name;
-    for (auto *ports : {&contract.inputs, &contract.outputs})
-      for (auto &p : *ports) {
-        auto h = bb.declare(full(n, p.name), p.type);
-        if (!h) {
-          std::fprintf(stderr, "%s: %s\n", n.c_str(), h.message().c_str());
-          return 1;
-        }
-        comp->ports_.emplace_back(full(n, p.name), *h);
-      }
-    publish_contract(bb, contract); // before registering: a registered component has a contract
-    Registration reg{n, contract.freq_hz, contract.order, contract.actuators, contract.params};
-    if (auto st = register_component(bb, reg); !st) {
-      std::fprintf(stderr, "%s: %s\n", n.c_str(), st.message().c_str());
-      return st.code() == Errc::exists ? 3 : 1;
-    }
-    for (auto &p : contract.params)
-      comp->params_.emplace_back(p.name, bb.find(n + "/param/" + p.name).value());
-    std::atomic<bool> stop{false};
-    // 0: no signal, 1: the signal thread is unregistering, 2: done, 3: main exits. Main must not
-    // unmap the segment while the signal thread holds its lock: a lock held in memory that is no
-    // longer mapped when the thread dies is never handed on (the kernel cannot mark it).
-    std::atomic<int> phase{0};
-    std::thread sig([&] {
-      int s = 0;
-      sigwait(&mask, &s);
-      int idle = 0;
-      if (!phase.compare_exchange_strong(idle, 1)) return; // main is already on its way out
-      (void)unregister_component(bb, n);
-      phase = 2;
-      phase.notify_all();
-      stop = true;
-      // A step that never returns must not keep the process alive: the launcher waits on us.
-      std::this_thread::sleep_for(std::chrono::seconds(2));
-      std::fprintf(stderr, "%s: step() did not return within 2 s of %s; exiting\n", n.c_str(),
-                   strsignal(s));
-      std::_Exit(0);
-    });
+    Shutdown sd;
+    sd.name = contract.name;
+    std::thread sig([&sd, mask] { sd.on_signal(mask); });
     sig.detach();
-    int rc = loop(bb, *comp, contract, stop);
-    int idle = 0;
-    if (phase.compare_exchange_strong(idle, 3)) (void)unregister_component(bb, n);
-    for (int p = phase; p == 1; p = phase) phase.wait(1); // let the signal thread finish
-    // (the detached thread then only sleeps; process exit ends it)
+    int rc = kOk;
+    for (bool first = true;; first = false) {
+      auto att = attach(o, contract.name, first, sd);
+      if (!att) {
+        if (!sd.stop) std::fprintf(stderr, "%s: %s\n", prog(), att.message().c_str());
+        rc = sd.stop ? kOk : kGone;
+        break;
+      }
+      Blackboard bb = std::move(*att);
+      rc = session(bb, *comp, contract, o, sd);
+      sd.detach(bb);
+      if (rc != kGone || !o.reattach || sd.stop) break;
+      std::fprintf(stderr, "%s: waiting for a new fbd on '%s' (--reattach)\n", prog(),
+                   bb.blackboard_name().c_str());
+    }
+    sd.finish();
     return rc;
   }
 
 private:
+  static const char *prog() { return program_invocation_short_name; }
+
+  // The signal thread and main share the current attachment: the thread unregisters the
+  // component (which wakes the main loop); main never unmaps a segment while the thread is in
+  // it (a lock held in memory that is no longer mapped when the thread dies is never handed on).
+  struct Shutdown {
+    std::string name;
+    std::mutex mu;
+    Blackboard *bb = nullptr;
+    bool unregistered = false;
+    std::atomic<bool> stop{false};
+    void on_signal(sigset_t mask) {
+      int s = 0;
+      sigwait(&mask, &s);
+      {
+        std::lock_guard<std::mutex> g(mu);
+        stop = true;
+        if (bb && !unregistered) (void)unregister_component(*bb, name);
+        unregistered = true;
+      }
+      // A step that never returns must not keep the process alive: the launcher waits on us.
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      std::fprintf(stderr, "%s: step() did not return within 2 s of %s; exiting\n", prog(),
+                   strsignal(s));
+      std::_Exit(0);
+    }
+    void use(Blackboard &b) {
+      std::lock_guard<std::mutex> g(mu);
+      bb = &b;
+      unregistered = stop.load();
+    }
+    void detach(Blackboard &b) {
+      std::lock_guard<std::mutex> g(mu);
+      if (bb == &b && !unregistered) (void)unregister_component(b, name);
+      bb = nullptr;
+    }
+    void finish() { std::lock_guard<std::mutex> g(mu); } // the thread is out of any segment
+  };
+
+  // With --reattach after a loss: every 100 ms until a new fbd serves the name (or a signal).
+  static Result<Blackboard> attach(const RunOptions &o, const std::string &n, bool first,
+                                   Shutdown &sd) {
+    for (;;) {
+      auto att = Blackboard::attach(o.blackboard, n);
+      if (att || first || !o.reattach || sd.stop || att.code() != Errc::no_daemon) return att;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
+  // Every variable is declared before the component registers: once registered it never fails
+  // for want of a variable (a full blackboard is one line and status 3, not an abort).
+  static int session(Blackboard &bb, Component &comp, const Contract &contract,
+                     const RunOptions &o, Shutdown &sd) {
+    comp.bb_ = &bb;
+    comp.contract_ = contract;
+    comp.ports_.clear();
+    comp.params_.clear();
+    const std::string &n = contract.name;
+    auto bad = [&](const Status &st) {
+      std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
+      return st.code() == Errc::no_daemon ? kGone
+             : st.code() == Errc::invalid_argument || st.code() == Errc::type_mismatch
+                 ? kBadInput
+                 : kRefused;
+    };
+    for (auto *ports : {&contract.inputs, &contract.outputs})
+      for (auto &p : *ports) {
+        auto h = bb.declare(full(n, p.name), p.type);
+        if (!h) return bad(h.status());
+        comp.ports_.emplace_back(full(n, p.name), *h);
+      }
+    auto stats = Stats::make(bb, n);
+    if (!stats) return bad(stats.status());
+    publish_contract(bb, contract); // before registering: a registered component has a contract
+    Registration reg{n, contract.freq_hz, contract.order, contract.actuators, contract.params};
+    if (auto st = register_component(bb, reg); !st) return bad(st);
+    sd.use(bb);
+    for (auto &p : contract.params) {
+      auto h = bb.find(n + "/param/" + p.name);
+      if (!h) return bad(h.status());
+      comp.params_.emplace_back(p.name, *h);
+    }
+    int rc = loop(bb, comp, contract, o, *stats, sd.stop);
+    if (rc == kGone) std::fprintf(stderr, "%s: %s\n", prog(), gone_line(bb).c_str());
+    return rc;
+  }
+
+  static std::string gone_line(Blackboard &bb) {
+    auto st = bb.alive();
+    return st ? "blackboard '" + bb.blackboard_name() + "' is gone" : st.message();
+  }
+
   static void publish_contract(Blackboard &bb, const Contract &c) {
     std::string js = contract_json(c);
     auto h = bb.declare(c.name + "/contract", Type::blob);
@@ -269,19 +350,21 @@ private:
     (void)bb.publish(std::move(*l));
   }
 
-  static int loop(Blackboard &bb, Component &c, const Contract &k, std::atomic<bool> &stop) {
+  static int loop(Blackboard &bb, Component &c, const Contract &k, const RunOptions &o,
+                  Stats &stats, std::atomic<bool> &stop) {
     const std::string &n = k.name;
-    Handle state_h = bb.find(n + "/state").value();
-    Handle freq_h = bb.find(n + "/freq").value();
-    Stats stats(bb, n);
+    auto state_h = bb.find(n + "/state"), freq_h = bb.find(n + "/freq");
+    if (!state_h || !freq_h) return kGone;
     while (!stop) {
-      std::uint64_t seq = bb.read(state_h)->seq;
+      auto cur = bb.read(*state_h);
+      if (!cur) return cur.code() == Errc::no_daemon ? kGone : kRefused;
       auto info = component(bb, n);
-      if (!info) return 4;
+      if (!info) return info.code() == Errc::no_daemon ? kGone : kOk;
       if (info->state == ComponentState::active) {
         c.on_activate();
         stats.reset();
-        int rc = active(bb, c, k, state_h, freq_h, stats, stop);
+        int rc = active(bb, c, k, o, *state_h, *freq_h, stats, stop);
+        bb.heartbeat(0); // not stepping: not watched
         c.on_deactivate();
         (void)finish_deactivation(bb, n);
         if (rc) return rc;
@@ -291,22 +374,31 @@ private:
         (void)finish_deactivation(bb, n);
         continue;
       }
-      if (info->state != ComponentState::inactive) return 0; // unregistered: exit
-      auto w = bb.wait_for_change(n + "/state", seq, kForever);
-      if (!w && w.code() != Errc::timeout) return w.code() == Errc::no_daemon ? 0 : 4;
+      if (info->state != ComponentState::inactive) return kOk; // unregistered: exit
+      auto w = bb.wait_for_change(n + "/state", cur->seq, kForever);
+      if (!w && w.code() != Errc::timeout) return w.code() == Errc::no_daemon ? kGone : kRefused;
     }
-    return 0;
+    return kOk;
   }
 
-  static int active(Blackboard &bb, Component &c, const Contract &k, Handle state_h, Handle freq_h,
-                    Stats &stats, std::atomic<bool> &stop) {
-    double hz = bb.read_as<double>(freq_h)->value;
-    if (!(hz > 0)) hz = k.freq_hz;
+  static std::uint32_t heartbeat_ms(const RunOptions &o, double hz) {
+    if (o.heartbeat_ms > 0) return std::uint32_t(std::llround(o.heartbeat_ms));
+    return std::uint32_t(std::llround(3000.0 / hz + 100.0));
+  }
+
+  static int active(Blackboard &bb, Component &c, const Contract &k, const RunOptions &o,
+                    Handle state_h, Handle freq_h, Stats &stats, std::atomic<bool> &stop) {
+    auto f0 = bb.read_as<double>(freq_h);
+    if (!f0) return f0.code() == Errc::no_daemon ? kGone : kRefused;
+    double hz = f0->value > 0 ? f0->value : k.freq_hz;
     Periodic p{hz, bb.clock_mode() == ClockMode::external, k.order, WaitMode::block, 50, state_h};
     auto sub = bb.subscribe_periodic(p);
     if (!sub) {
-      std::fprintf(stderr, "%s: %s\n", k.name.c_str(), sub.message().c_str());
-      return 1;
+      // Refused, not exited: the activation fails with this message and we stay available.
+      if (sub.code() == Errc::no_daemon) return kGone;
+      std::fprintf(stderr, "%s: cannot step: %s\n", prog(), sub.message().c_str());
+      (void)refuse_activation(bb, k.name, sub.message());
+      return kOk;
     }
     (void)set_ticking(bb, k.name, true);
     struct Untick { // however active() ends, it is not ticking any more
@@ -314,25 +406,27 @@ private:
       const std::string &n;
       ~Untick() { (void)set_ticking(bb, n, false); }
     } untick{bb, k.name};
+    bb.heartbeat(heartbeat_ms(o, hz));
     // The registry (under the segment lock) is asked only when Name/state moved: every change of
     // it since subscribe_periodic() interrupts the wait, so the step path stays lock-free.
     bool check = true;
     while (!stop) {
       if (check) {
         auto info = component(bb, k.name);
-        if (!info || info->state != ComponentState::active) return 0;
+        if (!info) return info.code() == Errc::no_daemon ? kGone : kOk;
+        if (info->state != ComponentState::active) return kOk;
         check = false;
       }
       auto r = sub->wait(kForever);
-      if (!r) return r.code() == Errc::no_daemon ? 0 : 4;
+      if (!r) return r.code() == Errc::no_daemon ? kGone : kRefused;
       if (sub->interrupted()) {
         check = true; // the state moved: look again
         continue;
       }
       if (!*r) continue;
-      double f = bb.read_as<double>(freq_h)->value;
-      if (f > 0 && f != hz) { // a new Name/freq takes effect from this step on
-        hz = f;
+      auto f = bb.read_as<double>(freq_h);
+      if (f && f->value > 0 && f->value != hz) { // a new Name/freq takes effect from this step on
+        hz = f->value;
         sub->set_hz(hz);
       }
       std::uint64_t start = bb.now_ns();
@@ -342,9 +436,9 @@ private:
       ++c.steps_;
       sub->ack();
       stats.record(start, double(t1 - t0) / 1000.0, 1.0 / hz, c.steps_);
-      bb.heartbeat();
+      bb.heartbeat(heartbeat_ms(o, hz));
     }
-    return 0;
+    return kOk;
   }
 };
 

@@ -56,10 +56,41 @@ struct Registry {
       s.hdr->clock_tick.fetch_add(1);
       futex_wake(s.hdr->clock_tick);
     }
+    // An activate() waiting for the component to start (or to refuse, or die) sleeps on ack.
+    s.hdr->ack.fetch_add(1, std::memory_order_seq_cst);
+    futex_wake(s.hdr->ack);
+  }
+  static std::int32_t holder_of(ActSlot &a) {
+    return std::atomic_ref<std::int32_t>(a.holder).load(std::memory_order_acquire);
+  }
+  static void set_holder(ActSlot &a, std::int32_t h) {
+    std::atomic_ref<std::int32_t>(a.holder).store(h, std::memory_order_release);
+  }
+  // The safe values go out before the hold ends, so no other writer can slip in between and
+  // have its command overwritten by them.
+  void write_safe(ActSlot &a) {
+    g_force_write = true;
+    for (std::uint32_t k = 0; k < a.n_cmd && k < 4; ++k) {
+      const ActCmd &cmd = a.cmd[k];
+      Handle h{cmd.var, cmd.gen};
+      switch (Type(cmd.type)) {
+      case Type::boolean: (void)bb.write(h, cmd.safe[0] != 0); break;
+      case Type::int64: (void)bb.write(h, std::int64_t(cmd.safe[0])); break;
+      case Type::vector:
+        (void)bb.write(h, std::span<const double>(cmd.safe, std::min<std::uint32_t>(cmd.len, 8)));
+        break;
+      default: (void)bb.write(h, cmd.safe[0]);
+      }
+    }
+    g_force_write = false;
   }
   void release_actuators(int i) {
-    for (int a = 0; a < kMaxActuators; ++a)
-      if (acts()[a].holder == i + 1) acts()[a].holder = 0;
+    for (int a = 0; a < kMaxActuators; ++a) {
+      if (acts()[a].suspended == i + 1) acts()[a].suspended = 0;
+      if (holder_of(acts()[a]) != i + 1) continue;
+      write_safe(acts()[a]);
+      set_holder(acts()[a], 0);
+    }
   }
   int holders(int i) {
     int n = 0;
@@ -99,7 +130,9 @@ struct Registry {
       if (!acts()[k].used) {
         acts()[k].used = 1;
         put(acts()[k].name, a);
-        acts()[k].holder = 0;
+        set_holder(acts()[k], 0);
+        acts()[k].suspended = 0;
+        acts()[k].n_cmd = 0;
         return k;
       }
     return -1;
@@ -173,6 +206,7 @@ ComponentInfo info_of(Registry &r, int i) {
   ci.name = r.name(i);
   ci.state = r.state(i);
   ci.alive = r.process_alive(i); // false before fbd has recorded a crash, too
+  ci.hung = ci.alive && r.s.proc(c.proc_slot).hung.load() != 0;
   ci.pid = c.pid;
   auto f = r.bb.read_as<double>(Handle{c.freq_var, c.freq_gen});
   ci.freq_hz = f ? f->value : 0;
@@ -196,8 +230,112 @@ Status not_registered(const Shared &s, std::string_view n) {
 
 } // namespace
 
+namespace {
+
+// Outside the lock (declare takes it): the command variables, typed by their safe values.
+Result<std::vector<Handle>> declare_commands(Blackboard &bb, const ActuatorSpec &a) {
+  if (a.name.empty() || a.name.size() >= sizeof(ActSlot::name) || !validate_name(a.name))
+    return Error{Errc::invalid_argument,
+                 "bad actuator name '" + a.name + "': expected 1-23 chars of [A-Za-z0-9_.-/]"};
+  if (a.commands.size() > std::size_t(kMaxCommandsPerActuator))
+    return Error{Errc::invalid_argument, "actuator '" + a.name + "': at most " +
+                                             std::to_string(kMaxCommandsPerActuator) + " commands"};
+  std::vector<Handle> hs;
+  for (auto &c : a.commands) {
+    Type t = type_of(c.safe);
+    bool ok = t == Type::boolean || t == Type::int64 || t == Type::float64 ||
+              (t == Type::vector && std::get<std::vector<double>>(c.safe).size() <= 8);
+    if (!ok)
+      return Error{Errc::invalid_argument, "actuator '" + a.name + "': the safe value of '" +
+                                               c.var + "' must be a bool, int, double or a vector "
+                                               "of at most 8 doubles"};
+    auto h = bb.declare(c.var, t);
+    if (!h) return h.error();
+    hs.push_back(*h);
+  }
+  return hs;
+}
+
+ActCmd to_cmd(const ActuatorCommand &c, Handle h) {
+  ActCmd o{};
+  o.var = h.index;
+  o.gen = h.gen;
+  o.type = std::uint32_t(type_of(c.safe));
+  if (auto *v = std::get_if<std::vector<double>>(&c.safe)) {
+    o.len = std::uint32_t(v->size());
+    for (std::size_t k = 0; k < v->size() && k < 8; ++k) o.safe[k] = (*v)[k];
+  } else if (auto *d = std::get_if<double>(&c.safe)) {
+    o.safe[0] = *d;
+  } else if (auto *n = std::get_if<std::int64_t>(&c.safe)) {
+    o.safe[0] = double(*n);
+  } else if (auto *b = std::get_if<bool>(&c.safe)) {
+    o.safe[0] = *b ? 1 : 0;
+  }
+  return o;
+}
+
+// Under the lock. The first declaration with commands fixes them; an equal one is fine.
+Status install_actuator(Registry &r, const ActuatorSpec &a, const std::vector<Handle> &hs) {
+  int k = r.actuator(a.name, true);
+  if (k < 0) return {Errc::full, "no room for actuator '" + a.name + "'"};
+  ActSlot &as = r.acts()[k];
+  if (a.commands.empty()) return {};
+  std::vector<ActCmd> want;
+  for (std::size_t i = 0; i < a.commands.size(); ++i) want.push_back(to_cmd(a.commands[i], hs[i]));
+  if (as.n_cmd) {
+    bool same = as.n_cmd == want.size();
+    for (std::size_t i = 0; same && i < want.size(); ++i)
+      same = std::memcmp(&as.cmd[i], &want[i], sizeof(ActCmd)) == 0;
+    if (same) return {};
+    return {Errc::refused, "actuator '" + a.name + "' is already declared with other commands "
+                           "or safe values"};
+  }
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    std::uint32_t other = r.s.var(want[i].var).actuator.load();
+    if (other && other != std::uint32_t(k + 1))
+      return {Errc::refused, "'" + a.commands[i].var + "' already commands actuator '" +
+                                 str(r.acts()[other - 1].name, sizeof as.name) + "'"};
+  }
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    as.cmd[i] = want[i];
+    r.s.var(want[i].var).actuator.store(std::uint32_t(k + 1));
+  }
+  as.n_cmd = std::uint32_t(want.size());
+  return {};
+}
+
+} // namespace
+
+Status declare_actuator(Blackboard &bb, const ActuatorSpec &a) {
+  Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
+  auto hs = declare_commands(bb, a);
+  if (!hs) return hs.status();
+  LockGuard g(s.hdr->meta_lock);
+  Registry r{s, bb};
+  return install_actuator(r, a, *hs);
+}
+
+Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why) {
+  Shared &s = Access::shared(bb);
+  if (auto h = bb.declare(std::string(name) + "/error", Type::string))
+    (void)bb.write(*h, why.substr(0, kMaxStringLen));
+  LockGuard g(s.hdr->meta_lock);
+  Registry r{s, bb};
+  int i = r.find(name);
+  if (i < 0) return not_registered(s, name);
+  ComponentState st = r.state(i);
+  if (st != ComponentState::active && st != ComponentState::deactivating) return {};
+  for (auto &h : r.c(i).holders) h.kind = 0;
+  r.release_actuators(i);
+  r.release_children_of(i);
+  r.set_state(i, ComponentState::inactive);
+  return {};
+}
+
 Status register_component(Blackboard &bb, const Registration &reg) {
   Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
   if (reg.name.empty() || reg.name.size() >= sizeof(CompSlot::name) ||
       reg.name.find('/') != std::string::npos || !validate_name(reg.name))
     return {Errc::invalid_argument, "bad component name '" + reg.name +
@@ -213,6 +351,14 @@ Status register_component(Blackboard &bb, const Registration &reg) {
   if (!state_h) return state_h.status();
   auto freq_h = bb.declare(reg.name + "/freq", Type::float64);
   if (!freq_h) return freq_h.status();
+  auto err_h = bb.declare(reg.name + "/error", Type::string); // refuse_activation() writes it
+  if (!err_h) return err_h.status();
+  std::vector<std::vector<Handle>> cmd_h;
+  for (auto &a : reg.actuators) {
+    auto hs = declare_commands(bb, a);
+    if (!hs) return hs.status();
+    cmd_h.push_back(*hs);
+  }
   if (bb.read(*freq_h)->seq == 0) (void)bb.write(*freq_h, reg.default_hz);
   std::vector<Handle> ph;
   for (auto &p : reg.params) {
@@ -246,15 +392,14 @@ Status register_component(Blackboard &bb, const Registration &reg) {
   }
   CompSlot &c = r.c(i);
   for (std::size_t a = 0; a < reg.actuators.size(); ++a)
-    if (r.actuator(reg.actuators[a], true) < 0)
-      return {Errc::full, "no room for actuator '" + reg.actuators[a] + "'"};
+    if (auto st = install_actuator(r, reg.actuators[a], cmd_h[a]); !st) return st;
   c.pid = s.pid;
   c.proc_slot = s.slot;
   c.default_hz = reg.default_hz;
   c.order = reg.order;
   c.ticking.store(0);
   c.n_act = std::uint32_t(reg.actuators.size());
-  for (std::size_t a = 0; a < reg.actuators.size(); ++a) put(c.act[a], reg.actuators[a]);
+  for (std::size_t a = 0; a < reg.actuators.size(); ++a) put(c.act[a], reg.actuators[a].name);
   c.n_params = std::uint32_t(reg.params.size());
   for (std::size_t k = 0; k < reg.params.size(); ++k) {
     put(c.params[k].name, reg.params[k].name);
@@ -315,11 +460,57 @@ Status unregister_component(Blackboard &bb, std::string_view name) {
   return {};
 }
 
+namespace {
+// After a grant: the component's process must start stepping (ticking), refuse (state back to
+// inactive, Name/error written) or die. A frozen process is reported, not waited for forever.
+Status await_start(Blackboard &bb, std::string_view child, const std::string &err_var,
+                   std::uint64_t err_seq) {
+  Shared &s = Access::shared(bb);
+  const std::int64_t give_up = mono_ns() + 1'000'000'000;
+  for (;;) {
+    std::uint32_t a = s.hdr->ack.load(std::memory_order_seq_cst);
+    ComponentState st;
+    bool alive, ticking;
+    {
+      if (gone(s)) return gone_error(s);
+      LockGuard g(s.hdr->meta_lock);
+      Registry r{s, bb};
+      int i = r.find(child);
+      if (i < 0) return not_registered(s, child);
+      st = r.state(i);
+      alive = r.process_alive(i);
+      ticking = r.c(i).ticking.load() != 0;
+    }
+    if (st == ComponentState::active && ticking) return {};
+    std::string why;
+    if (auto e = bb.get(err_var); e && e->seq > err_seq) why = std::get<std::string>(e->value);
+    const std::string n(child);
+    if (!why.empty()) return {Errc::refused, "component '" + n + "' refused the activation: " + why};
+    if (!alive || st == ComponentState::crashed)
+      return {Errc::refused, "component '" + n + "' died while being activated"};
+    if (st == ComponentState::not_running)
+      return {Errc::refused, "component '" + n + "' exited while being activated"};
+    if (st != ComponentState::active) return {}; // someone deactivated it meanwhile
+    std::int64_t now = mono_ns();
+    if (now >= give_up)
+      return {Errc::timeout, "component '" + std::string(child) +
+                                 "' was activated but has not started stepping within 1 s "
+                                 "(frozen? see fbctl ps)"};
+    futex_wait(s.hdr->ack, a, std::min(give_up, now + 50'000'000));
+  }
+}
+} // namespace
+
 Status activate(Blackboard &bb, std::string_view child, std::string_view requester,
                 bool operator_hold, const Settings &st, Deadline wait_release) {
   Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
+  const std::string err_var = std::string(child) + "/error";
+  std::uint64_t err_seq = 0;
+  if (auto e = bb.get(err_var)) err_seq = e->seq;
   for (;;) {
     std::string wait_on;
+    bool granted = false;
     {
       LockGuard g(s.hdr->meta_lock);
       Registry r{s, bb};
@@ -353,7 +544,7 @@ Status activate(Blackboard &bb, std::string_view child, std::string_view request
         // Actuators: all free or already ours, or the activation changes nothing.
         for (std::uint32_t a = 0; a < r.c(i).n_act && wait_on.empty(); ++a) {
           int k = r.actuator(str(r.c(i).act[a], sizeof r.c(i).act[a]), false);
-          int h = k < 0 ? 0 : r.acts()[k].holder;
+          int h = k < 0 ? 0 : Registry::holder_of(r.acts()[k]);
           if (h == 0 || h == i + 1) continue;
           int hi = h - 1;
           if (r.state(hi) == ComponentState::deactivating && r.process_alive(hi)) {
@@ -381,17 +572,20 @@ Status activate(Blackboard &bb, std::string_view child, std::string_view request
           }
           for (std::uint32_t a = 0; a < r.c(i).n_act; ++a) {
             int k = r.actuator(str(r.c(i).act[a], sizeof r.c(i).act[a]), true);
-            if (k >= 0) r.acts()[k].holder = i + 1;
+            if (k >= 0) {
+              Registry::set_holder(r.acts()[k], i + 1);
+              r.acts()[k].suspended = 0;
+            }
           }
           apply_settings(r, i, st);
-          if (cs != ComponentState::active) {
-            r.c(i).activations++;
-            r.set_state(i, ComponentState::active);
-          }
-          return {};
+          if (cs == ComponentState::active) return {};
+          r.c(i).activations++;
+          granted = true;
+          r.set_state(i, ComponentState::active);
         }
       }
     }
+    if (granted) return await_start(bb, child, err_var, err_seq);
     // A component is on its way down: wait for its state to move, then try again.
     auto h = bb.find(wait_on + "/state");
     if (!h) return h.status();
@@ -409,6 +603,7 @@ Status activate(Blackboard &bb, std::string_view child, std::string_view request
 Status deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
                   bool operator_hold) {
   Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
   LockGuard g(s.hdr->meta_lock);
   Registry r{s, bb};
   int i = r.find(child);
@@ -432,6 +627,7 @@ Status deactivate(Blackboard &bb, std::string_view child, std::string_view reque
 
 Status modulate(Blackboard &bb, std::string_view child, const Settings &st) {
   Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
   LockGuard g(s.hdr->meta_lock);
   Registry r{s, bb};
   int i = r.find(child);
@@ -444,6 +640,7 @@ Status modulate(Blackboard &bb, std::string_view child, const Settings &st) {
 Result<ComponentInfo> component(const Blackboard &cbb, std::string_view name) {
   Blackboard &bb = const_cast<Blackboard &>(cbb);
   Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
   LockGuard g(s.hdr->meta_lock);
   Registry r{s, bb};
   int i = r.find(name);
@@ -483,6 +680,57 @@ int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
   }
   return n;
 }
+
+int suspend_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
+  Shared &s = Access::shared(bb);
+  LockGuard g(s.hdr->meta_lock);
+  Registry r{s, bb};
+  int n = 0;
+  for (int i = 0; i < kMaxComponents; ++i) {
+    CompSlot &c = r.c(i);
+    if (!c.used || c.proc_slot != proc_slot || c.pid != pid) continue;
+    for (int a = 0; a < kMaxActuators; ++a) {
+      ActSlot &as = r.acts()[a];
+      if (Registry::holder_of(as) != i + 1) continue;
+      r.write_safe(as);
+      Registry::set_holder(as, 0);
+      as.suspended = i + 1;
+      ++n;
+    }
+  }
+  return n;
+}
+
+int resume_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
+  Shared &s = Access::shared(bb);
+  LockGuard g(s.hdr->meta_lock);
+  Registry r{s, bb};
+  int n = 0;
+  for (int i = 0; i < kMaxComponents; ++i) {
+    CompSlot &c = r.c(i);
+    if (!c.used || c.proc_slot != proc_slot || c.pid != pid) continue;
+    bool lost = false, had = false;
+    for (int a = 0; a < kMaxActuators; ++a) {
+      ActSlot &as = r.acts()[a];
+      if (as.suspended != i + 1) continue;
+      had = true;
+      as.suspended = 0;
+      if (Registry::holder_of(as) == 0 && r.state(i) == ComponentState::active) {
+        Registry::set_holder(as, i + 1);
+        ++n;
+      } else {
+        lost = true;
+      }
+    }
+    // Someone took an actuator while it was frozen: it cannot go on as it was.
+    if (had && lost && r.state(i) == ComponentState::active) {
+      for (auto &h : c.holders) h.kind = 0;
+      r.drop(i);
+    }
+  }
+  return n;
+}
+
 } // namespace detail
 
 } // namespace fb

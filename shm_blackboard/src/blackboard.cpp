@@ -125,12 +125,14 @@ Result<Handle> Blackboard::declare(std::string_view name, Type type) {
   if (type == Type::none)
     return Error{Errc::invalid_argument, "cannot declare '" + std::string(name) + "' of type none"};
   bool user = !(name.starts_with("sys/") && s_->slot >= 0 && s_->owner);
+  if (gone(*s_)) return gone_error(*s_);
   LockGuard g(s_->hdr->meta_lock);
   return declare_locked(*s_, name, type, user);
 }
 
 Result<Handle> Blackboard::find(std::string_view name) const {
   if (auto st = validate_name(name); !st) return st.error();
+  if (gone(*s_)) return gone_error(*s_);
   LockGuard g(s_->hdr->meta_lock);
   std::uint32_t idx = lookup_locked(*s_, name);
   if (idx == UINT32_MAX)
@@ -271,6 +273,23 @@ Status Blackboard::set(std::string_view name, const Value &v) {
   auto h = declare(name, t);
   if (!h) return h.status();
   return write(*h, v);
+}
+
+Status Blackboard::write_forced(Handle h, const Value &v) {
+  g_force_write = true;
+  Status st = write(h, v);
+  g_force_write = false;
+  if (!st) return st;
+  std::uint32_t a = s_->var(h.index).actuator.load() ;
+  if (a == 0 || a > std::uint32_t(kMaxActuators)) return st;
+  LockGuard g(s_->hdr->meta_lock);
+  ActSlot &as = reinterpret_cast<ActSlot *>(s_->base + s_->hdr->acts_off)[a - 1];
+  if (std::atomic_ref<std::int32_t>(as.holder).load() == 0) return st; // nobody held it
+  std::string by = s_->proc_name + " (pid " + std::to_string(s_->pid) + ")";
+  std::memset(as.override_by, 0, sizeof as.override_by);
+  std::memcpy(as.override_by, by.data(), std::min(by.size(), sizeof as.override_by - 1));
+  std::atomic_ref<std::uint64_t>(as.overrides).fetch_add(1);
+  return st;
 }
 
 Status Blackboard::write_many(std::span<const std::pair<Handle, Value>> writes) {
@@ -528,6 +547,11 @@ void Blackboard::heartbeat(std::uint32_t timeout_ms) {
   p.heartbeat_ns.store(std::uint64_t(mono_ns()), std::memory_order_relaxed);
   if (p.heartbeat_timeout_ms.load(std::memory_order_relaxed) != timeout_ms)
     p.heartbeat_timeout_ms.store(timeout_ms);
+}
+
+Status Blackboard::alive() const {
+  if (gone(*s_)) return gone_error(*s_);
+  return {};
 }
 
 std::uint64_t Blackboard::now_ns() const { return s_->now(); }

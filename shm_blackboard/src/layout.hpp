@@ -18,7 +18,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 3;
+inline constexpr std::uint32_t kLayoutVersion = 4;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -58,6 +58,7 @@ struct alignas(64) VarSlot {
   std::uint64_t info[2];
   std::atomic<std::uint64_t> gain_bits, offset_bits;
   std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
+  std::atomic<std::uint32_t> actuator; // ActSlot index + 1 when it commands an actuator, else 0
   char name[kMaxNameLen + 1];
   std::uint64_t rest[2][kValueWords - 1];
 };
@@ -168,10 +169,20 @@ struct alignas(64) CompSlot {
   ParamRec params[16];
   std::uint64_t activations;
 };
+struct ActCmd {
+  std::uint32_t var, gen; // the command variable
+  std::uint32_t type, len; // the safe value: Type, and its length for a vector
+  double safe[8];
+};
 struct ActSlot {
   std::uint32_t used;
   char name[24];
-  std::int32_t holder; // component slot + 1
+  std::int32_t holder;    // component slot + 1 (read without the lock by writers: atomic_ref)
+  std::int32_t suspended; // component slot + 1 whose hold was taken while it was hung
+  std::uint32_t n_cmd;
+  ActCmd cmd[4];
+  std::uint64_t overrides; // operator writes past the holder (fbd logs new ones)
+  char override_by[48];
 };
 
 struct PoolDesc {

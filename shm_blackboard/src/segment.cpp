@@ -97,6 +97,7 @@ std::uint64_t Shared::now() const {
 
 Shared::~Shared() {
   if (!base) return;
+  stop_watch(*this);
   if (slot >= 0) {
     ProcSlot &p = proc(slot);
     // Our subscriptions, loans and views are gone (they hold this object), so only the slot.
@@ -303,6 +304,7 @@ Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view pr
   }
   (*s)->proc_name = pn;
   if (auto st = detail::register_process(**s); !st) return st.error();
+  detail::start_watch(**s);
   return Blackboard(std::move(*s));
 }
 

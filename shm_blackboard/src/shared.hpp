@@ -12,6 +12,8 @@
 
 namespace fb::detail {
 
+struct DaemonWatch;
+
 struct Shared {
   std::string bb_name;
   std::string proc_name;
@@ -23,6 +25,7 @@ struct Shared {
   bool owner = false;
   std::mutex view_mu; // guards view_counts: several views of one chunk share one holder bit
   std::vector<std::uint32_t> view_counts;
+  DaemonWatch *watch = nullptr; // the thread that sees fbd die (liveness.cpp)
 
   ~Shared();
   ProcSlot &proc(int i) const { return reinterpret_cast<ProcSlot *>(base + hdr->procs_off)[i]; }
@@ -74,6 +77,23 @@ bool slot_dead(const Shared &s, int slot);
 
 // fbd, on a process death: its components are crashed, their actuators and subtrees released.
 int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid);
+// fbd, on a missed heartbeat: the process's actuators go to their safe values and are released,
+// remembered as suspended; on its recovery they are given back where still free (else the
+// component is deactivated). Both return the number of actuators moved.
+int suspend_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid);
+int resume_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid);
+
+// Daemon liveness (liveness.cpp). hdr->shutdown: 0 live, kGoneShutdown after SIGINT/SIGTERM to
+// fbd, kGoneDied once any attached process saw fbd die.
+inline constexpr std::uint32_t kGoneShutdown = 1, kGoneDied = 2;
+void start_watch(Shared &s);
+void stop_watch(Shared &s);
+// Marks the segment gone (first reason wins) and wakes every waiter of every kind.
+void announce_gone(Shared &s, std::uint32_t why);
+void wake_everyone(Shared &s);
+std::string gone_message(const Shared &s);
+Error gone_error(const Shared &s);
+inline bool gone(const Shared &s) { return s.hdr->shutdown.load(std::memory_order_relaxed) != 0; }
 
 struct Access {
   static Blackboard make(std::shared_ptr<Shared> s) { return Blackboard(std::move(s)); }

@@ -142,8 +142,7 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
   for (;;) {
     if (v.gen.load(std::memory_order_acquire) != var_gen_)
       return Error{Errc::removed, "subscription: variable was removed"};
-    if (s.hdr->shutdown.load(std::memory_order_relaxed))
-      return Error{Errc::no_daemon, "blackboard '" + s.bb_name + "' shut down"};
+    if (gone(s)) return gone_error(s);
     std::uint32_t cur = v.notify.load(std::memory_order_acquire);
     if (cur != last_notify_) {
       if (change_.max_hz > 0) {
@@ -214,8 +213,7 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
   const std::int32_t order = sub.order.load(std::memory_order_relaxed);
   if (h.clock_external) {
     for (;;) {
-      if (h.shutdown.load(std::memory_order_relaxed))
-        return Error{Errc::no_daemon, "blackboard '" + s.bb_name + "' shut down"};
+      if (gone(s)) return gone_error(s);
       std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
       std::uint64_t now = h.clock_now.load(std::memory_order_seq_cst);
       if (interrupt_changed()) return true;
@@ -241,6 +239,7 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
   if (mode == WaitMode::block) {
     if (iv) {
       while (mono_ns() < target) {
+        if (gone(s)) return gone_error(s);
         if (interrupt_changed()) return true;
         iv->waiters.fetch_add(1, std::memory_order_seq_cst);
         if (iv->notify.load(std::memory_order_seq_cst) == last_interrupt_)
@@ -248,14 +247,22 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
         iv->waiters.fetch_sub(1, std::memory_order_seq_cst);
       }
     } else {
-      sleep_until_mono(target);
+      // On the clock word, not clock_nanosleep: on the wall clock only a shutdown or fbd's
+      // death moves it, and either must end this wait.
+      for (;;) {
+        if (gone(s)) return gone_error(s);
+        std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
+        if (gone(s)) return gone_error(s);
+        if (!futex_wait(h.clock_tick, t, target)) break;
+      }
     }
   } else {
     if (mode == WaitMode::adaptive) sleep_until_mono(target - std::int64_t(periodic_cfg_.spin_us) * 1000);
     while (mono_ns() < target)
-      if (interrupt_changed()) return true;
+      if (interrupt_changed() || gone(s)) break;
       else cpu_relax();
   }
+  if (gone(s)) return gone_error(s);
   if (interrupt_changed()) return true;
   if (mono_ns() < due_mono) return false;
   tick_ns_ = due;
@@ -343,6 +350,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
     return {Errc::invalid_argument, "step_clock_to(" + std::to_string(t) +
                                         "): the clock is at " + std::to_string(now) +
                                         " and never goes back"};
+  if (gone(*s_)) return gone_error(*s_);
   const std::int64_t dl = to_mono_ns(deadline);
   // Between steps nothing lockstep may run (release_order stays at INT32_MIN), so a subscriber
   // that joins late takes its first step at the next step_clock_to, in order, like the others.
@@ -361,6 +369,10 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
     for (;;) {
       std::uint32_t a = h.ack.load(std::memory_order_seq_cst);
       std::uint32_t who = 0;
+      if (gone(*s_)) {
+        h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
+        return gone_error(*s_);
+      }
       if (!pending(*s_, t, o, nullptr, &who)) break;
       if (!futex_wait(h.ack, a, dl) && h.ack.load() == a) {
         ProcSlot &p = s_->proc(int(who));
@@ -402,8 +414,7 @@ Result<std::uint64_t> Blackboard::wait_for_change(std::string_view name, std::ui
     if (v.gen.load() != h->gen) return Error{Errc::removed, "'" + std::string(name) + "' was removed"};
     std::uint64_t seq = ctrl_seq(effective_ctrl(*s_, h->index));
     if (seq > after_seq) return seq;
-    if (s_->hdr->shutdown.load())
-      return Error{Errc::no_daemon, "blackboard '" + s_->bb_name + "' shut down"};
+    if (gone(*s_)) return gone_error(*s_);
     mv.waiters.fetch_add(1, std::memory_order_seq_cst);
     bool ok = true;
     if (mv.notify.load(std::memory_order_seq_cst) == n) ok = futex_wait(mv.notify, n, dl);

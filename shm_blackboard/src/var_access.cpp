@@ -17,6 +17,31 @@ Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want) {
                                    "' is " + type_name(have) + ", not " + type_name(want)};
 }
 
+thread_local bool g_force_write = false;
+
+Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var) {
+  if (act >= std::uint32_t(kMaxActuators) || s.owner || g_force_write) return {};
+  const auto *acts = reinterpret_cast<const ActSlot *>(s.base + s.hdr->acts_off);
+  const ActSlot &a = acts[act];
+  std::int32_t holder =
+      std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(a.holder)).load(std::memory_order_acquire);
+  if (holder <= 0 || holder > 64) return {}; // kMaxComponents
+  const auto *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
+  const CompSlot &c = comps[holder - 1];
+  auto ld32 = [](const std::int32_t &x) {
+    return std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(x)).load(std::memory_order_relaxed);
+  };
+  std::int32_t pid = ld32(c.pid);
+  if (ld32(c.proc_slot) == s.slot && pid == s.pid) return {};
+  const VarSlot &v = s.var(var);
+  return {Errc::refused, "cannot write '" + std::string(v.name, strnlen(v.name, sizeof v.name)) +
+                             "': it commands actuator '" +
+                             std::string(a.name, strnlen(a.name, sizeof a.name)) +
+                             "', held by '" + std::string(c.name, strnlen(c.name, sizeof c.name)) +
+                             "' (pid " + std::to_string(pid) +
+                             "); an operator may override with fbctl set --force"};
+}
+
 Status removed_error(const Shared &s, Handle h) {
   (void)s;
   return {Errc::removed, "variable (slot " + std::to_string(h.index) + ") was removed"};

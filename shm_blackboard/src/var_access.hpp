@@ -62,10 +62,17 @@ inline void notify_var(Shared &s, std::uint32_t idx, VarSlot &v) {
 inline Status check_handle(const Shared &s, Handle h) {
   if (!h.valid() || h.index >= s.hdr->capacity)
     return {Errc::invalid_argument, "invalid variable handle"};
+  // A dead attachment never succeeds silently: its fbd is gone, its writes would reach no one.
+  if (gone(s)) [[unlikely]]
+    return gone_error(s);
   return {};
 }
 
 Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want);
+// An actuator's command variable: only its holder's process (or fbd, or a forced operator write)
+// may write it while it is held.
+Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var);
+extern thread_local bool g_force_write;
 Status removed_error(const Shared &s, Handle h);
 
 // A bridge's write of a value that was written elsewhere first: it keeps the origin's stamp and,
@@ -81,6 +88,8 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
   if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
   Type vt = Type(v.type.load(std::memory_order_relaxed));
   if (vt != t) return type_error(s, h.index, vt, t);
+  if (std::uint32_t a = v.actuator.load(std::memory_order_relaxed)) [[unlikely]]
+    if (auto e = check_actuator(s, a - 1, h.index); !e) return e;
   std::uint64_t c = lock_var(s, v);
   if (v.gen.load(std::memory_order_acquire) != h.gen) {
     v.ctrl.store(c | kDirty, std::memory_order_release); // nothing written, but be conservative

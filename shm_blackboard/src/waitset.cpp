@@ -45,8 +45,7 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
   };
   std::vector<futex_waitv> fw;
   for (;;) {
-    if (s_->hdr->shutdown.load(std::memory_order_relaxed))
-      return Error{Errc::no_daemon, "blackboard '" + s_->bb_name + "' shut down"};
+    if (gone(*s_)) return gone_error(*s_);
     if (collect()) return out;
     if (dl != INT64_MAX && mono_ns() >= dl) return out;
     // As in Subscription::wait: counted before the re-check, so a writer (notify++, then a

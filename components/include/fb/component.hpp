@@ -40,7 +40,7 @@ struct Contract {
   std::string doc;
   double freq_hz = 10;
   int order = 0; // step order within one lockstep tick: perception < control < decision
-  std::vector<std::string> actuators;
+  std::vector<ActuatorSpec> actuators; // "legs", or a spec with its commands (fb/nao/actuators.hpp)
   std::vector<Port> inputs, outputs;
   std::vector<ParamSpec> params;
   std::vector<std::string> children; // components it may activate
@@ -82,10 +82,14 @@ private:
 struct RunOptions {
   std::string blackboard; // "" = $FB_BLACKBOARD or default
   std::string name;       // "" = the contract's
+  bool reattach = false;  // when fbd goes away, wait for a new one, register afresh (inactive)
+  double heartbeat_ms = 0; // while active; 0 = 3 periods + 100 ms
 };
 
-// Parses --blackboard/-b NAME, --name NAME, --contract, --help; runs until SIGTERM/SIGINT, or
-// until fbd goes away. Exit: 0 clean, 1 bad contract, 3 name already running, 4 no blackboard.
+// Parses --blackboard/-b NAME, --name NAME, --reattach, --heartbeat-ms MS, --contract, --help;
+// runs until SIGTERM/SIGINT, or until fbd goes away. Exit: 0 clean, 1 bad contract or options,
+// 3 name already running or a variable it needs cannot be declared, 4 no blackboard or fbd gone
+// (one line: `PROG: blackboard 'X' is gone: fbd (pid N) died`).
 int run_component(int argc, char **argv, Contract contract, std::unique_ptr<Component> c);
 // The same, options already parsed (a component with command-line options of its own).
 int run_component(const RunOptions &o, Contract contract, std::unique_ptr<Component> c);

@@ -33,6 +33,25 @@ enum class ComponentState : std::uint32_t {
 };
 const char *state_name(ComponentState s);
 
+// An actuator and the variables that command it, each with the value that leaves the robot
+// safe (a stopped walk, a still neck). While a component holds the actuator only its process may
+// write those variables; when the holder is deactivated, dies or is seen hung, the safe values
+// are written at once (by fbd for a death). An actuator named without commands is still
+// arbitrated, but nothing guards or resets its variables. The Nao's are in fb/nao/actuators.hpp.
+struct ActuatorCommand {
+  std::string var;
+  Value safe; // bool, int, double, or a vector of up to 8 doubles
+};
+struct ActuatorSpec {
+  std::string name;
+  std::vector<ActuatorCommand> commands;
+  ActuatorSpec() = default;
+  ActuatorSpec(const char *n) : name(n) {}
+  ActuatorSpec(std::string n, std::vector<ActuatorCommand> c = {})
+      : name(std::move(n)), commands(std::move(c)) {}
+};
+inline constexpr int kMaxCommandsPerActuator = 4;
+
 struct ParamSpec {
   std::string name;
   Type type = Type::float64; // bool, int or double
@@ -45,7 +64,7 @@ struct Registration {
   std::string name;
   double default_hz = 10;
   int order = 0; // step order within a lockstep tick
-  std::vector<std::string> actuators;
+  std::vector<ActuatorSpec> actuators;
   std::vector<ParamSpec> params;
 };
 
@@ -59,6 +78,7 @@ struct ComponentInfo {
   ComponentState state = ComponentState::not_running;
   std::int32_t pid = 0;
   bool alive = false; // its process runs
+  bool hung = false;  // its process missed its heartbeat: actuators released, safe values out
   double freq_hz = 0;
   std::vector<std::string> actuators;
   std::vector<Holder> holders;   // who activated it (empty unless active/deactivating)
@@ -82,7 +102,17 @@ Status unregister_component(Blackboard &bb, std::string_view name);
 // The runtime has (true) or has dropped (false) its periodic subscription while active.
 Status set_ticking(Blackboard &bb, std::string_view name, bool ticking);
 
+// Declares an actuator's commands and safe values (backends do it at start; registering a
+// component that names the actuator does it too). The same spec again is fine; another is refused.
+Status declare_actuator(Blackboard &bb, const ActuatorSpec &a);
+// The component side: an activation this process cannot honour (e.g. no subscription left). The
+// message goes to Name/error, the holds and actuators are released, the state is inactive, and
+// the activate() that waits for the component to start returns it.
+Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why);
+
 // Anyone. requester: the activating component's name, or an operator name with operator=true.
+// Returns once the component's process has started stepping (or refused: its Name/error), so a
+// component that cannot run never reads as activated.
 Status activate(Blackboard &bb, std::string_view child, std::string_view requester,
                 bool operator_hold, const Settings &s = {}, Deadline wait_release = after(std::chrono::seconds(1)));
 // A component requester drops its hold; an operator drops every hold (forces it off).

@@ -112,6 +112,9 @@ public:
   Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq, std::uint64_t origin_stamp_ns);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);
+  // An operator's write past an actuator's holder (fbctl set --force): allowed, counted in the
+  // actuator and logged by fbd. Everything else is as write().
+  Status write_forced(Handle h, const Value &v);
 
   Result<Sample> read(Handle h) const;
   Result<Sample> get(std::string_view name) const;
@@ -156,6 +159,10 @@ public:
   // --- introspection -----------------------------------------------------------------------
   DaemonInfo daemon_info() const;
   std::vector<ProcessInfo> processes() const;
+  // Ok while fbd serves this attachment; once it shut down or died (seen within milliseconds by
+  // every attached process), the error every other call now returns: `blackboard 'X' is gone:
+  // fbd (pid N) died`. Blocking waits of every kind end with it too.
+  Status alive() const;
   // Tells fbd this process is alive; with a timeout set, missing it marks the process hung.
   void heartbeat(std::uint32_t timeout_ms = 0);
   int slot() const;
