@@ -3,7 +3,7 @@
 // positions, odometry, Motion/Synchro and ground truth under sim/, and writes a CSV trajectory
 // and a top-down PNG of the run.
 //   fb-sim [-b NAME] [--scenario FILE] [--realtime | --lockstep] [--duration S] [--csv F] [--png F]
-//          [--no-camera]
+//          [--no-camera] [--command-timeout S]
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "fb/blackboard.hpp"
+#include "fb/nao/actuators.hpp"
 #include "fb/nao/camera.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
@@ -133,6 +134,11 @@ int main(int argc, char **argv) {
   app.add_option("--csv", csv_file, "write the trajectory here");
   app.add_option("--png", png_file, "write a top-down picture of the run here");
   app.add_flag("--no-camera", no_camera, "physics only: publish no frames (for measuring)");
+  double command_timeout = 0.5;
+  app.add_option("--command-timeout", command_timeout,
+                 "treat a walk or head velocity command older than this many seconds of blackboard "
+                 "time as a stop (the robot must not walk on when its commander is gone)")
+      ->check(CLI::Range(0.01, 3600.0));
   std::string until;
   app.add_option("--until", until, "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP)");
   CLI11_PARSE(app, argc, argv);
@@ -167,6 +173,10 @@ int main(int argc, char **argv) {
     return 1;
   }
   if (!lockstep && bb.clock_mode() == ClockMode::external) lockstep = true; // someone must drive it
+  if (auto st = nao::declare_actuators(bb); !st) { // commands guarded before any component runs
+    std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
+    return st.code() == Errc::no_daemon ? 4 : 1;
+  }
   sim::World world(sc.world);
   sim::Field field;
   if (sc.field == "2009") field.length = 6, field.width = 4;
@@ -194,7 +204,16 @@ int main(int argc, char **argv) {
          gt_dist = decl("sim/ball_distance", Type::float64), gt_bearing = decl("sim/ball_bearing", Type::float64),
          gt_time = decl("sim/time_s", Type::float64), clamped = decl("Sim/clamped", Type::int64),
          overlap_h = decl("sim/overlap_cycles", Type::int64), violations_h = decl("sim/head_limit_violations", Type::int64),
-         done_h = decl("sim/done", Type::boolean);
+         done_h = decl("sim/done", Type::boolean), stale_h = decl("Sim/stale_stops", Type::int64);
+  const std::uint64_t stale_ns = std::uint64_t(std::llround(command_timeout * 1e9));
+  std::int64_t stale_stops = 0;
+  bool walk_stopped = true, head_by_velocity = false;
+  // A command older than the timeout (or never written) counts as its safe value.
+  auto stale = [&](Handle h) {
+    auto s = bb.read(h);
+    std::uint64_t now = bb.now_ns();
+    return !s || s->seq == 0 || now - std::min(now, s->stamp_ns) > stale_ns;
+  };
   (void)bb.write(done_h, false);
   std::int64_t overlap = 0, violations = 0;
   // Variables other processes declare, maybe after we start: looked up by name until found, then
@@ -310,12 +329,29 @@ int main(int argc, char **argv) {
       in.seq = s->seq;
       return true;
     };
-    if (fresh(walk)) {
+    if (auto st = bb.alive(); !st) { // fbd gone: nobody commands this robot any more
+      std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
+      return 4;
+    }
+    bool walk_new = fresh(walk);
+    if (stale(walk.h)) {
+      if (!walk_stopped) {
+        world.set_walk(0, 0, 0);
+        walk_stopped = true;
+        (void)bb.write(stale_h, ++stale_stops);
+      }
+    } else if (walk_new || walk_stopped) {
       auto v = std::get<std::vector<double>>(bb.read(walk.h)->value);
       v.resize(3, 0.0);
       world.set_walk(v[0], v[1], v[2]);
+      walk_stopped = false;
     }
     bool yv = fresh(yaw_v), pv = fresh(pitch_v), yt = fresh(yaw_t), pt = fresh(pitch_t);
+    if (head_by_velocity && stale(yaw_v.h) && stale(pitch_v.h)) {
+      world.set_head_velocity(0, 0);
+      head_by_velocity = yv = pv = false;
+      (void)bb.write(stale_h, ++stale_stops);
+    }
     if (yt || pt) {
       auto sp = [&](Handle h) {
         auto s = bb.read_as<double>(h);
@@ -323,8 +359,11 @@ int main(int argc, char **argv) {
       };
       world.set_head_target(bb.read_as<double>(yaw_t.h)->value, sp(yaw_s), bb.read_as<double>(pitch_t.h)->value,
                             sp(pitch_s));
+      head_by_velocity = false;
     } else if (yv || pv) {
-      world.set_head_velocity(bb.read_as<double>(yaw_v.h)->value, bb.read_as<double>(pitch_v.h)->value);
+      auto vel = [&](Handle h) { return stale(h) ? 0.0 : bb.read_as<double>(h)->value; };
+      world.set_head_velocity(vel(yaw_v.h), vel(pitch_v.h));
+      head_by_velocity = true;
     }
     auto p0 = std::chrono::steady_clock::now();
     world.advance_to(t + dt);

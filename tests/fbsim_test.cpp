@@ -77,7 +77,9 @@ TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   ASSERT_TRUE(bb.set("HeadPitch/velocity", 0.0));
   std::string png = "/tmp/" + unique_name("top") + ".png";
   std::string err;
-  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2", "--png", png}, &err), 0) << err;
+  // One command written once: a timeout longer than the run keeps it fresh throughout.
+  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2", "--png", png, "--command-timeout", "5"}, &err), 0)
+      << err;
   auto robot = std::get<std::vector<double>>(bb.get("sim/robot")->value);
   EXPECT_GT(robot[0], 0.2) << "walked forward";
   EXPECT_LT(robot[0], 0.3) << "no faster than 0.15 m/s";
@@ -90,6 +92,26 @@ TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   EXPECT_NEAR(double(img.header().frame), 60, 2) << "30 fps for 2 s";
   EXPECT_GT(slurp(png).size(), 1000u) << "top-down picture written";
   unlink(png.c_str());
+}
+
+// The backend's own safety net: a walk or neck command nobody refreshes (its writer died, froze,
+// or a tool wrote it once) stops the robot after --command-timeout (0.5 s by default).
+TEST(FbSim, StaleCommandsStopTheRobot) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{1, 0, 0}));
+  ASSERT_TRUE(bb.set("HeadYaw/velocity", 1.0));
+  ASSERT_TRUE(bb.set("HeadPitch/velocity", 0.0));
+  std::string err;
+  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2"}, &err), 0) << err;
+  auto robot = std::get<std::vector<double>>(bb.get("sim/robot")->value);
+  EXPECT_LT(robot[0], 0.12) << "walked for about 0.5 s, not 2 s";
+  EXPECT_GT(robot[0], 0.01) << "it did walk while the command was fresh";
+  double yaw = std::get<double>(bb.get("HeadYaw/position")->value);
+  EXPECT_LT(yaw, 0.7) << "the neck stopped after about 0.5 s at 1 rad/s";
+  EXPECT_GT(yaw, 0.3);
+  EXPECT_GE(std::get<std::int64_t>(bb.get("Sim/stale_stops")->value), 2);
 }
 
 TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {

@@ -2,7 +2,7 @@
 // processes (a simulator) — activates the roots, restarts what its policy says, and stops
 // everything cleanly on SIGINT/SIGTERM (roots deactivated first, so actuators are left stopped).
 //
-//   fb-launch FILE [--name NAME] [--duration S]
+//   fb-launch FILE [--name NAME] [--duration S] [--attach]
 //
 //   [blackboard]                 # all keys optional
 //   name = "followball"          # --name wins
@@ -15,7 +15,9 @@
 //   args = []
 //   freq = 10                    # Hz, else the contract's default
 //   params = { kp = 2.0 }
-//   restart = "never"            # never | on-crash | always
+//   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling
+//   max_restarts = 5             #   to 5 s, and give up after max_restarts within
+//   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
 //   [[process]]                  # not a component: started after the components
 //   name = "sim"
 //   binary = "fb-sim"
@@ -23,6 +25,12 @@
 //   activate = ["FollowBall"]    # top level: roots, activated as operator "fb-launch"
 //
 // A malformed file gets an error naming the line and the key, and nothing is started.
+//
+// fb-launch owns what it started, and only that: on a name a live fbd already serves it refuses
+// (exit 3) unless --attach, and then it starts its processes there but never deactivates what it
+// did not activate. Every child dies with it (PR_SET_PDEATHSIG: kill -9 of fb-launch leaves no
+// process behind). Exit: 0 clean, 1 bad file or start-up failure, 3 refused (live fbd without
+// --attach, a root could not be activated or gave up restarting), 4 fbd gone.
 #include <CLI/CLI.hpp>
 #include <toml++/toml.h>
 
@@ -34,7 +42,7 @@
 #include <fcntl.h>
 #include <map>
 #include <optional>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
@@ -53,9 +61,17 @@ struct Spec {
   double freq = 0;
   std::vector<std::pair<std::string, fb::Value>> params;
   std::string restart = "never";
+  int max_restarts = 5;
+  double restart_window_s = 60;
   bool component = true;
   pid_t pid = -1;
   int restarts = 0;
+  // Restart state: when the next start is due (0: none), its back-off, recent restart times.
+  std::int64_t restart_at = 0, started_at = 0;
+  double backoff_s = 0.1;
+  std::vector<std::int64_t> recent;
+  std::vector<fb::Holder> restore;
+  bool gave_up = false;
 };
 
 struct Config {
@@ -152,8 +168,11 @@ Config parse(const std::string &file) {
       auto &t = *e.as_table();
       std::string ctx = std::string(kind) + "[" + std::to_string(idx++) + "].";
       bool comp = std::string(kind) == "component";
-      if (comp) only_keys(file, t, ctx, {"name", "binary", "args", "freq", "params", "restart"});
-      else only_keys(file, t, ctx, {"name", "binary", "args", "restart"});
+      if (comp)
+        only_keys(file, t, ctx,
+                  {"name", "binary", "args", "freq", "params", "restart", "max_restarts",
+                   "restart_window"});
+      else only_keys(file, t, ctx, {"name", "binary", "args", "restart", "max_restarts", "restart_window"});
       Spec s;
       s.component = comp;
       s.name = get_string(file, t, "name", ctx, true);
@@ -162,6 +181,16 @@ Config parse(const std::string &file) {
       s.restart = get_string(file, t, "restart", ctx, false, "never");
       if (s.restart != "never" && s.restart != "on-crash" && s.restart != "always")
         bad(file, *t.get("restart"), ctx + "restart", "\"never\", \"on-crash\" or \"always\"");
+      if (auto *m = t.get("max_restarts")) {
+        if (!m->is_integer() || m->as_integer()->get() < 1 || m->as_integer()->get() > 1000)
+          bad(file, *m, ctx + "max_restarts", "an integer in [1, 1000]");
+        s.max_restarts = int(m->as_integer()->get());
+      }
+      if (auto *w = t.get("restart_window")) {
+        if (!w->is_number() || !(w->value<double>().value_or(0) > 0))
+          bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
+        s.restart_window_s = w->value<double>().value();
+      }
       if (auto *f = t.get("freq")) {
         if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 || f->value<double>().value_or(0) > 1000)
           bad(file, *f, ctx + "freq", "a number of Hz in (0, 1000]");
@@ -198,22 +227,32 @@ std::string resolve(const std::string &b) {
   return g_bin_dir + "/" + b;
 }
 
-pid_t start(const std::string &bin, const std::vector<std::string> &args) {
+// fork + exec rather than posix_spawn: the child must die with us (PR_SET_PDEATHSIG), which
+// posix_spawn cannot ask for. Only async-signal-safe calls between fork and exec.
+pid_t start(const std::string &bin, const std::vector<std::string> &args, int deathsig) {
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char *> a;
   for (auto &s : argv) a.push_back(s.data());
   a.push_back(nullptr);
-  pid_t pid = -1;
-  posix_spawnattr_t at;
-  posix_spawnattr_init(&at);
-  sigset_t none;
-  sigemptyset(&none);
-  posix_spawnattr_setsigmask(&at, &none); // children get the signals we block for sigwait
-  posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK);
-  int r = posix_spawn(&pid, a[0], nullptr, &at, a.data(), environ);
-  posix_spawnattr_destroy(&at);
-  return r == 0 ? pid : -1;
+  const pid_t parent = getpid();
+  pid_t pid = fork();
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, deathsig);
+    if (getppid() != parent) _exit(127); // we died before the prctl: follow at once
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr); // children get the signals we block for sigwait
+    execv(a[0], a.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+std::int64_t mono_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
 }
 
 void log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -238,15 +277,276 @@ bool wait_registered(fb::Blackboard &bb, const Spec &s, std::chrono::millisecond
   return false;
 }
 
+// The supervisor: fbd (unless attached), the processes, the roots, restarts, the shutdown.
+class Launcher {
+public:
+  Launcher(Config cfg, std::string file, bool attach)
+      : cfg_(std::move(cfg)), file_(std::move(file)), attach_(attach) {}
+
+  int run(double duration) {
+    if (int rc = bring_up_blackboard()) return rc;
+    for (auto &s : cfg_.procs)
+      if (s.component && !spawn_one(s)) return stop(1);
+    for (auto &s : cfg_.procs)
+      if (!s.component && !spawn_one(s)) {
+        log("cannot start '%s'", s.name.c_str());
+        return stop(1);
+      }
+    int rc = 0;
+    for (auto &r : cfg_.roots) {
+      if (auto st = fb::activate(*bb_, r, "fb-launch", true); !st) {
+        log("activate %s: %s", r.c_str(), st.message().c_str());
+        rc = 3;
+      } else {
+        activated_.push_back(r);
+      }
+    }
+    std::string roots;
+    for (auto &r : cfg_.roots) roots += " " + r;
+    log("running on blackboard '%s'%s: %zu processes, roots:%s", cfg_.name.c_str(),
+        attach_ ? " (attached)" : "", cfg_.procs.size(), roots.c_str());
+    int loop_rc = supervise(duration);
+    return stop(loop_rc ? loop_rc : rc);
+  }
+
+private:
+  // Refuses a name a live fbd serves (unless --attach), and makes sure the blackboard it then
+  // uses is its own fbd's, not one that another fbd raced it to.
+  int bring_up_blackboard() {
+    auto live = fb::Blackboard::attach(cfg_.name, "fb-launch");
+    if (live && !attach_) {
+      log("blackboard '%s' is already served by a live fbd (pid %d); refusing to start on it "
+          "(--attach starts the components there and leaves the rest alone)",
+          cfg_.name.c_str(), live->daemon_info().pid);
+      return 3;
+    }
+    if (attach_) {
+      if (!live) {
+        log("--attach: %s", live.message().c_str());
+        return 4;
+      }
+      bb_.emplace(std::move(*live));
+      return 0;
+    }
+    std::vector<std::string> fargs{"--name", cfg_.name, "--clock", cfg_.clock};
+    if (cfg_.capacity) fargs.insert(fargs.end(), {"--capacity", std::to_string(*cfg_.capacity)});
+    for (auto &p : cfg_.pools) fargs.insert(fargs.end(), {"--pool", p});
+    fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM); // SIGTERM: it removes the segment
+    for (int i = 0; i < 5000 && !bb_; ++i) {
+      if (auto r = fb::Blackboard::attach(cfg_.name, "fb-launch")) {
+        if (r->daemon_info().pid != fbd_) {
+          log("another fbd (pid %d) took blackboard '%s' first; refusing", r->daemon_info().pid,
+              cfg_.name.c_str());
+          return 3;
+        }
+        bb_.emplace(std::move(*r));
+      } else {
+        int st;
+        if (waitpid(fbd_, &st, WNOHANG) == fbd_) {
+          log("fbd did not start (exit %d)", WIFEXITED(st) ? WEXITSTATUS(st) : -1);
+          fbd_ = -1;
+          return 1;
+        }
+        std::this_thread::sleep_for(2ms); // start-up only; not a synchronisation of the system
+      }
+    }
+    if (!bb_) {
+      log("fbd did not come up on '%s'", cfg_.name.c_str());
+      return 1;
+    }
+    return 0;
+  }
+
+  bool spawn_one(Spec &s) {
+    std::vector<std::string> args{"--blackboard", cfg_.name};
+    if (s.component) args.insert(args.end(), {"--name", s.name});
+    args.insert(args.end(), s.args.begin(), s.args.end());
+    s.pid = start(resolve(s.binary), args, SIGKILL);
+    s.started_at = mono_ns();
+    if (s.pid < 0) return false;
+    if (!s.component) return true;
+    if (!wait_registered(*bb_, s, 10s)) {
+      log("component '%s' did not register", s.name.c_str());
+      return false;
+    }
+    if (s.freq > 0 || !s.params.empty()) {
+      if (auto st = fb::modulate(*bb_, s.name, {s.freq, s.params}); !st) {
+        log("%s: %s", file_.c_str(), st.message().c_str());
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // Until a signal, the duration, fbd's end or a root giving up. Returns the exit status.
+  int supervise(double duration) {
+    sigset_t mask;
+    sigemptyset(&mask);
+    for (int sg : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&mask, sg);
+    const std::int64_t t_end = mono_ns() + std::int64_t(duration * 1e9);
+    for (;;) {
+      std::int64_t now = mono_ns(), wake = now + 200'000'000; // fbd's liveness, when attached
+      if (duration > 0) wake = std::min(wake, t_end);
+      for (auto &s : cfg_.procs)
+        if (s.restart_at) wake = std::min(wake, s.restart_at);
+      if (duration > 0 && now >= t_end) return 0;
+      std::int64_t left = std::max<std::int64_t>(0, wake - now);
+      timespec to{time_t(left / 1'000'000'000), long(left % 1'000'000'000)};
+      siginfo_t si;
+      int sig = sigtimedwait(&mask, &si, &to);
+      if (sig == SIGINT || sig == SIGTERM) {
+        log("signal %s: stopping", strsignal(sig));
+        return 0;
+      }
+      if (auto st = bb_->alive(); !st) {
+        log("%s: stopping", st.message().c_str());
+        return 4;
+      }
+      if (int rc = reap()) return rc;
+      for (auto &s : cfg_.procs)
+        if (s.restart_at && mono_ns() >= s.restart_at) restart(s);
+    }
+  }
+
+  bool is_root(const std::string &n) const {
+    for (auto &r : cfg_.roots)
+      if (r == n) return true;
+    return false;
+  }
+
+  int reap() {
+    int st;
+    pid_t p;
+    while ((p = waitpid(-1, &st, WNOHANG)) > 0) {
+      if (p == fbd_) {
+        fbd_ = -1;
+        log("fbd exited: stopping");
+        return 4;
+      }
+      for (auto &s : cfg_.procs) {
+        if (s.pid != p) continue;
+        bool crashed = WIFSIGNALED(st) || (WIFEXITED(st) && WEXITSTATUS(st) != 0);
+        log("'%s' (pid %d) %s", s.name.c_str(), p,
+            crashed ? (WIFSIGNALED(st) ? strsignal(WTERMSIG(st)) : "failed") : "exited");
+        s.pid = -1;
+        if (!(s.restart == "always" || (s.restart == "on-crash" && crashed))) continue;
+        if (!schedule_restart(s) && is_root(s.name)) {
+          log("root '%s' gave up: stopping", s.name.c_str());
+          return 3;
+        }
+      }
+    }
+    return 0;
+  }
+
+  // Back-off 0.1 s doubling to 5 s (reset after 10 s of good running); at most max_restarts in
+  // restart_window seconds, then it gives up (false).
+  bool schedule_restart(Spec &s) {
+    std::int64_t now = mono_ns();
+    if (now - s.started_at > 10'000'000'000) s.backoff_s = 0.1;
+    std::erase_if(s.recent, [&](std::int64_t t) { return now - t > std::int64_t(s.restart_window_s * 1e9); });
+    if (int(s.recent.size()) >= s.max_restarts) {
+      log("giving up on '%s': %d restarts within %g s", s.name.c_str(), s.max_restarts,
+          s.restart_window_s);
+      s.gave_up = true;
+      return false;
+    }
+    s.restore.clear();
+    if (s.component) {
+      // fbd marks the crash and keeps who held it: wait for that, then restore it on restart.
+      for (int i = 0; i < 2500; ++i) {
+        auto c = fb::component(*bb_, s.name);
+        if (c && (c->state == fb::ComponentState::crashed ||
+                  c->state == fb::ComponentState::not_running)) {
+          s.restore = c->previous;
+          break;
+        }
+        std::this_thread::sleep_for(2ms);
+      }
+    }
+    s.restart_at = now + std::int64_t(s.backoff_s * 1e9);
+    log("restarting '%s' in %.1f s", s.name.c_str(), s.backoff_s);
+    s.backoff_s = std::min(5.0, s.backoff_s * 2);
+    return true;
+  }
+
+  void restart(Spec &s) {
+    s.restart_at = 0;
+    s.recent.push_back(mono_ns());
+    ++s.restarts;
+    if (!spawn_one(s)) {
+      log("restart of '%s' failed", s.name.c_str());
+      if (s.pid > 0) return; // it runs but did not register: its exit comes through reap()
+      schedule_restart(s);
+      return;
+    }
+    for (auto &h : s.restore) {
+      auto r = fb::activate(*bb_, s.name, h.name, !h.component);
+      log("restarted '%s', re-activated for %s: %s", s.name.c_str(), h.name.c_str(),
+          r.ok() ? "ok" : r.message().c_str());
+    }
+  }
+
+  // Undoes exactly its own activations (the roots first, so actuators are left stopped), ends
+  // its processes, and its fbd if it started one.
+  int stop(int rc) {
+    if (bb_ && bb_->alive()) {
+      for (auto it = activated_.rbegin(); it != activated_.rend(); ++it)
+        (void)fb::release_hold(*bb_, *it, "fb-launch");
+      for (auto &s : cfg_.procs)
+        if (s.component && s.pid > 0) {
+          auto deadline = std::chrono::steady_clock::now() + 2s;
+          while (std::chrono::steady_clock::now() < deadline) {
+            auto c = fb::component(*bb_, s.name);
+            if (!c || c->state != fb::ComponentState::deactivating) break;
+            std::this_thread::sleep_for(2ms);
+          }
+        }
+    }
+    for (auto it = cfg_.procs.rbegin(); it != cfg_.procs.rend(); ++it)
+      if (it->pid > 0) kill(it->pid, SIGTERM);
+    for (auto &s : cfg_.procs) {
+      if (s.pid <= 0) continue;
+      auto deadline = std::chrono::steady_clock::now() + 5s;
+      int st;
+      while (waitpid(s.pid, &st, WNOHANG) == 0) {
+        if (std::chrono::steady_clock::now() > deadline) {
+          kill(s.pid, SIGKILL);
+          waitpid(s.pid, &st, 0);
+          break;
+        }
+        std::this_thread::sleep_for(2ms);
+      }
+    }
+    bb_.reset();
+    if (fbd_ > 0) {
+      kill(fbd_, SIGTERM);
+      waitpid(fbd_, nullptr, 0);
+    }
+    return rc;
+  }
+
+  Config cfg_;
+  std::string file_;
+  bool attach_;
+  pid_t fbd_ = -1;
+  std::optional<fb::Blackboard> bb_;
+  std::vector<std::string> activated_;
+};
+
 } // namespace
 
 int main(int argc, char **argv) {
   CLI::App app{"fb-launch: start fbd and a system of components from a TOML file"};
   std::string file, name;
   double duration = 0;
+  bool attach = false;
   app.add_option("FILE", file, "launch file (TOML)")->required();
   app.add_option("-n,--name", name, "blackboard name (overrides the file's)");
   app.add_option("--duration", duration, "stop by itself after S seconds (0: run until signalled)");
+  app.add_flag("--attach", attach,
+               "run on a blackboard a live fbd already serves; never deactivate what it did not "
+               "activate");
   CLI11_PARSE(app, argc, argv);
   {
     char buf[4096];
@@ -271,170 +571,7 @@ int main(int argc, char **argv) {
     }
   sigset_t mask;
   sigemptyset(&mask);
-  sigaddset(&mask, SIGINT);
-  sigaddset(&mask, SIGTERM);
-  sigaddset(&mask, SIGCHLD);
+  for (int sg : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&mask, sg);
   sigprocmask(SIG_BLOCK, &mask, nullptr);
-
-  std::vector<std::string> fargs{"--name", cfg.name, "--clock", cfg.clock};
-  if (cfg.capacity) fargs.insert(fargs.end(), {"--capacity", std::to_string(*cfg.capacity)});
-  for (auto &p : cfg.pools) fargs.insert(fargs.end(), {"--pool", p});
-  pid_t fbd = start(g_bin_dir + "/fbd", fargs);
-  std::optional<fb::Blackboard> bb;
-  for (int i = 0; i < 5000 && !bb; ++i) {
-    if (auto r = fb::Blackboard::attach(cfg.name, "fb-launch")) bb.emplace(std::move(*r));
-    else {
-      int st;
-      if (waitpid(fbd, &st, WNOHANG) == fbd) {
-        log("fbd did not start (exit %d)", WIFEXITED(st) ? WEXITSTATUS(st) : -1);
-        return 1;
-      }
-      std::this_thread::sleep_for(2ms);
-    }
-  }
-  if (!bb) {
-    log("fbd did not come up on '%s'", cfg.name.c_str());
-    kill(fbd, SIGTERM);
-    return 1;
-  }
-  int rc = 0;
-  auto spawn_one = [&](Spec &s) {
-    std::vector<std::string> args{"--blackboard", cfg.name};
-    if (s.component) args.insert(args.end(), {"--name", s.name});
-    args.insert(args.end(), s.args.begin(), s.args.end());
-    s.pid = start(resolve(s.binary), args);
-    if (s.pid < 0) return false;
-    if (!s.component) return true;
-    if (!wait_registered(*bb, s, 10s)) {
-      log("component '%s' did not register", s.name.c_str());
-      return false;
-    }
-    if (s.freq > 0 || !s.params.empty()) {
-      if (auto st = fb::modulate(*bb, s.name, {s.freq, s.params}); !st) {
-        log("%s: %s", file.c_str(), st.message().c_str());
-        return false;
-      }
-    }
-    return true;
-  };
-  auto shutdown = [&] {
-    for (auto it = cfg.roots.rbegin(); it != cfg.roots.rend(); ++it)
-      (void)fb::deactivate(*bb, *it, "fb-launch", true);
-    // Give on_deactivate a moment to leave actuators stopped, then end the processes.
-    for (auto &s : cfg.procs)
-      if (s.component && s.pid > 0) {
-        auto deadline = std::chrono::steady_clock::now() + 2s;
-        while (std::chrono::steady_clock::now() < deadline) {
-          auto c = fb::component(*bb, s.name);
-          if (!c || c->state != fb::ComponentState::deactivating) break;
-          std::this_thread::sleep_for(2ms);
-        }
-      }
-    for (auto it = cfg.procs.rbegin(); it != cfg.procs.rend(); ++it)
-      if (it->pid > 0) kill(it->pid, SIGTERM);
-    for (auto &s : cfg.procs) {
-      if (s.pid <= 0) continue;
-      auto deadline = std::chrono::steady_clock::now() + 5s;
-      int st;
-      while (waitpid(s.pid, &st, WNOHANG) == 0) {
-        if (std::chrono::steady_clock::now() > deadline) {
-          kill(s.pid, SIGKILL);
-          waitpid(s.pid, &st, 0);
-          break;
-        }
-        std::this_thread::sleep_for(2ms);
-      }
-    }
-    bb.reset();
-    kill(fbd, SIGTERM);
-    waitpid(fbd, nullptr, 0);
-  };
-  for (auto &s : cfg.procs)
-    if (s.component && !spawn_one(s)) {
-      shutdown();
-      return 1;
-    }
-  for (auto &s : cfg.procs)
-    if (!s.component && !spawn_one(s)) {
-      log("cannot start '%s'", s.name.c_str());
-      shutdown();
-      return 1;
-    }
-  for (auto &r : cfg.roots)
-    if (auto st = fb::activate(*bb, r, "fb-launch", true); !st) {
-      log("activate %s: %s", r.c_str(), st.message().c_str());
-      rc = 3;
-    }
-  log("running on blackboard '%s': %zu processes, roots:%s", cfg.name.c_str(), cfg.procs.size(),
-      [&] {
-        std::string s;
-        for (auto &r : cfg.roots) s += " " + r;
-        return s;
-      }().c_str());
-  auto t_end = std::chrono::steady_clock::now() +
-               std::chrono::milliseconds(std::int64_t(duration * 1000));
-  for (;;) {
-    timespec to{0, 200'000'000};
-    if (duration > 0) {
-      auto left = t_end - std::chrono::steady_clock::now();
-      if (left <= 0s) break;
-      auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(left).count();
-      if (ns < 200'000'000) to.tv_nsec = long(ns);
-    }
-    siginfo_t si;
-    int sig = sigtimedwait(&mask, &si, duration > 0 ? &to : nullptr);
-    if (sig == SIGINT || sig == SIGTERM) {
-      log("signal %s: stopping", strsignal(sig));
-      break;
-    }
-    if (sig != SIGCHLD) continue;
-    int st;
-    pid_t p;
-    bool fbd_gone = false;
-    while ((p = waitpid(-1, &st, WNOHANG)) > 0) {
-      if (p == fbd) {
-        fbd_gone = true;
-        continue;
-      }
-      for (auto &s : cfg.procs) {
-        if (s.pid != p) continue;
-        bool crashed = WIFSIGNALED(st) || (WIFEXITED(st) && WEXITSTATUS(st) != 0);
-        log("'%s' (pid %d) %s", s.name.c_str(), p,
-            crashed ? (WIFSIGNALED(st) ? strsignal(WTERMSIG(st)) : "failed") : "exited");
-        s.pid = -1;
-        if (s.restart == "always" || (s.restart == "on-crash" && crashed)) {
-          std::vector<fb::Holder> restore;
-          if (s.component) {
-            // fbd marks the crash and keeps who held it: wait for that, then restore it.
-            for (int i = 0; i < 2500; ++i) {
-              auto c = fb::component(*bb, s.name);
-              if (c && (c->state == fb::ComponentState::crashed ||
-                        c->state == fb::ComponentState::not_running)) {
-                restore = c->previous;
-                break;
-              }
-              std::this_thread::sleep_for(2ms);
-            }
-          }
-          ++s.restarts;
-          if (!spawn_one(s)) {
-            log("restart of '%s' failed", s.name.c_str());
-            continue;
-          }
-          for (auto &h : restore) {
-            auto r = fb::activate(*bb, s.name, h.name, !h.component);
-            log("restarted '%s', re-activated for %s: %s", s.name.c_str(), h.name.c_str(),
-                r.ok() ? "ok" : r.message().c_str());
-          }
-        }
-      }
-    }
-    if (fbd_gone) {
-      log("fbd exited: stopping");
-      rc = 1;
-      break;
-    }
-  }
-  shutdown();
-  return rc;
+  return Launcher(std::move(cfg), file, attach).run(duration);
 }

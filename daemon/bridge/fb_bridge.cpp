@@ -165,8 +165,8 @@ public:
         publish_info();
         next_info = mono_ns() + 1'000'000'000;
       }
-      if (fbd_pid_ > 0 && kill(fbd_pid_, 0) != 0 && errno == ESRCH) {
-        std::fprintf(stderr, "fb-bridge[%s]: fbd is gone\n", cfg_.bb_name.c_str());
+      if (auto st = bb_.alive(); !st) { // the library's watcher saw fbd die or shut down
+        std::fprintf(stderr, "fb-bridge: %s\n", st.message().c_str());
         dead_ = true;
       }
       std::this_thread::sleep_for(100ms); // the scan's period: new variables, components, peers

@@ -186,6 +186,11 @@ int main(int argc, char **argv) {
         break;
       }
     }
+    if (auto st = bb.alive(); !st) {
+      std::fprintf(stderr, "fb-video: %s\n", st.message().c_str());
+      rc = 4;
+      break;
+    }
     double rate = fps > 0 ? fps : double(std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30));
     const double t = double(frame) / rate;
     int w = 640, h = 480;

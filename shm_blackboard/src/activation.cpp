@@ -625,6 +625,25 @@ Status deactivate(Blackboard &bb, std::string_view child, std::string_view reque
   return {};
 }
 
+Status release_hold(Blackboard &bb, std::string_view child, std::string_view requester) {
+  Shared &s = Access::shared(bb);
+  if (gone(s)) return gone_error(s);
+  LockGuard g(s.hdr->meta_lock);
+  Registry r{s, bb};
+  int i = r.find(child);
+  if (i < 0) return not_registered(s, child);
+  bool had = false;
+  for (auto &h : r.c(i).holders)
+    if (h.kind && str(h.name, sizeof h.name) == requester) {
+      h.kind = 0;
+      had = true;
+    }
+  if (!had)
+    return {Errc::not_found, "'" + std::string(requester) + "' does not hold '" + std::string(child) + "'"};
+  if (r.holders(i) == 0) r.drop(i);
+  return {};
+}
+
 Status modulate(Blackboard &bb, std::string_view child, const Settings &st) {
   Shared &s = Access::shared(bb);
   if (gone(s)) return gone_error(s);

@@ -118,6 +118,9 @@ Status activate(Blackboard &bb, std::string_view child, std::string_view request
 // A component requester drops its hold; an operator drops every hold (forces it off).
 Status deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
                   bool operator_hold);
+// Drops only the holds named requester (component or operator), never anyone else's: what a
+// launcher attached to a live system uses to undo exactly its own activations.
+Status release_hold(Blackboard &bb, std::string_view child, std::string_view requester);
 // Range-checked writes of Child/param/P and Child/freq; nothing is written if any is bad.
 Status modulate(Blackboard &bb, std::string_view child, const Settings &s);
 
