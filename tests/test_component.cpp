@@ -55,6 +55,8 @@ int main(int argc, char **argv) {
   app.add_option("--children", kids)->delimiter(',');
   app.add_option("--hz", hz);
   app.add_option("--order", order);
+  app.add_flag("--reattach", o.reattach);
+  app.add_option("--heartbeat-ms", o.heartbeat_ms);
   CLI11_PARSE(app, argc, argv);
   Contract c{.name = o.name,
              .doc = "test component",

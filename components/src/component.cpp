@@ -361,13 +361,17 @@ private:
       auto info = component(bb, n);
       if (!info) return info.code() == Errc::no_daemon ? kGone : kOk;
       if (info->state == ComponentState::active) {
-        c.on_activate();
+        if (int rc = guarded(bb, k, "on_activate", [&] { c.on_activate(); }); rc >= 0) {
+          if (rc) return rc;
+          continue;
+        }
         stats.reset();
         int rc = active(bb, c, k, o, *state_h, *freq_h, stats, stop);
         bb.heartbeat(0); // not stepping: not watched
-        c.on_deactivate();
+        int rd = guarded(bb, k, "on_deactivate", [&] { c.on_deactivate(); });
         (void)finish_deactivation(bb, n);
         if (rc) return rc;
+        if (rd > 0) return rd;
         continue;
       }
       if (info->state == ComponentState::deactivating) { // activated and dropped before we ran
@@ -378,6 +382,27 @@ private:
       auto w = bb.wait_for_change(n + "/state", cur->seq, kForever);
       if (!w && w.code() != Errc::timeout) return w.code() == Errc::no_daemon ? kGone : kRefused;
     }
+    return kOk;
+  }
+
+  // A callback that throws must not take the process down with the actuator still held: the
+  // activation is refused with the exception's text (its actuators go to their safe values) and
+  // the component stays available. Returns -1 when fn returned normally, else the exit status
+  // (kGone if fbd went away, which is what makes most calls fail), kOk to go on inactive.
+  template <class F>
+  static int guarded(Blackboard &bb, const Contract &k, const char *what, F &&fn) {
+    std::string why;
+    try {
+      fn();
+      return -1;
+    } catch (const std::exception &e) {
+      why = e.what();
+    } catch (...) {
+      why = "an exception that is not a std::exception";
+    }
+    if (!bb.alive()) return kGone;
+    std::fprintf(stderr, "%s: %s() threw: %s\n", prog(), what, why.c_str());
+    (void)refuse_activation(bb, k.name, std::string(what) + "() threw: " + why);
     return kOk;
   }
 
@@ -431,7 +456,7 @@ private:
       }
       std::uint64_t start = bb.now_ns();
       std::int64_t t0 = mono_ns();
-      c.step();
+      if (int rc = guarded(bb, k, "step", [&] { c.step(); }); rc >= 0) return rc;
       std::int64_t t1 = mono_ns();
       ++c.steps_;
       sub->ack();

@@ -102,6 +102,11 @@ struct Registry {
   void drop(int i) {
     if (state(i) != ComponentState::active) return;
     if (process_alive(i)) {
+      // The safe values go out now, from the deactivating process, not when the component's
+      // on_deactivate() gets to run: in lockstep that instant depends on scheduling, and a
+      // backend reading the commands in between would make the run depend on machine load.
+      for (int a = 0; a < kMaxActuators; ++a)
+        if (holder_of(acts()[a]) == i + 1) write_safe(acts()[a]);
       set_state(i, ComponentState::deactivating);
     } else {
       release_actuators(i);

@@ -37,11 +37,14 @@ int pidfd_open_(pid_t pid) {
 std::string gone_message(const Shared &s) {
   std::uint32_t why = s.hdr->shutdown.load(std::memory_order_acquire);
   std::string pid = std::to_string(s.hdr->daemon_pid);
-  if (why == kGoneDied) return "blackboard '" + s.bb_name + "' is gone: fbd (pid " + pid + ") died";
+  if (why == kGoneDied)
+    return "blackboard '" + s.bb_name + "' is gone: fbd (pid " + pid + ") died";
   return "blackboard '" + s.bb_name + "' is gone: fbd (pid " + pid + ") shut down";
 }
 
-Error gone_error(const Shared &s) { return Error{Errc::no_daemon, gone_message(s)}; }
+Error gone_error(const Shared &s) {
+  return Error{Errc::no_daemon, gone_message(s)};
+}
 
 void wake_everyone(Shared &s) {
   Header &h = *s.hdr;
@@ -88,8 +91,10 @@ struct DaemonWatch {
         return;
       }
       int n = poll(fds, pidfd >= 0 ? 2 : 1, pidfd >= 0 ? -1 : 20);
-      if (n < 0 && errno == EINTR) continue;
-      if (fds[0].revents) return; // detaching
+      if (n < 0 && errno == EINTR)
+        continue;
+      if (fds[0].revents)
+        return; // detaching
       if ((pidfd >= 0 && fds[1].revents) || (pidfd < 0 && daemon_dead())) {
         announce_gone(*s, kGoneDied);
         return;
@@ -106,17 +111,21 @@ void start_watch(Shared &s) {
   w->pidfd = pidfd_open_(s.hdr->daemon_pid);
   // Opened after open_segment() checked the pid's start time; check again now that the pidfd
   // pins the process, so a pid reused in between is never taken for our fbd.
-  if (w->pidfd >= 0 && w->daemon_dead()) announce_gone(s, kGoneDied);
+  if (w->pidfd >= 0 && w->daemon_dead())
+    announce_gone(s, kGoneDied);
   if (w->stop_fd < 0 || pthread_create(&w->thread, nullptr, &DaemonWatch::main, w.get()) != 0) {
-    if (w->pidfd >= 0) close(w->pidfd);
-    if (w->stop_fd >= 0) close(w->stop_fd);
+    if (w->pidfd >= 0)
+      close(w->pidfd);
+    if (w->stop_fd >= 0)
+      close(w->stop_fd);
     return; // no watcher: waits still end on fbd's own shutdown wake
   }
   s.watch = w.release();
 }
 
 void stop_watch(Shared &s) {
-  if (!s.watch) return;
+  if (!s.watch)
+    return;
   DaemonWatch &w = *s.watch;
   if (w.creator == getpid()) {
     std::uint64_t one = 1;
@@ -124,7 +133,8 @@ void stop_watch(Shared &s) {
     }
     pthread_join(w.thread, nullptr);
   }
-  if (w.pidfd >= 0) close(w.pidfd);
+  if (w.pidfd >= 0)
+    close(w.pidfd);
   close(w.stop_fd);
   delete s.watch;
   s.watch = nullptr;

@@ -17,15 +17,19 @@ inline ActuatorSpec legs() {
 }
 // The neck: zero joint velocities hold it where it is.
 inline ActuatorSpec head() {
-  return {"head",
-          {{std::string(kHeadYawVelocity), Value{0.0}}, {std::string(kHeadPitchVelocity), Value{0.0}}}};
+  return {
+      "head",
+      {{std::string(kHeadYawVelocity), Value{0.0}}, {std::string(kHeadPitchVelocity), Value{0.0}}}};
 }
-inline std::vector<ActuatorSpec> actuators() { return {legs(), head()}; }
+inline std::vector<ActuatorSpec> actuators() {
+  return {legs(), head()};
+}
 
 // Backends call it at start, so the commands are guarded before any component registers.
 inline Status declare_actuators(Blackboard &bb) {
   for (auto &a : actuators())
-    if (auto st = declare_actuator(bb, a); !st) return st;
+    if (auto st = declare_actuator(bb, a); !st)
+      return st;
   return {};
 }
 

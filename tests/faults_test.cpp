@@ -1,0 +1,367 @@
+// [faults]: every failure ends safe, with real processes. fbd killed or stopped under active
+// components and long-running fbctl verbs; a killed or frozen actuator holder; writes to a held
+// actuator's commands; fb-launch on a live name and killed with -9; restarts that back off.
+#include <fcntl.h>
+#include <fstream>
+#include <sys/stat.h>
+
+#include "fb/activation.hpp"
+#include "fb_test_util.hpp"
+
+using namespace fbtest;
+using namespace fb;
+
+namespace {
+
+// A long-running process whose stderr goes to a file, for the one line it must print.
+struct Proc {
+  pid_t pid = -1;
+  std::string err_path;
+  Proc(const std::vector<std::string> &argv) {
+    err_path = "/tmp/" + unique_name("err") + ".txt";
+    int fd = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid = spawn(argv, fd);
+    close(fd);
+  }
+  ~Proc() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+    unlink(err_path.c_str());
+  }
+  // Exit code once it exits within the limit, -1 if it still runs, -2 if killed by a signal.
+  int exit_within(std::chrono::milliseconds limit) {
+    int st = wait_exit(pid, limit);
+    if (st == -1)
+      return -1;
+    pid = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
+  }
+  std::string err() const { return slurp_file(err_path); }
+};
+
+bool alive(pid_t p) {
+  return kill(p, 0) == 0;
+}
+
+std::vector<double> vec(Blackboard &bb, const char *n) {
+  auto s = bb.get(n);
+  return s && s->seq ? std::get<std::vector<double>>(s->value) : std::vector<double>{};
+}
+
+bool component_is(Blackboard &bb, const std::string &n, ComponentState st) {
+  auto c = component(bb, n);
+  return c && c->state == st;
+}
+
+// Everything that waits on a blackboard: an active wall-clock component, a watch of one and of
+// two variables, a wait on a name nobody declared, tree --watch.
+struct Waiters {
+  std::vector<std::unique_ptr<Proc>> ps;
+  explicit Waiters(const std::string &bb) {
+    ps.push_back(std::make_unique<Proc>(
+        std::vector<std::string>{bin("fb-test-component"), "-b", bb, "--name", "C", "--hz", "50"}));
+    auto b = Blackboard::attach(bb, "setup").value();
+    EXPECT_TRUE(eventually([&] { return component_is(b, "C", ComponentState::inactive); }));
+    EXPECT_TRUE(activate(b, "C", "tester", true));
+    EXPECT_TRUE(b.set("W/one", 1.0));
+    EXPECT_TRUE(b.set("W/two", 2.0));
+    for (auto args :
+         std::vector<std::vector<std::string>>{{"watch", "W/one"},
+                                               {"watch", "W/one", "W/two"},
+                                               {"wait", "W/never_declared", "--until", "changed"},
+                                               {"tree", "--watch"}}) {
+      std::vector<std::string> argv{bin("fbctl"), "-b", bb};
+      argv.insert(argv.end(), args.begin(), args.end());
+      ps.push_back(std::make_unique<Proc>(argv));
+    }
+    // Each fbctl is attached once it is in the process table of the blackboard.
+    EXPECT_TRUE(eventually([&] { return b.processes().size() >= 7; })) << "all attached";
+  }
+};
+
+} // namespace
+
+TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  Waiters w(fbd.name());
+  const pid_t dead = fbd.pid();
+  fbd.stop(SIGKILL);
+  for (auto &p : w.ps) {
+    EXPECT_EQ(p->exit_within(1s), 4) << p->err();
+    std::string want =
+        "blackboard '" + fbd.name() + "' is gone: fbd (pid " + std::to_string(dead) + ") died";
+    EXPECT_NE(p->err().find(want), std::string::npos) << p->err();
+  }
+  EXPECT_NE(w.ps[0]->err().find("fb-test-component: blackboard"), std::string::npos)
+      << "the component names itself: " << w.ps[0]->err();
+}
+
+TEST(Faults, SigtermToFbdWakesEveryKindOfWaiter) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  Waiters w(fbd.name());
+  fbd.stop(SIGTERM);
+  for (auto &p : w.ps) {
+    EXPECT_EQ(p->exit_within(1s), 4) << p->err();
+    EXPECT_NE(p->err().find("is gone: fbd"), std::string::npos) << p->err();
+  }
+}
+
+TEST(Faults, EveryCallOfADeadAttachmentFails) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  auto x = bb.declare("X/x", Type::float64).value();
+  ASSERT_TRUE(bb.alive());
+  fbd.stop(SIGKILL);
+  ASSERT_TRUE(eventually([&] { return !bb.alive().ok(); }, 1s)) << "the watcher saw fbd die";
+  EXPECT_EQ(bb.write(x, 1.0).code(), Errc::no_daemon);
+  EXPECT_EQ(bb.read(x).code(), Errc::no_daemon);
+  EXPECT_EQ(bb.declare("X/y", Type::int64).code(), Errc::no_daemon);
+  EXPECT_EQ(bb.find("X/x").code(), Errc::no_daemon);
+  EXPECT_EQ(bb.wait_for_change("X/x", 0, after(5s)).code(), Errc::no_daemon);
+  EXPECT_EQ(component(bb, "C").code(), Errc::no_daemon);
+}
+
+TEST(Faults, ReattachRegistersAfreshOnANewFbd) {
+  std::string name = unique_name("bb");
+  auto fbd = std::make_unique<Fbd>(std::vector<std::string>{}, name);
+  ASSERT_TRUE(fbd->ready());
+  Proc c({bin("fb-test-component"), "-b", name, "--name", "C", "--reattach"});
+  {
+    auto bb = fbd->attach();
+    ASSERT_TRUE(eventually([&] { return component_is(bb, "C", ComponentState::inactive); }));
+    ASSERT_TRUE(activate(bb, "C", "tester", true));
+  }
+  fbd->stop(SIGKILL);
+  fbd.reset();
+  EXPECT_EQ(c.exit_within(300ms), -1) << "still running, waiting: " << c.err();
+  Fbd again({}, name);
+  ASSERT_TRUE(again.ready());
+  auto bb = again.attach();
+  EXPECT_TRUE(eventually([&] { return component_is(bb, "C", ComponentState::inactive); }))
+      << "registered on the new blackboard, inactive: " << c.err();
+  EXPECT_NE(c.err().find("waiting for a new fbd"), std::string::npos) << c.err();
+  EXPECT_TRUE(activate(bb, "C", "tester", true)) << "and usable there";
+}
+
+// The actuator's commands belong to its holder; an operator can override, and it is logged.
+TEST(Faults, OnlyTheHolderWritesAnActuatorsCommands) {
+  std::string log = "/tmp/" + unique_name("fbd") + ".log";
+  int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::string name = unique_name("bb");
+  pid_t fbd = spawn({bin("fbd"), "--name", name}, fd);
+  close(fd);
+  ASSERT_TRUE(eventually([&] { return Blackboard::attach(name, "probe").ok(); }));
+  auto bb = Blackboard::attach(name, "tester").value();
+  Proc go({bin("fb-gostraight"), "-b", name});
+  ASSERT_TRUE(eventually([&] { return component_is(bb, "GoStraight", ComponentState::inactive); }));
+  ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{0.3, 0, 0})) << "nobody holds legs yet";
+  ASSERT_TRUE(activate(bb, "GoStraight", "tester", true));
+  auto st = bb.set("Walk/target", std::vector<double>{1, 0, 0});
+  EXPECT_EQ(st.code(), Errc::refused);
+  EXPECT_NE(st.message().find("held by 'GoStraight'"), std::string::npos) << st.message();
+  auto cli = run_capture({bin("fbctl"), "-b", name, "set", "Walk/target", "[1,0,0]"});
+  EXPECT_EQ(cli.rc, 3) << cli.err;
+  EXPECT_NE(cli.err.find("actuator 'legs'"), std::string::npos) << cli.err;
+  cli = run_capture({bin("fbctl"), "-b", name, "set", "--force", "Walk/target", "[0.1,0,0]"});
+  EXPECT_EQ(cli.rc, 0) << cli.err;
+  EXPECT_TRUE(eventually([&] {
+    return slurp_file(log).find("operator override of actuator 'legs'") != std::string::npos;
+  })) << slurp_file(log);
+  ASSERT_TRUE(deactivate(bb, "GoStraight", "tester", true));
+  EXPECT_TRUE(eventually([&] { return component_is(bb, "GoStraight", ComponentState::inactive); }));
+  EXPECT_EQ(vec(bb, "Walk/target"), (std::vector<double>{0, 0, 0})) << "deactivated: safe value";
+  EXPECT_TRUE(bb.set("Walk/target", std::vector<double>{0.2, 0, 0})) << "free again";
+  kill(fbd, SIGTERM);
+  waitpid(fbd, nullptr, 0);
+  unlink(log.c_str());
+}
+
+// kill -9 of GoStraight while walking: fbd writes the safe value within 100 ms, the robot stops.
+TEST(Faults, KilledWalkerLeavesTheRobotStopped) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  Proc sim({bin("fb-sim"), "-b", fbd.name(), "--realtime", "--no-camera", "--duration", "60",
+            "--command-timeout", "60"}); // the backend's own timeout must not be what stops it
+  Proc go({bin("fb-gostraight"), "-b", fbd.name()});
+  ASSERT_TRUE(eventually([&] { return component_is(bb, "GoStraight", ComponentState::inactive); }));
+  ASSERT_TRUE(bb.set("GoStraight/translation", 1.0));
+  ASSERT_TRUE(activate(bb, "GoStraight", "tester", true));
+  ASSERT_TRUE(eventually([&] {
+    auto v = vec(bb, "Walk/target");
+    return !v.empty() && v[0] > 0.5;
+  }));
+  ASSERT_TRUE(eventually([&] {
+    auto r = vec(bb, "sim/robot");
+    return !r.empty() && r[0] > 0.02;
+  })) << "walking";
+  const std::uint64_t t_kill = bb.now_ns();
+  kill(go.pid, SIGKILL);
+  ASSERT_TRUE(eventually(
+      [&] {
+        return vec(bb, "Walk/target") == std::vector<double>{0, 0, 0};
+      },
+      2s));
+  auto s = bb.get("Walk/target").value();
+  EXPECT_LT(double(s.stamp_ns - t_kill) / 1e6, 100.0) << "safe value written within 100 ms";
+  EXPECT_EQ(s.writer, "fbd");
+  // Stopped: the torso no longer moves (the walk decelerates at 0.4 m/s^2: < 0.5 s).
+  double x0 = -1;
+  EXPECT_TRUE(eventually(
+      [&] {
+        auto r = vec(bb, "sim/robot");
+        bool still = std::abs(r[0] - x0) < 1e-5;
+        x0 = r[0];
+        std::this_thread::sleep_for(100ms); // the interval the position is compared over
+        return still;
+      },
+      3s))
+      << "the simulated robot stopped";
+}
+
+// SIGSTOP of Head: hung within its timeout (3 periods + 100 ms = 400 ms at 10 Hz), neck stopped;
+// SIGCONT: it recovers and gets its actuator back.
+TEST(Faults, FrozenHeadIsHungAndItsNeckStops) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  Proc head({bin("fb-head"), "-b", fbd.name()});
+  ASSERT_TRUE(eventually([&] { return component_is(bb, "Head", ComponentState::inactive); }));
+  ASSERT_TRUE(bb.set("Head/pan", 0.5));
+  ASSERT_TRUE(activate(bb, "Head", "tester", true));
+  ASSERT_TRUE(eventually([&] {
+    auto v = bb.get("HeadYaw/velocity");
+    return v && v->seq && std::get<double>(v->value) != 0;
+  })) << "the neck turns";
+  auto t0 = std::chrono::steady_clock::now();
+  kill(head.pid, SIGSTOP);
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto c = component(bb, "Head");
+        return c && c->hung;
+      },
+      2s));
+  double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(ms, 400 + 100) << "within its timeout (+ fbd's 10 ms check and some scheduling)";
+  EXPECT_EQ(std::get<double>(bb.get("HeadYaw/velocity")->value), 0.0);
+  EXPECT_EQ(std::get<double>(bb.get("HeadPitch/velocity")->value), 0.0);
+  auto ps = run_capture({bin("fbctl"), "-b", fbd.name(), "ps"});
+  EXPECT_NE(ps.out.find("hung"), std::string::npos) << ps.out;
+  EXPECT_TRUE(bb.set("HeadYaw/velocity", 0.0)) << "released: free for others";
+  kill(head.pid, SIGCONT);
+  EXPECT_TRUE(eventually(
+      [&] {
+        auto c = component(bb, "Head");
+        return c && !c->hung;
+      },
+      3s));
+  EXPECT_TRUE(eventually([&] { return bb.set("HeadYaw/velocity", 0.0).code() == Errc::refused; }))
+      << "recovered: the actuator is its own again";
+}
+
+// A component that cannot honour an activation makes it fail with its own message.
+TEST(Faults, ActivationFailsWhenTheComponentCannotStep) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  Proc c({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  ASSERT_TRUE(eventually([&] { return component_is(bb, "C", ComponentState::inactive); }));
+  auto h = bb.declare("Fill/x", Type::float64).value();
+  std::vector<Subscription> subs;
+  for (;;) {
+    auto s = bb.subscribe(h);
+    if (!s)
+      break;
+    subs.push_back(std::move(*s));
+  }
+  auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "activate", "C"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("refused the activation"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("subscriptions are in use"), std::string::npos) << r.err;
+  EXPECT_TRUE(component_is(bb, "C", ComponentState::inactive));
+  EXPECT_TRUE(alive(c.pid)) << "it stays available";
+  subs.clear();
+  EXPECT_TRUE(activate(bb, "C", "tester", true)) << "and runs once it can";
+}
+
+namespace {
+std::string launch_file(const std::string &body) {
+  std::string f = "/tmp/" + unique_name("launch") + ".toml";
+  std::ofstream(f) << body;
+  return f;
+}
+} // namespace
+
+TEST(Faults, LaunchRefusesALiveFbdAndWithAttachLeavesTheRestAlone) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  Proc op({bin("fb-test-component"), "-b", fbd.name(), "--name", "Op"});
+  ASSERT_TRUE(eventually([&] { return component_is(bb, "Op", ComponentState::inactive); }));
+  ASSERT_TRUE(activate(bb, "Op", "operator", true));
+  std::string f = launch_file("activate = [\"L\"]\n[[component]]\nname = \"L\"\n"
+                              "binary = \"fb-test-component\"\n");
+  auto r = run_capture({bin("fb-launch"), f, "--name", fbd.name(), "--duration", "0.5"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("already served by a live fbd (pid " + std::to_string(fbd.pid()) + ")"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(component(bb, "L").ok()) << "nothing started there";
+  r = run_capture({bin("fb-launch"), f, "--name", fbd.name(), "--duration", "0.5", "--attach"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(component_is(bb, "Op", ComponentState::active)) << "the operator's stays active";
+  auto info = component(bb, "Op").value();
+  ASSERT_EQ(info.holders.size(), 1u);
+  EXPECT_EQ(info.holders[0].name, "operator");
+  EXPECT_TRUE(bb.alive()) << "and fbd runs on";
+  unlink(f.c_str());
+}
+
+TEST(Faults, KillingLaunchLeavesNoProcessBehind) {
+  std::string name = unique_name("bb");
+  std::string f = launch_file("activate = [\"A\"]\n[blackboard]\nname = \"" + name +
+                              "\"\n"
+                              "[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\n"
+                              "[[component]]\nname = \"B\"\nbinary = \"fb-test-component\"\n");
+  Proc launch({bin("fb-launch"), f});
+  std::vector<pid_t> pids;
+  ASSERT_TRUE(eventually([&] {
+    auto bb = Blackboard::attach(name, "probe");
+    if (!bb || !component_is(*bb, "A", ComponentState::active))
+      return false;
+    pids = {bb->daemon_info().pid, component(*bb, "A")->pid, component(*bb, "B")->pid};
+    return true;
+  }));
+  kill(launch.pid, SIGKILL);
+  for (pid_t p : pids)
+    EXPECT_TRUE(eventually(
+        [&] {
+          return !alive(p) || slurp_file("/proc/" + std::to_string(p) + "/stat").find(") Z") !=
+                                  std::string::npos;
+        },
+        5s))
+        << "pid " << p << " still runs";
+  unlink(f.c_str());
+}
+
+TEST(Faults, RestartsBackOffAndGiveUp) {
+  std::string f = launch_file("[[process]]\nname = \"quitter\"\nbinary = \"/bin/false\"\n"
+                              "restart = \"always\"\nmax_restarts = 3\nrestart_window = 60\n");
+  auto r = run_capture({bin("fb-launch"), f, "--name", unique_name("bb"), "--duration", "2.5"});
+  EXPECT_EQ(r.rc, 0) << "not a root: the system runs on\n" << r.err;
+  std::size_t n = 0;
+  for (std::size_t p = 0; (p = r.err.find("restarting 'quitter'", p)) != std::string::npos; ++p)
+    ++n;
+  EXPECT_EQ(n, 3u) << r.err;
+  EXPECT_NE(r.err.find("restarting 'quitter' in 0.4 s"), std::string::npos)
+      << "doubling: " << r.err;
+  EXPECT_NE(r.err.find("giving up on 'quitter': 3 restarts within 60 s"), std::string::npos)
+      << r.err;
+  unlink(f.c_str());
+}
