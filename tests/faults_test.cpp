@@ -248,7 +248,8 @@ TEST(Faults, FrozenHeadIsHungAndItsNeckStops) {
       2s));
   double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(ms, 400 + 100) << "within its timeout (+ fbd's 10 ms check and some scheduling)";
+  // Its timeout runs from its last step, up to 100 ms before the SIGSTOP; fbd looks every 10 ms.
+  EXPECT_LT(ms, 400 + 200) << "within its timeout (+ fbd's check and scheduling under load)";
   EXPECT_EQ(std::get<double>(bb.get("HeadYaw/velocity")->value), 0.0);
   EXPECT_EQ(std::get<double>(bb.get("HeadPitch/velocity")->value), 0.0);
   auto ps = run_capture({bin("fbctl"), "-b", fbd.name(), "ps"});
