@@ -12,6 +12,7 @@
 #include <map>
 #include <sys/epoll.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <sys/signalfd.h>
 #include <sys/syscall.h>
 #include <sys/timerfd.h>
@@ -285,6 +286,44 @@ private:
   std::map<int, Tracked> tracked_;
 };
 
+// One fbd per name: an flock the kernel drops when we die, so a crashed fbd never blocks the next
+// one, and a live one is never displaced. /dev/shm is everyone's: the lock file is opened without
+// following symlinks (a planted link must not make root truncate another file), must be a regular
+// file of ours, and is 0600 (nobody else can open it to hold the lock). Its content, a pid, is
+// printed only as a number: it may have been written by someone else.
+int open_lock(const std::string &lock_path, const std::string &name) {
+  int lfd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
+  if (lfd < 0) {
+    std::fprintf(stderr, "fbd: cannot open %s: %s%s\n", lock_path.c_str(), std::strerror(errno),
+                 errno == ELOOP ? " (a symbolic link: remove it)" : "");
+    return -1;
+  }
+  struct stat sb{};
+  fstat(lfd, &sb);
+  if (!S_ISREG(sb.st_mode) || sb.st_uid != geteuid()) {
+    std::fprintf(stderr, "fbd: %s is %s (uid %u); refusing to use it: remove it or pick another "
+                         "name\n", lock_path.c_str(),
+                 S_ISREG(sb.st_mode) ? "someone else's file" : "not a regular file", unsigned(sb.st_uid));
+    close(lfd);
+    return -1;
+  }
+  fchmod(lfd, 0600);
+  if (flock(lfd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[24] = {};
+    long pid = 0;
+    if (pread(lfd, buf, sizeof buf - 1, 0) > 0) pid = std::strtol(buf, nullptr, 10);
+    std::string who = pid > 0 ? "pid " + std::to_string(pid) : "pid unknown";
+    std::fprintf(stderr, "fbd: blackboard '%s' already has a live fbd (%s); refusing to start "
+                         "a second one\n", name.c_str(), who.c_str());
+    close(lfd);
+    return -1;
+  }
+  std::string pidtxt = std::to_string(getpid());
+  if (ftruncate(lfd, 0) != 0 || pwrite(lfd, pidtxt.data(), pidtxt.size(), 0) < 0) {
+  }
+  return lfd;
+}
+
 } // namespace
 
 int main(int argc, char **argv) {
@@ -349,21 +388,8 @@ int main(int argc, char **argv) {
   // One fbd per name: an flock the kernel drops when we die, so a crashed fbd never blocks the
   // next one, and a live one is never displaced.
   std::string lock_path = segment_path(name) + ".lock";
-  int lfd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-  if (lfd < 0) {
-    std::fprintf(stderr, "fbd: cannot open %s: %s\n", lock_path.c_str(), std::strerror(errno));
-    return 1;
-  }
-  if (flock(lfd, LOCK_EX | LOCK_NB) != 0) {
-    char buf[32] = {};
-    if (pread(lfd, buf, sizeof buf - 1, 0) < 0) buf[0] = 0;
-    std::fprintf(stderr, "fbd: blackboard '%s' already has a live fbd (pid %s); refusing to start "
-                         "a second one\n", name.c_str(), buf[0] ? buf : "?");
-    return 1;
-  }
-  std::string pidtxt = std::to_string(getpid());
-  if (ftruncate(lfd, 0) != 0 || pwrite(lfd, pidtxt.data(), pidtxt.size(), 0) < 0) {
-  }
+  int lfd = open_lock(lock_path, name);
+  if (lfd < 0) return 1;
   std::string path = segment_path(name);
   if (access(path.c_str(), F_OK) == 0) {
     logf("replacing the stale segment %s left by a dead fbd", path.c_str());

@@ -2,6 +2,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <cstdlib>
 #include <fcntl.h>
 #include <fstream>
 #include <sstream>
@@ -154,7 +155,11 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   if (fd < 0)
     return Error{Errc::system, "cannot create " + tmp + ": " + std::strerror(errno)};
   fchmod(fd, cfg.mode); // umask must not narrow the mode asked for
-  if (ftruncate(fd, off_t(o.total)) != 0) {
+  // Reserved now, not on first touch: a pool larger than /dev/shm is refused here with this
+  // message instead of a SIGBUS in the first writer past the real size (and then in fbd).
+  int fe = ftruncate(fd, off_t(o.total)) != 0 ? errno : posix_fallocate(fd, 0, off_t(o.total));
+  if (fe != 0) {
+    errno = fe;
     int e = errno;
     close(fd);
     unlink(tmp.c_str());
@@ -227,14 +232,75 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   return s;
 }
 
+// Whose segments an attacher maps: its own, root's, or the uid in $FB_TRUST_OWNER. Anyone can
+// create /dev/shm/fb.NAME first; mapping a stranger's segment would let that user feed us
+// values, hold our locks, or crash us.
+static bool trusted_owner(uid_t owner) {
+  if (owner == geteuid() || owner == 0) return true;
+  const char *t = std::getenv("FB_TRUST_OWNER");
+  if (!t || !*t) return false;
+  char *end = nullptr;
+  unsigned long v = std::strtoul(t, &end, 10);
+  return end && !*end && uid_t(v) == owner;
+}
+
+// Every offset, count and size of the header against the file's size, before any is used: a
+// crafted file must give an error, never a wild pointer.
+static Status validate_layout(const std::string &name, const Header &h, std::uint64_t size) {
+  auto bad = [&](const char *field) {
+    return Status{Errc::version_mismatch,
+                  "blackboard '" + name + "' is corrupt: " + field + " out of range"};
+  };
+  if (h.total_size != size) return bad("total_size");
+  if (h.capacity == 0 || h.capacity > (1u << 21) || h.user_capacity > h.capacity) return bad("capacity");
+  if (h.hash_cap < h.capacity || (h.hash_cap & (h.hash_cap - 1)) != 0 || h.hash_cap > (1u << 23))
+    return bad("hash_cap");
+  if (h.pool_count > std::uint32_t(kMaxPools)) return bad("pool_count");
+  if (h.total_chunks > 65536u * kMaxPools) return bad("total_chunks");
+  struct Range {
+    const char *field;
+    std::uint64_t off, bytes;
+  } ranges[] = {
+      {"procs_off", h.procs_off, sizeof(ProcSlot) * std::uint64_t(kMaxProcesses)},
+      {"subs_off", h.subs_off, sizeof(SubSlot) * std::uint64_t(kMaxSubs)},
+      {"links_off", h.links_off, sizeof(LinkSlot) * std::uint64_t(kMaxLinks)},
+      {"comps_off", h.comps_off, sizeof(CompSlot) * 64ull},
+      {"acts_off", h.acts_off, sizeof(ActSlot) * std::uint64_t(kMaxActuators)},
+      {"hash_off", h.hash_off, 4ull * h.hash_cap},
+      {"vars_off", h.vars_off, sizeof(VarSlot) * std::uint64_t(h.capacity)},
+      {"chunks_off", h.chunks_off, sizeof(ChunkSlot) * std::uint64_t(h.total_chunks)},
+  };
+  for (auto &r : ranges)
+    if (r.off < sizeof(Header) || r.off % 8 || r.off > size || r.bytes > size - r.off) return bad(r.field);
+  std::uint64_t chunks = 0;
+  for (std::uint32_t p = 0; p < h.pool_count; ++p) {
+    const PoolDesc &pd = h.pools[p];
+    if (pd.first_chunk != chunks || pd.count > h.total_chunks - chunks || pd.chunk_size == 0 ||
+        pd.chunk_size > size)
+      return bad("pools");
+    chunks += pd.count;
+  }
+  if (chunks != h.total_chunks) return bad("pools");
+  const auto *cs = reinterpret_cast<const ChunkSlot *>(reinterpret_cast<const std::byte *>(&h) + h.chunks_off);
+  for (std::uint32_t c = 0; c < h.total_chunks; ++c)
+    if (cs[c].pool >= h.pool_count || cs[c].capacity != h.pools[cs[c].pool].chunk_size ||
+        cs[c].data_offset > size || cs[c].capacity > size - cs[c].data_offset)
+      return bad("chunk data_offset");
+  return {};
+}
+
 Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
   if (auto st = validate_blackboard_name(name); !st) return st.error();
   std::string path = segment_path(name);
-  int fd = open(path.c_str(), O_RDWR | O_CLOEXEC);
+  // No symlinks: /dev/shm is writable by everyone, so the name may point anywhere.
+  int fd = open(path.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW);
   if (fd < 0) {
     int e = errno;
     if (e == ENOENT)
       return Error{Errc::no_daemon, "no blackboard '" + name + "': is fbd running?"};
+    if (e == ELOOP)
+      return Error{Errc::permission, "blackboard '" + name + "': " + path +
+                                         " is a symbolic link, not a segment; refusing it"};
     if (e == EACCES) {
       struct stat sb{};
       stat(path.c_str(), &sb);
@@ -249,6 +315,17 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
   }
   struct stat sb{};
   fstat(fd, &sb);
+  if (!S_ISREG(sb.st_mode)) {
+    close(fd);
+    return Error{Errc::permission, "blackboard '" + name + "': " + path + " is not a regular file"};
+  }
+  if (!trusted_owner(sb.st_uid)) {
+    close(fd);
+    return Error{Errc::permission,
+                 "blackboard '" + name + "': " + path + " belongs to uid " +
+                     std::to_string(sb.st_uid) + ", neither you nor root; refusing to attach "
+                     "(FB_TRUST_OWNER=" + std::to_string(sb.st_uid) + " trusts that user)"};
+  }
   if (std::uint64_t(sb.st_size) < sizeof(Header)) {
     close(fd);
     return Error{Errc::version_mismatch,
@@ -272,8 +349,7 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
                  "blackboard '" + name + "' has layout version " +
                      std::to_string(h->layout_version) + ", this library speaks " +
                      std::to_string(kLayoutVersion) + ": restart fbd with the same build"};
-  if (h->total_size != s->size)
-    return Error{Errc::version_mismatch, "blackboard '" + name + "': segment size mismatch"};
+  if (auto st = validate_layout(name, *h, s->size); !st) return st.error();
   if (!pid_alive(h->daemon_pid) || proc_start_time(h->daemon_pid) != h->daemon_start_time)
     return Error{Errc::no_daemon, "blackboard '" + name + "' is stale: its fbd (pid " +
                                       std::to_string(h->daemon_pid) +

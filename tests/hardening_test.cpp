@@ -1,0 +1,141 @@
+// [hardening]: /dev/shm is hostile ground. A planted symlink, a crafted segment, a name squatted
+// by another user and a pool larger than /dev/shm each end in one clear line, never a crash.
+#include <cstddef>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <grp.h>
+#include <sys/stat.h>
+
+#include "fb_test_util.hpp"
+#include "layout.hpp"
+
+using namespace fbtest;
+using namespace fb;
+
+namespace {
+std::string shm(const std::string &name) {
+  return "/dev/shm/fb." + name;
+}
+
+void write_file(const std::string &p, const std::string &bytes) {
+  std::ofstream(p, std::ios::binary) << bytes;
+}
+} // namespace
+
+TEST(Hardening, SymlinkedLockFileIsRefusedAndItsTargetUnchanged) {
+  std::string name = unique_name("bb"), target = "/tmp/" + unique_name("precious");
+  write_file(target, "precious bytes\n");
+  ASSERT_EQ(symlink(target.c_str(), (shm(name) + ".lock").c_str()), 0);
+  auto r = run_capture({bin("fbd"), "--name", name});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("symbolic link"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp_file(target), "precious bytes\n") << "the link's target is untouched";
+  EXPECT_NE(access(shm(name).c_str(), F_OK), 0) << "no segment was made";
+  unlink((shm(name) + ".lock").c_str());
+  unlink(target.c_str());
+}
+
+TEST(Hardening, ALockFileWithGarbageIsNotQuotedBack) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  // The live fbd's lock file holds its pid; a second fbd names that pid, as a number.
+  auto r = run_capture({bin("fbd"), "--name", fbd.name()});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("already has a live fbd (pid " + std::to_string(fbd.pid()) + ")"),
+            std::string::npos)
+      << r.err;
+}
+
+// A copy of a real segment with one header field made wrong at a time: fbctl exits 4 with
+// "is corrupt: FIELD out of range", never a signal.
+TEST(Hardening, CraftedSegmentIsRefusedNamingTheField) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string good = slurp_file(shm(fbd.name()));
+  ASSERT_GT(good.size(), sizeof(detail::Header));
+  struct Case {
+    const char *field;
+    std::size_t off;
+    std::uint64_t value;
+    int width;
+  } cases[] = {
+      {"vars_off", offsetof(detail::Header, vars_off), 1ull << 40, 8},
+      {"chunks_off", offsetof(detail::Header, chunks_off), good.size() - 8, 8},
+      {"hash_off", offsetof(detail::Header, hash_off), 3, 8},
+      {"capacity", offsetof(detail::Header, capacity), 0, 4},
+      {"hash_cap", offsetof(detail::Header, hash_cap), 1000, 4},
+      {"pool_count", offsetof(detail::Header, pool_count), 99, 4},
+      {"total_size", offsetof(detail::Header, total_size), 1ull << 50, 8},
+  };
+  std::string name = unique_name("bad");
+  for (auto &c : cases) {
+    std::string bytes = good;
+    std::memcpy(bytes.data() + c.off, &c.value, std::size_t(c.width));
+    write_file(shm(name), bytes);
+    auto r = run_capture({bin("fbctl"), "-b", name, "ls"});
+    EXPECT_EQ(r.rc, 4) << c.field << ": " << r.err;
+    EXPECT_NE(r.err.find("blackboard '" + name + "' is corrupt: " + c.field + " out of range"),
+              std::string::npos)
+        << r.err;
+  }
+  // A chunk whose payload lies past the end of the file.
+  {
+    std::string bytes = good;
+    detail::Header h;
+    std::memcpy(static_cast<void *>(&h), good.data(), sizeof h);
+    std::uint64_t far = good.size();
+    std::memcpy(bytes.data() + h.chunks_off + offsetof(detail::ChunkSlot, data_offset), &far, 8);
+    write_file(shm(name), bytes);
+    auto r = run_capture({bin("fbctl"), "-b", name, "ls"});
+    EXPECT_EQ(r.rc, 4) << r.err;
+    EXPECT_NE(r.err.find("is corrupt: chunk data_offset out of range"), std::string::npos) << r.err;
+  }
+  unlink(shm(name).c_str());
+}
+
+// Another user starts an fbd under the name first: root's tools refuse it, unless told to trust
+// that user.
+TEST(Hardening, SquattedNameIsRefusedWithoutTrustOwner) {
+  if (geteuid() != 0)
+    GTEST_SKIP() << "needs root to run an fbd as another user (nobody)";
+  std::string name = unique_name("sq");
+  pid_t pid = fork();
+  if (pid == 0) {
+    if (setgroups(0, nullptr) != 0 || setgid(65534) != 0 || setuid(65534) != 0)
+      _exit(97);
+    std::string f = bin("fbd");
+    execl(f.c_str(), f.c_str(), "--name", name.c_str(), (char *)nullptr);
+    _exit(98);
+  }
+  ASSERT_TRUE(eventually([&] { return access(shm(name).c_str(), F_OK) == 0; }));
+  struct stat sb {};
+  ASSERT_EQ(stat(shm(name).c_str(), &sb), 0);
+  ASSERT_EQ(sb.st_uid, 65534u);
+  auto r = run_capture({bin("fbctl"), "-b", name, "ls"});
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_NE(r.err.find("belongs to uid 65534, neither you nor root; refusing to attach"),
+            std::string::npos)
+      << r.err;
+  setenv("FB_TRUST_OWNER", "65534", 1);
+  r = run_capture({bin("fbctl"), "-b", name, "daemon"});
+  unsetenv("FB_TRUST_OWNER");
+  EXPECT_EQ(r.rc, 0) << "trusted: " << r.err;
+  kill(pid, SIGTERM);
+  waitpid(pid, nullptr, 0);
+}
+
+// fbd reserves the segment at start: a pool larger than /dev/shm is refused there, with the
+// existing message, not a SIGBUS later. In a private mount namespace with a 4 MiB /dev/shm.
+TEST(Hardening, PoolsLargerThanDevShmAreRefusedAtStart) {
+  if (geteuid() != 0)
+    GTEST_SKIP() << "needs root for a private mount namespace";
+  std::string cmd =
+      "mount -t tmpfs -o size=4M tmpfs /dev/shm && exec " + bin("fbd") + " --name big --pool 1M:16";
+  auto r = run_capture({"/usr/bin/unshare", "-m", "/bin/sh", "-c", cmd});
+  if (r.err.find("unshare failed") != std::string::npos ||
+      r.err.find("mount:") != std::string::npos)
+    GTEST_SKIP() << "no private mount namespace here: " << r.err;
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("is /dev/shm large enough?"), std::string::npos) << r.err;
+}
