@@ -45,6 +45,15 @@ bool alive(pid_t p) {
   return kill(p, 0) == 0;
 }
 
+// kill -9 of fbd leaves its segment behind for the next fbd to replace: the tests remove it.
+struct RemoveSegment {
+  std::string name;
+  ~RemoveSegment() {
+    unlink(("/dev/shm/fb." + name).c_str());
+    unlink(("/dev/shm/fb." + name + ".lock").c_str());
+  }
+};
+
 std::vector<double> vec(Blackboard &bb, const char *n) {
   auto s = bb.get(n);
   return s && s->seq ? std::get<std::vector<double>>(s->value) : std::vector<double>{};
@@ -85,6 +94,7 @@ struct Waiters {
 
 TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
   Fbd fbd;
+  RemoveSegment rm{fbd.name()};
   ASSERT_TRUE(fbd.ready());
   Waiters w(fbd.name());
   const pid_t dead = fbd.pid();
@@ -112,6 +122,7 @@ TEST(Faults, SigtermToFbdWakesEveryKindOfWaiter) {
 
 TEST(Faults, EveryCallOfADeadAttachmentFails) {
   Fbd fbd;
+  RemoveSegment rm{fbd.name()};
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
   auto x = bb.declare("X/x", Type::float64).value();
@@ -128,6 +139,7 @@ TEST(Faults, EveryCallOfADeadAttachmentFails) {
 
 TEST(Faults, ReattachRegistersAfreshOnANewFbd) {
   std::string name = unique_name("bb");
+  RemoveSegment rm{name};
   auto fbd = std::make_unique<Fbd>(std::vector<std::string>{}, name);
   ASSERT_TRUE(fbd->ready());
   Proc c({bin("fb-test-component"), "-b", name, "--name", "C", "--reattach"});
@@ -326,6 +338,7 @@ TEST(Faults, LaunchRefusesALiveFbdAndWithAttachLeavesTheRestAlone) {
 
 TEST(Faults, KillingLaunchLeavesNoProcessBehind) {
   std::string name = unique_name("bb");
+  RemoveSegment rm{name};
   std::string f = launch_file("activate = [\"A\"]\n[blackboard]\nname = \"" + name +
                               "\"\n"
                               "[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\n"
