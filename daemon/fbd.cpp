@@ -60,6 +60,7 @@ int pidfd_open(pid_t pid) { return int(syscall(SYS_pidfd_open, pid, 0)); }
 struct Tracked {
   std::int32_t pid;
   int fd;
+  std::uint32_t gen; // in the epoll tag: an event queued for a slot's previous process is stale
 };
 
 class Daemon {
@@ -99,7 +100,7 @@ public:
           if (++ticks % 10 == 0) housekeeping();
           continue;
         }
-        on_exit(tag);
+        on_exit(tag, std::uint32_t(ev[i].data.u64 >> 32));
       }
     }
   }
@@ -109,10 +110,10 @@ public:
   void shutdown() { announce_gone(*s_, kGoneShutdown); }
 
 private:
-  void add_fd(int fd, int tag) {
+  void add_fd(int fd, int tag, std::uint32_t gen = 0) {
     epoll_event ev{};
     ev.events = EPOLLIN;
-    ev.data.u64 = std::uint32_t(tag);
+    ev.data.u64 = std::uint64_t(gen) << 32 | std::uint32_t(tag);
     epoll_ctl(ep_, EPOLL_CTL_ADD, fd, &ev);
   }
 
@@ -136,16 +137,19 @@ private:
         died(i, pid);
         continue;
       }
-      tracked_[i] = {pid, fd};
-      add_fd(fd, i);
+      tracked_[i] = {pid, fd, ++gen_};
+      add_fd(fd, i, gen_);
       logf("attached: %s (pid %d, slot %d)", p.name, pid, i);
       publish_proc(i);
     }
   }
 
-  void on_exit(int slot) {
+  // A pidfd became readable: that process exited. One epoll_wait can return the timer (whose
+  // track_new() may re-use the slot for a new process) and, after it, the old process's exit:
+  // the generation in the tag keeps that exit from being taken for the new process's death.
+  void on_exit(int slot, std::uint32_t gen) {
     auto it = tracked_.find(slot);
-    if (it == tracked_.end()) return;
+    if (it == tracked_.end() || it->second.gen != gen) return;
     Tracked t = it->second;
     epoll_ctl(ep_, EPOLL_CTL_DEL, t.fd, nullptr);
     close(t.fd);
@@ -284,6 +288,7 @@ private:
   std::uint64_t overrides_[kMaxActuators] = {};
   int sfd_ = -1, tfd_ = -1, ep_ = -1;
   std::map<int, Tracked> tracked_;
+  std::uint32_t gen_ = 0;
 };
 
 // One fbd per name: an flock the kernel drops when we die, so a crashed fbd never blocks the next
