@@ -33,20 +33,12 @@ int main(int argc, char **argv) {
   auto v = b->view(*h);
   if (!v) return fail(v.code() == Errc::type_mismatch ? 1 : 2, v.message());
   const BlobHeader &bh = v->header();
-  int type, bpp;
-  switch (bh.format) {
-  case PixelFormat::bgr8:
-  case PixelFormat::rgb8:
-  case PixelFormat::hsv8: type = CV_8UC3, bpp = 3; break;
-  case PixelFormat::gray8: type = CV_8UC1, bpp = 1; break;
-  case PixelFormat::yuv422: type = CV_8UC2, bpp = 2; break;
-  default: return fail(1, "blob '" + name + "' has no image header (pixel format none): cannot write PNG");
-  }
-  std::size_t stride = bh.stride ? bh.stride : std::size_t(bh.width) * std::size_t(bpp);
-  if (!bh.width || !bh.height || stride * bh.height > v->data().size())
-    return fail(1, "blob '" + name + "': header says " + std::to_string(bh.width) + "x" +
-                       std::to_string(bh.height) + " but holds " + std::to_string(v->data().size()) +
-                       " bytes");
+  if (bh.format == PixelFormat::none)
+    return fail(1, "blob '" + name + "' has no image header (pixel format none): cannot write PNG");
+  if (auto st = validate_image(bh, v->data().size()); !st)
+    return fail(1, "blob '" + name + "': " + st.message());
+  int type = bh.format == PixelFormat::gray8 ? CV_8UC1 : bh.format == PixelFormat::yuv422 ? CV_8UC2 : CV_8UC3;
+  std::size_t stride = bh.stride;
   cv::Mat m(int(bh.height), int(bh.width), type, const_cast<std::byte *>(v->data().data()), stride);
   cv::Mat bgr;
   if (bh.format == PixelFormat::rgb8) cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);

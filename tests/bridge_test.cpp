@@ -5,6 +5,8 @@
 #include <fcntl.h>
 #include <nlohmann/json.hpp>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "dds_link.hpp"
 #include "fb/activation.hpp"
 #include "fb_test_util.hpp"
@@ -334,4 +336,88 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
     for (std::uint32_t x = 0; x < W; ++x) err += std::abs(int(q[(y * W + x) * 3 + 0]) - int(x));
   EXPECT_LT(err / (W * H), 4.0) << "mean JPEG error on the blue channel";
   dds_delete(link->participant);
+}
+
+// [hardening] Under the README's PC setup (--subscribe '*' --allow-write '*'), no sample kills the
+// bridge or lands as a lie: empty and oversized JPEGs, raw images whose stride does not match
+// their bytes, a colour JPEG labelled gray8 or yuv422, a seq beyond the 56 bits a variable keeps.
+TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
+  Fbd b;
+  ASSERT_TRUE(b.ready());
+  auto bb = b.attach("pc");
+  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
+  dds::Options o;
+  o.loopback = true;
+  o.domain = std::uint32_t(std::stoi(domain()));
+  auto link = dds::open(o);
+  ASSERT_TRUE(link) << link.message();
+  dds_qos_t *qs = dds::qos_state();
+  dds_entity_t w = dds_create_writer(link->participant, link->state, qs, nullptr);
+  dds_delete_qos(qs);
+  std::uint64_t seq = 1;
+  auto sample = [&](const char *name) {
+    fb_dds_Variable s;
+    std::memset(&s, 0, sizeof s);
+    dds::put(s.blackboard, "evil");
+    dds::put(s.name, name);
+    dds::put(s.origin, "evil:1");
+    s.seq = seq++;
+    return s;
+  };
+  auto image = [&](const char *name, const char *enc, std::uint32_t wd, std::uint32_t ht,
+                   std::uint32_t stride, PixelFormat f, std::vector<std::uint8_t> &data) {
+    fb_dds_Variable s = sample(name);
+    s.value._d = fb_dds_KIND_BLOB;
+    auto &bl = s.value._u.blob;
+    bl.width = wd, bl.height = ht, bl.stride = stride, bl.format = std::uint32_t(f);
+    dds::put(bl.encoding, enc);
+    bl.data._buffer = data.data();
+    bl.data._length = bl.data._maximum = std::uint32_t(data.size());
+    bl.data._release = false;
+    return dds_write(w, &s) == DDS_RETCODE_OK;
+  };
+  ASSERT_TRUE(eventually([&] {
+    dds_publication_matched_status_t pm{};
+    dds_get_publication_matched_status(w, &pm);
+    return pm.current_count >= 1;
+  }, 15s));
+  std::vector<std::uint8_t> empty, small(100, 7), jpeg, huge;
+  cv::Mat colour(48, 64, CV_8UC3, cv::Scalar(0, 128, 255));
+  cv::imencode(".jpg", colour, jpeg);
+  // The same JPEG with its frame header claiming 65500 x 65500.
+  huge = jpeg;
+  for (std::size_t i = 2; i + 9 < huge.size(); i += 2 + (std::size_t(huge[i + 2]) << 8 | huge[i + 3]))
+    if (huge[i + 1] == 0xC0) {
+      huge[i + 5] = huge[i + 7] = 0xFF, huge[i + 6] = huge[i + 8] = 0xDC;
+      break;
+    }
+  ASSERT_TRUE(image("Cam/empty", "jpeg", 640, 480, 0, PixelFormat::bgr8, empty));
+  ASSERT_TRUE(image("Cam/huge", "jpeg", 65500, 65500, 0, PixelFormat::bgr8, huge));
+  ASSERT_TRUE(image("Cam/stride0", "raw", 640, 480, 0, PixelFormat::bgr8, small));
+  ASSERT_TRUE(image("Cam/stride1", "raw", 640, 480, 1, PixelFormat::bgr8, small));
+  ASSERT_TRUE(image("Cam/gray", "jpeg", 64, 48, 0, PixelFormat::gray8, jpeg));
+  ASSERT_TRUE(image("Cam/yuv", "jpeg", 64, 48, 0, PixelFormat::yuv422, jpeg));
+  fb_dds_Variable big = sample("Seq/x");
+  big.seq = 1ull << 56;
+  (void)dds::to_dds(Value{5.0}, big.value);
+  ASSERT_EQ(dds_write(w, &big), DDS_RETCODE_OK);
+  ASSERT_TRUE(image("Cam/good", "jpeg", 64, 48, 0, PixelFormat::bgr8, jpeg));
+  EXPECT_TRUE(eventually([&] { return bb.find("Cam/good").ok() && bb.get("Cam/good")->seq > 0; }, 15s))
+      << pb.log();
+  EXPECT_TRUE(eventually([&] { return num(bb, "Bridge/rejected") >= 7; }, 5s)) << pb.log();
+  for (const char *n : {"Cam/empty", "Cam/huge", "Cam/stride0", "Cam/stride1", "Cam/gray", "Cam/yuv"}) {
+    auto s = bb.get(n);
+    EXPECT_TRUE(!s || s->seq == 0) << n << " was stored";
+  }
+  EXPECT_TRUE(!bb.get("Seq/x") || bb.get("Seq/x")->seq == 0) << "the 2^56 seq was refused";
+  auto v = bb.view(bb.find("Cam/good").value()).value();
+  EXPECT_TRUE(validate_image(v.header(), v.data().size())) << "what was stored is consistent";
+  EXPECT_EQ(v.header().format, PixelFormat::bgr8);
+  std::string log = pb.log();
+  for (const char *why : {"without a start-of-image marker", "more than the largest pool chunk",
+                          "stride 0 < width x 3", "stride 1 < width x 3", "labelled yuv422",
+                          "beyond the 56 bits"})
+    EXPECT_NE(log.find(why), std::string::npos) << why << " in\n" << log;
+  EXPECT_TRUE(bb.set("Seq/x", 1.0)) << "and a local write still lands";
+  EXPECT_EQ(bb.get("Seq/x")->seq, 1u);
 }

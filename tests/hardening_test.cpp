@@ -7,6 +7,7 @@
 #include <grp.h>
 #include <sys/stat.h>
 
+#include "fb/activation.hpp"
 #include "fb_test_util.hpp"
 #include "layout.hpp"
 
@@ -138,4 +139,44 @@ TEST(Hardening, PoolsLargerThanDevShmAreRefusedAtStart) {
     GTEST_SKIP() << "no private mount namespace here: " << r.err;
   EXPECT_EQ(r.rc, 1) << r.err;
   EXPECT_NE(r.err.find("is /dev/shm large enough?"), std::string::npos) << r.err;
+}
+
+// Every consumer of an image checks its header through fb::validate_image: a header that lies
+// about its bytes makes fb-imgdump refuse in one line and BallPerception skip the frame, never
+// read past the blob.
+TEST(Hardening, ImagesWhoseHeaderLiesAreNeverRead) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("camera");
+  auto img = bb.declare("Camera/image", Type::blob).value();
+  pid_t bp = spawn({bin("fb-ballperception"), "-b", fbd.name()});
+  ASSERT_TRUE(eventually([&] { return component(bb, "BallPerception").ok(); }));
+  ASSERT_TRUE(activate(bb, "BallPerception", "tester", true));
+  struct Case {
+    std::uint32_t w, h, stride, size;
+    PixelFormat f;
+    const char *why;
+  } cases[] = {{640, 480, 0, 100, PixelFormat::bgr8, "stride 0 < width x 3"},
+               {640, 480, 1, 100, PixelFormat::bgr8, "stride 1 < width x 3"},
+               {640, 480, 1920, 4000, PixelFormat::bgr8, "stride x height = 921600 bytes"},
+               {0, 480, 0, 0, PixelFormat::bgr8, "expected width and height in 1..16384"},
+               {641, 480, 1282, 4000, PixelFormat::yuv422, "odd"}};
+  for (auto &c : cases) {
+    auto loan = bb.loan(img, 4096).value();
+    loan.header() = {c.size, c.w, c.h, c.stride, c.f, 0, 0, 1};
+    ASSERT_TRUE(bb.publish(std::move(loan)));
+    auto r = run_capture({bin("fb-imgdump"), "-b", fbd.name(), "Camera/image", "/tmp/x.png"});
+    EXPECT_EQ(r.rc, 1) << r.err;
+    EXPECT_NE(r.err.find(c.why), std::string::npos) << r.err;
+    // BallPerception steps on it (10 Hz) and lives on.
+    auto steps = bb.get("BallPerception/stats/steps");
+    std::int64_t s0 = steps && steps->seq ? std::get<std::int64_t>(steps->value) : 0;
+    EXPECT_TRUE(eventually([&] {
+      auto s = bb.get("BallPerception/stats/steps");
+      return s && s->seq && std::get<std::int64_t>(s->value) >= s0 + 2;
+    })) << "BallPerception still steps";
+    EXPECT_EQ(kill(bp, 0), 0) << "BallPerception alive";
+  }
+  kill(bp, SIGTERM);
+  waitpid(bp, nullptr, 0);
 }

@@ -3,6 +3,7 @@
 // the largest connected blob (so noise specks and other orange bits do not drag the centroid),
 // whose centroid is written normalised to [-1,1]: x to the right, y down, (0,0) the image centre
 // (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels.
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "fb/component.hpp"
@@ -37,19 +38,24 @@ public:
     auto v = bb().view(img_);
     if (!v) return publish(0, 0, 0, t0);
     const BlobHeader &h = v->header();
-    if (h.width == 0) return publish(0, 0, 0, t0);
+    // A header that lies about its bytes (a remote peer's, a buggy backend's) is not read at all.
+    if (auto st = validate_image(h, v->data().size()); !st) {
+      if (!warned_) std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
+      warned_ = true;
+      return publish(0, 0, 0, t0);
+    }
     auto *px = const_cast<std::byte *>(v->data().data());
     BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
                      int(param("min_pixels"))};
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
-      b = det_.detect_bgr(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), t);
+      b = det_.detect_bgr(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t);
     } else if (h.format == PixelFormat::hsv8) {
-      b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride ? h.stride : h.width * 3), t);
+      b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t);
     } else if (h.format == PixelFormat::yuv422) {
       // The real Nao's native format (YUYV): one conversion to BGR first.
-      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride ? h.stride : h.width * 2), bgr_,
+      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride), bgr_,
                    cv::COLOR_YUV2BGR_YUYV);
       b = det_.detect_bgr(bgr_, t);
     } else {
@@ -69,6 +75,7 @@ private:
                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Handle img_;
+  bool warned_ = false; // one line for a bad header, not one per frame
   cv::Mat bgr_;
   BallDetector det_;
 };

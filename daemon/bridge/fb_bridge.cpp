@@ -128,7 +128,17 @@ public:
       dds_listener_t *l = dds_create_listener(this);
       dds_lset_data_available(l, [](dds_entity_t r, void *arg) {
         auto *self = static_cast<Bridge *>(arg);
-        self->drain(r, [self](void *p) { self->variable(*static_cast<fb_dds_Variable *>(p)); });
+        // Nothing from the network may end the process: no exception leaves Cyclone's thread.
+        self->drain(r, [self](void *p) {
+          const auto &v = *static_cast<fb_dds_Variable *>(p);
+          try {
+            self->variable(v);
+          } catch (const std::exception &e) {
+            self->reject("'" + dds::get(v.name) + "'", std::string("threw: ") + e.what());
+          } catch (...) {
+            self->reject("'" + dds::get(v.name) + "'", "threw");
+          }
+        });
       });
       r_state_ = dds_create_reader(link_.participant, link_.state, qs, l);
       r_stream_ = dds_create_reader(link_.participant, link_.stream, qx, l);
@@ -370,9 +380,15 @@ private:
     b.capture_ns = h.capture_ns, b.frame = h.frame;
     auto bytes = v.data();
     if (bytes.size() > 4u << 20) return false; // the IDL's bound
-    bool image = h.width > 0 && h.height > 0 &&
-                 (h.format == PixelFormat::bgr8 || h.format == PixelFormat::rgb8 || h.format == PixelFormat::hsv8 ||
-                  h.format == PixelFormat::gray8 || h.format == PixelFormat::yuv422);
+    bool image = h.format != PixelFormat::none;
+    // A header that lies about its bytes is never encoded (that would read past the chunk) nor
+    // sent on for others to trust.
+    if (image) {
+      if (auto st = validate_image(h, bytes.size()); !st) {
+        reject("local image (not published)", st.message());
+        return false;
+      }
+    }
     if (image && cfg_.jpeg) {
       auto *px = const_cast<std::byte *>(bytes.data());
       cv::Mat m;
@@ -382,7 +398,12 @@ private:
         b.format = std::uint32_t(PixelFormat::bgr8); // JPEG carries 3 channels
         b.stride = h.width * 3;
       } else m = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride);
-      if (!cv::imencode(".jpg", m, jpeg, {cv::IMWRITE_JPEG_QUALITY, cfg_.quality})) return false;
+      try {
+        if (!cv::imencode(".jpg", m, jpeg, {cv::IMWRITE_JPEG_QUALITY, cfg_.quality})) return false;
+      } catch (const cv::Exception &e) {
+        reject("local image (not published)", e.what());
+        return false;
+      }
       dds::put(b.encoding, "jpeg");
       b.data._buffer = jpeg.data();
       b.data._length = b.data._maximum = std::uint32_t(jpeg.size());
@@ -461,6 +482,7 @@ private:
     if (!allowed(name)) return reject(what, "not in --allow-write");
     Type t = dds::type_of(s.value);
     if (t == Type::none) return reject(what, "no value");
+    if (s.seq >= (1ull << 56)) return reject(what, "seq " + std::to_string(s.seq) + " is beyond the 56 bits a blackboard keeps");
     auto h = bb_.declare(name, t);
     if (!h) return reject(what, h.message());
     Status st;
@@ -476,6 +498,44 @@ private:
     (void)bb_.write(h_received_, std::int64_t(received_));
   }
 
+  // Before decoding anything: the JPEG's own frame header (SOF) must say what the sample's header
+  // says, in a format a JPEG can carry, and the decoded image must fit the largest pool chunk. So
+  // no sample makes us allocate more than one chunk, and a lying header is refused unread.
+  Status check_jpeg(const std::uint8_t *p, std::size_t n, const fb_dds_BlobData &b) {
+    auto bad = [](const std::string &why) { return Status{Errc::invalid_argument, "JPEG " + why}; };
+    auto f = PixelFormat(b.format);
+    if (f != PixelFormat::bgr8 && f != PixelFormat::rgb8 && f != PixelFormat::hsv8 && f != PixelFormat::gray8)
+      return bad(std::string("labelled ") + pixel_format_name(f) + ": a JPEG carries bgr8 or gray8");
+    std::uint32_t w = 0, hgt = 0, comps = 0;
+    if (n < 4 || p[0] != 0xFF || p[1] != 0xD8) return bad("without a start-of-image marker");
+    for (std::size_t i = 2; i + 4 <= n && !w;) {
+      if (p[i] != 0xFF) return bad("with a broken marker");
+      std::uint8_t m = p[i + 1];
+      std::size_t len = std::size_t(p[i + 2]) << 8 | p[i + 3];
+      if (len < 2 || i + 2 + len > n) return bad("with a truncated segment");
+      bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+      if (sof) {
+        if (len < 8) return bad("with a short frame header");
+        hgt = std::uint32_t(p[i + 5]) << 8 | p[i + 6];
+        w = std::uint32_t(p[i + 7]) << 8 | p[i + 8];
+        comps = p[i + 9];
+      }
+      i += 2 + len;
+    }
+    if (!w || !hgt) return bad("without a frame header");
+    if (w != b.width || hgt != b.height)
+      return bad("is " + std::to_string(w) + "x" + std::to_string(hgt) + ", its header says " +
+                 std::to_string(b.width) + "x" + std::to_string(b.height));
+    if (comps != (f == PixelFormat::gray8 ? 1u : 3u))
+      return bad("has " + std::to_string(comps) + " components, labelled " + pixel_format_name(f));
+    std::uint64_t largest = 0;
+    for (auto &pl : bb_.daemon_info().pools) largest = std::max(largest, pl.chunk_size);
+    if (std::uint64_t(w) * hgt * comps > std::min<std::uint64_t>(largest, 64u << 20))
+      return bad("decodes to " + std::to_string(std::uint64_t(w) * hgt * comps) +
+                 " bytes, more than the largest pool chunk (" + std::to_string(largest) + ")");
+    return {};
+  }
+
   Status write_blob(Handle h, const fb_dds_BlobData &b) {
     std::string enc = dds::get(b.encoding);
     cv::Mat img;
@@ -486,18 +546,29 @@ private:
     hd.capture_ns = b.capture_ns, hd.frame = b.frame;
     if (b.format > std::uint32_t(PixelFormat::gray8)) return {Errc::invalid_argument, "unknown pixel format"};
     if (enc == "jpeg") {
-      img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)), cv::IMREAD_UNCHANGED);
-      if (img.empty() || std::uint32_t(img.cols) != b.width || std::uint32_t(img.rows) != b.height)
+      if (auto st = check_jpeg(src, size, b); !st) return st;
+      try {
+        img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)),
+                           cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception &e) {
+        return {Errc::invalid_argument, std::string("JPEG does not decode: ") + e.what()};
+      }
+      int want_ch = b.format == std::uint32_t(PixelFormat::gray8) ? 1 : 3;
+      if (img.empty() || std::uint32_t(img.cols) != b.width || std::uint32_t(img.rows) != b.height ||
+          img.channels() != want_ch || img.depth() != CV_8U)
         return {Errc::invalid_argument, "JPEG does not decode to the " + std::to_string(b.width) + "x" +
-                                            std::to_string(b.height) + " image its header says"};
+                                            std::to_string(b.height) + " " +
+                                            pixel_format_name(PixelFormat(b.format)) +
+                                            " image its header says"};
       src = img.data;
       size = img.total() * img.elemSize();
       hd.stride = std::uint32_t(img.step[0]);
     } else if (enc != "raw") {
       return {Errc::invalid_argument, "encoding '" + enc + "': expected raw or jpeg"};
-    } else if (b.width && std::uint64_t(b.stride) * b.height > size) {
-      return {Errc::invalid_argument, "raw image shorter than stride x height"};
     }
+    hd.size = std::uint32_t(size);
+    if (hd.format != PixelFormat::none)
+      if (auto st = validate_image(hd, size); !st) return st;
     auto loan = bb_.loan(h, size);
     if (!loan) return loan.status();
     std::memcpy(loan->data().data(), src, size);

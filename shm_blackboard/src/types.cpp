@@ -54,6 +54,39 @@ Result<Type> parse_type(std::string_view s) {
                                            "': expected bool, int, double, string, vector or blob"};
 }
 
+std::uint32_t bytes_per_pixel(PixelFormat f) {
+  switch (f) {
+  case PixelFormat::bgr8:
+  case PixelFormat::rgb8:
+  case PixelFormat::hsv8: return 3;
+  case PixelFormat::yuv422: return 2;
+  case PixelFormat::gray8: return 1;
+  default: return 0;
+  }
+}
+
+Status validate_image(const BlobHeader &h, std::size_t bytes) {
+  auto bad = [&](const std::string &what) {
+    return Status{Errc::invalid_argument, "bad image header: " + what};
+  };
+  std::uint32_t bpp = bytes_per_pixel(h.format);
+  if (!bpp) return bad("pixel format " + std::to_string(std::uint32_t(h.format)) + " is not an image format");
+  if (h.width == 0 || h.width > 16384 || h.height == 0 || h.height > 16384)
+    return bad(std::to_string(h.width) + "x" + std::to_string(h.height) +
+               ": expected width and height in 1..16384");
+  if (h.format == PixelFormat::yuv422 && h.width % 2)
+    return bad("yuv422 width " + std::to_string(h.width) + " is odd");
+  std::uint64_t row = std::uint64_t(h.width) * bpp;
+  if (h.stride < row)
+    return bad("stride " + std::to_string(h.stride) + " < width x " + std::to_string(bpp) + " = " +
+               std::to_string(row));
+  std::uint64_t need = std::uint64_t(h.stride) * h.height;
+  if (need > h.size || h.size > bytes)
+    return bad("stride x height = " + std::to_string(need) + " bytes, header.size " +
+               std::to_string(h.size) + ", blob " + std::to_string(bytes) + " bytes");
+  return {};
+}
+
 const char *pixel_format_name(PixelFormat f) {
   switch (f) {
   case PixelFormat::none: return "none";

@@ -88,6 +88,11 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
   if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
   Type vt = Type(v.type.load(std::memory_order_relaxed));
   if (vt != t) return type_error(s, h.index, vt, t);
+  // The control word keeps 56 bits of seq: a replica beyond them would wrap it to "never written"
+  // and make the next local write vanish.
+  if (rep && rep->seq >= (std::uint64_t(1) << 56) - 2) [[unlikely]]
+    return {Errc::invalid_argument, "write_replica: seq " + std::to_string(rep->seq) +
+                                        " is beyond the 56 bits a variable keeps"};
   if (std::uint32_t a = v.actuator.load(std::memory_order_relaxed)) [[unlikely]]
     if (auto e = check_actuator(s, a - 1, h.index); !e) return e;
   std::uint64_t c = lock_var(s, v);

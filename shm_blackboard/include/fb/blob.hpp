@@ -8,6 +8,8 @@
 #include <memory>
 #include <span>
 
+#include "fb/result.hpp"
+
 namespace fb {
 
 enum class PixelFormat : std::uint32_t { none = 0, bgr8, rgb8, hsv8, yuv422, gray8 };
@@ -24,6 +26,16 @@ struct BlobHeader {
   std::uint64_t capture_ns = 0; // blackboard clock when captured
   std::uint64_t frame = 0;
 };
+
+// Bytes per pixel of a format (yuv422: 2, two pixels in four bytes); 0 for none or unknown.
+std::uint32_t bytes_per_pixel(PixelFormat f);
+
+// Whether an image header describes what the blob holds: a known format, width and height in
+// 1..16384, width even for yuv422, stride >= width x bytes per pixel, and stride x height within
+// both header.size and the bytes actually there. Every consumer of an image checks this before
+// reading a pixel, so a header that lies (a remote peer's, a buggy backend's) cannot make anyone
+// read past the blob. The message names the field and what was expected.
+Status validate_image(const BlobHeader &h, std::size_t bytes);
 
 namespace detail {
 struct Shared;
