@@ -19,12 +19,15 @@
 #include <optional>
 #include <set>
 #include <thread>
+#include <fnmatch.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
 #include "remote.hpp"
+#include "snapshot.hpp"
 
 using json = nlohmann::json;
 using namespace fb;
@@ -652,6 +655,13 @@ void cmd_info(const std::string &name) {
     std::printf("  may activate: %s\n", contract["children"].dump().c_str());
 }
 
+// An explicit --freq or --period must be positive: 0 would silently mean "keep".
+void check_rate(bool has_freq, double freq, bool has_period, double period) {
+  if (has_freq && !(freq > 0)) fail(1, "bad --freq '" + to_string(Value{freq}) + "': expected Hz > 0");
+  if (has_period && !(period > 0))
+    fail(1, "bad --period '" + to_string(Value{period}) + "': expected milliseconds > 0");
+}
+
 Settings parse_settings(const std::string &comp, const std::vector<std::string> &kvs, double freq) {
   Settings s;
   s.freq_hz = freq;
@@ -664,7 +674,8 @@ Settings parse_settings(const std::string &comp, const std::vector<std::string> 
     std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
     if (k == "freq") {
       double f;
-      if (!parse_double(v, f)) fail(1, "bad value '" + printable(v) + "' for freq: expected a number of Hz");
+      if (!parse_double(v, f) || !(f > 0))
+        fail(1, "bad value '" + printable(v) + "' for freq: expected a number of Hz > 0");
       s.freq_hz = f;
       continue;
     }
@@ -695,40 +706,30 @@ void cmd_dump(const std::string &glob) {
     (v.name.find("/param/") != std::string::npos ? params : vars)[v.name] = e;
   }
   json links = json::array();
-  for (auto &l : bb().links()) links.push_back({{"src", l.src}, {"dst", l.dst}, {"gain", l.gain}, {"offset", l.offset}});
+  // Only the links into what the glob selects: a dump of 'Head/*' is a snapshot of Head.
+  for (auto &l : bb().links())
+    if (fnmatch((glob.empty() ? "*" : glob).c_str(), l.dst.c_str(), 0) == 0)
+      links.push_back({{"src", l.src}, {"dst", l.dst}, {"gain", l.gain}, {"offset", l.offset}});
   out_json({{"blackboard", bb().blackboard_name()}, {"params", params}, {"variables", vars}, {"links", links}});
 }
 
 void cmd_load(const std::string &file) {
+  struct stat sb{};
+  if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
+    fail(1, "cannot read '" + file + "': " + (errno == ENOENT ? "no such file" : "not a regular file"));
   std::ifstream f(file);
   if (!f) fail(1, "cannot read '" + file + "'");
   json j = json::parse(f, nullptr, false);
-  if (!j.is_object()) fail(1, "'" + file + "' is not a JSON object (expected fbctl dump output)");
-  // Check everything first: a bad entry loads nothing.
-  std::vector<std::pair<std::string, Value>> todo;
-  for (const char *sec : {"params", "variables"}) {
-    if (!j.contains(sec)) continue;
-    if (!j[sec].is_object()) fail(1, std::string("'") + file + "': \"" + sec + "\" must be an object");
-    for (auto &[name, e] : j[sec].items()) {
-      if (auto st = validate_name(name); !st) fail(st.error());
-      if (!e.is_object() || !e.contains("type") || !e.contains("value"))
-        fail(1, "'" + file + "': entry '" + name + "' needs \"type\" and \"value\"");
-      auto t = parse_type(e["type"].get<std::string>());
-      if (!t) fail(t.error());
-      std::string txt = e["value"].is_string() ? e["value"].get<std::string>() : e["value"].dump();
-      Value v = parse_as("'" + name + "' in " + file, txt, *t);
-      if (auto h = bb().find(name)) {
-        Type have = bb().type(*h).value();
-        if (have != *t) fail(1, "'" + file + "': '" + name + "' is " + type_name(have) + " here, " + type_name(*t) + " in the file");
-      }
-      todo.emplace_back(name, v);
-    }
+  // All or nothing: the whole file is checked before anything changes (cli/snapshot.cpp).
+  Result<cli::LoadPlan> plan = Error{Errc::invalid_argument, ""};
+  try {
+    plan = cli::plan_load(bb(), j, file);
+  } catch (const json::exception &e) {
+    fail(1, "'" + file + "': " + e.what());
   }
-  for (auto &[n, v] : todo) check(bb().set(n, v));
-  if (j.contains("links") && j["links"].is_array())
-    for (auto &l : j["links"])
-      check(bb().connect(l.value("src", ""), l.value("dst", ""), l.value("gain", 1.0), l.value("offset", 0.0)));
-  if (!g_json) std::printf("loaded %zu values\n", todo.size());
+  if (!plan) fail(plan.error());
+  check(cli::apply_load(bb(), *plan));
+  if (!g_json) std::printf("loaded %zu values, %zu links\n", plan->values.size(), plan->links.size());
 }
 
 void cmd_daemon() {
@@ -781,6 +782,7 @@ std::vector<std::pair<std::string, double>> remote_params(const std::vector<std:
     double d;
     if (v == "true" || v == "false") d = v == "true";
     else if (!parse_double(v, d)) fail(1, "bad value '" + printable(v) + "' for " + k + ": expected a number or true/false");
+    if (k == "freq" && !(d > 0)) fail(1, "bad value '" + printable(v) + "' for freq: expected a number of Hz > 0");
     ps.emplace_back(k, d);
   }
   return ps;
@@ -930,7 +932,7 @@ int main(int argc, char **argv) {
   auto *act = app.add_subcommand("activate", "activate a component (held by the operator 'fbctl')");
   act->add_option("COMPONENT", comp)->required();
   auto *fo = act->add_option("--freq", freq, "step frequency, Hz");
-  act->add_option("--period", period, "step period, ms")->excludes(fo);
+  auto *po = act->add_option("--period", period, "step period, ms")->excludes(fo);
   act->add_option("PARAM=VALUE", kvs, "parameters");
   auto *dea = app.add_subcommand("deactivate", "deactivate a component (and what only it holds)");
   dea->add_option("COMPONENT", comp)->required();
@@ -974,7 +976,7 @@ int main(int argc, char **argv) {
         if (!cs) fail(cs.error());
         show_tree(*cs);
       } else if (act->parsed()) {
-        if (period != 0 && !(period > 0)) fail(1, "bad --period: expected milliseconds > 0");
+        check_rate(fo->count() > 0, freq, po->count() > 0, period);
         check(rc().activate(comp, remote_params(kvs, period > 0 ? 1000.0 / period : freq)));
       } else if (dea->parsed()) check(rc().deactivate(comp));
       else if (mod->parsed()) check(rc().modulate(comp, remote_params(kvs, 0)));
@@ -997,7 +999,7 @@ int main(int argc, char **argv) {
     else if (tree->parsed()) cmd_tree(watch);
     else if (info->parsed()) cmd_info(comp);
     else if (act->parsed()) {
-      if (period != 0 && !(period > 0)) fail(1, "bad --period: expected milliseconds > 0");
+      check_rate(fo->count() > 0, freq, po->count() > 0, period);
       Settings s = parse_settings(comp, kvs, period > 0 ? 1000.0 / period : freq);
       check(activate(bb(), comp, "fbctl", true, s));
     } else if (dea->parsed()) {

@@ -51,5 +51,5 @@ target_compile_definitions(determinism_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_
 add_dependencies(determinism_test fb-eval fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
 gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim)
-fb_test(hardening_test)
+fb_test(hardening_test nlohmann_json::nlohmann_json)
 add_dependencies(hardening_test fbctl fb-imgdump fb-ballperception)

@@ -1,5 +1,6 @@
 // [hardening]: /dev/shm is hostile ground. A planted symlink, a crafted segment, a name squatted
 // by another user and a pool larger than /dev/shm each end in one clear line, never a crash.
+#include <algorithm>
 #include <cstddef>
 #include <cstring>
 #include <fcntl.h>
@@ -179,4 +180,154 @@ TEST(Hardening, ImagesWhoseHeaderLiesAreNeverRead) {
   }
   kill(bp, SIGTERM);
   waitpid(bp, nullptr, 0);
+}
+
+namespace {
+std::string json_file(const std::string &body) {
+  std::string f = "/tmp/" + unique_name("load") + ".json";
+  write_file(f, body);
+  return f;
+}
+} // namespace
+
+// fbctl load checks the whole file first: on any error nothing is written, declared or linked.
+TEST(Hardening, LoadIsAllOrNothing) {
+  Fbd fbd({"--capacity", "40"});
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  pid_t c = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  ASSERT_TRUE(eventually([&] { return component(bb, "C").ok(); }));
+  ASSERT_TRUE(bb.set("A/x", 1.0));
+  ASSERT_TRUE(bb.set("A/y", 2.0));
+  ASSERT_TRUE(bb.set("A/src", 3.0));
+  ASSERT_TRUE(bb.connect("A/src", "A/y"));
+  std::string many = "{\"variables\": {";
+  for (int i = 0; i < 30; ++i)
+    many += (i ? "," : "") + std::string("\"N/v") + std::to_string(i) +
+            "\": {\"type\": \"int\", \"value\": 1}";
+  many += "}}";
+  struct Case {
+    std::string body;
+    int rc;
+    const char *why;
+  } cases[] = {
+      {R"({"variables": {"A/x": {"type": "double", "value": 5}, "A/z": {"type": 5, "value": 1}}})",
+       1, "needs \"type\" (a string)"},
+      {R"({"variables": {"A/x": {"type": "double", "value": 5}}, "links": [1]})", 1,
+       "a link needs \"src\" and \"dst\""},
+      {R"({"variables": {"A/x": {"type": "double", "value": 5}}, "links": [{"src": "A/x", "dst": "No/such"}]})",
+       2, "no variable 'No/such'"},
+      {R"({"variables": {"A/x": {"type": "double", "value": 5}}, "links": [{"src": "A/y", "dst": "A/src"}]})",
+       1, "cycle"},
+      {R"({"params": {"C/param/gain": {"type": "double", "value": 12}}, "variables": {"A/x": {"type": "double", "value": 5}}})",
+       1, "out of range [0, 10]"},
+      {R"({"variables": {"A/x": {"type": "double", "value": 5}, "A/s": {"type": "string", "value": 7}}})",
+       1, "expected a string"},
+      {many, 3, "needs 30 new variables"},
+  };
+  for (auto &k : cases) {
+    std::string f = json_file(k.body);
+    auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "load", f});
+    EXPECT_EQ(r.rc, k.rc) << k.body << "\n" << r.err;
+    EXPECT_NE(r.err.find(k.why), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+    EXPECT_EQ(bb.get("A/x")->seq, 1u) << "nothing written: " << k.body;
+    EXPECT_FALSE(bb.find("A/z").ok() || bb.find("N/v0").ok()) << "nothing declared";
+    ASSERT_EQ(bb.links().size(), 1u) << "links unchanged";
+    unlink(f.c_str());
+  }
+  auto dir = run_capture({bin("fbctl"), "-b", fbd.name(), "load", "/tmp"});
+  EXPECT_EQ(dir.rc, 1) << dir.err;
+  EXPECT_NE(dir.err.find("not a regular file"), std::string::npos) << dir.err;
+  std::string ok = json_file(
+      R"({"variables": {"A/x": {"type": "double", "value": 5}}, "links": [{"src": "A/x", "dst": "A/y", "gain": 2}]})");
+  auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "load", ok});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(std::get<double>(bb.get("A/y")->value), 10.0) << "a good file loads whole";
+  unlink(ok.c_str());
+  kill(c, SIGTERM);
+  waitpid(c, nullptr, 0);
+}
+
+TEST(Hardening, DumpOfAGlobHasOnlyItsLinks) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  for (const char *n : {"X/a", "Head2/p", "Y/b", "Z/c"})
+    ASSERT_TRUE(bb.set(n, 0.0));
+  ASSERT_TRUE(bb.connect("X/a", "Head2/p"));
+  ASSERT_TRUE(bb.connect("Y/b", "Z/c"));
+  auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "dump", "Head2/*"});
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find("\"dst\": \"Head2/p\""), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("Z/c"), std::string::npos) << r.out;
+}
+
+// A refused connect changes nothing, and the depth limit holds however chains are joined.
+TEST(Hardening, RefusedConnectLeavesNoGhostLinkAndJoinedChainsKeepTheLimit) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  auto var = [](const char *p, int i) { return std::string(p) + std::to_string(i); };
+  for (int i = 0; i <= 16; ++i)
+    ASSERT_TRUE(bb.set(var("L/v", i), 0.0));
+  for (int i = 0; i < 16; ++i)
+    ASSERT_TRUE(bb.connect(var("L/v", i), var("L/v", i + 1)));
+  ASSERT_TRUE(bb.set("G/a", 0.0));
+  ASSERT_TRUE(bb.set("G/b", 0.0));
+  ASSERT_TRUE(bb.connect("G/a", "G/b"));
+  auto st = bb.connect("L/v16", "G/b");
+  EXPECT_EQ(st.code(), Errc::invalid_argument) << st.message();
+  bool listed = false;
+  for (auto &l : bb.links())
+    listed |= l.src == "G/a" && l.dst == "G/b";
+  EXPECT_TRUE(listed) << "the old link is still there";
+  ASSERT_TRUE(bb.set("G/a", 42.0));
+  EXPECT_EQ(std::get<double>(bb.get("G/b")->value), 42.0) << "and still live";
+  EXPECT_TRUE(bb.disconnect("G/b"));
+  // Two chains of 8 links each: joining them would make 17.
+  for (int i = 0; i <= 8; ++i) {
+    ASSERT_TRUE(bb.set(var("P/a", i), 0.0));
+    ASSERT_TRUE(bb.set(var("P/b", i), 0.0));
+  }
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_TRUE(bb.connect(var("P/a", i), var("P/a", i + 1)));
+    ASSERT_TRUE(bb.connect(var("P/b", i), var("P/b", i + 1)));
+  }
+  st = bb.connect("P/a8", "P/b0");
+  EXPECT_EQ(st.code(), Errc::invalid_argument) << st.message();
+  EXPECT_NE(st.message().find("17 links deep"), std::string::npos) << st.message();
+  ASSERT_TRUE(bb.set("P/b0", 42.0));
+  EXPECT_EQ(std::get<double>(bb.get("P/b8")->value), 42.0) << "the tail reads its own chain";
+}
+
+// Name/param/P and Name/freq get modulate's range check by any path; zero rates are refused.
+TEST(Hardening, ParametersAndFrequenciesAreRangeCheckedOnEveryPath) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  pid_t c = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  ASSERT_TRUE(eventually([&] { return component(bb, "C").ok(); }));
+  auto ctl = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), {bin("fbctl"), "-b", fbd.name()});
+    return run_capture(args);
+  };
+  auto r = ctl({"set", "C/param/gain", "12"});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("out of range [0, 10]"), std::string::npos) << r.err;
+  r = ctl({"set", "C/freq", "13000"});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("out of range (0, 1000] Hz"), std::string::npos) << r.err;
+  EXPECT_EQ(bb.set("C/freq", 0.0).code(), Errc::invalid_argument) << "through the library too";
+  EXPECT_TRUE(bb.set("C/param/gain", 2.5)) << "in range is fine";
+  for (auto args : std::vector<std::vector<std::string>>{{"activate", "C", "--freq", "0"},
+                                                         {"activate", "C", "--period", "0"},
+                                                         {"modulate", "C", "freq=0"}}) {
+    r = ctl(args);
+    EXPECT_EQ(r.rc, 1) << args[2] << ": " << r.err;
+    EXPECT_NE(r.err.find("> 0"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(component(bb, "C")->state, ComponentState::inactive) << "nothing activated";
+  kill(c, SIGTERM);
+  waitpid(c, nullptr, 0);
 }

@@ -1,5 +1,6 @@
 #include "fb/activation.hpp"
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <thread>
@@ -415,6 +416,17 @@ Status register_component(Blackboard &bb, const Registration &reg) {
     c.params[k].var = ph[k].index;
     c.params[k].gen = ph[k].gen;
   }
+  // From now on every write of a parameter or of the frequency, by any path, is range-checked.
+  auto guard = [&](Handle h, std::uint32_t kind, double lo, double hi) {
+    VarSlot &v = s.var(h.index);
+    v.range_lo_bits.store(std::bit_cast<std::uint64_t>(lo));
+    v.range_hi_bits.store(std::bit_cast<std::uint64_t>(hi));
+    v.ranged.store(kind);
+  };
+  guard(*freq_h, 2, 0, 1000);
+  for (std::size_t k = 0; k < reg.params.size(); ++k)
+    if (reg.params[k].min != 0 || reg.params[k].max != 0)
+      guard(ph[k], 1, reg.params[k].min, reg.params[k].max);
   c.state_var = state_h->index;
   c.state_gen = state_h->gen;
   c.freq_var = freq_h->index;

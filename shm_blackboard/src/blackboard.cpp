@@ -109,6 +109,8 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   v.link_src.store(0);
   v.link_out.store(0);
   v.reserved.store(user ? 0 : 1);
+  v.actuator.store(0);
+  v.ranged.store(0);
   std::memset(v.name, 0, sizeof v.name);
   std::memcpy(v.name, name.data(), name.size());
   std::uint32_t gen = v.gen.load() + 1; // odd: declared
@@ -275,6 +277,24 @@ Status Blackboard::set(std::string_view name, const Value &v) {
   return write(*h, v);
 }
 
+Status Blackboard::check_write(Handle h, const Value &v) const {
+  if (auto e = check_handle(*s_, h); !e) return e;
+  const VarSlot &vs = s_->var(h.index);
+  if (vs.gen.load(std::memory_order_acquire) != h.gen) return removed_error(*s_, h);
+  Type t = type_of(v), have = Type(vs.type.load());
+  if (t != have) return type_error(*s_, h.index, have, t);
+  if (vs.ranged.load()) {
+    std::uint64_t w = t == Type::boolean ? std::uint64_t(std::get<bool>(v))
+                      : t == Type::int64 ? std::bit_cast<std::uint64_t>(std::get<std::int64_t>(v))
+                      : t == Type::float64 ? std::bit_cast<std::uint64_t>(std::get<double>(v))
+                                           : 0;
+    if (auto e = check_range(vs, t, w); !e) return e;
+  }
+  if (std::uint32_t a = vs.actuator.load())
+    if (auto e = check_actuator(*s_, a - 1, h.index); !e) return e;
+  return {};
+}
+
 Status Blackboard::write_forced(Handle h, const Value &v) {
   g_force_write = true;
   Status st = write(h, v);
@@ -397,6 +417,19 @@ std::vector<VarInfo> Blackboard::list(std::string_view glob) const {
 
 static bool numeric(Type t) { return t == Type::int64 || t == Type::float64 || t == Type::boolean; }
 
+// The longest chain of links hanging below v (0: nothing reads v through a link). Caller holds
+// meta_lock; links are acyclic, and the bound stops a corrupt table from looping.
+static int link_depth_below(const Shared &s, std::uint32_t v, int depth) {
+  if (depth > kLinkDepth) return depth;
+  int best = 0;
+  for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
+    const LinkSlot &l = s.link(i);
+    if (l.used.load() && l.src.load() == v)
+      best = std::max(best, 1 + link_depth_below(s, l.dst.load(), depth + 1));
+  }
+  return best;
+}
+
 Status Blackboard::connect(std::string_view src, std::string_view dst, double gain, double offset) {
   if (auto st = validate_name(src); !st) return st;
   if (auto st = validate_name(dst); !st) return st;
@@ -423,6 +456,22 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
                                "' (cycle)"};
     cur = up - 1;
   }
+  if (std::uint32_t a = s_->var(di).actuator.load())
+    return {Errc::refused, "connect: '" + std::string(dst) + "' commands an actuator; a link cannot "
+                           "drive it (only the actuator's holder writes it)"};
+  if (s_->var(di).ranged.load())
+    return {Errc::refused, "connect: '" + std::string(dst) + "' is a component's parameter or "
+                           "frequency; set it with modulate"};
+  // Depth bound, checked before anything changes: the chain above src, this link, and the
+  // longest chain already hanging below dst must stay within kLinkDepth, however chains join.
+  int up = 0;
+  for (std::uint32_t c = si; s_->var(c).link_src.load() && up <= kLinkDepth; ++up)
+    c = s_->var(c).link_src.load() - 1;
+  int down = link_depth_below(*s_, di, 0);
+  if (up + 1 + down > kLinkDepth)
+    return {Errc::invalid_argument, "connect " + std::string(src) + " -> " + std::string(dst) +
+                                        ": the chain would be " + std::to_string(up + 1 + down) +
+                                        " links deep, the limit is " + std::to_string(kLinkDepth)};
   std::uint32_t free_slot = UINT32_MAX, existing = UINT32_MAX;
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     LinkSlot &l = s_->link(i);
@@ -432,21 +481,16 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
       free_slot = i;
     }
   }
+  if (existing == UINT32_MAX && free_slot == UINT32_MAX)
+    return {Errc::full, "connect: all " + std::to_string(kMaxLinks) + " links are in use"};
   VarSlot &d = s_->var(di);
+  // Nothing was refused: only now is an old link of dst replaced (a refusal changes nothing).
   if (existing != UINT32_MAX) { // rewire: replace the old source
     LinkSlot &l = s_->link(existing);
     s_->var(l.src.load()).link_out.fetch_sub(1);
     l.used.store(0);
     free_slot = existing;
   }
-  if (free_slot == UINT32_MAX)
-    return {Errc::full, "connect: all " + std::to_string(kMaxLinks) + " links are in use"};
-  // Depth bound: a chain deeper than kLinkDepth would be cut off at read time.
-  int depth = 0;
-  for (std::uint32_t c = si; s_->var(c).link_src.load() && depth < kLinkDepth + 1; ++depth)
-    c = s_->var(c).link_src.load() - 1;
-  if (depth >= kLinkDepth)
-    return {Errc::invalid_argument, "connect: link chain deeper than " + std::to_string(kLinkDepth)};
   LinkSlot &l = s_->link(free_slot);
   l.src.store(si);
   l.dst.store(di);

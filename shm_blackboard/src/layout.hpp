@@ -18,7 +18,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 4;
+inline constexpr std::uint32_t kLayoutVersion = 5;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -59,6 +59,10 @@ struct alignas(64) VarSlot {
   std::atomic<std::uint64_t> gain_bits, offset_bits;
   std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
   std::atomic<std::uint32_t> actuator; // ActSlot index + 1 when it commands an actuator, else 0
+  // A component's parameter or frequency: every write, by any path, is range-checked as
+  // modulate() checks it. 0 none, 1 [lo, hi], 2 (0, hi] (a frequency).
+  std::atomic<std::uint32_t> ranged;
+  std::atomic<std::uint64_t> range_lo_bits, range_hi_bits;
   char name[kMaxNameLen + 1];
   std::uint64_t rest[2][kValueWords - 1];
 };

@@ -19,6 +19,22 @@ Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want) {
 
 thread_local bool g_force_write = false;
 
+Status check_range(const VarSlot &v, Type t, std::uint64_t w) {
+  double x = t == Type::boolean ? double(w != 0)
+             : t == Type::int64 ? double(std::bit_cast<std::int64_t>(w))
+                                : std::bit_cast<double>(w);
+  double lo = std::bit_cast<double>(v.range_lo_bits.load(std::memory_order_relaxed));
+  double hi = std::bit_cast<double>(v.range_hi_bits.load(std::memory_order_relaxed));
+  bool freq = v.ranged.load(std::memory_order_relaxed) == 2;
+  bool ok = std::isfinite(x) && (freq ? (x > 0 && x <= hi) : (x >= lo && x <= hi));
+  if (ok) return {};
+  std::string n(v.name, strnlen(v.name, sizeof v.name));
+  return {Errc::invalid_argument,
+          "'" + n + "' = " + to_string(t == Type::float64 ? Value{x} : Value{std::int64_t(x)}) +
+              " is out of range " + (freq ? "(0, " : "[" + to_string(Value{lo}) + ", ") +
+              to_string(Value{hi}) + "]" + (freq ? " Hz" : "") + " (the range modulate enforces)"};
+}
+
 Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var) {
   if (act >= std::uint32_t(kMaxActuators) || s.owner || g_force_write) return {};
   const auto *acts = reinterpret_cast<const ActSlot *>(s.base + s.hdr->acts_off);

@@ -73,6 +73,8 @@ Status type_error(const Shared &s, std::uint32_t idx, Type have, Type want);
 // may write it while it is held.
 Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var);
 extern thread_local bool g_force_write;
+// A component's parameter or frequency (VarSlot::ranged): the range modulate() enforces.
+Status check_range(const VarSlot &v, Type t, std::uint64_t word);
 Status removed_error(const Shared &s, Handle h);
 
 // A bridge's write of a value that was written elsewhere first: it keeps the origin's stamp and,
@@ -93,6 +95,8 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
   if (rep && rep->seq >= (std::uint64_t(1) << 56) - 2) [[unlikely]]
     return {Errc::invalid_argument, "write_replica: seq " + std::to_string(rep->seq) +
                                         " is beyond the 56 bits a variable keeps"};
+  if (v.ranged.load(std::memory_order_relaxed)) [[unlikely]]
+    if (auto e = check_range(v, t, nwords ? data[0] : 0); !e) return e;
   if (std::uint32_t a = v.actuator.load(std::memory_order_relaxed)) [[unlikely]]
     if (auto e = check_actuator(s, a - 1, h.index); !e) return e;
   std::uint64_t c = lock_var(s, v);

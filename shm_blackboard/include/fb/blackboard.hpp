@@ -112,6 +112,9 @@ public:
   Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq, std::uint64_t origin_stamp_ns);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);
+  // Would write(h, v) be accepted now (type, a component parameter's range, an actuator's
+  // holder)? Writes nothing: for tools that must check a whole batch before changing anything.
+  Status check_write(Handle h, const Value &v) const;
   // An operator's write past an actuator's holder (fbctl set --force): allowed, counted in the
   // actuator and logged by fbd. Everything else is as write().
   Status write_forced(Handle h, const Value &v);
