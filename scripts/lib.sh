@@ -6,7 +6,8 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 FB_PACKAGES=(build-essential cmake ninja-build pkg-config
   libgtest-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   cyclonedds-dev cyclonedds-tools libopencv-dev libeigen3-dev libsimbody-dev
-  iceoryx libiceoryx-posh-dev gnuplot-nox python3)
+  iceoryx libiceoryx-posh-dev gnuplot-nox python3
+  fastddsgen libfastrtps-dev)
 
 fb_install_deps() {
   local missing=()
