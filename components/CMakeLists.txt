@@ -4,8 +4,11 @@ target_include_directories(fb_component PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(fb_component PUBLIC fb_blackboard CLI11::CLI11)
 
 find_package(tomlplusplus REQUIRED)
+add_library(fb_launch_file STATIC launch/launch_file.cpp)
+target_include_directories(fb_launch_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/launch)
+target_link_libraries(fb_launch_file PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
 add_executable(fb-launch launch/fb_launch.cpp)
-target_link_libraries(fb-launch PRIVATE fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)
+target_link_libraries(fb-launch PRIVATE fb_launch_file fb_blackboard CLI11::CLI11)
 
 # The FollowBall behaviour: five components, one process each.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)

@@ -15,5 +15,8 @@ target_include_directories(fb_sim_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${Op
 target_link_libraries(fb_sim_render PUBLIC fb_nao_io ${OpenCV_LIBS})
 
 find_package(tomlplusplus REQUIRED)
+add_library(fb_sim_scenario STATIC scenario.cpp)
+target_include_directories(fb_sim_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fb_sim_scenario PUBLIC tomlplusplus::tomlplusplus)
 add_executable(fb-sim fb_sim.cpp)
-target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_nao_frame fb_blackboard CLI11::CLI11 tomlplusplus::tomlplusplus)
+target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame fb_blackboard CLI11::CLI11)

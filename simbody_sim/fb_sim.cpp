@@ -26,6 +26,7 @@
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
 #include "render.hpp"
+#include "scenario.hpp"
 #include "world.hpp"
 
 using namespace fb;
@@ -35,82 +36,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; } // ends the run cleanly: the CSV and PNG still get written
-
-struct Scenario {
-  sim::WorldConfig world;
-  std::string camera = "v3", field = "spl";
-  double noise = 0, blur = 0, duration = 60;
-  std::uint64_t seed = 1;
-};
-
-struct Bad {
-  std::string msg;
-};
-
-double num(const toml::table &t, const char *k, double def, const std::string &ctx, const std::string &file) {
-  const toml::node *n = t.get(k);
-  if (!n) return def;
-  if (!n->is_number())
-    throw Bad{file + ":" + std::to_string(n->source().begin.line) + ": key '" + ctx + k + "': expected a number"};
-  return n->value<double>().value();
-}
-
-Scenario load(const std::string &file) {
-  Scenario s;
-  if (file.empty()) return s;
-  toml::table t;
-  try {
-    t = toml::parse_file(file);
-  } catch (const toml::parse_error &e) {
-    throw Bad{file + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description())};
-  } catch (const std::exception &e) {
-    throw Bad{file + ": " + e.what()};
-  }
-  for (auto &[k, v] : t) {
-    static const char *known[] = {"robot", "head", "ball", "camera", "field", "noise", "blur", "duration", "seed"};
-    bool ok = false;
-    for (auto *n : known) ok |= k.str() == n;
-    if (!ok)
-      throw Bad{file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" + std::string(k.str()) +
-                "' (expected robot, head, ball, camera, field, noise, blur, duration, seed)"};
-  }
-  auto tab = [&](const char *k) -> const toml::table * {
-    const toml::node *n = t.get(k);
-    if (!n) return nullptr;
-    if (!n->is_table()) throw Bad{file + ":" + std::to_string(n->source().begin.line) + ": key '" + k + "': expected a table { ... }"};
-    return n->as_table();
-  };
-  if (auto *r = tab("robot")) {
-    s.world.robot.x = num(*r, "x", 0, "robot.", file);
-    s.world.robot.y = num(*r, "y", 0, "robot.", file);
-    s.world.robot.theta = num(*r, "theta", 0, "robot.", file);
-  }
-  if (auto *h = tab("head")) {
-    s.world.head_yaw = num(*h, "yaw", 0, "head.", file);
-    s.world.head_pitch = num(*h, "pitch", 0.3, "head.", file);
-  }
-  if (auto *b = tab("ball")) {
-    s.world.ball = {num(*b, "x", 1, "ball.", file), num(*b, "y", 0, "ball.", file)};
-    s.world.ball_velocity = {num(*b, "vx", 0, "ball.", file), num(*b, "vy", 0, "ball.", file)};
-  }
-  if (auto *c = t.get("camera")) {
-    if (!c->is_string() || (c->as_string()->get() != "v3" && c->as_string()->get() != "v4"))
-      throw Bad{file + ":" + std::to_string(c->source().begin.line) + ": key 'camera': expected \"v3\" or \"v4\""};
-    s.camera = c->as_string()->get();
-  }
-  if (auto *f = t.get("field")) {
-    if (!f->is_string() || (f->as_string()->get() != "spl" && f->as_string()->get() != "2009"))
-      throw Bad{file + ":" + std::to_string(f->source().begin.line) + ": key 'field': expected \"spl\" (9x6 m) or \"2009\" (6x4 m)"};
-    s.field = f->as_string()->get();
-  }
-  s.noise = num(t, "noise", 0, "", file);
-  s.blur = num(t, "blur", 0, "", file);
-  s.duration = num(t, "duration", 60, "", file);
-  if (s.duration <= 0) throw Bad{file + ": key 'duration': expected seconds > 0"};
-  if (s.noise < 0 || s.blur < 0) throw Bad{file + ": keys 'noise' and 'blur' must be >= 0"};
-  s.seed = std::uint64_t(num(t, "seed", 1, "", file));
-  return s;
-}
 
 // A variable this process reads, and the seq it last acted on.
 struct In {
@@ -144,10 +69,10 @@ int main(int argc, char **argv) {
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  Scenario sc;
+  sim::Scenario sc;
   try {
-    sc = load(scen_file);
-  } catch (const Bad &b) {
+    sc = sim::load_scenario(scen_file);
+  } catch (const sim::BadScenario &b) {
     std::fprintf(stderr, "fb-sim: %s\n", b.msg.c_str());
     return 1;
   }

@@ -331,3 +331,33 @@ TEST(Hardening, ParametersAndFrequenciesAreRangeCheckedOnEveryPath) {
   kill(c, SIGTERM);
   waitpid(c, nullptr, 0);
 }
+
+// fb-launch finds what it can before starting anything, each error with FILE:LINE.
+TEST(Hardening, LaunchFileErrorsNameTheLineBeforeAnythingStarts) {
+  struct Case {
+    std::string body, why;
+  } cases[] = {
+      {"[blackboard]\nname = \"a b\"\n", ":2: key 'blackboard.name': expected 1-64 chars"},
+      {"[blackboard]\npools = [\"4K:64\", \"lots\"]\n",
+       ":2: key 'blackboard.pools': expected \"SIZE:COUNT\""},
+      {"[blackboard]\ncapacity = 99999999\n", ":2: key 'blackboard.capacity'"},
+      {"[[component]]\nname = \"Bad/Name\"\nbinary = \"fb-test-component\"\n",
+       ":2: key 'component[0].name'"},
+      {"[[component]]\nname = \"A\"\nbinary = \"/tmp\"\n",
+       ":1: binary '/tmp' of 'A' is not an executable file"},
+  };
+  std::string name = unique_name("bb");
+  for (auto &c : cases) {
+    std::string f = "/tmp/" + unique_name("launch") + ".toml";
+    write_file(f, c.body);
+    auto r = run_capture({bin("fb-launch"), f, "--name", name});
+    EXPECT_EQ(r.rc, 1) << c.body << r.err;
+    EXPECT_NE(r.err.find(f + c.why), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(access(shm(name).c_str(), F_OK), 0) << "no fbd was started";
+    unlink(f.c_str());
+  }
+  auto r = run_capture({bin("fb-launch"), "/tmp", "--name", name});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("/tmp: cannot read it (not a regular file)"), std::string::npos) << r.err;
+}

@@ -32,7 +32,6 @@
 // process behind). Exit: 0 clean, 1 bad file or start-up failure, 3 refused (live fbd without
 // --attach, a root could not be activated or gave up restarting), 4 fbd gone.
 #include <CLI/CLI.hpp>
-#include <toml++/toml.h>
 
 #include <cerrno>
 #include <cstdarg>
@@ -43,182 +42,21 @@
 #include <map>
 #include <optional>
 #include <sys/prctl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "launch_file.hpp"
 
 extern char **environ;
 using namespace std::chrono_literals;
 
 namespace {
 
-struct Spec {
-  std::string name, binary;
-  std::vector<std::string> args;
-  double freq = 0;
-  std::vector<std::pair<std::string, fb::Value>> params;
-  std::string restart = "never";
-  int max_restarts = 5;
-  double restart_window_s = 60;
-  bool component = true;
-  pid_t pid = -1;
-  int restarts = 0;
-  // Restart state: when the next start is due (0: none), its back-off, recent restart times.
-  std::int64_t restart_at = 0, started_at = 0;
-  double backoff_s = 0.1;
-  std::vector<std::int64_t> recent;
-  std::vector<fb::Holder> restore;
-  bool gave_up = false;
-};
-
-struct Config {
-  std::string name;
-  std::optional<std::int64_t> capacity;
-  std::vector<std::string> pools;
-  std::string clock = "wall";
-  std::vector<Spec> procs;
-  std::vector<std::string> roots;
-};
-
-struct BadFile {
-  std::string msg;
-};
-
-std::string where(const std::string &file, const toml::node &n) {
-  return file + ":" + std::to_string(n.source().begin.line);
-}
-
-[[noreturn]] void bad(const std::string &file, const toml::node &n, const std::string &key,
-                      const std::string &expected) {
-  throw BadFile{where(file, n) + ": key '" + key + "': expected " + expected};
-}
-
-void only_keys(const std::string &file, const toml::table &t, const std::string &ctx,
-               std::initializer_list<const char *> allowed) {
-  for (auto &[k, v] : t) {
-    bool ok = false;
-    for (auto *a : allowed) ok |= k.str() == a;
-    if (!ok) {
-      std::string list;
-      for (auto *a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-      throw BadFile{where(file, v) + ": unknown key '" + ctx + std::string(k.str()) +
-                    "' (expected one of: " + list + ")"};
-    }
-  }
-}
-
-std::string get_string(const std::string &file, const toml::table &t, const char *k,
-                       const std::string &ctx, bool required, std::string def = {}) {
-  const toml::node *n = t.get(k);
-  if (!n) {
-    if (required) throw BadFile{where(file, t) + ": missing key '" + ctx + k + "' (a string)"};
-    return def;
-  }
-  if (!n->is_string() || n->as_string()->get().empty()) bad(file, *n, ctx + k, "a non-empty string");
-  return n->as_string()->get();
-}
-
-std::vector<std::string> get_strings(const std::string &file, const toml::table &t, const char *k,
-                                     const std::string &ctx) {
-  std::vector<std::string> out;
-  const toml::node *n = t.get(k);
-  if (!n) return out;
-  if (!n->is_array()) bad(file, *n, ctx + k, "an array of strings");
-  for (auto &e : *n->as_array()) {
-    if (!e.is_string()) bad(file, e, ctx + k, "an array of strings");
-    out.push_back(e.as_string()->get());
-  }
-  return out;
-}
-
-Config parse(const std::string &file) {
-  toml::table root;
-  try {
-    root = toml::parse_file(file);
-  } catch (const toml::parse_error &e) {
-    throw BadFile{file + ":" + std::to_string(e.source().begin.line) + ": " +
-                  std::string(e.description())};
-  }
-  Config c;
-  only_keys(file, root, "", {"blackboard", "component", "process", "activate"});
-  if (auto *bbn = root.get("blackboard")) {
-    if (!bbn->is_table()) bad(file, *bbn, "blackboard", "a table");
-    auto &t = *bbn->as_table();
-    only_keys(file, t, "blackboard.", {"name", "capacity", "pools", "clock"});
-    c.name = get_string(file, t, "name", "blackboard.", false);
-    if (auto *cap = t.get("capacity")) {
-      if (!cap->is_integer() || cap->as_integer()->get() < 1)
-        bad(file, *cap, "blackboard.capacity", "an integer >= 1");
-      c.capacity = cap->as_integer()->get();
-    }
-    c.pools = get_strings(file, t, "pools", "blackboard.");
-    c.clock = get_string(file, t, "clock", "blackboard.", false, "wall");
-    if (c.clock != "wall" && c.clock != "external")
-      bad(file, *t.get("clock"), "blackboard.clock", "\"wall\" or \"external\"");
-  }
-  for (const char *kind : {"component", "process"}) {
-    auto *arr = root.get(kind);
-    if (!arr) continue;
-    if (!arr->is_array_of_tables()) bad(file, *arr, kind, std::string("[[") + kind + "]] tables");
-    int idx = 0;
-    for (auto &e : *arr->as_array()) {
-      auto &t = *e.as_table();
-      std::string ctx = std::string(kind) + "[" + std::to_string(idx++) + "].";
-      bool comp = std::string(kind) == "component";
-      if (comp)
-        only_keys(file, t, ctx,
-                  {"name", "binary", "args", "freq", "params", "restart", "max_restarts",
-                   "restart_window"});
-      else only_keys(file, t, ctx, {"name", "binary", "args", "restart", "max_restarts", "restart_window"});
-      Spec s;
-      s.component = comp;
-      s.name = get_string(file, t, "name", ctx, true);
-      s.binary = get_string(file, t, "binary", ctx, true);
-      s.args = get_strings(file, t, "args", ctx);
-      s.restart = get_string(file, t, "restart", ctx, false, "never");
-      if (s.restart != "never" && s.restart != "on-crash" && s.restart != "always")
-        bad(file, *t.get("restart"), ctx + "restart", "\"never\", \"on-crash\" or \"always\"");
-      if (auto *m = t.get("max_restarts")) {
-        if (!m->is_integer() || m->as_integer()->get() < 1 || m->as_integer()->get() > 1000)
-          bad(file, *m, ctx + "max_restarts", "an integer in [1, 1000]");
-        s.max_restarts = int(m->as_integer()->get());
-      }
-      if (auto *w = t.get("restart_window")) {
-        if (!w->is_number() || !(w->value<double>().value_or(0) > 0))
-          bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
-        s.restart_window_s = w->value<double>().value();
-      }
-      if (auto *f = t.get("freq")) {
-        if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 || f->value<double>().value_or(0) > 1000)
-          bad(file, *f, ctx + "freq", "a number of Hz in (0, 1000]");
-        s.freq = f->value<double>().value();
-      }
-      if (auto *p = t.get("params")) {
-        if (!p->is_table()) bad(file, *p, ctx + "params", "an inline table { name = value }");
-        for (auto &[k, v] : *p->as_table()) {
-          std::string key = ctx + "params." + std::string(k.str());
-          if (v.is_boolean()) s.params.emplace_back(std::string(k.str()), fb::Value{v.as_boolean()->get()});
-          else if (v.is_integer()) s.params.emplace_back(std::string(k.str()), fb::Value{std::int64_t(v.as_integer()->get())});
-          else if (v.is_floating_point()) s.params.emplace_back(std::string(k.str()), fb::Value{v.as_floating_point()->get()});
-          else bad(file, v, key, "a number or a boolean");
-        }
-      }
-      for (auto &o : c.procs)
-        if (o.name == s.name) bad(file, e, ctx + "name", "a name not used twice ('" + s.name + "' is)");
-      c.procs.push_back(std::move(s));
-    }
-  }
-  c.roots = get_strings(file, root, "activate", "");
-  for (auto &r : c.roots) {
-    bool found = false;
-    for (auto &p : c.procs) found |= p.component && p.name == r;
-    if (!found) bad(file, *root.get("activate"), "activate", "names of [[component]] entries ('" + r + "' is none)");
-  }
-  return c;
-}
+using namespace fb::launch;
 
 std::string g_bin_dir;
 
@@ -556,19 +394,22 @@ int main(int argc, char **argv) {
   }
   Config cfg;
   try {
-    cfg = parse(file);
+    cfg = load_launch(file);
   } catch (const BadFile &e) {
     std::fprintf(stderr, "fb-launch: %s\n", e.msg.c_str());
     return 1;
   }
   if (!name.empty()) cfg.name = name;
   if (cfg.name.empty()) cfg.name = fb::Blackboard::default_name();
-  for (auto &p : cfg.procs)
-    if (access(resolve(p.binary).c_str(), X_OK) != 0) {
-      std::fprintf(stderr, "fb-launch: %s: binary '%s' of '%s' not found or not executable\n",
-                   file.c_str(), resolve(p.binary).c_str(), p.name.c_str());
+  for (auto &p : cfg.procs) {
+    struct stat sb{};
+    std::string b = resolve(p.binary);
+    if (stat(b.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode) || access(b.c_str(), X_OK) != 0) {
+      std::fprintf(stderr, "fb-launch: %s:%d: binary '%s' of '%s' is not an executable file\n",
+                   file.c_str(), p.line, b.c_str(), p.name.c_str());
       return 1;
     }
+  }
   sigset_t mask;
   sigemptyset(&mask);
   for (int sg : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&mask, sg);

@@ -1,0 +1,234 @@
+#include "launch_file.hpp"
+
+#include <cctype>
+#include <cerrno>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <sys/stat.h>
+#include <toml++/toml.h>
+#include <unistd.h>
+
+namespace fb::launch {
+
+namespace {
+
+bool plain_name(const std::string &n, std::size_t max) {
+  if (n.empty() || n.size() > max)
+    return false;
+  for (char ch : n)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '.' || ch == '-'))
+      return false;
+  return true;
+}
+
+// The pool syntax fbd takes (--pool SIZE:COUNT), checked here so fbd never starts on a bad one.
+bool pool_ok(const std::string &p) {
+  auto colon = p.find(':');
+  if (colon == std::string::npos || colon == 0)
+    return false;
+  char *end = nullptr;
+  errno = 0;
+  unsigned long long size = std::strtoull(p.c_str(), &end, 10);
+  std::string suf(const_cast<const char *>(end), p.c_str() + colon);
+  if (end == p.c_str() || errno)
+    return false;
+  if (suf == "K" || suf == "k" || suf == "KiB")
+    size <<= 10;
+  else if (suf == "M" || suf == "MiB")
+    size <<= 20;
+  else if (!(suf.empty() || suf == "B"))
+    return false;
+  std::string cnt = p.substr(colon + 1);
+  unsigned long count = std::strtoul(cnt.c_str(), &end, 10);
+  return size >= 1 && size <= (1ull << 30) && !cnt.empty() && !*end && count >= 1 &&
+         count <= 65536 && cnt.find_first_not_of("0123456789") == std::string::npos;
+}
+
+std::string where(const std::string &file, const toml::node &n) {
+  return file + ":" + std::to_string(n.source().begin.line);
+}
+
+[[noreturn]] void bad(const std::string &file, const toml::node &n, const std::string &key,
+                      const std::string &expected) {
+  throw BadFile{where(file, n) + ": key '" + key + "': expected " + expected};
+}
+
+void only_keys(const std::string &file, const toml::table &t, const std::string &ctx,
+               std::initializer_list<const char *> allowed) {
+  for (auto &[k, v] : t) {
+    bool ok = false;
+    for (auto *a : allowed)
+      ok |= k.str() == a;
+    if (!ok) {
+      std::string list;
+      for (auto *a : allowed)
+        list += (list.empty() ? "" : ", ") + std::string(a);
+      throw BadFile{where(file, v) + ": unknown key '" + ctx + std::string(k.str()) +
+                    "' (expected one of: " + list + ")"};
+    }
+  }
+}
+
+std::string get_string(const std::string &file, const toml::table &t, const char *k,
+                       const std::string &ctx, bool required, std::string def = {}) {
+  const toml::node *n = t.get(k);
+  if (!n) {
+    if (required)
+      throw BadFile{where(file, t) + ": missing key '" + ctx + k + "' (a string)"};
+    return def;
+  }
+  if (!n->is_string() || n->as_string()->get().empty())
+    bad(file, *n, ctx + k, "a non-empty string");
+  return n->as_string()->get();
+}
+
+std::vector<std::string> get_strings(const std::string &file, const toml::table &t, const char *k,
+                                     const std::string &ctx) {
+  std::vector<std::string> out;
+  const toml::node *n = t.get(k);
+  if (!n)
+    return out;
+  if (!n->is_array())
+    bad(file, *n, ctx + k, "an array of strings");
+  for (auto &e : *n->as_array()) {
+    if (!e.is_string())
+      bad(file, e, ctx + k, "an array of strings");
+    out.push_back(e.as_string()->get());
+  }
+  return out;
+}
+
+} // namespace
+
+Config parse_launch(std::string_view text, const std::string &file) {
+  toml::table root;
+  try {
+    root = toml::parse(text, file);
+  } catch (const toml::parse_error &e) {
+    throw BadFile{file + ":" + std::to_string(e.source().begin.line) + ": " +
+                  std::string(e.description())};
+  }
+  Config c;
+  only_keys(file, root, "", {"blackboard", "component", "process", "activate"});
+  if (auto *bbn = root.get("blackboard")) {
+    if (!bbn->is_table())
+      bad(file, *bbn, "blackboard", "a table");
+    auto &t = *bbn->as_table();
+    only_keys(file, t, "blackboard.", {"name", "capacity", "pools", "clock"});
+    c.name = get_string(file, t, "name", "blackboard.", false);
+    if (!c.name.empty() && !plain_name(c.name, 64))
+      bad(file, *t.get("name"), "blackboard.name", "1-64 chars of [A-Za-z0-9_.-]");
+    if (auto *cap = t.get("capacity")) {
+      if (!cap->is_integer() || cap->as_integer()->get() < 1 ||
+          cap->as_integer()->get() > (1 << 20))
+        bad(file, *cap, "blackboard.capacity", "an integer in [1, 1048576]");
+      c.capacity = cap->as_integer()->get();
+    }
+    c.pools = get_strings(file, t, "pools", "blackboard.");
+    if (c.pools.size() > 8)
+      bad(file, *t.get("pools"), "blackboard.pools", "at most 8 pools");
+    for (auto &p : c.pools)
+      if (!pool_ok(p))
+        bad(file, *t.get("pools"), "blackboard.pools",
+            "\"SIZE:COUNT\" entries, SIZE 1..1G bytes (K/M allowed), COUNT 1..65536 ('" + p +
+                "' is not)");
+    c.clock = get_string(file, t, "clock", "blackboard.", false, "wall");
+    if (c.clock != "wall" && c.clock != "external")
+      bad(file, *t.get("clock"), "blackboard.clock", "\"wall\" or \"external\"");
+  }
+  for (const char *kind : {"component", "process"}) {
+    auto *arr = root.get(kind);
+    if (!arr)
+      continue;
+    if (!arr->is_array_of_tables())
+      bad(file, *arr, kind, std::string("[[") + kind + "]] tables");
+    int idx = 0;
+    for (auto &e : *arr->as_array()) {
+      auto &t = *e.as_table();
+      std::string ctx = std::string(kind) + "[" + std::to_string(idx++) + "].";
+      bool comp = std::string(kind) == "component";
+      if (comp)
+        only_keys(file, t, ctx,
+                  {"name", "binary", "args", "freq", "params", "restart", "max_restarts",
+                   "restart_window"});
+      else
+        only_keys(file, t, ctx,
+                  {"name", "binary", "args", "restart", "max_restarts", "restart_window"});
+      Spec s;
+      s.component = comp;
+      s.line = int(e.source().begin.line);
+      s.name = get_string(file, t, "name", ctx, true);
+      if (!plain_name(s.name, comp ? 31 : 64))
+        bad(file, *t.get("name"), ctx + "name",
+            std::string("1-") + (comp ? "31" : "64") + " chars of [A-Za-z0-9_.-] ('" + s.name +
+                "' is not)");
+      s.binary = get_string(file, t, "binary", ctx, true);
+      s.args = get_strings(file, t, "args", ctx);
+      s.restart = get_string(file, t, "restart", ctx, false, "never");
+      if (s.restart != "never" && s.restart != "on-crash" && s.restart != "always")
+        bad(file, *t.get("restart"), ctx + "restart", "\"never\", \"on-crash\" or \"always\"");
+      if (auto *m = t.get("max_restarts")) {
+        if (!m->is_integer() || m->as_integer()->get() < 1 || m->as_integer()->get() > 1000)
+          bad(file, *m, ctx + "max_restarts", "an integer in [1, 1000]");
+        s.max_restarts = int(m->as_integer()->get());
+      }
+      if (auto *w = t.get("restart_window")) {
+        if (!w->is_number() || !(w->value<double>().value_or(0) > 0))
+          bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
+        s.restart_window_s = w->value<double>().value();
+      }
+      if (auto *f = t.get("freq")) {
+        if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 ||
+            f->value<double>().value_or(0) > 1000)
+          bad(file, *f, ctx + "freq", "a number of Hz in (0, 1000]");
+        s.freq = f->value<double>().value();
+      }
+      if (auto *p = t.get("params")) {
+        if (!p->is_table())
+          bad(file, *p, ctx + "params", "an inline table { name = value }");
+        for (auto &[k, v] : *p->as_table()) {
+          std::string key = ctx + "params." + std::string(k.str());
+          if (v.is_boolean())
+            s.params.emplace_back(std::string(k.str()), fb::Value{v.as_boolean()->get()});
+          else if (v.is_integer())
+            s.params.emplace_back(std::string(k.str()),
+                                  fb::Value{std::int64_t(v.as_integer()->get())});
+          else if (v.is_floating_point())
+            s.params.emplace_back(std::string(k.str()), fb::Value{v.as_floating_point()->get()});
+          else
+            bad(file, v, key, "a number or a boolean");
+        }
+      }
+      for (auto &o : c.procs)
+        if (o.name == s.name)
+          bad(file, e, ctx + "name", "a name not used twice ('" + s.name + "' is)");
+      c.procs.push_back(std::move(s));
+    }
+  }
+  c.roots = get_strings(file, root, "activate", "");
+  for (auto &r : c.roots) {
+    bool found = false;
+    for (auto &p : c.procs)
+      found |= p.component && p.name == r;
+    if (!found)
+      bad(file, *root.get("activate"), "activate",
+          "names of [[component]] entries ('" + r + "' is none)");
+  }
+  return c;
+}
+
+Config load_launch(const std::string &file) {
+  struct stat sb {};
+  if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
+    throw BadFile{file + ": cannot read it (" +
+                  (access(file.c_str(), F_OK) ? "no such file" : "not a regular file") + ")"};
+  std::ifstream f(file);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  if (!f)
+    throw BadFile{file + ": cannot read it"};
+  return parse_launch(ss.str(), file);
+}
+
+} // namespace fb::launch

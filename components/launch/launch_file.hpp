@@ -1,0 +1,56 @@
+// The launch file (format at the top of fb_launch.cpp): parsed whole before anything starts;
+// every error names FILE:LINE and the key.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <sys/types.h>
+#include <utility>
+#include <vector>
+
+#include "fb/activation.hpp"
+#include "fb/types.hpp"
+
+namespace fb::launch {
+
+struct Spec {
+  std::string name, binary;
+  std::vector<std::string> args;
+  double freq = 0;
+  std::vector<std::pair<std::string, fb::Value>> params;
+  std::string restart = "never";
+  int max_restarts = 5;
+  double restart_window_s = 60;
+  bool component = true;
+  int line = 0; // of its [[component]] / [[process]] table, for errors found after parsing
+  pid_t pid = -1;
+  int restarts = 0;
+  // Restart state: when the next start is due (0: none), its back-off, recent restart times.
+  std::int64_t restart_at = 0, started_at = 0;
+  double backoff_s = 0.1;
+  std::vector<std::int64_t> recent;
+  std::vector<fb::Holder> restore;
+  bool gave_up = false;
+};
+
+struct Config {
+  std::string name;
+  std::optional<std::int64_t> capacity;
+  std::vector<std::string> pools;
+  std::string clock = "wall";
+  std::vector<Spec> procs;
+  std::vector<std::string> roots;
+};
+
+struct BadFile {
+  std::string msg;
+};
+
+// Throws BadFile, nothing else (a fuzzer holds it to that).
+Config parse_launch(std::string_view text, const std::string &file);
+// A file that cannot be read (a directory, say) is a BadFile too.
+Config load_launch(const std::string &file);
+
+} // namespace fb::launch

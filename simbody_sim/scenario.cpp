@@ -1,0 +1,112 @@
+#include "scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <sys/stat.h>
+#include <toml++/toml.h>
+
+namespace fb::sim {
+
+namespace {
+
+double num(const toml::table &t, const char *k, double def, const std::string &ctx,
+           const std::string &file) {
+  const toml::node *n = t.get(k);
+  if (!n)
+    return def;
+  double v = n->is_number() ? n->value<double>().value_or(NAN) : NAN;
+  if (!std::isfinite(v) || std::abs(v) > 1e9)
+    throw BadScenario{file + ":" + std::to_string(n->source().begin.line) + ": key '" + ctx + k +
+                      "': expected a number"};
+  return v;
+}
+
+} // namespace
+
+Scenario parse_scenario(std::string_view text, const std::string &file) {
+  Scenario s;
+  toml::table t;
+  try {
+    t = toml::parse(text, file);
+  } catch (const toml::parse_error &e) {
+    throw BadScenario{file + ":" + std::to_string(e.source().begin.line) + ": " +
+                      std::string(e.description())};
+  } catch (const std::exception &e) {
+    throw BadScenario{file + ": " + e.what()};
+  }
+  for (auto &[k, v] : t) {
+    static const char *known[] = {"robot", "head", "ball",     "camera", "field",
+                                  "noise", "blur", "duration", "seed"};
+    bool ok = false;
+    for (auto *n : known)
+      ok |= k.str() == n;
+    if (!ok)
+      throw BadScenario{
+          file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" +
+          std::string(k.str()) +
+          "' (expected robot, head, ball, camera, field, noise, blur, duration, seed)"};
+  }
+  auto tab = [&](const char *k) -> const toml::table * {
+    const toml::node *n = t.get(k);
+    if (!n)
+      return nullptr;
+    if (!n->is_table())
+      throw BadScenario{file + ":" + std::to_string(n->source().begin.line) + ": key '" + k +
+                        "': expected a table { ... }"};
+    return n->as_table();
+  };
+  if (auto *r = tab("robot")) {
+    s.world.robot.x = num(*r, "x", 0, "robot.", file);
+    s.world.robot.y = num(*r, "y", 0, "robot.", file);
+    s.world.robot.theta = num(*r, "theta", 0, "robot.", file);
+  }
+  if (auto *h = tab("head")) {
+    s.world.head_yaw = num(*h, "yaw", 0, "head.", file);
+    s.world.head_pitch = num(*h, "pitch", 0.3, "head.", file);
+  }
+  if (auto *b = tab("ball")) {
+    s.world.ball = {num(*b, "x", 1, "ball.", file), num(*b, "y", 0, "ball.", file)};
+    s.world.ball_velocity = {num(*b, "vx", 0, "ball.", file), num(*b, "vy", 0, "ball.", file)};
+  }
+  if (auto *c = t.get("camera")) {
+    if (!c->is_string() || (c->as_string()->get() != "v3" && c->as_string()->get() != "v4"))
+      throw BadScenario{file + ":" + std::to_string(c->source().begin.line) +
+                        ": key 'camera': expected \"v3\" or \"v4\""};
+    s.camera = c->as_string()->get();
+  }
+  if (auto *f = t.get("field")) {
+    if (!f->is_string() || (f->as_string()->get() != "spl" && f->as_string()->get() != "2009"))
+      throw BadScenario{file + ":" + std::to_string(f->source().begin.line) +
+                        ": key 'field': expected \"spl\" (9x6 m) or \"2009\" (6x4 m)"};
+    s.field = f->as_string()->get();
+  }
+  s.noise = num(t, "noise", 0, "", file);
+  s.blur = num(t, "blur", 0, "", file);
+  s.duration = num(t, "duration", 60, "", file);
+  if (s.duration <= 0)
+    throw BadScenario{file + ": key 'duration': expected seconds > 0"};
+  if (s.noise < 0 || s.blur < 0)
+    throw BadScenario{file + ": keys 'noise' and 'blur' must be >= 0"};
+  double seed = num(t, "seed", 1, "", file);
+  if (seed < 0 || seed != std::floor(seed))
+    throw BadScenario{file + ": key 'seed': expected an integer >= 0"};
+  s.seed = std::uint64_t(seed);
+  return s;
+}
+
+Scenario load_scenario(const std::string &file) {
+  if (file.empty())
+    return {};
+  struct stat sb {};
+  if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
+    throw BadScenario{file + ": cannot read it (not a regular file)"};
+  std::ifstream f(file);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  if (!f)
+    throw BadScenario{file + ": cannot read it"};
+  return parse_scenario(ss.str(), file);
+}
+
+} // namespace fb::sim
