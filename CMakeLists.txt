@@ -19,6 +19,18 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers -Wno-restrict)
 
 find_package(Threads REQUIRED)
+
+# The fuzzing configuration builds the library and its fuzz targets only (fuzz/CMakeLists.txt).
+option(FB_FUZZ "libFuzzer targets only (needs clang)" OFF)
+if(FB_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  enable_testing()
+  add_subdirectory(shm_blackboard)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 find_package(CLI11 REQUIRED)
 
 enable_testing()

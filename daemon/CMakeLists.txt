@@ -15,6 +15,10 @@ target_include_directories(fb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
 target_link_libraries(fb_dds PUBLIC fb_dds_idl CycloneDDS::ddsc fb_blackboard)
 set_target_properties(fb_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# What comes in from the network, Cyclone-free (a fuzzer drives it too).
+add_library(fb_blob_in STATIC bridge/blob_in.cpp)
+target_include_directories(fb_blob_in PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fb_blob_in PUBLIC fb_blackboard ${OpenCV_LIBS})
 add_executable(fb-bridge bridge/fb_bridge.cpp)
 target_include_directories(fb-bridge PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(fb-bridge PRIVATE fb_dds fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})
+target_link_libraries(fb-bridge PRIVATE fb_blob_in fb_dds fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})

@@ -28,6 +28,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "blob_in.hpp"
 #include "dds_link.hpp"
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
@@ -498,83 +499,10 @@ private:
     (void)bb_.write(h_received_, std::int64_t(received_));
   }
 
-  // Before decoding anything: the JPEG's own frame header (SOF) must say what the sample's header
-  // says, in a format a JPEG can carry, and the decoded image must fit the largest pool chunk. So
-  // no sample makes us allocate more than one chunk, and a lying header is refused unread.
-  Status check_jpeg(const std::uint8_t *p, std::size_t n, const fb_dds_BlobData &b) {
-    auto bad = [](const std::string &why) { return Status{Errc::invalid_argument, "JPEG " + why}; };
-    auto f = PixelFormat(b.format);
-    if (f != PixelFormat::bgr8 && f != PixelFormat::rgb8 && f != PixelFormat::hsv8 && f != PixelFormat::gray8)
-      return bad(std::string("labelled ") + pixel_format_name(f) + ": a JPEG carries bgr8 or gray8");
-    std::uint32_t w = 0, hgt = 0, comps = 0;
-    if (n < 4 || p[0] != 0xFF || p[1] != 0xD8) return bad("without a start-of-image marker");
-    for (std::size_t i = 2; i + 4 <= n && !w;) {
-      if (p[i] != 0xFF) return bad("with a broken marker");
-      std::uint8_t m = p[i + 1];
-      std::size_t len = std::size_t(p[i + 2]) << 8 | p[i + 3];
-      if (len < 2 || i + 2 + len > n) return bad("with a truncated segment");
-      bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
-      if (sof) {
-        if (len < 8) return bad("with a short frame header");
-        hgt = std::uint32_t(p[i + 5]) << 8 | p[i + 6];
-        w = std::uint32_t(p[i + 7]) << 8 | p[i + 8];
-        comps = p[i + 9];
-      }
-      i += 2 + len;
-    }
-    if (!w || !hgt) return bad("without a frame header");
-    if (w != b.width || hgt != b.height)
-      return bad("is " + std::to_string(w) + "x" + std::to_string(hgt) + ", its header says " +
-                 std::to_string(b.width) + "x" + std::to_string(b.height));
-    if (comps != (f == PixelFormat::gray8 ? 1u : 3u))
-      return bad("has " + std::to_string(comps) + " components, labelled " + pixel_format_name(f));
-    std::uint64_t largest = 0;
-    for (auto &pl : bb_.daemon_info().pools) largest = std::max(largest, pl.chunk_size);
-    if (std::uint64_t(w) * hgt * comps > std::min<std::uint64_t>(largest, 64u << 20))
-      return bad("decodes to " + std::to_string(std::uint64_t(w) * hgt * comps) +
-                 " bytes, more than the largest pool chunk (" + std::to_string(largest) + ")");
-    return {};
-  }
-
   Status write_blob(Handle h, const fb_dds_BlobData &b) {
-    std::string enc = dds::get(b.encoding);
-    cv::Mat img;
-    const std::uint8_t *src = b.data._buffer;
-    std::size_t size = b.data._length;
-    BlobHeader hd{};
-    hd.width = b.width, hd.height = b.height, hd.stride = b.stride, hd.format = PixelFormat(b.format);
-    hd.capture_ns = b.capture_ns, hd.frame = b.frame;
-    if (b.format > std::uint32_t(PixelFormat::gray8)) return {Errc::invalid_argument, "unknown pixel format"};
-    if (enc == "jpeg") {
-      if (auto st = check_jpeg(src, size, b); !st) return st;
-      try {
-        img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)),
-                           cv::IMREAD_UNCHANGED);
-      } catch (const cv::Exception &e) {
-        return {Errc::invalid_argument, std::string("JPEG does not decode: ") + e.what()};
-      }
-      int want_ch = b.format == std::uint32_t(PixelFormat::gray8) ? 1 : 3;
-      if (img.empty() || std::uint32_t(img.cols) != b.width || std::uint32_t(img.rows) != b.height ||
-          img.channels() != want_ch || img.depth() != CV_8U)
-        return {Errc::invalid_argument, "JPEG does not decode to the " + std::to_string(b.width) + "x" +
-                                            std::to_string(b.height) + " " +
-                                            pixel_format_name(PixelFormat(b.format)) +
-                                            " image its header says"};
-      src = img.data;
-      size = img.total() * img.elemSize();
-      hd.stride = std::uint32_t(img.step[0]);
-    } else if (enc != "raw") {
-      return {Errc::invalid_argument, "encoding '" + enc + "': expected raw or jpeg"};
-    }
-    hd.size = std::uint32_t(size);
-    if (hd.format != PixelFormat::none)
-      if (auto st = validate_image(hd, size); !st) return st;
-    auto loan = bb_.loan(h, size);
-    if (!loan) return loan.status();
-    std::memcpy(loan->data().data(), src, size);
-    hd.size = std::uint32_t(size);
-    loan->header() = hd;
-    return bb_.publish(std::move(*loan));
+    dds::SampleBlob in{b.width, b.height, b.stride, b.format, dds::get(b.encoding), b.data._buffer,
+                  b.data._length, b.capture_ns, b.frame};
+    return dds::take_in_blob(bb_, h, in);
   }
 
   void command(const fb_dds_Command &c) {

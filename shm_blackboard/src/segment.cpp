@@ -246,7 +246,7 @@ static bool trusted_owner(uid_t owner) {
 
 // Every offset, count and size of the header against the file's size, before any is used: a
 // crafted file must give an error, never a wild pointer.
-static Status validate_layout(const std::string &name, const Header &h, std::uint64_t size) {
+Status validate_layout(const std::string &name, const Header &h, std::uint64_t size) {
   auto bad = [&](const char *field) {
     return Status{Errc::version_mismatch,
                   "blackboard '" + name + "' is corrupt: " + field + " out of range"};

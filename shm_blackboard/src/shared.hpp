@@ -60,6 +60,9 @@ Status validate_blackboard_name(std::string_view name);
 // Creates and initialises the segment (the caller holds the daemon lock) and maps it.
 Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const SegmentConfig &cfg);
 Result<std::shared_ptr<Shared>> open_segment(const std::string &name);
+// Every offset, count and size of a mapped header against the file's size (attach runs it
+// before using any of them; a fuzzer runs it on anything).
+Status validate_layout(const std::string &name, const Header &h, std::uint64_t size);
 std::uint64_t layout_size(const SegmentConfig &cfg, std::uint32_t *hash_cap = nullptr);
 
 bool pid_alive(std::int32_t pid);

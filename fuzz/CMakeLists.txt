@@ -1,0 +1,25 @@
+# libFuzzer targets (clang: -DFB_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++), built from the parsers'
+# own sources so this configuration needs neither Simbody nor Cyclone. Each runs briefly in the
+# suite from its checked-in seed corpus (new inputs go to a scratch directory, never into it);
+# scripts/fuzz runs them for longer.
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+set(src ${CMAKE_SOURCE_DIR})
+
+add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/simbody_sim/scenario.cpp
+                                ${src}/cli/snapshot.cpp ${src}/daemon/bridge/blob_in.cpp)
+target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
+                                               ${src}/daemon/bridge ${src}/shm_blackboard/src ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fuzz_parsers PUBLIC fb_blackboard tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+                                          ${OpenCV_LIBS})
+
+foreach(name launch scenario segment load blob)
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_link_libraries(fuzz_${name} PRIVATE fuzz_parsers)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  set(scratch ${CMAKE_BINARY_DIR}/fuzz-scratch/${name})
+  add_test(NAME fuzz_${name}
+           COMMAND sh -c "rm -rf ${scratch} && mkdir -p ${scratch} && exec $<TARGET_FILE:fuzz_${name}> -max_total_time=8 -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 ${scratch} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}")
+  set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+endforeach()

@@ -1,0 +1,45 @@
+// libFuzzer: fbctl load's checks (cli/snapshot.cpp) on any bytes as a dump file, against a real
+// in-process blackboard with a few variables and a link. Planning never writes; it returns a plan
+// or an error, and never throws anything but nlohmann's parse errors (fbctl catches those).
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <unistd.h>
+
+#include "shared.hpp"
+#include "snapshot.hpp"
+
+namespace {
+fb::Blackboard &board() {
+  static std::string name = "fuzz_load_" + std::to_string(getpid());
+  static fb::Blackboard bb = [] {
+    fb::detail::SegmentConfig cfg;
+    cfg.capacity = 64;
+    cfg.pools = {{4096, 4}};
+    auto s = fb::detail::create_segment(name, cfg);
+    if (!s) std::abort();
+    std::atexit([] { unlink(fb::detail::segment_path(name).c_str()); });
+    return fb::detail::Access::make(*s);
+  }();
+  static bool init = [] {
+    (void)bb.set("A/x", 1.0);
+    (void)bb.set("A/y", 2.0);
+    (void)bb.set("A/s", std::string("s"));
+    (void)bb.connect("A/x", "A/y");
+    return true;
+  }();
+  (void)init;
+  return bb;
+}
+} // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+  auto &bb = board();
+  auto j = nlohmann::json::parse(data, data + size, nullptr, false);
+  try {
+    (void)fb::cli::plan_load(bb, j, "fuzz.json");
+  } catch (const nlohmann::json::exception &) {
+  }
+  return 0;
+}
