@@ -958,8 +958,20 @@ int main(int argc, char **argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
-    int rc = app.exit(e);
-    return rc == 0 ? 0 : 1;
+    if (e.get_exit_code() == 0) return app.exit(e); // --help
+    // One line, naming the bad token as CLI11 does, instead of its two.
+    std::string what = e.what();
+    for (int i = 1; i < argc && what.find("subcommand is required") != std::string::npos; ++i) {
+      std::string a = argv[i]; // name the word that is not a command, if that is the trouble
+      if (a == "-b" || a == "--blackboard" || a == "--domain") ++i;
+      if (a.empty() || a[0] == '-') continue;
+      bool known = false;
+      for (auto *sc : app.get_subcommands({})) known |= sc->get_name() == a;
+      if (!known) what = "unknown command '" + a + "'";
+      break;
+    }
+    std::fprintf(stderr, "fbctl: %s (see fbctl --help)\n", what.c_str());
+    return 1;
   }
   try {
     if (g_remote) {

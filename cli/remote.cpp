@@ -214,7 +214,17 @@ Status Client::watch(const std::vector<std::string> &names, const std::function<
   dds_waitset_attach(ws, dds_create_readcondition(rs, DDS_ANY_STATE), 0);
   dds_waitset_attach(ws, dds_create_readcondition(rx, DDS_ANY_STATE), 0);
   for (;;) {
-    dds_waitset_wait(ws, nullptr, 0, DDS_SECS(1));
+    dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(500));
+    // The bridge's liveliness (lease 2 s) is what says it is still there: a killed bridge, or
+    // its fbd gone, ends the watch instead of leaving it silent forever.
+    bool alive = false;
+    for (auto &b : bridges()) alive |= b.blackboard == bb_ && b.alive;
+    if (!alive) {
+      dds_delete(ws);
+      dds_delete(rs);
+      dds_delete(rx);
+      return {Errc::no_daemon, "fb-bridge for blackboard '" + bb_ + "' is gone (its DDS liveliness was lost)"};
+    }
     for (dds_entity_t r : {rs, rx}) {
       void *samples[16] = {};
       dds_sample_info_t info[16];

@@ -445,3 +445,27 @@ TEST(Bridge, AFastDdsClientReadsAndSetsThroughTheBridge) {
   EXPECT_EQ(ba.get("Head/pan")->writer, "fb-bridge");
 #endif
 }
+
+// [hardening] fbctl --remote watch ends (exit 4, one line) when the bridge's liveliness is lost.
+TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
+  Fbd a;
+  ASSERT_TRUE(a.ready());
+  auto ba = a.attach("robot");
+  ASSERT_TRUE(ba.set("W/x", 1.0));
+  auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+  char path[] = "/tmp/fbtest_watch_XXXXXX";
+  close(mkstemp(path));
+  pid_t w = spawn({"/bin/sh", "-c",
+                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " + a.name() +
+                       " watch W/x > " + path + " 2>&1"});
+  // Watching once it printed the value the bridge published.
+  ASSERT_TRUE(eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
+      << slurp_file(path);
+  pa->stop(SIGKILL);
+  int st = wait_exit(w, 10s);
+  std::string err = slurp_file(path);
+  unlink(path);
+  ASSERT_NE(st, -1) << "still watching a lost bridge";
+  EXPECT_EQ(exit_code(st), 4) << err;
+  EXPECT_NE(err.find("is gone (its DDS liveliness was lost)"), std::string::npos) << err;
+}

@@ -361,3 +361,21 @@ TEST(Hardening, LaunchFileErrorsNameTheLineBeforeAnythingStarts) {
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("/tmp: cannot read it (not a regular file)"), std::string::npos) << r.err;
 }
+
+// Usage errors are one line that names the bad token.
+TEST(Hardening, UsageErrorsAreOneLineNamingTheToken) {
+  struct Case {
+    std::vector<std::string> args;
+    std::string why;
+  } cases[] = {{{"frobnicate"}, "unknown command 'frobnicate'"},
+               {{"-b", "x", "ls", "--bogus"}, "--bogus"},
+               {{"get"}, "NAME is required"}};
+  for (auto &c : cases) {
+    std::vector<std::string> argv{bin("fbctl")};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    auto r = run_capture(argv);
+    EXPECT_EQ(r.rc, 1) << r.err;
+    EXPECT_NE(r.err.find(c.why), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+}
