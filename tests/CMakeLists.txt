@@ -50,7 +50,8 @@ target_link_libraries(determinism_test PRIVATE fb_blackboard GTest::gtest_main n
 target_compile_definitions(determinism_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(determinism_test fb-eval fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
-gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim)
+# RUN_SERIAL: its CPU hogs must not slow the tests that run beside it.
+gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim RUN_SERIAL TRUE)
 fb_test(hardening_test nlohmann_json::nlohmann_json)
 add_dependencies(hardening_test fbctl fb-imgdump fb-ballperception fb-launch)
 

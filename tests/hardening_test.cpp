@@ -344,7 +344,7 @@ TEST(Hardening, LaunchFileErrorsNameTheLineBeforeAnythingStarts) {
       {"[[component]]\nname = \"Bad/Name\"\nbinary = \"fb-test-component\"\n",
        ":2: key 'component[0].name'"},
       {"[[component]]\nname = \"A\"\nbinary = \"/tmp\"\n",
-       ":1: binary '/tmp' of 'A' is not an executable file"},
+       ":1: binary '/tmp' of 'A' not found or not executable"},
   };
   std::string name = unique_name("bb");
   for (auto &c : cases) {

@@ -18,7 +18,7 @@
 //   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling
 //   max_restarts = 5             #   to 5 s, and give up after max_restarts within
 //   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
-//   [[process]]                  # not a component: started after the components
+//   [[process]]                  # not a component: started after the components and roots
 //   name = "sim"
 //   binary = "fb-sim"
 //   args = ["--realtime"]
@@ -125,11 +125,9 @@ public:
     if (int rc = bring_up_blackboard()) return rc;
     for (auto &s : cfg_.procs)
       if (s.component && !spawn_one(s)) return stop(1);
-    for (auto &s : cfg_.procs)
-      if (!s.component && !spawn_one(s)) {
-        log("cannot start '%s'", s.name.c_str());
-        return stop(1);
-      }
+    // The roots go active before the plain processes start: a simulator driving the clock in
+    // lockstep then finds them ticking at its first step, so a run never depends on how many
+    // ticks it managed before the activation (the race that made lockstep runs differ).
     int rc = 0;
     for (auto &r : cfg_.roots) {
       if (auto st = fb::activate(*bb_, r, "fb-launch", true); !st) {
@@ -139,6 +137,11 @@ public:
         activated_.push_back(r);
       }
     }
+    for (auto &s : cfg_.procs)
+      if (!s.component && !spawn_one(s)) {
+        log("cannot start '%s'", s.name.c_str());
+        return stop(1);
+      }
     std::string roots;
     for (auto &r : cfg_.roots) roots += " " + r;
     log("running on blackboard '%s'%s: %zu processes, roots:%s", cfg_.name.c_str(),
@@ -405,7 +408,7 @@ int main(int argc, char **argv) {
     struct stat sb{};
     std::string b = resolve(p.binary);
     if (stat(b.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode) || access(b.c_str(), X_OK) != 0) {
-      std::fprintf(stderr, "fb-launch: %s:%d: binary '%s' of '%s' is not an executable file\n",
+      std::fprintf(stderr, "fb-launch: %s:%d: binary '%s' of '%s' not found or not executable\n",
                    file.c_str(), p.line, b.c_str(), p.name.c_str());
       return 1;
     }
