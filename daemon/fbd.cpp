@@ -3,6 +3,8 @@
 // under sys/, and removes the segment on SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <cerrno>
 #include <cstdarg>
 #include <csignal>
@@ -349,7 +351,7 @@ int main(int argc, char **argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
-    return app.exit(e);
+    return fb::usage_error(app, e, "fbd");
   }
   g_name = name;
   // Blocked before the segment exists, so a signal that arrives while we set up still removes it.

@@ -7,6 +7,8 @@
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
+
+#include "fb/usage.hpp"
 #include <toml++/toml.h>
 
 #include <atomic>
@@ -66,7 +68,11 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(0.01, 3600.0));
   std::string until;
   app.add_option("--until", until, "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return fb::usage_error(app, e, "fb-sim");
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   sim::Scenario sc;

@@ -7,6 +7,8 @@
 // at the walk's top speed plus the initial turn at its top rate.
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <fcntl.h>
@@ -145,7 +147,11 @@ int main(int argc, char **argv) {
   app.add_option("--scenario", files, "scenario files (TOML, as fb-sim reads them)")->excludes(ro);
   app.add_option("--json", json_out, "write the results here");
   app.add_option("--png", png_out, "write a time-to-ball histogram here");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return fb::usage_error(app, e, "fb-eval");
+  }
   if (!random && files.empty()) {
     std::fprintf(stderr, "fb-eval: give --random K or --scenario FILE...\n");
     return 1;

@@ -33,6 +33,8 @@
 // --attach, a root could not be activated or gave up restarting), 4 fbd gone.
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <cerrno>
 #include <cstdarg>
 #include <csignal>
@@ -388,7 +390,11 @@ int main(int argc, char **argv) {
   app.add_flag("--attach", attach,
                "run on a blackboard a live fbd already serves; never deactivate what it did not "
                "activate");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return fb::usage_error(app, e, "fb-launch");
+  }
   {
     char buf[4096];
     ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);

@@ -2,6 +2,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -205,7 +207,7 @@ public:
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError &e) {
-      return app.exit(e);
+      return usage_error(app, e, prog());
     }
     if (!o.name.empty()) contract.name = o.name;
     if (print) {

@@ -11,6 +11,8 @@
 // and samples carry their origin, so two mirroring bridges do not loop.
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <atomic>
 #include <cerrno>
 #include <optional>
@@ -809,7 +811,11 @@ int main(int argc, char **argv) {
   app.add_option("--image", image, "how images travel: jpeg or raw")->check(CLI::IsMember({"jpeg", "raw"}));
   app.add_option("--jpeg-quality", cfg.quality, "JPEG quality, 1..100")->check(CLI::Range(1, 100));
   app.add_option("--image-hz", cfg.image_hz, "rate cap of images without their own @HZ")->check(CLI::Range(0.1, 1000.0));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return fb::usage_error(app, e, "fb-bridge");
+  }
   cfg.jpeg = image == "jpeg";
   std::string err;
   for (auto [list, opt, dst] : {std::tuple{&pub, "--publish", &cfg.publish}, std::tuple{&sub, "--subscribe", &cfg.subscribe},

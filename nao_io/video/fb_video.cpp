@@ -10,6 +10,8 @@
 // clock in lockstep: every due component steps on each frame, as fast as the machine allows.
 #include <CLI/CLI.hpp>
 
+#include "fb/usage.hpp"
+
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -111,7 +113,11 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(nao::kHeadYawMin, nao::kHeadYawMax));
   app.add_option("--head-pitch", head_pitch, "HeadPitch/position to report, rad")
       ->check(CLI::Range(nao::kHeadPitchMin, nao::kHeadPitchMax));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError &e) {
+    return fb::usage_error(app, e, "fb-video");
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
