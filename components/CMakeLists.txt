@@ -8,7 +8,8 @@ add_library(fb_launch_file STATIC launch/launch_file.cpp)
 target_include_directories(fb_launch_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/launch)
 target_link_libraries(fb_launch_file PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
 add_executable(fb-launch launch/fb_launch.cpp)
-target_link_libraries(fb-launch PRIVATE fb_launch_file fb_blackboard CLI11::CLI11)
+find_package(nlohmann_json REQUIRED)
+target_link_libraries(fb-launch PRIVATE fb_launch_file fb_blackboard CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # The FollowBall behaviour: five components, one process each.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)

@@ -343,6 +343,12 @@ TEST(Hardening, LaunchFileErrorsNameTheLineBeforeAnythingStarts) {
       {"[blackboard]\ncapacity = 99999999\n", ":2: key 'blackboard.capacity'"},
       {"[[component]]\nname = \"Bad/Name\"\nbinary = \"fb-test-component\"\n",
        ":2: key 'component[0].name'"},
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { gain = 12.0 }\n",
+       ":4: key 'component[0].params.gain': 12 is out of range [0, 10]"},
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { nope = 1 }\n",
+       ":4: key 'component[0].params.nope': component 'A' has no parameter 'nope'"},
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { mode = 1.5 }\n",
+       ":4: key 'component[0].params.mode': expected an int"},
       {"[[component]]\nname = \"A\"\nbinary = \"/tmp\"\n",
        ":1: binary '/tmp' of 'A' not found or not executable"},
   };

@@ -5,6 +5,8 @@
 // walk).
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+
 #include "fb/component.hpp"
 
 using namespace fb;
@@ -56,6 +58,8 @@ int main(int argc, char **argv) {
   app.add_option("--hz", hz);
   app.add_option("--order", order);
   app.add_flag("--reattach", o.reattach);
+  bool print = false;
+  app.add_flag("--contract", print);
   app.add_option("--heartbeat-ms", o.heartbeat_ms);
   CLI11_PARSE(app, argc, argv);
   Contract c{.name = o.name,
@@ -73,6 +77,10 @@ int main(int argc, char **argv) {
                         {"mode", Type::int64, 0, 0, 3, "a mode"},
                         {"enabled", Type::boolean, 1, 0, 1, "a switch"}},
              .children = kids};
+  if (print) {
+    std::printf("%s\n", contract_json(c).c_str());
+    return 0;
+  }
   auto comp = std::make_unique<TestComponent>();
   comp->children = kids;
   return run_component(o, std::move(c), std::move(comp));

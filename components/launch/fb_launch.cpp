@@ -43,6 +43,8 @@
 #include <fcntl.h>
 #include <map>
 #include <optional>
+#include <nlohmann/json.hpp>
+#include <poll.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -103,6 +105,83 @@ void log(const char *fmt, ...) {
   std::vfprintf(stderr, fmt, ap);
   std::fprintf(stderr, "\n");
   va_end(ap);
+}
+
+// What `BINARY --contract --name NAME` prints (every fb::run_component binary can), or "" if it
+// prints nothing within 5 s. fork + exec with a pipe: the path comes from the file, no shell.
+std::string contract_of(const std::string &bin, const std::string &name) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) return {};
+  pid_t pid = fork();
+  if (pid == 0) {
+    dup2(fds[1], 1);
+    int null = open("/dev/null", O_WRONLY);
+    if (null >= 0) dup2(null, 2);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    execl(bin.c_str(), bin.c_str(), "--contract", "--name", name.c_str(), (char *)nullptr);
+    _exit(127);
+  }
+  close(fds[1]);
+  std::string out;
+  auto end = std::chrono::steady_clock::now() + 5s;
+  for (char buf[4096];;) {
+    pollfd pfd{fds[0], POLLIN, 0};
+    if (poll(&pfd, 1, 100) > 0) {
+      ssize_t n = read(fds[0], buf, sizeof buf);
+      if (n <= 0) break;
+      out.append(buf, std::size_t(n));
+    }
+    if (std::chrono::steady_clock::now() > end) {
+      out.clear();
+      break;
+    }
+  }
+  close(fds[0]);
+  if (pid > 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+  }
+  return out;
+}
+
+// A component's params against its own contract before anything starts: unknown names, wrong
+// types and out-of-range values are FILE:LINE errors here, not failures after fbd is up.
+bool params_fit_contract(const Spec &s, const std::string &bin, const std::string &file) {
+  if (!s.component || s.params.empty()) return true;
+  auto c = nlohmann::json::parse(contract_of(bin, s.name), nullptr, false);
+  if (!c.is_object() || !c.contains("params") || !c["params"].is_array()) return true; // cannot tell
+  for (std::size_t i = 0; i < s.params.size(); ++i) {
+    auto &[k, v] = s.params[i];
+    std::string where = file + ":" + std::to_string(s.param_lines[i]) + ": key '" + s.ctx + "params." + k + "': ";
+    const nlohmann::json *spec = nullptr;
+    std::string known;
+    for (auto &p : c["params"]) {
+      known += (known.empty() ? "" : ", ") + p.value("name", "");
+      if (p.value("name", "") == k) spec = &p;
+    }
+    if (!spec) {
+      std::fprintf(stderr, "fb-launch: %scomponent '%s' has no parameter '%s' (it has: %s)\n", where.c_str(),
+                   s.name.c_str(), k.c_str(), known.c_str());
+      return false;
+    }
+    std::string type = spec->value("type", "double");
+    bool is_bool = std::holds_alternative<bool>(v), is_int = std::holds_alternative<std::int64_t>(v);
+    double x = is_bool ? double(std::get<bool>(v)) : is_int ? double(std::get<std::int64_t>(v)) : std::get<double>(v);
+    bool type_ok = type == "bool" ? is_bool : type == "int" ? is_int : !is_bool;
+    if (!type_ok) {
+      std::fprintf(stderr, "fb-launch: %sexpected %s %s\n", where.c_str(), type == "int" ? "an" : "a", type.c_str());
+      return false;
+    }
+    double lo = spec->value("min", 0.0), hi = spec->value("max", 0.0);
+    if ((lo != 0 || hi != 0) && !(x >= lo && x <= hi)) {
+      std::fprintf(stderr, "fb-launch: %s%s is out of range [%s, %s]\n", where.c_str(), fb::to_string(v).c_str(),
+                   fb::to_string(fb::Value{lo}).c_str(), fb::to_string(fb::Value{hi}).c_str());
+      return false;
+    }
+  }
+  return true;
 }
 
 bool wait_registered(fb::Blackboard &bb, const Spec &s, std::chrono::milliseconds limit) {
@@ -418,6 +497,7 @@ int main(int argc, char **argv) {
                    file.c_str(), p.line, b.c_str(), p.name.c_str());
       return 1;
     }
+    if (!params_fit_contract(p, b, file)) return 1;
   }
   sigset_t mask;
   sigemptyset(&mask);

@@ -158,6 +158,7 @@ Config parse_launch(std::string_view text, const std::string &file) {
       Spec s;
       s.component = comp;
       s.line = int(e.source().begin.line);
+      s.ctx = ctx;
       s.name = get_string(file, t, "name", ctx, true);
       if (!plain_name(s.name, comp ? 31 : 64))
         bad(file, *t.get("name"), ctx + "name",
@@ -189,6 +190,7 @@ Config parse_launch(std::string_view text, const std::string &file) {
           bad(file, *p, ctx + "params", "an inline table { name = value }");
         for (auto &[k, v] : *p->as_table()) {
           std::string key = ctx + "params." + std::string(k.str());
+          s.param_lines.push_back(int(v.source().begin.line));
           if (v.is_boolean())
             s.params.emplace_back(std::string(k.str()), fb::Value{v.as_boolean()->get()});
           else if (v.is_integer())

@@ -20,6 +20,8 @@ struct Spec {
   std::vector<std::string> args;
   double freq = 0;
   std::vector<std::pair<std::string, fb::Value>> params;
+  std::vector<int> param_lines; // of each params key, for errors found against the contract
+  std::string ctx;              // "component[0].": how errors name its keys
   std::string restart = "never";
   int max_restarts = 5;
   double restart_window_s = 60;
