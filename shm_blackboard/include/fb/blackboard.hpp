@@ -2,7 +2,7 @@
 //
 //   auto bb = fb::Blackboard::attach("default", "BallPerception").value();
 //   auto x = bb.declare("BallPerception/x", fb::Type::float64).value();
-//   bb.write(x, 0.25);                       // any process may write any variable
+//   bb.write(x, 0.25);                       // any process may write it (an actuator's commands: only its holder)
 //   double v = bb.read_as<double>(x)->value; // never blocks, never torn, O(1) by handle
 //
 // Thread-safe: one Blackboard may be used from many threads. Do not use it across fork().
