@@ -238,7 +238,9 @@ private:
       if (sub.owner.load() != std::uint32_t(slot + 1) || sub.kind.load() != kSubPeriodic ||
           !sub.lockstep.load())
         continue;
-      if (sub.next_due_ns.load() <= now && sub.order.load() <= released) return true;
+      if (sub.next_due_ns.load() <= now && sub.order.load() <= released &&
+          sub.joined_phase.load() != h.release_phase.load())
+        return true;
     }
     return false;
   }

@@ -50,13 +50,16 @@ std::string bin_dir() {
   return std::string(buf).substr(0, std::string(buf).rfind('/'));
 }
 
+// $FB_EVAL_LOG names a file the runs' logs (fbd, fb-launch, the components) are appended to;
+// by default they are dropped.
 pid_t spawn(const std::vector<std::string> &argv) {
   std::vector<char *> a;
   for (auto &s : argv) a.push_back(const_cast<char *>(s.c_str()));
   a.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  const char *log = std::getenv("FB_EVAL_LOG");
+  posix_spawn_file_actions_addopen(&fa, 2, log && *log ? log : "/dev/null", O_WRONLY | O_CREAT | O_APPEND, 0644);
   pid_t pid = -1;
   if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0) pid = -1;
   posix_spawn_file_actions_destroy(&fa);

@@ -18,7 +18,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 5;
+inline constexpr std::uint32_t kLayoutVersion = 6;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -108,6 +108,7 @@ struct alignas(64) SubSlot {
   std::atomic<std::uint64_t> period_ns;
   std::atomic<std::uint64_t> next_due_ns;
   std::atomic<std::uint64_t> delivered;
+  std::atomic<std::uint32_t> joined_phase; // lockstep: release_phase when it was made
 };
 
 struct alignas(64) LinkSlot {
@@ -220,6 +221,10 @@ struct alignas(64) Header {
   std::atomic<std::uint64_t> clock_now;
   std::atomic<std::uint32_t> clock_tick;    // futex: +1 whenever time or release_order moves
   std::atomic<std::int32_t> release_order;  // lockstep: subscribers with order <= it may step
+  // +1 at every release of an order (and at each step_clock_to). A lockstep subscriber made during
+  // a release (a child activated in its parent's step) waits for the next one, so it steps after
+  // its parent has finished and written the child's inputs, whatever the scheduling.
+  std::atomic<std::uint32_t> release_phase;
   std::atomic<std::uint32_t> ack;           // futex: +1 per periodic ack or removed subscriber
   std::int64_t epoch_mono_ns;
 };

@@ -112,6 +112,7 @@ Result<Subscription> Blackboard::subscribe_periodic(Periodic policy) {
   sub.lockstep.store(policy.lockstep ? 1 : 0);
   sub.order.store(policy.order);
   sub.next_due_ns.store(s_->now()); // first tick at once
+  sub.joined_phase.store(s_->hdr->release_phase.load(std::memory_order_seq_cst));
   sub.kind.store(kSubPeriodic, std::memory_order_release);
   Subscription out;
   out.shared_ = s_;
@@ -217,7 +218,9 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
       std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
       std::uint64_t now = h.clock_now.load(std::memory_order_seq_cst);
       if (interrupt_changed()) return true;
-      if (now >= due && (!lockstep || order <= h.release_order.load(std::memory_order_seq_cst))) {
+      if (now >= due && (!lockstep || (order <= h.release_order.load(std::memory_order_seq_cst) &&
+                                       sub.joined_phase.load(std::memory_order_relaxed) !=
+                                           h.release_phase.load(std::memory_order_seq_cst)))) {
         tick_ns_ = now;
         sub.delivered.fetch_add(1, std::memory_order_relaxed);
         return true;
@@ -303,8 +306,9 @@ void Subscription::set_hz(double hz) {
 
 // --- the clock driver --------------------------------------------------------------------------
 
+// skip_joined: leave out subscribers made during the current release (they step at the next one).
 static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order, std::int32_t *min_order,
-                    std::uint32_t *who) {
+                    std::uint32_t *who, bool skip_joined = false) {
   bool any = false;
   if (min_order) *min_order = INT32_MAX;
   // Components activated but not yet subscribed: wait for them, they are due now.
@@ -330,6 +334,9 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order, st
       continue;
     if (slot_dead(s, int(owner) - 1)) continue;
     if (sub.next_due_ns.load(std::memory_order_seq_cst) > t) continue;
+    if (skip_joined && sub.joined_phase.load(std::memory_order_seq_cst) ==
+                           s.hdr->release_phase.load(std::memory_order_seq_cst))
+      continue;
     std::int32_t o = sub.order.load();
     if (o > max_order) continue;
     any = true;
@@ -355,6 +362,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
   // Between steps nothing lockstep may run (release_order stays at INT32_MIN), so a subscriber
   // that joins late takes its first step at the next step_clock_to, in order, like the others.
   h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
+  h.release_phase.fetch_add(1, std::memory_order_seq_cst); // everyone made before now may step
   h.clock_now.store(t, std::memory_order_seq_cst);
   h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
   futex_wake(h.clock_tick); // free-running (non-lockstep) periodic subscribers
@@ -362,6 +370,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
   for (;;) {
     std::int32_t o;
     if (!pending(*s_, t, INT32_MAX, &o, nullptr)) break;
+    h.release_phase.fetch_add(1, std::memory_order_seq_cst);
     h.release_order.store(o, std::memory_order_seq_cst);
     h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(h.clock_tick);
@@ -373,7 +382,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
         h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
         return gone_error(*s_);
       }
-      if (!pending(*s_, t, o, nullptr, &who)) break;
+      if (!pending(*s_, t, o, nullptr, &who, /*skip_joined=*/true)) break;
       if (!futex_wait(h.ack, a, dl) && h.ack.load() == a) {
         ProcSlot &p = s_->proc(int(who));
         result = {Errc::timeout, "step_clock_to: process '" +
