@@ -13,6 +13,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <pthread.h>
+#include <sched.h>
 #include <sys/eventfd.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -71,6 +72,7 @@ struct DaemonWatch {
   pthread_t thread{};
   pid_t creator = 0; // a fork()ed child has no watcher thread: it must not join one
   int pidfd = -1, stop_fd = -1;
+  std::atomic<bool> started{false};
 
   static void *main(void *arg) {
     auto *w = static_cast<DaemonWatch *>(arg);
@@ -84,6 +86,7 @@ struct DaemonWatch {
   }
 
   void run() {
+    started.store(true, std::memory_order_release);
     pollfd fds[2] = {{stop_fd, POLLIN, 0}, {pidfd, POLLIN, 0}};
     for (;;) {
       if (s->hdr->shutdown.load(std::memory_order_acquire)) {
@@ -120,6 +123,11 @@ void start_watch(Shared &s) {
       close(w->stop_fd);
     return; // no watcher: waits still end on fbd's own shutdown wake
   }
+  // Not until the thread is up: a process that fork()s right after attaching (tests, demos do)
+  // must not fork while the new thread is still inside the C library's or a sanitizer's thread
+  // start-up, holding locks the child would inherit locked.
+  while (!w->started.load(std::memory_order_acquire))
+    sched_yield();
   s.watch = w.release();
 }
 
