@@ -24,29 +24,40 @@ int main(int argc, char **argv) {
     bbn = argv[2];
     a = 3;
   }
-  if (argc - a != 2) return fail(1, "usage: fb-imgdump [-b NAME] VARIABLE FILE");
+  if (argc - a != 2)
+    return fail(1, "usage: fb-imgdump [-b NAME] VARIABLE FILE");
   std::string name = argv[a], file = argv[a + 1];
   auto b = Blackboard::attach(bbn, "fb-imgdump");
-  if (!b) return fail(4, b.message());
+  if (!b)
+    return fail(4, b.message());
   auto h = b->find(name);
-  if (!h) return fail(2, h.message());
+  if (!h)
+    return fail(2, h.message());
   auto v = b->view(*h);
-  if (!v) return fail(v.code() == Errc::type_mismatch ? 1 : 2, v.message());
+  if (!v)
+    return fail(v.code() == Errc::type_mismatch ? 1 : 2, v.message());
   const BlobHeader &bh = v->header();
   if (bh.format == PixelFormat::none)
     return fail(1, "blob '" + name + "' has no image header (pixel format none): cannot write PNG");
   if (auto st = validate_image(bh, v->data().size()); !st)
     return fail(1, "blob '" + name + "': " + st.message());
-  int type = bh.format == PixelFormat::gray8 ? CV_8UC1 : bh.format == PixelFormat::yuv422 ? CV_8UC2 : CV_8UC3;
+  int type = bh.format == PixelFormat::gray8    ? CV_8UC1
+             : bh.format == PixelFormat::yuv422 ? CV_8UC2
+                                                : CV_8UC3;
   std::size_t stride = bh.stride;
   cv::Mat m(int(bh.height), int(bh.width), type, const_cast<std::byte *>(v->data().data()), stride);
   cv::Mat bgr;
-  if (bh.format == PixelFormat::rgb8) cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
-  else if (bh.format == PixelFormat::hsv8) cv::cvtColor(m, bgr, cv::COLOR_HSV2BGR_FULL);
-  else if (bh.format == PixelFormat::yuv422) cv::cvtColor(m, bgr, cv::COLOR_YUV2BGR_YUYV);
-  else bgr = m;
+  if (bh.format == PixelFormat::rgb8)
+    cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
+  else if (bh.format == PixelFormat::hsv8)
+    cv::cvtColor(m, bgr, cv::COLOR_HSV2BGR_FULL);
+  else if (bh.format == PixelFormat::yuv422)
+    cv::cvtColor(m, bgr, cv::COLOR_YUV2BGR_YUYV);
+  else
+    bgr = m;
   try {
-    if (!cv::imwrite(file, bgr)) return fail(1, "cannot write '" + file + "'");
+    if (!cv::imwrite(file, bgr))
+      return fail(1, "cannot write '" + file + "'");
   } catch (const cv::Exception &e) {
     return fail(1, "cannot write '" + file + "': " + e.what());
   }

@@ -13,8 +13,10 @@ Sample to_sample(const fb_dds_Variable &v) {
   Sample s;
   s.name = dds::get(v.name);
   s.type = dds::type_of(v.value);
-  if (v.value._d == fb_dds_KIND_BLOB) s.value = BlobRef{v.value._u.blob.data._length, 0};
-  else (void)dds::from_dds(v.value, s.value);
+  if (v.value._d == fb_dds_KIND_BLOB)
+    s.value = BlobRef{v.value._u.blob.data._length, 0};
+  else
+    (void)dds::from_dds(v.value, s.value);
   s.seq = v.seq;
   s.stamp_ns = v.stamp_ns;
   s.writer = dds::get(v.writer);
@@ -24,11 +26,16 @@ Sample to_sample(const fb_dds_Variable &v) {
 
 ComponentState state_of(fb_dds_CompState s) {
   switch (s) {
-  case fb_dds_COMP_INACTIVE: return ComponentState::inactive;
-  case fb_dds_COMP_ACTIVE: return ComponentState::active;
-  case fb_dds_COMP_DEACTIVATING: return ComponentState::deactivating;
-  case fb_dds_COMP_CRASHED: return ComponentState::crashed;
-  default: return ComponentState::not_running;
+  case fb_dds_COMP_INACTIVE:
+    return ComponentState::inactive;
+  case fb_dds_COMP_ACTIVE:
+    return ComponentState::active;
+  case fb_dds_COMP_DEACTIVATING:
+    return ComponentState::deactivating;
+  case fb_dds_COMP_CRASHED:
+    return ComponentState::crashed;
+  default:
+    return ComponentState::not_running;
   }
 }
 
@@ -37,7 +44,8 @@ ComponentState state_of(fb_dds_CompState s) {
 Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::string &blackboard,
                                              std::chrono::milliseconds wait) {
   auto link = dds::open(o);
-  if (!link) return link.error();
+  if (!link)
+    return link.error();
   std::unique_ptr<Client> c(new Client);
   c->link_ = *link;
   c->bb_ = blackboard;
@@ -47,7 +55,8 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
   c->r_reply_ = dds_create_reader(link->participant, link->reply, qc, nullptr);
   c->r_comp_ = dds_create_reader(link->participant, link->component, qs, nullptr);
   c->r_bridge_ = dds_create_reader(link->participant, link->bridge, qb, nullptr);
-  for (auto *q : {qc, qs, qb}) dds_delete_qos(q);
+  for (auto *q : {qc, qs, qb})
+    dds_delete_qos(q);
   c->ws_reply_ = dds_create_waitset(link->participant);
   dds_waitset_attach(c->ws_reply_, dds_create_readcondition(c->r_reply_, DDS_ANY_STATE), 0);
   // The bridge's fb_bridge sample is transient-local: it arrives as soon as we match.
@@ -60,17 +69,21 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
         dds_subscription_matched_status_t sm;
         dds_get_publication_matched_status(c->w_cmd_, &pm);
         dds_get_subscription_matched_status(c->r_reply_, &sm);
-        if (pm.current_count > 0 && sm.current_count > 0) return c;
+        if (pm.current_count > 0 && sm.current_count > 0)
+          return c;
       }
-    if (std::chrono::steady_clock::now() >= end) break;
+    if (std::chrono::steady_clock::now() >= end)
+      break;
     std::this_thread::sleep_for(10ms);
   }
-  return Error{Errc::no_daemon, "no fb-bridge for blackboard '" + blackboard + "' answered on DDS domain " +
-                                    std::to_string(o.domain) + (o.loopback ? " (loopback)" : "")};
+  return Error{Errc::no_daemon, "no fb-bridge for blackboard '" + blackboard +
+                                    "' answered on DDS domain " + std::to_string(o.domain) +
+                                    (o.loopback ? " (loopback)" : "")};
 }
 
 Client::~Client() {
-  if (link_.participant > 0) dds_delete(link_.participant);
+  if (link_.participant > 0)
+    dds_delete(link_.participant);
 }
 
 std::vector<BridgeInfo> Client::bridges() {
@@ -79,7 +92,8 @@ std::vector<BridgeInfo> Client::bridges() {
   dds_sample_info_t info[64];
   int n = dds_read(r_bridge_, samples, info, 64, 64);
   for (int i = 0; i < n; ++i) {
-    if (!info[i].valid_data) continue;
+    if (!info[i].valid_data)
+      continue;
     auto *b = static_cast<fb_dds_Bridge *>(samples[i]);
     BridgeInfo x;
     x.origin = dds::get(b->origin);
@@ -89,16 +103,18 @@ std::vector<BridgeInfo> Client::bridges() {
     x.alive = info[i].instance_state == DDS_IST_ALIVE;
     x.published = b->published, x.received = b->received, x.rejected = b->rejected;
     x.components = b->components;
-    for (std::uint32_t k = 0; k < b->allow_write._length; ++k) x.allow_write.push_back(dds::get(b->allow_write._buffer[k]));
+    for (std::uint32_t k = 0; k < b->allow_write._length; ++k)
+      x.allow_write.push_back(dds::get(b->allow_write._buffer[k]));
     out.push_back(x);
   }
-  if (n > 0) dds_return_loan(r_bridge_, samples, n);
+  if (n > 0)
+    dds_return_loan(r_bridge_, samples, n);
   return out;
 }
 
 Status Client::command(int verb, const std::string &name, const std::string &name2, const Value *v,
-                       const std::vector<std::pair<std::string, double>> &params, double gain, double offset,
-                       std::vector<Sample> *vars) {
+                       const std::vector<std::pair<std::string, double>> &params, double gain,
+                       double offset, std::vector<Sample> *vars) {
   auto cmd = std::make_unique<fb_dds_Command>();
   std::memset(cmd.get(), 0, sizeof *cmd);
   dds::put(cmd->blackboard, bb_);
@@ -107,7 +123,8 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
   cmd->verb = fb_dds_CommandVerb(verb);
   dds::put(cmd->name, name);
   dds::put(cmd->name2, name2);
-  if (v && !dds::to_dds(*v, cmd->value)) return {Errc::invalid_argument, "this value cannot be sent"};
+  if (v && !dds::to_dds(*v, cmd->value))
+    return {Errc::invalid_argument, "this value cannot be sent"};
   std::vector<fb_dds_Param> ps(params.size());
   for (std::size_t i = 0; i < params.size(); ++i) {
     dds::put(ps[i].name, params[i].first);
@@ -119,9 +136,11 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
   // Sent again every 500 ms until answered: the bridge answers a repeat without acting twice.
   auto end = std::chrono::steady_clock::now() + 5s;
   while (std::chrono::steady_clock::now() < end) {
-    if (dds_write(w_cmd_, cmd.get()) != DDS_RETCODE_OK) return {Errc::system, "cannot send the command over DDS"};
+    if (dds_write(w_cmd_, cmd.get()) != DDS_RETCODE_OK)
+      return {Errc::system, "cannot send the command over DDS"};
     auto retry = std::chrono::steady_clock::now() + 500ms;
-    for (auto now = std::chrono::steady_clock::now(); now < retry; now = std::chrono::steady_clock::now()) {
+    for (auto now = std::chrono::steady_clock::now(); now < retry;
+         now = std::chrono::steady_clock::now()) {
       // Woken by the reply's arrival (or any reply: others' are skipped below).
       dds_waitset_wait(ws_reply_, nullptr, 0,
                        std::chrono::duration_cast<std::chrono::nanoseconds>(retry - now).count());
@@ -130,22 +149,31 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
       int n = dds_take(r_reply_, samples, info, 8, 8);
       for (int i = 0; i < n; ++i) {
         auto *r = static_cast<fb_dds_Reply *>(samples[i]);
-        if (!info[i].valid_data || dds::get(r->from) != me_ || r->id != cmd->id) continue;
+        if (!info[i].valid_data || dds::get(r->from) != me_ || r->id != cmd->id)
+          continue;
         int code = r->code;
         std::string msg = dds::get(r->message);
         if (vars)
-          for (std::uint32_t k = 0; k < r->variables._length; ++k) vars->push_back(to_sample(r->variables._buffer[k]));
+          for (std::uint32_t k = 0; k < r->variables._length; ++k)
+            vars->push_back(to_sample(r->variables._buffer[k]));
         dds_return_loan(r_reply_, samples, n);
         switch (code) {
-        case 0: return {};
-        case 2: return {Errc::not_found, msg};
-        case 3: return {Errc::refused, msg};
-        case 4: return {Errc::no_daemon, msg};
-        case 5: return {Errc::timeout, msg};
-        default: return {Errc::invalid_argument, msg};
+        case 0:
+          return {};
+        case 2:
+          return {Errc::not_found, msg};
+        case 3:
+          return {Errc::refused, msg};
+        case 4:
+          return {Errc::no_daemon, msg};
+        case 5:
+          return {Errc::timeout, msg};
+        default:
+          return {Errc::invalid_argument, msg};
         }
       }
-      if (n > 0) dds_return_loan(r_reply_, samples, n);
+      if (n > 0)
+        dds_return_loan(r_reply_, samples, n);
     }
   }
   return {Errc::timeout, "fb-bridge for '" + bb_ + "' did not answer within 5 s"};
@@ -153,26 +181,36 @@ Status Client::command(int verb, const std::string &name, const std::string &nam
 
 Result<std::vector<Sample>> Client::snapshot(const std::string &glob) {
   std::vector<Sample> out;
-  if (auto st = command(fb_dds_VERB_SNAPSHOT, glob, "", nullptr, {}, 0, 0, &out); !st) return st.error();
+  if (auto st = command(fb_dds_VERB_SNAPSHOT, glob, "", nullptr, {}, 0, 0, &out); !st)
+    return st.error();
   return out;
 }
-Status Client::set(const std::string &name, const Value &v) { return command(fb_dds_VERB_SET, name, "", &v, {}, 0, 0, nullptr); }
-Status Client::activate(const std::string &c, const std::vector<std::pair<std::string, double>> &p) {
+Status Client::set(const std::string &name, const Value &v) {
+  return command(fb_dds_VERB_SET, name, "", &v, {}, 0, 0, nullptr);
+}
+Status Client::activate(const std::string &c,
+                        const std::vector<std::pair<std::string, double>> &p) {
   return command(fb_dds_VERB_ACTIVATE, c, "", nullptr, p, 0, 0, nullptr);
 }
-Status Client::deactivate(const std::string &c) { return command(fb_dds_VERB_DEACTIVATE, c, "", nullptr, {}, 0, 0, nullptr); }
-Status Client::modulate(const std::string &c, const std::vector<std::pair<std::string, double>> &p) {
+Status Client::deactivate(const std::string &c) {
+  return command(fb_dds_VERB_DEACTIVATE, c, "", nullptr, {}, 0, 0, nullptr);
+}
+Status Client::modulate(const std::string &c,
+                        const std::vector<std::pair<std::string, double>> &p) {
   return command(fb_dds_VERB_MODULATE, c, "", nullptr, p, 0, 0, nullptr);
 }
 Status Client::connect(const std::string &src, const std::string &dst, double gain, double offset) {
   return command(fb_dds_VERB_CONNECT, src, dst, nullptr, {}, gain, offset, nullptr);
 }
-Status Client::disconnect(const std::string &dst) { return command(fb_dds_VERB_DISCONNECT, "", dst, nullptr, {}, 0, 0, nullptr); }
+Status Client::disconnect(const std::string &dst) {
+  return command(fb_dds_VERB_DISCONNECT, "", dst, nullptr, {}, 0, 0, nullptr);
+}
 
 Result<std::vector<ComponentInfo>> Client::components() {
   std::uint32_t announced = 0;
   for (auto &b : bridges())
-    if (b.blackboard == bb_ && b.alive) announced = std::max(announced, b.components);
+    if (b.blackboard == bb_ && b.alive)
+      announced = std::max(announced, b.components);
   std::vector<ComponentInfo> out;
   auto end = std::chrono::steady_clock::now() + 2s;
   for (;;) {
@@ -182,7 +220,9 @@ Result<std::vector<ComponentInfo>> Client::components() {
     int n = dds_read(r_comp_, samples, info, 64, 64);
     for (int i = 0; i < n; ++i) {
       auto *c = static_cast<fb_dds_Component *>(samples[i]);
-      if (!info[i].valid_data || info[i].instance_state != DDS_IST_ALIVE || dds::get(c->blackboard) != bb_) continue;
+      if (!info[i].valid_data || info[i].instance_state != DDS_IST_ALIVE ||
+          dds::get(c->blackboard) != bb_)
+        continue;
       ComponentInfo x;
       x.name = dds::get(c->name);
       x.state = state_of(c->state);
@@ -190,21 +230,26 @@ Result<std::vector<ComponentInfo>> Client::components() {
       x.alive = c->alive;
       x.freq_hz = c->freq_hz;
       x.activations = c->activations;
-      for (std::uint32_t k = 0; k < c->actuators._length; ++k) x.actuators.push_back(dds::get(c->actuators._buffer[k]));
+      for (std::uint32_t k = 0; k < c->actuators._length; ++k)
+        x.actuators.push_back(dds::get(c->actuators._buffer[k]));
       for (std::uint32_t k = 0; k < c->holders._length; ++k)
-        x.holders.push_back({dds::get(c->holders._buffer[k].name), c->holders._buffer[k].is_component});
+        x.holders.push_back(
+            {dds::get(c->holders._buffer[k].name), c->holders._buffer[k].is_component});
       out.push_back(x);
     }
-    if (n > 0) dds_return_loan(r_comp_, samples, n);
+    if (n > 0)
+      dds_return_loan(r_comp_, samples, n);
     // Transient-local history arrives right after matching; wait for as many as announced.
-    if (out.size() >= announced || std::chrono::steady_clock::now() >= end) break;
+    if (out.size() >= announced || std::chrono::steady_clock::now() >= end)
+      break;
     std::this_thread::sleep_for(10ms);
   }
   std::sort(out.begin(), out.end(), [](auto &a, auto &b) { return a.name < b.name; });
   return out;
 }
 
-Status Client::watch(const std::vector<std::string> &names, const std::function<bool(const Sample &)> &fn) {
+Status Client::watch(const std::vector<std::string> &names,
+                     const std::function<bool(const Sample &)> &fn) {
   dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream();
   dds_entity_t rs = dds_create_reader(link_.participant, link_.state, qs, nullptr);
   dds_entity_t rx = dds_create_reader(link_.participant, link_.stream, qx, nullptr);
@@ -218,12 +263,14 @@ Status Client::watch(const std::vector<std::string> &names, const std::function<
     // The bridge's liveliness (lease 2 s) is what says it is still there: a killed bridge, or
     // its fbd gone, ends the watch instead of leaving it silent forever.
     bool alive = false;
-    for (auto &b : bridges()) alive |= b.blackboard == bb_ && b.alive;
+    for (auto &b : bridges())
+      alive |= b.blackboard == bb_ && b.alive;
     if (!alive) {
       dds_delete(ws);
       dds_delete(rs);
       dds_delete(rx);
-      return {Errc::no_daemon, "fb-bridge for blackboard '" + bb_ + "' is gone (its DDS liveliness was lost)"};
+      return {Errc::no_daemon,
+              "fb-bridge for blackboard '" + bb_ + "' is gone (its DDS liveliness was lost)"};
     }
     for (dds_entity_t r : {rs, rx}) {
       void *samples[16] = {};
@@ -232,14 +279,19 @@ Status Client::watch(const std::vector<std::string> &names, const std::function<
       bool go_on = true;
       for (int i = 0; i < n && go_on; ++i) {
         auto *v = static_cast<fb_dds_Variable *>(samples[i]);
-        if (!info[i].valid_data || dds::get(v->blackboard) != bb_) continue;
+        if (!info[i].valid_data || dds::get(v->blackboard) != bb_)
+          continue;
         std::string nm = dds::get(v->name);
         bool want = false;
-        for (auto &g : names) want |= dds::glob(g, nm);
-        if (want) go_on = fn(to_sample(*v));
+        for (auto &g : names)
+          want |= dds::glob(g, nm);
+        if (want)
+          go_on = fn(to_sample(*v));
       }
-      if (n > 0) dds_return_loan(r, samples, n);
-      if (!go_on) return {};
+      if (n > 0)
+        dds_return_loan(r, samples, n);
+      if (!go_on)
+        return {};
     }
   }
 }

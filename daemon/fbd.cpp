@@ -6,16 +6,16 @@
 #include "fb/usage.hpp"
 
 #include <cerrno>
-#include <cstdarg>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
 #include <map>
 #include <sys/epoll.h>
 #include <sys/file.h>
-#include <sys/stat.h>
 #include <sys/signalfd.h>
+#include <sys/stat.h>
 #include <sys/syscall.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
@@ -44,7 +44,8 @@ Result<std::uint64_t> parse_size(const std::string &s) {
   char *end = nullptr;
   errno = 0;
   unsigned long long v = std::strtoull(s.c_str(), &end, 10);
-  if (end == s.c_str() || errno) return Error{Errc::invalid_argument, ""};
+  if (end == s.c_str() || errno)
+    return Error{Errc::invalid_argument, ""};
   std::string suf(end);
   if (suf == "" || suf == "B") {
   } else if (suf == "K" || suf == "k" || suf == "KiB") {
@@ -57,7 +58,9 @@ Result<std::uint64_t> parse_size(const std::string &s) {
   return std::uint64_t(v);
 }
 
-int pidfd_open(pid_t pid) { return int(syscall(SYS_pidfd_open, pid, 0)); }
+int pidfd_open(pid_t pid) {
+  return int(syscall(SYS_pidfd_open, pid, 0));
+}
 
 struct Tracked {
   std::int32_t pid;
@@ -96,10 +99,12 @@ public:
         }
         if (tag == -2) {
           std::uint64_t exp;
-          if (read(tfd_, &exp, sizeof exp) < 0) continue;
+          if (read(tfd_, &exp, sizeof exp) < 0)
+            continue;
           track_new();
           check_hung();
-          if (++ticks % 10 == 0) housekeeping();
+          if (++ticks % 10 == 0)
+            housekeeping();
           continue;
         }
         on_exit(tag, std::uint32_t(ev[i].data.u64 >> 32));
@@ -121,7 +126,8 @@ private:
 
   void track_new() {
     for (int i = 0; i < kMaxProcesses; ++i) {
-      if (i == s_->slot) continue;
+      if (i == s_->slot)
+        continue;
       ProcSlot &p = s_->proc(i);
       std::uint32_t st = p.state.load(std::memory_order_acquire);
       std::int32_t pid = p.pid.load();
@@ -133,7 +139,8 @@ private:
         it = tracked_.end();
         publish_proc(i);
       }
-      if (st != kProcAlive || it != tracked_.end()) continue;
+      if (st != kProcAlive || it != tracked_.end())
+        continue;
       int fd = pidfd_open(pid);
       if (fd < 0) { // gone before we looked
         died(i, pid);
@@ -151,19 +158,22 @@ private:
   // the generation in the tag keeps that exit from being taken for the new process's death.
   void on_exit(int slot, std::uint32_t gen) {
     auto it = tracked_.find(slot);
-    if (it == tracked_.end() || it->second.gen != gen) return;
+    if (it == tracked_.end() || it->second.gen != gen)
+      return;
     Tracked t = it->second;
     epoll_ctl(ep_, EPOLL_CTL_DEL, t.fd, nullptr);
     close(t.fd);
     tracked_.erase(it);
     ProcSlot &p = s_->proc(slot);
-    if (p.state.load() == kProcAlive && p.pid.load() == t.pid) died(slot, t.pid);
+    if (p.state.load() == kProcAlive && p.pid.load() == t.pid)
+      died(slot, t.pid);
   }
 
   void died(int slot, std::int32_t pid) {
     ProcSlot &p = s_->proc(slot);
     std::uint32_t expect = kProcAlive;
-    if (p.pid.load() != pid || !p.state.compare_exchange_strong(expect, kProcDying)) return;
+    if (p.pid.load() != pid || !p.state.compare_exchange_strong(expect, kProcDying))
+      return;
     std::int64_t t0 = mono_ns();
     Reclaimed r = reclaim(*s_, slot);
     int comps = release_components_of(bb_, slot, pid);
@@ -185,7 +195,7 @@ private:
   void publish_proc(int slot) {
     ProcSlot &p = s_->proc(slot);
     std::uint32_t st = p.state.load();
-    const char *state = st == kProcAlive ? (p.hung.load() ? "hung" : "alive")
+    const char *state = st == kProcAlive  ? (p.hung.load() ? "hung" : "alive")
                         : st == kProcFree ? "detached"
                                           : "dead";
     char buf[160];
@@ -209,10 +219,12 @@ private:
   void housekeeping() {
     Header &h = *s_->hdr;
     int freed = sweep(*s_);
-    if (freed) logf("sweep freed %d orphaned chunk(s)", freed);
+    if (freed)
+      logf("sweep freed %d orphaned chunk(s)", freed);
     std::int64_t now = mono_ns();
     int alive = 0;
-    for (int i = 0; i < kMaxProcesses; ++i) alive += s_->proc(i).state.load() == kProcAlive;
+    for (int i = 0; i < kMaxProcesses; ++i)
+      alive += s_->proc(i).state.load() == kProcAlive;
     log_overrides();
     (void)bb_.set("sys/uptime_s", double(now - h.epoch_mono_ns) / 1e9);
     (void)bb_.set("sys/clock_ns", std::int64_t(s_->now()));
@@ -256,17 +268,19 @@ private:
       std::uint32_t to = p.heartbeat_timeout_ms.load();
       std::int64_t since = std::int64_t(p.heartbeat_ns.load());
       if (to && s_->hdr->clock_external) {
-        if (!owes_tick(i)) owed_since_[i] = 0;
-        else if (!owed_since_[i]) owed_since_[i] = now;
+        if (!owes_tick(i))
+          owed_since_[i] = 0;
+        else if (!owed_since_[i])
+          owed_since_[i] = now;
         since = owed_since_[i] ? std::max(since, owed_since_[i]) : now;
       }
       bool hung = to && now - since > std::int64_t(to) * 1'000'000;
-      if (hung == bool(p.hung.load())) continue;
+      if (hung == bool(p.hung.load()))
+        continue;
       p.hung.store(hung);
       std::int32_t pid = p.pid.load();
       int n = hung ? suspend_actuators_of(bb_, i, pid) : resume_actuators_of(bb_, i, pid);
-      logf("%s (pid %d) %s%s", p.name, pid,
-           hung ? "missed its heartbeat: hung" : "recovered",
+      logf("%s (pid %d) %s%s", p.name, pid, hung ? "missed its heartbeat: hung" : "recovered",
            n ? (hung ? "; its actuators are at their safe values and released"
                      : "; its actuators are given back")
              : "");
@@ -277,8 +291,10 @@ private:
   void log_overrides() {
     const auto *acts = reinterpret_cast<const ActSlot *>(s_->base + s_->hdr->acts_off);
     for (int a = 0; a < kMaxActuators; ++a) {
-      std::uint64_t n = std::atomic_ref<std::uint64_t>(const_cast<std::uint64_t &>(acts[a].overrides)).load();
-      if (n == overrides_[a]) continue;
+      std::uint64_t n =
+          std::atomic_ref<std::uint64_t>(const_cast<std::uint64_t &>(acts[a].overrides)).load();
+      if (n == overrides_[a])
+        continue;
       overrides_[a] = n;
       logf("operator override of actuator '%.*s' by %.*s (%llu so far)", int(sizeof acts[a].name),
            acts[a].name, int(sizeof acts[a].override_by), acts[a].override_by,
@@ -307,12 +323,15 @@ int open_lock(const std::string &lock_path, const std::string &name) {
                  errno == ELOOP ? " (a symbolic link: remove it)" : "");
     return -1;
   }
-  struct stat sb{};
+  struct stat sb {};
   fstat(lfd, &sb);
   if (!S_ISREG(sb.st_mode) || sb.st_uid != geteuid()) {
-    std::fprintf(stderr, "fbd: %s is %s (uid %u); refusing to use it: remove it or pick another "
-                         "name\n", lock_path.c_str(),
-                 S_ISREG(sb.st_mode) ? "someone else's file" : "not a regular file", unsigned(sb.st_uid));
+    std::fprintf(stderr,
+                 "fbd: %s is %s (uid %u); refusing to use it: remove it or pick another "
+                 "name\n",
+                 lock_path.c_str(),
+                 S_ISREG(sb.st_mode) ? "someone else's file" : "not a regular file",
+                 unsigned(sb.st_uid));
     close(lfd);
     return -1;
   }
@@ -320,10 +339,13 @@ int open_lock(const std::string &lock_path, const std::string &name) {
   if (flock(lfd, LOCK_EX | LOCK_NB) != 0) {
     char buf[24] = {};
     long pid = 0;
-    if (pread(lfd, buf, sizeof buf - 1, 0) > 0) pid = std::strtol(buf, nullptr, 10);
+    if (pread(lfd, buf, sizeof buf - 1, 0) > 0)
+      pid = std::strtol(buf, nullptr, 10);
     std::string who = pid > 0 ? "pid " + std::to_string(pid) : "pid unknown";
-    std::fprintf(stderr, "fbd: blackboard '%s' already has a live fbd (%s); refusing to start "
-                         "a second one\n", name.c_str(), who.c_str());
+    std::fprintf(stderr,
+                 "fbd: blackboard '%s' already has a live fbd (%s); refusing to start "
+                 "a second one\n",
+                 name.c_str(), who.c_str());
     close(lfd);
     return -1;
   }
@@ -377,13 +399,15 @@ int main(int argc, char **argv) {
     return 1;
   }
   cfg.mode = unsigned(mode);
-  if (pools.empty()) pools = {"4K:64", "1M:16"};
+  if (pools.empty())
+    pools = {"4K:64", "1M:16"};
   for (auto &p : pools) {
     auto colon = p.find(':');
     auto size = colon == std::string::npos ? Result<std::uint64_t>(Errc::invalid_argument, "")
                                            : parse_size(p.substr(0, colon));
     char *e2 = nullptr;
-    unsigned long count = colon == std::string::npos ? 0 : std::strtoul(p.c_str() + colon + 1, &e2, 10);
+    unsigned long count =
+        colon == std::string::npos ? 0 : std::strtoul(p.c_str() + colon + 1, &e2, 10);
     if (!size || *size == 0 || *size > (1ull << 30) || count == 0 || count > 65536 || !e2 || *e2 ||
         cfg.pools.size() >= std::size_t(kMaxPools)) {
       std::fprintf(stderr,
@@ -398,7 +422,8 @@ int main(int argc, char **argv) {
   // next one, and a live one is never displaced.
   std::string lock_path = segment_path(name) + ".lock";
   int lfd = open_lock(lock_path, name);
-  if (lfd < 0) return 1;
+  if (lfd < 0)
+    return 1;
   std::string path = segment_path(name);
   if (access(path.c_str(), F_OK) == 0) {
     logf("replacing the stale segment %s left by a dead fbd", path.c_str());
@@ -410,7 +435,8 @@ int main(int argc, char **argv) {
     return 1;
   }
   std::string pool_txt;
-  for (auto &[sz, n] : cfg.pools) pool_txt += " " + std::to_string(sz) + "x" + std::to_string(n);
+  for (auto &[sz, n] : cfg.pools)
+    pool_txt += " " + std::to_string(sz) + "x" + std::to_string(n);
   logf("ready: %s, %u variables, pools%s, clock %s, %.1f MiB, mode %04o", path.c_str(), capacity,
        pool_txt.c_str(), clock.c_str(), double((*s)->size) / 1048576.0, cfg.mode);
   int rc;

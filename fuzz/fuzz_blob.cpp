@@ -10,26 +10,23 @@
 #include <unistd.h>
 
 #include "blob_in.hpp"
-#include "shared.hpp"
+#include "board.hpp"
 
 namespace {
 fb::Blackboard &board() {
-  static std::string name = "fuzz_blob_" + std::to_string(getpid());
   static fb::Blackboard bb = [] {
     fb::detail::SegmentConfig cfg;
     cfg.capacity = 16;
     cfg.pools = {{4096, 4}, {1 << 20, 2}};
-    auto s = fb::detail::create_segment(name, cfg);
-    if (!s) std::abort();
-    std::atexit([] { unlink(fb::detail::segment_path(name).c_str()); });
-    return fb::detail::Access::make(*s);
+    return fuzz::make_board("fuzz_blob", cfg);
   }();
   return bb;
 }
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
-  if (size < 17) return 0;
+  if (size < 17)
+    return 0;
   auto &bb = board();
   static fb::Handle h = bb.declare("Cam/in", fb::Type::blob).value();
   fb::dds::SampleBlob b;
@@ -44,8 +41,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
   std::uint64_t before = bb.read(h)->seq;
   if (fb::dds::take_in_blob(bb, h, b)) {
     auto v = bb.view(h);
-    if (!v || v->seq() == before) std::abort();
-    if (v->header().format != fb::PixelFormat::none && !fb::validate_image(v->header(), v->data().size()))
+    if (!v || v->seq() == before)
+      std::abort();
+    if (v->header().format != fb::PixelFormat::none &&
+        !fb::validate_image(v->header(), v->data().size()))
       std::abort();
   }
   return 0;

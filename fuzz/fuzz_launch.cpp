@@ -7,7 +7,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
   try {
-    (void)fb::launch::parse_launch(std::string_view(reinterpret_cast<const char *>(data), size), "fuzz.toml");
+    (void)fb::launch::parse_launch(std::string_view(reinterpret_cast<const char *>(data), size),
+                                   "fuzz.toml");
   } catch (const fb::launch::BadFile &) {
   }
   return 0;

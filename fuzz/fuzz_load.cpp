@@ -7,20 +7,16 @@
 #include <string>
 #include <unistd.h>
 
-#include "shared.hpp"
+#include "board.hpp"
 #include "snapshot.hpp"
 
 namespace {
 fb::Blackboard &board() {
-  static std::string name = "fuzz_load_" + std::to_string(getpid());
   static fb::Blackboard bb = [] {
     fb::detail::SegmentConfig cfg;
     cfg.capacity = 64;
     cfg.pools = {{4096, 4}};
-    auto s = fb::detail::create_segment(name, cfg);
-    if (!s) std::abort();
-    std::atexit([] { unlink(fb::detail::segment_path(name).c_str()); });
-    return fb::detail::Access::make(*s);
+    return fuzz::make_board("fuzz_load", cfg);
   }();
   static bool init = [] {
     (void)bb.set("A/x", 1.0);

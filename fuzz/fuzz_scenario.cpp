@@ -10,8 +10,10 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
   try {
-    auto s = fb::sim::parse_scenario(std::string_view(reinterpret_cast<const char *>(data), size), "fuzz.toml");
-    if (!std::isfinite(s.duration) || !(s.duration > 0) || !std::isfinite(s.world.ball[0])) std::abort();
+    auto s = fb::sim::parse_scenario(std::string_view(reinterpret_cast<const char *>(data), size),
+                                     "fuzz.toml");
+    if (!std::isfinite(s.duration) || !(s.duration > 0) || !std::isfinite(s.world.ball[0]))
+      std::abort();
   } catch (const fb::sim::BadScenario &) {
   }
   return 0;

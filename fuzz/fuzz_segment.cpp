@@ -8,7 +8,8 @@
 #include "shared.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
-  if (size < sizeof(fb::detail::Header)) return 0;
+  if (size < sizeof(fb::detail::Header))
+    return 0;
   std::vector<std::uint64_t> buf((size + 7) / 8); // aligned like a mapping
   std::memcpy(buf.data(), data, size);
   const auto *h = reinterpret_cast<const fb::detail::Header *>(buf.data());

@@ -17,12 +17,15 @@ using json = nlohmann::json;
 
 namespace {
 
-std::string domain() { return std::to_string(10 + getpid() % 200); }
+std::string domain() {
+  return std::to_string(10 + getpid() % 200);
+}
 
 // An fb-bridge process; its stderr goes to a log shown when a test fails.
 class BridgeProc {
 public:
-  BridgeProc(const std::string &bb, std::vector<std::string> args) : log_("/tmp/" + unique_name("bridgelog") + ".txt") {
+  BridgeProc(const std::string &bb, std::vector<std::string> args)
+      : log_("/tmp/" + unique_name("bridgelog") + ".txt") {
     std::vector<std::string> argv{bin("fb-bridge"), "-b", bb, "--loopback", "--domain", domain()};
     argv.insert(argv.end(), args.begin(), args.end());
     int fd = open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -34,7 +37,8 @@ public:
     unlink(log_.c_str());
   }
   void stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return;
+    if (pid_ <= 0)
+      return;
     kill(pid_, sig);
     if (wait_exit(pid_) == -1) {
       kill(pid_, SIGKILL);
@@ -51,9 +55,12 @@ private:
 
 double num(Blackboard &bb, const std::string &n) {
   auto s = bb.get(n);
-  if (!s || !s->seq) return NAN;
-  if (auto *d = std::get_if<double>(&s->value)) return *d;
-  if (auto *i = std::get_if<std::int64_t>(&s->value)) return double(*i);
+  if (!s || !s->seq)
+    return NAN;
+  if (auto *d = std::get_if<double>(&s->value))
+    return *d;
+  if (auto *i = std::get_if<std::int64_t>(&s->value))
+    return double(*i);
   return NAN;
 }
 
@@ -63,7 +70,8 @@ std::string str(Blackboard &bb, const std::string &n) {
 }
 
 Captured fbctl_remote(const std::string &bb, std::vector<std::string> args) {
-  std::vector<std::string> argv{bin("fbctl"), "--remote", "--loopback", "--domain", domain(), "-b", bb};
+  std::vector<std::string> argv{bin("fbctl"), "--remote", "--loopback", "--domain", domain(),
+                                "-b",         bb};
   argv.insert(argv.end(), args.begin(), args.end());
   return run_capture(argv);
 }
@@ -79,22 +87,30 @@ TEST(Bridge, VariablesCrossWithSeqAndStampAndLateJoinersGetTheSnapshot) {
   ASSERT_TRUE(ba.set("Robot/name", std::string("nao-1"))); // a state, before any bridge
   BridgeProc pa(a.name(), {"--publish", "*"});
   auto x = ba.declare("Head/pan", Type::float64).value();
-  for (int i = 0; i < 5; ++i) ASSERT_TRUE(ba.write(x, 0.1 * i));
-  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "Head/*", "--allow-write", "Robot/*"});
-  EXPECT_TRUE(eventually([&] { return str(bb, "Robot/name") == "nao-1"; }, 15s)) << "late joiner: " << pb.log();
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(ba.write(x, 0.1 * i));
+  BridgeProc pb(b.name(),
+                {"--subscribe", "*", "--allow-write", "Head/*", "--allow-write", "Robot/*"});
+  EXPECT_TRUE(eventually([&] { return str(bb, "Robot/name") == "nao-1"; }, 15s))
+      << "late joiner: " << pb.log();
   ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s)) << pb.log();
   // Streams are volatile: the next write crosses, with A's seq and stamp.
-  ASSERT_TRUE(eventually([&] {
-    (void)ba.write(x, 0.75);
-    return eventually([&] { return num(bb, "Head/pan") == 0.75; }, 200ms);
-  }, 15s)) << pb.log();
+  ASSERT_TRUE(eventually(
+      [&] {
+        (void)ba.write(x, 0.75);
+        return eventually([&] { return num(bb, "Head/pan") == 0.75; }, 200ms);
+      },
+      15s))
+      << pb.log();
   auto sa = ba.get("Head/pan").value(), sb = bb.get("Head/pan").value();
   EXPECT_EQ(sb.seq, sa.seq);
   EXPECT_EQ(sb.stamp_ns, sa.stamp_ns);
   EXPECT_EQ(sb.writer, "fb-bridge");
   // Not allowed on B: sys/ and anything outside --allow-write.
   ASSERT_TRUE(ba.set("Other/thing", std::string("x")));
-  EXPECT_TRUE(eventually([&] { return pb.log().find("rejected 'Other/thing'") != std::string::npos; }, 15s)) << pb.log();
+  EXPECT_TRUE(
+      eventually([&] { return pb.log().find("rejected 'Other/thing'") != std::string::npos; }, 15s))
+      << pb.log();
   EXPECT_FALSE(bb.find("Other/thing").ok());
   EXPECT_GE(num(bb, "Bridge/rejected"), 1);
   EXPECT_NE(str(bb, "sys/clock"), "") << "B's own fbd still owns sys/";
@@ -109,18 +125,23 @@ TEST(Bridge, AComponentOnBDrivesAnAllowedActuatorOnA) {
   auto ba = a.attach("robot"), bb = b.attach("pc");
   ASSERT_TRUE(ba.set("HeadYaw/position", 0.0));
   ASSERT_TRUE(ba.set("HeadPitch/position", 0.0));
-  BridgeProc pa(a.name(), {"--mirror", "*", "--allow-write", "HeadYaw/velocity", "--allow-write", "HeadPitch/velocity"});
+  BridgeProc pa(a.name(), {"--mirror", "*", "--allow-write", "HeadYaw/velocity", "--allow-write",
+                           "HeadPitch/velocity"});
   BridgeProc pb(b.name(), {"--mirror", "*", "--allow-write", "*"});
   pid_t head = spawn({bin("fb-head"), "-b", b.name()});
   ASSERT_TRUE(eventually([&] { return component(bb, "Head").ok(); })) << "Head registers on B";
-  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bb, "HeadYaw/position")); }, 15s)) << pb.log();
+  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bb, "HeadYaw/position")); }, 15s))
+      << pb.log();
   ASSERT_TRUE(bb.set("Head/pan", 0.5));
   ASSERT_TRUE(activate(bb, "Head", "test", true));
   // Head on B commands the neck; the command lands on A.
-  EXPECT_TRUE(eventually([&] { return num(ba, "HeadYaw/velocity") < -0.1; }, 15s)) << pa.log() << pb.log();
+  EXPECT_TRUE(eventually([&] { return num(ba, "HeadYaw/velocity") < -0.1; }, 15s))
+      << pa.log() << pb.log();
   // Outside A's allow list: rejected, counted, not written.
   ASSERT_TRUE(bb.set("Walk/target", std::vector<double>{1, 0, 0}));
-  EXPECT_TRUE(eventually([&] { return pa.log().find("rejected 'Walk/target'") != std::string::npos; }, 15s)) << pa.log();
+  EXPECT_TRUE(
+      eventually([&] { return pa.log().find("rejected 'Walk/target'") != std::string::npos; }, 15s))
+      << pa.log();
   EXPECT_FALSE(ba.find("Walk/target").ok());
   EXPECT_GE(num(ba, "Bridge/rejected"), 1);
   // No echo: once Head stops, the counts of writes settle on both sides.
@@ -143,27 +164,33 @@ TEST(Bridge, KillAndRestartResyncs) {
   ASSERT_TRUE(a.ready() && b.ready());
   auto ba = a.attach("robot"), bb = b.attach("pc");
   auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
-  auto pb = std::make_unique<BridgeProc>(b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
+  auto pb = std::make_unique<BridgeProc>(
+      b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
   ASSERT_TRUE(ba.set("Mode/state", std::string("one")));
   ASSERT_TRUE(eventually([&] { return str(bb, "Mode/state") == "one"; }, 15s)) << pb->log();
-  ASSERT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 15s)) << str(bb, "Bridge/peers");
+  ASSERT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 15s))
+      << str(bb, "Bridge/peers");
   pa->stop(SIGKILL);
   EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":lost"; }, 20s))
       << "liveliness: " << str(bb, "Bridge/peers") << pb->log();
   ASSERT_TRUE(ba.set("Mode/state", std::string("two"))); // while A's bridge is down
   pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
-  EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 20s)) << str(bb, "Bridge/peers");
+  EXPECT_TRUE(eventually([&] { return str(bb, "Bridge/peers") == a.name() + ":alive"; }, 20s))
+      << str(bb, "Bridge/peers");
   EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "two"; }, 15s)) << pb->log();
   // B kept running throughout: it still answers and still takes in.
   ASSERT_TRUE(ba.set("Mode/other", 3.5));
-  EXPECT_TRUE(eventually([&] {
-    (void)ba.set("Mode/other", 3.5);
-    return num(bb, "Mode/other") == 3.5;
-  }, 15s));
+  EXPECT_TRUE(eventually(
+      [&] {
+        (void)ba.set("Mode/other", 3.5);
+        return num(bb, "Mode/other") == 3.5;
+      },
+      15s));
   // The other side: B's bridge killed, A changes, B's bridge back: it catches up from A.
   pb->stop(SIGKILL);
   ASSERT_TRUE(ba.set("Mode/state", std::string("three")));
-  pb = std::make_unique<BridgeProc>(b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
+  pb = std::make_unique<BridgeProc>(
+      b.name(), std::vector<std::string>{"--subscribe", "*", "--allow-write", "*"});
   EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "three"; }, 15s)) << pb->log();
 }
 
@@ -172,12 +199,14 @@ TEST(Bridge, FbctlRemote) {
   Fbd a;
   ASSERT_TRUE(a.ready());
   auto ba = a.attach("robot");
-  pid_t turn = spawn({bin("fb-test-component"), "-b", a.name(), "--name", "Turn", "--actuators", "legs"});
+  pid_t turn =
+      spawn({bin("fb-test-component"), "-b", a.name(), "--name", "Turn", "--actuators", "legs"});
   ASSERT_TRUE(eventually([&] { return component(ba, "Turn").ok(); }));
   ASSERT_TRUE(ba.set("Head/pan", 0.25));
   ASSERT_TRUE(ba.set("Secret/x", 1.0));
-  BridgeProc pa(a.name(), {"--publish", "Head/*", "--publish", "Turn/*", "--allow-write", "Head/pan",
-                           "--allow-write", "activate:Turn", "--allow-write", "deactivate:Turn", "--allow-write", "modulate:*"});
+  BridgeProc pa(a.name(), {"--publish", "Head/*", "--publish", "Turn/*", "--allow-write",
+                           "Head/pan", "--allow-write", "activate:Turn", "--allow-write",
+                           "deactivate:Turn", "--allow-write", "modulate:*"});
   auto r = fbctl_remote(a.name(), {"get", "Head/pan", "--json"});
   ASSERT_EQ(r.rc, 0) << r.err << pa.log();
   auto j = json::parse(r.out);
@@ -186,7 +215,8 @@ TEST(Bridge, FbctlRemote) {
   r = fbctl_remote(a.name(), {"ls"});
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("Head/pan"), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("Secret/x"), std::string::npos) << "only what the bridge publishes is visible";
+  EXPECT_EQ(r.out.find("Secret/x"), std::string::npos)
+      << "only what the bridge publishes is visible";
   r = fbctl_remote(a.name(), {"set", "Head/pan", "0.5"});
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(num(ba, "Head/pan"), 0.5);
@@ -198,12 +228,16 @@ TEST(Bridge, FbctlRemote) {
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(component(ba, "Turn")->state, ComponentState::active);
   EXPECT_EQ(component(ba, "Turn")->freq_hz, 20);
-  EXPECT_TRUE(eventually([&] {
-    auto p = fbctl_remote(a.name(), {"ps", "--json"});
-    if (p.rc != 0) return false;
-    auto pj = json::parse(p.out, nullptr, false);
-    return pj.is_object() && pj["components"].size() == 1 && pj["components"][0]["state"] == "active";
-  }, 15s));
+  EXPECT_TRUE(eventually(
+      [&] {
+        auto p = fbctl_remote(a.name(), {"ps", "--json"});
+        if (p.rc != 0)
+          return false;
+        auto pj = json::parse(p.out, nullptr, false);
+        return pj.is_object() && pj["components"].size() == 1 &&
+               pj["components"][0]["state"] == "active";
+      },
+      15s));
   r = fbctl_remote(a.name(), {"tree"});
   EXPECT_NE(r.out.find("└─ Turn [active"), std::string::npos) << r.out;
   r = fbctl_remote(a.name(), {"modulate", "Turn", "freq=5"});
@@ -221,7 +255,8 @@ TEST(Bridge, FbctlRemote) {
   EXPECT_NE(r.err.find("not available with --remote"), std::string::npos) << r.err;
   r = fbctl_remote("no_such_blackboard", {"ls"});
   EXPECT_EQ(r.rc, 4);
-  EXPECT_NE(r.err.find("no fb-bridge for blackboard 'no_such_blackboard'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no fb-bridge for blackboard 'no_such_blackboard'"), std::string::npos)
+      << r.err;
   kill(turn, SIGTERM);
   EXPECT_NE(wait_exit(turn), -1);
 }
@@ -253,16 +288,20 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
     dds::put(s.name, name);
     dds::put(s.origin, "evil:1");
     s.seq = 1;
-    if (v.index() == 0) s.value._d = fb_dds_KIND_NONE;
-    else (void)dds::to_dds(v, s.value);
+    if (v.index() == 0)
+      s.value._d = fb_dds_KIND_NONE;
+    else
+      (void)dds::to_dds(v, s.value);
     return dds_write(w, &s) == DDS_RETCODE_OK;
   };
   ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s));
   dds_publication_matched_status_t pm{};
-  ASSERT_TRUE(eventually([&] {
-    dds_get_publication_matched_status(w, &pm);
-    return pm.current_count >= 1;
-  }, 15s));
+  ASSERT_TRUE(eventually(
+      [&] {
+        dds_get_publication_matched_status(w, &pm);
+        return pm.current_count >= 1;
+      },
+      15s));
   ASSERT_TRUE(send("bad name!", Value{1.0}));
   ASSERT_TRUE(send("Typed/x", Value{std::string("not a number")}));
   ASSERT_TRUE(send("Empty/x", Value{}));
@@ -279,7 +318,8 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
   auto f = ba.declare("Flood/x", Type::int64).value();
   std::atomic<bool> stop{false};
   std::thread flood([&] {
-    for (std::int64_t i = 0; !stop; ++i) (void)ba.write(f, i);
+    for (std::int64_t i = 0; !stop; ++i)
+      (void)ba.write(f, i);
   });
   int samples = 0;
   std::int64_t first = 0, last = 0;
@@ -290,12 +330,17 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
     int n = dds_take(rx, buf, info, 16, 16);
     for (int i = 0; i < n; ++i) {
       auto *v = static_cast<fb_dds_Variable *>(buf[i]);
-      if (!info[i].valid_data || dds::get(v->name) != "Flood/x") continue;
-      std::int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
-      if (!samples++) first = t;
+      if (!info[i].valid_data || dds::get(v->name) != "Flood/x")
+        continue;
+      std::int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::steady_clock::now().time_since_epoch())
+                           .count();
+      if (!samples++)
+        first = t;
       last = t;
     }
-    if (n > 0) dds_return_loan(rx, buf, n);
+    if (n > 0)
+      dds_return_loan(rx, buf, n);
     std::this_thread::sleep_for(1ms);
   }
   stop = true;
@@ -320,10 +365,18 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
     loan.header() = {W * H * 3, W, H, W * 3, PixelFormat::bgr8, 0, ba.now_ns(), 7};
     return ba.publish(std::move(loan)).ok();
   };
-  ASSERT_TRUE(eventually([&] {
-    if (!put_frame()) return false;
-    return eventually([&] { return bb.find("Camera/image").ok() && bb.view(bb.find("Camera/image").value()).ok(); }, 300ms);
-  }, 15s)) << pb.log();
+  ASSERT_TRUE(eventually(
+      [&] {
+        if (!put_frame())
+          return false;
+        return eventually(
+            [&] {
+              return bb.find("Camera/image").ok() && bb.view(bb.find("Camera/image").value()).ok();
+            },
+            300ms);
+      },
+      15s))
+      << pb.log();
   auto v = bb.view(bb.find("Camera/image").value()).value();
   EXPECT_EQ(v.header().width, W);
   EXPECT_EQ(v.header().height, H);
@@ -333,7 +386,8 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
   double err = 0;
   auto *q = reinterpret_cast<const std::uint8_t *>(v.data().data());
   for (std::uint32_t y = 0; y < H; ++y)
-    for (std::uint32_t x = 0; x < W; ++x) err += std::abs(int(q[(y * W + x) * 3 + 0]) - int(x));
+    for (std::uint32_t x = 0; x < W; ++x)
+      err += std::abs(int(q[(y * W + x) * 3 + 0]) - int(x));
   EXPECT_LT(err / (W * H), 4.0) << "mean JPEG error on the blue channel";
   dds_delete(link->participant);
 }
@@ -376,17 +430,20 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
     bl.data._release = false;
     return dds_write(w, &s) == DDS_RETCODE_OK;
   };
-  ASSERT_TRUE(eventually([&] {
-    dds_publication_matched_status_t pm{};
-    dds_get_publication_matched_status(w, &pm);
-    return pm.current_count >= 1;
-  }, 15s));
+  ASSERT_TRUE(eventually(
+      [&] {
+        dds_publication_matched_status_t pm{};
+        dds_get_publication_matched_status(w, &pm);
+        return pm.current_count >= 1;
+      },
+      15s));
   std::vector<std::uint8_t> empty, small(100, 7), jpeg, huge;
   cv::Mat colour(48, 64, CV_8UC3, cv::Scalar(0, 128, 255));
   cv::imencode(".jpg", colour, jpeg);
   // The same JPEG with its frame header claiming 65500 x 65500.
   huge = jpeg;
-  for (std::size_t i = 2; i + 9 < huge.size(); i += 2 + (std::size_t(huge[i + 2]) << 8 | huge[i + 3]))
+  for (std::size_t i = 2; i + 9 < huge.size();
+       i += 2 + (std::size_t(huge[i + 2]) << 8 | huge[i + 3]))
     if (huge[i + 1] == 0xC0) {
       huge[i + 5] = huge[i + 7] = 0xFF, huge[i + 6] = huge[i + 8] = 0xDC;
       break;
@@ -402,10 +459,12 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
   (void)dds::to_dds(Value{5.0}, big.value);
   ASSERT_EQ(dds_write(w, &big), DDS_RETCODE_OK);
   ASSERT_TRUE(image("Cam/good", "jpeg", 64, 48, 0, PixelFormat::bgr8, jpeg));
-  EXPECT_TRUE(eventually([&] { return bb.find("Cam/good").ok() && bb.get("Cam/good")->seq > 0; }, 15s))
+  EXPECT_TRUE(
+      eventually([&] { return bb.find("Cam/good").ok() && bb.get("Cam/good")->seq > 0; }, 15s))
       << pb.log();
   EXPECT_TRUE(eventually([&] { return num(bb, "Bridge/rejected") >= 7; }, 5s)) << pb.log();
-  for (const char *n : {"Cam/empty", "Cam/huge", "Cam/stride0", "Cam/stride1", "Cam/gray", "Cam/yuv"}) {
+  for (const char *n :
+       {"Cam/empty", "Cam/huge", "Cam/stride0", "Cam/stride1", "Cam/gray", "Cam/yuv"}) {
     auto s = bb.get(n);
     EXPECT_TRUE(!s || s->seq == 0) << n << " was stored";
   }
@@ -414,9 +473,9 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
   EXPECT_TRUE(validate_image(v.header(), v.data().size())) << "what was stored is consistent";
   EXPECT_EQ(v.header().format, PixelFormat::bgr8);
   std::string log = pb.log();
-  for (const char *why : {"without a start-of-image marker", "more than the largest pool chunk",
-                          "stride 0 < width x 3", "stride 1 < width x 3", "labelled yuv422",
-                          "beyond the 56 bits"})
+  for (const char *why :
+       {"without a start-of-image marker", "more than the largest pool chunk",
+        "stride 0 < width x 3", "stride 1 < width x 3", "labelled yuv422", "beyond the 56 bits"})
     EXPECT_NE(log.find(why), std::string::npos) << why << " in\n" << log;
   EXPECT_TRUE(bb.set("Seq/x", 1.0)) << "and a local write still lands";
   EXPECT_EQ(bb.get("Seq/x")->seq, 1u);
@@ -456,10 +515,11 @@ TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
   char path[] = "/tmp/fbtest_watch_XXXXXX";
   close(mkstemp(path));
   pid_t w = spawn({"/bin/sh", "-c",
-                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " + a.name() +
-                       " watch W/x > " + path + " 2>&1"});
+                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
+                       a.name() + " watch W/x > " + path + " 2>&1"});
   // Watching once it printed the value the bridge published.
-  ASSERT_TRUE(eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
+  ASSERT_TRUE(
+      eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
       << slurp_file(path);
   pa->stop(SIGKILL);
   int st = wait_exit(w, 10s);

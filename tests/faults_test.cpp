@@ -86,7 +86,12 @@ struct Waiters {
       ps.push_back(std::make_unique<Proc>(argv));
     }
     // Each fbctl is attached once it is in the process table of the blackboard.
-    EXPECT_TRUE(eventually([&] { return b.processes().size() >= 7; })) << "all attached";
+    EXPECT_TRUE(eventually([&] {
+      int n = 0;
+      for (auto &p : b.processes())
+        n += p.name == "fbctl" && p.state == "alive";
+      return n == 4;
+    })) << "the four fbctl are attached";
   }
 };
 

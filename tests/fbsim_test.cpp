@@ -11,7 +11,9 @@ using namespace fbtest;
 
 namespace {
 
-std::string slurp(const std::string &p) { return slurp_file(p); }
+std::string slurp(const std::string &p) {
+  return slurp_file(p);
+}
 
 std::string scenario(const std::string &body) {
   std::string file = "/tmp/" + unique_name("scen") + ".toml";
@@ -23,7 +25,8 @@ int run_sim(const std::string &bb, std::vector<std::string> args, std::string *e
   std::vector<std::string> argv{bin("fb-sim"), "-b", bb};
   argv.insert(argv.end(), args.begin(), args.end());
   auto r = run_capture(argv, std::chrono::milliseconds(120000));
-  if (err) *err = r.err;
+  if (err)
+    *err = r.err;
   return r.rc;
 }
 
@@ -50,7 +53,8 @@ TEST(FbSim, LockstepStepsComponentsOnSimulatedTime) {
 }
 
 TEST(FbSim, TheSameScenarioGivesTheSameTrajectory) {
-  std::string scen = scenario("ball = { x = 1.2, y = -0.3, vx = -0.3, vy = 0.4 }\nrobot = { theta = 0.5 }\nduration = 3\nnoise = 4\nseed = 9\n");
+  std::string scen = scenario("ball = { x = 1.2, y = -0.3, vx = -0.3, vy = 0.4 }\nrobot = { theta "
+                              "= 0.5 }\nduration = 3\nnoise = 4\nseed = 9\n");
   std::string csv[2];
   for (int i = 0; i < 2; ++i) {
     Fbd fbd({"--clock", "external"});
@@ -64,7 +68,8 @@ TEST(FbSim, TheSameScenarioGivesTheSameTrajectory) {
   std::string a = slurp(csv[0]), b = slurp(csv[1]);
   EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 300);
   EXPECT_EQ(a, b) << "identical CSV";
-  for (auto &c : csv) unlink(c.c_str());
+  for (auto &c : csv)
+    unlink(c.c_str());
   unlink(scen.c_str());
 }
 
@@ -78,7 +83,8 @@ TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   std::string png = "/tmp/" + unique_name("top") + ".png";
   std::string err;
   // One command written once: a timeout longer than the run keeps it fresh throughout.
-  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2", "--png", png, "--command-timeout", "5"}, &err), 0)
+  ASSERT_EQ(run_sim(fbd.name(), {"--duration", "2", "--png", png, "--command-timeout", "5"}, &err),
+            0)
       << err;
   auto robot = std::get<std::vector<double>>(bb.get("sim/robot")->value);
   EXPECT_GT(robot[0], 0.2) << "walked forward";

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
-#include "fb/component.hpp"
 #include "ball_detector.hpp"
+#include "fb/component.hpp"
 #include "fb/nao/io.hpp"
 
 using namespace fb;
@@ -20,7 +20,8 @@ public:
             .freq_hz = 10,
             .order = 0,
             .actuators = {},
-            .inputs = {{std::string(nao::kCameraImage), Type::blob, "camera frame (BGR, HSV or YUV422)"}},
+            .inputs = {{std::string(nao::kCameraImage), Type::blob,
+                        "camera frame (BGR, HSV or YUV422)"}},
             .outputs = {{"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
                         {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
                         {"./n", Type::int64, "pixels of the ball blob"},
@@ -30,23 +31,26 @@ public:
                        {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
                        {"s_min", Type::int64, 120, 0, 255, "saturation lower bound"},
                        {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
-                       {"min_pixels", Type::int64, 20, 1, 100000, "smallest blob that counts as the ball"}}};
+                       {"min_pixels", Type::int64, 20, 1, 100000,
+                        "smallest blob that counts as the ball"}}};
   }
   void on_activate() override { img_ = bb().find(std::string(nao::kCameraImage)).value(); }
   void step() override {
     auto t0 = std::chrono::steady_clock::now();
     auto v = bb().view(img_);
-    if (!v) return publish(0, 0, 0, t0);
+    if (!v)
+      return publish(0, 0, 0, t0);
     const BlobHeader &h = v->header();
     // A header that lies about its bytes (a remote peer's, a buggy backend's) is not read at all.
     if (auto st = validate_image(h, v->data().size()); !st) {
-      if (!warned_) std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
+      if (!warned_)
+        std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
       warned_ = true;
       return publish(0, 0, 0, t0);
     }
     auto *px = const_cast<std::byte *>(v->data().data());
-    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")), int(param("v_min")),
-                     int(param("min_pixels"))};
+    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")),
+                     int(param("v_min")), int(param("min_pixels"))};
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
@@ -71,8 +75,9 @@ private:
     (void)bb().write(port("BallPerception/y"), seen ? y : 0.0);
     (void)bb().write(port("BallPerception/n"), std::int64_t(n));
     (void)bb().write(port("BallPerception/seen"), seen);
-    (void)bb().write(port("BallPerception/ms"),
-                     std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    (void)bb().write(
+        port("BallPerception/ms"),
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Handle img_;
   bool warned_ = false; // one line for a bad header, not one per frame
@@ -80,4 +85,6 @@ private:
   BallDetector det_;
 };
 
-int main(int argc, char **argv) { return run_component<BallPerception>(argc, argv); }
+int main(int argc, char **argv) {
+  return run_component<BallPerception>(argc, argv);
+}

@@ -11,13 +11,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <fcntl.h>
-#include <optional>
 #include <cmath>
 #include <cstdio>
+#include <fcntl.h>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <random>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -36,7 +36,8 @@ struct Run {
   double dist0 = 0, bearing0 = 0;
   bool rolling = false, noisy = false;
   bool success = false, stopped = false;
-  double time = 0, distance = 0, bearing = 0, oracle = 0, wall = 0; // wall: start of fb-launch to the end
+  double time = 0, distance = 0, bearing = 0, oracle = 0,
+         wall = 0; // wall: start of fb-launch to the end
   std::int64_t overlap = 0, violations = 0;
   std::string error;
 };
@@ -54,37 +55,44 @@ std::string bin_dir() {
 // by default they are dropped.
 pid_t spawn(const std::vector<std::string> &argv) {
   std::vector<char *> a;
-  for (auto &s : argv) a.push_back(const_cast<char *>(s.c_str()));
+  for (auto &s : argv)
+    a.push_back(const_cast<char *>(s.c_str()));
   a.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   const char *log = std::getenv("FB_EVAL_LOG");
-  posix_spawn_file_actions_addopen(&fa, 2, log && *log ? log : "/dev/null", O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_addopen(&fa, 2, log && *log ? log : "/dev/null",
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
   pid_t pid = -1;
-  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0) pid = -1;
+  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0)
+    pid = -1;
   posix_spawn_file_actions_destroy(&fa);
   return pid;
 }
 
 double num(fb::Blackboard &bb, const char *n) {
   auto s = bb.get(n);
-  if (!s || !s->seq) return NAN;
-  if (auto *d = std::get_if<double>(&s->value)) return *d;
-  if (auto *i = std::get_if<std::int64_t>(&s->value)) return double(*i);
+  if (!s || !s->seq)
+    return NAN;
+  if (auto *d = std::get_if<double>(&s->value))
+    return *d;
+  if (auto *i = std::get_if<std::int64_t>(&s->value))
+    return double(*i);
   return NAN;
 }
 
 void run_one(Run &r, const std::string &dir, int idx) {
   std::string name = "fbeval_" + std::to_string(getpid()) + "_" + std::to_string(idx);
   std::string launch = dir + "/" + name + ".toml";
-  std::ofstream(launch) << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n"
-                        << "[[component]]\nname = \"BallPerception\"\nbinary = \"fb-ballperception\"\n"
-                        << "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n"
-                        << "[[component]]\nname = \"Turn\"\nbinary = \"fb-turn\"\n"
-                        << "[[component]]\nname = \"GoStraight\"\nbinary = \"fb-gostraight\"\n"
-                        << "[[component]]\nname = \"FollowBall\"\nbinary = \"fb-followball\"\n"
-                        << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \""
-                        << r.scenario << "\", \"--duration\", \"60\", \"--until\", \"FollowBall/state=STOP\"]\n";
+  std::ofstream(launch)
+      << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n"
+      << "[[component]]\nname = \"BallPerception\"\nbinary = \"fb-ballperception\"\n"
+      << "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n"
+      << "[[component]]\nname = \"Turn\"\nbinary = \"fb-turn\"\n"
+      << "[[component]]\nname = \"GoStraight\"\nbinary = \"fb-gostraight\"\n"
+      << "[[component]]\nname = \"FollowBall\"\nbinary = \"fb-followball\"\n"
+      << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \""
+      << r.scenario << "\", \"--duration\", \"60\", \"--until\", \"FollowBall/state=STOP\"]\n";
   auto wall0 = std::chrono::steady_clock::now();
   pid_t l = spawn({bin_dir() + "/fb-launch", launch, "--name", name});
   std::optional<fb::Blackboard> bb;
@@ -92,7 +100,8 @@ void run_one(Run &r, const std::string &dir, int idx) {
   bool done = false;
   while (!done && std::chrono::steady_clock::now() < end) {
     if (!bb) {
-      if (auto a = fb::Blackboard::attach(name, "fb-eval")) bb.emplace(std::move(*a));
+      if (auto a = fb::Blackboard::attach(name, "fb-eval"))
+        bb.emplace(std::move(*a));
       else {
         int st;
         if (waitpid(l, &st, WNOHANG) == l) {
@@ -104,7 +113,8 @@ void run_one(Run &r, const std::string &dir, int idx) {
         continue;
       }
     }
-    auto d = bb->wait_for_change("sim/done", bb->get("sim/done") ? bb->get("sim/done")->seq : 0, fb::after(2s));
+    auto d = bb->wait_for_change("sim/done", bb->get("sim/done") ? bb->get("sim/done")->seq : 0,
+                                 fb::after(2s));
     auto v = bb->get("sim/done");
     done = v && v->seq && std::get<bool>(v->value);
   }
@@ -117,7 +127,8 @@ void run_one(Run &r, const std::string &dir, int idx) {
     r.violations = std::int64_t(num(*bb, "sim/head_limit_violations"));
     auto st = bb->get("FollowBall/state");
     r.stopped = st && st->seq && fb::to_string(st->value) == "STOP";
-    r.success = r.stopped && r.time < 60 && r.distance <= 0.25 && std::abs(r.bearing) <= 10 * M_PI / 180;
+    r.success =
+        r.stopped && r.time < 60 && r.distance <= 0.25 && std::abs(r.bearing) <= 10 * M_PI / 180;
   } else if (r.error.empty()) {
     r.error = "no result within 300 s of wall time";
   }
@@ -130,22 +141,27 @@ void run_one(Run &r, const std::string &dir, int idx) {
 }
 
 double pct(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
+  if (v.empty())
+    return NAN;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, std::size_t(p * double(v.size())))];
 }
 
-std::string jnum(double d) { return std::isfinite(d) ? fb::to_string(fb::Value{d}) : "null"; }
+std::string jnum(double d) {
+  return std::isfinite(d) ? fb::to_string(fb::Value{d}) : "null";
+}
 
 } // namespace
 
 int main(int argc, char **argv) {
-  CLI::App app{"fb-eval: FollowBall over many scenarios, each in lockstep with every component as a process"};
+  CLI::App app{"fb-eval: FollowBall over many scenarios, each in lockstep with every component as "
+               "a process"};
   int random = 0;
   std::uint64_t seed = 1;
   std::vector<std::string> files;
   std::string json_out, png_out;
-  auto *ro = app.add_option("--random", random, "this many random scenarios")->check(CLI::Range(1, 100000));
+  auto *ro = app.add_option("--random", random, "this many random scenarios")
+                 ->check(CLI::Range(1, 100000));
   app.add_option("--seed", seed, "seed of the random scenarios");
   app.add_option("--scenario", files, "scenario files (TOML, as fb-sim reads them)")->excludes(ro);
   app.add_option("--json", json_out, "write the results here");
@@ -180,8 +196,10 @@ int main(int argc, char **argv) {
     r.name = "random_" + std::to_string(i);
     r.scenario = dir + "/" + r.name + ".scen.toml";
     std::ofstream(r.scenario) << "robot = { x = 0, y = 0, theta = " << th << " }\n"
-                              << "ball = { x = " << bx << ", y = " << by << ", vx = " << vx << ", vy = " << vy << " }\n"
-                              << "noise = " << (r.noisy ? 6 : 0) << "\nseed = " << (seed * 1000 + std::uint64_t(i)) << "\n";
+                              << "ball = { x = " << bx << ", y = " << by << ", vx = " << vx
+                              << ", vy = " << vy << " }\n"
+                              << "noise = " << (r.noisy ? 6 : 0)
+                              << "\nseed = " << (seed * 1000 + std::uint64_t(i)) << "\n";
     r.dist0 = d;
     r.bearing0 = b;
     runs.push_back(r);
@@ -195,7 +213,8 @@ int main(int argc, char **argv) {
   for (std::size_t i = 0; i < runs.size(); ++i) {
     Run &r = runs[i];
     run_one(r, dir, int(i));
-    if (r.dist0 > 0) r.oracle = r.dist0 / kVmax + std::abs(r.bearing0) / kWmax;
+    if (r.dist0 > 0)
+      r.oracle = r.dist0 / kVmax + std::abs(r.bearing0) / kWmax;
     std::fprintf(stderr, "fb-eval: %-12s %s t=%5.1fs d=%.3fm bearing=%+5.1fdeg%s\n", r.name.c_str(),
                  r.success ? "ok  " : "FAIL", r.time, r.distance, r.bearing * 180 / M_PI,
                  r.error.empty() ? "" : (" (" + r.error + ")").c_str());
@@ -207,51 +226,65 @@ int main(int argc, char **argv) {
     ok += r.success;
     overlap += r.overlap;
     violations += r.violations;
-    if (r.wall > 0) rtfs.push_back(r.time / r.wall);
+    if (r.wall > 0)
+      rtfs.push_back(r.time / r.wall);
     if (r.success) {
       times.push_back(r.time);
-      if (r.oracle > 0) ratios.push_back(r.time / r.oracle);
+      if (r.oracle > 0)
+        ratios.push_back(r.time / r.oracle);
     }
   }
-  std::string js = "{\n  \"runs\": " + std::to_string(runs.size()) + ",\n  \"successes\": " + std::to_string(ok) +
-                   ",\n  \"success_rate\": " + jnum(runs.empty() ? 0 : double(ok) / double(runs.size())) +
-                   ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(times, 0.5)) + ", \"p90\": " + jnum(pct(times, 0.9)) +
-                   ", \"max\": " + jnum(times.empty() ? NAN : *std::max_element(times.begin(), times.end())) +
-                   "},\n  \"oracle_ratio_p50\": " + jnum(pct(ratios, 0.5)) +
-                   ",\n  \"rtf_p50\": " + jnum(pct(rtfs, 0.5)) +
-                   ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(overlap) +
-                   ",\n  \"head_limit_violations\": " + std::to_string(violations) + ",\n  \"seed\": " + std::to_string(seed) +
-                   ",\n  \"per_run\": [\n";
+  std::string js =
+      "{\n  \"runs\": " + std::to_string(runs.size()) +
+      ",\n  \"successes\": " + std::to_string(ok) +
+      ",\n  \"success_rate\": " + jnum(runs.empty() ? 0 : double(ok) / double(runs.size())) +
+      ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(times, 0.5)) +
+      ", \"p90\": " + jnum(pct(times, 0.9)) +
+      ", \"max\": " + jnum(times.empty() ? NAN : *std::max_element(times.begin(), times.end())) +
+      "},\n  \"oracle_ratio_p50\": " + jnum(pct(ratios, 0.5)) +
+      ",\n  \"rtf_p50\": " + jnum(pct(rtfs, 0.5)) +
+      ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(overlap) +
+      ",\n  \"head_limit_violations\": " + std::to_string(violations) +
+      ",\n  \"seed\": " + std::to_string(seed) + ",\n  \"per_run\": [\n";
   for (std::size_t i = 0; i < runs.size(); ++i) {
     auto &r = runs[i];
     js += "    {\"name\": \"" + r.name + "\", \"success\": " + (r.success ? "true" : "false") +
-          ", \"stopped\": " + (r.stopped ? "true" : "false") +
-          ", \"time_s\": " + jnum(r.time) + ", \"distance_m\": " + jnum(r.distance) + ", \"bearing_deg\": " +
-          jnum(r.bearing * 180 / M_PI) + ", \"start_distance_m\": " + jnum(r.dist0) + ", \"start_bearing_deg\": " +
-          jnum(r.bearing0 * 180 / M_PI) + ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) + ", \"rolling\": " +
-          (r.rolling ? "true" : "false") + ", \"noise\": " + (r.noisy ? "true" : "false") +
-          ", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" + r.error + "\"}" +
-          (i + 1 < runs.size() ? ",\n" : "\n");
+          ", \"stopped\": " + (r.stopped ? "true" : "false") + ", \"time_s\": " + jnum(r.time) +
+          ", \"distance_m\": " + jnum(r.distance) +
+          ", \"bearing_deg\": " + jnum(r.bearing * 180 / M_PI) +
+          ", \"start_distance_m\": " + jnum(r.dist0) +
+          ", \"start_bearing_deg\": " + jnum(r.bearing0 * 180 / M_PI) +
+          ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) +
+          ", \"rolling\": " + (r.rolling ? "true" : "false") +
+          ", \"noise\": " + (r.noisy ? "true" : "false") +
+          ", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" + r.error +
+          "\"}" + (i + 1 < runs.size() ? ",\n" : "\n");
   }
   js += "  ]\n}\n";
-  if (!json_out.empty()) std::ofstream(json_out) << js;
+  if (!json_out.empty())
+    std::ofstream(json_out) << js;
   std::printf("%s", js.substr(0, js.find("\"per_run\"")).c_str());
   std::printf("  ...\n");
   if (!png_out.empty()) { // time-to-ball histogram, 2 s bins up to 60 s
     cv::Mat img(300, 640, CV_8UC3, cv::Scalar(255, 255, 255));
     std::vector<int> bins(30, 0);
-    for (double t : times) bins[std::min<std::size_t>(29, std::size_t(t / 2))]++;
+    for (double t : times)
+      bins[std::min<std::size_t>(29, std::size_t(t / 2))]++;
     int mx = std::max(1, *std::max_element(bins.begin(), bins.end()));
     for (int i = 0; i < 30; ++i) {
       int h = 240 * bins[std::size_t(i)] / mx;
-      cv::rectangle(img, cv::Point(20 + i * 20, 270 - h), cv::Point(20 + i * 20 + 16, 270), cv::Scalar(40, 120, 220), cv::FILLED);
+      cv::rectangle(img, cv::Point(20 + i * 20, 270 - h), cv::Point(20 + i * 20 + 16, 270),
+                    cv::Scalar(40, 120, 220), cv::FILLED);
     }
-    cv::putText(img, "time to ball [s], 0..60, successes " + std::to_string(ok) + "/" + std::to_string(runs.size()),
+    cv::putText(img,
+                "time to ball [s], 0..60, successes " + std::to_string(ok) + "/" +
+                    std::to_string(runs.size()),
                 cv::Point(20, 292), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1);
     cv::imwrite(png_out, img);
   }
   for (auto &r : runs)
-    if (r.name.rfind("random_", 0) == 0) unlink(r.scenario.c_str());
+    if (r.name.rfind("random_", 0) == 0)
+      unlink(r.scenario.c_str());
   rmdir(dir.c_str());
   return 0;
 }

@@ -22,4 +22,6 @@ public:
   }
 };
 
-int main(int argc, char **argv) { return run_component<Turn>(argc, argv); }
+int main(int argc, char **argv) {
+  return run_component<Turn>(argc, argv);
+}

@@ -36,14 +36,14 @@
 #include "fb/usage.hpp"
 
 #include <cerrno>
-#include <cstdarg>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <poll.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -65,7 +65,8 @@ using namespace fb::launch;
 std::string g_bin_dir;
 
 std::string resolve(const std::string &b) {
-  if (b.find('/') != std::string::npos) return b;
+  if (b.find('/') != std::string::npos)
+    return b;
   return g_bin_dir + "/" + b;
 }
 
@@ -75,13 +76,15 @@ pid_t start(const std::string &bin, const std::vector<std::string> &args, int de
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char *> a;
-  for (auto &s : argv) a.push_back(s.data());
+  for (auto &s : argv)
+    a.push_back(s.data());
   a.push_back(nullptr);
   const pid_t parent = getpid();
   pid_t pid = fork();
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, deathsig);
-    if (getppid() != parent) _exit(127); // we died before the prctl: follow at once
+    if (getppid() != parent)
+      _exit(127); // we died before the prctl: follow at once
     sigset_t none;
     sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr); // children get the signals we block for sigwait
@@ -111,12 +114,14 @@ void log(const char *fmt, ...) {
 // prints nothing within 5 s. fork + exec with a pipe: the path comes from the file, no shell.
 std::string contract_of(const std::string &bin, const std::string &name) {
   int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) return {};
+  if (pipe2(fds, O_CLOEXEC) != 0)
+    return {};
   pid_t pid = fork();
   if (pid == 0) {
     dup2(fds[1], 1);
     int null = open("/dev/null", O_WRONLY);
-    if (null >= 0) dup2(null, 2);
+    if (null >= 0)
+      dup2(null, 2);
     sigset_t none;
     sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr);
@@ -130,7 +135,8 @@ std::string contract_of(const std::string &bin, const std::string &name) {
     pollfd pfd{fds[0], POLLIN, 0};
     if (poll(&pfd, 1, 100) > 0) {
       ssize_t n = read(fds[0], buf, sizeof buf);
-      if (n <= 0) break;
+      if (n <= 0)
+        break;
       out.append(buf, std::size_t(n));
     }
     if (std::chrono::steady_clock::now() > end) {
@@ -149,35 +155,44 @@ std::string contract_of(const std::string &bin, const std::string &name) {
 // A component's params against its own contract before anything starts: unknown names, wrong
 // types and out-of-range values are FILE:LINE errors here, not failures after fbd is up.
 bool params_fit_contract(const Spec &s, const std::string &bin, const std::string &file) {
-  if (!s.component || s.params.empty()) return true;
+  if (!s.component || s.params.empty())
+    return true;
   auto c = nlohmann::json::parse(contract_of(bin, s.name), nullptr, false);
-  if (!c.is_object() || !c.contains("params") || !c["params"].is_array()) return true; // cannot tell
+  if (!c.is_object() || !c.contains("params") || !c["params"].is_array())
+    return true; // cannot tell
   for (std::size_t i = 0; i < s.params.size(); ++i) {
     auto &[k, v] = s.params[i];
-    std::string where = file + ":" + std::to_string(s.param_lines[i]) + ": key '" + s.ctx + "params." + k + "': ";
+    std::string where =
+        file + ":" + std::to_string(s.param_lines[i]) + ": key '" + s.ctx + "params." + k + "': ";
     const nlohmann::json *spec = nullptr;
     std::string known;
     for (auto &p : c["params"]) {
       known += (known.empty() ? "" : ", ") + p.value("name", "");
-      if (p.value("name", "") == k) spec = &p;
+      if (p.value("name", "") == k)
+        spec = &p;
     }
     if (!spec) {
-      std::fprintf(stderr, "fb-launch: %scomponent '%s' has no parameter '%s' (it has: %s)\n", where.c_str(),
-                   s.name.c_str(), k.c_str(), known.c_str());
+      std::fprintf(stderr, "fb-launch: %scomponent '%s' has no parameter '%s' (it has: %s)\n",
+                   where.c_str(), s.name.c_str(), k.c_str(), known.c_str());
       return false;
     }
     std::string type = spec->value("type", "double");
-    bool is_bool = std::holds_alternative<bool>(v), is_int = std::holds_alternative<std::int64_t>(v);
-    double x = is_bool ? double(std::get<bool>(v)) : is_int ? double(std::get<std::int64_t>(v)) : std::get<double>(v);
+    bool is_bool = std::holds_alternative<bool>(v),
+         is_int = std::holds_alternative<std::int64_t>(v);
+    double x = is_bool  ? double(std::get<bool>(v))
+               : is_int ? double(std::get<std::int64_t>(v))
+                        : std::get<double>(v);
     bool type_ok = type == "bool" ? is_bool : type == "int" ? is_int : !is_bool;
     if (!type_ok) {
-      std::fprintf(stderr, "fb-launch: %sexpected %s %s\n", where.c_str(), type == "int" ? "an" : "a", type.c_str());
+      std::fprintf(stderr, "fb-launch: %sexpected %s %s\n", where.c_str(),
+                   type == "int" ? "an" : "a", type.c_str());
       return false;
     }
     double lo = spec->value("min", 0.0), hi = spec->value("max", 0.0);
     if ((lo != 0 || hi != 0) && !(x >= lo && x <= hi)) {
-      std::fprintf(stderr, "fb-launch: %s%s is out of range [%s, %s]\n", where.c_str(), fb::to_string(v).c_str(),
-                   fb::to_string(fb::Value{lo}).c_str(), fb::to_string(fb::Value{hi}).c_str());
+      std::fprintf(stderr, "fb-launch: %s%s is out of range [%s, %s]\n", where.c_str(),
+                   fb::to_string(v).c_str(), fb::to_string(fb::Value{lo}).c_str(),
+                   fb::to_string(fb::Value{hi}).c_str());
       return false;
     }
   }
@@ -188,9 +203,11 @@ bool wait_registered(fb::Blackboard &bb, const Spec &s, std::chrono::millisecond
   auto end = std::chrono::steady_clock::now() + limit;
   while (std::chrono::steady_clock::now() < end) {
     auto c = fb::component(bb, s.name);
-    if (c && c->pid == s.pid && c->state == fb::ComponentState::inactive) return true;
+    if (c && c->pid == s.pid && c->state == fb::ComponentState::inactive)
+      return true;
     int st;
-    if (waitpid(s.pid, &st, WNOHANG) == s.pid) return false;
+    if (waitpid(s.pid, &st, WNOHANG) == s.pid)
+      return false;
     std::this_thread::sleep_for(2ms); // start-up only; not a synchronisation of the system
   }
   return false;
@@ -203,9 +220,11 @@ public:
       : cfg_(std::move(cfg)), file_(std::move(file)), attach_(attach) {}
 
   int run(double duration) {
-    if (int rc = bring_up_blackboard()) return rc;
+    if (int rc = bring_up_blackboard())
+      return rc;
     for (auto &s : cfg_.procs)
-      if (s.component && !spawn_one(s)) return stop(1);
+      if (s.component && !spawn_one(s))
+        return stop(1);
     // The roots go active before the plain processes start: a simulator driving the clock in
     // lockstep then finds them ticking at its first step, so a run never depends on how many
     // ticks it managed before the activation (the race that made lockstep runs differ).
@@ -224,7 +243,8 @@ public:
         return stop(1);
       }
     std::string roots;
-    for (auto &r : cfg_.roots) roots += " " + r;
+    for (auto &r : cfg_.roots)
+      roots += " " + r;
     log("running on blackboard '%s'%s: %zu processes, roots:%s", cfg_.name.c_str(),
         attach_ ? " (attached)" : "", cfg_.procs.size(), roots.c_str());
     int loop_rc = supervise(duration);
@@ -251,8 +271,10 @@ private:
       return 0;
     }
     std::vector<std::string> fargs{"--name", cfg_.name, "--clock", cfg_.clock};
-    if (cfg_.capacity) fargs.insert(fargs.end(), {"--capacity", std::to_string(*cfg_.capacity)});
-    for (auto &p : cfg_.pools) fargs.insert(fargs.end(), {"--pool", p});
+    if (cfg_.capacity)
+      fargs.insert(fargs.end(), {"--capacity", std::to_string(*cfg_.capacity)});
+    for (auto &p : cfg_.pools)
+      fargs.insert(fargs.end(), {"--pool", p});
     fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM); // SIGTERM: it removes the segment
     for (int i = 0; i < 5000 && !bb_; ++i) {
       if (auto r = fb::Blackboard::attach(cfg_.name, "fb-launch")) {
@@ -281,12 +303,15 @@ private:
 
   bool spawn_one(Spec &s) {
     std::vector<std::string> args{"--blackboard", cfg_.name};
-    if (s.component) args.insert(args.end(), {"--name", s.name});
+    if (s.component)
+      args.insert(args.end(), {"--name", s.name});
     args.insert(args.end(), s.args.begin(), s.args.end());
     s.pid = start(resolve(s.binary), args, SIGKILL);
     s.started_at = mono_ns();
-    if (s.pid < 0) return false;
-    if (!s.component) return true;
+    if (s.pid < 0)
+      return false;
+    if (!s.component)
+      return true;
     if (!wait_registered(*bb_, s, 10s)) {
       log("component '%s' did not register", s.name.c_str());
       return false;
@@ -304,14 +329,18 @@ private:
   int supervise(double duration) {
     sigset_t mask;
     sigemptyset(&mask);
-    for (int sg : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&mask, sg);
+    for (int sg : {SIGINT, SIGTERM, SIGCHLD})
+      sigaddset(&mask, sg);
     const std::int64_t t_end = mono_ns() + std::int64_t(duration * 1e9);
     for (;;) {
       std::int64_t now = mono_ns(), wake = now + 200'000'000; // fbd's liveness, when attached
-      if (duration > 0) wake = std::min(wake, t_end);
+      if (duration > 0)
+        wake = std::min(wake, t_end);
       for (auto &s : cfg_.procs)
-        if (s.restart_at) wake = std::min(wake, s.restart_at);
-      if (duration > 0 && now >= t_end) return 0;
+        if (s.restart_at)
+          wake = std::min(wake, s.restart_at);
+      if (duration > 0 && now >= t_end)
+        return 0;
       std::int64_t left = std::max<std::int64_t>(0, wake - now);
       timespec to{time_t(left / 1'000'000'000), long(left % 1'000'000'000)};
       siginfo_t si;
@@ -324,15 +353,18 @@ private:
         log("%s: stopping", st.message().c_str());
         return 4;
       }
-      if (int rc = reap()) return rc;
+      if (int rc = reap())
+        return rc;
       for (auto &s : cfg_.procs)
-        if (s.restart_at && mono_ns() >= s.restart_at) restart(s);
+        if (s.restart_at && mono_ns() >= s.restart_at)
+          restart(s);
     }
   }
 
   bool is_root(const std::string &n) const {
     for (auto &r : cfg_.roots)
-      if (r == n) return true;
+      if (r == n)
+        return true;
     return false;
   }
 
@@ -346,12 +378,14 @@ private:
         return 4;
       }
       for (auto &s : cfg_.procs) {
-        if (s.pid != p) continue;
+        if (s.pid != p)
+          continue;
         bool crashed = WIFSIGNALED(st) || (WIFEXITED(st) && WEXITSTATUS(st) != 0);
         log("'%s' (pid %d) %s", s.name.c_str(), p,
             crashed ? (WIFSIGNALED(st) ? strsignal(WTERMSIG(st)) : "failed") : "exited");
         s.pid = -1;
-        if (!(s.restart == "always" || (s.restart == "on-crash" && crashed))) continue;
+        if (!(s.restart == "always" || (s.restart == "on-crash" && crashed)))
+          continue;
         if (!schedule_restart(s) && is_root(s.name)) {
           log("root '%s' gave up: stopping", s.name.c_str());
           return 3;
@@ -365,8 +399,10 @@ private:
   // restart_window seconds, then it gives up (false).
   bool schedule_restart(Spec &s) {
     std::int64_t now = mono_ns();
-    if (now - s.started_at > 10'000'000'000) s.backoff_s = 0.1;
-    std::erase_if(s.recent, [&](std::int64_t t) { return now - t > std::int64_t(s.restart_window_s * 1e9); });
+    if (now - s.started_at > 10'000'000'000)
+      s.backoff_s = 0.1;
+    std::erase_if(s.recent,
+                  [&](std::int64_t t) { return now - t > std::int64_t(s.restart_window_s * 1e9); });
     if (int(s.recent.size()) >= s.max_restarts) {
       log("giving up on '%s': %d restarts within %g s", s.name.c_str(), s.max_restarts,
           s.restart_window_s);
@@ -398,7 +434,8 @@ private:
     ++s.restarts;
     if (!spawn_one(s)) {
       log("restart of '%s' failed", s.name.c_str());
-      if (s.pid > 0) return; // it runs but did not register: its exit comes through reap()
+      if (s.pid > 0)
+        return; // it runs but did not register: its exit comes through reap()
       schedule_restart(s);
       return;
     }
@@ -420,15 +457,18 @@ private:
           auto deadline = std::chrono::steady_clock::now() + 2s;
           while (std::chrono::steady_clock::now() < deadline) {
             auto c = fb::component(*bb_, s.name);
-            if (!c || c->state != fb::ComponentState::deactivating) break;
+            if (!c || c->state != fb::ComponentState::deactivating)
+              break;
             std::this_thread::sleep_for(2ms);
           }
         }
     }
     for (auto it = cfg_.procs.rbegin(); it != cfg_.procs.rend(); ++it)
-      if (it->pid > 0) kill(it->pid, SIGTERM);
+      if (it->pid > 0)
+        kill(it->pid, SIGTERM);
     for (auto &s : cfg_.procs) {
-      if (s.pid <= 0) continue;
+      if (s.pid <= 0)
+        continue;
       auto deadline = std::chrono::steady_clock::now() + 5s;
       int st;
       while (waitpid(s.pid, &st, WNOHANG) == 0) {
@@ -487,21 +527,25 @@ int main(int argc, char **argv) {
     std::fprintf(stderr, "fb-launch: %s\n", e.msg.c_str());
     return 1;
   }
-  if (!name.empty()) cfg.name = name;
-  if (cfg.name.empty()) cfg.name = fb::Blackboard::default_name();
+  if (!name.empty())
+    cfg.name = name;
+  if (cfg.name.empty())
+    cfg.name = fb::Blackboard::default_name();
   for (auto &p : cfg.procs) {
-    struct stat sb{};
+    struct stat sb {};
     std::string b = resolve(p.binary);
     if (stat(b.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode) || access(b.c_str(), X_OK) != 0) {
       std::fprintf(stderr, "fb-launch: %s:%d: binary '%s' of '%s' not found or not executable\n",
                    file.c_str(), p.line, b.c_str(), p.name.c_str());
       return 1;
     }
-    if (!params_fit_contract(p, b, file)) return 1;
+    if (!params_fit_contract(p, b, file))
+      return 1;
   }
   sigset_t mask;
   sigemptyset(&mask);
-  for (int sg : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&mask, sg);
+  for (int sg : {SIGINT, SIGTERM, SIGCHLD})
+    sigaddset(&mask, sg);
   sigprocmask(SIG_BLOCK, &mask, nullptr);
   return Launcher(std::move(cfg), file, attach).run(duration);
 }

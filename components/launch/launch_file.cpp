@@ -99,6 +99,34 @@ std::vector<std::string> get_strings(const std::string &file, const toml::table 
   return out;
 }
 
+// The [blackboard] table: the fbd settings, checked as fbd would check them.
+void parse_blackboard(const std::string &file, const toml::node &bbn_ref, Config &c) {
+  const toml::node *bbn = &bbn_ref;
+  if (!bbn->is_table())
+    bad(file, *bbn, "blackboard", "a table");
+  auto &t = *bbn->as_table();
+  only_keys(file, t, "blackboard.", {"name", "capacity", "pools", "clock"});
+  c.name = get_string(file, t, "name", "blackboard.", false);
+  if (!c.name.empty() && !plain_name(c.name, 64))
+    bad(file, *t.get("name"), "blackboard.name", "1-64 chars of [A-Za-z0-9_.-]");
+  if (auto *cap = t.get("capacity")) {
+    if (!cap->is_integer() || cap->as_integer()->get() < 1 || cap->as_integer()->get() > (1 << 20))
+      bad(file, *cap, "blackboard.capacity", "an integer in [1, 1048576]");
+    c.capacity = cap->as_integer()->get();
+  }
+  c.pools = get_strings(file, t, "pools", "blackboard.");
+  if (c.pools.size() > 8)
+    bad(file, *t.get("pools"), "blackboard.pools", "at most 8 pools");
+  for (auto &p : c.pools)
+    if (!pool_ok(p))
+      bad(file, *t.get("pools"), "blackboard.pools",
+          "\"SIZE:COUNT\" entries, SIZE 1..1G bytes (K/M allowed), COUNT 1..65536 ('" + p +
+              "' is not)");
+  c.clock = get_string(file, t, "clock", "blackboard.", false, "wall");
+  if (c.clock != "wall" && c.clock != "external")
+    bad(file, *t.get("clock"), "blackboard.clock", "\"wall\" or \"external\"");
+}
+
 } // namespace
 
 Config parse_launch(std::string_view text, const std::string &file) {
@@ -111,32 +139,8 @@ Config parse_launch(std::string_view text, const std::string &file) {
   }
   Config c;
   only_keys(file, root, "", {"blackboard", "component", "process", "activate"});
-  if (auto *bbn = root.get("blackboard")) {
-    if (!bbn->is_table())
-      bad(file, *bbn, "blackboard", "a table");
-    auto &t = *bbn->as_table();
-    only_keys(file, t, "blackboard.", {"name", "capacity", "pools", "clock"});
-    c.name = get_string(file, t, "name", "blackboard.", false);
-    if (!c.name.empty() && !plain_name(c.name, 64))
-      bad(file, *t.get("name"), "blackboard.name", "1-64 chars of [A-Za-z0-9_.-]");
-    if (auto *cap = t.get("capacity")) {
-      if (!cap->is_integer() || cap->as_integer()->get() < 1 ||
-          cap->as_integer()->get() > (1 << 20))
-        bad(file, *cap, "blackboard.capacity", "an integer in [1, 1048576]");
-      c.capacity = cap->as_integer()->get();
-    }
-    c.pools = get_strings(file, t, "pools", "blackboard.");
-    if (c.pools.size() > 8)
-      bad(file, *t.get("pools"), "blackboard.pools", "at most 8 pools");
-    for (auto &p : c.pools)
-      if (!pool_ok(p))
-        bad(file, *t.get("pools"), "blackboard.pools",
-            "\"SIZE:COUNT\" entries, SIZE 1..1G bytes (K/M allowed), COUNT 1..65536 ('" + p +
-                "' is not)");
-    c.clock = get_string(file, t, "clock", "blackboard.", false, "wall");
-    if (c.clock != "wall" && c.clock != "external")
-      bad(file, *t.get("clock"), "blackboard.clock", "\"wall\" or \"external\"");
-  }
+  if (auto *bbn = root.get("blackboard"))
+    parse_blackboard(file, *bbn, c);
   for (const char *kind : {"component", "process"}) {
     auto *arr = root.get(kind);
     if (!arr)

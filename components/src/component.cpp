@@ -21,7 +21,8 @@ namespace {
 std::string esc(const std::string &s) {
   std::string o;
   for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
+    if (c == '"' || c == '\\')
+      o += '\\';
     if (c == '\n') {
       o += "\\n";
       continue;
@@ -31,7 +32,9 @@ std::string esc(const std::string &s) {
   return o;
 }
 
-std::string num(double d) { return to_string(Value{d}); }
+std::string num(double d) {
+  return to_string(Value{d});
+}
 
 // "./x" names a variable under the component's own name (so --name instances do not collide).
 std::string full(const std::string &comp, const std::string &var) {
@@ -95,7 +98,8 @@ double Component::param(std::string_view p) const {
 
 Handle Component::port(std::string_view var) const {
   for (auto &[n, h] : ports_)
-    if (n == var) return h;
+    if (n == var)
+      return h;
   return {};
 }
 
@@ -121,13 +125,16 @@ public:
     for (const char *k : {"rate_hz", "jitter_us_min", "jitter_us_max", "jitter_us_mean",
                           "jitter_us_std", "step_us_mean", "step_us_max", "cpu_s"}) {
       auto h = bb.declare(n + "/stats/" + k, Type::float64);
-      if (!h) return h.error();
+      if (!h)
+        return h.error();
       st.d_.push_back(*h);
     }
     auto o = bb.declare(n + "/stats/overruns", Type::int64);
-    if (!o) return o.error();
+    if (!o)
+      return o.error();
     auto s = bb.declare(n + "/stats/steps", Type::int64);
-    if (!s) return s.error();
+    if (!s)
+      return s.error();
     st.overruns_ = *o;
     st.steps_ = *s;
     return st;
@@ -138,12 +145,16 @@ public:
     last_start_ = 0;
   }
   void record(std::uint64_t start_ns, double step_us, double period_s, std::uint64_t steps) {
-    if (last_start_) periods_.push_back(double(start_ns - last_start_) / 1e9);
+    if (last_start_)
+      periods_.push_back(double(start_ns - last_start_) / 1e9);
     last_start_ = start_ns;
     durations_.push_back(step_us);
-    if (periods_.size() > 100) periods_.erase(periods_.begin());
-    if (durations_.size() > 100) durations_.erase(durations_.begin());
-    if (step_us > period_s * 1e6) ++overruns_n_;
+    if (periods_.size() > 100)
+      periods_.erase(periods_.begin());
+    if (durations_.size() > 100)
+      durations_.erase(durations_.begin());
+    if (step_us > period_s * 1e6)
+      ++overruns_n_;
     // Publish at most ~100 times a second.
     if (++since_ > std::max(1.0, 0.01 / period_s)) {
       since_ = 0;
@@ -152,8 +163,10 @@ public:
   }
   void publish(double period_s, std::uint64_t steps) {
     double mean = 0, mn = 1e30, mx = -1e30, var = 0;
-    for (double p : periods_) mean += p;
-    if (!periods_.empty()) mean /= double(periods_.size());
+    for (double p : periods_)
+      mean += p;
+    if (!periods_.empty())
+      mean /= double(periods_.size());
     for (double p : periods_) {
       double j = (p - period_s) * 1e6;
       mn = std::min(mn, j);
@@ -166,11 +179,19 @@ public:
       dm += d;
       dmax = std::max(dmax, d);
     }
-    if (!durations_.empty()) dm /= double(durations_.size());
+    if (!durations_.empty())
+      dm /= double(durations_.size());
     bool have = !periods_.empty();
-    double vals[] = {have ? 1.0 / mean : 0, have ? mn : 0, have ? mx : 0,
-                     have ? (mean - period_s) * 1e6 : 0, sd, dm, dmax, cpu_s()};
-    for (std::size_t i = 0; i < d_.size(); ++i) (void)bb_->write(d_[i], vals[i]);
+    double vals[] = {have ? 1.0 / mean : 0,
+                     have ? mn : 0,
+                     have ? mx : 0,
+                     have ? (mean - period_s) * 1e6 : 0,
+                     sd,
+                     dm,
+                     dmax,
+                     cpu_s()};
+    for (std::size_t i = 0; i < d_.size(); ++i)
+      (void)bb_->write(d_[i], vals[i]);
     (void)bb_->write(overruns_, std::int64_t(overruns_n_));
     (void)bb_->write(steps_, std::int64_t(steps));
   }
@@ -192,9 +213,11 @@ enum Exit { kOk = 0, kBadInput = 1, kRefused = 3, kGone = 4 };
 class Runtime {
 public:
   static int run(int argc, char **argv, Contract contract, std::unique_ptr<Component> comp) {
-    CLI::App app{contract.name + ": " + (contract.doc.empty() ? "a followball component" : contract.doc)};
+    CLI::App app{contract.name + ": " +
+                 (contract.doc.empty() ? "a followball component" : contract.doc)};
     RunOptions o;
-    app.add_option("-b,--blackboard", o.blackboard, "blackboard name (default $FB_BLACKBOARD or 'default')");
+    app.add_option("-b,--blackboard", o.blackboard,
+                   "blackboard name (default $FB_BLACKBOARD or 'default')");
     app.add_option("--name", o.name, "register under another name (several instances)");
     app.add_flag("--reattach", o.reattach,
                  "when fbd goes away, wait for a new one and register again (inactive)");
@@ -209,7 +232,8 @@ public:
     } catch (const CLI::ParseError &e) {
       return usage_error(app, e, prog());
     }
-    if (!o.name.empty()) contract.name = o.name;
+    if (!o.name.empty())
+      contract.name = o.name;
     if (print) {
       std::printf("%s\n", contract_json(contract).c_str());
       return 0;
@@ -218,7 +242,8 @@ public:
   }
 
   static int run(const RunOptions &o, Contract contract, std::unique_ptr<Component> comp) {
-    if (!o.name.empty()) contract.name = o.name;
+    if (!o.name.empty())
+      contract.name = o.name;
     // Signals go to a thread that unregisters us, which wakes whatever the main loop waits on.
     sigset_t mask;
     sigemptyset(&mask);
@@ -233,14 +258,16 @@ public:
     for (bool first = true;; first = false) {
       auto att = attach(o, contract.name, first, sd);
       if (!att) {
-        if (!sd.stop) std::fprintf(stderr, "%s: %s\n", prog(), att.message().c_str());
+        if (!sd.stop)
+          std::fprintf(stderr, "%s: %s\n", prog(), att.message().c_str());
         rc = sd.stop ? kOk : kGone;
         break;
       }
       Blackboard bb = std::move(*att);
       rc = session(bb, *comp, contract, o, sd);
       sd.detach(bb);
-      if (rc != kGone || !o.reattach || sd.stop) break;
+      if (rc != kGone || !o.reattach || sd.stop)
+        break;
       std::fprintf(stderr, "%s: waiting for a new fbd on '%s' (--reattach)\n", prog(),
                    bb.blackboard_name().c_str());
     }
@@ -266,7 +293,8 @@ private:
       {
         std::lock_guard<std::mutex> g(mu);
         stop = true;
-        if (bb && !unregistered) (void)unregister_component(*bb, name);
+        if (bb && !unregistered)
+          (void)unregister_component(*bb, name);
         unregistered = true;
       }
       // A step that never returns must not keep the process alive: the launcher waits on us.
@@ -282,7 +310,8 @@ private:
     }
     void detach(Blackboard &b) {
       std::lock_guard<std::mutex> g(mu);
-      if (bb == &b && !unregistered) (void)unregister_component(b, name);
+      if (bb == &b && !unregistered)
+        (void)unregister_component(b, name);
       bb = nullptr;
     }
     void finish() { std::lock_guard<std::mutex> g(mu); } // the thread is out of any segment
@@ -293,15 +322,16 @@ private:
                                    Shutdown &sd) {
     for (;;) {
       auto att = Blackboard::attach(o.blackboard, n);
-      if (att || first || !o.reattach || sd.stop || att.code() != Errc::no_daemon) return att;
+      if (att || first || !o.reattach || sd.stop || att.code() != Errc::no_daemon)
+        return att;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
   }
 
   // Every variable is declared before the component registers: once registered it never fails
   // for want of a variable (a full blackboard is one line and status 3, not an abort).
-  static int session(Blackboard &bb, Component &comp, const Contract &contract,
-                     const RunOptions &o, Shutdown &sd) {
+  static int session(Blackboard &bb, Component &comp, const Contract &contract, const RunOptions &o,
+                     Shutdown &sd) {
     comp.bb_ = &bb;
     comp.contract_ = contract;
     comp.ports_.clear();
@@ -309,30 +339,34 @@ private:
     const std::string &n = contract.name;
     auto bad = [&](const Status &st) {
       std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
-      return st.code() == Errc::no_daemon ? kGone
-             : st.code() == Errc::invalid_argument || st.code() == Errc::type_mismatch
-                 ? kBadInput
-                 : kRefused;
+      return st.code() == Errc::no_daemon                                              ? kGone
+             : st.code() == Errc::invalid_argument || st.code() == Errc::type_mismatch ? kBadInput
+                                                                                       : kRefused;
     };
     for (auto *ports : {&contract.inputs, &contract.outputs})
       for (auto &p : *ports) {
         auto h = bb.declare(full(n, p.name), p.type);
-        if (!h) return bad(h.status());
+        if (!h)
+          return bad(h.status());
         comp.ports_.emplace_back(full(n, p.name), *h);
       }
     auto stats = Stats::make(bb, n);
-    if (!stats) return bad(stats.status());
+    if (!stats)
+      return bad(stats.status());
     publish_contract(bb, contract); // before registering: a registered component has a contract
     Registration reg{n, contract.freq_hz, contract.order, contract.actuators, contract.params};
-    if (auto st = register_component(bb, reg); !st) return bad(st);
+    if (auto st = register_component(bb, reg); !st)
+      return bad(st);
     sd.use(bb);
     for (auto &p : contract.params) {
       auto h = bb.find(n + "/param/" + p.name);
-      if (!h) return bad(h.status());
+      if (!h)
+        return bad(h.status());
       comp.params_.emplace_back(p.name, *h);
     }
     int rc = loop(bb, comp, contract, o, *stats, sd.stop);
-    if (rc == kGone) std::fprintf(stderr, "%s: %s\n", prog(), gone_line(bb).c_str());
+    if (rc == kGone)
+      std::fprintf(stderr, "%s: %s\n", prog(), gone_line(bb).c_str());
     return rc;
   }
 
@@ -344,9 +378,11 @@ private:
   static void publish_contract(Blackboard &bb, const Contract &c) {
     std::string js = contract_json(c);
     auto h = bb.declare(c.name + "/contract", Type::blob);
-    if (!h) return;
+    if (!h)
+      return;
     auto l = bb.loan(*h, js.size());
-    if (!l) return;
+    if (!l)
+      return;
     std::memcpy(l->data().data(), js.data(), js.size());
     l->header().size = std::uint32_t(js.size());
     (void)bb.publish(std::move(*l));
@@ -356,15 +392,19 @@ private:
                   Stats &stats, std::atomic<bool> &stop) {
     const std::string &n = k.name;
     auto state_h = bb.find(n + "/state"), freq_h = bb.find(n + "/freq");
-    if (!state_h || !freq_h) return kGone;
+    if (!state_h || !freq_h)
+      return kGone;
     while (!stop) {
       auto cur = bb.read(*state_h);
-      if (!cur) return cur.code() == Errc::no_daemon ? kGone : kRefused;
+      if (!cur)
+        return cur.code() == Errc::no_daemon ? kGone : kRefused;
       auto info = component(bb, n);
-      if (!info) return info.code() == Errc::no_daemon ? kGone : kOk;
+      if (!info)
+        return info.code() == Errc::no_daemon ? kGone : kOk;
       if (info->state == ComponentState::active) {
         if (int rc = guarded(bb, k, "on_activate", [&] { c.on_activate(); }); rc >= 0) {
-          if (rc) return rc;
+          if (rc)
+            return rc;
           continue;
         }
         stats.reset();
@@ -372,17 +412,21 @@ private:
         bb.heartbeat(0); // not stepping: not watched
         int rd = guarded(bb, k, "on_deactivate", [&] { c.on_deactivate(); });
         (void)finish_deactivation(bb, n);
-        if (rc) return rc;
-        if (rd > 0) return rd;
+        if (rc)
+          return rc;
+        if (rd > 0)
+          return rd;
         continue;
       }
       if (info->state == ComponentState::deactivating) { // activated and dropped before we ran
         (void)finish_deactivation(bb, n);
         continue;
       }
-      if (info->state != ComponentState::inactive) return kOk; // unregistered: exit
+      if (info->state != ComponentState::inactive)
+        return kOk; // unregistered: exit
       auto w = bb.wait_for_change(n + "/state", cur->seq, kForever);
-      if (!w && w.code() != Errc::timeout) return w.code() == Errc::no_daemon ? kGone : kRefused;
+      if (!w && w.code() != Errc::timeout)
+        return w.code() == Errc::no_daemon ? kGone : kRefused;
     }
     return kOk;
   }
@@ -402,27 +446,31 @@ private:
     } catch (...) {
       why = "an exception that is not a std::exception";
     }
-    if (!bb.alive()) return kGone;
+    if (!bb.alive())
+      return kGone;
     std::fprintf(stderr, "%s: %s() threw: %s\n", prog(), what, why.c_str());
     (void)refuse_activation(bb, k.name, std::string(what) + "() threw: " + why);
     return kOk;
   }
 
   static std::uint32_t heartbeat_ms(const RunOptions &o, double hz) {
-    if (o.heartbeat_ms > 0) return std::uint32_t(std::llround(o.heartbeat_ms));
+    if (o.heartbeat_ms > 0)
+      return std::uint32_t(std::llround(o.heartbeat_ms));
     return std::uint32_t(std::llround(3000.0 / hz + 100.0));
   }
 
   static int active(Blackboard &bb, Component &c, const Contract &k, const RunOptions &o,
                     Handle state_h, Handle freq_h, Stats &stats, std::atomic<bool> &stop) {
     auto f0 = bb.read_as<double>(freq_h);
-    if (!f0) return f0.code() == Errc::no_daemon ? kGone : kRefused;
+    if (!f0)
+      return f0.code() == Errc::no_daemon ? kGone : kRefused;
     double hz = f0->value > 0 ? f0->value : k.freq_hz;
     Periodic p{hz, bb.clock_mode() == ClockMode::external, k.order, WaitMode::block, 50, state_h};
     auto sub = bb.subscribe_periodic(p);
     if (!sub) {
       // Refused, not exited: the activation fails with this message and we stay available.
-      if (sub.code() == Errc::no_daemon) return kGone;
+      if (sub.code() == Errc::no_daemon)
+        return kGone;
       std::fprintf(stderr, "%s: cannot step: %s\n", prog(), sub.message().c_str());
       (void)refuse_activation(bb, k.name, sub.message());
       return kOk;
@@ -440,17 +488,21 @@ private:
     while (!stop) {
       if (check) {
         auto info = component(bb, k.name);
-        if (!info) return info.code() == Errc::no_daemon ? kGone : kOk;
-        if (info->state != ComponentState::active) return kOk;
+        if (!info)
+          return info.code() == Errc::no_daemon ? kGone : kOk;
+        if (info->state != ComponentState::active)
+          return kOk;
         check = false;
       }
       auto r = sub->wait(kForever);
-      if (!r) return r.code() == Errc::no_daemon ? kGone : kRefused;
+      if (!r)
+        return r.code() == Errc::no_daemon ? kGone : kRefused;
       if (sub->interrupted()) {
         check = true; // the state moved: look again
         continue;
       }
-      if (!*r) continue;
+      if (!*r)
+        continue;
       auto f = bb.read_as<double>(freq_h);
       if (f && f->value > 0 && f->value != hz) { // a new Name/freq takes effect from this step on
         hz = f->value;
@@ -458,7 +510,8 @@ private:
       }
       std::uint64_t start = bb.now_ns();
       std::int64_t t0 = mono_ns();
-      if (int rc = guarded(bb, k, "step", [&] { c.step(); }); rc >= 0) return rc;
+      if (int rc = guarded(bb, k, "step", [&] { c.step(); }); rc >= 0)
+        return rc;
       std::int64_t t1 = mono_ns();
       ++c.steps_;
       sub->ack();

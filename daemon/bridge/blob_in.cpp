@@ -6,84 +6,95 @@
 
 namespace fb::dds {
 
-  // Before decoding anything: the JPEG's own frame header (SOF) must say what the sample's header
-  // says, in a format a JPEG can carry, and the decoded image must fit the largest pool chunk. So
-  // no sample makes us allocate more than one chunk, and a lying header is refused unread.
-Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b, std::uint64_t largest) {
-    auto bad = [](const std::string &why) { return Status{Errc::invalid_argument, "JPEG " + why}; };
-    auto f = PixelFormat(b.format);
-    if (f != PixelFormat::bgr8 && f != PixelFormat::rgb8 && f != PixelFormat::hsv8 && f != PixelFormat::gray8)
-      return bad(std::string("labelled ") + pixel_format_name(f) + ": a JPEG carries bgr8 or gray8");
-    std::uint32_t w = 0, hgt = 0, comps = 0;
-    if (n < 4 || p[0] != 0xFF || p[1] != 0xD8) return bad("without a start-of-image marker");
-    for (std::size_t i = 2; i + 4 <= n && !w;) {
-      if (p[i] != 0xFF) return bad("with a broken marker");
-      std::uint8_t m = p[i + 1];
-      std::size_t len = std::size_t(p[i + 2]) << 8 | p[i + 3];
-      if (len < 2 || i + 2 + len > n) return bad("with a truncated segment");
-      bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
-      if (sof) {
-        if (len < 8) return bad("with a short frame header");
-        hgt = std::uint32_t(p[i + 5]) << 8 | p[i + 6];
-        w = std::uint32_t(p[i + 7]) << 8 | p[i + 8];
-        comps = p[i + 9];
-      }
-      i += 2 + len;
+// Before decoding anything: the JPEG's own frame header (SOF) must say what the sample's header
+// says, in a format a JPEG can carry, and the decoded image must fit the largest pool chunk. So
+// no sample makes us allocate more than one chunk, and a lying header is refused unread.
+Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b,
+                  std::uint64_t largest) {
+  auto bad = [](const std::string &why) { return Status{Errc::invalid_argument, "JPEG " + why}; };
+  auto f = PixelFormat(b.format);
+  if (f != PixelFormat::bgr8 && f != PixelFormat::rgb8 && f != PixelFormat::hsv8 &&
+      f != PixelFormat::gray8)
+    return bad(std::string("labelled ") + pixel_format_name(f) + ": a JPEG carries bgr8 or gray8");
+  std::uint32_t w = 0, hgt = 0, comps = 0;
+  if (n < 4 || p[0] != 0xFF || p[1] != 0xD8)
+    return bad("without a start-of-image marker");
+  for (std::size_t i = 2; i + 4 <= n && !w;) {
+    if (p[i] != 0xFF)
+      return bad("with a broken marker");
+    std::uint8_t m = p[i + 1];
+    std::size_t len = std::size_t(p[i + 2]) << 8 | p[i + 3];
+    if (len < 2 || i + 2 + len > n)
+      return bad("with a truncated segment");
+    bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+    if (sof) {
+      if (len < 8)
+        return bad("with a short frame header");
+      hgt = std::uint32_t(p[i + 5]) << 8 | p[i + 6];
+      w = std::uint32_t(p[i + 7]) << 8 | p[i + 8];
+      comps = p[i + 9];
     }
-    if (!w || !hgt) return bad("without a frame header");
-    if (w != b.width || hgt != b.height)
-      return bad("is " + std::to_string(w) + "x" + std::to_string(hgt) + ", its header says " +
-                 std::to_string(b.width) + "x" + std::to_string(b.height));
-    if (comps != (f == PixelFormat::gray8 ? 1u : 3u))
-      return bad("has " + std::to_string(comps) + " components, labelled " + pixel_format_name(f));
-    if (std::uint64_t(w) * hgt * comps > std::min<std::uint64_t>(largest, 64u << 20))
-      return bad("decodes to " + std::to_string(std::uint64_t(w) * hgt * comps) +
-                 " bytes, more than the largest pool chunk (" + std::to_string(largest) + ")");
-    return {};
+    i += 2 + len;
   }
+  if (!w || !hgt)
+    return bad("without a frame header");
+  if (w != b.width || hgt != b.height)
+    return bad("is " + std::to_string(w) + "x" + std::to_string(hgt) + ", its header says " +
+               std::to_string(b.width) + "x" + std::to_string(b.height));
+  if (comps != (f == PixelFormat::gray8 ? 1u : 3u))
+    return bad("has " + std::to_string(comps) + " components, labelled " + pixel_format_name(f));
+  if (std::uint64_t(w) * hgt * comps > std::min<std::uint64_t>(largest, 64u << 20))
+    return bad("decodes to " + std::to_string(std::uint64_t(w) * hgt * comps) +
+               " bytes, more than the largest pool chunk (" + std::to_string(largest) + ")");
+  return {};
+}
 
 Status take_in_blob(Blackboard &bb, Handle h, const SampleBlob &b) {
-    const std::string &enc = b.encoding;
-    cv::Mat img;
-    const std::uint8_t *src = b.data;
-    std::size_t size = b.size;
-    BlobHeader hd{};
-    hd.width = b.width, hd.height = b.height, hd.stride = b.stride, hd.format = PixelFormat(b.format);
-    hd.capture_ns = b.capture_ns, hd.frame = b.frame;
-    if (b.format > std::uint32_t(PixelFormat::gray8)) return {Errc::invalid_argument, "unknown pixel format"};
-    if (enc == "jpeg") {
-      std::uint64_t largest = 0;
-      for (auto &pl : bb.daemon_info().pools) largest = std::max(largest, pl.chunk_size);
-      if (auto st = check_jpeg(src, size, b, largest); !st) return st;
-      try {
-        img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)),
-                           cv::IMREAD_UNCHANGED);
-      } catch (const cv::Exception &e) {
-        return {Errc::invalid_argument, std::string("JPEG does not decode: ") + e.what()};
-      }
-      int want_ch = b.format == std::uint32_t(PixelFormat::gray8) ? 1 : 3;
-      if (img.empty() || std::uint32_t(img.cols) != b.width || std::uint32_t(img.rows) != b.height ||
-          img.channels() != want_ch || img.depth() != CV_8U)
-        return {Errc::invalid_argument, "JPEG does not decode to the " + std::to_string(b.width) + "x" +
-                                            std::to_string(b.height) + " " +
-                                            pixel_format_name(PixelFormat(b.format)) +
-                                            " image its header says"};
-      src = img.data;
-      size = img.total() * img.elemSize();
-      hd.stride = std::uint32_t(img.step[0]);
-    } else if (enc != "raw") {
-      return {Errc::invalid_argument, "encoding '" + enc + "': expected raw or jpeg"};
+  const std::string &enc = b.encoding;
+  cv::Mat img;
+  const std::uint8_t *src = b.data;
+  std::size_t size = b.size;
+  BlobHeader hd{};
+  hd.width = b.width, hd.height = b.height, hd.stride = b.stride, hd.format = PixelFormat(b.format);
+  hd.capture_ns = b.capture_ns, hd.frame = b.frame;
+  if (b.format > std::uint32_t(PixelFormat::gray8))
+    return {Errc::invalid_argument, "unknown pixel format"};
+  if (enc == "jpeg") {
+    std::uint64_t largest = 0;
+    for (auto &pl : bb.daemon_info().pools)
+      largest = std::max(largest, pl.chunk_size);
+    if (auto st = check_jpeg(src, size, b, largest); !st)
+      return st;
+    try {
+      img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)),
+                         cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception &e) {
+      return {Errc::invalid_argument, std::string("JPEG does not decode: ") + e.what()};
     }
-    hd.size = std::uint32_t(size);
-    if (hd.format != PixelFormat::none)
-      if (auto st = validate_image(hd, size); !st) return st;
-    auto loan = bb.loan(h, size);
-    if (!loan) return loan.status();
-    std::memcpy(loan->data().data(), src, size);
-    hd.size = std::uint32_t(size);
-    loan->header() = hd;
-    return bb.publish(std::move(*loan));
+    int want_ch = b.format == std::uint32_t(PixelFormat::gray8) ? 1 : 3;
+    if (img.empty() || std::uint32_t(img.cols) != b.width || std::uint32_t(img.rows) != b.height ||
+        img.channels() != want_ch || img.depth() != CV_8U)
+      return {Errc::invalid_argument, "JPEG does not decode to the " + std::to_string(b.width) +
+                                          "x" + std::to_string(b.height) + " " +
+                                          pixel_format_name(PixelFormat(b.format)) +
+                                          " image its header says"};
+    src = img.data;
+    size = img.total() * img.elemSize();
+    hd.stride = std::uint32_t(img.step[0]);
+  } else if (enc != "raw") {
+    return {Errc::invalid_argument, "encoding '" + enc + "': expected raw or jpeg"};
   }
-
+  hd.size = std::uint32_t(size);
+  if (hd.format != PixelFormat::none)
+    if (auto st = validate_image(hd, size); !st)
+      return st;
+  auto loan = bb.loan(h, size);
+  if (!loan)
+    return loan.status();
+  std::memcpy(loan->data().data(), src, size);
+  hd.size = std::uint32_t(size);
+  loan->header() = hd;
+  return bb.publish(std::move(*loan));
+}
 
 } // namespace fb::dds

@@ -15,14 +15,15 @@ namespace fb::dds {
 
 struct SampleBlob {
   std::uint32_t width = 0, height = 0, stride = 0, format = 0; // as fb::BlobHeader
-  std::string encoding;                                         // "raw" or "jpeg"
+  std::string encoding;                                        // "raw" or "jpeg"
   const std::uint8_t *data = nullptr;
   std::size_t size = 0;
   std::uint64_t capture_ns = 0, frame = 0;
 };
 
 // Checks a JPEG's frame header (SOF) against the sample without decoding it.
-Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b, std::uint64_t largest_chunk);
+Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b,
+                  std::uint64_t largest_chunk);
 // Decodes or copies it into a loaned chunk of h and publishes it; any error leaves h as it was.
 Status take_in_blob(Blackboard &bb, Handle h, const SampleBlob &b);
 

@@ -15,8 +15,6 @@
 
 #include <atomic>
 #include <cerrno>
-#include <optional>
-#include <tuple>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -25,9 +23,11 @@
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
 #include <signal.h>
 #include <thread>
+#include <tuple>
 #include <unistd.h>
 
 #include "blob_in.hpp"
@@ -42,10 +42,13 @@ using namespace std::chrono_literals;
 namespace {
 
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+void on_signal(int) {
+  g_stop = true;
+}
 
 std::int64_t mono_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -93,9 +96,10 @@ constexpr std::int64_t kQuietResendNs = 100'000'000;
 // Strings, booleans, contracts, component states, parameters and frequencies are states
 // (reliable, late joiners get them); numbers, vectors and other blobs (images) are streams.
 bool is_state(const std::string &name, Type t) {
-  if (t == Type::string || t == Type::boolean) return true;
-  return dds::glob("*/state", name) || dds::glob("*/contract", name) || dds::glob("*/param/*", name) ||
-         dds::glob("*/freq", name);
+  if (t == Type::string || t == Type::boolean)
+    return true;
+  return dds::glob("*/state", name) || dds::glob("*/contract", name) ||
+         dds::glob("*/param/*", name) || dds::glob("*/freq", name);
 }
 
 class Bridge {
@@ -112,7 +116,8 @@ public:
 
   Bridge(Config c, Blackboard bb, dds::Link link)
       : cfg_(std::move(c)), bb_(std::move(bb)), link_(link), origin_(dds::origin_id(cfg_.bb_name)) {
-    dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream(), *qb = dds::qos_bridge(), *qc = dds::qos_command();
+    dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream(), *qb = dds::qos_bridge(),
+              *qc = dds::qos_command();
     w_state_ = dds_create_writer(link_.participant, link_.state, qs, nullptr);
     w_stream_ = dds_create_writer(link_.participant, link_.stream, qx, nullptr);
     w_comp_ = dds_create_writer(link_.participant, link_.component, qs, nullptr);
@@ -147,7 +152,8 @@ public:
       r_stream_ = dds_create_reader(link_.participant, link_.stream, qx, l);
       dds_delete_listener(l);
     }
-    for (auto *q : {qs, qx, qb, qc}) dds_delete_qos(q);
+    for (auto *q : {qs, qx, qb, qc})
+      dds_delete_qos(q);
     auto decl = [&](const char *n, Type t) { return bb_.declare(n, t).value(); };
     h_published_ = decl("Bridge/published", Type::int64);
     h_received_ = decl("Bridge/received", Type::int64);
@@ -163,7 +169,8 @@ public:
 
   bool ok() const {
     for (auto e : {w_state_, w_stream_, w_comp_, w_bridge_, w_reply_, r_cmd_, r_bridge_})
-      if (e < 0) return false;
+      if (e < 0)
+        return false;
     return r_state_ >= 0 && r_stream_ >= 0;
   }
 
@@ -185,7 +192,8 @@ public:
       std::this_thread::sleep_for(100ms); // the scan's period: new variables, components, peers
     }
     g_stop = true;
-    for (auto &w : workers_) w->t.join();
+    for (auto &w : workers_)
+      w->t.join();
     in.join();
     (void)dds_unregister_instance(w_bridge_, &info_);
     return dead_ ? 4 : 0;
@@ -202,35 +210,45 @@ private:
 
   const Pattern *publish_match(const std::string &name) const {
     for (auto &p : cfg_.publish)
-      if (dds::glob(p.glob, name)) return &p;
+      if (dds::glob(p.glob, name))
+        return &p;
     return nullptr;
   }
 
   // New matching variables get a worker (a WaitSet of up to 128) and their current value sent.
   void scan() {
-    if (cfg_.publish.empty()) return;
+    if (cfg_.publish.empty())
+      return;
     for (auto &v : bb_.list("*")) {
-      if (v.name.rfind("Bridge/", 0) == 0) continue;
+      if (v.name.rfind("Bridge/", 0) == 0)
+        continue;
       std::lock_guard lk(mu_);
-      if (by_name_.count(v.name) && !outs_[by_name_[v.name]].gone) continue;
+      if (by_name_.count(v.name) && !outs_[by_name_[v.name]].gone)
+        continue;
       const Pattern *p = publish_match(v.name);
-      if (!p) continue;
+      if (!p)
+        continue;
       auto h = bb_.find(v.name);
-      if (!h) continue;
+      if (!h)
+        continue;
       Out o;
       o.h = *h;
       o.name = v.name;
       o.type = v.type;
       o.state = is_state(v.name, v.type);
-      double hz = p->max_hz > 0 ? p->max_hz : (v.type == Type::blob && !o.state ? cfg_.image_hz : 0);
+      double hz =
+          p->max_hz > 0 ? p->max_hz : (v.type == Type::blob && !o.state ? cfg_.image_hz : 0);
       o.min_interval_ns = hz > 0 ? std::int64_t(1e9 / hz) : 0;
       std::size_t idx = outs_.size();
-      if (by_name_.count(v.name)) idx = by_name_[v.name], outs_[idx] = o;
-      else outs_.push_back(o), by_name_[v.name] = idx;
+      if (by_name_.count(v.name))
+        idx = by_name_[v.name], outs_[idx] = o;
+      else
+        outs_.push_back(o), by_name_[v.name] = idx;
       publish_locked(outs_[idx], true);
       Worker *w = nullptr;
       for (auto &x : workers_)
-        if (x->count < WaitSet::kCapacity) w = x.get();
+        if (x->count < WaitSet::kCapacity)
+          w = x.get();
       if (!w) {
         workers_.push_back(std::make_unique<Worker>());
         w = workers_.back().get();
@@ -249,7 +267,8 @@ private:
     while (!g_stop) {
       std::vector<std::size_t> fresh;
       {
-        std::lock_guard wl(w.m); // never held with mu_ taken after it: scan() nests them the other way
+        std::lock_guard wl(
+            w.m); // never held with mu_ taken after it: scan() nests them the other way
         fresh.swap(w.incoming);
       }
       if (!fresh.empty()) {
@@ -265,8 +284,10 @@ private:
       {
         std::lock_guard lk(mu_);
         for (auto i : mine) {
-          if (outs_[i].pending) due = std::min(due, outs_[i].last_pub_ns + outs_[i].min_interval_ns);
-          if (outs_[i].resend_at_ns) due = std::min(due, outs_[i].resend_at_ns);
+          if (outs_[i].pending)
+            due = std::min(due, outs_[i].last_pub_ns + outs_[i].min_interval_ns);
+          if (outs_[i].resend_at_ns)
+            due = std::min(due, outs_[i].resend_at_ns);
         }
       }
       auto got = ws.wait(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(due)));
@@ -278,13 +299,16 @@ private:
       for (Handle h : *got) {
         Out &o = outs_[idx_of[h.index]];
         publish_locked(o, false);
-        if (o.gone) ws.detach(h);
+        if (o.gone)
+          ws.detach(h);
       }
       const std::int64_t now = mono_ns();
       for (auto i : mine) {
         Out &o = outs_[i];
-        if (o.gone) continue;
-        if (o.pending) publish_locked(o, false);
+        if (o.gone)
+          continue;
+        if (o.pending)
+          publish_locked(o, false);
         else if (o.resend_at_ns && now >= o.resend_at_ns) {
           publish_locked(o, true);
           o.resend_at_ns = 0;
@@ -301,7 +325,8 @@ private:
 
   // With mu_ held. force: send the current value even if already sent and regardless of the rate.
   void publish_locked(Out &o, bool force) {
-    if (o.gone) return;
+    if (o.gone)
+      return;
     fb_dds_Variable s;
     std::memset(&s, 0, sizeof s);
     fill_key(s, o.name);
@@ -310,40 +335,49 @@ private:
     if (o.type == Type::blob) {
       auto v = bb_.view(o.h);
       if (!v) {
-        if (v.code() == Errc::removed) return retire(o);
+        if (v.code() == Errc::removed)
+          return retire(o);
         return; // never published yet
       }
-      if (v->seq() == o.last_seq && !force) return;
-      auto meta = bb_.read(o.h); // who published it
+      if (v->seq() == o.last_seq && !force)
+        return;
+      auto meta = bb_.read(o.h);                  // who published it
       if (meta && meta->writer_pid == getpid()) { // an image we took in: never sent back
         o.last_seq = v->seq();
         return;
       }
-      if (!rate_ok(o, force)) return;
+      if (!rate_ok(o, force))
+        return;
       o.last_seq = v->seq();
       view.emplace(std::move(*v));
       s.seq = view->seq();
       s.stamp_ns = view->stamp_ns();
-      if (meta) dds::put(s.writer, meta->writer), s.writer_pid = meta->writer_pid;
-      if (!encode_blob(*view, s.value, jpeg)) return;
+      if (meta)
+        dds::put(s.writer, meta->writer), s.writer_pid = meta->writer_pid;
+      if (!encode_blob(*view, s.value, jpeg))
+        return;
     } else {
       auto v = bb_.read(o.h);
       if (!v) {
-        if (v.code() == Errc::removed) return retire(o);
+        if (v.code() == Errc::removed)
+          return retire(o);
         return;
       }
-      if (v->seq == 0 || (v->seq == o.last_seq && !force)) return;
+      if (v->seq == 0 || (v->seq == o.last_seq && !force))
+        return;
       if (v->writer_pid == getpid()) { // our own write of a remote value: never sent back (echo)
         o.last_seq = v->seq;
         return;
       }
-      if (!rate_ok(o, force)) return;
+      if (!rate_ok(o, force))
+        return;
       o.last_seq = v->seq;
       s.seq = v->seq;
       s.stamp_ns = v->stamp_ns;
       dds::put(s.writer, v->writer);
       s.writer_pid = v->writer_pid;
-      if (!dds::to_dds(v->value, s.value)) return;
+      if (!dds::to_dds(v->value, s.value))
+        return;
       // to_dds points the sample at v's vector: write before v goes.
       write_sample(o, s);
       return;
@@ -363,8 +397,10 @@ private:
   }
 
   void write_sample(Out &o, fb_dds_Variable &s) {
-    if (dds_write(o.state ? w_state_ : w_stream_, &s) == DDS_RETCODE_OK) ++published_;
-    if (!o.state && o.type != Type::blob) o.resend_at_ns = mono_ns() + kQuietResendNs;
+    if (dds_write(o.state ? w_state_ : w_stream_, &s) == DDS_RETCODE_OK)
+      ++published_;
+    if (!o.state && o.type != Type::blob)
+      o.resend_at_ns = mono_ns() + kQuietResendNs;
   }
 
   void retire(Out &o) {
@@ -382,7 +418,8 @@ private:
     b.width = h.width, b.height = h.height, b.stride = h.stride, b.format = std::uint32_t(h.format);
     b.capture_ns = h.capture_ns, b.frame = h.frame;
     auto bytes = v.data();
-    if (bytes.size() > 4u << 20) return false; // the IDL's bound
+    if (bytes.size() > 4u << 20)
+      return false; // the IDL's bound
     bool image = h.format != PixelFormat::none;
     // A header that lies about its bytes is never encoded (that would read past the chunk) nor
     // sent on for others to trust.
@@ -395,14 +432,18 @@ private:
     if (image && cfg_.jpeg) {
       auto *px = const_cast<std::byte *>(bytes.data());
       cv::Mat m;
-      if (h.format == PixelFormat::gray8) m = cv::Mat(int(h.height), int(h.width), CV_8UC1, px, h.stride);
+      if (h.format == PixelFormat::gray8)
+        m = cv::Mat(int(h.height), int(h.width), CV_8UC1, px, h.stride);
       else if (h.format == PixelFormat::yuv422) {
-        cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride), m, cv::COLOR_YUV2BGR_YUYV);
+        cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride), m,
+                     cv::COLOR_YUV2BGR_YUYV);
         b.format = std::uint32_t(PixelFormat::bgr8); // JPEG carries 3 channels
         b.stride = h.width * 3;
-      } else m = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride);
+      } else
+        m = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride);
       try {
-        if (!cv::imencode(".jpg", m, jpeg, {cv::IMWRITE_JPEG_QUALITY, cfg_.quality})) return false;
+        if (!cv::imencode(".jpg", m, jpeg, {cv::IMWRITE_JPEG_QUALITY, cfg_.quality}))
+          return false;
       } catch (const cv::Exception &e) {
         reject("local image (not published)", e.what());
         return false;
@@ -425,7 +466,8 @@ private:
     dds_entity_t ws = dds_create_waitset(link_.participant);
     std::vector<dds_entity_t> conds;
     for (dds_entity_t r : {r_cmd_}) {
-      if (!r) continue;
+      if (!r)
+        continue;
       dds_entity_t c = dds_create_readcondition(r, DDS_ANY_STATE);
       dds_waitset_attach(ws, c, r);
       conds.push_back(c);
@@ -442,16 +484,19 @@ private:
       void *samples[16] = {};
       dds_sample_info_t info[16];
       int n = dds_take(r, samples, info, 16, 16);
-      if (n <= 0) return;
+      if (n <= 0)
+        return;
       for (int i = 0; i < n; ++i)
-        if (info[i].valid_data) f(samples[i]);
+        if (info[i].valid_data)
+          f(samples[i]);
       dds_return_loan(r, samples, n);
     }
   }
 
   bool allowed(const std::string &what) const {
     for (auto &g : cfg_.allow)
-      if (dds::glob(g, what)) return true;
+      if (dds::glob(g, what))
+        return true;
     return false;
   }
 
@@ -461,54 +506,68 @@ private:
     // One line per name and reason: a flood of rejections does not flood the log.
     std::lock_guard lk(log_mu_);
     if (logged_.size() < 1000 && logged_.insert(what + why).second)
-      std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(), what.c_str(), why.c_str());
+      std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(), what.c_str(),
+                   why.c_str());
   }
 
   void variable(const fb_dds_Variable &s) {
     std::string name = dds::get(s.name), from = dds::get(s.blackboard);
-    if (dds::get(s.origin) == origin_ || from == cfg_.bb_name) return; // ours, or our blackboard's
+    if (dds::get(s.origin) == origin_ || from == cfg_.bb_name)
+      return; // ours, or our blackboard's
     bool wanted = false;
-    for (auto &p : cfg_.subscribe) wanted |= dds::glob(p.glob, name);
-    if (!wanted) return;
+    for (auto &p : cfg_.subscribe)
+      wanted |= dds::glob(p.glob, name);
+    if (!wanted)
+      return;
     std::string origin = dds::get(s.origin);
     {
       // The quiet resend, or a peer's resend on (re)joining: applied once.
       std::lock_guard lk(applied_mu_); // listeners may run on more than one receive thread
       auto &last = applied_[name];
-      if (last.first == origin && last.second == s.seq) return;
+      if (last.first == origin && last.second == s.seq)
+        return;
       last = {origin, s.seq};
     }
     std::string what = "'" + name + "' from " + from;
-    if (auto st = validate_name(name); !st) return reject(what, st.message());
+    if (auto st = validate_name(name); !st)
+      return reject(what, st.message());
     if (name.rfind("Bridge/", 0) == 0 || name.rfind("sys/", 0) == 0)
       return reject(what, "Bridge/ and sys/ belong to each blackboard's own bridge and fbd");
-    if (!allowed(name)) return reject(what, "not in --allow-write");
+    if (!allowed(name))
+      return reject(what, "not in --allow-write");
     Type t = dds::type_of(s.value);
-    if (t == Type::none) return reject(what, "no value");
-    if (s.seq >= (1ull << 56)) return reject(what, "seq " + std::to_string(s.seq) + " is beyond the 56 bits a blackboard keeps");
+    if (t == Type::none)
+      return reject(what, "no value");
+    if (s.seq >= (1ull << 56))
+      return reject(what,
+                    "seq " + std::to_string(s.seq) + " is beyond the 56 bits a blackboard keeps");
     auto h = bb_.declare(name, t);
-    if (!h) return reject(what, h.message());
+    if (!h)
+      return reject(what, h.message());
     Status st;
     if (t == Type::blob) {
       st = write_blob(*h, s.value._u.blob);
     } else {
       Value v;
-      if (!dds::from_dds(s.value, v)) return reject(what, "malformed value");
+      if (!dds::from_dds(s.value, v))
+        return reject(what, "malformed value");
       st = bb_.write_replica(*h, v, s.seq, s.stamp_ns);
     }
-    if (!st) return reject(what, st.message());
+    if (!st)
+      return reject(what, st.message());
     ++received_;
     (void)bb_.write(h_received_, std::int64_t(received_));
   }
 
   Status write_blob(Handle h, const fb_dds_BlobData &b) {
-    dds::SampleBlob in{b.width, b.height, b.stride, b.format, dds::get(b.encoding), b.data._buffer,
-                  b.data._length, b.capture_ns, b.frame};
+    dds::SampleBlob in{b.width,        b.height,       b.stride,     b.format, dds::get(b.encoding),
+                       b.data._buffer, b.data._length, b.capture_ns, b.frame};
     return dds::take_in_blob(bb_, h, in);
   }
 
   void command(const fb_dds_Command &c) {
-    if (dds::get(c.blackboard) != cfg_.bb_name) return;
+    if (dds::get(c.blackboard) != cfg_.bb_name)
+      return;
     std::string from = dds::get(c.from);
     // A retried command (its reply was lost, or the requester sent before it matched us):
     // answer again, do not act twice.
@@ -533,20 +592,25 @@ private:
     (void)dds_write(w_reply_, rep.get());
     rep->variables = {}; // the retry cache keeps no pointers into vars
     recent_.emplace_back(from, rep);
-    if (recent_.size() > 64) recent_.pop_front();
+    if (recent_.size() > 64)
+      recent_.pop_front();
   }
 
-  Status execute(const fb_dds_Command &c, std::vector<fb_dds_Variable> &vars, std::vector<std::vector<double>> &keep) {
+  Status execute(const fb_dds_Command &c, std::vector<fb_dds_Variable> &vars,
+                 std::vector<std::vector<double>> &keep) {
     std::string name = dds::get(c.name), name2 = dds::get(c.name2);
-    static const char *verbs[] = {"set", "activate", "deactivate", "modulate", "connect", "disconnect", "snapshot"};
-    if (unsigned(c.verb) > 6) return {Errc::invalid_argument, "unknown command verb " + std::to_string(int(c.verb))};
+    static const char *verbs[] = {"set",     "activate",   "deactivate", "modulate",
+                                  "connect", "disconnect", "snapshot"};
+    if (unsigned(c.verb) > 6)
+      return {Errc::invalid_argument, "unknown command verb " + std::to_string(int(c.verb))};
     std::string verb = verbs[c.verb];
     if (c.verb == fb_dds_VERB_SNAPSHOT) {
       // Reading is open, but only what this bridge publishes is visible.
       auto list = bb_.list(name.empty() ? "*" : name);
       keep.reserve(list.size());
       for (auto &v : list) {
-        if (!publish_match(v.name) || vars.size() >= 1024) continue;
+        if (!publish_match(v.name) || vars.size() >= 1024)
+          continue;
         fb_dds_Variable s;
         std::memset(&s, 0, sizeof s);
         fill_key(s, v.name);
@@ -565,12 +629,14 @@ private:
           dds::put(s.value._u.blob.encoding, "none");
         } else if (v.seq) {
           auto smp = bb_.get(v.name);
-          if (!smp) continue;
+          if (!smp)
+            continue;
           if (auto *vec = std::get_if<std::vector<double>>(&smp->value)) {
             keep.push_back(*vec); // reserved above: what the sample points at never moves
             smp->value = Value{};
             s.value._d = fb_dds_KIND_VECTOR;
-            s.value._u.v = {std::uint32_t(keep.back().size()), std::uint32_t(keep.back().size()), keep.back().data(), false};
+            s.value._u.v = {std::uint32_t(keep.back().size()), std::uint32_t(keep.back().size()),
+                            keep.back().data(), false};
           } else if (!dds::to_dds(smp->value, s.value)) {
             continue;
           }
@@ -581,30 +647,35 @@ private:
     }
     // What a command writes: set a variable, a link's destination, a component.
     std::string target = c.verb == fb_dds_VERB_SET ? name
-                         : (c.verb == fb_dds_VERB_CONNECT || c.verb == fb_dds_VERB_DISCONNECT) ? verb + ":" + name2
-                                                                                                : verb + ":" + name;
+                         : (c.verb == fb_dds_VERB_CONNECT || c.verb == fb_dds_VERB_DISCONNECT)
+                             ? verb + ":" + name2
+                             : verb + ":" + name;
     if (!allowed(target)) {
       reject("command " + target + " from " + dds::get(c.from), "not in --allow-write");
-      return {Errc::refused, "fb-bridge on '" + cfg_.bb_name + "' does not allow '" + target + "' (--allow-write)"};
+      return {Errc::refused, "fb-bridge on '" + cfg_.bb_name + "' does not allow '" + target +
+                                 "' (--allow-write)"};
     }
     switch (c.verb) {
     case fb_dds_VERB_SET: {
       if (name.rfind("Bridge/", 0) == 0 || name.rfind("sys/", 0) == 0)
         return {Errc::refused, "'" + name + "' belongs to the blackboard's own bridge or fbd"};
       Value v;
-      if (!dds::from_dds(c.value, v)) return {Errc::invalid_argument, "set " + name + ": no value"};
+      if (!dds::from_dds(c.value, v))
+        return {Errc::invalid_argument, "set " + name + ": no value"};
       if (auto h = bb_.find(name)) {
         auto ht = bb_.type(*h);
         Type have = ht ? *ht : Type::none;
         if (have != type_of(v))
-          return {Errc::type_mismatch, "variable '" + name + "' is " + type_name(have) + ", not " + type_name(type_of(v))};
+          return {Errc::type_mismatch, "variable '" + name + "' is " + type_name(have) + ", not " +
+                                           type_name(type_of(v))};
       }
       return bb_.set(name, v);
     }
     case fb_dds_VERB_ACTIVATE:
     case fb_dds_VERB_MODULATE: {
       auto comp = component(bb_, name);
-      if (!comp) return comp.status();
+      if (!comp)
+        return comp.status();
       Settings s;
       for (std::uint32_t i = 0; i < c.params._length; ++i) {
         std::string k = dds::get(c.params._buffer[i].name);
@@ -615,29 +686,40 @@ private:
         }
         const ParamSpec *spec = nullptr;
         for (auto &p : comp->params)
-          if (p.name == k) spec = &p;
-        if (!spec) return {Errc::not_found, "component '" + name + "' has no parameter '" + k + "'"};
-        if (spec->type == Type::boolean) s.params.emplace_back(k, Value{x != 0});
-        else if (spec->type == Type::int64) s.params.emplace_back(k, Value{std::int64_t(std::llround(x))});
-        else s.params.emplace_back(k, Value{x});
+          if (p.name == k)
+            spec = &p;
+        if (!spec)
+          return {Errc::not_found, "component '" + name + "' has no parameter '" + k + "'"};
+        if (spec->type == Type::boolean)
+          s.params.emplace_back(k, Value{x != 0});
+        else if (spec->type == Type::int64)
+          s.params.emplace_back(k, Value{std::int64_t(std::llround(x))});
+        else
+          s.params.emplace_back(k, Value{x});
       }
-      if (c.verb == fb_dds_VERB_ACTIVATE) return activate(bb_, name, "fbctl-remote", true, s);
+      if (c.verb == fb_dds_VERB_ACTIVATE)
+        return activate(bb_, name, "fbctl-remote", true, s);
       return modulate(bb_, name, s);
     }
     case fb_dds_VERB_DEACTIVATE: {
       auto comp = component(bb_, name);
-      if (!comp) return comp.status();
+      if (!comp)
+        return comp.status();
       return deactivate(bb_, name, "fbctl-remote", true);
     }
-    case fb_dds_VERB_CONNECT: return bb_.connect(name, name2, c.gain, c.offset);
-    case fb_dds_VERB_DISCONNECT: return bb_.disconnect(name2);
-    default: return {Errc::invalid_argument, "unknown command"};
+    case fb_dds_VERB_CONNECT:
+      return bb_.connect(name, name2, c.gain, c.offset);
+    case fb_dds_VERB_DISCONNECT:
+      return bb_.disconnect(name2);
+    default:
+      return {Errc::invalid_argument, "unknown command"};
     }
   }
 
   // --- registry, peers, this bridge -----------------------------------------------------------
   void publish_components() {
-    if (cfg_.publish.empty()) return;
+    if (cfg_.publish.empty())
+      return;
     std::set<std::string> now;
     for (auto &c : components(bb_)) {
       now.insert(c.name);
@@ -657,8 +739,10 @@ private:
       s.activations = c.activations;
       fb_dds_NameT acts[16];
       fb_dds_Holder hold[16];
-      std::size_t na = std::min<std::size_t>(16, c.actuators.size()), nh = std::min<std::size_t>(16, c.holders.size());
-      for (std::size_t i = 0; i < na; ++i) dds::put(acts[i], c.actuators[i]);
+      std::size_t na = std::min<std::size_t>(16, c.actuators.size()),
+                  nh = std::min<std::size_t>(16, c.holders.size());
+      for (std::size_t i = 0; i < na; ++i)
+        dds::put(acts[i], c.actuators[i]);
       for (std::size_t i = 0; i < nh; ++i) {
         std::memset(&hold[i], 0, sizeof hold[i]);
         dds::put(hold[i].name, c.holders[i].name);
@@ -668,13 +752,18 @@ private:
       s.holders = {std::uint32_t(nh), std::uint32_t(nh), hold, false};
       if (auto h = bb_.find(c.name + "/contract"))
         if (auto v = bb_.view(*h))
-          dds::put(s.contract, std::string_view(reinterpret_cast<const char *>(v->data().data()), v->data().size()));
+          dds::put(s.contract, std::string_view(reinterpret_cast<const char *>(v->data().data()),
+                                                v->data().size()));
       // Only changes go out: a fingerprint of what a reader would see.
-      std::string fp = std::to_string(s.state) + "|" + std::to_string(s.pid) + "|" + std::to_string(s.alive) + "|" +
-                       std::to_string(s.freq_hz) + "|" + std::to_string(s.activations) + "|" + dds::get(s.contract);
-      for (std::size_t i = 0; i < nh; ++i) fp += "|" + c.holders[i].name;
-      for (std::size_t i = 0; i < na; ++i) fp += "|" + c.actuators[i];
-      if (comp_fp_[c.name] == fp) continue;
+      std::string fp = std::to_string(s.state) + "|" + std::to_string(s.pid) + "|" +
+                       std::to_string(s.alive) + "|" + std::to_string(s.freq_hz) + "|" +
+                       std::to_string(s.activations) + "|" + dds::get(s.contract);
+      for (std::size_t i = 0; i < nh; ++i)
+        fp += "|" + c.holders[i].name;
+      for (std::size_t i = 0; i < na; ++i)
+        fp += "|" + c.actuators[i];
+      if (comp_fp_[c.name] == fp)
+        continue;
       comp_fp_[c.name] = fp;
       (void)dds_write(w_comp_, &s);
     }
@@ -695,7 +784,8 @@ private:
 
   bool counters_changed() {
     auto now = std::make_tuple(published_.load(), received_.load(), rejected_.load(), components_);
-    if (now == last_counters_) return false;
+    if (now == last_counters_)
+      return false;
     last_counters_ = now;
     return true;
   }
@@ -714,7 +804,8 @@ private:
     info_.rejected = rejected_;
     info_.components = components_;
     std::size_t n = std::min<std::size_t>(16, cfg_.allow.size());
-    for (std::size_t i = 0; i < n; ++i) dds::put(allow_[i], cfg_.allow[i]);
+    for (std::size_t i = 0; i < n; ++i)
+      dds::put(allow_[i], cfg_.allow[i]);
     info_.allow_write = {std::uint32_t(n), std::uint32_t(n), allow_, false};
     (void)dds_write(w_bridge_, &info_);
     (void)bb_.write(h_published_, std::int64_t(published_));
@@ -728,28 +819,33 @@ private:
     std::map<std::string, bool> alive; // blackboard -> any of its bridges alive
     bool newcomer = false;
     for (int i = 0; i < n; ++i) {
-      if (!info[i].valid_data) continue;
+      if (!info[i].valid_data)
+        continue;
       auto *b = static_cast<fb_dds_Bridge *>(samples[i]);
       std::string origin = dds::get(b->origin);
-      if (origin == origin_) continue;
+      if (origin == origin_)
+        continue;
       bool up = info[i].instance_state == DDS_IST_ALIVE;
       alive[dds::get(b->blackboard)] |= up;
       auto it = peer_origin_.find(origin);
       if (it == peer_origin_.end() || it->second != up) {
-        if (up) newcomer = true;
-        std::fprintf(stderr, "fb-bridge[%s]: peer %s (blackboard %s) %s\n", cfg_.bb_name.c_str(), origin.c_str(),
-                     dds::get(b->blackboard).c_str(), up ? "joined" : "lost");
+        if (up)
+          newcomer = true;
+        std::fprintf(stderr, "fb-bridge[%s]: peer %s (blackboard %s) %s\n", cfg_.bb_name.c_str(),
+                     origin.c_str(), dds::get(b->blackboard).c_str(), up ? "joined" : "lost");
         peer_origin_[origin] = up;
       }
     }
-    if (n > 0) dds_return_loan(r_bridge_, samples, n);
+    if (n > 0)
+      dds_return_loan(r_bridge_, samples, n);
     std::string peers;
     std::int64_t up = 0;
     for (auto &[bbn, a] : alive) {
       peers += (peers.empty() ? "" : ",") + bbn + ":" + (a ? "alive" : "lost");
       up += a;
     }
-    if (peers.size() > kMaxStringLen) peers = peers.substr(0, kMaxStringLen);
+    if (peers.size() > kMaxStringLen)
+      peers = peers.substr(0, kMaxStringLen);
     if (peers != last_peers_) {
       (void)bb_.write(h_peers_, peers);
       (void)bb_.write(h_peers_alive_, up);
@@ -759,7 +855,8 @@ private:
     if (newcomer) {
       std::lock_guard lk(mu_);
       for (auto &o : outs_)
-        if (!o.state) publish_locked(o, true);
+        if (!o.state)
+          publish_locked(o, true);
     }
   }
 
@@ -779,7 +876,8 @@ private:
   std::tuple<std::uint64_t, std::uint64_t, std::uint64_t, std::uint32_t> last_counters_{};
   std::map<std::string, std::string> comp_fp_;
   std::map<std::string, bool> peer_origin_;
-  std::map<std::string, std::pair<std::string, std::uint64_t>> applied_; // name -> (origin, seq) last taken in
+  std::map<std::string, std::pair<std::string, std::uint64_t>>
+      applied_; // name -> (origin, seq) last taken in
   std::mutex applied_mu_;
   std::string last_peers_ = "-";
   std::deque<std::pair<std::string, std::shared_ptr<fb_dds_Reply>>> recent_;
@@ -787,8 +885,9 @@ private:
   std::set<std::string> logged_;
   fb_dds_Bridge info_{};
   fb_dds_NameT allow_[16];
-  std::uint64_t started_ns_ = std::uint64_t(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+  std::uint64_t started_ns_ = std::uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                std::chrono::system_clock::now().time_since_epoch())
+                                                .count());
   std::atomic<bool> dead_{false};
   pid_t fbd_pid_ = bb_.daemon_info().pid; // fbd owns the segment for its whole life
 };
@@ -796,21 +895,27 @@ private:
 } // namespace
 
 int main(int argc, char **argv) {
-  CLI::App app{"fb-bridge: a blackboard on Cyclone DDS (remote monitoring, components on another machine)"};
+  CLI::App app{
+      "fb-bridge: a blackboard on Cyclone DDS (remote monitoring, components on another machine)"};
   Bridge::Config cfg;
   cfg.bb_name = Blackboard::default_name();
   std::vector<std::string> pub, sub, mir;
   std::string image = "jpeg";
   app.add_option("-b,--blackboard", cfg.bb_name, "the local blackboard");
   app.add_option("--domain", cfg.dds.domain, "DDS domain id")->check(CLI::Range(0, 230));
-  app.add_flag("--loopback", cfg.dds.loopback, "use the shipped loopback configuration (127.0.0.1, no multicast)");
+  app.add_flag("--loopback", cfg.dds.loopback,
+               "use the shipped loopback configuration (127.0.0.1, no multicast)");
   app.add_option("--publish", pub, "send changes of matching variables; GLOB@HZ caps the rate");
-  app.add_option("--subscribe", sub, "take in matching variables from other bridges (needs --allow-write)");
+  app.add_option("--subscribe", sub,
+                 "take in matching variables from other bridges (needs --allow-write)");
   app.add_option("--mirror", mir, "both --publish and --subscribe");
-  app.add_option("--allow-write", cfg.allow, "names (and VERB:TARGET commands) the network may write here");
-  app.add_option("--image", image, "how images travel: jpeg or raw")->check(CLI::IsMember({"jpeg", "raw"}));
+  app.add_option("--allow-write", cfg.allow,
+                 "names (and VERB:TARGET commands) the network may write here");
+  app.add_option("--image", image, "how images travel: jpeg or raw")
+      ->check(CLI::IsMember({"jpeg", "raw"}));
   app.add_option("--jpeg-quality", cfg.quality, "JPEG quality, 1..100")->check(CLI::Range(1, 100));
-  app.add_option("--image-hz", cfg.image_hz, "rate cap of images without their own @HZ")->check(CLI::Range(0.1, 1000.0));
+  app.add_option("--image-hz", cfg.image_hz, "rate cap of images without their own @HZ")
+      ->check(CLI::Range(0.1, 1000.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
@@ -818,7 +923,8 @@ int main(int argc, char **argv) {
   }
   cfg.jpeg = image == "jpeg";
   std::string err;
-  for (auto [list, opt, dst] : {std::tuple{&pub, "--publish", &cfg.publish}, std::tuple{&sub, "--subscribe", &cfg.subscribe},
+  for (auto [list, opt, dst] : {std::tuple{&pub, "--publish", &cfg.publish},
+                                std::tuple{&sub, "--subscribe", &cfg.subscribe},
                                 std::tuple{&mir, "--mirror", &cfg.publish}}) {
     for (auto &s : *list) {
       Pattern p;
@@ -827,12 +933,14 @@ int main(int argc, char **argv) {
         return 1;
       }
       dst->push_back(p);
-      if (dst == &cfg.publish && list == &mir) cfg.subscribe.push_back(p);
+      if (dst == &cfg.publish && list == &mir)
+        cfg.subscribe.push_back(p);
     }
   }
   if (!cfg.subscribe.empty() && cfg.allow.empty())
-    std::fprintf(stderr, "fb-bridge: warning: --subscribe/--mirror without --allow-write: every sample "
-                         "taken from the network will be rejected (add --allow-write GLOB)\n");
+    std::fprintf(stderr,
+                 "fb-bridge: warning: --subscribe/--mirror without --allow-write: every sample "
+                 "taken from the network will be rejected (add --allow-write GLOB)\n");
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   auto bb = Blackboard::attach(cfg.bb_name, "fb-bridge");
@@ -855,13 +963,16 @@ int main(int argc, char **argv) {
     for (auto &x : v) {
       if constexpr (std::is_same_v<std::decay_t<decltype(x)>, Pattern>)
         s += " " + x.glob + (x.max_hz > 0 ? "@" + std::to_string(x.max_hz) : "");
-      else s += " " + x;
+      else
+        s += " " + x;
     }
     return s.empty() ? std::string(" (none)") : s;
   };
-  std::fprintf(stderr, "fb-bridge: blackboard '%s' on DDS domain %u%s; publish%s; subscribe%s; allow-write%s\n",
-               cfg.bb_name.c_str(), cfg.dds.domain, cfg.dds.loopback ? " (loopback)" : "", join(cfg.publish).c_str(),
-               join(cfg.subscribe).c_str(), join(cfg.allow).c_str());
+  std::fprintf(
+      stderr,
+      "fb-bridge: blackboard '%s' on DDS domain %u%s; publish%s; subscribe%s; allow-write%s\n",
+      cfg.bb_name.c_str(), cfg.dds.domain, cfg.dds.loopback ? " (loopback)" : "",
+      join(cfg.publish).c_str(), join(cfg.subscribe).c_str(), join(cfg.allow).c_str());
   int rc = br.run();
   dds_delete(link->participant);
   return rc;

@@ -33,7 +33,9 @@ using namespace std::chrono_literals;
 namespace {
 
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+void on_signal(int) {
+  g_stop = true;
+}
 
 // One thread per command variable, woken on every write: a command burst between two frames
 // is still recorded write by write (coalesced writes are counted in the `missed` column).
@@ -50,26 +52,30 @@ public:
   bool ok() const { return !out_.fail(); }
   void watch(Handle h) {
     auto sub = bb_.subscribe(h);
-    if (!sub) return;
+    if (!sub)
+      return;
     threads_.emplace_back([this, h, s = std::move(*sub)]() mutable {
       auto first = bb_.read(h);
       std::uint64_t last = first ? first->seq : 0;
       for (;;) {
         bool stopping = stop_.load();
         auto w = s.wait(after(50ms));
-        if (!w) return;
+        if (!w)
+          return;
         auto v = bb_.read(h);
         if (v && v->seq > last) {
           record(*v, s.missed());
           last = v->seq;
         }
-        if (stopping) return; // one last look after stop: nothing written before it is lost
+        if (stopping)
+          return; // one last look after stop: nothing written before it is lost
       }
     });
   }
   void stop() {
     stop_ = true;
-    for (auto &t : threads_) t.join();
+    for (auto &t : threads_)
+      t.join();
     threads_.clear();
   }
   ~Recorder() { stop(); }
@@ -80,8 +86,8 @@ private:
     ++n_;
     (void)bb_.write(count_, n_);
     if (out_.is_open())
-      out_ << double(v.stamp_ns) / 1e6 << "," << v.name << ",\"" << to_string(v.value) << "\"," << v.seq << ","
-           << v.writer << "," << missed << "\n"
+      out_ << double(v.stamp_ns) / 1e6 << "," << v.name << ",\"" << to_string(v.value) << "\","
+           << v.seq << "," << v.writer << "," << missed << "\n"
            << std::flush;
   }
   Blackboard &bb_;
@@ -96,7 +102,8 @@ private:
 } // namespace
 
 int main(int argc, char **argv) {
-  CLI::App app{"fb-video: camera frames from a video file or device; motion commands recorded, not executed"};
+  CLI::App app{"fb-video: camera frames from a video file or device; motion commands recorded, not "
+               "executed"};
   std::string bb_name = Blackboard::default_name(), source, record;
   bool loop = false, lockstep = false;
   double fps = 0, head_yaw = 0, head_pitch = 0;
@@ -106,8 +113,10 @@ int main(int argc, char **argv) {
   app.add_flag("--loop", loop, "start the file again at its end");
   app.add_option("--fps", fps, "frame rate to publish at (default: the source's, else Camera/fps)")
       ->check(CLI::Range(0.1, 240.0));
-  app.add_option("--frames", max_frames, "stop after this many frames (0: the whole source)")->check(CLI::NonNegativeNumber);
-  app.add_flag("--lockstep", lockstep, "drive the blackboard clock with frame time (fbd --clock external)");
+  app.add_option("--frames", max_frames, "stop after this many frames (0: the whole source)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--lockstep", lockstep,
+               "drive the blackboard clock with frame time (fbd --clock external)");
   app.add_option("--record", record, "write the motion commands received to this CSV");
   app.add_option("--head-yaw", head_yaw, "HeadYaw/position to report, rad")
       ->check(CLI::Range(nao::kHeadYawMin, nao::kHeadYawMax));
@@ -126,11 +135,16 @@ int main(int argc, char **argv) {
   // Named backends, not CAP_ANY: trying every backend drags in GStreamer and libdc1394 (libusb),
   // which print noise and leak, for sources they cannot open anyway.
   bool opened = false;
-  if (is_index) opened = cap.open(std::stoi(source), cv::CAP_V4L2);
-  else if (source.rfind("/dev/video", 0) == 0) opened = cap.open(source, cv::CAP_V4L2);
-  else opened = cap.open(source, cv::CAP_FFMPEG) || cap.open(source, cv::CAP_OPENCV_MJPEG);
+  if (is_index)
+    opened = cap.open(std::stoi(source), cv::CAP_V4L2);
+  else if (source.rfind("/dev/video", 0) == 0)
+    opened = cap.open(source, cv::CAP_V4L2);
+  else
+    opened = cap.open(source, cv::CAP_FFMPEG) || cap.open(source, cv::CAP_OPENCV_MJPEG);
   if (!opened) {
-    std::fprintf(stderr, "fb-video: cannot open --source '%s': expected a readable video file, /dev/videoN or a camera index\n",
+    std::fprintf(stderr,
+                 "fb-video: cannot open --source '%s': expected a readable video file, /dev/videoN "
+                 "or a camera index\n",
                  source.c_str());
     return 1;
   }
@@ -141,10 +155,13 @@ int main(int argc, char **argv) {
   }
   Blackboard &bb = *att;
   if (lockstep && bb.clock_mode() != ClockMode::external) {
-    std::fprintf(stderr, "fb-video: --lockstep needs a blackboard on an external clock (fbd --clock external)\n");
+    std::fprintf(
+        stderr,
+        "fb-video: --lockstep needs a blackboard on an external clock (fbd --clock external)\n");
     return 1;
   }
-  if (bb.clock_mode() == ClockMode::external) lockstep = true; // someone must drive it
+  if (bb.clock_mode() == ClockMode::external)
+    lockstep = true; // someone must drive it
   auto decl = [&](std::string_view n, Type t) {
     auto h = bb.declare(n, t);
     if (!h) {
@@ -153,30 +170,41 @@ int main(int argc, char **argv) {
     }
     return *h;
   };
-  Handle image = decl(nao::kCameraImage, Type::blob), resolution = decl(nao::kCameraResolution, Type::string),
-         colorspace = decl(nao::kCameraColorspace, Type::string), fps_h = decl(nao::kCameraFps, Type::int64),
-         active = decl(nao::kCameraActive, Type::string), synchro = decl(nao::kMotionSynchro, Type::int64),
+  Handle image = decl(nao::kCameraImage, Type::blob),
+         resolution = decl(nao::kCameraResolution, Type::string),
+         colorspace = decl(nao::kCameraColorspace, Type::string),
+         fps_h = decl(nao::kCameraFps, Type::int64),
+         active = decl(nao::kCameraActive, Type::string),
+         synchro = decl(nao::kMotionSynchro, Type::int64),
          frames_h = decl("Video/frames", Type::int64), done_h = decl("Video/done", Type::boolean);
   (void)bb.write(decl("Video/source", Type::string), source);
   (void)bb.write(decl(nao::kHeadYawPosition, Type::float64), head_yaw);
   (void)bb.write(decl(nao::kHeadPitchPosition, Type::float64), head_pitch);
   (void)bb.write(decl(nao::kWalkOdometry, Type::vector), std::vector<double>{0, 0, 0});
   (void)bb.write(done_h, false);
-  if (bb.read(resolution)->seq == 0) (void)bb.write(resolution, "640x480");
-  if (bb.read(colorspace)->seq == 0) (void)bb.write(colorspace, "BGR");
-  if (bb.read(active)->seq == 0) (void)bb.write(active, "top"); // one camera: top and bottom are the same
+  if (bb.read(resolution)->seq == 0)
+    (void)bb.write(resolution, "640x480");
+  if (bb.read(colorspace)->seq == 0)
+    (void)bb.write(colorspace, "BGR");
+  if (bb.read(active)->seq == 0)
+    (void)bb.write(active, "top"); // one camera: top and bottom are the same
   double src_fps = cap.get(cv::CAP_PROP_FPS);
-  if (fps <= 0 && src_fps > 0 && src_fps <= 240) fps = src_fps;
-  if (bb.read(fps_h)->seq == 0) (void)bb.write(fps_h, std::int64_t(fps > 0 ? std::min(30.0, std::round(fps)) : 30));
+  if (fps <= 0 && src_fps > 0 && src_fps <= 240)
+    fps = src_fps;
+  if (bb.read(fps_h)->seq == 0)
+    (void)bb.write(fps_h, std::int64_t(fps > 0 ? std::min(30.0, std::round(fps)) : 30));
 
   Recorder rec(bb, record);
   if (!rec.ok()) {
     std::fprintf(stderr, "fb-video: cannot write --record '%s'\n", record.c_str());
     return 1;
   }
-  for (auto [n, t] : {std::pair{nao::kHeadYawVelocity, Type::float64}, {nao::kHeadPitchVelocity, Type::float64},
-                      {nao::kHeadYawTarget, Type::float64}, {nao::kHeadPitchTarget, Type::float64},
-                      {nao::kHeadYawSpeed, Type::float64}, {nao::kHeadPitchSpeed, Type::float64},
+  for (auto [n, t] : {std::pair{nao::kHeadYawVelocity, Type::float64},
+                      {nao::kHeadPitchVelocity, Type::float64},
+                      {nao::kHeadYawTarget, Type::float64},
+                      {nao::kHeadPitchTarget, Type::float64},
+                      {nao::kHeadYawSpeed, Type::float64},
+                      {nao::kHeadPitchSpeed, Type::float64},
                       {nao::kWalkTarget, Type::vector}})
     rec.watch(decl(n, t));
 
@@ -187,7 +215,8 @@ int main(int argc, char **argv) {
   int rc = 0;
   while (!g_stop && (max_frames == 0 || frame < max_frames)) {
     if (!cap.read(raw) || raw.empty()) {
-      if (loop && frame > 0 && cap.set(cv::CAP_PROP_POS_FRAMES, 0) && cap.read(raw) && !raw.empty()) {
+      if (loop && frame > 0 && cap.set(cv::CAP_PROP_POS_FRAMES, 0) && cap.read(raw) &&
+          !raw.empty()) {
       } else {
         break;
       }
@@ -197,7 +226,9 @@ int main(int argc, char **argv) {
       rc = 4;
       break;
     }
-    double rate = fps > 0 ? fps : double(std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30));
+    double rate =
+        fps > 0 ? fps
+                : double(std::clamp<std::int64_t>(bb.read_as<std::int64_t>(fps_h)->value, 1, 30));
     const double t = double(frame) / rate;
     int w = 640, h = 480;
     (void)nao::parse_resolution(to_string(bb.read(resolution)->value), w, h);
@@ -209,13 +240,18 @@ int main(int argc, char **argv) {
     }
     // Resized straight into the chunk readers will view.
     cv::Mat m(h, w, CV_8UC3, loan->data().data());
-    if (raw.type() == CV_8UC1) cv::cvtColor(raw, raw, cv::COLOR_GRAY2BGR);
-    if (raw.cols == w && raw.rows == h) raw.copyTo(m);
-    else cv::resize(raw, m, m.size(), 0, 0, cv::INTER_AREA);
+    if (raw.type() == CV_8UC1)
+      cv::cvtColor(raw, raw, cv::COLOR_GRAY2BGR);
+    if (raw.cols == w && raw.rows == h)
+      raw.copyTo(m);
+    else
+      cv::resize(raw, m, m.size(), 0, 0, cv::INTER_AREA);
     auto lay = nao::to_colorspace(m, to_string(bb.read(colorspace)->value));
     std::uint64_t now = lockstep ? clock0 + std::uint64_t(std::llround(t * 1e9)) : bb.now_ns();
-    // In lockstep the frame carries the time the clock is about to reach: components due then see it.
-    loan->header() = {lay.size, std::uint32_t(w), std::uint32_t(h), lay.stride, lay.format, 0, now, std::uint64_t(frame)};
+    // In lockstep the frame carries the time the clock is about to reach: components due then see
+    // it.
+    loan->header() = {lay.size, std::uint32_t(w),    std::uint32_t(h), lay.stride, lay.format, 0,
+                      now,      std::uint64_t(frame)};
     (void)bb.publish(std::move(*loan));
     (void)bb.write(synchro, std::int64_t(std::llround(t * 1000)));
     (void)bb.write(frames_h, ++frame);
@@ -227,12 +263,14 @@ int main(int argc, char **argv) {
         break;
       }
     } else {
-      std::this_thread::sleep_until(wall0 + std::chrono::microseconds(std::int64_t((t + 1 / rate) * 1e6)));
+      std::this_thread::sleep_until(wall0 +
+                                    std::chrono::microseconds(std::int64_t((t + 1 / rate) * 1e6)));
     }
   }
   rec.stop();
   (void)bb.write(done_h, true);
   double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  std::fprintf(stderr, "fb-video: %lld frames from %s in %.2f s\n", (long long)frame, source.c_str(), wall);
+  std::fprintf(stderr, "fb-video: %lld frames from %s in %.2f s\n", (long long)frame,
+               source.c_str(), wall);
   return rc;
 }

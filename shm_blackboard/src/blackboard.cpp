@@ -19,14 +19,19 @@ Blackboard::Blackboard(Blackboard &&) noexcept = default;
 Blackboard &Blackboard::operator=(Blackboard &&) noexcept = default;
 Blackboard::~Blackboard() = default;
 
-int Blackboard::slot() const { return s_->slot; }
-const std::string &Blackboard::blackboard_name() const { return s_->bb_name; }
+int Blackboard::slot() const {
+  return s_->slot;
+}
+const std::string &Blackboard::blackboard_name() const {
+  return s_->bb_name;
+}
 
 // --- name table ----------------------------------------------------------------------------------
 
 static std::uint64_t hash_name(std::string_view n) {
   std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : n) h = (h ^ c) * 1099511628211ull;
+  for (unsigned char c : n)
+    h = (h ^ c) * 1099511628211ull;
   return h;
 }
 
@@ -38,10 +43,13 @@ static std::uint32_t lookup_locked(const Shared &s, std::string_view name) {
   for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask, n = 0; n <= mask;
        i = (i + 1) & mask, ++n) {
     std::uint32_t e = s.hash(i).load(std::memory_order_acquire);
-    if (e == 0) return UINT32_MAX;
-    if (e == kTomb) continue;
+    if (e == 0)
+      return UINT32_MAX;
+    if (e == kTomb)
+      continue;
     const VarSlot &v = s.var(e - 1);
-    if (std::string_view(v.name) == name) return e - 1;
+    if (std::string_view(v.name) == name)
+      return e - 1;
   }
   return UINT32_MAX;
 }
@@ -62,7 +70,8 @@ static void hash_erase_locked(Shared &s, std::string_view name) {
   for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask, n = 0; n <= mask;
        i = (i + 1) & mask, ++n) {
     std::uint32_t e = s.hash(i).load();
-    if (e == 0) return;
+    if (e == 0)
+      return;
     if (e != kTomb && std::string_view(s.var(e - 1).name) == name) {
       s.hash(i).store(kTomb, std::memory_order_release);
       return;
@@ -118,33 +127,39 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   // Inserted last: a crash above leaves an unreachable slot, never a half-made variable.
   hash_insert_locked(s, name, pick);
   s.hdr->vars_used.fetch_add(1);
-  if (!user) s.hdr->sys_vars_used.fetch_add(1);
+  if (!user)
+    s.hdr->sys_vars_used.fetch_add(1);
   return Handle{pick, gen};
 }
 
 Result<Handle> Blackboard::declare(std::string_view name, Type type) {
-  if (auto st = validate_name(name); !st) return st.error();
+  if (auto st = validate_name(name); !st)
+    return st.error();
   if (type == Type::none)
     return Error{Errc::invalid_argument, "cannot declare '" + std::string(name) + "' of type none"};
   bool user = !(name.starts_with("sys/") && s_->slot >= 0 && s_->owner);
-  if (gone(*s_)) return gone_error(*s_);
+  if (gone(*s_))
+    return gone_error(*s_);
   LockGuard g(s_->hdr->meta_lock);
   return declare_locked(*s_, name, type, user);
 }
 
 Result<Handle> Blackboard::find(std::string_view name) const {
-  if (auto st = validate_name(name); !st) return st.error();
-  if (gone(*s_)) return gone_error(*s_);
+  if (auto st = validate_name(name); !st)
+    return st.error();
+  if (gone(*s_))
+    return gone_error(*s_);
   LockGuard g(s_->hdr->meta_lock);
   std::uint32_t idx = lookup_locked(*s_, name);
   if (idx == UINT32_MAX)
-    return Error{Errc::not_found, "no variable '" + std::string(name) + "' on blackboard '" +
-                                      s_->bb_name + "'"};
+    return Error{Errc::not_found,
+                 "no variable '" + std::string(name) + "' on blackboard '" + s_->bb_name + "'"};
   return Handle{idx, s_->var(idx).gen.load()};
 }
 
 Status Blackboard::remove(std::string_view name) {
-  if (auto st = validate_name(name); !st) return st;
+  if (auto st = validate_name(name); !st)
+    return st;
   std::uint32_t c0 = 0, c1 = 0;
   bool blob = false;
   {
@@ -157,7 +172,8 @@ Status Blackboard::remove(std::string_view name) {
     // Links into or out of it go with it.
     for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
       LinkSlot &l = s_->link(i);
-      if (!l.used.load()) continue;
+      if (!l.used.load())
+        continue;
       if (l.src.load() == idx || l.dst.load() == idx) {
         s_->var(l.dst.load()).link_src.store(0);
         s_->var(l.src.load()).link_out.fetch_sub(1);
@@ -169,20 +185,24 @@ Status Blackboard::remove(std::string_view name) {
     c1 = std::uint32_t(ld(vw(v, 1, 2)) >> 32);
     v.gen.fetch_add(1); // even: free
     s_->hdr->vars_used.fetch_sub(1);
-    if (v.reserved.load()) s_->hdr->sys_vars_used.fetch_sub(1);
+    if (v.reserved.load())
+      s_->hdr->sys_vars_used.fetch_sub(1);
     // Wake its subscribers so they see the removal.
     v.notify.fetch_add(1);
     futex_wake(v.notify);
   }
   if (blob) {
-    if (c0 < s_->hdr->total_chunks) try_free_chunk(*s_, c0);
-    if (c1 < s_->hdr->total_chunks) try_free_chunk(*s_, c1);
+    if (c0 < s_->hdr->total_chunks)
+      try_free_chunk(*s_, c0);
+    if (c1 < s_->hdr->total_chunks)
+      try_free_chunk(*s_, c1);
   }
   return {};
 }
 
 Result<Type> Blackboard::type(Handle h) const {
-  if (!h.valid() || h.index >= s_->hdr->capacity) return Error{Errc::invalid_argument, "bad handle"};
+  if (!h.valid() || h.index >= s_->hdr->capacity)
+    return Error{Errc::invalid_argument, "bad handle"};
   const VarSlot &v = s_->var(h.index);
   if (v.gen.load(std::memory_order_acquire) != h.gen)
     return Error{Errc::removed, "variable was removed"};
@@ -190,10 +210,12 @@ Result<Type> Blackboard::type(Handle h) const {
 }
 
 std::string Blackboard::name(Handle h) const {
-  if (!h.valid() || h.index >= s_->hdr->capacity) return {};
+  if (!h.valid() || h.index >= s_->hdr->capacity)
+    return {};
   const VarSlot &v = s_->var(h.index);
   std::string n(v.name, strnlen(v.name, sizeof v.name));
-  if (v.gen.load(std::memory_order_acquire) != h.gen) return {};
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return {};
   return n;
 }
 
@@ -221,8 +243,8 @@ Status Blackboard::write(Handle h, std::string_view v) {
 }
 Status Blackboard::write(Handle h, std::span<const double> v) {
   if (v.size() > kMaxVectorLen)
-    return {Errc::too_large, "vector of " + std::to_string(v.size()) + " elements for '" +
-                                 name(h) + "': the limit is " + std::to_string(kMaxVectorLen)};
+    return {Errc::too_large, "vector of " + std::to_string(v.size()) + " elements for '" + name(h) +
+                                 "': the limit is " + std::to_string(kMaxVectorLen)};
   std::uint64_t w[kValueWords];
   std::memcpy(w, v.data(), v.size() * 8);
   return write_words(*s_, h, Type::vector, w, v.size(), std::uint16_t(v.size()));
@@ -230,13 +252,20 @@ Status Blackboard::write(Handle h, std::span<const double> v) {
 
 Status Blackboard::write(Handle h, const Value &v) {
   switch (v.index()) {
-  case 1: return write(h, std::get<bool>(v));
-  case 2: return write(h, std::get<std::int64_t>(v));
-  case 3: return write(h, std::get<double>(v));
-  case 4: return write(h, std::string_view(std::get<std::string>(v)));
-  case 5: return write(h, std::span<const double>(std::get<std::vector<double>>(v)));
-  case 6: return {Errc::invalid_argument, "blobs are written with loan() and publish()"};
-  default: return {Errc::invalid_argument, "cannot write an empty value"};
+  case 1:
+    return write(h, std::get<bool>(v));
+  case 2:
+    return write(h, std::get<std::int64_t>(v));
+  case 3:
+    return write(h, std::get<double>(v));
+  case 4:
+    return write(h, std::string_view(std::get<std::string>(v)));
+  case 5:
+    return write(h, std::span<const double>(std::get<std::vector<double>>(v)));
+  case 6:
+    return {Errc::invalid_argument, "blobs are written with loan() and publish()"};
+  default:
+    return {Errc::invalid_argument, "cannot write an empty value"};
   }
 }
 
@@ -245,7 +274,9 @@ Status Blackboard::write_replica(Handle h, const Value &v, std::uint64_t origin_
   const Replica rep{origin_seq, origin_stamp_ns};
   std::uint64_t w[kValueWords] = {};
   switch (v.index()) {
-  case 1: w[0] = std::get<bool>(v) ? 1 : 0; return write_words(*s_, h, Type::boolean, w, 1, 0, &rep);
+  case 1:
+    w[0] = std::get<bool>(v) ? 1 : 0;
+    return write_words(*s_, h, Type::boolean, w, 1, 0, &rep);
   case 2:
     w[0] = std::bit_cast<std::uint64_t>(std::get<std::int64_t>(v));
     return write_words(*s_, h, Type::int64, w, 1, 0, &rep);
@@ -254,44 +285,56 @@ Status Blackboard::write_replica(Handle h, const Value &v, std::uint64_t origin_
     return write_words(*s_, h, Type::float64, w, 1, 0, &rep);
   case 4: {
     auto &str = std::get<std::string>(v);
-    if (str.size() > kMaxStringLen) return write(h, std::string_view(str)); // the same error
+    if (str.size() > kMaxStringLen)
+      return write(h, std::string_view(str)); // the same error
     std::memcpy(w, str.data(), str.size());
-    return write_words(*s_, h, Type::string, w, (str.size() + 7) / 8, std::uint16_t(str.size()), &rep);
+    return write_words(*s_, h, Type::string, w, (str.size() + 7) / 8, std::uint16_t(str.size()),
+                       &rep);
   }
   case 5: {
     auto &vec = std::get<std::vector<double>>(v);
-    if (vec.size() > kMaxVectorLen) return write(h, std::span<const double>(vec));
-    if (!vec.empty()) std::memcpy(w, vec.data(), vec.size() * 8);
+    if (vec.size() > kMaxVectorLen)
+      return write(h, std::span<const double>(vec));
+    if (!vec.empty())
+      std::memcpy(w, vec.data(), vec.size() * 8);
     return write_words(*s_, h, Type::vector, w, vec.size(), std::uint16_t(vec.size()), &rep);
   }
-  default: return write(h, v); // blob or empty: write()'s error
+  default:
+    return write(h, v); // blob or empty: write()'s error
   }
 }
 
 Status Blackboard::set(std::string_view name, const Value &v) {
   Type t = type_of(v);
   if (t == Type::none || t == Type::blob)
-    return {Errc::invalid_argument, "set('" + std::string(name) + "'): needs a scalar, string or vector"};
+    return {Errc::invalid_argument,
+            "set('" + std::string(name) + "'): needs a scalar, string or vector"};
   auto h = declare(name, t);
-  if (!h) return h.status();
+  if (!h)
+    return h.status();
   return write(*h, v);
 }
 
 Status Blackboard::check_write(Handle h, const Value &v) const {
-  if (auto e = check_handle(*s_, h); !e) return e;
+  if (auto e = check_handle(*s_, h); !e)
+    return e;
   const VarSlot &vs = s_->var(h.index);
-  if (vs.gen.load(std::memory_order_acquire) != h.gen) return removed_error(*s_, h);
+  if (vs.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(*s_, h);
   Type t = type_of(v), have = Type(vs.type.load());
-  if (t != have) return type_error(*s_, h.index, have, t);
+  if (t != have)
+    return type_error(*s_, h.index, have, t);
   if (vs.ranged.load()) {
-    std::uint64_t w = t == Type::boolean ? std::uint64_t(std::get<bool>(v))
-                      : t == Type::int64 ? std::bit_cast<std::uint64_t>(std::get<std::int64_t>(v))
+    std::uint64_t w = t == Type::boolean   ? std::uint64_t(std::get<bool>(v))
+                      : t == Type::int64   ? std::bit_cast<std::uint64_t>(std::get<std::int64_t>(v))
                       : t == Type::float64 ? std::bit_cast<std::uint64_t>(std::get<double>(v))
                                            : 0;
-    if (auto e = check_range(vs, t, w); !e) return e;
+    if (auto e = check_range(vs, t, w); !e)
+      return e;
   }
   if (std::uint32_t a = vs.actuator.load())
-    if (auto e = check_actuator(*s_, a - 1, h.index); !e) return e;
+    if (auto e = check_actuator(*s_, a - 1, h.index); !e)
+      return e;
   return {};
 }
 
@@ -299,12 +342,15 @@ Status Blackboard::write_forced(Handle h, const Value &v) {
   g_force_write = true;
   Status st = write(h, v);
   g_force_write = false;
-  if (!st) return st;
-  std::uint32_t a = s_->var(h.index).actuator.load() ;
-  if (a == 0 || a > std::uint32_t(kMaxActuators)) return st;
+  if (!st)
+    return st;
+  std::uint32_t a = s_->var(h.index).actuator.load();
+  if (a == 0 || a > std::uint32_t(kMaxActuators))
+    return st;
   LockGuard g(s_->hdr->meta_lock);
   ActSlot &as = reinterpret_cast<ActSlot *>(s_->base + s_->hdr->acts_off)[a - 1];
-  if (std::atomic_ref<std::int32_t>(as.holder).load() == 0) return st; // nobody held it
+  if (std::atomic_ref<std::int32_t>(as.holder).load() == 0)
+    return st; // nobody held it
   std::string by = s_->proc_name + " (pid " + std::to_string(s_->pid) + ")";
   std::memset(as.override_by, 0, sizeof as.override_by);
   std::memcpy(as.override_by, by.data(), std::min(by.size(), sizeof as.override_by - 1));
@@ -314,24 +360,30 @@ Status Blackboard::write_forced(Handle h, const Value &v) {
 
 Status Blackboard::write_many(std::span<const std::pair<Handle, Value>> writes) {
   for (auto &[h, v] : writes)
-    if (auto st = write(h, v); !st) return st;
+    if (auto st = write(h, v); !st)
+      return st;
   return {};
 }
 
 // --- reads ------------------------------------------------------------------------------------
 
 std::string detail::writer_name(const Shared &s, std::uint32_t slot, std::int32_t pid) {
-  if (slot >= std::uint32_t(kMaxProcesses)) return {};
+  if (slot >= std::uint32_t(kMaxProcesses))
+    return {};
   const ProcSlot &p = s.proc(int(slot));
-  if (p.pid.load() != pid) return {};
+  if (p.pid.load() != pid)
+    return {};
   return std::string(p.name, strnlen(p.name, sizeof p.name));
 }
 
-Result<Sample> Blackboard::read(Handle h) const { return read_sample(*s_, h, 0); }
+Result<Sample> Blackboard::read(Handle h) const {
+  return read_sample(*s_, h, 0);
+}
 
 Result<Sample> Blackboard::get(std::string_view name) const {
   auto h = find(name);
-  if (!h) return h.error();
+  if (!h)
+    return h.error();
   return read(*h);
 }
 
@@ -339,10 +391,14 @@ template <class T> Result<Read<T>> Blackboard::read_as(Handle h) const {
   double d;
   Read<T> r;
   auto st = read_number(*s_, h, 0, d, r.seq, r.stamp_ns, std::is_same_v<T, bool>);
-  if (!st) return st.error();
-  if constexpr (std::is_same_v<T, bool>) r.value = d != 0;
-  else if constexpr (std::is_same_v<T, std::int64_t>) r.value = std::int64_t(std::llround(d));
-  else r.value = d;
+  if (!st)
+    return st.error();
+  if constexpr (std::is_same_v<T, bool>)
+    r.value = d != 0;
+  else if constexpr (std::is_same_v<T, std::int64_t>)
+    r.value = std::int64_t(std::llround(d));
+  else
+    r.value = d;
   return r;
 }
 
@@ -364,15 +420,17 @@ Result<std::vector<Sample>> Blackboard::read_many(std::span<const Handle> hs) co
     out.reserve(hs.size());
     for (auto h : hs) {
       auto r = read(h);
-      if (!r) return r.error();
+      if (!r)
+        return r.error();
       out.push_back(std::move(*r));
     }
     bool same = true;
     for (std::size_t i = 0; i < hs.size() && same; ++i)
-      same = effective_ctrl(*s_, hs[i].index) == before[i] &&
-             ctrl_seq(before[i]) == out[i].seq;
-    if (same) return out;
-    if (attempt > 16) sched_yield();
+      same = effective_ctrl(*s_, hs[i].index) == before[i] && ctrl_seq(before[i]) == out[i].seq;
+    if (same)
+      return out;
+    if (attempt > 16)
+      sched_yield();
   }
   return Error{Errc::timeout, "read_many: the variables kept changing; no consistent snapshot"};
 }
@@ -384,7 +442,8 @@ std::vector<VarInfo> Blackboard::list(std::string_view glob) const {
     std::uint32_t n = std::min(s_->hdr->var_cursor.load(), s_->hdr->capacity);
     for (std::uint32_t i = 0; i < n; ++i) {
       std::uint32_t gen = s_->var(i).gen.load();
-      if (gen & 1) live.emplace_back(i, gen);
+      if (gen & 1)
+        live.emplace_back(i, gen);
     }
   }
   std::string pat(glob.empty() ? "*" : glob);
@@ -392,9 +451,11 @@ std::vector<VarInfo> Blackboard::list(std::string_view glob) const {
   for (auto [i, gen] : live) {
     VarSlot &v = s_->var(i);
     std::string n(v.name, strnlen(v.name, sizeof v.name));
-    if (fnmatch(pat.c_str(), n.c_str(), 0) != 0) continue;
+    if (fnmatch(pat.c_str(), n.c_str(), 0) != 0)
+      continue;
     auto r = read_sample(*s_, Handle{i, gen}, 0);
-    if (!r) continue;
+    if (!r)
+      continue;
     VarInfo vi;
     vi.name = n;
     vi.type = r->type;
@@ -415,12 +476,15 @@ std::vector<VarInfo> Blackboard::list(std::string_view glob) const {
 
 // --- links ----------------------------------------------------------------------------------
 
-static bool numeric(Type t) { return t == Type::int64 || t == Type::float64 || t == Type::boolean; }
+static bool numeric(Type t) {
+  return t == Type::int64 || t == Type::float64 || t == Type::boolean;
+}
 
 // The longest chain of links hanging below v (0: nothing reads v through a link). Caller holds
 // meta_lock; links are acyclic, and the bound stops a corrupt table from looping.
 static int link_depth_below(const Shared &s, std::uint32_t v, int depth) {
-  if (depth > kLinkDepth) return depth;
+  if (depth > kLinkDepth)
+    return depth;
   int best = 0;
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     const LinkSlot &l = s.link(i);
@@ -431,37 +495,45 @@ static int link_depth_below(const Shared &s, std::uint32_t v, int depth) {
 }
 
 Status Blackboard::connect(std::string_view src, std::string_view dst, double gain, double offset) {
-  if (auto st = validate_name(src); !st) return st;
-  if (auto st = validate_name(dst); !st) return st;
+  if (auto st = validate_name(src); !st)
+    return st;
+  if (auto st = validate_name(dst); !st)
+    return st;
   if (!std::isfinite(gain) || !std::isfinite(offset))
     return {Errc::invalid_argument, "connect: gain and offset must be finite numbers"};
   LockGuard g(s_->hdr->meta_lock);
   std::uint32_t si = lookup_locked(*s_, src), di = lookup_locked(*s_, dst);
-  if (si == UINT32_MAX) return {Errc::not_found, "connect: no variable '" + std::string(src) + "'"};
-  if (di == UINT32_MAX) return {Errc::not_found, "connect: no variable '" + std::string(dst) + "'"};
+  if (si == UINT32_MAX)
+    return {Errc::not_found, "connect: no variable '" + std::string(src) + "'"};
+  if (di == UINT32_MAX)
+    return {Errc::not_found, "connect: no variable '" + std::string(dst) + "'"};
   Type st = Type(s_->var(si).type.load()), dt = Type(s_->var(di).type.load());
   if (!numeric(st) || !(dt == Type::int64 || dt == Type::float64))
     return {Errc::type_mismatch, "connect " + std::string(src) + " (" + type_name(st) + ") -> " +
                                      std::string(dst) + " (" + type_name(dt) +
                                      "): links carry numbers into an int or double variable"};
-  if (si == di) return {Errc::cycle, "connect: '" + std::string(src) + "' to itself is a cycle"};
+  if (si == di)
+    return {Errc::cycle, "connect: '" + std::string(src) + "' to itself is a cycle"};
   // Walk up from src: reaching dst means dst already feeds src.
   std::uint32_t cur = si;
   for (std::uint32_t d = 0; d < kMaxLinks; ++d) {
     std::uint32_t up = s_->var(cur).link_src.load();
-    if (!up) break;
+    if (!up)
+      break;
     if (up - 1 == di)
-      return {Errc::cycle, "connect " + std::string(src) + " -> " + std::string(dst) +
-                               ": '" + std::string(dst) + "' already feeds '" + std::string(src) +
+      return {Errc::cycle, "connect " + std::string(src) + " -> " + std::string(dst) + ": '" +
+                               std::string(dst) + "' already feeds '" + std::string(src) +
                                "' (cycle)"};
     cur = up - 1;
   }
   if (std::uint32_t a = s_->var(di).actuator.load())
-    return {Errc::refused, "connect: '" + std::string(dst) + "' commands an actuator; a link cannot "
-                           "drive it (only the actuator's holder writes it)"};
+    return {Errc::refused, "connect: '" + std::string(dst) +
+                               "' commands an actuator; a link cannot "
+                               "drive it (only the actuator's holder writes it)"};
   if (s_->var(di).ranged.load())
-    return {Errc::refused, "connect: '" + std::string(dst) + "' is a component's parameter or "
-                           "frequency; set it with modulate"};
+    return {Errc::refused, "connect: '" + std::string(dst) +
+                               "' is a component's parameter or "
+                               "frequency; set it with modulate"};
   // Depth bound, checked before anything changes: the chain above src, this link, and the
   // longest chain already hanging below dst must stay within kLinkDepth, however chains join.
   int up = 0;
@@ -476,7 +548,8 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     LinkSlot &l = s_->link(i);
     if (l.used.load()) {
-      if (l.dst.load() == di) existing = i;
+      if (l.dst.load() == di)
+        existing = i;
     } else if (free_slot == UINT32_MAX) {
       free_slot = i;
     }
@@ -505,10 +578,12 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
 }
 
 Status Blackboard::disconnect(std::string_view dst) {
-  if (auto st = validate_name(dst); !st) return st;
+  if (auto st = validate_name(dst); !st)
+    return st;
   LockGuard g(s_->hdr->meta_lock);
   std::uint32_t di = lookup_locked(*s_, dst);
-  if (di == UINT32_MAX) return {Errc::not_found, "disconnect: no variable '" + std::string(dst) + "'"};
+  if (di == UINT32_MAX)
+    return {Errc::not_found, "disconnect: no variable '" + std::string(dst) + "'"};
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     LinkSlot &l = s_->link(i);
     if (l.used.load() && l.dst.load() == di) {
@@ -528,7 +603,8 @@ std::vector<LinkInfo> Blackboard::links() const {
   LockGuard g(s_->hdr->meta_lock);
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     LinkSlot &l = s_->link(i);
-    if (!l.used.load()) continue;
+    if (!l.used.load())
+      continue;
     VarSlot &s = s_->var(l.src.load()), &d = s_->var(l.dst.load());
     out.push_back({std::string(s.name, strnlen(s.name, sizeof s.name)),
                    std::string(d.name, strnlen(d.name, sizeof d.name)),
@@ -553,15 +629,19 @@ DaemonInfo Blackboard::daemon_info() const {
   d.clock = h.clock_external ? ClockMode::external : ClockMode::wall;
   d.now_ns = s_->now();
   d.deaths = h.deaths.load();
-  for (std::uint32_t i = 0; i < kMaxSubs; ++i) d.subscriptions += s_->sub(i).owner.load() != 0;
-  for (std::uint32_t i = 0; i < kMaxLinks; ++i) d.links += s_->link(i).used.load() != 0;
-  for (int i = 0; i < kMaxProcesses; ++i) d.processes += s_->proc(i).state.load() == kProcAlive;
+  for (std::uint32_t i = 0; i < kMaxSubs; ++i)
+    d.subscriptions += s_->sub(i).owner.load() != 0;
+  for (std::uint32_t i = 0; i < kMaxLinks; ++i)
+    d.links += s_->link(i).used.load() != 0;
+  for (int i = 0; i < kMaxProcesses; ++i)
+    d.processes += s_->proc(i).state.load() == kProcAlive;
   for (std::uint32_t p = 0; p < h.pool_count; ++p) {
     PoolInfo pi;
     pi.chunk_size = h.pools[p].chunk_size;
     pi.count = h.pools[p].count;
     for (std::uint32_t k = 0; k < pi.count; ++k)
-      if (meta_state(s_->chunk(h.pools[p].first_chunk + k).meta.load()) != kChunkFree) ++pi.used;
+      if (meta_state(s_->chunk(h.pools[p].first_chunk + k).meta.load()) != kChunkFree)
+        ++pi.used;
     d.pools.push_back(pi);
   }
   return d;
@@ -572,7 +652,8 @@ std::vector<ProcessInfo> Blackboard::processes() const {
   for (int i = 0; i < kMaxProcesses; ++i) {
     ProcSlot &p = s_->proc(i);
     std::uint32_t st = p.state.load();
-    if (st == kProcFree) continue;
+    if (st == kProcFree)
+      continue;
     ProcessInfo pi;
     pi.slot = i;
     pi.pid = p.pid.load();
@@ -586,7 +667,8 @@ std::vector<ProcessInfo> Blackboard::processes() const {
 }
 
 void Blackboard::heartbeat(std::uint32_t timeout_ms) {
-  if (s_->slot < 0) return;
+  if (s_->slot < 0)
+    return;
   ProcSlot &p = s_->proc(s_->slot);
   p.heartbeat_ns.store(std::uint64_t(mono_ns()), std::memory_order_relaxed);
   if (p.heartbeat_timeout_ms.load(std::memory_order_relaxed) != timeout_ms)
@@ -594,11 +676,14 @@ void Blackboard::heartbeat(std::uint32_t timeout_ms) {
 }
 
 Status Blackboard::alive() const {
-  if (gone(*s_)) return gone_error(*s_);
+  if (gone(*s_))
+    return gone_error(*s_);
   return {};
 }
 
-std::uint64_t Blackboard::now_ns() const { return s_->now(); }
+std::uint64_t Blackboard::now_ns() const {
+  return s_->now();
+}
 ClockMode Blackboard::clock_mode() const {
   return s_->hdr->clock_external ? ClockMode::external : ClockMode::wall;
 }

@@ -35,8 +35,12 @@ inline constexpr std::uint32_t kSysReserve = std::uint32_t(kMaxProcesses) + 64;
 // writer's half-written buffer can never validate (see read_words()).
 inline constexpr std::uint64_t kOwnerMask = 0xff;
 inline constexpr std::uint64_t kDirty = 0xff;
-inline std::uint64_t ctrl_seq(std::uint64_t c) { return c >> 8; }
-inline std::uint64_t ctrl_owner(std::uint64_t c) { return c & kOwnerMask; }
+inline std::uint64_t ctrl_seq(std::uint64_t c) {
+  return c >> 8;
+}
+inline std::uint64_t ctrl_owner(std::uint64_t c) {
+  return c & kOwnerMask;
+}
 
 // A variable is two buffers (see ctrl above) whose words are, by index: 0 stamp_ns, 1 writer
 // pid << 32 | slot << 16 | len, 2.. payload. Line 0 holds everything a scalar read or write
@@ -46,9 +50,10 @@ inline std::uint64_t ctrl_owner(std::uint64_t c) { return c & kOwnerMask; }
 struct alignas(64) VarSlot {
   // --- line 0
   std::atomic<std::uint64_t> ctrl;
-  std::atomic<std::uint32_t> notify;  // futex word: +1 per write (and per linked source write)
-  std::atomic<std::uint32_t> waiters; // blocked subscribers; may over-count after a crash, never under
-  std::atomic<std::uint32_t> gen;     // odd: declared. Bumped on declare and on remove.
+  std::atomic<std::uint32_t> notify; // futex word: +1 per write (and per linked source write)
+  std::atomic<std::uint32_t>
+      waiters;                    // blocked subscribers; may over-count after a crash, never under
+  std::atomic<std::uint32_t> gen; // odd: declared. Bumped on declare and on remove.
   std::atomic<std::uint32_t> type;
   std::atomic<std::uint32_t> link_src; // dst side: src index + 1, 0 = not linked
   std::atomic<std::uint32_t> link_out; // src side: number of links reading this variable
@@ -72,10 +77,14 @@ static_assert(offsetof(VarSlot, word0) + sizeof(VarSlot::word0) <= 64, "line 0 o
 inline std::uint64_t &vw(VarSlot &v, std::uint64_t b, std::size_t i) {
   b &= 1;
   switch (i) {
-  case 0: return v.stamp[b];
-  case 1: return v.info[b];
-  case 2: return v.word0[b];
-  default: return v.rest[b][i - 3];
+  case 0:
+    return v.stamp[b];
+  case 1:
+    return v.info[b];
+  case 2:
+    return v.word0[b];
+  default:
+    return v.rest[b][i - 3];
   }
 }
 inline const std::uint64_t &vw(const VarSlot &v, std::uint64_t b, std::size_t i) {
@@ -125,9 +134,15 @@ enum ChunkState : std::uint64_t { kChunkFree = 0, kChunkLoaned = 1, kChunkPublis
 inline std::uint64_t chunk_meta(std::uint64_t state, std::uint64_t owner, std::uint64_t gen) {
   return gen << 32 | owner << 2 | state;
 }
-inline std::uint64_t meta_state(std::uint64_t m) { return m & 3; }
-inline std::uint64_t meta_owner(std::uint64_t m) { return (m >> 2) & 0xff; }
-inline std::uint32_t meta_gen(std::uint64_t m) { return std::uint32_t(m >> 32); }
+inline std::uint64_t meta_state(std::uint64_t m) {
+  return m & 3;
+}
+inline std::uint64_t meta_owner(std::uint64_t m) {
+  return (m >> 2) & 0xff;
+}
+inline std::uint32_t meta_gen(std::uint64_t m) {
+  return std::uint32_t(m >> 32);
+}
 
 struct alignas(64) ChunkSlot {
   std::atomic<std::uint64_t> meta;
@@ -175,7 +190,7 @@ struct alignas(64) CompSlot {
   std::uint64_t activations;
 };
 struct ActCmd {
-  std::uint32_t var, gen; // the command variable
+  std::uint32_t var, gen;  // the command variable
   std::uint32_t type, len; // the safe value: Type, and its length for a vector
   double safe[8];
 };
@@ -212,20 +227,20 @@ struct alignas(64) Header {
   RobustMutex meta_lock; // declare/remove, links, registry, subscription table
   std::atomic<std::uint32_t> vars_used;
   std::atomic<std::uint32_t> sys_vars_used; // of vars_used, fbd's own (the reserve)
-  std::atomic<std::uint32_t> var_cursor; // never-used slots are handed out first
-  std::atomic<std::uint32_t> shutdown;   // fbd is going away: waiters return an error
+  std::atomic<std::uint32_t> var_cursor;    // never-used slots are handed out first
+  std::atomic<std::uint32_t> shutdown;      // fbd is going away: waiters return an error
   std::atomic<std::uint64_t> deaths;
 
   // The blackboard clock. wall: CLOCK_MONOTONIC - epoch. external: clock_now, set by a driver.
   std::uint32_t clock_external;
   std::atomic<std::uint64_t> clock_now;
-  std::atomic<std::uint32_t> clock_tick;    // futex: +1 whenever time or release_order moves
-  std::atomic<std::int32_t> release_order;  // lockstep: subscribers with order <= it may step
+  std::atomic<std::uint32_t> clock_tick;   // futex: +1 whenever time or release_order moves
+  std::atomic<std::int32_t> release_order; // lockstep: subscribers with order <= it may step
   // +1 at every release of an order (and at each step_clock_to). A lockstep subscriber made during
   // a release (a child activated in its parent's step) waits for the next one, so it steps after
   // its parent has finished and written the child's inputs, whatever the scheduling.
   std::atomic<std::uint32_t> release_phase;
-  std::atomic<std::uint32_t> ack;           // futex: +1 per periodic ack or removed subscriber
+  std::atomic<std::uint32_t> ack; // futex: +1 per periodic ack or removed subscriber
   std::int64_t epoch_mono_ns;
 };
 

@@ -1,8 +1,8 @@
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <fcntl.h>
 #include <fstream>
 #include <sstream>
@@ -16,9 +16,13 @@ namespace fb::detail {
 
 std::atomic<void (*)()> g_mid_write_hook{nullptr};
 
-static std::uint64_t align_up(std::uint64_t v, std::uint64_t a) { return (v + a - 1) / a * a; }
+static std::uint64_t align_up(std::uint64_t v, std::uint64_t a) {
+  return (v + a - 1) / a * a;
+}
 
-std::string segment_path(const std::string &name) { return "/dev/shm/fb." + name; }
+std::string segment_path(const std::string &name) {
+  return "/dev/shm/fb." + name;
+}
 
 Status validate_blackboard_name(std::string_view name) {
   bool ok = !name.empty() && name.size() <= 64;
@@ -40,10 +44,12 @@ static Offsets compute(const SegmentConfig &cfg) {
   Offsets o{};
   std::uint32_t hcap = 16;
   const std::uint64_t cap = std::uint64_t(cfg.capacity) + kSysReserve;
-  while (hcap < cap * 2) hcap <<= 1;
+  while (hcap < cap * 2)
+    hcap <<= 1;
   o.hash_cap = hcap;
   o.total_chunks = 0;
-  for (auto &p : cfg.pools) o.total_chunks += p.second;
+  for (auto &p : cfg.pools)
+    o.total_chunks += p.second;
   std::uint64_t off = align_up(sizeof(Header), 64);
   o.procs = off;
   off = align_up(off + sizeof(ProcSlot) * kMaxProcesses, 64);
@@ -62,19 +68,22 @@ static Offsets compute(const SegmentConfig &cfg) {
   o.chunks = off;
   off = align_up(off + sizeof(ChunkSlot) * std::uint64_t(o.total_chunks), 4096);
   o.data = off;
-  for (auto &p : cfg.pools) off += align_up(p.first, 64) * p.second;
+  for (auto &p : cfg.pools)
+    off += align_up(p.first, 64) * p.second;
   o.total = align_up(off, 4096);
   return o;
 }
 
 std::uint64_t layout_size(const SegmentConfig &cfg, std::uint32_t *hash_cap) {
   Offsets o = compute(cfg);
-  if (hash_cap) *hash_cap = o.hash_cap;
+  if (hash_cap)
+    *hash_cap = o.hash_cap;
   return o.total;
 }
 
 bool pid_alive(std::int32_t pid) {
-  if (pid <= 0) return false;
+  if (pid <= 0)
+    return false;
   return kill(pid, 0) == 0 || errno == EPERM;
 }
 
@@ -82,28 +91,33 @@ std::uint64_t proc_start_time(std::int32_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
   std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   auto p = s.rfind(')');
-  if (p == std::string::npos) return 0;
+  if (p == std::string::npos)
+    return 0;
   std::istringstream in(s.substr(p + 2));
   std::string field;
   // Fields after the command: state is field 3; starttime is field 22.
   for (int i = 3; i <= 22 && in >> field; ++i)
-    if (i == 22) return std::strtoull(field.c_str(), nullptr, 10);
+    if (i == 22)
+      return std::strtoull(field.c_str(), nullptr, 10);
   return 0;
 }
 
 std::uint64_t Shared::now() const {
-  if (hdr->clock_external) return hdr->clock_now.load(std::memory_order_acquire);
+  if (hdr->clock_external)
+    return hdr->clock_now.load(std::memory_order_acquire);
   return std::uint64_t(mono_ns() - hdr->epoch_mono_ns);
 }
 
 Shared::~Shared() {
-  if (!base) return;
+  if (!base)
+    return;
   stop_watch(*this);
   if (slot >= 0) {
     ProcSlot &p = proc(slot);
     // Our subscriptions, loans and views are gone (they hold this object), so only the slot.
     for (std::uint32_t i = 0; i < kMaxSubs; ++i)
-      if (sub(i).owner.load() == std::uint32_t(slot + 1)) sub(i).owner.store(0);
+      if (sub(i).owner.load() == std::uint32_t(slot + 1))
+        sub(i).owner.store(0);
     p.state.store(kProcFree, std::memory_order_release);
   }
   munmap(base, size);
@@ -146,7 +160,8 @@ static Status register_process(Shared &s) {
 }
 
 Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const SegmentConfig &cfg) {
-  if (auto st = validate_blackboard_name(name); !st) return st.error();
+  if (auto st = validate_blackboard_name(name); !st)
+    return st.error();
   Offsets o = compute(cfg);
   std::string path = segment_path(name);
   std::string tmp = path + ".init." + std::to_string(getpid());
@@ -220,7 +235,8 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
       data += align_up(pd.chunk_size, 64);
     }
   }
-  for (std::uint32_t i = 0; i < h->capacity; ++i) new (&s->var(i)) VarSlot{};
+  for (std::uint32_t i = 0; i < h->capacity; ++i)
+    new (&s->var(i)) VarSlot{};
   s->view_counts.assign(o.total_chunks, 0);
   h->magic.store(kMagic, std::memory_order_release);
   if (rename(tmp.c_str(), path.c_str()) != 0) {
@@ -228,7 +244,8 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
     unlink(tmp.c_str());
     return Error{Errc::system, "cannot publish " + path + ": " + std::strerror(e)};
   }
-  if (auto st = register_process(*s); !st) return st.error();
+  if (auto st = register_process(*s); !st)
+    return st.error();
   return s;
 }
 
@@ -236,9 +253,11 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
 // create /dev/shm/fb.NAME first; mapping a stranger's segment would let that user feed us
 // values, hold our locks, or crash us.
 static bool trusted_owner(uid_t owner) {
-  if (owner == geteuid() || owner == 0) return true;
+  if (owner == geteuid() || owner == 0)
+    return true;
   const char *t = std::getenv("FB_TRUST_OWNER");
-  if (!t || !*t) return false;
+  if (!t || !*t)
+    return false;
   char *end = nullptr;
   unsigned long v = std::strtoul(t, &end, 10);
   return end && !*end && uid_t(v) == owner;
@@ -251,12 +270,16 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
     return Status{Errc::version_mismatch,
                   "blackboard '" + name + "' is corrupt: " + field + " out of range"};
   };
-  if (h.total_size != size) return bad("total_size");
-  if (h.capacity == 0 || h.capacity > (1u << 21) || h.user_capacity > h.capacity) return bad("capacity");
+  if (h.total_size != size)
+    return bad("total_size");
+  if (h.capacity == 0 || h.capacity > (1u << 21) || h.user_capacity > h.capacity)
+    return bad("capacity");
   if (h.hash_cap < h.capacity || (h.hash_cap & (h.hash_cap - 1)) != 0 || h.hash_cap > (1u << 23))
     return bad("hash_cap");
-  if (h.pool_count > std::uint32_t(kMaxPools)) return bad("pool_count");
-  if (h.total_chunks > 65536u * kMaxPools) return bad("total_chunks");
+  if (h.pool_count > std::uint32_t(kMaxPools))
+    return bad("pool_count");
+  if (h.total_chunks > 65536u * kMaxPools)
+    return bad("total_chunks");
   struct Range {
     const char *field;
     std::uint64_t off, bytes;
@@ -271,7 +294,8 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
       {"chunks_off", h.chunks_off, sizeof(ChunkSlot) * std::uint64_t(h.total_chunks)},
   };
   for (auto &r : ranges)
-    if (r.off < sizeof(Header) || r.off % 8 || r.off > size || r.bytes > size - r.off) return bad(r.field);
+    if (r.off < sizeof(Header) || r.off % 8 || r.off > size || r.bytes > size - r.off)
+      return bad(r.field);
   std::uint64_t chunks = 0;
   for (std::uint32_t p = 0; p < h.pool_count; ++p) {
     const PoolDesc &pd = h.pools[p];
@@ -280,8 +304,10 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
       return bad("pools");
     chunks += pd.count;
   }
-  if (chunks != h.total_chunks) return bad("pools");
-  const auto *cs = reinterpret_cast<const ChunkSlot *>(reinterpret_cast<const std::byte *>(&h) + h.chunks_off);
+  if (chunks != h.total_chunks)
+    return bad("pools");
+  const auto *cs =
+      reinterpret_cast<const ChunkSlot *>(reinterpret_cast<const std::byte *>(&h) + h.chunks_off);
   for (std::uint32_t c = 0; c < h.total_chunks; ++c)
     if (cs[c].pool >= h.pool_count || cs[c].capacity != h.pools[cs[c].pool].chunk_size ||
         cs[c].data_offset > size || cs[c].capacity > size - cs[c].data_offset)
@@ -290,7 +316,8 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
 }
 
 Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
-  if (auto st = validate_blackboard_name(name); !st) return st.error();
+  if (auto st = validate_blackboard_name(name); !st)
+    return st.error();
   std::string path = segment_path(name);
   // No symlinks: /dev/shm is writable by everyone, so the name may point anywhere.
   int fd = open(path.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW);
@@ -302,7 +329,7 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
       return Error{Errc::permission, "blackboard '" + name + "': " + path +
                                          " is a symbolic link, not a segment; refusing it"};
     if (e == EACCES) {
-      struct stat sb{};
+      struct stat sb {};
       stat(path.c_str(), &sb);
       char mode[8];
       std::snprintf(mode, sizeof mode, "%04o", unsigned(sb.st_mode & 07777));
@@ -313,7 +340,7 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
     }
     return Error{Errc::system, "cannot open " + path + ": " + std::strerror(e)};
   }
-  struct stat sb{};
+  struct stat sb {};
   fstat(fd, &sb);
   if (!S_ISREG(sb.st_mode)) {
     close(fd);
@@ -321,10 +348,11 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
   }
   if (!trusted_owner(sb.st_uid)) {
     close(fd);
-    return Error{Errc::permission,
-                 "blackboard '" + name + "': " + path + " belongs to uid " +
-                     std::to_string(sb.st_uid) + ", neither you nor root; refusing to attach "
-                     "(FB_TRUST_OWNER=" + std::to_string(sb.st_uid) + " trusts that user)"};
+    return Error{Errc::permission, "blackboard '" + name + "': " + path + " belongs to uid " +
+                                       std::to_string(sb.st_uid) +
+                                       ", neither you nor root; refusing to attach "
+                                       "(FB_TRUST_OWNER=" +
+                                       std::to_string(sb.st_uid) + " trusts that user)"};
   }
   if (std::uint64_t(sb.st_size) < sizeof(Header)) {
     close(fd);
@@ -349,11 +377,11 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
                  "blackboard '" + name + "' has layout version " +
                      std::to_string(h->layout_version) + ", this library speaks " +
                      std::to_string(kLayoutVersion) + ": restart fbd with the same build"};
-  if (auto st = validate_layout(name, *h, s->size); !st) return st.error();
+  if (auto st = validate_layout(name, *h, s->size); !st)
+    return st.error();
   if (!pid_alive(h->daemon_pid) || proc_start_time(h->daemon_pid) != h->daemon_start_time)
     return Error{Errc::no_daemon, "blackboard '" + name + "' is stale: its fbd (pid " +
-                                      std::to_string(h->daemon_pid) +
-                                      ") is dead; start fbd again"};
+                                      std::to_string(h->daemon_pid) + ") is dead; start fbd again"};
   if (h->shutdown.load())
     return Error{Errc::no_daemon, "blackboard '" + name + "' is shutting down"};
   s->view_counts.assign(h->total_chunks, 0);
@@ -372,14 +400,16 @@ std::string Blackboard::default_name() {
 Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view process_name) {
   std::string n = name.empty() ? default_name() : std::string(name);
   auto s = detail::open_segment(n);
-  if (!s) return s.error();
+  if (!s)
+    return s.error();
   std::string pn(process_name);
   if (pn.empty()) {
     std::ifstream f("/proc/self/comm");
     std::getline(f, pn);
   }
   (*s)->proc_name = pn;
-  if (auto st = detail::register_process(**s); !st) return st.error();
+  if (auto st = detail::register_process(**s); !st)
+    return st.error();
   detail::start_watch(**s);
   return Blackboard(std::move(*s));
 }

@@ -20,7 +20,7 @@ struct Shared {
   std::byte *base = nullptr;
   std::size_t size = 0;
   Header *hdr = nullptr;
-  int slot = -1; // registry slot, -1 = not registered (fbd while creating)
+  int slot = -1;        // registry slot, -1 = not registered (fbd while creating)
   std::int32_t pid = 0; // cached: getpid() is a syscall on current glibc
   bool owner = false;
   std::mutex view_mu; // guards view_counts: several views of one chunk share one holder bit
@@ -96,7 +96,9 @@ void announce_gone(Shared &s, std::uint32_t why);
 void wake_everyone(Shared &s);
 std::string gone_message(const Shared &s);
 Error gone_error(const Shared &s);
-inline bool gone(const Shared &s) { return s.hdr->shutdown.load(std::memory_order_relaxed) != 0; }
+inline bool gone(const Shared &s) {
+  return s.hdr->shutdown.load(std::memory_order_relaxed) != 0;
+}
 
 struct Access {
   static Blackboard make(std::shared_ptr<Shared> s) { return Blackboard(std::move(s)); }

@@ -11,11 +11,14 @@ using namespace detail;
 
 static std::uint64_t value_hash(const Shared &s, std::uint32_t idx, std::uint32_t gen) {
   auto r = read_sample(s, Handle{idx, gen}, 0);
-  if (!r) return 0;
+  if (!r)
+    return 0;
   std::string txt = to_string(r->value);
-  if (std::holds_alternative<BlobRef>(r->value)) txt += "#" + std::to_string(r->seq);
+  if (std::holds_alternative<BlobRef>(r->value))
+    txt += "#" + std::to_string(r->seq);
   std::uint64_t h = 1469598103934665603ull ^ r->value.index();
-  for (unsigned char c : txt) h = (h ^ c) * 1099511628211ull;
+  for (unsigned char c : txt)
+    h = (h ^ c) * 1099511628211ull;
   return h;
 }
 
@@ -29,7 +32,9 @@ static std::uint64_t period_of(double hz) {
   return std::uint64_t(std::llround(1e9 / hz));
 }
 
-Subscription::Subscription(Subscription &&o) noexcept { *this = std::move(o); }
+Subscription::Subscription(Subscription &&o) noexcept {
+  *this = std::move(o);
+}
 Subscription &Subscription::operator=(Subscription &&o) noexcept {
   if (this != &o) {
     release();
@@ -51,10 +56,13 @@ Subscription &Subscription::operator=(Subscription &&o) noexcept {
   }
   return *this;
 }
-Subscription::~Subscription() { release(); }
+Subscription::~Subscription() {
+  release();
+}
 
 void Subscription::release() {
-  if (!shared_) return;
+  if (!shared_)
+    return;
   SubSlot &sub = shared_->sub(slot_);
   sub.owner.store(0, std::memory_order_release);
   if (periodic_) {
@@ -81,13 +89,16 @@ static Result<std::uint32_t> alloc_sub(Shared &s) {
 }
 
 Result<Subscription> Blackboard::subscribe(Handle h, OnChange policy) {
-  if (auto e = check_handle(*s_, h); !e) return e.error();
+  if (auto e = check_handle(*s_, h); !e)
+    return e.error();
   VarSlot &v = s_->var(h.index);
-  if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(*s_, h).error();
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(*s_, h).error();
   if (!(policy.max_hz >= 0) || std::isinf(policy.max_hz))
     return Error{Errc::invalid_argument, "subscribe: max_hz must be >= 0 (0 = no limit)"};
   auto slot = alloc_sub(*s_);
-  if (!slot) return slot.error();
+  if (!slot)
+    return slot.error();
   SubSlot &sub = s_->sub(*slot);
   sub.var.store(h.index);
   sub.kind.store(kSubChange);
@@ -98,7 +109,8 @@ Result<Subscription> Blackboard::subscribe(Handle h, OnChange policy) {
   out.var_gen_ = h.gen;
   out.change_ = policy;
   out.last_notify_ = v.notify.load(std::memory_order_acquire);
-  if (policy.trigger == Trigger::on_change) out.last_value_hash_ = value_hash(*s_, h.index, h.gen);
+  if (policy.trigger == Trigger::on_change)
+    out.last_value_hash_ = value_hash(*s_, h.index, h.gen);
   return out;
 }
 
@@ -106,7 +118,8 @@ Result<Subscription> Blackboard::subscribe_periodic(Periodic policy) {
   if (!(policy.hz > 0) || policy.hz > 1e6)
     return Error{Errc::invalid_argument, "subscribe_periodic: hz must be in (0, 1e6]"};
   auto slot = alloc_sub(*s_);
-  if (!slot) return slot.error();
+  if (!slot)
+    return slot.error();
   SubSlot &sub = s_->sub(*slot);
   sub.period_ns.store(period_of(policy.hz));
   sub.lockstep.store(policy.lockstep ? 1 : 0);
@@ -130,7 +143,8 @@ Result<Subscription> Blackboard::subscribe_periodic(Periodic policy) {
 }
 
 Result<bool> Subscription::wait(Deadline deadline) {
-  if (!shared_) return Error{Errc::invalid_argument, "wait on an empty subscription"};
+  if (!shared_)
+    return Error{Errc::invalid_argument, "wait on an empty subscription"};
   return periodic_ ? wait_tick(deadline) : wait_change(deadline);
 }
 
@@ -143,7 +157,8 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
   for (;;) {
     if (v.gen.load(std::memory_order_acquire) != var_gen_)
       return Error{Errc::removed, "subscription: variable was removed"};
-    if (gone(s)) return gone_error(s);
+    if (gone(s))
+      return gone_error(s);
     std::uint32_t cur = v.notify.load(std::memory_order_acquire);
     if (cur != last_notify_) {
       if (change_.max_hz > 0) {
@@ -163,7 +178,8 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
       last_notify_ = cur;
       if (change_.trigger == Trigger::on_change) {
         std::uint64_t hsh = value_hash(s, var_, var_gen_);
-        if (hsh == last_value_hash_) continue;
+        if (hsh == last_value_hash_)
+          continue;
         last_value_hash_ = hsh;
       }
       last_delivery_ns_ = mono_ns();
@@ -173,11 +189,13 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
     WaitMode mode = change_.mode;
     if (mode == WaitMode::adaptive) {
       std::int64_t now = mono_ns();
-      if (!spin_until) spin_until = now + std::int64_t(change_.spin_us) * 1000;
+      if (!spin_until)
+        spin_until = now + std::int64_t(change_.spin_us) * 1000;
       mode = now < spin_until ? WaitMode::spin : WaitMode::block;
     }
     if (mode == WaitMode::spin) {
-      if ((dl != INT64_MAX) && mono_ns() >= dl) return false;
+      if ((dl != INT64_MAX) && mono_ns() >= dl)
+        return false;
       cpu_relax();
       continue;
     }
@@ -190,14 +208,18 @@ Result<bool> Subscription::wait_change(Deadline deadline) {
       timed_out = !futex_wait(v.notify, last_notify_, dl);
     sub.waiting.store(0, std::memory_order_relaxed);
     v.waiters.fetch_sub(1, std::memory_order_seq_cst);
-    if (timed_out && v.notify.load(std::memory_order_acquire) == last_notify_) return false;
+    if (timed_out && v.notify.load(std::memory_order_acquire) == last_notify_)
+      return false;
   }
 }
 
 bool Subscription::interrupt_changed() {
-  if (!periodic_cfg_.interrupt.valid()) return false;
-  std::uint32_t n = shared_->var(periodic_cfg_.interrupt.index).notify.load(std::memory_order_acquire);
-  if (n == last_interrupt_) return false;
+  if (!periodic_cfg_.interrupt.valid())
+    return false;
+  std::uint32_t n =
+      shared_->var(periodic_cfg_.interrupt.index).notify.load(std::memory_order_acquire);
+  if (n == last_interrupt_)
+    return false;
   last_interrupt_ = n;
   interrupted_ = true;
   return true;
@@ -214,10 +236,12 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
   const std::int32_t order = sub.order.load(std::memory_order_relaxed);
   if (h.clock_external) {
     for (;;) {
-      if (gone(s)) return gone_error(s);
+      if (gone(s))
+        return gone_error(s);
       std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
       std::uint64_t now = h.clock_now.load(std::memory_order_seq_cst);
-      if (interrupt_changed()) return true;
+      if (interrupt_changed())
+        return true;
       if (now >= due && (!lockstep || (order <= h.release_order.load(std::memory_order_seq_cst) &&
                                        sub.joined_phase.load(std::memory_order_relaxed) !=
                                            h.release_phase.load(std::memory_order_seq_cst)))) {
@@ -226,11 +250,13 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
         return true;
       }
       if (periodic_cfg_.mode == WaitMode::spin) {
-        if (dl != INT64_MAX && mono_ns() >= dl) return false;
+        if (dl != INT64_MAX && mono_ns() >= dl)
+          return false;
         cpu_relax();
         continue;
       }
-      if (!futex_wait(h.clock_tick, t, dl) && h.clock_tick.load() == t) return false;
+      if (!futex_wait(h.clock_tick, t, dl) && h.clock_tick.load() == t)
+        return false;
     }
   }
   // Wall clock: the due time is a CLOCK_MONOTONIC instant; a timed sleep is the wait (on the
@@ -242,8 +268,10 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
   if (mode == WaitMode::block) {
     if (iv) {
       while (mono_ns() < target) {
-        if (gone(s)) return gone_error(s);
-        if (interrupt_changed()) return true;
+        if (gone(s))
+          return gone_error(s);
+        if (interrupt_changed())
+          return true;
         iv->waiters.fetch_add(1, std::memory_order_seq_cst);
         if (iv->notify.load(std::memory_order_seq_cst) == last_interrupt_)
           futex_wait(iv->notify, last_interrupt_, target);
@@ -253,28 +281,38 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
       // On the clock word, not clock_nanosleep: on the wall clock only a shutdown or fbd's
       // death moves it, and either must end this wait.
       for (;;) {
-        if (gone(s)) return gone_error(s);
+        if (gone(s))
+          return gone_error(s);
         std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
-        if (gone(s)) return gone_error(s);
-        if (!futex_wait(h.clock_tick, t, target)) break;
+        if (gone(s))
+          return gone_error(s);
+        if (!futex_wait(h.clock_tick, t, target))
+          break;
       }
     }
   } else {
-    if (mode == WaitMode::adaptive) sleep_until_mono(target - std::int64_t(periodic_cfg_.spin_us) * 1000);
+    if (mode == WaitMode::adaptive)
+      sleep_until_mono(target - std::int64_t(periodic_cfg_.spin_us) * 1000);
     while (mono_ns() < target)
-      if (interrupt_changed() || gone(s)) break;
-      else cpu_relax();
+      if (interrupt_changed() || gone(s))
+        break;
+      else
+        cpu_relax();
   }
-  if (gone(s)) return gone_error(s);
-  if (interrupt_changed()) return true;
-  if (mono_ns() < due_mono) return false;
+  if (gone(s))
+    return gone_error(s);
+  if (interrupt_changed())
+    return true;
+  if (mono_ns() < due_mono)
+    return false;
   tick_ns_ = due;
   sub.delivered.fetch_add(1, std::memory_order_relaxed);
   return true;
 }
 
 void Subscription::ack() {
-  if (!shared_ || !periodic_) return;
+  if (!shared_ || !periodic_)
+    return;
   Shared &s = *shared_;
   SubSlot &sub = s.sub(slot_);
   std::uint64_t period = sub.period_ns.load();
@@ -293,55 +331,69 @@ void Subscription::ack() {
 }
 
 void Subscription::set_hz(double hz) {
-  if (!shared_ || !periodic_ || !(hz > 0)) return;
+  if (!shared_ || !periodic_ || !(hz > 0))
+    return;
   SubSlot &sub = shared_->sub(slot_);
   std::uint64_t old = sub.period_ns.load();
   std::uint64_t p = period_of(hz);
   sub.period_ns.store(p);
   // Re-aim the pending tick: last tick + new period.
   std::uint64_t due = sub.next_due_ns.load();
-  if (due >= old) sub.next_due_ns.store(due - old + p);
+  if (due >= old)
+    sub.next_due_ns.store(due - old + p);
   periodic_cfg_.hz = hz;
 }
 
 // --- the clock driver --------------------------------------------------------------------------
 
 // skip_joined: leave out subscribers made during the current release (they step at the next one).
-static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order, std::int32_t *min_order,
-                    std::uint32_t *who, bool skip_joined = false) {
+static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
+                    std::int32_t *min_order, std::uint32_t *who, bool skip_joined = false) {
   bool any = false;
-  if (min_order) *min_order = INT32_MAX;
+  if (min_order)
+    *min_order = INT32_MAX;
   // Components activated but not yet subscribed: wait for them, they are due now.
   const CompSlot *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
   for (int i = 0; i < 64; ++i) {
     const CompSlot &c = comps[i];
-    if (!std::atomic_ref<std::uint32_t>(const_cast<std::uint32_t &>(c.used)).load(std::memory_order_acquire)) continue;
+    if (!std::atomic_ref<std::uint32_t>(const_cast<std::uint32_t &>(c.used))
+             .load(std::memory_order_acquire))
+      continue;
     // Active but not ticking yet. (Deactivating components are not waited for: see the notes of
     // issue [followball]; it wedged a run once and the cause is not found yet.)
     std::uint32_t st = c.state.load(std::memory_order_seq_cst);
-    if (st != 2 /* active */ || c.ticking.load(std::memory_order_seq_cst)) continue;
-    if (slot_dead(s, c.proc_slot) || s.proc(c.proc_slot).pid.load() != c.pid) continue;
-    if (c.order > max_order) continue;
+    if (st != 2 /* active */ || c.ticking.load(std::memory_order_seq_cst))
+      continue;
+    if (slot_dead(s, c.proc_slot) || s.proc(c.proc_slot).pid.load() != c.pid)
+      continue;
+    if (c.order > max_order)
+      continue;
     any = true;
-    if (who) *who = std::uint32_t(c.proc_slot);
-    if (min_order) *min_order = std::min(*min_order, std::int32_t(c.order));
+    if (who)
+      *who = std::uint32_t(c.proc_slot);
+    if (min_order)
+      *min_order = std::min(*min_order, std::int32_t(c.order));
   }
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     const SubSlot &sub = s.sub(i);
     std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
-    if (!owner || sub.kind.load(std::memory_order_acquire) != kSubPeriodic ||
-        !sub.lockstep.load())
+    if (!owner || sub.kind.load(std::memory_order_acquire) != kSubPeriodic || !sub.lockstep.load())
       continue;
-    if (slot_dead(s, int(owner) - 1)) continue;
-    if (sub.next_due_ns.load(std::memory_order_seq_cst) > t) continue;
+    if (slot_dead(s, int(owner) - 1))
+      continue;
+    if (sub.next_due_ns.load(std::memory_order_seq_cst) > t)
+      continue;
     if (skip_joined && sub.joined_phase.load(std::memory_order_seq_cst) ==
                            s.hdr->release_phase.load(std::memory_order_seq_cst))
       continue;
     std::int32_t o = sub.order.load();
-    if (o > max_order) continue;
+    if (o > max_order)
+      continue;
     any = true;
-    if (who) *who = owner - 1;
-    if (min_order) *min_order = std::min(*min_order, o);
+    if (who)
+      *who = owner - 1;
+    if (min_order)
+      *min_order = std::min(*min_order, o);
   }
   return any;
 }
@@ -349,15 +401,15 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order, st
 Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
   Header &h = *s_->hdr;
   if (!h.clock_external)
-    return {Errc::invalid_argument,
-            "step_clock_to: blackboard '" + s_->bb_name + "' runs on the wall clock "
-            "(start fbd with --clock external)"};
+    return {Errc::invalid_argument, "step_clock_to: blackboard '" + s_->bb_name +
+                                        "' runs on the wall clock "
+                                        "(start fbd with --clock external)"};
   std::uint64_t now = h.clock_now.load();
   if (t < now)
-    return {Errc::invalid_argument, "step_clock_to(" + std::to_string(t) +
-                                        "): the clock is at " + std::to_string(now) +
-                                        " and never goes back"};
-  if (gone(*s_)) return gone_error(*s_);
+    return {Errc::invalid_argument, "step_clock_to(" + std::to_string(t) + "): the clock is at " +
+                                        std::to_string(now) + " and never goes back"};
+  if (gone(*s_))
+    return gone_error(*s_);
   const std::int64_t dl = to_mono_ns(deadline);
   // Between steps nothing lockstep may run (release_order stays at INT32_MIN), so a subscriber
   // that joins late takes its first step at the next step_clock_to, in order, like the others.
@@ -369,7 +421,8 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
   Status result;
   for (;;) {
     std::int32_t o;
-    if (!pending(*s_, t, INT32_MAX, &o, nullptr)) break;
+    if (!pending(*s_, t, INT32_MAX, &o, nullptr))
+      break;
     h.release_phase.fetch_add(1, std::memory_order_seq_cst);
     h.release_order.store(o, std::memory_order_seq_cst);
     h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
@@ -382,7 +435,8 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
         h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
         return gone_error(*s_);
       }
-      if (!pending(*s_, t, o, nullptr, &who, /*skip_joined=*/true)) break;
+      if (!pending(*s_, t, o, nullptr, &who, /*skip_joined=*/true))
+        break;
       if (!futex_wait(h.ack, a, dl) && h.ack.load() == a) {
         ProcSlot &p = s_->proc(int(who));
         result = {Errc::timeout, "step_clock_to: process '" +
@@ -393,7 +447,8 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
         break;
       }
     }
-    if (timed_out) break;
+    if (timed_out)
+      break;
   }
   h.release_order.store(INT32_MIN, std::memory_order_seq_cst);
   return result;
@@ -404,8 +459,10 @@ std::uint64_t Blackboard::next_due_ns() const {
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     const SubSlot &sub = s_->sub(i);
     std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
-    if (!owner || sub.kind.load() != kSubPeriodic || !sub.lockstep.load()) continue;
-    if (slot_dead(*s_, int(owner) - 1)) continue;
+    if (!owner || sub.kind.load() != kSubPeriodic || !sub.lockstep.load())
+      continue;
+    if (slot_dead(*s_, int(owner) - 1))
+      continue;
     best = std::min(best, sub.next_due_ns.load());
   }
   return best;
@@ -414,19 +471,24 @@ std::uint64_t Blackboard::next_due_ns() const {
 Result<std::uint64_t> Blackboard::wait_for_change(std::string_view name, std::uint64_t after_seq,
                                                   Deadline deadline) const {
   auto h = find(name);
-  if (!h) return h.error();
+  if (!h)
+    return h.error();
   const VarSlot &v = s_->var(h->index);
   const std::int64_t dl = to_mono_ns(deadline);
   VarSlot &mv = const_cast<VarSlot &>(v);
   for (;;) {
     std::uint32_t n = v.notify.load(std::memory_order_seq_cst);
-    if (v.gen.load() != h->gen) return Error{Errc::removed, "'" + std::string(name) + "' was removed"};
+    if (v.gen.load() != h->gen)
+      return Error{Errc::removed, "'" + std::string(name) + "' was removed"};
     std::uint64_t seq = ctrl_seq(effective_ctrl(*s_, h->index));
-    if (seq > after_seq) return seq;
-    if (gone(*s_)) return gone_error(*s_);
+    if (seq > after_seq)
+      return seq;
+    if (gone(*s_))
+      return gone_error(*s_);
     mv.waiters.fetch_add(1, std::memory_order_seq_cst);
     bool ok = true;
-    if (mv.notify.load(std::memory_order_seq_cst) == n) ok = futex_wait(mv.notify, n, dl);
+    if (mv.notify.load(std::memory_order_seq_cst) == n)
+      ok = futex_wait(mv.notify, n, dl);
     mv.waiters.fetch_sub(1, std::memory_order_seq_cst);
     if (!ok && mv.notify.load() == n)
       return Error{Errc::timeout, "wait_for_change('" + std::string(name) + "'): still at seq " +

@@ -10,46 +10,75 @@ namespace fb {
 
 const char *errc_name(Errc e) {
   switch (e) {
-  case Errc::ok: return "ok";
-  case Errc::invalid_argument: return "invalid_argument";
-  case Errc::not_found: return "not_found";
-  case Errc::type_mismatch: return "type_mismatch";
-  case Errc::full: return "full";
-  case Errc::pool_exhausted: return "pool_exhausted";
-  case Errc::too_large: return "too_large";
-  case Errc::no_daemon: return "no_daemon";
-  case Errc::version_mismatch: return "version_mismatch";
-  case Errc::permission: return "permission";
-  case Errc::exists: return "exists";
-  case Errc::cycle: return "cycle";
-  case Errc::removed: return "removed";
-  case Errc::timeout: return "timeout";
-  case Errc::refused: return "refused";
-  case Errc::system: return "system";
+  case Errc::ok:
+    return "ok";
+  case Errc::invalid_argument:
+    return "invalid_argument";
+  case Errc::not_found:
+    return "not_found";
+  case Errc::type_mismatch:
+    return "type_mismatch";
+  case Errc::full:
+    return "full";
+  case Errc::pool_exhausted:
+    return "pool_exhausted";
+  case Errc::too_large:
+    return "too_large";
+  case Errc::no_daemon:
+    return "no_daemon";
+  case Errc::version_mismatch:
+    return "version_mismatch";
+  case Errc::permission:
+    return "permission";
+  case Errc::exists:
+    return "exists";
+  case Errc::cycle:
+    return "cycle";
+  case Errc::removed:
+    return "removed";
+  case Errc::timeout:
+    return "timeout";
+  case Errc::refused:
+    return "refused";
+  case Errc::system:
+    return "system";
   }
   return "?";
 }
 
 const char *type_name(Type t) {
   switch (t) {
-  case Type::none: return "none";
-  case Type::boolean: return "bool";
-  case Type::int64: return "int";
-  case Type::float64: return "double";
-  case Type::string: return "string";
-  case Type::vector: return "vector";
-  case Type::blob: return "blob";
+  case Type::none:
+    return "none";
+  case Type::boolean:
+    return "bool";
+  case Type::int64:
+    return "int";
+  case Type::float64:
+    return "double";
+  case Type::string:
+    return "string";
+  case Type::vector:
+    return "vector";
+  case Type::blob:
+    return "blob";
   }
   return "?";
 }
 
 Result<Type> parse_type(std::string_view s) {
-  if (s == "bool" || s == "boolean") return Type::boolean;
-  if (s == "int" || s == "int64") return Type::int64;
-  if (s == "double" || s == "float64" || s == "float") return Type::float64;
-  if (s == "string" || s == "str") return Type::string;
-  if (s == "vector" || s == "vec") return Type::vector;
-  if (s == "blob") return Type::blob;
+  if (s == "bool" || s == "boolean")
+    return Type::boolean;
+  if (s == "int" || s == "int64")
+    return Type::int64;
+  if (s == "double" || s == "float64" || s == "float")
+    return Type::float64;
+  if (s == "string" || s == "str")
+    return Type::string;
+  if (s == "vector" || s == "vec")
+    return Type::vector;
+  if (s == "blob")
+    return Type::blob;
   return Error{Errc::invalid_argument, "unknown type '" + std::string(s) +
                                            "': expected bool, int, double, string, vector or blob"};
 }
@@ -58,10 +87,14 @@ std::uint32_t bytes_per_pixel(PixelFormat f) {
   switch (f) {
   case PixelFormat::bgr8:
   case PixelFormat::rgb8:
-  case PixelFormat::hsv8: return 3;
-  case PixelFormat::yuv422: return 2;
-  case PixelFormat::gray8: return 1;
-  default: return 0;
+  case PixelFormat::hsv8:
+    return 3;
+  case PixelFormat::yuv422:
+    return 2;
+  case PixelFormat::gray8:
+    return 1;
+  default:
+    return 0;
   }
 }
 
@@ -70,7 +103,9 @@ Status validate_image(const BlobHeader &h, std::size_t bytes) {
     return Status{Errc::invalid_argument, "bad image header: " + what};
   };
   std::uint32_t bpp = bytes_per_pixel(h.format);
-  if (!bpp) return bad("pixel format " + std::to_string(std::uint32_t(h.format)) + " is not an image format");
+  if (!bpp)
+    return bad("pixel format " + std::to_string(std::uint32_t(h.format)) +
+               " is not an image format");
   if (h.width == 0 || h.width > 16384 || h.height == 0 || h.height > 16384)
     return bad(std::to_string(h.width) + "x" + std::to_string(h.height) +
                ": expected width and height in 1..16384");
@@ -89,12 +124,18 @@ Status validate_image(const BlobHeader &h, std::size_t bytes) {
 
 const char *pixel_format_name(PixelFormat f) {
   switch (f) {
-  case PixelFormat::none: return "none";
-  case PixelFormat::bgr8: return "bgr8";
-  case PixelFormat::rgb8: return "rgb8";
-  case PixelFormat::hsv8: return "hsv8";
-  case PixelFormat::yuv422: return "yuv422";
-  case PixelFormat::gray8: return "gray8";
+  case PixelFormat::none:
+    return "none";
+  case PixelFormat::bgr8:
+    return "bgr8";
+  case PixelFormat::rgb8:
+    return "rgb8";
+  case PixelFormat::hsv8:
+    return "hsv8";
+  case PixelFormat::yuv422:
+    return "yuv422";
+  case PixelFormat::gray8:
+    return "gray8";
   }
   return "?";
 }
@@ -123,15 +164,20 @@ Status validate_name(std::string_view name) {
                   "bad variable name '" + printable(name) + "': " + why +
                       " (expected 1-63 chars of [A-Za-z0-9_.-] in parts joined by '/')"};
   };
-  if (name.empty()) return bad("empty");
-  if (name.size() > kMaxNameLen) return bad("longer than 63 chars");
-  if (name.front() == '/' || name.back() == '/') return bad("empty part");
+  if (name.empty())
+    return bad("empty");
+  if (name.size() > kMaxNameLen)
+    return bad("longer than 63 chars");
+  if (name.front() == '/' || name.back() == '/')
+    return bad("empty part");
   char prev = 0;
   for (char c : name) {
     bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
               c == '_' || c == '.' || c == '-' || c == '/';
-    if (!ok) return bad(std::string("character '") + printable(std::string_view(&c, 1)) + "'");
-    if (c == '/' && prev == '/') return bad("empty part");
+    if (!ok)
+      return bad(std::string("character '") + printable(std::string_view(&c, 1)) + "'");
+    if (c == '/' && prev == '/')
+      return bad("empty part");
     prev = c;
   }
   return {};
@@ -139,19 +185,28 @@ Status validate_name(std::string_view name) {
 
 Type type_of(const Value &v) {
   switch (v.index()) {
-  case 1: return Type::boolean;
-  case 2: return Type::int64;
-  case 3: return Type::float64;
-  case 4: return Type::string;
-  case 5: return Type::vector;
-  case 6: return Type::blob;
-  default: return Type::none;
+  case 1:
+    return Type::boolean;
+  case 2:
+    return Type::int64;
+  case 3:
+    return Type::float64;
+  case 4:
+    return Type::string;
+  case 5:
+    return Type::vector;
+  case 6:
+    return Type::blob;
+  default:
+    return Type::none;
   }
 }
 
 static std::string fmt_double(double d) {
-  if (std::isnan(d)) return "nan";
-  if (std::isinf(d)) return d > 0 ? "inf" : "-inf";
+  if (std::isnan(d))
+    return "nan";
+  if (std::isinf(d))
+    return d > 0 ? "inf" : "-inf";
   char b[64];
   auto r = std::to_chars(b, b + sizeof b, d); // shortest form that round-trips
   return std::string(b, r.ptr);
@@ -159,22 +214,29 @@ static std::string fmt_double(double d) {
 
 std::string to_string(const Value &v) {
   switch (v.index()) {
-  case 1: return std::get<bool>(v) ? "true" : "false";
-  case 2: return std::to_string(std::get<std::int64_t>(v));
-  case 3: return fmt_double(std::get<double>(v));
-  case 4: return std::get<std::string>(v);
+  case 1:
+    return std::get<bool>(v) ? "true" : "false";
+  case 2:
+    return std::to_string(std::get<std::int64_t>(v));
+  case 3:
+    return fmt_double(std::get<double>(v));
+  case 4:
+    return std::get<std::string>(v);
   case 5: {
     std::string s = "[";
     const auto &vec = std::get<std::vector<double>>(v);
     for (std::size_t i = 0; i < vec.size(); ++i) {
-      if (i) s += ",";
+      if (i)
+        s += ",";
       std::string e = fmt_double(vec[i]);
       s += (e == "nan" || e == "inf" || e == "-inf") ? "null" : e;
     }
     return s + "]";
   }
-  case 6: return "<blob " + std::to_string(std::get<BlobRef>(v).size) + " bytes>";
-  default: return "";
+  case 6:
+    return "<blob " + std::to_string(std::get<BlobRef>(v).size) + " bytes>";
+  default:
+    return "";
   }
 }
 

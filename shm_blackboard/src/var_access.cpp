@@ -5,9 +5,11 @@
 namespace fb::detail {
 
 bool slot_dead(const Shared &s, int slot) {
-  if (slot < 0 || slot >= kMaxProcesses) return true;
+  if (slot < 0 || slot >= kMaxProcesses)
+    return true;
   const ProcSlot &p = s.proc(slot);
-  if (p.state.load() != kProcAlive) return true;
+  if (p.state.load() != kProcAlive)
+    return true;
   return !pid_alive(p.pid.load());
 }
 
@@ -27,7 +29,8 @@ Status check_range(const VarSlot &v, Type t, std::uint64_t w) {
   double hi = std::bit_cast<double>(v.range_hi_bits.load(std::memory_order_relaxed));
   bool freq = v.ranged.load(std::memory_order_relaxed) == 2;
   bool ok = std::isfinite(x) && (freq ? (x > 0 && x <= hi) : (x >= lo && x <= hi));
-  if (ok) return {};
+  if (ok)
+    return {};
   std::string n(v.name, strnlen(v.name, sizeof v.name));
   return {Errc::invalid_argument,
           "'" + n + "' = " + to_string(t == Type::float64 ? Value{x} : Value{std::int64_t(x)}) +
@@ -36,26 +39,29 @@ Status check_range(const VarSlot &v, Type t, std::uint64_t w) {
 }
 
 Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var) {
-  if (act >= std::uint32_t(kMaxActuators) || s.owner || g_force_write) return {};
+  if (act >= std::uint32_t(kMaxActuators) || s.owner || g_force_write)
+    return {};
   const auto *acts = reinterpret_cast<const ActSlot *>(s.base + s.hdr->acts_off);
   const ActSlot &a = acts[act];
-  std::int32_t holder =
-      std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(a.holder)).load(std::memory_order_acquire);
-  if (holder <= 0 || holder > 64) return {}; // kMaxComponents
+  std::int32_t holder = std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(a.holder))
+                            .load(std::memory_order_acquire);
+  if (holder <= 0 || holder > 64)
+    return {}; // kMaxComponents
   const auto *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
   const CompSlot &c = comps[holder - 1];
   auto ld32 = [](const std::int32_t &x) {
-    return std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(x)).load(std::memory_order_relaxed);
+    return std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(x))
+        .load(std::memory_order_relaxed);
   };
   std::int32_t pid = ld32(c.pid);
-  if (ld32(c.proc_slot) == s.slot && pid == s.pid) return {};
+  if (ld32(c.proc_slot) == s.slot && pid == s.pid)
+    return {};
   const VarSlot &v = s.var(var);
-  return {Errc::refused, "cannot write '" + std::string(v.name, strnlen(v.name, sizeof v.name)) +
-                             "': it commands actuator '" +
-                             std::string(a.name, strnlen(a.name, sizeof a.name)) +
-                             "', held by '" + std::string(c.name, strnlen(c.name, sizeof c.name)) +
-                             "' (pid " + std::to_string(pid) +
-                             "); an operator may override with fbctl set --force"};
+  return {Errc::refused,
+          "cannot write '" + std::string(v.name, strnlen(v.name, sizeof v.name)) +
+              "': it commands actuator '" + std::string(a.name, strnlen(a.name, sizeof a.name)) +
+              "', held by '" + std::string(c.name, strnlen(c.name, sizeof c.name)) + "' (pid " +
+              std::to_string(pid) + "); an operator may override with fbctl set --force"};
 }
 
 Status removed_error(const Shared &s, Handle h) {
@@ -64,7 +70,8 @@ Status removed_error(const Shared &s, Handle h) {
 }
 
 void propagate_links(Shared &s, std::uint32_t src, int depth) {
-  if (depth > kLinkDepth) return;
+  if (depth > kLinkDepth)
+    return;
   for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
     LinkSlot &l = s.link(i);
     if (!l.used.load(std::memory_order_acquire) || l.src.load(std::memory_order_relaxed) != src)
@@ -72,22 +79,28 @@ void propagate_links(Shared &s, std::uint32_t src, int depth) {
     std::uint32_t d = l.dst.load(std::memory_order_relaxed);
     VarSlot &dv = s.var(d);
     dv.notify.fetch_add(1, std::memory_order_seq_cst);
-    if (dv.waiters.load(std::memory_order_seq_cst)) futex_wake(dv.notify);
-    if (dv.link_out.load(std::memory_order_relaxed)) propagate_links(s, d, depth + 1);
+    if (dv.waiters.load(std::memory_order_seq_cst))
+      futex_wake(dv.notify);
+    if (dv.link_out.load(std::memory_order_relaxed))
+      propagate_links(s, d, depth + 1);
   }
 }
 
 static double word_to_double(Type t, std::uint64_t w) {
   switch (t) {
-  case Type::boolean: return w ? 1.0 : 0.0;
-  case Type::int64: return double(std::bit_cast<std::int64_t>(w));
-  default: return std::bit_cast<double>(w);
+  case Type::boolean:
+    return w ? 1.0 : 0.0;
+  case Type::int64:
+    return double(std::bit_cast<std::int64_t>(w));
+  default:
+    return std::bit_cast<double>(w);
   }
 }
 
 Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint64_t &seq,
                    std::uint64_t &stamp, bool want_bool) {
-  if (auto e = check_handle(s, h); !e) return e;
+  if (auto e = check_handle(s, h); !e)
+    return e;
   const VarSlot &v = s.var(h.index);
   Type t = Type(v.type.load(std::memory_order_relaxed));
   if (want_bool ? t != Type::boolean
@@ -99,22 +112,26 @@ Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint6
     double off = std::bit_cast<double>(v.offset_bits.load(std::memory_order_relaxed));
     const VarSlot &src = s.var(link - 1);
     double x;
-    auto st = read_number(s, Handle{link - 1, src.gen.load(std::memory_order_acquire)},
-                          depth + 1, x, seq, stamp, false);
-    if (!st) return st;
+    auto st = read_number(s, Handle{link - 1, src.gen.load(std::memory_order_acquire)}, depth + 1,
+                          x, seq, stamp, false);
+    if (!st)
+      return st;
     out = gain * x + off;
   } else {
     std::uint64_t w0 = 0;
     seq = read_scalar(v, stamp, w0);
     out = seq ? word_to_double(t, w0) : 0.0;
-    if (!seq) stamp = 0;
+    if (!seq)
+      stamp = 0;
   }
-  if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(s, h);
   return {};
 }
 
 Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
-  if (auto e = check_handle(s, h); !e) return e.error();
+  if (auto e = check_handle(s, h); !e)
+    return e.error();
   const VarSlot &v = s.var(h.index);
   Sample out;
   Type t = Type(v.type.load(std::memory_order_relaxed));
@@ -124,29 +141,41 @@ Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
   if (link && depth < kLinkDepth && (t == Type::int64 || t == Type::float64)) {
     double d;
     auto st = read_number(s, h, depth, d, out.seq, out.stamp_ns, false);
-    if (!st) return st.error();
+    if (!st)
+      return st.error();
     const VarSlot &src = s.var(link - 1);
     std::uint64_t w[2 + kValueWords];
     read_words(src, Type(src.type.load()), w);
     out.writer_pid = std::int32_t(w[1] >> 32);
     out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);
-    if (t == Type::int64) out.value = std::int64_t(std::llround(d));
-    else out.value = d;
-    if (!out.seq) out.value = std::monostate{};
+    if (t == Type::int64)
+      out.value = std::int64_t(std::llround(d));
+    else
+      out.value = d;
+    if (!out.seq)
+      out.value = std::monostate{};
     return out;
   }
   std::uint64_t w[2 + kValueWords];
   out.seq = read_words(v, t, w);
-  if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h).error();
-  if (!out.seq) return out;
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(s, h).error();
+  if (!out.seq)
+    return out;
   out.stamp_ns = w[0];
   out.writer_pid = std::int32_t(w[1] >> 32);
   out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);
   std::uint16_t len = std::uint16_t(w[1] & 0xffff);
   switch (t) {
-  case Type::boolean: out.value = w[2] != 0; break;
-  case Type::int64: out.value = std::bit_cast<std::int64_t>(w[2]); break;
-  case Type::float64: out.value = std::bit_cast<double>(w[2]); break;
+  case Type::boolean:
+    out.value = w[2] != 0;
+    break;
+  case Type::int64:
+    out.value = std::bit_cast<std::int64_t>(w[2]);
+    break;
+  case Type::float64:
+    out.value = std::bit_cast<double>(w[2]);
+    break;
   case Type::string: {
     std::size_t n = std::min<std::size_t>(len, kMaxStringLen);
     out.value = std::string(reinterpret_cast<const char *>(&w[2]), n);
@@ -159,8 +188,11 @@ Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
     out.value = std::move(vec);
     break;
   }
-  case Type::blob: out.value = BlobRef{std::uint32_t(w[3]), std::uint32_t(w[2] >> 32)}; break;
-  default: break;
+  case Type::blob:
+    out.value = BlobRef{std::uint32_t(w[3]), std::uint32_t(w[2] >> 32)};
+    break;
+  default:
+    break;
   }
   return out;
 }

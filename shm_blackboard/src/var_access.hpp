@@ -18,7 +18,9 @@ using Word = std::atomic_ref<std::uint64_t>;
 inline std::uint64_t ld(const std::uint64_t &w) {
   return Word(const_cast<std::uint64_t &>(w)).load(std::memory_order_relaxed);
 }
-inline void st(std::uint64_t &w, std::uint64_t v) { Word(w).store(v, std::memory_order_relaxed); }
+inline void st(std::uint64_t &w, std::uint64_t v) {
+  Word(w).store(v, std::memory_order_relaxed);
+}
 
 bool slot_dead(const Shared &s, int slot);
 std::string writer_name(const Shared &s, std::uint32_t slot, std::int32_t pid);
@@ -45,8 +47,10 @@ inline std::uint64_t lock_var(const Shared &s, VarSlot &v) {
       }
       continue;
     }
-    if (i < 2048) cpu_relax();
-    else sched_yield();
+    if (i < 2048)
+      cpu_relax();
+    else
+      sched_yield();
   }
 }
 
@@ -55,8 +59,10 @@ void propagate_links(Shared &s, std::uint32_t src, int depth);
 inline void notify_var(Shared &s, std::uint32_t idx, VarSlot &v) {
   v.notify.fetch_add(1, std::memory_order_seq_cst);
   // Pairs with the subscriber's waiters increment before its re-check (Dekker, both seq_cst).
-  if (v.waiters.load(std::memory_order_seq_cst)) futex_wake(v.notify);
-  if (v.link_out.load(std::memory_order_relaxed)) propagate_links(s, idx, 0);
+  if (v.waiters.load(std::memory_order_seq_cst))
+    futex_wake(v.notify);
+  if (v.link_out.load(std::memory_order_relaxed))
+    propagate_links(s, idx, 0);
 }
 
 inline Status check_handle(const Shared &s, Handle h) {
@@ -85,20 +91,25 @@ struct Replica {
 
 inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data,
                           std::size_t nwords, std::uint16_t len, const Replica *rep = nullptr) {
-  if (auto e = check_handle(s, h); !e) return e;
+  if (auto e = check_handle(s, h); !e)
+    return e;
   VarSlot &v = s.var(h.index);
-  if (v.gen.load(std::memory_order_acquire) != h.gen) return removed_error(s, h);
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(s, h);
   Type vt = Type(v.type.load(std::memory_order_relaxed));
-  if (vt != t) return type_error(s, h.index, vt, t);
+  if (vt != t)
+    return type_error(s, h.index, vt, t);
   // The control word keeps 56 bits of seq: a replica beyond them would wrap it to "never written"
   // and make the next local write vanish.
   if (rep && rep->seq >= (std::uint64_t(1) << 56) - 2) [[unlikely]]
     return {Errc::invalid_argument, "write_replica: seq " + std::to_string(rep->seq) +
                                         " is beyond the 56 bits a variable keeps"};
   if (v.ranged.load(std::memory_order_relaxed)) [[unlikely]]
-    if (auto e = check_range(v, t, nwords ? data[0] : 0); !e) return e;
+    if (auto e = check_range(v, t, nwords ? data[0] : 0); !e)
+      return e;
   if (std::uint32_t a = v.actuator.load(std::memory_order_relaxed)) [[unlikely]]
-    if (auto e = check_actuator(s, a - 1, h.index); !e) return e;
+    if (auto e = check_actuator(s, a - 1, h.index); !e)
+      return e;
   std::uint64_t c = lock_var(s, v);
   if (v.gen.load(std::memory_order_acquire) != h.gen) {
     v.ctrl.store(c | kDirty, std::memory_order_release); // nothing written, but be conservative
@@ -106,17 +117,22 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
   }
   const std::uint64_t seq = ctrl_seq(c);
   std::uint64_t next = seq + 1;
-  if (rep && rep->seq > next) next = rep->seq;
+  if (rep && rep->seq > next)
+    next = rep->seq;
   const std::uint64_t stamp = rep ? rep->stamp_ns : s.now();
   auto fill = [&](std::uint64_t b) {
     st(vw(v, b, 0), stamp);
     st(vw(v, b, 1), std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
     std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
     const std::size_t half = nwords / 2;
-    if (nwords) st(v.word0[b & 1], data[0]);
-    for (std::size_t i = 1; i < half; ++i) st(rest[i], data[i]);
-    if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed)) hook();
-    for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i) st(rest[i], data[i]);
+    if (nwords)
+      st(v.word0[b & 1], data[0]);
+    for (std::size_t i = 1; i < half; ++i)
+      st(rest[i], data[i]);
+    if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed))
+      hook();
+    for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i)
+      st(rest[i], data[i]);
   };
   if (((next - seq) & 1) == 0) {
     // An even jump would land on the buffer readers are copying (buf[seq & 1]). So publish the
@@ -133,10 +149,14 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
 
 inline std::size_t payload_words(Type t, std::uint16_t len) {
   switch (t) {
-  case Type::string: return std::min<std::size_t>((len + 7) / 8, kValueWords);
-  case Type::vector: return std::min<std::size_t>(len, kValueWords);
-  case Type::blob: return 2;
-  default: return 1;
+  case Type::string:
+    return std::min<std::size_t>((len + 7) / 8, kValueWords);
+  case Type::vector:
+    return std::min<std::size_t>(len, kValueWords);
+  case Type::blob:
+    return 2;
+  default:
+    return 1;
   }
 }
 
@@ -146,20 +166,24 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
   for (;;) {
     std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
     std::uint64_t seq = ctrl_seq(c);
-    if (seq == 0) return 0;
+    if (seq == 0)
+      return 0;
     const std::uint64_t b = seq;
     out[0] = ld(vw(v, b, 0));
     out[1] = ld(vw(v, b, 1));
     std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
     const std::uint64_t *rest = v.rest[b & 1] - 1;
-    if (n) out[2] = ld(v.word0[b & 1]);
-    for (std::size_t i = 1; i < n; ++i) out[2 + i] = ld(rest[i]);
+    if (n)
+      out[2] = ld(v.word0[b & 1]);
+    for (std::size_t i = 1; i < n; ++i)
+      out[2 + i] = ld(rest[i]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
     // Same seq: any writer is on the other buffer. seq+1 with no owner: the next write went to
     // the other buffer and no one has started on ours. Anything else may have overwritten ours.
-    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0)) return seq;
+    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0))
+      return seq;
     cpu_relax();
   }
 }
@@ -169,13 +193,15 @@ inline std::uint64_t read_scalar(const VarSlot &v, std::uint64_t &stamp, std::ui
   for (;;) {
     std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
     std::uint64_t seq = ctrl_seq(c);
-    if (seq == 0) return 0;
+    if (seq == 0)
+      return 0;
     stamp = ld(v.stamp[seq & 1]);
     w0 = ld(v.word0[seq & 1]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
-    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0)) return seq;
+    if (s2 == seq || (s2 == seq + 1 && ctrl_owner(c2) == 0))
+      return seq;
     cpu_relax();
   }
 }
@@ -185,7 +211,8 @@ inline std::uint64_t effective_ctrl(const Shared &s, std::uint32_t idx) {
   for (int d = 0; d <= kLinkDepth; ++d) {
     const VarSlot &v = s.var(idx);
     std::uint32_t l = v.link_src.load(std::memory_order_acquire);
-    if (!l) return v.ctrl.load(std::memory_order_acquire) & ~kOwnerMask;
+    if (!l)
+      return v.ctrl.load(std::memory_order_acquire) & ~kOwnerMask;
     idx = l - 1;
   }
   return 0;

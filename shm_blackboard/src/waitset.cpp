@@ -16,9 +16,11 @@ using namespace detail;
 WaitSet::WaitSet(const Blackboard &bb) : s_(Access::ptr(bb)) {}
 
 Status WaitSet::attach(Handle h) {
-  if (!h.valid() || h.index >= s_->hdr->capacity) return {Errc::invalid_argument, "WaitSet: invalid handle"};
+  if (!h.valid() || h.index >= s_->hdr->capacity)
+    return {Errc::invalid_argument, "WaitSet: invalid handle"};
   for (auto &e : entries_)
-    if (e.h == h) return {};
+    if (e.h == h)
+      return {};
   if (entries_.size() >= kCapacity)
     return {Errc::full, "WaitSet: " + std::to_string(kCapacity) + " variables already attached"};
   entries_.push_back({h, s_->var(h.index).notify.load(std::memory_order_acquire)});
@@ -45,9 +47,12 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
   };
   std::vector<futex_waitv> fw;
   for (;;) {
-    if (gone(*s_)) return gone_error(*s_);
-    if (collect()) return out;
-    if (dl != INT64_MAX && mono_ns() >= dl) return out;
+    if (gone(*s_))
+      return gone_error(*s_);
+    if (collect())
+      return out;
+    if (dl != INT64_MAX && mono_ns() >= dl)
+      return out;
     // As in Subscription::wait: counted before the re-check, so a writer (notify++, then a
     // waiters load; both seq_cst) cannot slip between them.
     fw.clear();
@@ -65,14 +70,18 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
         ts.tv_nsec = dl % 1'000'000'000;
         tsp = &ts;
       }
-      long r = fw.empty() ? -1 : syscall(SYS_futex_waitv, fw.data(), unsigned(fw.size()), 0u, tsp, CLOCK_MONOTONIC);
+      long r = fw.empty() ? -1
+                          : syscall(SYS_futex_waitv, fw.data(), unsigned(fw.size()), 0u, tsp,
+                                    CLOCK_MONOTONIC);
       if (r == -1 && (errno == ENOSYS || fw.empty())) {
         // A kernel before 5.16 (or nothing attached): poll, still bounded by the deadline.
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
       }
     }
-    for (auto &e : entries_) s_->var(e.h.index).waiters.fetch_sub(1, std::memory_order_seq_cst);
-    if (ready) return out;
+    for (auto &e : entries_)
+      s_->var(e.h.index).waiters.fetch_sub(1, std::memory_order_seq_cst);
+    if (ready)
+      return out;
   }
 }
 

@@ -80,9 +80,9 @@ private:
 };
 
 struct RunOptions {
-  std::string blackboard; // "" = $FB_BLACKBOARD or default
-  std::string name;       // "" = the contract's
-  bool reattach = false;  // when fbd goes away, wait for a new one, register afresh (inactive)
+  std::string blackboard;  // "" = $FB_BLACKBOARD or default
+  std::string name;        // "" = the contract's
+  bool reattach = false;   // when fbd goes away, wait for a new one, register afresh (inactive)
   double heartbeat_ms = 0; // while active; 0 = 3 periods + 100 ms
 };
 

@@ -81,8 +81,8 @@ struct ComponentInfo {
   bool hung = false;  // its process missed its heartbeat: actuators released, safe values out
   double freq_hz = 0;
   std::vector<std::string> actuators;
-  std::vector<Holder> holders;   // who activated it (empty unless active/deactivating)
-  std::vector<Holder> previous;  // holders when it crashed, for a restart to restore
+  std::vector<Holder> holders;  // who activated it (empty unless active/deactivating)
+  std::vector<Holder> previous; // holders when it crashed, for a restart to restore
   std::vector<ParamSpec> params;
   std::uint64_t activations = 0; // times it went active
 };
@@ -114,7 +114,8 @@ Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view
 // Returns once the component's process has started stepping (or refused: its Name/error), so a
 // component that cannot run never reads as activated.
 Status activate(Blackboard &bb, std::string_view child, std::string_view requester,
-                bool operator_hold, const Settings &s = {}, Deadline wait_release = after(std::chrono::seconds(1)));
+                bool operator_hold, const Settings &s = {},
+                Deadline wait_release = after(std::chrono::seconds(1)));
 // A component requester drops its hold; an operator drops every hold (forces it off).
 Status deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
                   bool operator_hold);

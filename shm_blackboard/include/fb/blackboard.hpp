@@ -2,8 +2,9 @@
 //
 //   auto bb = fb::Blackboard::attach("default", "BallPerception").value();
 //   auto x = bb.declare("BallPerception/x", fb::Type::float64).value();
-//   bb.write(x, 0.25);                       // any process may write it (an actuator's commands: only its holder)
-//   double v = bb.read_as<double>(x)->value; // never blocks, never torn, O(1) by handle
+//   bb.write(x, 0.25);                       // any process may write it (an actuator's commands:
+//   only its holder) double v = bb.read_as<double>(x)->value; // never blocks, never torn, O(1) by
+//   handle
 //
 // Thread-safe: one Blackboard may be used from many threads. Do not use it across fork().
 #pragma once
@@ -105,11 +106,14 @@ public:
   Status write(Handle h, const char *v) { return write(h, std::string_view{v}); }
   Status write(Handle h, const std::string &v) { return write(h, std::string_view{v}); }
   Status write(Handle h, std::span<const double> v);
-  Status write(Handle h, const std::vector<double> &v) { return write(h, std::span<const double>(v)); }
+  Status write(Handle h, const std::vector<double> &v) {
+    return write(h, std::span<const double>(v));
+  }
   Status write(Handle h, const Value &v);
   // For bridges: writes a value that was first written on another blackboard, keeping its
   // stamp and, if the origin's seq is ahead of this variable's, its seq (seqs never go back).
-  Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq, std::uint64_t origin_stamp_ns);
+  Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq,
+                       std::uint64_t origin_stamp_ns);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);
   // Would write(h, v) be accepted now (type, a component parameter's range, an actuator's
