@@ -42,7 +42,13 @@ gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
-add_dependencies(bridge_test fb-bridge fbctl fb-head)
+add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
+# A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
+# information so Cyclone matches it by name and the bridge's reader cannot deserialise it.
+find_package(CycloneDDS REQUIRED)
+idlc_generate(TARGET fb_bad_sample_idl FILES bad_sample.idl NO_TYPE_INFO)
+add_executable(fb-bad-sample bad_sample.cpp)
+target_link_libraries(fb-bad-sample PRIVATE fb_bad_sample_idl CycloneDDS::ddsc)
 fb_test(faults_test)
 add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
 add_executable(determinism_test determinism_test.cpp)

@@ -17,7 +17,8 @@ namespace fb::dds {
 
 struct Options {
   std::uint32_t domain = 0;
-  bool loopback = false; // the shipped loopback.xml; otherwise $CYCLONEDDS_URI or Cyclone's defaults
+  bool loopback =
+      false; // the shipped loopback.xml; otherwise $CYCLONEDDS_URI or Cyclone's defaults
 };
 
 // The loopback configuration (loopback.xml, compiled in).
@@ -32,17 +33,19 @@ struct Link {
 Result<Link> open(const Options &o);
 
 // QoS of each topic (caller deletes with dds_delete_qos).
-dds_qos_t *qos_state();     // reliable, transient-local, keep-last 1
-dds_qos_t *qos_stream();    // best-effort, volatile, keep-last 1
-dds_qos_t *qos_bridge();    // as state, plus liveliness automatic 2 s
-dds_qos_t *qos_command();   // reliable, volatile, keep-last 64
+dds_qos_t *qos_state();   // reliable, transient-local, keep-last 1
+dds_qos_t *qos_stream();  // best-effort, volatile, keep-last 1
+dds_qos_t *qos_bridge();  // as state, plus liveliness automatic 2 s
+dds_qos_t *qos_command(); // reliable, volatile, keep-last 64
 
 template <std::size_t N> void put(char (&dst)[N], std::string_view s) {
   std::size_t n = std::min(s.size(), N - 1);
   std::memcpy(dst, s.data(), n);
   dst[n] = 0;
 }
-template <std::size_t N> std::string get(const char (&src)[N]) { return std::string(src, strnlen(src, N)); }
+template <std::size_t N> std::string get(const char (&src)[N]) {
+  return std::string(src, strnlen(src, N));
+}
 
 // Scalars, strings and vectors (blobs are the bridge's business). The vector case points into v:
 // keep v alive while the sample is in use.
@@ -53,6 +56,12 @@ Type type_of(const fb_dds_VarValue &in);
 
 // "host:blackboard:pid" (cut to 63 bytes).
 std::string origin_id(std::string_view blackboard);
+
+// Cyclone drops a sample it cannot deserialise (a malformed or hostile peer) with only a log
+// line; no status tells the reader. This routes Cyclone's log through f for those lines (f runs on
+// Cyclone's receive thread: keep it short) and every other line to stderr as before. nullptr
+// restores Cyclone's own sink.
+void on_undeserialisable(void (*f)(void *arg, std::string_view line), void *arg);
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
 bool glob(std::string_view pattern, std::string_view s);

@@ -165,7 +165,17 @@ public:
     (void)bb_.write(h_rejected_, std::int64_t(0));
     (void)bb_.write(h_peers_, "");
     (void)bb_.write(h_peers_alive_, std::int64_t(0));
+    dds::on_undeserialisable(
+        [](void *self, std::string_view line) {
+          auto *b = static_cast<Bridge *>(self);
+          std::lock_guard lk(b->bad_mu_);
+          ++b->bad_;
+          auto at = line.find("deserialization"); // the GUID before it says little to people
+          b->bad_last_.assign(line.substr(at == line.npos ? 0 : at, 200));
+        },
+        this);
   }
+  ~Bridge() { dds::on_undeserialisable(nullptr, nullptr); }
 
   bool ok() const {
     for (auto e : {w_state_, w_stream_, w_comp_, w_bridge_, w_reply_, r_cmd_, r_bridge_})
@@ -181,6 +191,7 @@ public:
       scan();
       publish_components();
       watch_peers();
+      count_undeserialisable();
       if (mono_ns() >= next_info || counters_changed()) {
         publish_info();
         next_info = mono_ns() + 1'000'000'000;
@@ -716,6 +727,32 @@ private:
     }
   }
 
+  // Samples Cyclone dropped as undeserialisable count as rejected; one log line a second at most.
+  void count_undeserialisable() {
+    std::uint64_t n;
+    std::string last;
+    {
+      std::lock_guard lk(bad_mu_);
+      n = bad_, last = bad_last_;
+    }
+    if (n > bad_counted_) {
+      rejected_ += n - bad_counted_;
+      bad_counted_ = n;
+      (void)bb_.write(h_rejected_, std::int64_t(rejected_));
+    }
+    if (n > bad_logged_ && mono_ns() >= next_bad_log_ns_) {
+      while (!last.empty() && (last.back() == '\n' || last.back() == ' '))
+        last.pop_back();
+      std::fprintf(stderr,
+                   "fb-bridge[%s]: rejected %llu sample(s) that did not deserialise (%llu in "
+                   "all; last: %s)\n",
+                   cfg_.bb_name.c_str(), (unsigned long long)(n - bad_logged_),
+                   (unsigned long long)n, fb::printable(last).c_str());
+      bad_logged_ = n;
+      next_bad_log_ns_ = mono_ns() + 1'000'000'000;
+    }
+  }
+
   // --- registry, peers, this bridge -----------------------------------------------------------
   void publish_components() {
     if (cfg_.publish.empty())
@@ -883,6 +920,10 @@ private:
   std::deque<std::pair<std::string, std::shared_ptr<fb_dds_Reply>>> recent_;
   std::mutex log_mu_;
   std::set<std::string> logged_;
+  std::mutex bad_mu_; // bad_ and bad_last_, written on Cyclone's receive thread
+  std::uint64_t bad_ = 0, bad_counted_ = 0, bad_logged_ = 0;
+  std::string bad_last_;
+  std::int64_t next_bad_log_ns_ = 0;
   fb_dds_Bridge info_{};
   fb_dds_NameT allow_[16];
   std::uint64_t started_ns_ = std::uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(

@@ -140,7 +140,7 @@ const char *pixel_format_name(PixelFormat f) {
   return "?";
 }
 
-static std::string printable(std::string_view s) {
+std::string printable(std::string_view s) {
   std::string out;
   for (unsigned char c : s) {
     if (c >= 0x20 && c < 0x7f) {

@@ -25,6 +25,10 @@ inline constexpr std::size_t kMaxVectorLen = 64;  // doubles
 inline constexpr int kMaxProcesses = 128;         // attached at once (registry slots)
 
 // 1-63 chars of [A-Za-z0-9_.-] and '/', no empty part: "BallPerception/x", "Motion/Synchro".
+// s with every byte outside printable ASCII as \xHH: for bytes that came from someone else
+// (a file, a network peer) before they reach a terminal or a log.
+std::string printable(std::string_view s);
+
 Status validate_name(std::string_view name);
 
 // Refers to one declared variable; a removed (even if re-declared) variable invalidates it.
