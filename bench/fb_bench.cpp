@@ -553,7 +553,7 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
 Stats activation_latency(const std::string &bin_dir, const std::string &bb_name, int rounds) {
   pid_t comp = fork();
   if (comp == 0) {
-    std::string exe = bin_dir + "/fb-test-component";
+    std::string exe = bin_dir + "/fb-stub-component";
     int devnull = open("/dev/null", O_WRONLY);
     dup2(devnull, 2);
     execl(exe.c_str(), exe.c_str(), "-b", bb_name.c_str(), "--name", "Lat", "--hz", "100", nullptr);

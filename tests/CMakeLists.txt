@@ -1,15 +1,16 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(fb-test-component test_component.cpp)
-target_link_libraries(fb-test-component PRIVATE fb_component)
+# Helper binaries the tests run (tests/helpers/: none of them is a test).
+add_executable(fb-stub-component helpers/stub_component.cpp)
+target_link_libraries(fb-stub-component PRIVATE fb_component)
 
 function(fb_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE fb_blackboard_internal GTest::gtest_main ${ARGN})
   target_compile_definitions(${name} PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  add_dependencies(${name} fbd fb-hello fb-bbdemo fb-test-component fb-launch)
+  add_dependencies(${name} fbd fb-hello fb-bbdemo fb-stub-component fb-launch)
   # Label "tsan": in-process concurrency, run again under ThreadSanitizer.
   set(label multiprocess)
   if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test")
@@ -46,8 +47,8 @@ add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
 # A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
 # information so Cyclone matches it by name and the bridge's reader cannot deserialise it.
 find_package(CycloneDDS REQUIRED)
-idlc_generate(TARGET fb_bad_sample_idl FILES bad_sample.idl NO_TYPE_INFO)
-add_executable(fb-bad-sample bad_sample.cpp)
+idlc_generate(TARGET fb_bad_sample_idl FILES helpers/bad_sample.idl NO_TYPE_INFO)
+add_executable(fb-bad-sample helpers/bad_sample.cpp)
 target_link_libraries(fb-bad-sample PRIVATE fb_bad_sample_idl CycloneDDS::ddsc)
 fb_test(faults_test)
 add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
@@ -74,7 +75,7 @@ if(fastrtps_FOUND AND FASTDDSGEN)
     COMMAND ${CMAKE_COMMAND} -E make_directory ${gen}
     COMMAND ${FASTDDSGEN} -replace -d ${gen} ${idl} > ${gen}/fastddsgen.log 2>&1
     DEPENDS ${idl} COMMENT "fastddsgen followball.idl")
-  add_executable(fb-fastdds-client fastdds_client.cpp ${gen}/followball.cxx ${gen}/followballPubSubTypes.cxx)
+  add_executable(fb-fastdds-client helpers/fastdds_client.cpp ${gen}/followball.cxx ${gen}/followballPubSubTypes.cxx)
   target_include_directories(fb-fastdds-client PRIVATE ${gen})
   target_compile_options(fb-fastdds-client PRIVATE -fno-sanitize=all -w)
   target_link_options(fb-fastdds-client PRIVATE -fno-sanitize=all)

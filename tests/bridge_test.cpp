@@ -200,7 +200,7 @@ TEST(Bridge, FbctlRemote) {
   ASSERT_TRUE(a.ready());
   auto ba = a.attach("robot");
   pid_t turn =
-      spawn({bin("fb-test-component"), "-b", a.name(), "--name", "Turn", "--actuators", "legs"});
+      spawn({bin("fb-stub-component"), "-b", a.name(), "--name", "Turn", "--actuators", "legs"});
   ASSERT_TRUE(eventually([&] { return component(ba, "Turn").ok(); }));
   ASSERT_TRUE(ba.set("Head/pan", 0.25));
   ASSERT_TRUE(ba.set("Secret/x", 1.0));

@@ -51,7 +51,7 @@ protected:
     g_bb_name = fbd.name();
   }
   Proc start(const std::string &name, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv{bin("fb-test-component"), "-b", fbd.name(), "--name", name};
+    std::vector<std::string> argv{bin("fb-stub-component"), "-b", fbd.name(), "--name", name};
     argv.insert(argv.end(), extra.begin(), extra.end());
     Proc p(spawn(argv));
     EXPECT_TRUE(eventually([&] {
@@ -273,7 +273,7 @@ TEST_F(Components, TheContractIsPublishedOnTheBlackboard) {
 
 TEST_F(Components, ASecondProcessCannotTakeARunningName) {
   auto a = start("A");
-  pid_t dup = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "A"});
+  pid_t dup = spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "A"});
   EXPECT_EQ(exit_code(wait_exit(dup)), 3);
   EXPECT_EQ(component(bb, "A")->pid, a.pid);
 }
@@ -282,8 +282,8 @@ TEST(ComponentsLockstep, ComponentsStepOnSimulatedTime) {
   Fbd fbd({"--clock", "external"});
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("sim");
-  Proc a(spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "A", "--hz", "10"}));
-  Proc b(spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "B", "--hz", "5"}));
+  Proc a(spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "A", "--hz", "10"}));
+  Proc b(spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "B", "--hz", "5"}));
   ASSERT_TRUE(eventually([&] {
     auto x = component(bb, "A"), y = component(bb, "B");
     return x && y && x->state == ComponentState::inactive && y->state == ComponentState::inactive;
@@ -306,9 +306,9 @@ TEST(Launch, StartsActivatesRestartsAndStopsEverything) {
   {
     std::ofstream f(file);
     f << "activate = [\"P\"]\n[blackboard]\ncapacity = 256\n"
-         "[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nrestart = \"on-crash\"\n"
+         "[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nrestart = \"on-crash\"\n"
          "freq = 40\nparams = { gain = 3.5 }\n"
-         "[[component]]\nname = \"P\"\nbinary = \"fb-test-component\"\nargs = [\"--children\", \"A\"]\n";
+         "[[component]]\nname = \"P\"\nbinary = \"fb-stub-component\"\nargs = [\"--children\", \"A\"]\n";
   }
   pid_t launcher = spawn({bin("fb-launch"), file, "--name", name});
   std::optional<Blackboard> bb;
@@ -340,11 +340,11 @@ TEST(Launch, AMalformedFileNamesLineAndKeyAndStartsNothing) {
   struct Case {
     std::string body, expect;
   } cases[] = {
-      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nfreq = -3\n",
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nfreq = -3\n",
        ":4: key 'component[0].freq': expected a number of Hz in (0, 1000]"},
       {"[[component]]\nname = \"A\"\n", ": missing key 'component[0].binary'"},
       {"[blackboard]\nclock = \"sundial\"\n", ":2: key 'blackboard.clock'"},
-      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nfrequency = 3\n",
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nfrequency = 3\n",
        ":4: unknown key 'component[0].frequency'"},
       {"activate = [\"Ghost\"]\n", ":1: key 'activate': expected names of [[component]] entries"},
       {"[[component]]\nname = \"A\"\nbinary = \"no-such-binary\"\n", "not found or not executable"},

@@ -70,7 +70,7 @@ struct Waiters {
   std::vector<std::unique_ptr<Proc>> ps;
   explicit Waiters(const std::string &bb) {
     ps.push_back(std::make_unique<Proc>(
-        std::vector<std::string>{bin("fb-test-component"), "-b", bb, "--name", "C", "--hz", "50"}));
+        std::vector<std::string>{bin("fb-stub-component"), "-b", bb, "--name", "C", "--hz", "50"}));
     auto b = Blackboard::attach(bb, "setup").value();
     EXPECT_TRUE(eventually([&] { return component_is(b, "C", ComponentState::inactive); }));
     EXPECT_TRUE(activate(b, "C", "tester", true));
@@ -110,7 +110,7 @@ TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
         "blackboard '" + fbd.name() + "' is gone: fbd (pid " + std::to_string(dead) + ") died";
     EXPECT_NE(p->err().find(want), std::string::npos) << p->err();
   }
-  EXPECT_NE(w.ps[0]->err().find("fb-test-component: blackboard"), std::string::npos)
+  EXPECT_NE(w.ps[0]->err().find("fb-stub-component: blackboard"), std::string::npos)
       << "the component names itself: " << w.ps[0]->err();
 }
 
@@ -147,7 +147,7 @@ TEST(Faults, ReattachRegistersAfreshOnANewFbd) {
   RemoveSegment rm{name};
   auto fbd = std::make_unique<Fbd>(std::vector<std::string>{}, name);
   ASSERT_TRUE(fbd->ready());
-  Proc c({bin("fb-test-component"), "-b", name, "--name", "C", "--reattach"});
+  Proc c({bin("fb-stub-component"), "-b", name, "--name", "C", "--reattach"});
   {
     auto bb = fbd->attach();
     ASSERT_TRUE(eventually([&] { return component_is(bb, "C", ComponentState::inactive); }));
@@ -288,7 +288,7 @@ TEST(Faults, ActivationFailsWhenTheComponentCannotStep) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("tester");
-  Proc c({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  Proc c({bin("fb-stub-component"), "-b", fbd.name(), "--name", "C"});
   ASSERT_TRUE(eventually([&] { return component_is(bb, "C", ComponentState::inactive); }));
   auto h = bb.declare("Fill/x", Type::float64).value();
   std::vector<Subscription> subs;
@@ -320,11 +320,11 @@ TEST(Faults, LaunchRefusesALiveFbdAndWithAttachLeavesTheRestAlone) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("tester");
-  Proc op({bin("fb-test-component"), "-b", fbd.name(), "--name", "Op"});
+  Proc op({bin("fb-stub-component"), "-b", fbd.name(), "--name", "Op"});
   ASSERT_TRUE(eventually([&] { return component_is(bb, "Op", ComponentState::inactive); }));
   ASSERT_TRUE(activate(bb, "Op", "operator", true));
   std::string f = launch_file("activate = [\"L\"]\n[[component]]\nname = \"L\"\n"
-                              "binary = \"fb-test-component\"\n");
+                              "binary = \"fb-stub-component\"\n");
   auto r = run_capture({bin("fb-launch"), f, "--name", fbd.name(), "--duration", "0.5"});
   EXPECT_EQ(r.rc, 3) << r.err;
   EXPECT_NE(r.err.find("already served by a live fbd (pid " + std::to_string(fbd.pid()) + ")"),
@@ -346,8 +346,8 @@ TEST(Faults, KillingLaunchLeavesNoProcessBehind) {
   RemoveSegment rm{name};
   std::string f = launch_file("activate = [\"A\"]\n[blackboard]\nname = \"" + name +
                               "\"\n"
-                              "[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\n"
-                              "[[component]]\nname = \"B\"\nbinary = \"fb-test-component\"\n");
+                              "[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\n"
+                              "[[component]]\nname = \"B\"\nbinary = \"fb-stub-component\"\n");
   Proc launch({bin("fb-launch"), f});
   std::vector<pid_t> pids;
   ASSERT_TRUE(eventually([&] {

@@ -46,7 +46,7 @@ protected:
     return run(args);
   }
   void start(const std::string &name, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv{bin("fb-test-component"), "-b", fbd.name(), "--name", name};
+    std::vector<std::string> argv{bin("fb-stub-component"), "-b", fbd.name(), "--name", name};
     argv.insert(argv.end(), extra.begin(), extra.end());
     procs.push_back(std::make_unique<Proc>(spawn(argv)));
     ASSERT_TRUE(eventually([&] {

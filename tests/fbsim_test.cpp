@@ -36,7 +36,7 @@ TEST(FbSim, LockstepStepsComponentsOnSimulatedTime) {
   Fbd fbd({"--clock", "external"});
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("tester");
-  pid_t a = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "A", "--hz", "10"});
+  pid_t a = spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "A", "--hz", "10"});
   ASSERT_TRUE(eventually([&] {
     auto c = component(bb, "A");
     return c && c->state == ComponentState::inactive;

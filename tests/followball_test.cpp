@@ -109,7 +109,7 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   std::vector<pid_t> kids;
   for (auto [n, a] : std::vector<std::pair<const char *, const char *>>{
            {"BallPerception", ""}, {"Head", "head"}, {"Turn", "legs"}, {"GoStraight", "legs"}}) {
-    std::vector<std::string> argv{bin("fb-test-component"), "-b", fbd.name(), "--name", n};
+    std::vector<std::string> argv{bin("fb-stub-component"), "-b", fbd.name(), "--name", n};
     if (*a) argv.insert(argv.end(), {"--actuators", a});
     kids.push_back(spawn(argv));
   }

@@ -195,7 +195,7 @@ TEST(Hardening, LoadIsAllOrNothing) {
   Fbd fbd({"--capacity", "40"});
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("tester");
-  pid_t c = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  pid_t c = spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "C"});
   ASSERT_TRUE(eventually([&] { return component(bb, "C").ok(); }));
   ASSERT_TRUE(bb.set("A/x", 1.0));
   ASSERT_TRUE(bb.set("A/y", 2.0));
@@ -306,7 +306,7 @@ TEST(Hardening, ParametersAndFrequenciesAreRangeCheckedOnEveryPath) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("tester");
-  pid_t c = spawn({bin("fb-test-component"), "-b", fbd.name(), "--name", "C"});
+  pid_t c = spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "C"});
   ASSERT_TRUE(eventually([&] { return component(bb, "C").ok(); }));
   auto ctl = [&](std::vector<std::string> args) {
     args.insert(args.begin(), {bin("fbctl"), "-b", fbd.name()});
@@ -341,13 +341,13 @@ TEST(Hardening, LaunchFileErrorsNameTheLineBeforeAnythingStarts) {
       {"[blackboard]\npools = [\"4K:64\", \"lots\"]\n",
        ":2: key 'blackboard.pools': expected \"SIZE:COUNT\""},
       {"[blackboard]\ncapacity = 99999999\n", ":2: key 'blackboard.capacity'"},
-      {"[[component]]\nname = \"Bad/Name\"\nbinary = \"fb-test-component\"\n",
+      {"[[component]]\nname = \"Bad/Name\"\nbinary = \"fb-stub-component\"\n",
        ":2: key 'component[0].name'"},
-      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { gain = 12.0 }\n",
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nparams = { gain = 12.0 }\n",
        ":4: key 'component[0].params.gain': 12 is out of range [0, 10]"},
-      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { nope = 1 }\n",
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nparams = { nope = 1 }\n",
        ":4: key 'component[0].params.nope': component 'A' has no parameter 'nope'"},
-      {"[[component]]\nname = \"A\"\nbinary = \"fb-test-component\"\nparams = { mode = 1.5 }\n",
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nparams = { mode = 1.5 }\n",
        ":4: key 'component[0].params.mode': expected an int"},
       {"[[component]]\nname = \"A\"\nbinary = \"/tmp\"\n",
        ":1: binary '/tmp' of 'A' not found or not executable"},

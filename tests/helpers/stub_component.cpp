@@ -1,5 +1,5 @@
-// fb-test-component: a configurable component for the runtime's tests.
-//   fb-test-component --name X [--actuators a,b] [--children A,B] [--hz 10] [--order 0]
+// fb-stub-component: a configurable component for the runtime's tests.
+//   fb-stub-component --name X [--actuators a,b] [--children A,B] [--hz 10] [--order 0]
 // Counts its steps, activations and deactivations in X/out/*; activates its children on its first
 // step after each activation; on deactivation writes X/out/stopped = true (like Turn stopping the
 // walk).
@@ -46,7 +46,7 @@ private:
 };
 
 int main(int argc, char **argv) {
-  CLI::App app{"fb-test-component"};
+  CLI::App app{"fb-stub-component"};
   RunOptions o;
   std::vector<std::string> acts, kids;
   double hz = 10;
