@@ -7,11 +7,11 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fcntl.h>
 #include <fstream>
 #include <functional>
-#include <optional>
-#include <fcntl.h>
 #include <linux/futex.h>
+#include <optional>
 #include <sched.h>
 #include <signal.h>
 #include <sstream>
@@ -70,11 +70,13 @@ Stats limit_pingpong(bool futex) {
     pin(1);
     for (std::uint32_t k = 1; k <= total; ++k) {
       if (futex) {
-        while (l->ping.load(std::memory_order_acquire) != k) futex_wait(&l->ping, k - 1);
+        while (l->ping.load(std::memory_order_acquire) != k)
+          futex_wait(&l->ping, k - 1);
         l->pong.store(k, std::memory_order_release);
         futex_wake(&l->pong);
       } else {
-        while (l->ping.load(std::memory_order_acquire) != k) __builtin_ia32_pause();
+        while (l->ping.load(std::memory_order_acquire) != k)
+          __builtin_ia32_pause();
         l->pong.store(k, std::memory_order_release);
       }
     }
@@ -88,12 +90,15 @@ Stats limit_pingpong(bool futex) {
     l->ping.store(k, std::memory_order_release);
     if (futex) {
       futex_wake(&l->ping);
-      while (l->pong.load(std::memory_order_acquire) != k) futex_wait(&l->pong, k - 1);
+      while (l->pong.load(std::memory_order_acquire) != k)
+        futex_wait(&l->pong, k - 1);
     } else {
-      while (l->pong.load(std::memory_order_acquire) != k) __builtin_ia32_pause();
+      while (l->pong.load(std::memory_order_acquire) != k)
+        __builtin_ia32_pause();
     }
     std::int64_t t1 = now_ns();
-    if (k > std::uint32_t(g_warmup)) rtt.push_back(double(t1 - t0) / 1000.0);
+    if (k > std::uint32_t(g_warmup))
+      rtt.push_back(double(t1 - t0) / 1000.0);
   }
   waitpid(echo, nullptr, 0);
   munmap(m, 4096);
@@ -105,14 +110,16 @@ Stats limit_pingpong(bool futex) {
 struct FbdProc {
   std::string name;
   pid_t pid = -1;
-  explicit FbdProc(const std::string &bin_dir, std::vector<std::string> extra = {}, const std::string &tag = "") {
+  explicit FbdProc(const std::string &bin_dir, std::vector<std::string> extra = {},
+                   const std::string &tag = "") {
     name = "bench_" + std::to_string(getpid()) + tag;
     pid = fork();
     if (pid == 0) {
       std::vector<std::string> argv{bin_dir + "/fbd", "--name", name};
       argv.insert(argv.end(), extra.begin(), extra.end());
       std::vector<char *> a;
-      for (auto &s : argv) a.push_back(s.data());
+      for (auto &s : argv)
+        a.push_back(s.data());
       a.push_back(nullptr);
       int devnull = open("/dev/null", O_WRONLY);
       dup2(devnull, 2);
@@ -120,7 +127,8 @@ struct FbdProc {
       _exit(127);
     }
     for (int i = 0; i < 5000; ++i) {
-      if (fb::Blackboard::attach(name, "probe")) return;
+      if (fb::Blackboard::attach(name, "probe"))
+        return;
       std::this_thread::sleep_for(1ms);
     }
     std::fprintf(stderr, "fb-bench: fbd did not start\n");
@@ -146,7 +154,8 @@ Stats fb_pingpong(const std::string &bb_name, fb::WaitMode mode) {
   const std::int64_t total = g_rounds + g_warmup;
   fb::OnChange policy{fb::Trigger::on_write, 0, mode, 50};
   int ready[2];
-  if (pipe(ready) != 0) std::exit(1);
+  if (pipe(ready) != 0)
+    std::exit(1);
   pid_t echo = fork();
   if (echo == 0) {
     pin(1);
@@ -154,9 +163,11 @@ Stats fb_pingpong(const std::string &bb_name, fb::WaitMode mode) {
     auto ping = bb.find("Ping/x").value(), pong = bb.find("Pong/x").value();
     auto sub = bb.subscribe(ping, policy).value();
     char c = 1;
-    if (write(ready[1], &c, 1) != 1) _exit(1);
+    if (write(ready[1], &c, 1) != 1)
+      _exit(1);
     for (std::int64_t k = 1; k <= total; ++k) {
-      while (bb.read_as<std::int64_t>(ping)->value != k) (void)sub.wait();
+      while (bb.read_as<std::int64_t>(ping)->value != k)
+        (void)sub.wait();
       (void)bb.write(pong, k);
     }
     _exit(0);
@@ -166,15 +177,18 @@ Stats fb_pingpong(const std::string &bb_name, fb::WaitMode mode) {
   auto ping = bb.find("Ping/x").value(), pong = bb.find("Pong/x").value();
   auto sub = bb.subscribe(pong, policy).value();
   char c;
-  if (read(ready[0], &c, 1) != 1) std::exit(1);
+  if (read(ready[0], &c, 1) != 1)
+    std::exit(1);
   std::vector<double> rtt;
   rtt.reserve(std::size_t(g_rounds));
   for (std::int64_t k = 1; k <= total; ++k) {
     std::int64_t t0 = now_ns();
     (void)bb.write(ping, k);
-    while (bb.read_as<std::int64_t>(pong)->value != k) (void)sub.wait();
+    while (bb.read_as<std::int64_t>(pong)->value != k)
+      (void)sub.wait();
     std::int64_t t1 = now_ns();
-    if (k > g_warmup) rtt.push_back(double(t1 - t0) / 1000.0);
+    if (k > g_warmup)
+      rtt.push_back(double(t1 - t0) / 1000.0);
   }
   waitpid(echo, nullptr, 0);
   close(ready[0]);
@@ -197,7 +211,8 @@ std::vector<Stats> fb_scalar(const std::string &bb_name, bool contended) {
       pin(1);
       auto b = fb::Blackboard::attach(bb_name, "noise").value();
       auto x = b.find("Bench/scalar").value();
-      for (double v = 0;; v += 1) (void)b.write(x, v);
+      for (double v = 0;; v += 1)
+        (void)b.write(x, v);
     }
   }
   pin(0);
@@ -206,9 +221,11 @@ std::vector<Stats> fb_scalar(const std::string &bb_name, bool contended) {
   volatile double sink = 0;
   for (int b = 0; b < kBatches + kWarm; ++b) {
     std::int64_t t0 = now_ns();
-    for (int i = 0; i < kOps; ++i) sink = sink + bb.read_as<double>(h)->value;
+    for (int i = 0; i < kOps; ++i)
+      sink = sink + bb.read_as<double>(h)->value;
     std::int64_t t1 = now_ns();
-    for (int i = 0; i < kOps; ++i) (void)bb.write(contended ? h : other, double(i));
+    for (int i = 0; i < kOps; ++i)
+      (void)bb.write(contended ? h : other, double(i));
     std::int64_t t2 = now_ns();
     if (b >= kWarm) {
       rd.push_back(double(t1 - t0) / kOps);
@@ -219,36 +236,40 @@ std::vector<Stats> fb_scalar(const std::string &bb_name, bool contended) {
     kill(noise, SIGKILL);
     waitpid(noise, nullptr, 0);
   }
-  std::string m = "batches of 100000 ops timed with CLOCK_MONOTONIC, " + std::to_string(kWarm) +
-                  " warm-up batches; figure = ns per op per batch; " +
-                  (contended ? "another process writing the same variable on cpu1"
-                             : "no other activity");
+  std::string m =
+      "batches of 100000 ops timed with CLOCK_MONOTONIC, " + std::to_string(kWarm) +
+      " warm-up batches; figure = ns per op per batch; " +
+      (contended ? "another process writing the same variable on cpu1" : "no other activity");
   std::string sys = contended ? "fb-contended" : "fb";
   return {summarize(rd, "read_scalar", sys, "ns", "read_as<double> by handle; " + m),
           summarize(wr, "write_scalar", sys, "ns",
                     std::string("write(double) by handle, no subscriber; ") + m)};
 }
 
-
 // --- peers: separate executables (their own processes), one result line each ------------------
 
 std::string g_bin_dir;
 
-bool exists(const std::string &p) { return access(p.c_str(), X_OK) == 0; }
+bool exists(const std::string &p) {
+  return access(p.c_str(), X_OK) == 0;
+}
 
 std::optional<Stats> run_peer(const std::vector<std::string> &argv, const std::string &case_name,
                               const std::string &system, const std::string &method) {
   std::string cmd;
-  for (auto &a : argv) cmd += "'" + a + "' ";
+  for (auto &a : argv)
+    cmd += "'" + a + "' ";
   cmd += "2>/dev/null";
   FILE *f = popen(cmd.c_str(), "r");
-  if (!f) return std::nullopt;
+  if (!f)
+    return std::nullopt;
   char line[512] = {};
   bool got = std::fgets(line, sizeof line, f) != nullptr;
   int rc = pclose(f);
   Stats s;
   if (!got || rc != 0 ||
-      std::sscanf(line, "%lf %lf %lf %lf %lf %zu", &s.p50, &s.p90, &s.p99, &s.max, &s.mean, &s.n) != 6) {
+      std::sscanf(line, "%lf %lf %lf %lf %lf %zu", &s.p50, &s.p90, &s.p99, &s.max, &s.mean, &s.n) !=
+          6) {
     std::fprintf(stderr, "fb-bench: %s failed (rc %d)\n", system.c_str(), rc);
     return std::nullopt;
   }
@@ -307,7 +328,8 @@ Stats fb_payload(const std::string &bb_name, std::size_t bytes) {
   }
   const std::int64_t total = g_rounds + g_warmup;
   int ready[2];
-  if (pipe(ready) != 0) std::exit(1);
+  if (pipe(ready) != 0)
+    std::exit(1);
   pid_t echo = fork();
   if (echo == 0) {
     pin(1);
@@ -315,14 +337,17 @@ Stats fb_payload(const std::string &bb_name, std::size_t bytes) {
     auto img = bb.find("Frame/img").value(), ack = bb.find("Frame/ack").value();
     auto sub = bb.subscribe(img).value();
     char c = 1;
-    if (write(ready[1], &c, 1) != 1) _exit(1);
+    if (write(ready[1], &c, 1) != 1)
+      _exit(1);
     for (std::int64_t k = 1; k <= total;) {
       (void)sub.wait();
       auto v = bb.view(img);
-      if (!v) continue;
+      if (!v)
+        continue;
       std::int64_t got;
       std::memcpy(&got, v->data().data(), 8); // read in place
-      if (got < k) continue;
+      if (got < k)
+        continue;
       k = got + 1;
       (void)bb.write(ack, got);
     }
@@ -333,7 +358,8 @@ Stats fb_payload(const std::string &bb_name, std::size_t bytes) {
   auto img = bb.find("Frame/img").value(), ack = bb.find("Frame/ack").value();
   auto sub = bb.subscribe(ack).value();
   char c;
-  if (read(ready[0], &c, 1) != 1) std::exit(1);
+  if (read(ready[0], &c, 1) != 1)
+    std::exit(1);
   std::vector<double> rtt;
   for (std::int64_t k = 1; k <= total; ++k) {
     std::int64_t t0 = now_ns();
@@ -341,9 +367,11 @@ Stats fb_payload(const std::string &bb_name, std::size_t bytes) {
     std::memcpy(l.data().data(), &k, 8); // the frame is produced in place: no copy
     l.header().size = std::uint32_t(bytes);
     (void)bb.publish(std::move(l));
-    while (bb.read_as<std::int64_t>(ack)->value != k) (void)sub.wait();
+    while (bb.read_as<std::int64_t>(ack)->value != k)
+      (void)sub.wait();
     std::int64_t t1 = now_ns();
-    if (k > g_warmup) rtt.push_back(double(t1 - t0) / 1000.0);
+    if (k > g_warmup)
+      rtt.push_back(double(t1 - t0) / 1000.0);
   }
   waitpid(echo, nullptr, 0);
   close(ready[0]);
@@ -366,7 +394,8 @@ Stats memcpy_payload(std::size_t bytes) {
     pin(1);
     std::vector<char> priv(bytes);
     for (std::uint32_t k = 1; k <= total; ++k) {
-      while (l->ping.load(std::memory_order_acquire) != k) futex_wait(&l->ping, k - 1);
+      while (l->ping.load(std::memory_order_acquire) != k)
+        futex_wait(&l->ping, k - 1);
       std::memcpy(priv.data(), buf, bytes);
       l->pong.store(k, std::memory_order_release);
       futex_wake(&l->pong);
@@ -381,9 +410,11 @@ Stats memcpy_payload(std::size_t bytes) {
     std::memcpy(buf, src.data(), bytes);
     l->ping.store(k, std::memory_order_release);
     futex_wake(&l->ping);
-    while (l->pong.load(std::memory_order_acquire) != k) futex_wait(&l->pong, k - 1);
+    while (l->pong.load(std::memory_order_acquire) != k)
+      futex_wait(&l->pong, k - 1);
     std::int64_t t1 = now_ns();
-    if (k > std::uint32_t(g_warmup)) rtt.push_back(double(t1 - t0) / 1000.0);
+    if (k > std::uint32_t(g_warmup))
+      rtt.push_back(double(t1 - t0) / 1000.0);
   }
   waitpid(echo, nullptr, 0);
   munmap(m, sz);
@@ -417,10 +448,12 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
       std::vector<double> lat(std::size_t(rounds), 0);
       std::int64_t seen = 0;
       while (seen < rounds) {
-        if (!sub.wait(fb::after(20s)).value()) break;
+        if (!sub.wait(fb::after(20s)).value())
+          break;
         auto r = bb.read_as<std::int64_t>(x).value();
         double l = double(bb.now_ns() - r.stamp_ns) / 1000.0;
-        if (r.value > seen && r.value <= rounds) lat[std::size_t(r.value - 1)] = l;
+        if (r.value > seen && r.value <= rounds)
+          lat[std::size_t(r.value - 1)] = l;
         seen = r.value;
       }
       auto loan = bb.loan(out, lat.size() * sizeof(double)).value();
@@ -444,13 +477,16 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
     // Paced so every subscriber is back asleep: this measures wake-up, not backlog.
     std::this_thread::sleep_for(std::chrono::microseconds(200 + 50 * k));
   }
-  for (pid_t p : kids) waitpid(p, nullptr, 0);
+  for (pid_t p : kids)
+    waitpid(p, nullptr, 0);
   std::vector<double> last(std::size_t(rounds), 0);
   for (int i = 0; i < k; ++i) {
     auto v = bb.view(bb.find("Fan/lat/" + std::to_string(i)).value());
-    if (!v) continue;
+    if (!v)
+      continue;
     const double *d = reinterpret_cast<const double *>(v->data().data());
-    for (int r = 0; r < rounds; ++r) last[std::size_t(r)] = std::max(last[std::size_t(r)], d[r]);
+    for (int r = 0; r < rounds; ++r)
+      last[std::size_t(r)] = std::max(last[std::size_t(r)], d[r]);
   }
   std::string m = std::to_string(rounds) + " writes paced " + std::to_string(200 + 50 * k) +
                   " us apart to " + std::to_string(k) +
@@ -467,7 +503,8 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
   FbdProc fbd(bin_dir, {"--capacity", std::to_string(n + 16)});
   auto bb = fb::Blackboard::attach(fbd.name, "vars").value();
   std::vector<fb::Handle> hs;
-  for (int i = 0; i < n; ++i) hs.push_back(bb.declare("V/v" + std::to_string(i), fb::Type::float64).value());
+  for (int i = 0; i < n; ++i)
+    hs.push_back(bb.declare("V/v" + std::to_string(i), fb::Type::float64).value());
   std::vector<double> look, wr;
   const int reps = std::max(1, 20000 / n);
   for (int rep = 0; rep < std::min(reps * n, 20000); ++rep) {
@@ -478,16 +515,17 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
     std::int64_t t1 = now_ns();
     (void)bb.write(hs[std::size_t(i)], double(rep));
     std::int64_t t2 = now_ns();
-    if (!h) std::exit(5);
+    if (!h)
+      std::exit(5);
     look.push_back(double(t1 - t0));
     wr.push_back(double(t2 - t1));
   }
-  std::string m = std::to_string(n) + " variables declared; each op timed alone with CLOCK_MONOTONIC "
+  std::string m = std::to_string(n) +
+                  " variables declared; each op timed alone with CLOCK_MONOTONIC "
                   "(includes ~20-40 ns of clock read)";
   return {summarize(look, "vars_" + std::to_string(n), "fb-lookup", "ns", "find(name); " + m),
           summarize(wr, "vars_" + std::to_string(n), "fb-write", "ns", "write(handle); " + m)};
 }
-
 
 // --- components: step-period jitter and activation latency -------------------------------------
 
@@ -500,11 +538,13 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
     if (hog == 0) {
       pin(1);
       std::atomic<std::uint64_t> x{0};
-      for (;;) x.fetch_add(1, std::memory_order_relaxed);
+      for (;;)
+        x.fetch_add(1, std::memory_order_relaxed);
     }
   }
   int fds[2];
-  if (pipe(fds) != 0) std::exit(1);
+  if (pipe(fds) != 0)
+    std::exit(1);
   pid_t child = fork();
   if (child == 0) {
     pin(0);
@@ -512,14 +552,18 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
     auto sub = bb.subscribe_periodic({hz, false}).value();
     std::vector<double> late;
     for (int i = 0; i < ticks + 3; ++i) {
-      if (!sub.wait(fb::after(5s)).value()) break;
+      if (!sub.wait(fb::after(5s)).value())
+        break;
       double l = double(std::int64_t(bb.now_ns()) - std::int64_t(sub.tick_ns())) / 1000.0;
-      if (i >= 3) late.push_back(l);
+      if (i >= 3)
+        late.push_back(l);
       sub.ack();
     }
     std::size_t n = late.size();
-    if (write(fds[1], &n, sizeof n) != sizeof n) _exit(1);
-    if (n && write(fds[1], late.data(), n * sizeof(double)) != ssize_t(n * sizeof(double))) _exit(1);
+    if (write(fds[1], &n, sizeof n) != sizeof n)
+      _exit(1);
+    if (n && write(fds[1], late.data(), n * sizeof(double)) != ssize_t(n * sizeof(double)))
+      _exit(1);
     _exit(0);
   }
   std::size_t n = 0;
@@ -528,8 +572,10 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
     late.resize(n);
     std::size_t got = 0;
     while (got < n * sizeof(double)) {
-      ssize_t r = read(fds[0], reinterpret_cast<char *>(late.data()) + got, n * sizeof(double) - got);
-      if (r <= 0) break;
+      ssize_t r =
+          read(fds[0], reinterpret_cast<char *>(late.data()) + got, n * sizeof(double) - got);
+      if (r <= 0)
+        break;
       got += std::size_t(r);
     }
   }
@@ -542,7 +588,8 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
   }
   char hzs[16];
   std::snprintf(hzs, sizeof hzs, "%g", hz);
-  return summarize(late, std::string("step_jitter_") + hzs + "hz", loaded ? "fb-loaded" : "fb", "us",
+  return summarize(late, std::string("step_jitter_") + hzs + "hz", loaded ? "fb-loaded" : "fb",
+                   "us",
                    "lateness of each periodic wake after its due time (blackboard wall clock), " +
                        std::to_string(ticks) + " ticks after 3 warm-up, subscriber on cpu0, " +
                        (loaded ? "a busy loop on cpu1" : "machine otherwise idle"));
@@ -563,21 +610,25 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
   std::vector<double> lat;
   for (int i = 0; i < 5000; ++i) {
     auto c = fb::component(bb, "Lat");
-    if (c && c->state == fb::ComponentState::inactive) break;
+    if (c && c->state == fb::ComponentState::inactive)
+      break;
     std::this_thread::sleep_for(1ms);
   }
   for (int r = 0; r < rounds; ++r) {
     auto h = bb.find("Lat/out/steps");
     std::uint64_t seq = h ? bb.read(*h)->seq : 0;
     std::uint64_t t0 = bb.now_ns();
-    if (!fb::activate(bb, "Lat", "bench", true)) break;
-    if (!bb.wait_for_change("Lat/out/steps", seq, fb::after(5s))) break;
+    if (!fb::activate(bb, "Lat", "bench", true))
+      break;
+    if (!bb.wait_for_change("Lat/out/steps", seq, fb::after(5s)))
+      break;
     auto s = bb.get("Lat/out/steps").value();
     lat.push_back(double(s.stamp_ns - t0) / 1000.0);
     (void)fb::deactivate(bb, "Lat", "bench", true);
     for (int i = 0; i < 5000; ++i) {
       auto c = fb::component(bb, "Lat");
-      if (c && c->state == fb::ComponentState::inactive) break;
+      if (c && c->state == fb::ComponentState::inactive)
+        break;
       std::this_thread::sleep_for(100us);
     }
   }
@@ -585,9 +636,9 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
   waitpid(comp, nullptr, 0);
   return summarize(lat, "activation_latency", "fb", "us",
                    "activate() of a component process at 100 Hz to the stamp of its first step's "
-                   "write; " + std::to_string(rounds) + " activations, deactivated in between");
+                   "write; " +
+                       std::to_string(rounds) + " activations, deactivated in between");
 }
-
 
 // --- fb-sim real-time factor: lockstep, as fast as the machine allows ---------------------------
 
@@ -601,22 +652,25 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
     char line[512];
     double rtf = 0, wall = 0, sim = 0;
     while (f && std::fgets(line, sizeof line, f))
-      if (std::sscanf(line, "fb-sim: %lf s simulated in %lf s (real-time factor %lf", &sim, &wall, &rtf) == 3) break;
-    if (f) pclose(f);
+      if (std::sscanf(line, "fb-sim: %lf s simulated in %lf s (real-time factor %lf", &sim, &wall,
+                      &rtf) == 3)
+        break;
+    if (f)
+      pclose(f);
     Stats s;
     s.case_name = "sim_rtf";
     s.system = camera ? "fb-sim-640x480@30" : "fb-sim-physics";
     s.unit = "x";
     s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
     s.n = 1;
-    s.method = std::to_string(secs) + " s of sim time in lockstep (fbd --clock external, no component), " +
+    s.method = std::to_string(secs) +
+               " s of sim time in lockstep (fbd --clock external, no component), " +
                (camera ? "640x480 BGR frames rendered at 30 fps into Camera/image" : "no camera") +
                "; figure = sim time / wall time of the fb-sim process";
     out.push_back(s);
   }
   return out;
 }
-
 
 // --- fb-bridge: two blackboards joined by two mirroring bridges over Cyclone DDS on loopback ----
 
@@ -626,7 +680,8 @@ struct Proc {
     pid = fork();
     if (pid == 0) {
       std::vector<char *> a;
-      for (auto &x : argv) a.push_back(const_cast<char *>(x.c_str()));
+      for (auto &x : argv)
+        a.push_back(const_cast<char *>(x.c_str()));
       a.push_back(nullptr);
       int devnull = open("/dev/null", O_WRONLY);
       dup2(devnull, 2);
@@ -642,13 +697,16 @@ struct Proc {
     std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
     std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     auto close = s.rfind(')');
-    if (close == std::string::npos) return 0;
+    if (close == std::string::npos)
+      return 0;
     std::istringstream in(s.substr(close + 2));
     std::string x;
     unsigned long long ut = 0, st = 0;
     for (int i = 3; i <= 15 && in >> x; ++i) {
-      if (i == 14) ut = std::stoull(x);
-      if (i == 15) st = std::stoull(x);
+      if (i == 14)
+        ut = std::stoull(x);
+      if (i == 15)
+        st = std::stoull(x);
     }
     return double(ut + st) / double(sysconf(_SC_CLK_TCK));
   }
@@ -658,22 +716,25 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
   std::vector<Stats> out;
   FbdProc a(bin_dir, {}, "_a"), b(bin_dir, {}, "_b");
   const std::string dom = std::to_string(100 + getpid() % 100);
-  Proc ba({bin_dir + "/fb-bridge", "-b", a.name, "--loopback", "--domain", dom, "--mirror", "PP/*", "--allow-write",
-           "PP/pong", "--publish", "Camera/*", "--image", "jpeg"});
-  Proc bb({bin_dir + "/fb-bridge", "-b", b.name, "--loopback", "--domain", dom, "--mirror", "PP/*", "--allow-write",
-           "PP/ping", "--subscribe", "Camera/*", "--allow-write", "Camera/*"});
+  Proc ba({bin_dir + "/fb-bridge", "-b", a.name, "--loopback", "--domain", dom, "--mirror", "PP/*",
+           "--allow-write", "PP/pong", "--publish", "Camera/*", "--image", "jpeg"});
+  Proc bb({bin_dir + "/fb-bridge", "-b", b.name, "--loopback", "--domain", dom, "--mirror", "PP/*",
+           "--allow-write", "PP/ping", "--subscribe", "Camera/*", "--allow-write", "Camera/*"});
   auto A = fb::Blackboard::attach(a.name, "bench-ping").value();
-  auto ping = A.declare("PP/ping", fb::Type::int64).value(), pong = A.declare("PP/pong", fb::Type::int64).value();
+  auto ping = A.declare("PP/ping", fb::Type::int64).value(),
+       pong = A.declare("PP/pong", fb::Type::int64).value();
   // The echo on B: every PP/ping it sees goes back as PP/pong.
   pid_t echo = fork();
   if (echo == 0) {
     pin(1); // as the raw Cyclone ping-pong: pinger on cpu0, echo on cpu1
     auto B = fb::Blackboard::attach(b.name, "bench-echo").value();
-    auto bp = B.declare("PP/ping", fb::Type::int64).value(), bq = B.declare("PP/pong", fb::Type::int64).value();
+    auto bp = B.declare("PP/ping", fb::Type::int64).value(),
+         bq = B.declare("PP/pong", fb::Type::int64).value();
     auto sub = B.subscribe(bp).value();
     for (;;) {
       auto w = sub.wait(fb::after(std::chrono::seconds(5)));
-      if (!w || !*w) _exit(0);
+      if (!w || !*w)
+        _exit(0);
       (void)B.write(bq, B.read_as<std::int64_t>(bp)->value);
     }
   }
@@ -684,15 +745,18 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     auto end = std::chrono::steady_clock::now() + limit;
     while (std::chrono::steady_clock::now() < end) {
       auto w = sub.wait(std::min(end, fb::after(limit)));
-      if (!w) return false;
-      if (A.read_as<std::int64_t>(pong)->value == k) return true;
+      if (!w)
+        return false;
+      if (A.read_as<std::int64_t>(pong)->value == k)
+        return true;
     }
     return false;
   };
   // Discovery and matching: until a round gets through.
   std::int64_t k = 1;
   bool up = false;
-  for (int i = 0; i < 300 && !up; ++i) up = round(k++, std::chrono::milliseconds(100));
+  for (int i = 0; i < 300 && !up; ++i)
+    up = round(k++, std::chrono::milliseconds(100));
   if (!up) {
     std::fprintf(stderr, "fb-bench: the bridges did not connect\n");
     kill(echo, SIGKILL);
@@ -703,18 +767,21 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
   int lost = 0;
   for (int i = 0; i < rounds + 200; ++i) {
     auto t0 = now_ns();
-    bool ok = round(k++, std::chrono::milliseconds(200)); // a lost best-effort sample: the next round
+    bool ok =
+        round(k++, std::chrono::milliseconds(200)); // a lost best-effort sample: the next round
     if (!ok) {
       ++lost;
       continue;
     }
-    if (i >= 200) rtt.push_back(double(now_ns() - t0) / 1000.0);
+    if (i >= 200)
+      rtt.push_back(double(now_ns() - t0) / 1000.0);
   }
-  out.push_back(summarize(rtt, "pingpong_8B", "fb-bridge-x2", "us",
-                          "round trip A -> bridge -> DDS -> bridge -> B -> bridge -> DDS -> bridge -> A: an int64 "
-                          "written on blackboard A, echoed by a process on blackboard B; fb-bridge --mirror on "
-                          "both, Cyclone DDS 0.10 loopback, best-effort stream topic; " + std::to_string(lost) +
-                          " rounds lost and retried"));
+  out.push_back(summarize(
+      rtt, "pingpong_8B", "fb-bridge-x2", "us",
+      "round trip A -> bridge -> DDS -> bridge -> B -> bridge -> DDS -> bridge -> A: an int64 "
+      "written on blackboard A, echoed by a process on blackboard B; fb-bridge --mirror on "
+      "both, Cyclone DDS 0.10 loopback, best-effort stream topic; " +
+          std::to_string(lost) + " rounds lost and retried"));
   kill(echo, SIGKILL);
   waitpid(echo, nullptr, 0);
   // Updates per second: A offers writes evenly spaced (a sleep per write, so the writer leaves the
@@ -730,7 +797,8 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
       const std::int64_t period = 1'000'000 / per_ms;
       while (now_ns() - t0 < dur) {
         (void)A.write(ping, k + n++);
-        std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + n * period)));
+        std::this_thread::sleep_until(
+            std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + n * period)));
       }
       double secs = double(now_ns() - t0) / 1e9;
       std::this_thread::sleep_for(std::chrono::milliseconds(200)); // the tail in flight
@@ -741,9 +809,11 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
       s.unit = "x";
       s.p50 = s.p90 = s.p99 = s.max = s.mean = double(recv1 - recv0) / secs;
       s.n = std::size_t(n);
-      s.method = "updates per second taken in on B while A offers " + std::to_string(per_ms * 1000) +
-                 " writes/s of one int64, evenly spaced (" + std::to_string(n) +
-                 " writes); best-effort keep-last-1: what is not carried is coalesced, the latest always arrives";
+      s.method = "updates per second taken in on B while A offers " +
+                 std::to_string(per_ms * 1000) + " writes/s of one int64, evenly spaced (" +
+                 std::to_string(n) +
+                 " writes); best-effort keep-last-1: what is not carried is coalesced, the latest "
+                 "always arrives";
       out.push_back(s);
     }
   }
@@ -753,23 +823,26 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     auto B = fb::Blackboard::attach(b.name, "bench-img").value();
     cv::Mat frame(480, 640, CV_8UC3);
     fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
-    fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{}, Eigen::Vector3d(2, 0.3, 0.0325),
-                fb::sim::Look{}, 1, frame);
+    fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{},
+                    Eigen::Vector3d(2, 0.3, 0.0325), fb::sim::Look{}, 1, frame);
     double c0 = ba.cpu_s() + bb.cpu_s();
     const int frames = quick ? 15 : 90;
     auto t0 = now_ns();
     for (int i = 0; i < frames; ++i) {
       auto loan = A.loan(img, 640 * 480 * 3).value();
       std::memcpy(loan.data().data(), frame.data, 640 * 480 * 3);
-      loan.header() = {640 * 480 * 3, 640, 480, 640 * 3, fb::PixelFormat::bgr8, 0, A.now_ns(), std::uint64_t(1000 + i)};
+      loan.header() = {640 * 480 * 3,         640, 480,        640 * 3,
+                       fb::PixelFormat::bgr8, 0,   A.now_ns(), std::uint64_t(1000 + i)};
       (void)A.publish(std::move(loan));
-      std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + (i + 1) * 33'333'333LL)));
+      std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+          std::chrono::nanoseconds(t0 + (i + 1) * 33'333'333LL)));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     double wall = double(now_ns() - t0) / 1e9, cpu = ba.cpu_s() + bb.cpu_s() - c0;
     std::uint64_t last = 0;
     if (auto h = B.find("Camera/image"))
-      if (auto v = B.view(*h)) last = v->header().frame;
+      if (auto v = B.view(*h))
+        last = v->header().frame;
     Stats s;
     s.case_name = "bridge_image_30hz";
     s.system = "fb-bridge-jpeg";
@@ -777,14 +850,16 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
     s.p50 = s.p90 = s.p99 = s.max = s.mean = 100 * cpu / wall;
     s.n = std::size_t(frames);
     s.method = "640x480 BGR frames published at 30 Hz on A for " + std::to_string(frames / 30) +
-               " s, JPEG q80 across two bridges (default --image-hz 15 caps it); figure = % of one core used by both "
-               "bridge processes together; last frame seen on B: " + std::to_string(last) + " of " +
-               std::to_string(1000 + frames - 1);
+               " s, JPEG q80 across two bridges (default --image-hz 15 caps it); figure = % of one "
+               "core used by both "
+               "bridge processes together; last frame seen on B: " +
+               std::to_string(last) + " of " + std::to_string(1000 + frames - 1);
     out.push_back(s);
   }
   cpu_set_t all;
   CPU_ZERO(&all);
-  for (int c = 0; c < int(sysconf(_SC_NPROCESSORS_ONLN)); ++c) CPU_SET(c, &all);
+  for (int c = 0; c < int(sysconf(_SC_NPROCESSORS_ONLN)); ++c)
+    CPU_SET(c, &all);
   sched_setaffinity(0, sizeof all, &all); // unpinned again for the cases after this one
   return out;
 }
@@ -793,14 +868,15 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
 
 Stats followball_rtf(const std::string &bin_dir, int runs) {
   std::string json = "/tmp/fb_bench_eval_" + std::to_string(getpid()) + ".json";
-  std::string cmd = "'" + bin_dir + "/fb-eval' --random " + std::to_string(runs) + " --seed 7 --json " + json +
-                    " >/dev/null 2>&1";
+  std::string cmd = "'" + bin_dir + "/fb-eval' --random " + std::to_string(runs) +
+                    " --seed 7 --json " + json + " >/dev/null 2>&1";
   double rtf = NAN;
   if (std::system(cmd.c_str()) == 0) {
     std::ifstream in(json);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     auto at = text.find("\"rtf_p50\": ");
-    if (at != std::string::npos) rtf = std::strtod(text.c_str() + at + 11, nullptr);
+    if (at != std::string::npos)
+      rtf = std::strtod(text.c_str() + at + 11, nullptr);
   }
   std::remove(json.c_str());
   Stats s;
@@ -809,9 +885,10 @@ Stats followball_rtf(const std::string &bin_dir, int runs) {
   s.unit = "x";
   s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
   s.n = runs;
-  s.method = "fb-eval --random " + std::to_string(runs) +
-             " --seed 7: fbd, fb-sim (640x480@30 BGR) and the five components as processes in lockstep; "
-             "figure = p50 over runs of sim time to STOP / wall time from fb-launch's start";
+  s.method =
+      "fb-eval --random " + std::to_string(runs) +
+      " --seed 7: fbd, fb-sim (640x480@30 BGR) and the five components as processes in lockstep; "
+      "figure = p50 over runs of sim time to STOP / wall time from fb-launch's start";
   return s;
 }
 
@@ -833,24 +910,32 @@ std::vector<Stats> ballperception_frame(int frames) {
     for (int i = 0; i < frames + 10; ++i) {
       std::int64_t t0 = now_ns();
       fb::BallSeen r;
-      if (mode == 0) r = det.detect_bgr(bgr, {});
-      else if (mode == 1) r = det.detect(hsv, {});
+      if (mode == 0)
+        r = det.detect_bgr(bgr, {});
+      else if (mode == 1)
+        r = det.detect(hsv, {});
       else {
         cv::cvtColor(bgr, h2, cv::COLOR_BGR2HSV);
         cv::inRange(h2, cv::Scalar(5, 120, 70), cv::Scalar(25, 255, 255), mask);
         r.seen = cv::connectedComponentsWithStats(mask, lab, st, ce, 8, CV_32S) > 1;
       }
       std::int64_t t1 = now_ns();
-      if (!r.seen) std::exit(6);
-      if (i >= 10) ms.push_back(double(t1 - t0) / 1e6);
+      if (!r.seen)
+        std::exit(6);
+      if (i >= 10)
+        ms.push_back(double(t1 - t0) / 1e6);
     }
     const char *sys = mode == 0 ? "fb-bgr" : mode == 1 ? "fb-hsv" : "opencv-whole-frame";
-    const char *how = mode == 0   ? "BGR frame: colour table on a half-resolution grid, labels, full-resolution box of the largest blob"
-                      : mode == 1 ? "HSV frame (Camera/colorspace = HSV): thresholds on the grid, labels, box"
-                                  : "reference: cvtColor to HSV, inRange and connectedComponentsWithStats on the whole frame";
-    out.push_back(summarize(ms, "ballperception_frame", sys, "ms",
-                            std::string("BallPerception's per-frame work on a rendered 640x480 frame, one core; ") + how +
-                                "; " + std::to_string(frames) + " frames after 10 warm-up"));
+    const char *how =
+        mode == 0   ? "BGR frame: colour table on a half-resolution grid, labels, full-resolution "
+                      "box of the largest blob"
+        : mode == 1 ? "HSV frame (Camera/colorspace = HSV): thresholds on the grid, labels, box"
+                    : "reference: cvtColor to HSV, inRange and connectedComponentsWithStats on the "
+                      "whole frame";
+    out.push_back(summarize(
+        ms, "ballperception_frame", sys, "ms",
+        std::string("BallPerception's per-frame work on a rendered 640x480 frame, one core; ") +
+            how + "; " + std::to_string(frames) + " frames after 10 warm-up"));
   }
   return out;
 }
@@ -872,7 +957,8 @@ std::string machine() {
 std::string json_escape(const std::string &s) {
   std::string o;
   for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
+    if (c == '"' || c == '\\')
+      o += '\\';
     o += c;
   }
   return o;
@@ -900,11 +986,13 @@ int main(int argc, char **argv) {
     bin_dir = std::string(buf).substr(0, std::string(buf).rfind('/'));
   }
   auto want = [&](const std::string &what) {
-    if (only.empty()) return true;
+    if (only.empty())
+      return true;
     std::stringstream ss(only);
     std::string item;
     while (std::getline(ss, item, ','))
-      if (what.find(item) != std::string::npos) return true;
+      if (what.find(item) != std::string::npos)
+        return true;
     return false;
   };
   std::vector<Stats> rows;
@@ -916,16 +1004,23 @@ int main(int argc, char **argv) {
     rows.push_back(std::move(s));
   };
   std::printf("machine: %s\n", machine().c_str());
-  if (want("limit-spin") || want("pingpong")) add(limit_pingpong(false));
-  if (want("limit-futex") || want("pingpong")) add(limit_pingpong(true));
+  if (want("limit-spin") || want("pingpong"))
+    add(limit_pingpong(false));
+  if (want("limit-futex") || want("pingpong"))
+    add(limit_pingpong(true));
   {
-    FbdProc fbd(bin_dir, {"--pool", "4K:64", "--pool", "1M:16", "--pool", "4M:4", "--capacity", "512"});
-    if (want("fb-blocking") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::block));
-    if (want("fb-spin") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::spin));
-    if (want("fb-adaptive") || want("pingpong")) add(fb_pingpong(fbd.name, fb::WaitMode::adaptive));
+    FbdProc fbd(bin_dir,
+                {"--pool", "4K:64", "--pool", "1M:16", "--pool", "4M:4", "--capacity", "512"});
+    if (want("fb-blocking") || want("pingpong"))
+      add(fb_pingpong(fbd.name, fb::WaitMode::block));
+    if (want("fb-spin") || want("pingpong"))
+      add(fb_pingpong(fbd.name, fb::WaitMode::spin));
+    if (want("fb-adaptive") || want("pingpong"))
+      add(fb_pingpong(fbd.name, fb::WaitMode::adaptive));
     if (want("scalar"))
       for (bool c : {false, true})
-        for (auto &s : fb_scalar(fbd.name, c)) add(s);
+        for (auto &s : fb_scalar(fbd.name, c))
+          add(s);
     if (want("payload"))
       for (auto b : kPayloads) {
         add(fb_payload(fbd.name, b));
@@ -935,56 +1030,67 @@ int main(int argc, char **argv) {
       for (bool loaded : {false, true})
         for (double hz : {10.0, 100.0, 1000.0})
           add(step_jitter(fbd.name, hz, quick ? int(hz / 5) + 2 : int(hz * 3), loaded));
-    if (want("activation")) add(activation_latency(bin_dir, fbd.name, quick ? 5 : 50));
+    if (want("activation"))
+      add(activation_latency(bin_dir, fbd.name, quick ? 5 : 50));
     if (want("fanout"))
       for (int k : quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
-        for (auto &s : fb_fanout(fbd.name, k)) add(s);
+        for (auto &s : fb_fanout(fbd.name, k))
+          add(s);
   }
   if (want("ballperception"))
-    for (auto &s : ballperception_frame(quick ? 20 : 300)) add(s);
+    for (auto &s : ballperception_frame(quick ? 20 : 300))
+      add(s);
   if (want("sim") && exists(bin_dir + "/fb-sim"))
-    for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0)) add(s);
-  if (want("followball") && !quick && exists(bin_dir + "/fb-eval")) add(followball_rtf(bin_dir, 5));
+    for (auto &s : sim_rtf(bin_dir, quick ? 1.0 : 20.0))
+      add(s);
+  if (want("followball") && !quick && exists(bin_dir + "/fb-eval"))
+    add(followball_rtf(bin_dir, 5));
   if (want("bridge") && exists(bin_dir + "/fb-bridge"))
-    for (auto &s : bridge_cases(bin_dir, quick ? 200 : g_rounds / 5, quick)) add(s);
+    for (auto &s : bridge_cases(bin_dir, quick ? 200 : g_rounds / 5, quick))
+      add(s);
   if (want("vars"))
     for (int n : quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
-      for (auto &s : fb_vars(bin_dir, n)) add(s);
+      for (auto &s : fb_vars(bin_dir, n))
+        add(s);
   std::string rounds = std::to_string(g_rounds), warm = std::to_string(g_warmup);
-  if ((want("iceoryx") || want("pingpong") || want("payload")) && exists(bin_dir + "/fb-bench-iceoryx")) {
+  if ((want("iceoryx") || want("pingpong") || want("payload")) &&
+      exists(bin_dir + "/fb-bench-iceoryx")) {
     Roudi roudi;
     std::string m = kMethodRtt() + "; iceoryx 2.0.3 untyped pub/sub, loan+publish, take+release, "
-                    "queue 1; RouDi started by fb-bench";
+                                   "queue 1; RouDi started by fb-bench";
     for (const char *mode : {"waitset", "spin"})
       if (want("iceoryx") || want("pingpong"))
-        if (auto r = run_peer({bin_dir + "/fb-bench-iceoryx", mode, rounds, warm, "8"}, "pingpong_8B",
-                              std::string("iceoryx-") + mode, m + " (" + mode + ")"))
+        if (auto r = run_peer({bin_dir + "/fb-bench-iceoryx", mode, rounds, warm, "8"},
+                              "pingpong_8B", std::string("iceoryx-") + mode, m + " (" + mode + ")"))
           add(*r);
     if (want("payload") || want("iceoryx"))
       for (auto b : kPayloads)
-        if (auto r = run_peer({bin_dir + "/fb-bench-iceoryx", "waitset", rounds, warm, std::to_string(b)},
-                              "payload_" + std::to_string(b), "iceoryx-loan", m + "; N-byte loan, 8 B written"))
+        if (auto r = run_peer(
+                {bin_dir + "/fb-bench-iceoryx", "waitset", rounds, warm, std::to_string(b)},
+                "payload_" + std::to_string(b), "iceoryx-loan", m + "; N-byte loan, 8 B written"))
           add(*r);
   }
   if ((want("cyclonedds") || want("pingpong")) && exists(bin_dir + "/fb-bench-cyclonedds"))
-    if (auto r = run_peer({bin_dir + "/fb-bench-cyclonedds", rounds, warm, "8"}, "pingpong_8B", "cyclonedds",
-                          kMethodRtt() + "; Cyclone DDS 0.10 C API on loopback, reliable keep-last-1, "
-                                         "waitset wake-up"))
+    if (auto r = run_peer(
+            {bin_dir + "/fb-bench-cyclonedds", rounds, warm, "8"}, "pingpong_8B", "cyclonedds",
+            kMethodRtt() + "; Cyclone DDS 0.10 C API on loopback, reliable keep-last-1, "
+                           "waitset wake-up"))
       add(*r);
   if (!json_out.empty()) {
     std::ofstream o(json_out);
-    o << "{\n  \"machine\": \"" << json_escape(machine()) << "\",\n  \"quick\": "
-      << (quick ? "true" : "false") << ",\n  \"rows\": [\n";
+    o << "{\n  \"machine\": \"" << json_escape(machine())
+      << "\",\n  \"quick\": " << (quick ? "true" : "false") << ",\n  \"rows\": [\n";
     for (std::size_t i = 0; i < rows.size(); ++i) {
       auto &r = rows[i];
       const char *u = r.unit.c_str(); // us, ns, or x (a ratio: sim_rtf)
       char buf[1024];
-      std::snprintf(buf, sizeof buf,
-                    "    {\"case\": \"%s\", \"system\": \"%s\", \"p50_%s\": %.4f, \"p90_%s\": %.4f, "
-                    "\"p99_%s\": %.4f, \"max_%s\": %.4f, \"mean_%s\": %.4f, \"n\": %zu, "
-                    "\"method\": \"%s\"}%s\n",
-                    r.case_name.c_str(), r.system.c_str(), u, r.p50, u, r.p90, u, r.p99, u, r.max,
-                    u, r.mean, r.n, json_escape(r.method).c_str(), i + 1 < rows.size() ? "," : "");
+      std::snprintf(
+          buf, sizeof buf,
+          "    {\"case\": \"%s\", \"system\": \"%s\", \"p50_%s\": %.4f, \"p90_%s\": %.4f, "
+          "\"p99_%s\": %.4f, \"max_%s\": %.4f, \"mean_%s\": %.4f, \"n\": %zu, "
+          "\"method\": \"%s\"}%s\n",
+          r.case_name.c_str(), r.system.c_str(), u, r.p50, u, r.p90, u, r.p99, u, r.max, u, r.mean,
+          r.n, json_escape(r.method).c_str(), i + 1 < rows.size() ? "," : "");
       o << buf;
     }
     o << "  ]\n}\n";

@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <ctime>
 #include <sched.h>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace fbbench {
@@ -42,7 +42,8 @@ inline Stats summarize(std::vector<double> v, std::string case_name, std::string
   s.unit = std::move(unit);
   s.method = std::move(method);
   s.n = v.size();
-  if (v.empty()) return s;
+  if (v.empty())
+    return s;
   std::sort(v.begin(), v.end());
   auto q = [&](double p) { return v[std::min(v.size() - 1, std::size_t(p * double(v.size())))]; };
   s.p50 = q(0.5);
@@ -50,7 +51,8 @@ inline Stats summarize(std::vector<double> v, std::string case_name, std::string
   s.p99 = q(0.99);
   s.max = v.back();
   double sum = 0;
-  for (double x : v) sum += x;
+  for (double x : v)
+    sum += x;
   s.mean = sum / double(v.size());
   return s;
 }

@@ -27,28 +27,32 @@ struct BridgeInfo {
 class Client {
 public:
   // Waits up to `wait` for a bridge of `blackboard` to show up (Errc::no_daemon if none does).
-  static Result<std::unique_ptr<Client>> open(const dds::Options &o, const std::string &blackboard,
-                                              std::chrono::milliseconds wait = std::chrono::milliseconds(5000));
+  static Result<std::unique_ptr<Client>>
+  open(const dds::Options &o, const std::string &blackboard,
+       std::chrono::milliseconds wait = std::chrono::milliseconds(5000));
   ~Client();
 
   Result<std::vector<Sample>> snapshot(const std::string &glob);
   Status set(const std::string &name, const Value &v);
-  Status activate(const std::string &comp, const std::vector<std::pair<std::string, double>> &params);
+  Status activate(const std::string &comp,
+                  const std::vector<std::pair<std::string, double>> &params);
   Status deactivate(const std::string &comp);
-  Status modulate(const std::string &comp, const std::vector<std::pair<std::string, double>> &params);
+  Status modulate(const std::string &comp,
+                  const std::vector<std::pair<std::string, double>> &params);
   Status connect(const std::string &src, const std::string &dst, double gain, double offset);
   Status disconnect(const std::string &dst);
   // The bridge's components (its fb_component instances), once all it announced have arrived.
   Result<std::vector<ComponentInfo>> components();
   std::vector<BridgeInfo> bridges();
   // Calls fn for each sample of these variables (both topics) until fn returns false.
-  Status watch(const std::vector<std::string> &names, const std::function<bool(const Sample &)> &fn);
+  Status watch(const std::vector<std::string> &names,
+               const std::function<bool(const Sample &)> &fn);
 
 private:
   Client() = default;
   Status command(int verb, const std::string &name, const std::string &name2, const Value *v,
-                 const std::vector<std::pair<std::string, double>> &params, double gain, double offset,
-                 std::vector<Sample> *vars);
+                 const std::vector<std::pair<std::string, double>> &params, double gain,
+                 double offset, std::vector<Sample> *vars);
   dds::Link link_;
   std::string bb_, me_;
   std::uint64_t next_id_ = 1;

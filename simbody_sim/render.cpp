@@ -17,7 +17,8 @@ std::vector<Eigen::Vector3d> clip_near(const std::vector<Eigen::Vector3d> &poly)
   for (std::size_t i = 0; i < poly.size(); ++i) {
     const Eigen::Vector3d &a = poly[i], &b = poly[(i + 1) % poly.size()];
     bool ain = a.x() >= kNear, bin = b.x() >= kNear;
-    if (ain) out.push_back(a);
+    if (ain)
+      out.push_back(a);
     if (ain != bin) {
       double t = (kNear - a.x()) / (b.x() - a.x());
       out.push_back(a + t * (b - a));
@@ -34,20 +35,25 @@ void fill_ground(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometr
   std::vector<std::vector<cv::Point>> contours;
   for (auto &world_xy : polys) {
     std::vector<Eigen::Vector3d> pc;
-    for (auto &p : world_xy) pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
+    for (auto &p : world_xy)
+      pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
     auto clipped = clip_near(pc);
-    if (clipped.size() < 3) continue;
+    if (clipped.size() < 3)
+      continue;
     std::vector<cv::Point> pts;
     for (auto &p : clipped) {
       auto uv = cam.project(p);
-      if (!uv) continue;
+      if (!uv)
+        continue;
       // 4-bit sub-pixel precision; far points clamp to keep integer maths sane.
       double u = std::clamp(uv->x(), -1e5, 1e5), v = std::clamp(uv->y(), -1e5, 1e5);
       pts.emplace_back(int(std::lround(u * 16)), int(std::lround(v * 16)));
     }
-    if (pts.size() >= 3) contours.push_back(std::move(pts));
+    if (pts.size() >= 3)
+      contours.push_back(std::move(pts));
   }
-  if (!contours.empty()) cv::fillPoly(img, contours, color, line_type, 4);
+  if (!contours.empty())
+    cv::fillPoly(img, contours, color, line_type, 4);
 }
 
 void fill_ground_poly(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
@@ -72,7 +78,8 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
   const Eigen::Isometry3d Tcw = T_world_camera.inverse();
   out.setTo(cv::Scalar(150, 140, 130)); // walls / sky
   double L = f.length / 2 + f.border, W = f.width / 2 + f.border;
-  fill_ground(out, cam, Tcw, {{{-L, -W}, {L, -W}, {L, W}, {-L, W}}}, cv::Scalar(40, 120, 30), cv::LINE_8);
+  fill_ground(out, cam, Tcw, {{{-L, -W}, {L, -W}, {L, W}, {-L, W}}}, cv::Scalar(40, 120, 30),
+              cv::LINE_8);
   if (f.lines) {
     double l = f.length / 2, w = f.width / 2, lw = 0.05;
     ground_line(out, cam, Tcw, {-l, -w}, {l, -w}, lw);
@@ -100,8 +107,9 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
       const int shift = 4;
       cv::Point c(int(std::lround(uv->x() * 16)), int(std::lround(uv->y() * 16)));
       cv::Vec3b base = look.ball_bgr;
-      cv::circle(out, c, int(std::lround(r * 16)), cv::Scalar(base[0] * 0.75, base[1] * 0.75, base[2] * 0.8),
-                 cv::FILLED, cv::LINE_AA, shift);
+      cv::circle(out, c, int(std::lround(r * 16)),
+                 cv::Scalar(base[0] * 0.75, base[1] * 0.75, base[2] * 0.8), cv::FILLED, cv::LINE_AA,
+                 shift);
       if (r > 3) {
         cv::Point hl(int(std::lround((uv->x()) * 16)), int(std::lround((uv->y() - 0.25 * r) * 16)));
         cv::circle(out, hl, int(std::lround(r * 0.6 * 16)), cv::Scalar(base[0], base[1], base[2]),
@@ -109,8 +117,10 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
       }
     }
   }
-  if (look.brightness != 1.0) out.convertTo(out, -1, look.brightness, 0);
-  if (look.blur > 0) cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur);
+  if (look.brightness != 1.0)
+    out.convertTo(out, -1, look.brightness, 0);
+  if (look.blur > 0)
+    cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur);
   if (look.noise_sigma > 0) {
     cv::Mat noise(out.size(), CV_16SC3);
     cv::theRNG().state = seed ? seed : 1;

@@ -39,12 +39,14 @@ public:
   void calcForce(const State &s, Vector_<SpatialVec> &body_forces, Vector_<Vec3> &,
                  Vector &) const override {
     Vec3 p = ball_.getBodyOriginLocation(s);
-    if (p[2] > r_ + 2e-3) return;
+    if (p[2] > r_ + 2e-3)
+      return;
     Vec3 v = ball_.getBodyOriginVelocity(s);
     Vec3 vh(v[0], v[1], 0);
     Real speed = vh.norm();
     Vec3 f(0);
-    if (speed > 1e-9) f = -m_ * (0.4 * std::tanh(speed / 0.02) * vh / speed + 0.3 * vh);
+    if (speed > 1e-9)
+      f = -m_ * (0.4 * std::tanh(speed / 0.02) * vh / speed + 0.3 * vh);
     Vec3 w = ball_.getBodyAngularVelocity(s);
     ball_.applyBodyForce(s, SpatialVec(-2e-5 * w, f), body_forces);
   }
@@ -90,7 +92,8 @@ struct World::Impl {
       yr = yaw_rate_cmd;
       pr = pitch_rate_cmd;
     } else {
-      yr = std::clamp((yaw_target - yaw) / dt, -yaw_speed * nao::kHeadYawMaxSpeed, yaw_speed * nao::kHeadYawMaxSpeed);
+      yr = std::clamp((yaw_target - yaw) / dt, -yaw_speed * nao::kHeadYawMaxSpeed,
+                      yaw_speed * nao::kHeadYawMaxSpeed);
       pr = std::clamp((pitch_target - pitch) / dt, -pitch_speed * nao::kHeadPitchMaxSpeed,
                       pitch_speed * nao::kHeadPitchMaxSpeed);
     }
@@ -175,8 +178,10 @@ void World::set_walk(double fx, double fy, double fw) {
 
 void World::set_head_velocity(double yaw_rate, double pitch_rate) {
   impl_->head_velocity_mode = true;
-  impl_->yaw_rate_cmd = clampc(yaw_rate, -nao::kHeadYawMaxSpeed, nao::kHeadYawMaxSpeed, impl_->clamped);
-  impl_->pitch_rate_cmd = clampc(pitch_rate, -nao::kHeadPitchMaxSpeed, nao::kHeadPitchMaxSpeed, impl_->clamped);
+  impl_->yaw_rate_cmd =
+      clampc(yaw_rate, -nao::kHeadYawMaxSpeed, nao::kHeadYawMaxSpeed, impl_->clamped);
+  impl_->pitch_rate_cmd =
+      clampc(pitch_rate, -nao::kHeadPitchMaxSpeed, nao::kHeadPitchMaxSpeed, impl_->clamped);
 }
 
 void World::set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed) {
@@ -189,10 +194,13 @@ void World::set_head_target(double yaw, double yaw_speed, double pitch, double p
 }
 
 void World::advance_to(double t) {
-  if (t > time()) impl_->ts->stepTo(t);
+  if (t > time())
+    impl_->ts->stepTo(t);
 }
 
-double World::time() const { return impl_->integ->getState().getTime(); }
+double World::time() const {
+  return impl_->integ->getState().getTime();
+}
 
 Pose2 World::robot() const {
   const State &s = impl_->integ->getState();
@@ -200,9 +208,15 @@ Pose2 World::robot() const {
           impl_->torso.getOneQ(s, MobilizerQIndex(0))};
 }
 
-std::array<double, 3> World::robot_velocity() const { return {impl_->vx, impl_->vy, impl_->wz}; }
-double World::head_yaw() const { return impl_->yaw; }
-double World::head_pitch() const { return impl_->pitch; }
+std::array<double, 3> World::robot_velocity() const {
+  return {impl_->vx, impl_->vy, impl_->wz};
+}
+double World::head_yaw() const {
+  return impl_->yaw;
+}
+double World::head_pitch() const {
+  return impl_->pitch;
+}
 
 std::array<double, 3> World::ball() const {
   const State &s = impl_->integ->getState();
@@ -218,7 +232,11 @@ std::array<double, 3> World::ball_velocity() const {
   return {v[0], v[1], v[2]};
 }
 
-long World::clamped() const { return impl_->clamped; }
-long World::steps() const { return long(impl_->integ->getNumStepsTaken()); }
+long World::clamped() const {
+  return impl_->clamped;
+}
+long World::steps() const {
+  return long(impl_->integ->getNumStepsTaken());
+}
 
 } // namespace fb::sim

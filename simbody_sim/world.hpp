@@ -13,11 +13,11 @@ namespace fb::sim {
 
 // Nao-like walk (documented defaults; configurable). Fractions in [-1,1] scale the maxima.
 struct WalkLimits {
-  double vx_max = 0.15;   // m/s forward (NAOqi: ~0.1-0.17)
-  double vy_max = 0.08;   // m/s sideways
-  double w_max = 0.8;     // rad/s turning in place
-  double a_lin = 0.4;     // m/s^2 to reach a new speed
-  double a_ang = 2.0;     // rad/s^2
+  double vx_max = 0.15; // m/s forward (NAOqi: ~0.1-0.17)
+  double vy_max = 0.08; // m/s sideways
+  double w_max = 0.8;   // rad/s turning in place
+  double a_lin = 0.4;   // m/s^2 to reach a new speed
+  double a_ang = 2.0;   // rad/s^2
 };
 
 struct Pose2 {

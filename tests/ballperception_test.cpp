@@ -12,7 +12,8 @@ using namespace fb;
 
 TEST(BallPerception, CentroidMatchesGroundTruthAndDetectsSmallBalls) {
   std::mt19937 rng(42);
-  std::uniform_real_distribution<double> dist(0.3, 5.0), bear(-0.5, 0.5), pitch(0.0, 0.5), yaw(-0.3, 0.3);
+  std::uniform_real_distribution<double> dist(0.3, 5.0), bear(-0.5, 0.5), pitch(0.0, 0.5),
+      yaw(-0.3, 0.3);
   nao::CameraModel cam = nao::CameraModel::v3();
   sim::Field field;
   sim::Look look;
@@ -34,7 +35,8 @@ TEST(BallPerception, CentroidMatchesGroundTruthAndDetectsSmallBalls) {
     // Wholly inside the image and at least 20 px: must be found, centroid within 0.02.
     bool inside = uv && uv->x() - r > 1 && uv->x() + r < cam.width - 2 && uv->y() - r > 1 &&
                   uv->y() + r < cam.height - 2;
-    bool no_ball = !uv || uv->x() + r < 0 || uv->x() - r > cam.width || uv->y() + r < 0 || uv->y() - r > cam.height;
+    bool no_ball = !uv || uv->x() + r < 0 || uv->x() - r > cam.width || uv->y() + r < 0 ||
+                   uv->y() - r > cam.height;
     if (inside && M_PI * r * r >= 20) {
       ++visible;
       detected += s.seen;
@@ -51,7 +53,8 @@ TEST(BallPerception, CentroidMatchesGroundTruthAndDetectsSmallBalls) {
   EXPECT_GT(visible, 50);
   EXPECT_EQ(detected, visible) << "every ball of >= 20 px found";
   EXPECT_LE(worst, 0.02) << "worst normalised centroid error over " << checked << " frames";
-  std::printf("[ BallPerception ] %d/%d visible balls found, worst centroid error %.4f\n", detected, visible, worst);
+  std::printf("[ BallPerception ] %d/%d visible balls found, worst centroid error %.4f\n", detected,
+              visible, worst);
 }
 
 TEST(BallPerception, NoiseSpecksDoNotMoveTheCentroid) {
@@ -63,7 +66,8 @@ TEST(BallPerception, NoiseSpecksDoNotMoveTheCentroid) {
   Eigen::Vector3d ball(1.5, 0.3, look.ball_radius);
   sim::render(cam, T, sim::Field{}, ball, look, 7, bgr);
   // A few stray orange specks far from the ball.
-  for (int i = 0; i < 5; ++i) cv::circle(bgr, cv::Point(40 + 100 * i, 440), 2, cv::Scalar(0, 110, 255), cv::FILLED);
+  for (int i = 0; i < 5; ++i)
+    cv::circle(bgr, cv::Point(40 + 100 * i, 440), 2, cv::Scalar(0, 110, 255), cv::FILLED);
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   BallDetector det;
   auto uv = cam.project(T.inverse() * ball);

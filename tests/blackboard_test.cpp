@@ -1,6 +1,6 @@
 // The blackboard API in one process against a real fbd: types, errors, links, batch, blobs.
-#include "fb_test_util.hpp"
 #include "fb/waitset.hpp"
+#include "fb_test_util.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -54,8 +54,9 @@ TEST_F(BlackboardTest, PaperNamesAreValidAndBadNamesAreRejectedWithTheName) {
   EXPECT_TRUE(bb.declare("BallPerception/x", Type::float64));
   EXPECT_TRUE(bb.declare("Motion/Synchro", Type::int64));
   EXPECT_TRUE(bb.declare("a.b-c_d/E9", Type::int64));
-  for (const std::string &bad : std::vector<std::string>{"", "/x", "x/", "a//b", "has space", "ünï", std::string(64, 'a'),
-                          std::string("nul\0x", 5), "semi;colon"}) {
+  for (const std::string &bad :
+       std::vector<std::string>{"", "/x", "x/", "a//b", "has space", "ünï", std::string(64, 'a'),
+                                std::string("nul\0x", 5), "semi;colon"}) {
     auto r = bb.declare(bad, Type::float64);
     EXPECT_EQ(r.code(), Errc::invalid_argument) << bad;
     EXPECT_NE(r.message().find("bad variable name"), std::string::npos) << r.message();
@@ -134,7 +135,8 @@ TEST_F(BlackboardTest, SetDeclaresOnFirstWriteAndListFiltersByGlob) {
   EXPECT_EQ(l[2].seq, 1u);
   EXPECT_EQ(l[2].writer, "BlackboardTest");
   EXPECT_EQ(bb.list("Head/*").size(), 1u);
-  EXPECT_TRUE(eventually([&] { return bb.list("sys/*").size() >= 5; })) << "fbd publishes its health";
+  EXPECT_TRUE(eventually([&] { return bb.list("sys/*").size() >= 5; }))
+      << "fbd publishes its health";
 }
 
 TEST_F(BlackboardTest, BatchReadIsOneSnapshotAndBatchWriteAppliesInOrder) {
@@ -253,7 +255,8 @@ TEST_F(BlackboardTest, ChunksReturnToThePoolWhenViewsAndValuesGo) {
   auto img = bb.declare("Blob/b", Type::blob).value();
   auto used = [&] {
     std::uint32_t u = 0;
-    for (auto &p : bb.daemon_info().pools) u += p.used;
+    for (auto &p : bb.daemon_info().pools)
+      u += p.used;
     return u;
   };
   const std::uint32_t base = used();
@@ -279,7 +282,8 @@ TEST_F(BlackboardTest, DaemonInfoDescribesTheSegment) {
   EXPECT_EQ(d.pools[1].count, 2u);
   EXPECT_EQ(d.clock, ClockMode::wall);
   bool found = false;
-  for (auto &p : bb.processes()) found |= p.name == "BlackboardTest" && p.pid == getpid();
+  for (auto &p : bb.processes())
+    found |= p.name == "BlackboardTest" && p.pid == getpid();
   EXPECT_TRUE(found);
   EXPECT_TRUE(eventually([&] { return bb.get("sys/uptime_s").ok(); }));
 }
@@ -308,9 +312,11 @@ TEST_F(BlackboardTest, ReplicaWritesKeepTheOriginsSeqAndStamp) {
 
 TEST_F(BlackboardTest, WaitSetWakesOnAnyOfItsVariables) {
   std::vector<Handle> hs;
-  for (int i = 0; i < 5; ++i) hs.push_back(bb.declare("W/v" + std::to_string(i), Type::int64).value());
+  for (int i = 0; i < 5; ++i)
+    hs.push_back(bb.declare("W/v" + std::to_string(i), Type::int64).value());
   WaitSet ws(bb);
-  for (auto h : hs) ASSERT_TRUE(ws.attach(h));
+  for (auto h : hs)
+    ASSERT_TRUE(ws.attach(h));
   ASSERT_TRUE(ws.attach(hs[0])) << "twice is a no-op";
   EXPECT_EQ(ws.size(), 5u);
   EXPECT_TRUE(ws.wait(after(20ms))->empty()) << "nothing written: the deadline";

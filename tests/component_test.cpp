@@ -15,12 +15,14 @@ namespace {
 // Who holds the segment's lock (diagnostics for a wedged test): "tid N (cmdline)".
 std::string lock_owner(const std::string &bb_name) {
   auto s = detail::open_segment(bb_name);
-  if (!s) return "?";
+  if (!s)
+    return "?";
   int tid = (*s)->hdr->meta_lock.m.__data.__owner;
   std::ifstream f("/proc/" + std::to_string(tid) + "/status");
   std::string line, name = "(gone)";
   while (std::getline(f, line))
-    if (line.rfind("Tgid:", 0) == 0) name = "process " + line.substr(5);
+    if (line.rfind("Tgid:", 0) == 0)
+      name = "process " + line.substr(5);
   return "tid " + std::to_string(tid) + " " + name;
 }
 std::string g_bb_name;
@@ -57,7 +59,8 @@ protected:
     EXPECT_TRUE(eventually([&] {
       auto c = component(bb, name);
       return c && c->pid == p.pid && c->state == ComponentState::inactive;
-    })) << name << " did not register";
+    })) << name
+        << " did not register";
     return p;
   }
   ComponentState state(const std::string &n) {
@@ -77,7 +80,8 @@ protected:
 
 std::vector<std::string> holder_names(const ComponentInfo &c) {
   std::vector<std::string> v;
-  for (auto &h : c.holders) v.push_back(h.name);
+  for (auto &h : c.holders)
+    v.push_back(h.name);
   std::sort(v.begin(), v.end());
   return v;
 }
@@ -124,7 +128,8 @@ TEST_F(Components, FrequencyModulationTakesEffectWithoutRestart) {
   auto a = start("A", {"--hz", "50"});
   ASSERT_TRUE(activate(bb, "A", "tester", true));
   auto rate_after = [&](std::int64_t steps) {
-    EXPECT_TRUE(eventually([&] { return out("A/stats/steps") >= steps; }, std::chrono::milliseconds(20000)));
+    EXPECT_TRUE(eventually([&] { return out("A/stats/steps") >= steps; },
+                           std::chrono::milliseconds(20000)));
     return std::get<double>(bb.get("A/stats/rate_hz")->value);
   };
   double r50 = rate_after(110);
@@ -139,12 +144,14 @@ TEST_F(Components, FrequencyModulationTakesEffectWithoutRestart) {
 }
 
 TEST_F(Components, ConflictingActuatorsAreRefusedNamingTheHolder) {
-  auto turn = start("Turn", {"--actuators", "legs"}), go = start("GoStraight", {"--actuators", "legs"});
+  auto turn = start("Turn", {"--actuators", "legs"}),
+       go = start("GoStraight", {"--actuators", "legs"});
   auto head = start("Head", {"--actuators", "head"});
   ASSERT_TRUE(activate(bb, "Turn", "tester", true));
   auto st = activate(bb, "GoStraight", "tester", true);
   EXPECT_EQ(st.code(), Errc::refused);
-  EXPECT_NE(st.message().find("actuator 'legs' is held by 'Turn'"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("actuator 'legs' is held by 'Turn'"), std::string::npos)
+      << st.message();
   EXPECT_NE(st.message().find("activated by tester"), std::string::npos) << st.message();
   EXPECT_EQ(state("GoStraight"), ComponentState::inactive) << "nothing changed";
   EXPECT_TRUE(activate(bb, "Head", "tester", true)) << "other actuators are free";
@@ -157,14 +164,16 @@ TEST_F(Components, ConflictingActuatorsAreRefusedNamingTheHolder) {
 }
 
 TEST_F(Components, TwoProcessesRacingForLegsExactlyOneWins) {
-  auto turn = start("Turn", {"--actuators", "legs"}), go = start("GoStraight", {"--actuators", "legs"});
+  auto turn = start("Turn", {"--actuators", "legs"}),
+       go = start("GoStraight", {"--actuators", "legs"});
   ASSERT_TRUE(bb.declare("Race/go", Type::int64));
   for (int round = 1; round <= 10; ++round) {
     std::vector<pid_t> kids;
     for (const char *who : {"Turn", "GoStraight"})
       kids.push_back(fork_child([&, who] {
         auto b = fbd.attach("racer");
-        if (!b.wait_for_change("Race/go", std::uint64_t(round - 1), after(20s))) return 9;
+        if (!b.wait_for_change("Race/go", std::uint64_t(round - 1), after(20s)))
+          return 9;
         auto st = activate(b, who, "racer", true);
         return st.ok() ? 0 : st.code() == Errc::refused ? 1 : 8;
       }));
@@ -177,7 +186,8 @@ TEST_F(Components, TwoProcessesRacingForLegsExactlyOneWins) {
     }
     EXPECT_EQ(wins, 1) << "round " << round;
     EXPECT_EQ(refusals, 1) << "round " << round;
-    int active = (state("Turn") == ComponentState::active) + (state("GoStraight") == ComponentState::active);
+    int active =
+        (state("Turn") == ComponentState::active) + (state("GoStraight") == ComponentState::active);
     EXPECT_EQ(active, 1);
     ASSERT_TRUE(deactivate(bb, "Turn", "x", true));
     ASSERT_TRUE(deactivate(bb, "GoStraight", "x", true));
@@ -216,7 +226,8 @@ TEST_F(Components, AChildCrashIsSeenAndFreesItsActuators) {
   EXPECT_TRUE(becomes("A", ComponentState::crashed)) << "what its parent sees";
   EXPECT_EQ(state("P"), ComponentState::active) << "the parent lives on";
   EXPECT_TRUE(activate(bb, "B", "tester", true)) << "legs were released";
-  EXPECT_EQ(activate(bb, "A", "tester", true).code(), Errc::not_found) << "crashed: nothing to activate";
+  EXPECT_EQ(activate(bb, "A", "tester", true).code(), Errc::not_found)
+      << "crashed: nothing to activate";
   EXPECT_TRUE(eventually([&] {
     auto d = bb.get("sys/procs/last_death");
     return d && to_string(d->value).find("components=1") != std::string::npos;
@@ -230,14 +241,16 @@ TEST_F(Components, BadRequestsAreErrorsAndChangeNothing) {
             std::string::npos);
   auto st = activate(bb, "A", "tester", true, {0, {{"gain", 11.0}}});
   EXPECT_EQ(st.code(), Errc::invalid_argument);
-  EXPECT_NE(st.message().find("A/gain = 11 is out of range [0, 10]"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("A/gain = 11 is out of range [0, 10]"), std::string::npos)
+      << st.message();
   EXPECT_EQ(state("A"), ComponentState::inactive) << "a refused activation activates nothing";
   EXPECT_EQ(modulate(bb, "A", {0, {{"gain", std::string("high")}}}).code(), Errc::type_mismatch);
   EXPECT_EQ(modulate(bb, "A", {0, {{"enabled", 2.5}}}).code(), Errc::type_mismatch);
   EXPECT_EQ(modulate(bb, "A", {0, {{"mode", 1.5}}}).code(), Errc::type_mismatch);
   auto unk = modulate(bb, "A", {0, {{"gian", 1.0}}});
   EXPECT_EQ(unk.code(), Errc::not_found);
-  EXPECT_NE(unk.message().find("(it has: gain, mode, enabled)"), std::string::npos) << unk.message();
+  EXPECT_NE(unk.message().find("(it has: gain, mode, enabled)"), std::string::npos)
+      << unk.message();
   EXPECT_EQ(modulate(bb, "A", {-5, {}}).code(), Errc::invalid_argument);
   EXPECT_EQ(modulate(bb, "A", {0, {{"gain", 2.0}, {"mode", 9.0}}}).code(), Errc::invalid_argument);
   EXPECT_DOUBLE_EQ(std::get<double>(bb.get("A/param/gain")->value), 1.0) << "nothing was written";
@@ -254,7 +267,8 @@ TEST_F(Components, ParametersAreModulatedAtRuntime) {
     return g && g->seq && std::get<double>(g->value) == 2.5;
   }));
   ASSERT_TRUE(modulate(bb, "A", {0, {{"gain", std::int64_t(7)}}}));
-  EXPECT_TRUE(eventually([&] { return std::get<double>(bb.get("A/out/gain_seen")->value) == 7.0; }));
+  EXPECT_TRUE(
+      eventually([&] { return std::get<double>(bb.get("A/out/gain_seen")->value) == 7.0; }));
 }
 
 TEST_F(Components, TheContractIsPublishedOnTheBlackboard) {
@@ -308,14 +322,16 @@ TEST(Launch, StartsActivatesRestartsAndStopsEverything) {
     f << "activate = [\"P\"]\n[blackboard]\ncapacity = 256\n"
          "[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\nrestart = \"on-crash\"\n"
          "freq = 40\nparams = { gain = 3.5 }\n"
-         "[[component]]\nname = \"P\"\nbinary = \"fb-stub-component\"\nargs = [\"--children\", \"A\"]\n";
+         "[[component]]\nname = \"P\"\nbinary = \"fb-stub-component\"\nargs = [\"--children\", "
+         "\"A\"]\n";
   }
   pid_t launcher = spawn({bin("fb-launch"), file, "--name", name});
   std::optional<Blackboard> bb;
   ASSERT_TRUE(eventually([&] {
     if (!bb) {
       auto r = Blackboard::attach(name, "watcher");
-      if (r) bb.emplace(std::move(*r));
+      if (r)
+        bb.emplace(std::move(*r));
     }
     auto c = bb ? component(*bb, "A") : Result<ComponentInfo>(Errc::not_found, "");
     return c && c->state == ComponentState::active;

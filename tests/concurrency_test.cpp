@@ -21,7 +21,8 @@ TEST(Concurrency, ThreadsWritingAndReadingOneVariableNeverTear) {
       std::vector<double> vec;
       for (int k = 1; k <= kWrites; ++k) {
         vec.assign(1 + k % 64, w * 1e6 + k);
-        if (!bb.write(v, vec)) bad++;
+        if (!bb.write(v, vec))
+          bad++;
       }
       writers_done++;
     });
@@ -30,15 +31,19 @@ TEST(Concurrency, ThreadsWritingAndReadingOneVariableNeverTear) {
       std::uint64_t last = 0;
       while (writers_done < 2) {
         auto s = bb.read(v).value();
-        if (!s.seq) continue;
+        if (!s.seq)
+          continue;
         auto &vec = std::get<std::vector<double>>(s.value);
         for (double e : vec)
-          if (e != vec[0]) bad++;
-        if (s.seq < last) bad++;
+          if (e != vec[0])
+            bad++;
+        if (s.seq < last)
+          bad++;
         last = s.seq;
       }
     });
-  for (auto &t : ts) t.join();
+  for (auto &t : ts)
+    t.join();
   EXPECT_EQ(bad.load(), 0);
   EXPECT_EQ(bb.read(v)->seq, std::uint64_t(2 * kWrites));
 }
@@ -55,11 +60,13 @@ TEST(Concurrency, BlobViewsStayIntactWhileThePublisherRuns) {
     auto end = std::chrono::steady_clock::now() + 20s;
     for (int k = 1; (k <= 3000 || views < 300) && std::chrono::steady_clock::now() < end; ++k) {
       auto l = bb.loan(img, 4096);
-      if (!l) continue; // pool briefly exhausted by readers: skip a frame
+      if (!l)
+        continue; // pool briefly exhausted by readers: skip a frame
       std::memset(l->data().data(), k & 0xff, 4096);
       l->header().size = 4096;
       l->header().frame = std::uint64_t(k);
-      if (!bb.publish(std::move(*l))) bad++;
+      if (!bb.publish(std::move(*l)))
+        bad++;
     }
     stop = true;
   });
@@ -68,20 +75,25 @@ TEST(Concurrency, BlobViewsStayIntactWhileThePublisherRuns) {
     readers.emplace_back([&] {
       while (!stop) {
         auto v = bb.view(img);
-        if (!v) continue;
+        if (!v)
+          continue;
         auto first = v->data()[0];
         for (std::size_t i = 0; i < v->data().size(); i += 512)
-          if (v->data()[i] != first) bad++;
-        if (std::to_integer<int>(first) != int(v->header().frame & 0xff)) bad++;
+          if (v->data()[i] != first)
+            bad++;
+        if (std::to_integer<int>(first) != int(v->header().frame & 0xff))
+          bad++;
         views++;
       }
     });
   pub.join();
-  for (auto &t : readers) t.join();
+  for (auto &t : readers)
+    t.join();
   EXPECT_EQ(bad.load(), 0);
   EXPECT_GT(views.load(), 0);
   std::uint32_t used = 0;
-  for (auto &p : bb.daemon_info().pools) used += p.used;
+  for (auto &p : bb.daemon_info().pools)
+    used += p.used;
   EXPECT_LE(used, 2u) << "every view released its chunk";
 }
 
@@ -97,13 +109,15 @@ TEST(Concurrency, SubscriberThreadSeesEveryRoundOfAPingPong) {
   std::thread echo([&] {
     for (int k = 1; k <= kRounds; ++k) {
       while (bb.read_as<std::int64_t>(ping)->value < k)
-        if (!sub_ping.wait(after(10s)).value()) return;
+        if (!sub_ping.wait(after(10s)).value())
+          return;
       (void)bb.write(pong, std::int64_t(k));
     }
   });
   for (int k = 1; k <= kRounds; ++k) {
     ASSERT_TRUE(bb.write(ping, std::int64_t(k)));
-    while (bb.read_as<std::int64_t>(pong)->value < k) ASSERT_TRUE(sub_pong.wait(after(10s)).value());
+    while (bb.read_as<std::int64_t>(pong)->value < k)
+      ASSERT_TRUE(sub_pong.wait(after(10s)).value());
   }
   echo.join();
   EXPECT_EQ(bb.read_as<std::int64_t>(pong)->value, kRounds);
@@ -120,11 +134,14 @@ TEST(Concurrency, DeclareAndLinkRacesKeepTheTableConsistent) {
       for (int k = 0; k < 50; ++k) {
         std::string n = "R/v" + std::to_string(k); // every thread declares the same names
         auto h = bb.declare(n, Type::float64);
-        if (!h) bad++;
-        else if (!bb.write(*h, double(t))) bad++;
+        if (!h)
+          bad++;
+        else if (!bb.write(*h, double(t)))
+          bad++;
       }
     });
-  for (auto &t : ts) t.join();
+  for (auto &t : ts)
+    t.join();
   EXPECT_EQ(bad.load(), 0);
   EXPECT_EQ(bb.list("R/*").size(), 50u) << "one variable per name, however many declared it";
 }

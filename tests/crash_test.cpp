@@ -14,11 +14,14 @@ namespace {
 
 std::uint32_t pool_used(Blackboard &bb) {
   std::uint32_t u = 0;
-  for (auto &p : bb.daemon_info().pools) u += p.used;
+  for (auto &p : bb.daemon_info().pools)
+    u += p.used;
   return u;
 }
 
-void die_now() { raise(SIGKILL); }
+void die_now() {
+  raise(SIGKILL);
+}
 
 class Crash : public ::testing::Test {
 protected:
@@ -79,7 +82,8 @@ TEST_F(Crash, ReaderKilledHoldingAViewGivesItsChunkBack) {
   auto img = bb.declare("Camera/image", Type::blob).value();
   auto publish = [&](std::uint8_t fill) {
     auto l = bb.loan(img, 640 * 480 * 3);
-    if (!l) return l.status();
+    if (!l)
+      return l.status();
     std::memset(l->data().data(), fill, 640 * 480 * 3);
     l->header().size = 640 * 480 * 3;
     return bb.publish(std::move(*l));
@@ -152,8 +156,8 @@ TEST_F(Crash, PublisherKilledMidPublishKeepsThePreviousFrame) {
   auto v = bb.view(img).value();
   EXPECT_EQ(v.seq(), 1u);
   EXPECT_EQ(std::to_integer<int>(v.data()[999]), 7);
-  ASSERT_TRUE(eventually([&] { return bb.daemon_info().deaths == 1 && pool_used(bb) == base + 1; },
-                         5000ms))
+  ASSERT_TRUE(
+      eventually([&] { return bb.daemon_info().deaths == 1 && pool_used(bb) == base + 1; }, 5000ms))
       << "used=" << pool_used(bb);
   auto l = bb.loan(img, 1000).value();
   l.header().size = 1000;
@@ -169,7 +173,8 @@ TEST_F(Crash, BlockedSubscriberKilledIsReclaimedAndWritesGoOn) {
     auto b = fbd.attach("subscriber");
     auto h = b.find("K/x").value();
     auto sub = b.subscribe(h).value();
-    for (;;) (void)sub.wait();
+    for (;;)
+      (void)sub.wait();
     return 0;
   });
   ASSERT_TRUE(eventually([&] { return bb.daemon_info().subscriptions == subs0 + 1; }));
@@ -180,7 +185,8 @@ TEST_F(Crash, BlockedSubscriberKilledIsReclaimedAndWritesGoOn) {
   EXPECT_TRUE(eventually([&] { return bb.daemon_info().deaths == 1u; }, 5000ms));
   EXPECT_TRUE(bb.write(x, std::int64_t(5)));
   bool dead_listed = false;
-  for (auto &p : bb.processes()) dead_listed |= p.name == "subscriber" && p.state == "dead";
+  for (auto &p : bb.processes())
+    dead_listed |= p.name == "subscriber" && p.state == "dead";
   EXPECT_TRUE(dead_listed) << "the death stays visible";
 }
 
@@ -192,7 +198,8 @@ TEST(CrashLockstep, SubscriberKilledOwingAnAckDoesNotWedgeTheClock) {
   pid_t child = fork_child([&] {
     auto b = fbd.attach("stuck");
     auto sub = b.subscribe_periodic({10.0, true}).value();
-    if (!sub.wait(after(20s)).value()) return 1;
+    if (!sub.wait(after(20s)).value())
+      return 1;
     (void)b.set("K/ticked", true);
     pause(); // never acks
     return 0;
@@ -216,7 +223,8 @@ TEST(CrashLockstep, AStuckSubscriberTimesOutNamingIt) {
   pid_t child = fork_child([&] {
     auto b = fbd.attach("slowpoke");
     auto sub = b.subscribe_periodic({10.0, true}).value();
-    if (!sub.wait(after(20s)).value()) return 1;
+    if (!sub.wait(after(20s)).value())
+      return 1;
     (void)b.set("K/ticked", true);
     pause();
     return 0;

@@ -21,7 +21,9 @@ std::pair<int, std::string> run(const std::vector<std::string> &argv) {
   return {r.rc, r.err};
 }
 
-bool exists(const std::string &p) { return access(p.c_str(), F_OK) == 0; }
+bool exists(const std::string &p) {
+  return access(p.c_str(), F_OK) == 0;
+}
 
 } // namespace
 
@@ -91,14 +93,10 @@ TEST(Daemon, BadArgumentsAreNamedAndNothingIsCreated) {
     std::vector<std::string> args;
     std::string expect;
   } cases[] = {
-      {{"--pool", "abc"}, "bad --pool 'abc'"},
-      {{"--pool", "0:4"}, "bad --pool '0:4'"},
-      {{"--pool", "4K:0"}, "bad --pool '4K:0'"},
-      {{"--pool", "4K:x"}, "bad --pool '4K:x'"},
-      {{"--mode", "999"}, "bad --mode '999'"},
-      {{"--capacity", "0"}, "capacity"},
-      {{"--capacity", "lots"}, "capacity"},
-      {{"--clock", "sundial"}, "clock"},
+      {{"--pool", "abc"}, "bad --pool 'abc'"},   {{"--pool", "0:4"}, "bad --pool '0:4'"},
+      {{"--pool", "4K:0"}, "bad --pool '4K:0'"}, {{"--pool", "4K:x"}, "bad --pool '4K:x'"},
+      {{"--mode", "999"}, "bad --mode '999'"},   {{"--capacity", "0"}, "capacity"},
+      {{"--capacity", "lots"}, "capacity"},      {{"--clock", "sundial"}, "clock"},
   };
   for (auto &c : cases) {
     std::vector<std::string> argv{bin("fbd"), "--name", name};
@@ -142,15 +140,19 @@ TEST(Daemon, ForeignOrOtherVersionSegmentsAreRefusedClearly) {
 TEST(Daemon, PermissionDeniedIsAClearErrorNotACrash) {
   Fbd fbd({"--mode", "0600"});
   ASSERT_TRUE(fbd.ready());
-  struct stat sb{};
+  struct stat sb {};
   ASSERT_EQ(stat(detail::segment_path(fbd.name()).c_str(), &sb), 0);
   EXPECT_EQ(sb.st_mode & 0777, 0600u);
-  if (geteuid() != 0) GTEST_SKIP() << "needs root to become another user";
+  if (geteuid() != 0)
+    GTEST_SKIP() << "needs root to become another user";
   pid_t child = fork_child([&] {
-    if (setgid(65534) != 0 || setuid(65534) != 0) return 2;
+    if (setgid(65534) != 0 || setuid(65534) != 0)
+      return 2;
     auto r = Blackboard::attach(fbd.name(), "intruder");
-    if (r.code() != Errc::permission) return 3;
-    if (r.message().find("permission denied") == std::string::npos) return 4;
+    if (r.code() != Errc::permission)
+      return 3;
+    if (r.message().find("permission denied") == std::string::npos)
+      return 4;
     return 0;
   });
   EXPECT_EQ(exit_code(wait_exit(child)), 0);
@@ -173,7 +175,8 @@ TEST(Daemon, PublishesItsHealthUnderSys) {
     return a && std::get<std::int64_t>(a->value) >= 2; // fbd itself + us (+ the probe, maybe)
   }));
   // sys/ does not eat into --capacity: 100 user variables fit.
-  for (int k = 0; k < 100; ++k) ASSERT_TRUE(bb.declare("U/v" + std::to_string(k), Type::int64)) << k;
+  for (int k = 0; k < 100; ++k)
+    ASSERT_TRUE(bb.declare("U/v" + std::to_string(k), Type::int64)) << k;
   EXPECT_EQ(bb.declare("U/one_more", Type::int64).code(), Errc::full);
 }
 
@@ -195,7 +198,8 @@ TEST(Daemon, AProcessThatMissesItsHeartbeatIsShownHung) {
   ASSERT_TRUE(bb.wait_for_change("H/go", 0, after(10s)));
   auto state = [&] {
     for (auto &p : bb.processes())
-      if (p.name == "sleepy") return p.state;
+      if (p.name == "sleepy")
+        return p.state;
     return std::string("?");
   };
   EXPECT_EQ(state(), "alive");

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstdio>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <functional>
 #include <spawn.h>
 #include <string>
@@ -24,14 +24,17 @@ namespace fbtest {
 
 using namespace std::chrono_literals;
 
-inline std::string bin(const std::string &name) { return std::string(FB_BIN_DIR) + "/" + name; }
+inline std::string bin(const std::string &name) {
+  return std::string(FB_BIN_DIR) + "/" + name;
+}
 
 inline std::string unique_name(const char *tag = "t") {
   static std::atomic<int> n{0};
   const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
   std::string t = info ? info->name() : "x";
   for (auto &c : t)
-    if (!isalnum(static_cast<unsigned char>(c))) c = '_';
+    if (!isalnum(static_cast<unsigned char>(c)))
+      c = '_';
   return std::string(tag) + "_" + t.substr(0, 24) + "_" + std::to_string(getpid()) + "_" +
          std::to_string(n++);
 }
@@ -41,7 +44,8 @@ inline bool eventually(const std::function<bool()> &cond,
                        std::chrono::milliseconds limit = std::chrono::milliseconds(10000)) {
   auto end = std::chrono::steady_clock::now() + limit;
   while (std::chrono::steady_clock::now() < end) {
-    if (cond()) return true;
+    if (cond())
+      return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return cond();
@@ -49,11 +53,13 @@ inline bool eventually(const std::function<bool()> &cond,
 
 inline pid_t spawn(const std::vector<std::string> &argv, int stderr_fd = -1) {
   std::vector<char *> a;
-  for (auto &s : argv) a.push_back(const_cast<char *>(s.c_str()));
+  for (auto &s : argv)
+    a.push_back(const_cast<char *>(s.c_str()));
   a.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
-  if (stderr_fd >= 0) posix_spawn_file_actions_adddup2(&fa, stderr_fd, 2);
+  if (stderr_fd >= 0)
+    posix_spawn_file_actions_adddup2(&fa, stderr_fd, 2);
   pid_t pid = -1;
   int r = posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
@@ -61,7 +67,8 @@ inline pid_t spawn(const std::vector<std::string> &argv, int stderr_fd = -1) {
 }
 
 // Waits for pid to exit; returns its wait status, or -1 if still running at the deadline.
-inline int wait_exit(pid_t pid, std::chrono::milliseconds limit = std::chrono::milliseconds(20000)) {
+inline int wait_exit(pid_t pid,
+                     std::chrono::milliseconds limit = std::chrono::milliseconds(20000)) {
   int status = -1;
   bool done = eventually([&] { return waitpid(pid, &status, WNOHANG) == pid; }, limit);
   return done ? status : -1;
@@ -76,9 +83,11 @@ struct Captured {
 inline std::string slurp_file(const std::string &p) {
   std::FILE *f = std::fopen(p.c_str(), "rb");
   std::string s;
-  if (!f) return s;
+  if (!f)
+    return s;
   char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) s.append(buf, n);
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;)
+    s.append(buf, n);
   std::fclose(f);
   return s;
 }
@@ -87,7 +96,8 @@ inline Captured run_capture(const std::vector<std::string> &argv,
   char o[] = "/tmp/fbtest_out_XXXXXX", e[] = "/tmp/fbtest_err_XXXXXX";
   int fo = mkstemp(o), fe = mkstemp(e);
   std::vector<char *> a;
-  for (auto &x : argv) a.push_back(const_cast<char *>(x.c_str()));
+  for (auto &x : argv)
+    a.push_back(const_cast<char *>(x.c_str()));
   a.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
@@ -133,7 +143,8 @@ public:
   pid_t pid() const { return pid_; }
   // SIGTERM and wait; returns the exit status.
   int stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return 0;
+    if (pid_ <= 0)
+      return 0;
     kill(pid_, sig);
     int st = wait_exit(pid_);
     if (st == -1) {
@@ -145,7 +156,8 @@ public:
   }
   fb::Blackboard attach(const char *proc = "test") const {
     auto b = fb::Blackboard::attach(name_, proc);
-    if (!b) throw std::runtime_error(b.message());
+    if (!b)
+      throw std::runtime_error(b.message());
     return std::move(*b);
   }
 
@@ -171,6 +183,8 @@ inline pid_t fork_child(const std::function<int()> &fn) {
   return pid;
 }
 
-inline int exit_code(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : -1; }
+inline int exit_code(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
 
 } // namespace fbtest

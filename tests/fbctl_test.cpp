@@ -15,7 +15,9 @@ namespace {
 
 using Out = Captured;
 
-std::string slurp(const std::string &p) { return slurp_file(p); }
+std::string slurp(const std::string &p) {
+  return slurp_file(p);
+}
 
 Out run(const std::vector<std::string> &args) {
   std::vector<std::string> argv{bin("fbctl")};
@@ -112,7 +114,8 @@ TEST_F(Fbctl, BadInputGetsOneLineTheExitCodeAndChangesNothing) {
   };
   for (auto &c : cases) {
     auto r = ctl(c.args);
-    EXPECT_EQ(r.rc, c.rc) << c.args[0] << " " << (c.args.size() > 1 ? c.args[1] : "") << ": " << r.err;
+    EXPECT_EQ(r.rc, c.rc) << c.args[0] << " " << (c.args.size() > 1 ? c.args[1] : "") << ": "
+                          << r.err;
     EXPECT_NE(r.err.find(c.msg), std::string::npos) << r.err;
     if (c.rc != 0 && r.err.rfind("fbctl: ", 0) == 0) {
       EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
@@ -146,7 +149,8 @@ TEST_F(Fbctl, LsListsWithTypeValueAndWriterAndJson) {
 TEST_F(Fbctl, ConnectDisconnectAndLinks) {
   ASSERT_TRUE(bb.set("BallPerception/x", 0.5));
   ASSERT_TRUE(bb.set("Head/pan", 0.0));
-  EXPECT_EQ(ctl({"connect", "BallPerception/x", "Head/pan", "--gain", "-2", "--offset", "0.1"}).rc, 0);
+  EXPECT_EQ(ctl({"connect", "BallPerception/x", "Head/pan", "--gain", "-2", "--offset", "0.1"}).rc,
+            0);
   EXPECT_EQ(ctl({"get", "Head/pan"}).out, "-0.9\n");
   auto j = json::parse(ctl({"links", "--json"}).out);
   ASSERT_EQ(j.size(), 1u);
@@ -203,13 +207,18 @@ TEST_F(Fbctl, ActivateModulateDeactivateAndTheTree) {
   ASSERT_TRUE(eventually([&] { return component(bb, "Turn")->state == ComponentState::active; }));
   auto ref = ctl({"activate", "GoStraight"});
   EXPECT_EQ(ref.rc, 3);
-  EXPECT_NE(ref.err.find("actuator 'legs' is held by 'Turn' (active, activated by P)"), std::string::npos) << ref.err;
+  EXPECT_NE(ref.err.find("actuator 'legs' is held by 'Turn' (active, activated by P)"),
+            std::string::npos)
+      << ref.err;
   auto tree = ctl({"tree"});
-  EXPECT_NE(tree.out.find("fbctl (operator)\n└─ P [active, 20.0 Hz]\n   └─ Turn [active"), std::string::npos) << tree.out;
+  EXPECT_NE(tree.out.find("fbctl (operator)\n└─ P [active, 20.0 Hz]\n   └─ Turn [active"),
+            std::string::npos)
+      << tree.out;
   auto tj = json::parse(ctl({"tree", "--json"}).out);
   bool turn_held_by_p = false;
   for (auto &c : tj)
-    if (c["name"] == "Turn") turn_held_by_p = c["holders"][0]["name"] == "P";
+    if (c["name"] == "Turn")
+      turn_held_by_p = c["holders"][0]["name"] == "P";
   EXPECT_TRUE(turn_held_by_p);
   EXPECT_EQ(ctl({"modulate", "Turn", "gain=2.5", "freq=25"}).rc, 0);
   EXPECT_EQ(std::get<double>(bb.get("Turn/param/gain")->value), 2.5);
@@ -296,7 +305,10 @@ TEST_F(Fbctl, DaemonAndImageOut) {
 }
 
 TEST(FbctlHelp, EveryLevelHasHelp) {
-  for (std::vector<std::string> a : {std::vector<std::string>{"--help"}, {"ls", "--help"}, {"activate", "--help"}, {"wait", "--help"}}) {
+  for (std::vector<std::string> a : {std::vector<std::string>{"--help"},
+                                     {"ls", "--help"},
+                                     {"activate", "--help"},
+                                     {"wait", "--help"}}) {
     auto r = run(a);
     EXPECT_EQ(r.rc, 0);
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;

@@ -28,7 +28,8 @@ Outcome run_scenario(const std::string &body) {
   std::string name = unique_name("fbl");
   std::string scen = "/tmp/" + name + ".scen.toml", out = "/tmp/" + name + ".json";
   std::ofstream(scen) << body;
-  auto r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out}, std::chrono::milliseconds(240000));
+  auto r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out},
+                       std::chrono::milliseconds(240000));
   Outcome o;
   auto j = nlohmann::json::parse(slurp_file(out), nullptr, false);
   if (r.rc != 0 || !j.is_object() || j["per_run"].size() != 1) {
@@ -58,18 +59,19 @@ TEST_P(Reaches, TheBall) {
   EXPECT_LE(o.distance, 0.25);
   EXPECT_LE(std::abs(o.bearing), 10 * M_PI / 180);
   EXPECT_EQ(o.overlap, 0) << "Turn and GoStraight active together";
-  std::printf("[ scenario %s ] reached in %.1f s: %.3f m, %.1f deg\n", GetParam().first, o.t, o.distance,
-              o.bearing * 180 / M_PI);
+  std::printf("[ scenario %s ] reached in %.1f s: %.3f m, %.1f deg\n", GetParam().first, o.t,
+              o.distance, o.bearing * 180 / M_PI);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Scenarios, Reaches,
-    ::testing::Values(std::make_pair("ahead", "ball = { x = 1.5, y = 0.0 }\n"),
-                      std::make_pair("left", "ball = { x = 1.0, y = 1.2 }\n"),
-                      std::make_pair("right", "robot = { theta = 0.3 }\nball = { x = 1.2, y = -1.0 }\n"),
-                      std::make_pair("behind", "robot = { theta = 3.0 }\nball = { x = 1.0, y = 0.3 }\n"),
-                      std::make_pair("far", "robot = { x = -2.0 }\nball = { x = 1.5, y = 0.5 }\n"),
-                      std::make_pair("rolling", "ball = { x = 1.2, y = -0.3, vx = 0.0, vy = 0.25 }\n")),
+    ::testing::Values(
+        std::make_pair("ahead", "ball = { x = 1.5, y = 0.0 }\n"),
+        std::make_pair("left", "ball = { x = 1.0, y = 1.2 }\n"),
+        std::make_pair("right", "robot = { theta = 0.3 }\nball = { x = 1.2, y = -1.0 }\n"),
+        std::make_pair("behind", "robot = { theta = 3.0 }\nball = { x = 1.0, y = 0.3 }\n"),
+        std::make_pair("far", "robot = { x = -2.0 }\nball = { x = 1.5, y = 0.5 }\n"),
+        std::make_pair("rolling", "ball = { x = 1.2, y = -0.3, vx = 0.0, vy = 0.25 }\n")),
     [](auto &i) { return std::string(i.param.first); });
 
 TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
@@ -77,7 +79,8 @@ TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
   EXPECT_DOUBLE_EQ(p.update(0.25, 0, 0.1), 0.5);
   EXPECT_DOUBLE_EQ(p.update(5.0, 0, 0.1), 1.0) << "output limit";
   Pid i({0, 1.0, 0, -1, 1});
-  for (int k = 0; k < 100; ++k) i.update(1.0, 0, 0.1); // saturates after 1 s
+  for (int k = 0; k < 100; ++k)
+    i.update(1.0, 0, 0.1); // saturates after 1 s
   EXPECT_LE(i.integral(), 1.1) << "anti-windup: no growth while saturated";
   EXPECT_LT(i.update(-1.0, 0, 0.1), 1.0) << "comes off the limit at once";
   Pid d({0, 0, 1.0, -10, 10});
@@ -87,13 +90,15 @@ TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
 }
 
 TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
-  std::string json = "/tmp/" + unique_name("eval") + ".json", png = "/tmp/" + unique_name("eval") + ".png";
+  std::string json = "/tmp/" + unique_name("eval") + ".json",
+              png = "/tmp/" + unique_name("eval") + ".png";
   pid_t p = spawn({bin("fb-eval"), "--random", "2", "--seed", "3", "--json", json, "--png", png});
   ASSERT_EQ(exit_code(wait_exit(p, std::chrono::milliseconds(240000))), 0);
   std::ifstream f(json);
   std::string js((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  for (const char *k : {"\"runs\": 2", "\"successes\"", "\"success_rate\"", "\"time_to_ball_s\"", "\"oracle_ratio_p50\"",
-                        "\"turn_gostraight_overlap_cycles\": 0", "\"head_limit_violations\": 0", "\"per_run\""})
+  for (const char *k : {"\"runs\": 2", "\"successes\"", "\"success_rate\"", "\"time_to_ball_s\"",
+                        "\"oracle_ratio_p50\"", "\"turn_gostraight_overlap_cycles\": 0",
+                        "\"head_limit_violations\": 0", "\"per_run\""})
     EXPECT_NE(js.find(k), std::string::npos) << k << " in " << js;
   EXPECT_EQ(access(png.c_str(), F_OK), 0);
   unlink(json.c_str());
@@ -110,7 +115,8 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   for (auto [n, a] : std::vector<std::pair<const char *, const char *>>{
            {"BallPerception", ""}, {"Head", "head"}, {"Turn", "legs"}, {"GoStraight", "legs"}}) {
     std::vector<std::string> argv{bin("fb-stub-component"), "-b", fbd.name(), "--name", n};
-    if (*a) argv.insert(argv.end(), {"--actuators", a});
+    if (*a)
+      argv.insert(argv.end(), {"--actuators", a});
     kids.push_back(spawn(argv));
   }
   kids.push_back(spawn({bin("fb-followball"), "-b", fbd.name()}));
@@ -128,7 +134,8 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   };
   auto active = [&](const char *n) { return component(bb, n)->state == ComponentState::active; };
   // What the real BallPerception and Head declare (the stand-ins do not).
-  for (const char *n : {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt"}) set(n, 0.0);
+  for (const char *n : {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt"})
+    set(n, 0.0);
   set("BallPerception/seen", false);
   set("HeadYaw/position", 0.0);
   set("HeadPitch/position", 0.1);
@@ -164,7 +171,8 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
   EXPECT_GE(std::get<std::int64_t>(bb.get("FollowBall/transitions")->value), 5);
   ASSERT_TRUE(deactivate(bb, "FollowBall", "injector", true));
-  EXPECT_TRUE(eventually([&] { return !active("Head") && !active("BallPerception"); })) << "its subtree goes with it";
+  EXPECT_TRUE(eventually([&] { return !active("Head") && !active("BallPerception"); }))
+      << "its subtree goes with it";
   for (pid_t k : kids) {
     kill(k, SIGTERM);
     wait_exit(k);

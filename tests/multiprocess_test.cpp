@@ -25,7 +25,8 @@ TEST(MultiProcess, WritersAndReadersNeverSeeATornValue) {
     kids.push_back(fork_child([&, w] {
       auto bb = fbd.attach(("writer" + std::to_string(w)).c_str());
       // Start once both readers read, so the writes overlap the reads.
-      if (!bb.wait_for_change("Torn/go0", 0, after(20s)) || !bb.wait_for_change("Torn/go1", 0, after(20s)))
+      if (!bb.wait_for_change("Torn/go0", 0, after(20s)) ||
+          !bb.wait_for_change("Torn/go1", 0, after(20s)))
         return 4;
       auto v = bb.find("Torn/vec").value();
       auto s = bb.find("Torn/str").value();
@@ -34,14 +35,17 @@ TEST(MultiProcess, WritersAndReadersNeverSeeATornValue) {
         // Every element equals one number and the length follows it: a mix of two writes shows.
         double x = w * 1e6 + k;
         vec.assign(1 + k % 64, x);
-        if (!bb.write(v, vec)) return 1;
+        if (!bb.write(v, vec))
+          return 1;
         std::string str(1 + k % 200, char('a' + (k + w) % 26));
-        if (!bb.write(s, str)) return 2;
+        if (!bb.write(s, str))
+          return 2;
       }
       auto done = bb.find("Torn/done").value();
       for (;;) { // count writers done under contention: read-modify-write is not atomic, so retry
         auto cur = bb.read_as<std::int64_t>(done).value();
-        if (!bb.write(done, cur.value + 1)) return 3;
+        if (!bb.write(done, cur.value + 1))
+          return 3;
         return 0;
       }
     }));
@@ -54,31 +58,39 @@ TEST(MultiProcess, WritersAndReadersNeverSeeATornValue) {
       std::uint64_t last_v = 0, last_s = 0;
       long reads = 0;
       auto deadline = std::chrono::steady_clock::now() + 60s;
-      while (bb.read(v)->seq < std::uint64_t(2 * kWrites) && std::chrono::steady_clock::now() < deadline) {
+      while (bb.read(v)->seq < std::uint64_t(2 * kWrites) &&
+             std::chrono::steady_clock::now() < deadline) {
         auto a = bb.read(v).value();
         if (a.seq) {
           auto &vec = std::get<std::vector<double>>(a.value);
-          if (vec.empty()) return 10;
+          if (vec.empty())
+            return 10;
           for (double e : vec)
-            if (e != vec[0]) return 11; // torn
+            if (e != vec[0])
+              return 11; // torn
           int k = int(std::fmod(vec[0], 1e6));
-          if (int(vec.size()) != 1 + k % 64) return 12;
-          if (a.seq < last_v) return 13; // went back
+          if (int(vec.size()) != 1 + k % 64)
+            return 12;
+          if (a.seq < last_v)
+            return 13; // went back
           last_v = a.seq;
         }
         auto b = bb.read(s).value();
         if (b.seq) {
           auto &str = std::get<std::string>(b.value);
           for (char c : str)
-            if (c != str[0]) return 14;
-          if (b.seq < last_s) return 15;
+            if (c != str[0])
+              return 14;
+          if (b.seq < last_s)
+            return 15;
           last_s = b.seq;
         }
         ++reads;
       }
       return reads > 100 ? 0 : 16;
     }));
-  for (pid_t p : kids) EXPECT_EQ(exit_code(wait_exit(p, 90s)), 0) << "child " << p;
+  for (pid_t p : kids)
+    EXPECT_EQ(exit_code(wait_exit(p, 90s)), 0) << "child " << p;
   auto bb = fbd.attach("check");
   EXPECT_EQ(bb.read(bb.find("Torn/vec").value())->seq, std::uint64_t(2 * kWrites))
       << "writes to one variable are serialised: none lost";
@@ -96,9 +108,11 @@ TEST(MultiProcess, SeqIsStrictlyIncreasingAcrossProcessesPerReader) {
   pid_t w = fork_child([&] {
     auto bb = fbd.attach("w");
     auto h = bb.find("S/x").value();
-    if (!bb.wait_for_change("S/go", 0, after(20s))) return 2; // the reader is reading
+    if (!bb.wait_for_change("S/go", 0, after(20s)))
+      return 2; // the reader is reading
     for (int k = 1; k <= kWrites; ++k)
-      if (!bb.write(h, std::int64_t(k))) return 1;
+      if (!bb.write(h, std::int64_t(k)))
+        return 1;
     return 0;
   });
   auto bb = fbd.attach("r");
@@ -112,7 +126,8 @@ TEST(MultiProcess, SeqIsStrictlyIncreasingAcrossProcessesPerReader) {
     if (r.seq) {
       ASSERT_EQ(std::uint64_t(r.value), r.seq) << "value and seq from the same write";
     }
-    if (r.seq > last) ++increases;
+    if (r.seq > last)
+      ++increases;
     last = r.seq;
   }
   EXPECT_EQ(exit_code(wait_exit(w)), 0);
@@ -138,10 +153,13 @@ TEST_P(WaitModes, PingPongAcrossProcesses) {
     for (int k = 1; k <= kRounds; ++k) {
       for (;;) {
         auto got = sub.wait(after(10s));
-        if (!got.ok() || !*got) return 1;
-        if (bb.read_as<std::int64_t>(ping)->value >= k) break;
+        if (!got.ok() || !*got)
+          return 1;
+        if (bb.read_as<std::int64_t>(ping)->value >= k)
+          break;
       }
-      if (!bb.write(pong, std::int64_t(k))) return 2;
+      if (!bb.write(pong, std::int64_t(k)))
+        return 2;
     }
     return 0;
   });
@@ -159,7 +177,8 @@ TEST_P(WaitModes, PingPongAcrossProcesses) {
         ASSERT_TRUE(bb.write(ping, std::int64_t(k)));
         continue;
       }
-      if (bb.read_as<std::int64_t>(pong)->value >= k) break;
+      if (bb.read_as<std::int64_t>(pong)->value >= k)
+        break;
     }
   }
   EXPECT_EQ(exit_code(wait_exit(echo)), 0);

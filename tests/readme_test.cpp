@@ -15,7 +15,8 @@ static std::string slurp(const std::string &p) {
 
 TEST(Readme, ApiExampleIsQuotedVerbatimAndRuns) {
   std::string readme = slurp(std::string(FB_SOURCE_DIR) + "/README.md");
-  std::string example = slurp(std::string(FB_SOURCE_DIR) + "/shm_blackboard/examples/hello_blackboard.cpp");
+  std::string example =
+      slurp(std::string(FB_SOURCE_DIR) + "/shm_blackboard/examples/hello_blackboard.cpp");
   ASSERT_FALSE(example.empty());
   EXPECT_NE(readme.find(example), std::string::npos)
       << "README.md must quote shm_blackboard/examples/hello_blackboard.cpp verbatim";

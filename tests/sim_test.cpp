@@ -15,8 +15,10 @@ using namespace fb;
 using namespace fb::sim;
 
 namespace {
-double speed(const std::array<double, 3> &v) { return std::hypot(v[0], v[1]); }
+double speed(const std::array<double, 3> &v) {
+  return std::hypot(v[0], v[1]);
 }
+} // namespace
 
 TEST(SimWorld, ABallReleasedWithASpeedRollsAndStops) {
   WorldConfig c;
@@ -64,8 +66,10 @@ TEST(SimWorld, TheHeadNeverExceedsItsLimitsOrSpeeds) {
   std::uniform_real_distribution<double> u(-20, 20);
   double py = w.head_yaw(), pp = w.head_pitch();
   for (int k = 1; k <= 300; ++k) {
-    if (k % 7 == 0) w.set_head_target(u(rng), 1.0, u(rng) / 10, 0.5);
-    else w.set_head_velocity(u(rng), u(rng));
+    if (k % 7 == 0)
+      w.set_head_target(u(rng), 1.0, u(rng) / 10, 0.5);
+    else
+      w.set_head_velocity(u(rng), u(rng));
     w.advance_to(k * 0.01);
     double y = w.head_yaw(), p = w.head_pitch();
     ASSERT_GE(y, nao::kHeadYawMin);
@@ -128,8 +132,10 @@ TEST(SimCamera, ABallRendersAtItsAnalyticProjection) {
   cv::Mat img;
   struct Case {
     double x, y, theta, yaw, pitch, bx, by;
-  } cases[] = {{0, 0, 0, 0, 0.3, 1.5, 0.0},     {0, 0, 0, 0.3, 0.2, 1.2, 0.5},
-               {1, -1, 0.7, -0.2, 0.4, 2.0, 0.0}, {0, 0, 0, 0, 0.1, 3.0, -0.4},
+  } cases[] = {{0, 0, 0, 0, 0.3, 1.5, 0.0},
+               {0, 0, 0, 0.3, 0.2, 1.2, 0.5},
+               {1, -1, 0.7, -0.2, 0.4, 2.0, 0.0},
+               {0, 0, 0, 0, 0.1, 3.0, -0.4},
                {0, 0, 0, 0.0, 0.5, 0.8, 0.1}};
   for (auto &c : cases) {
     auto T = nao::camera_pose(c.x, c.y, c.theta, c.yaw, c.pitch, false);
@@ -166,7 +172,8 @@ TEST(SimCamera, TheTopCameraLosesANearBallAndTheBottomCameraSeesIt) {
   cv::Mat img;
   Eigen::Vector3d ball(0.3, 0, 0.0325);
   int n_top, n_bottom;
-  render(cam, nao::camera_pose(0, 0, 0, 0, nao::kHeadPitchMax, false), Field{}, ball, Look{}, 1, img);
+  render(cam, nao::camera_pose(0, 0, 0, 0, nao::kHeadPitchMax, false), Field{}, ball, Look{}, 1,
+         img);
   orange_centroid(img, n_top);
   render(cam, nao::camera_pose(0, 0, 0, 0, 0.2, true), Field{}, ball, Look{}, 1, img);
   orange_centroid(img, n_bottom);

@@ -18,7 +18,8 @@ TEST(Subscription, RateLimitedCoalescesAndAlwaysDeliversTheLatest) {
     auto x = b.find("R/x").value();
     // ~1 kHz for ~2 s: write, then wait on nothing but time (the rate is the point).
     for (int k = 1; k <= kWrites; ++k) {
-      if (!b.write(x, std::int64_t(k))) return 1;
+      if (!b.write(x, std::int64_t(k)))
+        return 1;
       std::this_thread::sleep_for(1ms);
     }
     return 0;
@@ -105,10 +106,14 @@ TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
       (void)bb.set(std::string("L/ready/") + name, true); // subscribed
       for (;;) {
         auto got = sub.wait(after(20s));
-        if (!got.ok()) return 0; // fbd went away: done
-        if (!*got) return 1;
-        if (order == 0) (void)bb.write(a, ++n);
-        else (void)bb.write(b, bb.read_as<std::int64_t>(a)->value);
+        if (!got.ok())
+          return 0; // fbd went away: done
+        if (!*got)
+          return 1;
+        if (order == 0)
+          (void)bb.write(a, ++n);
+        else
+          (void)bb.write(b, bb.read_as<std::int64_t>(a)->value);
         sub.ack();
       }
     });
@@ -154,7 +159,8 @@ TEST(Subscription, WaitersGetAnErrorWhenFbdShutsDown) {
   auto sub = bb.subscribe(h).value();
   std::thread t([&] { fbd.stop(); });
   Result<bool> got = sub.wait(after(20s));
-  while (got.ok() && *got) got = sub.wait(after(20s)); // shutdown bumps every word once
+  while (got.ok() && *got)
+    got = sub.wait(after(20s)); // shutdown bumps every word once
   t.join();
   EXPECT_EQ(got.code(), Errc::no_daemon);
 }

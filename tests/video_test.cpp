@@ -26,7 +26,8 @@ std::string make_footage(const std::string &path, Eigen::Vector2d &truth) {
   auto T = nao::camera_pose(0, 0, 0, 0, 0.3, false);
   cv::VideoWriter vw(path, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30,
                      cv::Size(cam.width, cam.height));
-  if (!vw.isOpened()) return "cannot write " + path;
+  if (!vw.isOpened())
+    return "cannot write " + path;
   cv::Mat bgr;
   for (int k = 0; k < kFrames; ++k) {
     Eigen::Vector3d ball = k < kEmpty ? Eigen::Vector3d(-1.5, 0, kBall.z()) : kBall;
@@ -34,7 +35,8 @@ std::string make_footage(const std::string &path, Eigen::Vector2d &truth) {
     vw.write(bgr);
   }
   auto uv = cam.project(T.inverse() * kBall);
-  if (!uv) return "ball not in view";
+  if (!uv)
+    return "ball not in view";
   truth = cam.normalized(uv->x(), uv->y());
   return "";
 }
@@ -59,16 +61,22 @@ TEST(VideoBackend, PerceptionRunsOnFootageAndCommandsAreRecorded) {
   ASSERT_TRUE(activate(bb, "BallPerception", "test", true));
   ASSERT_TRUE(activate(bb, "Head", "test", true));
   auto video = [&](std::vector<std::string> extra) {
-    std::vector<std::string> argv{bin("fb-video"), "-b", fbd.name(), "--source", avi, "--fps", "10", "--record", csv};
+    std::vector<std::string> argv{bin("fb-video"), "-b", fbd.name(), "--source", avi,
+                                  "--fps",         "10", "--record", csv};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return run_capture(argv, std::chrono::milliseconds(60000));
   };
   auto num = [&](const char *n) {
     auto s = bb.get(n);
-    return s && s->seq ? std::visit([](auto &v) -> double {
-      if constexpr (std::is_arithmetic_v<std::decay_t<decltype(v)>>) return double(v);
-      else return NAN;
-    }, s->value) : NAN;
+    return s && s->seq ? std::visit(
+                             [](auto &v) -> double {
+                               if constexpr (std::is_arithmetic_v<std::decay_t<decltype(v)>>)
+                                 return double(v);
+                               else
+                                 return NAN;
+                             },
+                             s->value)
+                       : NAN;
   };
 
   // The empty part: BallPerception steps on every frame (10 Hz, lockstep) and sees nothing.

@@ -47,7 +47,8 @@ static unsigned long long take_one(dds_entity_t rd, dds_entity_t ws) {
       unsigned long long s = ((fbbench_Ping *)samples[0])->seq;
       int valid = info[0].valid_data;
       dds_return_loan(rd, samples, n);
-      if (valid) return s;
+      if (valid)
+        return s;
       continue;
     }
     dds_waitset_wait(ws, NULL, 0, DDS_SECS(10));
@@ -56,7 +57,8 @@ static unsigned long long take_one(dds_entity_t rd, dds_entity_t ws) {
 
 static int run(int is_ping, int rounds, int warmup, unsigned bytes, double *rtt) {
   dds_entity_t pp = dds_create_participant(DDS_DOMAIN_DEFAULT, NULL, NULL);
-  if (pp < 0) return 2;
+  if (pp < 0)
+    return 2;
   dds_qos_t *q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
@@ -74,7 +76,8 @@ static int run(int is_ping, int rounds, int warmup, unsigned bytes, double *rtt)
     dds_subscription_matched_status_t sm;
     dds_get_publication_matched_status(wr, &pm);
     dds_get_subscription_matched_status(rd, &sm);
-    if (pm.current_count > 0 && sm.current_count > 0) break;
+    if (pm.current_count > 0 && sm.current_count > 0)
+      break;
     usleep(1000);
   }
   fbbench_Ping msg;
@@ -90,7 +93,8 @@ static int run(int is_ping, int rounds, int warmup, unsigned bytes, double *rtt)
       while (take_one(rd, ws) != k) {
       }
       long long t1 = now_ns();
-      if (k > (unsigned long long)warmup) rtt[k - (unsigned long long)warmup - 1] = (double)(t1 - t0) / 1000.0;
+      if (k > (unsigned long long)warmup)
+        rtt[k - (unsigned long long)warmup - 1] = (double)(t1 - t0) / 1000.0;
     } else {
       while (take_one(rd, ws) != k) {
       }
@@ -99,7 +103,8 @@ static int run(int is_ping, int rounds, int warmup, unsigned bytes, double *rtt)
     }
   }
   /* Let the last reply go out before the participant is deleted. */
-  if (!is_ping) dds_sleepfor(DDS_MSECS(50));
+  if (!is_ping)
+    dds_sleepfor(DDS_MSECS(50));
   free(msg.payload._buffer);
   dds_delete(pp);
   return 0;
@@ -112,7 +117,8 @@ int main(int argc, char **argv) {
   }
   int rounds = atoi(argv[1]), warmup = atoi(argv[2]);
   unsigned bytes = (unsigned)atoi(argv[3]);
-  if (!getenv("CYCLONEDDS_URI")) setenv("CYCLONEDDS_URI", kLoopback, 1);
+  if (!getenv("CYCLONEDDS_URI"))
+    setenv("CYCLONEDDS_URI", kLoopback, 1);
   pid_t echo = fork();
   if (echo == 0) {
     pin(1);
@@ -123,11 +129,13 @@ int main(int argc, char **argv) {
   int rc = run(1, rounds, warmup, bytes, rtt);
   int st = 0;
   waitpid(echo, &st, 0);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   qsort(rtt, (size_t)rounds, sizeof(double), cmp);
   double sum = 0;
-  for (int i = 0; i < rounds; ++i) sum += rtt[i];
-#define Q(p) rtt[(size_t)((p) * rounds) < (size_t)rounds ? (size_t)((p) * rounds) : (size_t)rounds - 1]
+  for (int i = 0; i < rounds; ++i)
+    sum += rtt[i];
+#define Q(p) rtt[(size_t)((p)*rounds) < (size_t)rounds ? (size_t)((p)*rounds) : (size_t)rounds - 1]
   printf("%.4f %.4f %.4f %.4f %.4f %d\n", Q(0.5), Q(0.9), Q(0.99), rtt[rounds - 1], sum / rounds,
          rounds);
   free(rtt);

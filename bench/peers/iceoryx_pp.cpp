@@ -37,14 +37,16 @@ std::uint64_t receive(iox::popo::UntypedSubscriber &sub, iox::popo::WaitSet<> *w
       sub.release(r.value());
       return v;
     }
-    if (ws) ws->wait();
+    if (ws)
+      ws->wait();
   }
 }
 
 void send(iox::popo::UntypedPublisher &pub, std::uint64_t k, std::uint32_t bytes) {
   for (;;) {
     auto l = pub.loan(bytes);
-    if (l.has_error()) continue;
+    if (l.has_error())
+      continue;
     void *p = l.value();
     std::memcpy(p, &k, 8); // written in place: no payload copy besides the 8-byte header
     pub.publish(p);
@@ -55,7 +57,8 @@ void send(iox::popo::UntypedPublisher &pub, std::uint64_t k, std::uint32_t bytes
 int run(bool waitset, bool is_ping, int rounds, int warmup, std::uint32_t bytes, int ready_fd,
         std::vector<double> *rtt) {
   std::string name = is_ping ? "fbbench-ping" : "fbbench-pong";
-  iox::runtime::PoshRuntime::initRuntime(iox::RuntimeName_t(iox::cxx::TruncateToCapacity, name.c_str()));
+  iox::runtime::PoshRuntime::initRuntime(
+      iox::RuntimeName_t(iox::cxx::TruncateToCapacity, name.c_str()));
   iox::popo::PublisherOptions po;
   po.historyCapacity = 0;
   iox::popo::SubscriberOptions so;
@@ -68,10 +71,12 @@ int run(bool waitset, bool is_ping, int rounds, int warmup, std::uint32_t bytes,
     ws->attachState(sub, iox::popo::SubscriberState::HAS_DATA).or_else([](auto) { std::exit(3); });
   }
   // Both sides wait until they see each other before the first round.
-  while (!pub.hasSubscribers()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  while (!pub.hasSubscribers())
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   if (ready_fd >= 0) {
     char c = 1;
-    if (write(ready_fd, &c, 1) != 1) return 1;
+    if (write(ready_fd, &c, 1) != 1)
+      return 1;
   }
   const std::uint64_t total = std::uint64_t(rounds + warmup);
   for (std::uint64_t k = 1; k <= total; ++k) {
@@ -81,7 +86,8 @@ int run(bool waitset, bool is_ping, int rounds, int warmup, std::uint32_t bytes,
       while (receive(sub, ws.get()) != k) {
       }
       std::int64_t t1 = now_ns();
-      if (k > std::uint64_t(warmup)) rtt->push_back(double(t1 - t0) / 1000.0);
+      if (k > std::uint64_t(warmup))
+        rtt->push_back(double(t1 - t0) / 1000.0);
     } else {
       while (receive(sub, ws.get()) != k) {
       }
@@ -102,11 +108,13 @@ int main(int argc, char **argv) {
   int rounds = std::atoi(argv[2]), warmup = std::atoi(argv[3]);
   std::uint32_t bytes = std::uint32_t(std::max(8, std::atoi(argv[4])));
   int fds[2];
-  if (pipe(fds) != 0) return 1;
+  if (pipe(fds) != 0)
+    return 1;
   pid_t echo = fork();
   if (echo == 0) {
     pin(1);
-    std::exit(run(waitset, false, rounds, warmup, bytes, fds[1], nullptr)); // runs the runtime's destructor: RouDi sees a clean exit
+    std::exit(run(waitset, false, rounds, warmup, bytes, fds[1],
+                  nullptr)); // runs the runtime's destructor: RouDi sees a clean exit
   }
   pin(0);
   std::vector<double> rtt;
@@ -114,7 +122,8 @@ int main(int argc, char **argv) {
   int rc = run(waitset, true, rounds, warmup, bytes, -1, &rtt);
   int st = 0;
   waitpid(echo, &st, 0);
-  if (rc || rtt.empty()) return 2;
+  if (rc || rtt.empty())
+    return 2;
   auto q = fbbench::summarize(rtt, "", "", "us", ""); // the same percentiles as fb-bench's
   std::printf("%.4f %.4f %.4f %.4f %.4f %zu\n", q.p50, q.p90, q.p99, q.max, q.mean, q.n);
   return 0;

@@ -32,21 +32,26 @@ struct BallSeen {
 class ColourTable {
 public:
   void build(const BallThresholds &t) {
-    if (table_ && t == built_) return;
-    if (!table_) table_ = std::make_unique<std::array<std::uint8_t, 1 << 18>>();
+    if (table_ && t == built_)
+      return;
+    if (!table_)
+      table_ = std::make_unique<std::array<std::uint8_t, 1 << 18>>();
     cv::Mat bgr(1, 1 << 18, CV_8UC3), hsv;
     for (int i = 0; i < (1 << 18); ++i)
-      bgr.at<cv::Vec3b>(0, i) = {std::uint8_t(((i >> 12) & 63) * 4 + 2), std::uint8_t(((i >> 6) & 63) * 4 + 2),
+      bgr.at<cv::Vec3b>(0, i) = {std::uint8_t(((i >> 12) & 63) * 4 + 2),
+                                 std::uint8_t(((i >> 6) & 63) * 4 + 2),
                                  std::uint8_t((i & 63) * 4 + 2)};
     cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
     for (int i = 0; i < (1 << 18); ++i) {
       const cv::Vec3b p = hsv.at<cv::Vec3b>(0, i);
-      (*table_)[std::size_t(i)] = p[0] >= t.h_min && p[0] <= t.h_max && p[1] >= t.s_min && p[2] >= t.v_min;
+      (*table_)[std::size_t(i)] =
+          p[0] >= t.h_min && p[0] <= t.h_max && p[1] >= t.s_min && p[2] >= t.v_min;
     }
     built_ = t;
   }
   bool operator()(const std::uint8_t *bgr) const {
-    return (*table_)[std::size_t(bgr[0] >> 2) << 12 | std::size_t(bgr[1] >> 2) << 6 | std::size_t(bgr[2] >> 2)];
+    return (*table_)[std::size_t(bgr[0] >> 2) << 12 | std::size_t(bgr[1] >> 2) << 6 |
+                     std::size_t(bgr[2] >> 2)];
   }
 
 private:
@@ -72,35 +77,46 @@ struct BallDetector {
   cv::Mat grid, labels, stats, centroids;
 
 private:
-  template <class IsOrange> BallSeen run(const cv::Mat &img, const BallThresholds &t, IsOrange &&is) {
+  template <class IsOrange>
+  BallSeen run(const cv::Mat &img, const BallThresholds &t, IsOrange &&is) {
     const int gw = img.cols / 2, gh = img.rows / 2;
     grid.create(gh, gw, CV_8UC1);
     for (int y = 0; y < gh; ++y) {
       const std::uint8_t *row = img.ptr<std::uint8_t>(2 * y);
       std::uint8_t *g = grid.ptr<std::uint8_t>(y);
-      for (int x = 0; x < gw; ++x) g[x] = is(row + 6 * x) ? 255 : 0;
+      for (int x = 0; x < gw; ++x)
+        g[x] = is(row + 6 * x) ? 255 : 0;
     }
     int n = cv::connectedComponentsWithStats(grid, labels, stats, centroids, 8, CV_32S);
     int best = -1, best_area = 0;
     for (int i = 1; i < n; ++i) {
       int a = stats.at<int>(i, cv::CC_STAT_AREA);
-      if (a > best_area) best_area = a, best = i;
+      if (a > best_area)
+        best_area = a, best = i;
     }
     BallSeen r;
-    if (best < 0) return r;
-    // The blob's box in full resolution, one grid cell of margin for the edge pixels between samples.
+    if (best < 0)
+      return r;
+    // The blob's box in full resolution, one grid cell of margin for the edge pixels between
+    // samples.
     int x0 = std::max(0, 2 * stats.at<int>(best, cv::CC_STAT_LEFT) - 2);
     int y0 = std::max(0, 2 * stats.at<int>(best, cv::CC_STAT_TOP) - 2);
-    int x1 = std::min(img.cols, 2 * (stats.at<int>(best, cv::CC_STAT_LEFT) + stats.at<int>(best, cv::CC_STAT_WIDTH)) + 2);
-    int y1 = std::min(img.rows, 2 * (stats.at<int>(best, cv::CC_STAT_TOP) + stats.at<int>(best, cv::CC_STAT_HEIGHT)) + 2);
+    int x1 = std::min(
+        img.cols,
+        2 * (stats.at<int>(best, cv::CC_STAT_LEFT) + stats.at<int>(best, cv::CC_STAT_WIDTH)) + 2);
+    int y1 = std::min(
+        img.rows,
+        2 * (stats.at<int>(best, cv::CC_STAT_TOP) + stats.at<int>(best, cv::CC_STAT_HEIGHT)) + 2);
     std::int64_t count = 0, sx = 0, sy = 0;
     for (int y = y0; y < y1; ++y) {
       const std::uint8_t *row = img.ptr<std::uint8_t>(y);
       for (int x = x0; x < x1; ++x)
-        if (is(row + 3 * x)) ++count, sx += x, sy += y;
+        if (is(row + 3 * x))
+          ++count, sx += x, sy += y;
     }
     r.n = int(count);
-    if (count < t.min_pixels) return r;
+    if (count < t.min_pixels)
+      return r;
     double cx = double(sx) / double(count), cy = double(sy) / double(count);
     r.x = (cx - (img.cols - 1) / 2.0) / (img.cols / 2.0);
     r.y = (cy - (img.rows - 1) / 2.0) / (img.rows / 2.0);

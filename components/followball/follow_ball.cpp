@@ -20,43 +20,52 @@ constexpr double kMaxPan = nao::kHeadYawMax; // the paper's MAX_PANANGLE
 class FollowBall : public Component {
 public:
   static Contract contract() {
-    return {.name = "FollowBall",
-            .doc = "finds the ball and walks to it",
-            .freq_hz = 2,
-            .order = 2,
-            .actuators = {},
-            .inputs = {{"BallPerception/seen", Type::boolean, "ball in the image"},
-                       {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
-                       {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
-                       {std::string(nao::kCameraActive), Type::string, "top / bottom"},
-                       {"BallPerception/y", Type::float64, "ball row, + = low", -1, 1},
-                       {"BallPerception/x", Type::float64, "ball column, + = right", -1, 1}},
-            .outputs = {{"./state", Type::string, "STOP, TURN, WALK or SEARCH"},
-                        {"./transitions", Type::int64, "state changes so far"},
-                        {"Turn/rotation", Type::float64, "-1 left .. 1 right", -1, 1},
-                        {"GoStraight/translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
-                        {"GoStraight/heading", Type::float64, "steering while walking, -1 left .. 1 right", -1, 1},
-                        {"Head/scan", Type::boolean, "sweep the head"}},
-            .params = {{"yaw_turn", Type::float64, 0.9, 0, 2, "|yaw| above: TURN, rad"},
-                       {"yaw_walk", Type::float64, 0.5, 0, 2, "|yaw| below: WALK again, rad"},
-                       {"yaw_stop", Type::float64, 0.08, 0, 2, "|bearing| within: may STOP, rad"},
-                       {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52, "top-camera pitch above (ball low in the image): switch to bottom"},
-                       {"pitch_top", Type::float64, -0.25, -0.7, 0.52, "bottom-camera pitch below: back to top"},
-                       {"pitch_stop", Type::float64, 0.42, -0.7, 0.52, "bottom-camera pitch above: STOP (~0.25 m)"},
-                       {"turn_gain", Type::float64, 3.0, 0, 10, "Turn/rotation = -gain * yaw / MAX_PAN"},
-                       {"steer_gain", Type::float64, 3.0, 0, 20, "GoStraight/heading = -gain * yaw (rad)"},
-                       {"walk_near", Type::float64, 0.85, 0, 1, "translation with the bottom camera"},
-                       {"lost_steps", Type::int64, 2, 0, 100, "steps without the ball before SEARCH"},
-                       {"half_fov", Type::float64, 0.417, 0, 1, "half the camera's horizontal field of view, rad"},
-                       {"scan_steps", Type::int64, 3, 0, 100, "SEARCH steps sweeping before turning"}},
-            .children = {"BallPerception", "Head", "Turn", "GoStraight"}};
+    return {
+        .name = "FollowBall",
+        .doc = "finds the ball and walks to it",
+        .freq_hz = 2,
+        .order = 2,
+        .actuators = {},
+        .inputs = {{"BallPerception/seen", Type::boolean, "ball in the image"},
+                   {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
+                   {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
+                   {std::string(nao::kCameraActive), Type::string, "top / bottom"},
+                   {"BallPerception/y", Type::float64, "ball row, + = low", -1, 1},
+                   {"BallPerception/x", Type::float64, "ball column, + = right", -1, 1}},
+        .outputs = {{"./state", Type::string, "STOP, TURN, WALK or SEARCH"},
+                    {"./transitions", Type::int64, "state changes so far"},
+                    {"Turn/rotation", Type::float64, "-1 left .. 1 right", -1, 1},
+                    {"GoStraight/translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
+                    {"GoStraight/heading", Type::float64,
+                     "steering while walking, -1 left .. 1 right", -1, 1},
+                    {"Head/scan", Type::boolean, "sweep the head"}},
+        .params = {{"yaw_turn", Type::float64, 0.9, 0, 2, "|yaw| above: TURN, rad"},
+                   {"yaw_walk", Type::float64, 0.5, 0, 2, "|yaw| below: WALK again, rad"},
+                   {"yaw_stop", Type::float64, 0.08, 0, 2, "|bearing| within: may STOP, rad"},
+                   {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52,
+                    "top-camera pitch above (ball low in the image): switch to bottom"},
+                   {"pitch_top", Type::float64, -0.25, -0.7, 0.52,
+                    "bottom-camera pitch below: back to top"},
+                   {"pitch_stop", Type::float64, 0.42, -0.7, 0.52,
+                    "bottom-camera pitch above: STOP (~0.25 m)"},
+                   {"turn_gain", Type::float64, 3.0, 0, 10,
+                    "Turn/rotation = -gain * yaw / MAX_PAN"},
+                   {"steer_gain", Type::float64, 3.0, 0, 20,
+                    "GoStraight/heading = -gain * yaw (rad)"},
+                   {"walk_near", Type::float64, 0.85, 0, 1, "translation with the bottom camera"},
+                   {"lost_steps", Type::int64, 2, 0, 100, "steps without the ball before SEARCH"},
+                   {"half_fov", Type::float64, 0.417, 0, 1,
+                    "half the camera's horizontal field of view, rad"},
+                   {"scan_steps", Type::int64, 3, 0, 100, "SEARCH steps sweeping before turning"}},
+        .children = {"BallPerception", "Head", "Turn", "GoStraight"}};
   }
 
   void on_activate() override {
     state_ = "";
     lost_ = 0;
     search_ = 0;
-    for (const char *c : {"BallPerception", "Head"}) report(activate(c));
+    for (const char *c : {"BallPerception", "Head"})
+      report(activate(c));
     report(connect("BallPerception/x", "Head/pan"));
     report(connect("BallPerception/y", "Head/tilt"));
     enter("SEARCH");
@@ -72,26 +81,37 @@ public:
     // Bearing of the ball from the neck: where the head points, corrected by where in the image
     // the ball sits (x = 1 is half the horizontal field of view to the right).
     yaw -= read_num("BallPerception/x") * param("half_fov");
-    if (seen && !bottom && pitch > param("pitch_bottom") && by > 0.2) set_camera(true);
-    if (seen && bottom && pitch < param("pitch_top")) set_camera(false);
+    if (seen && !bottom && pitch > param("pitch_bottom") && by > 0.2)
+      set_camera(true);
+    if (seen && bottom && pitch < param("pitch_top"))
+      set_camera(false);
     if (!seen) {
-      if (lost_ > param("lost_steps") && state_ != "SEARCH") enter("SEARCH");
+      if (lost_ > param("lost_steps") && state_ != "SEARCH")
+        enter("SEARCH");
     } else {
       bool close = bottom && pitch >= param("pitch_stop");
       double ay = std::abs(yaw);
       std::string next;
-      if (close && ay <= param("yaw_stop")) next = "STOP";
-      else if (state_ == "STOP" && close && ay <= param("yaw_turn")) next = "STOP"; // hysteresis
-      else if (ay > param("yaw_turn") || (state_ == "TURN" && ay > param("yaw_walk"))) next = "TURN";
-      else if (close) next = "TURN"; // at the ball but not facing it
-      else next = "WALK";
+      if (close && ay <= param("yaw_stop"))
+        next = "STOP";
+      else if (state_ == "STOP" && close && ay <= param("yaw_turn"))
+        next = "STOP"; // hysteresis
+      else if (ay > param("yaw_turn") || (state_ == "TURN" && ay > param("yaw_walk")))
+        next = "TURN";
+      else if (close)
+        next = "TURN"; // at the ball but not facing it
+      else
+        next = "WALK";
       enter(next);
     }
     // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
-    if (state_ == "TURN") (void)bb().write(port("Turn/rotation"), std::clamp(-param("turn_gain") * yaw / kMaxPan, -1.0, 1.0));
+    if (state_ == "TURN")
+      (void)bb().write(port("Turn/rotation"),
+                       std::clamp(-param("turn_gain") * yaw / kMaxPan, -1.0, 1.0));
     if (state_ == "WALK") {
       (void)bb().write(port("GoStraight/translation"), bottom ? param("walk_near") : 1.0);
-      (void)bb().write(port("GoStraight/heading"), std::clamp(-param("steer_gain") * yaw, -1.0, 1.0));
+      (void)bb().write(port("GoStraight/heading"),
+                       std::clamp(-param("steer_gain") * yaw, -1.0, 1.0));
     }
     if (state_ == "SEARCH") {
       ++search_;
@@ -103,7 +123,8 @@ public:
   }
 
   void on_deactivate() override {
-    for (const char *c : {"Turn", "GoStraight", "Head", "BallPerception"}) (void)deactivate(c);
+    for (const char *c : {"Turn", "GoStraight", "Head", "BallPerception"})
+      (void)deactivate(c);
     (void)bb().disconnect("Head/pan");
     (void)bb().disconnect("Head/tilt");
     (void)bb().write(port("FollowBall/state"), "STOP");
@@ -111,13 +132,18 @@ public:
 
 private:
   void enter(const std::string &s) {
-    if (s == state_) return;
+    if (s == state_)
+      return;
     // Never two walk components: let the old one go before the new one is asked for.
-    if (s != "TURN" && s != "SEARCH") report(deactivate_if("Turn"));
-    if (s != "WALK") report(deactivate_if("GoStraight"));
+    if (s != "TURN" && s != "SEARCH")
+      report(deactivate_if("Turn"));
+    if (s != "WALK")
+      report(deactivate_if("GoStraight"));
     (void)bb().write(port("Head/scan"), s == "SEARCH");
-    if (s == "TURN") report(activate("Turn"));
-    if (s == "WALK") report(activate("GoStraight"));
+    if (s == "TURN")
+      report(activate("Turn"));
+    if (s == "WALK")
+      report(activate("GoStraight"));
     if (s == "SEARCH") {
       search_ = 0;
       set_camera(false); // search far with the top camera
@@ -130,14 +156,19 @@ private:
   }
   Status deactivate_if(const char *c) {
     auto info = component(bb(), c);
-    if (!info) return {};
+    if (!info)
+      return {};
     for (auto &h : info->holders)
-      if (h.name == name()) return deactivate(c);
+      if (h.name == name())
+        return deactivate(c);
     return {};
   }
-  void set_camera(bool bottom) { (void)bb().write(port(std::string(nao::kCameraActive)), bottom ? "bottom" : "top"); }
+  void set_camera(bool bottom) {
+    (void)bb().write(port(std::string(nao::kCameraActive)), bottom ? "bottom" : "top");
+  }
   void report(const Status &s) {
-    if (!s) (void)bb().set("FollowBall/error", s.message());
+    if (!s)
+      (void)bb().set("FollowBall/error", s.message());
   }
   double read_num(std::string_view v) {
     auto r = bb().read_as<double>(port(std::string(v)));
@@ -151,4 +182,6 @@ private:
   int lost_ = 0, search_ = 0;
 };
 
-int main(int argc, char **argv) { return run_component<FollowBall>(argc, argv); }
+int main(int argc, char **argv) {
+  return run_component<FollowBall>(argc, argv);
+}

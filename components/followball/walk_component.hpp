@@ -20,7 +20,8 @@ public:
     last_ = now_s();
     // Looked up once, not by name in every step.
     in_ = port(name() + (axis_ == 0 ? "/translation" : "/rotation"));
-    if (axis_ == 0) heading_ = port(name() + "/heading");
+    if (axis_ == 0)
+      heading_ = port(name() + "/heading");
     target_ = port(std::string(nao::kWalkTarget));
   }
   void step() override {

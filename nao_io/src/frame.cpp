@@ -5,10 +5,14 @@
 namespace fb::nao {
 
 bool parse_resolution(std::string_view s, int &width, int &height) {
-  if (s == "640x480") width = 640, height = 480;
-  else if (s == "320x240") width = 320, height = 240;
-  else if (s == "160x120") width = 160, height = 120;
-  else return false;
+  if (s == "640x480")
+    width = 640, height = 480;
+  else if (s == "320x240")
+    width = 320, height = 240;
+  else if (s == "160x120")
+    width = 160, height = 120;
+  else
+    return false;
   return true;
 }
 

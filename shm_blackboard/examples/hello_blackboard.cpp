@@ -18,9 +18,10 @@ int main(int argc, char **argv) {
   }
   auto sub = bb.subscribe(pan, {fb::Trigger::on_write, /*max_hz=*/10}).value();
 
-  if (auto st = bb.write(x, 0.8); !st) return 1;           // errors are values, never throws
-  if (sub.wait(fb::after(1s)).value()) {                    // woken across processes by futex
-    fb::Read<double> r = bb.read_as<double>(pan).value();   // 0.4, with the write's seq
+  if (auto st = bb.write(x, 0.8); !st)
+    return 1;                                             // errors are values, never throws
+  if (sub.wait(fb::after(1s)).value()) {                  // woken across processes by futex
+    fb::Read<double> r = bb.read_as<double>(pan).value(); // 0.4, with the write's seq
     std::printf("Head/pan = %.2f (seq %llu)\n", r.value, (unsigned long long)r.seq);
   }
   return 0;

@@ -19,16 +19,16 @@ bool futex_wait(std::atomic<std::uint32_t> &word, std::uint32_t expected,
     tsp = &ts;
   }
   // FUTEX_WAIT_BITSET takes an absolute CLOCK_MONOTONIC timeout, so retries keep one deadline.
-  long r = syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(&word), FUTEX_WAIT_BITSET,
-                   expected, tsp, nullptr, FUTEX_BITSET_MATCH_ANY);
+  long r = syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(&word), FUTEX_WAIT_BITSET, expected,
+                   tsp, nullptr, FUTEX_BITSET_MATCH_ANY);
   if (r == -1 && errno == ETIMEDOUT)
     return false;
   return true;
 }
 
 void futex_wake(std::atomic<std::uint32_t> &word, int count) {
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(&word), FUTEX_WAKE, count, nullptr,
-          nullptr, 0);
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(&word), FUTEX_WAKE, count, nullptr, nullptr,
+          0);
 }
 
 void RobustMutex::init() {

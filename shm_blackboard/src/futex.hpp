@@ -30,7 +30,9 @@ bool futex_wait(std::atomic<std::uint32_t> &word, std::uint32_t expected,
                 std::int64_t deadline_mono_ns);
 void futex_wake(std::atomic<std::uint32_t> &word, int count = INT32_MAX);
 
-inline void cpu_relax() { __builtin_ia32_pause(); }
+inline void cpu_relax() {
+  __builtin_ia32_pause();
+}
 
 // pthread robust, process-shared mutex living in shared memory. A holder that dies hands the lock
 // to the next locker, which marks it consistent: critical sections are written so that a crash at

@@ -23,15 +23,18 @@ Reclaimed reclaim(Shared &s, int slot) {
   const std::uint64_t bit = 1ull << (slot % 64);
   for (std::uint32_t ci = 0; ci < s.hdr->total_chunks; ++ci) {
     ChunkSlot &c = s.chunk(ci);
-    if (c.holders[slot / 64].fetch_and(~bit) & bit) ++r.views;
+    if (c.holders[slot / 64].fetch_and(~bit) & bit)
+      ++r.views;
     std::uint64_t m = c.meta.load();
-    if (meta_state(m) == kChunkLoaned && meta_owner(m) == owner) ++r.loans;
+    if (meta_state(m) == kChunkLoaned && meta_owner(m) == owner)
+      ++r.loans;
     try_free_chunk(s, ci);
   }
   // Subscriptions: un-count blocked waiters, free the slots, let a lockstep driver re-check.
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     SubSlot &sub = s.sub(i);
-    if (sub.owner.load() != owner) continue;
+    if (sub.owner.load() != owner)
+      continue;
     if (sub.kind.load() == kSubChange && sub.waiting.exchange(0))
       s.var(sub.var.load()).waiters.fetch_sub(1);
     sub.owner.store(0);
@@ -47,9 +50,11 @@ int sweep(Shared &s) {
   for (std::uint32_t ci = 0; ci < s.hdr->total_chunks; ++ci) {
     ChunkSlot &c = s.chunk(ci);
     std::uint64_t before = c.meta.load();
-    if (meta_state(before) == kChunkFree) continue;
+    if (meta_state(before) == kChunkFree)
+      continue;
     try_free_chunk(s, ci);
-    if (meta_state(c.meta.load()) == kChunkFree) ++freed;
+    if (meta_state(c.meta.load()) == kChunkFree)
+      ++freed;
   }
   return freed;
 }

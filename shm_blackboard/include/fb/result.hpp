@@ -36,18 +36,24 @@ const char *errc_name(Errc e);
 // daemon, 5 timeout.
 inline int exit_status(Errc e) {
   switch (e) {
-  case Errc::ok: return 0;
+  case Errc::ok:
+    return 0;
   case Errc::not_found:
-  case Errc::removed: return 2;
+  case Errc::removed:
+    return 2;
   case Errc::refused:
   case Errc::exists:
   case Errc::full:
-  case Errc::pool_exhausted: return 3;
+  case Errc::pool_exhausted:
+    return 3;
   case Errc::no_daemon:
   case Errc::version_mismatch:
-  case Errc::permission: return 4;
-  case Errc::timeout: return 5;
-  default: return 1;
+  case Errc::permission:
+    return 4;
+  case Errc::timeout:
+    return 5;
+  default:
+    return 1;
   }
 }
 

@@ -12,7 +12,9 @@
 namespace fb {
 
 using Deadline = std::chrono::steady_clock::time_point;
-inline Deadline after(std::chrono::nanoseconds d) { return std::chrono::steady_clock::now() + d; }
+inline Deadline after(std::chrono::nanoseconds d) {
+  return std::chrono::steady_clock::now() + d;
+}
 inline constexpr Deadline kForever = Deadline::max();
 
 // block: futex sleep (lowest CPU); spin: busy-poll the shared word (lowest latency, burns a core);

@@ -17,12 +17,17 @@ struct CameraModel {
   double cx() const { return (width - 1) / 2.0; }
   double cy() const { return (height - 1) / 2.0; }
 
-  static CameraModel v3(int w = 640, int h = 480) { return {w, h, 47.8 * M_PI / 180, 36.8 * M_PI / 180}; }
-  static CameraModel v4(int w = 640, int h = 480) { return {w, h, 60.9 * M_PI / 180, 47.6 * M_PI / 180}; }
+  static CameraModel v3(int w = 640, int h = 480) {
+    return {w, h, 47.8 * M_PI / 180, 36.8 * M_PI / 180};
+  }
+  static CameraModel v4(int w = 640, int h = 480) {
+    return {w, h, 60.9 * M_PI / 180, 47.6 * M_PI / 180};
+  }
 
   // Pixel of a point given in the camera frame; nothing if it is behind the camera.
   std::optional<Eigen::Vector2d> project(const Eigen::Vector3d &p) const {
-    if (p.x() <= 1e-6) return std::nullopt;
+    if (p.x() <= 1e-6)
+      return std::nullopt;
     return Eigen::Vector2d(cx() - fx() * p.y() / p.x(), cy() - fy() * p.z() / p.x());
   }
   // Unit direction (camera frame) through a pixel.
@@ -37,8 +42,8 @@ struct CameraModel {
 
 // Nao head geometry: neck on the torso, cameras on the head (pitch) link.
 struct HeadGeometry {
-  double neck_height = 0.43;                              // torso origin on the ground plane
-  Eigen::Vector3d top_camera{0.05871, 0.0, 0.06364};      // in the head frame (V4 figures)
+  double neck_height = 0.43;                         // torso origin on the ground plane
+  Eigen::Vector3d top_camera{0.05871, 0.0, 0.06364}; // in the head frame (V4 figures)
   double top_pitch = 1.2 * M_PI / 180;
   Eigen::Vector3d bottom_camera{0.05071, 0.0, 0.01774};
   double bottom_pitch = 39.7 * M_PI / 180;
@@ -50,7 +55,8 @@ inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double ya
                                      bool bottom, const HeadGeometry &g = {}) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translate(Eigen::Vector3d(x, y, 0)).rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
-  T.translate(Eigen::Vector3d(0, 0, g.neck_height)).rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+  T.translate(Eigen::Vector3d(0, 0, g.neck_height))
+      .rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   T.rotate(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
   T.translate(bottom ? g.bottom_camera : g.top_camera);
   T.rotate(Eigen::AngleAxisd(bottom ? g.bottom_pitch : g.top_pitch, Eigen::Vector3d::UnitY()));

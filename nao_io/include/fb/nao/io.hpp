@@ -2,22 +2,25 @@
 // backend (the Simbody simulator, a video file, a real robot) stands behind them. Perception and
 // actuation components use these names only, so the same code runs on robot and simulator.
 //
-// | variable              | type   | unit / meaning                                              | who writes |
+// | variable              | type   | unit / meaning                                              |
+// who writes |
 // |-----------------------|--------|-------------------------------------------------------------|------------|
-// | Camera/image          | blob   | image header (width, height, stride, format, capture_ns, frame) | backend |
-// | Camera/resolution     | string | "640x480", "320x240" or "160x120" (NaoCam kVGA/kQVGA/kQQVGA) | anyone     |
-// | Camera/colorspace     | string | "BGR", "HSV" or "YUV422"                                     | anyone     |
-// | Camera/fps            | int    | frames per second, 1..30                                     | anyone     |
-// | Camera/active         | string | "top" or "bottom" (NaoCam's camera switch)                   | anyone     |
-// | HeadYaw/position      | double | rad, + = left; limits ±2.0857                                | backend    |
-// | HeadPitch/position    | double | rad, + = down; limits −0.672 … +0.515                        | backend    |
-// | HeadYaw/velocity      | double | rad/s command, clamped to ±8.27 (changeAngles-like)          | Head       |
-// | HeadPitch/velocity    | double | rad/s command, clamped to ±7.19                              | Head       |
-// | HeadYaw/target        | double | rad, with HeadYaw/speed (fraction 0..1): setAngles           | anyone     |
-// | HeadPitch/target      | double | rad, with HeadPitch/speed                                    | anyone     |
-// | Walk/target           | vector | [vx, vy, wtheta] as fractions in [−1, 1] of the walk's maxima (setWalkTargetVelocity); all 0 = stop | Turn, GoStraight |
-// | Walk/odometry         | vector | [x m, y m, theta rad] since start, in the odometry frame     | backend    |
-// | Motion/Synchro        | int    | ms of the robot clock (the paper's motion tick)              | backend    |
+// | Camera/image          | blob   | image header (width, height, stride, format, capture_ns,
+// frame) | backend | | Camera/resolution     | string | "640x480", "320x240" or "160x120" (NaoCam
+// kVGA/kQVGA/kQQVGA) | anyone     | | Camera/colorspace     | string | "BGR", "HSV" or "YUV422" |
+// anyone     | | Camera/fps            | int    | frames per second, 1..30 | anyone     | |
+// Camera/active         | string | "top" or "bottom" (NaoCam's camera switch)                   |
+// anyone     | | HeadYaw/position      | double | rad, + = left; limits ±2.0857 | backend    | |
+// HeadPitch/position    | double | rad, + = down; limits −0.672 … +0.515                        |
+// backend    | | HeadYaw/velocity      | double | rad/s command, clamped to ±8.27
+// (changeAngles-like)          | Head       | | HeadPitch/velocity    | double | rad/s command,
+// clamped to ±7.19                              | Head       | | HeadYaw/target        | double |
+// rad, with HeadYaw/speed (fraction 0..1): setAngles           | anyone     | | HeadPitch/target |
+// double | rad, with HeadPitch/speed                                    | anyone     | |
+// Walk/target           | vector | [vx, vy, wtheta] as fractions in [−1, 1] of the walk's maxima
+// (setWalkTargetVelocity); all 0 = stop | Turn, GoStraight | | Walk/odometry         | vector | [x
+// m, y m, theta rad] since start, in the odometry frame     | backend    | | Motion/Synchro | int
+// | ms of the robot clock (the paper's motion tick)              | backend    |
 //
 // The last written of velocity and target decides a head joint's mode. Out-of-range commands are
 // clamped and counted (Sim/clamped).
