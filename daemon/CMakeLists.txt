@@ -1,5 +1,5 @@
 add_executable(fbd fbd.cpp)
-target_link_libraries(fbd PRIVATE fb_blackboard_internal CLI11::CLI11)
+target_link_libraries(fbd PRIVATE fb_blackboard CLI11::CLI11)
 
 # fb-bridge and fb_dds (shared with fbctl --remote): the blackboard on Cyclone DDS.
 find_package(CycloneDDS REQUIRED)

@@ -10,8 +10,8 @@ set(src ${CMAKE_SOURCE_DIR})
 add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/simbody_sim/scenario.cpp
                                 ${src}/cli/snapshot.cpp ${src}/daemon/bridge/blob_in.cpp)
 target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
-                                               ${src}/daemon/bridge ${src}/shm_blackboard/src ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(fuzz_parsers PUBLIC fb_blackboard tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+                                               ${src}/daemon/bridge ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
                                           ${OpenCV_LIBS})
 
 foreach(name launch scenario segment load blob)

@@ -7,7 +7,7 @@ target_link_libraries(fb-stub-component PRIVATE fb_component)
 
 function(fb_test name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE fb_blackboard_internal GTest::gtest_main ${ARGN})
+  target_link_libraries(${name} PRIVATE fb_blackboard_test_internals GTest::gtest_main ${ARGN})
   target_compile_definitions(${name} PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(${name} fbd fb-hello fb-bbdemo fb-stub-component fb-launch)

@@ -119,7 +119,7 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   v.link_out.store(0);
   v.reserved.store(user ? 0 : 1);
   v.actuator.store(0);
-  v.ranged.store(0);
+  v.ranged.store(kRangeNone);
   std::memset(v.name, 0, sizeof v.name);
   std::memcpy(v.name, name.data(), name.size());
   std::uint32_t gen = v.gen.load() + 1; // odd: declared
@@ -526,7 +526,7 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
                                "' (cycle)"};
     cur = up - 1;
   }
-  if (std::uint32_t a = s_->var(di).actuator.load())
+  if (s_->var(di).actuator.load() != 0)
     return {Errc::refused, "connect: '" + std::string(dst) +
                                "' commands an actuator; a link cannot "
                                "drive it (only the actuator's holder writes it)"};

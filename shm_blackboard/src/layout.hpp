@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "fb/activation.hpp"
 #include "fb/blob.hpp"
 #include "fb/types.hpp"
 #include "futex.hpp"
@@ -65,7 +66,7 @@ struct alignas(64) VarSlot {
   std::atomic<std::uint32_t> reserved; // 1: one of fbd's sys/ variables (not counted in --capacity)
   std::atomic<std::uint32_t> actuator; // ActSlot index + 1 when it commands an actuator, else 0
   // A component's parameter or frequency: every write, by any path, is range-checked as
-  // modulate() checks it. 0 none, 1 [lo, hi], 2 (0, hi] (a frequency).
+  // modulate() checks it (a RangeKind).
   std::atomic<std::uint32_t> ranged;
   std::atomic<std::uint64_t> range_lo_bits, range_hi_bits;
   char name[kMaxNameLen + 1];
@@ -104,6 +105,9 @@ struct alignas(64) ProcSlot {
   std::atomic<std::uint64_t> dead_ns;
   char name[32];
 };
+
+// VarSlot::ranged: none, a parameter's [lo, hi], or a frequency's (0, hi].
+enum RangeKind : std::uint32_t { kRangeNone = 0, kRangeParam = 1, kRangeFreq = 2 };
 
 enum SubKind : std::uint32_t { kSubChange = 1, kSubPeriodic = 2 };
 
@@ -158,8 +162,11 @@ struct alignas(64) ChunkSlot {
 
 // --- the activation tree (see fb/activation.hpp); every field is used under meta_lock ---------
 inline constexpr int kMaxActuators = 32;
+// Who holds a component active: another component (its parent) or an operator (fbctl,
+// fb-launch, a remote command).
+enum HolderKind : std::uint32_t { kHolderNone = 0, kHolderComponent = 1, kHolderOperator = 2 };
 struct HolderRec {
-  std::uint32_t kind; // 0 none, 1 component, 2 operator
+  std::uint32_t kind; // HolderKind
   char name[32];
 };
 struct ParamRec {
@@ -182,11 +189,11 @@ struct alignas(64) CompSlot {
   double default_hz;
   std::uint32_t state_var, state_gen, freq_var, freq_gen;
   std::uint32_t n_act;
-  char act[4][24];
-  HolderRec holders[8];
-  HolderRec previous[8]; // holders at the crash, for a restart to restore
+  char act[kMaxActuatorsPerComponent][24];
+  HolderRec holders[kMaxHolders];
+  HolderRec previous[kMaxHolders]; // holders at the crash, for a restart to restore
   std::uint32_t n_params;
-  ParamRec params[16];
+  ParamRec params[kMaxParams];
   std::uint64_t activations;
 };
 struct ActCmd {
@@ -200,7 +207,7 @@ struct ActSlot {
   std::int32_t holder;    // component slot + 1 (read without the lock by writers: atomic_ref)
   std::int32_t suspended; // component slot + 1 whose hold was taken while it was hung
   std::uint32_t n_cmd;
-  ActCmd cmd[4];
+  ActCmd cmd[kMaxCommandsPerActuator];
   std::uint64_t overrides; // operator writes past the holder (fbd logs new ones)
   char override_by[48];
 };

@@ -27,7 +27,7 @@ Status check_range(const VarSlot &v, Type t, std::uint64_t w) {
                                 : std::bit_cast<double>(w);
   double lo = std::bit_cast<double>(v.range_lo_bits.load(std::memory_order_relaxed));
   double hi = std::bit_cast<double>(v.range_hi_bits.load(std::memory_order_relaxed));
-  bool freq = v.ranged.load(std::memory_order_relaxed) == 2;
+  bool freq = v.ranged.load(std::memory_order_relaxed) == kRangeFreq;
   bool ok = std::isfinite(x) && (freq ? (x > 0 && x <= hi) : (x >= lo && x <= hi));
   if (ok)
     return {};

@@ -23,6 +23,7 @@ inline constexpr int kMaxComponents = 64;
 inline constexpr int kMaxHolders = 8;
 inline constexpr int kMaxActuatorsPerComponent = 4;
 inline constexpr int kMaxParams = 16;
+inline constexpr double kMaxFreqHz = 1000; // a component steps at (0, kMaxFreqHz]
 
 enum class ComponentState : std::uint32_t {
   not_running = 0, // never registered, or its process exited cleanly
