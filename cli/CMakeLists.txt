@@ -1,6 +1,7 @@
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_executable(fbctl fbctl.cpp remote.cpp snapshot.cpp)
+add_executable(fbctl fbctl.cpp fbctl_cli.cpp fbctl_common.cpp local_target.cpp local_variables.cpp
+                     local_components.cpp remote_target.cpp remote.cpp snapshot.cpp)
 target_link_libraries(fbctl PRIVATE fb_blackboard fb_dds CLI11::CLI11 nlohmann_json::nlohmann_json)
 add_executable(fb-imgdump imgdump.cpp)
 target_link_libraries(fb-imgdump PRIVATE fb_blackboard ${OpenCV_LIBS})

@@ -1,0 +1,176 @@
+#include "fbctl_cli.hpp"
+
+#include <cstdio>
+#include <functional>
+#include <map>
+
+#include "fb/blackboard.hpp"
+#include "fbctl_common.hpp"
+#include "target.hpp"
+
+namespace fb::cli {
+
+namespace {
+
+void json_flag(CLI::App *c) {
+  c->add_flag("--json", ctx().json, "machine-readable output");
+}
+
+void add_variable_commands(CLI::App &app, Args &a) {
+  auto *ls = app.add_subcommand("ls", "list variables: type, value, age, writer");
+  ls->add_option("GLOB", a.glob, "name pattern, e.g. 'BallPerception/*'");
+  ls->add_flag("-l,--long", a.lng, "also measure each variable's write rate (0.25 s)");
+  json_flag(ls);
+  auto *get = app.add_subcommand("get", "print values, one line per name");
+  get->add_option("NAME", a.names, "variables")->required();
+  get->add_flag("-l,--long", a.lng, "add type, seq, stamp and writer");
+  get->add_option("--out", a.out, "write an image blob as PNG to this file");
+  json_flag(get);
+  auto *set = app.add_subcommand("set", "write a variable (declared with the value's type if new)");
+  set->add_option("NAME", a.one, "variable")->required();
+  set->add_option("VALUE", a.value, "value; vectors as a JSON array")->required();
+  set->add_option("--type", a.type, "bool, int, double, string or vector");
+  set->add_flag("--force", a.force,
+                "write an actuator's command although a component holds it (logged by fbd)");
+  auto *wat = app.add_subcommand("watch", "print on change");
+  wat->add_option("NAME", a.names, "variables")->required();
+  wat->add_option("--hz", a.hz, "at most this many lines per second");
+  wat->add_option("--count", a.count, "stop after this many lines");
+  json_flag(wat);
+  auto *hzc = app.add_subcommand("hz", "rate and period statistics of a variable's writes");
+  hzc->add_option("NAME", a.one, "variable")->required();
+  hzc->add_option("--window", a.window, "periods in the window")->check(CLI::Range(2, 100000));
+  hzc->add_option("--duration", a.duration, "measure this long, print once, exit");
+  json_flag(hzc);
+  auto *wai = app.add_subcommand("wait", "block until a condition holds (for scripts)");
+  wai->add_option("NAME", a.one, "variable")->required();
+  wai->add_option("--until", a.until, "'changed', or OP VALUE with OP in > >= < <= == !=")
+      ->required();
+  wai->add_option("--timeout", a.timeout, "seconds; exit 5 when it passes");
+  json_flag(wai);
+}
+
+void add_component_commands(CLI::App &app, Args &a) {
+  auto *ps = app.add_subcommand("ps", "components and processes: state, rates, jitter, actuators");
+  json_flag(ps);
+  auto *tree = app.add_subcommand("tree", "the activation tree: who activated whom");
+  tree->add_flag("--watch", a.watch, "redraw twice a second");
+  json_flag(tree);
+  auto *info = app.add_subcommand("info", "a component's contract and current parameters");
+  info->add_option("COMPONENT", a.comp)->required();
+  json_flag(info);
+  auto *act = app.add_subcommand("activate", "activate a component (held by the operator 'fbctl')");
+  act->add_option("COMPONENT", a.comp)->required();
+  a.freq_opt = act->add_option("--freq", a.freq, "step frequency, Hz");
+  a.period_opt = act->add_option("--period", a.period, "step period, ms")->excludes(a.freq_opt);
+  act->add_option("PARAM=VALUE", a.kvs, "parameters");
+  auto *dea = app.add_subcommand("deactivate", "deactivate a component (and what only it holds)");
+  dea->add_option("COMPONENT", a.comp)->required();
+  auto *mod = app.add_subcommand("modulate", "change parameters (freq included) of a component");
+  mod->add_option("COMPONENT", a.comp)->required();
+  mod->add_option("PARAM=VALUE", a.kvs, "parameters")->required();
+}
+
+void add_board_commands(CLI::App &app, Args &a) {
+  auto *con = app.add_subcommand("connect", "make reads of DST return gain*SRC+offset");
+  con->add_option("SRC", a.src)->required();
+  con->add_option("DST", a.dst)->required();
+  con->add_option("--gain", a.gain);
+  con->add_option("--offset", a.offset);
+  auto *dis = app.add_subcommand("disconnect", "remove DST's link");
+  dis->add_option("DST", a.dst)->required();
+  json_flag(app.add_subcommand("links", "list links"));
+  auto *dmp = app.add_subcommand("dump", "parameters, variables and links as JSON (to a file)");
+  dmp->add_option("GLOB", a.glob);
+  auto *lod = app.add_subcommand("load", "load a dump: all or nothing");
+  lod->add_option("FILE", a.file)->required();
+  json_flag(app.add_subcommand("daemon", "the blackboard: capacity, use, pools, clock, uptime"));
+}
+
+// An explicit --freq or --period must be positive: 0 would silently mean "keep".
+double rate_of(const Args &a) {
+  bool has_freq = a.freq_opt && a.freq_opt->count() > 0;
+  bool has_period = a.period_opt && a.period_opt->count() > 0;
+  if (has_freq && !(a.freq > 0))
+    fail(1, "bad --freq '" + to_string(Value{a.freq}) + "': expected Hz > 0");
+  if (has_period && !(a.period > 0))
+    fail(1, "bad --period '" + to_string(Value{a.period}) + "': expected milliseconds > 0");
+  return a.period > 0 ? 1000.0 / a.period : a.freq;
+}
+
+void dispatch(Target &t, const std::string &verb, const Args &a) {
+  static const std::map<std::string, std::function<void(Target &, const Args &)>> verbs = {
+      {"ls", [](Target &t, const Args &a) { t.ls(a.glob, a.lng); }},
+      {"get", [](Target &t, const Args &a) { t.get(a.names, a.lng, a.out); }},
+      {"set", [](Target &t, const Args &a) { t.set(a.one, a.value, a.type, a.force); }},
+      {"watch", [](Target &t, const Args &a) { t.watch(a.names, a.hz, a.count); }},
+      {"hz", [](Target &t, const Args &a) { t.hz(a.one, a.window, a.duration); }},
+      {"wait", [](Target &t, const Args &a) { t.wait(a.one, a.until, a.timeout); }},
+      {"ps", [](Target &t, const Args &) { t.ps(); }},
+      {"tree", [](Target &t, const Args &a) { t.tree(a.watch); }},
+      {"info", [](Target &t, const Args &a) { t.info(a.comp); }},
+      {"activate", [](Target &t, const Args &a) { t.activate(a.comp, a.kvs, rate_of(a)); }},
+      {"deactivate", [](Target &t, const Args &a) { t.deactivate(a.comp); }},
+      {"modulate", [](Target &t, const Args &a) { t.modulate(a.comp, a.kvs); }},
+      {"connect", [](Target &t, const Args &a) { t.connect(a.src, a.dst, a.gain, a.offset); }},
+      {"disconnect", [](Target &t, const Args &a) { t.disconnect(a.dst); }},
+      {"links", [](Target &t, const Args &) { t.links(); }},
+      {"dump", [](Target &t, const Args &a) { t.dump(a.glob); }},
+      {"load", [](Target &t, const Args &a) { t.load(a.file); }},
+      {"daemon", [](Target &t, const Args &) { t.daemon(); }},
+  };
+  verbs.at(verb)(t, a);
+}
+
+} // namespace
+
+void add_commands(CLI::App &app, Args &a) {
+  app.require_subcommand(1);
+  ctx().bb = Blackboard::default_name();
+  app.add_option("-b,--blackboard", ctx().bb,
+                 "blackboard name (default $FB_BLACKBOARD or 'default')");
+  app.add_flag("--remote", ctx().remote,
+               "through fb-bridge over DDS, no shared memory (ls get watch ps tree set activate "
+               "deactivate modulate connect disconnect)");
+  app.add_option("--domain", ctx().domain, "DDS domain id (with --remote)")
+      ->check(CLI::Range(0, 230));
+  app.add_flag("--loopback", ctx().loopback,
+               "the shipped loopback DDS configuration (with --remote)");
+  add_variable_commands(app, a);
+  add_component_commands(app, a);
+  add_board_commands(app, a);
+}
+
+int usage_failure(CLI::App &app, const CLI::ParseError &e, int argc, char **argv) {
+  if (e.get_exit_code() == 0)
+    return app.exit(e); // --help
+  std::string what = e.what();
+  for (int i = 1; i < argc && what.find("subcommand is required") != std::string::npos; ++i) {
+    std::string w = argv[i]; // name the word that is not a command, if that is the trouble
+    if (w == "-b" || w == "--blackboard" || w == "--domain")
+      ++i;
+    if (w.empty() || w[0] == '-')
+      continue;
+    bool known = false;
+    for (auto *sc : app.get_subcommands({}))
+      known |= sc->get_name() == w;
+    if (!known)
+      what = "unknown command '" + w + "'";
+    break;
+  }
+  std::fprintf(stderr, "fbctl: %s (see fbctl --help)\n", what.c_str());
+  return 1;
+}
+
+int run(CLI::App &app, const Args &a) {
+  try {
+    auto target = ctx().remote ? remote_target() : local_target();
+    dispatch(*target, app.get_subcommands().at(0)->get_name(), a);
+  } catch (const Fail &f) {
+    std::fprintf(stderr, "fbctl: %s\n", f.msg.c_str());
+    return f.code;
+  }
+  return 0;
+}
+
+} // namespace fb::cli

@@ -1,0 +1,33 @@
+// fbctl on a blackboard's shared memory: the local Target (target.hpp).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fb/activation.hpp"
+#include "fb/blackboard.hpp"
+
+namespace fb::cli {
+
+// ctx().bb, attached on first use (a failure is a Fail, exit 4 for a missing fbd).
+Blackboard &bb();
+
+void cmd_ls(const std::string &glob, bool lng);
+void cmd_get(const std::vector<std::string> &names, bool lng, const std::string &png);
+void cmd_set(const std::string &name, const std::string &value, const std::string &type,
+             bool force);
+void cmd_watch(const std::vector<std::string> &names, double hz, int count);
+void cmd_hz(const std::string &name, int window, double duration);
+void cmd_wait(const std::string &name, const std::string &until, double timeout);
+void cmd_links();
+void cmd_dump(const std::string &glob);
+void cmd_load(const std::string &file);
+
+void cmd_ps();
+void cmd_tree(bool watch);
+void cmd_info(const std::string &name);
+// PARAM=VALUE settings typed by the component's contract; freq 0 keeps the frequency.
+Settings parse_settings(const std::string &comp, const std::vector<std::string> &kvs, double freq);
+void cmd_daemon();
+
+} // namespace fb::cli

@@ -1,0 +1,47 @@
+// fbctl's verbs against one blackboard, on its shared memory (local) or through its fb-bridge
+// over DDS (--remote): one interface, two implementations, so a verb means the same either way.
+// Every verb prints its result and throws Fail (fbctl_common.hpp) when it cannot go on.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fb::cli {
+
+class Target {
+public:
+  virtual ~Target() = default;
+  // Variables.
+  virtual void ls(const std::string &glob, bool lng) = 0;
+  virtual void get(const std::vector<std::string> &names, bool lng, const std::string &png) = 0;
+  virtual void set(const std::string &name, const std::string &value, const std::string &type,
+                   bool force) = 0;
+  virtual void watch(const std::vector<std::string> &names, double hz, int count) = 0;
+  virtual void hz(const std::string &name, int window, double duration) = 0;
+  virtual void wait(const std::string &name, const std::string &until, double timeout) = 0;
+  // Components; freq_hz 0 keeps the frequency.
+  virtual void ps() = 0;
+  virtual void tree(bool watch) = 0;
+  virtual void info(const std::string &comp) = 0;
+  virtual void activate(const std::string &comp, const std::vector<std::string> &kvs,
+                        double freq_hz) = 0;
+  virtual void deactivate(const std::string &comp) = 0;
+  virtual void modulate(const std::string &comp, const std::vector<std::string> &kvs) = 0;
+  // Links.
+  virtual void connect(const std::string &src, const std::string &dst, double gain,
+                       double offset) = 0;
+  virtual void disconnect(const std::string &dst) = 0;
+  virtual void links() = 0;
+  // The whole blackboard.
+  virtual void dump(const std::string &glob) = 0;
+  virtual void load(const std::string &file) = 0;
+  virtual void daemon() = 0;
+};
+
+// On ctx().bb's shared memory (attached on first use).
+std::unique_ptr<Target> local_target();
+// Through the fb-bridge of ctx().bb on DDS domain ctx().domain (found on first use).
+std::unique_ptr<Target> remote_target();
+
+} // namespace fb::cli
