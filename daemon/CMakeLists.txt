@@ -15,10 +15,17 @@ target_include_directories(fb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
 target_link_libraries(fb_dds PUBLIC fb_dds_idl CycloneDDS::ddsc fb_blackboard)
 set_target_properties(fb_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# What comes in from the network, Cyclone-free (a fuzzer drives it too).
+# The bridge's logic over the Transport seam (bridge/transport.hpp): no Cyclone here, so its unit
+# tests run on an in-memory transport. blob_in is what comes in as blobs (a fuzzer drives it too).
 add_library(fb_blob_in STATIC bridge/blob_in.cpp)
 target_include_directories(fb_blob_in PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(fb_blob_in PUBLIC fb_blackboard ${OpenCV_LIBS})
+add_library(fb_bridge STATIC bridge/bridge.cpp bridge/outbound.cpp bridge/images.cpp
+                             bridge/inbound.cpp bridge/commands.cpp bridge/peers.cpp)
+target_include_directories(fb_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
+target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard ${OpenCV_LIBS})
+# The real transport: Cyclone DDS.
+add_library(fb_bridge_cyclone STATIC bridge/cyclone_transport.cpp)
+target_link_libraries(fb_bridge_cyclone PUBLIC fb_bridge fb_dds)
 add_executable(fb-bridge bridge/fb_bridge.cpp)
-target_include_directories(fb-bridge PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(fb-bridge PRIVATE fb_blob_in fb_dds fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})
+target_link_libraries(fb-bridge PRIVATE fb_bridge_cyclone CLI11::CLI11)

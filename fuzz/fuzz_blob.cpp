@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
     return 0;
   auto &bb = board();
   static fb::Handle h = bb.declare("Cam/in", fb::Type::blob).value();
-  fb::dds::SampleBlob b;
+  fb::bridge::BlobSample b;
   std::memcpy(&b.width, data, 4);
   std::memcpy(&b.height, data + 4, 4);
   std::memcpy(&b.stride, data + 8, 4);
@@ -39,7 +39,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
   b.data = data + 17;
   b.size = size - 17;
   std::uint64_t before = bb.read(h)->seq;
-  if (fb::dds::take_in_blob(bb, h, b)) {
+  if (fb::bridge::take_in_blob(bb, h, b)) {
     auto v = bb.view(h);
     if (!v || v->seq() == before)
       std::abort();

@@ -50,6 +50,8 @@ find_package(CycloneDDS REQUIRED)
 idlc_generate(TARGET fb_bad_sample_idl FILES helpers/bad_sample.idl NO_TYPE_INFO)
 add_executable(fb-bad-sample helpers/bad_sample.cpp)
 target_link_libraries(fb-bad-sample PRIVATE fb_bad_sample_idl CycloneDDS::ddsc)
+# The bridge's logic on an in-memory transport: no Cyclone linked.
+fb_test(bridge_unit_test fb_bridge)
 fb_test(faults_test)
 add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
 add_executable(determinism_test determinism_test.cpp)

@@ -13,8 +13,9 @@ TEST(FbEval, IdenticalResultsUnderCpuLoad) {
   std::vector<pid_t> hogs;
   for (long i = 0; i < sysconf(_SC_NPROCESSORS_ONLN); ++i)
     hogs.push_back(fork_child([] {
-      for (volatile unsigned long x = 0;; x = x + 1) {
-      }
+      volatile unsigned long x = 0; // a CPU hog the optimiser cannot remove
+      for (;;)
+        x = x + 1;
       return 0;
     }));
   // A rolling ball under camera noise (a STOP near a moving target), and a turn then a walk.

@@ -4,12 +4,12 @@
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
 
-namespace fb::dds {
+namespace fb::bridge {
 
 // Before decoding anything: the JPEG's own frame header (SOF) must say what the sample's header
 // says, in a format a JPEG can carry, and the decoded image must fit the largest pool chunk. So
 // no sample makes us allocate more than one chunk, and a lying header is refused unread.
-Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b,
+Status check_jpeg(const std::uint8_t *p, std::size_t n, const BlobSample &b,
                   std::uint64_t largest) {
   auto bad = [](const std::string &why) { return Status{Errc::invalid_argument, "JPEG " + why}; };
   auto f = PixelFormat(b.format);
@@ -49,7 +49,7 @@ Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b,
   return {};
 }
 
-Status take_in_blob(Blackboard &bb, Handle h, const SampleBlob &b) {
+Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b) {
   const std::string &enc = b.encoding;
   cv::Mat img;
   const std::uint8_t *src = b.data;
@@ -97,4 +97,4 @@ Status take_in_blob(Blackboard &bb, Handle h, const SampleBlob &b) {
   return bb.publish(std::move(*loan));
 }
 
-} // namespace fb::dds
+} // namespace fb::bridge

@@ -2,7 +2,7 @@
 // opaque bytes. Nothing here trusts the sample: a JPEG's own frame header must match the sample's
 // header and fit the largest pool chunk before it is decoded, the decoded image must have the
 // channels its label says, and every image header is checked by fb::validate_image before a byte
-// is copied. Cyclone-free, so a fuzzer can drive it.
+// is copied. Transport-free, so a fuzzer can drive it.
 #pragma once
 
 #include <cstddef>
@@ -10,21 +10,14 @@
 #include <string>
 
 #include "fb/blackboard.hpp"
+#include "transport.hpp"
 
-namespace fb::dds {
-
-struct SampleBlob {
-  std::uint32_t width = 0, height = 0, stride = 0, format = 0; // as fb::BlobHeader
-  std::string encoding;                                        // "raw" or "jpeg"
-  const std::uint8_t *data = nullptr;
-  std::size_t size = 0;
-  std::uint64_t capture_ns = 0, frame = 0;
-};
+namespace fb::bridge {
 
 // Checks a JPEG's frame header (SOF) against the sample without decoding it.
-Status check_jpeg(const std::uint8_t *p, std::size_t n, const SampleBlob &b,
+Status check_jpeg(const std::uint8_t *p, std::size_t n, const BlobSample &b,
                   std::uint64_t largest_chunk);
 // Decodes or copies it into a loaned chunk of h and publishes it; any error leaves h as it was.
-Status take_in_blob(Blackboard &bb, Handle h, const SampleBlob &b);
+Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b);
 
-} // namespace fb::dds
+} // namespace fb::bridge

@@ -26,6 +26,10 @@ const std::string &Blackboard::blackboard_name() const {
   return s_->bb_name;
 }
 
+const std::string &Blackboard::process_name() const {
+  return s_->proc_name;
+}
+
 // --- name table ----------------------------------------------------------------------------------
 
 static std::uint64_t hash_name(std::string_view n) {

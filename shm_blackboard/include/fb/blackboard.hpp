@@ -174,6 +174,8 @@ public:
   void heartbeat(std::uint32_t timeout_ms = 0);
   int slot() const;
   const std::string &blackboard_name() const;
+  // The process_name given to attach(): the writer of this attachment's writes.
+  const std::string &process_name() const;
 
 private:
   friend struct detail::Access;
