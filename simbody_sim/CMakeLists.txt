@@ -18,5 +18,9 @@ find_package(tomlplusplus REQUIRED)
 add_library(fb_sim_scenario STATIC scenario.cpp)
 target_include_directories(fb_sim_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fb_sim_scenario PUBLIC tomlplusplus::tomlplusplus)
+# A session: the simulated Nao on a blackboard (the robot backend fb-sim runs).
+add_library(fb_sim_session STATIC session.cpp trajectory.cpp)
+target_link_libraries(fb_sim_session PUBLIC fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame
+                                            fb_blackboard)
 add_executable(fb-sim fb_sim.cpp)
-target_link_libraries(fb-sim PRIVATE fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame fb_blackboard CLI11::CLI11)
+target_link_libraries(fb-sim PRIVATE fb_sim_session CLI11::CLI11)

@@ -1,0 +1,26 @@
+// One fb-sim session: the simulated Nao (World, render) on a blackboard. Each 10 ms step it
+// publishes the world (joints, odometry, Motion/Synchro, ground truth under sim/, a camera frame
+// at Camera/fps), lets every component due step (lockstep), takes the motion commands (a stale
+// one counts as a stop), and moves the world on. At the end it writes the trajectory (CSV, PNG).
+#pragma once
+
+#include <atomic>
+#include <string>
+
+namespace fb::sim {
+
+struct SessionOptions {
+  std::string bb_name, scenario, csv, png;
+  std::string until;     // "VAR=VALUE": stop once that string variable holds it
+  bool realtime = false; // pace to the wall clock
+  bool lockstep = false; // drive the blackboard clock (fbd --clock external); implied by it
+  bool no_camera = false;
+  double duration = 0; // > 0: overrides the scenario's
+  double command_timeout = 0.5;
+};
+
+// The session until its duration, --until, or stop. Exit status: 0, 1 bad input (one line on
+// stderr), 4 the blackboard is gone.
+int run_session(const SessionOptions &o, const std::atomic<bool> &stop);
+
+} // namespace fb::sim
