@@ -217,7 +217,7 @@ bool Bridge::publish_blob(Out &o, bool force, VariableSample &s) {
   }
   if (v->seq() == o.last_seq && !force)
     return false;
-  auto meta = bb_.read(o.h);                  // who published it
+  auto meta = bb_.read(o.h);                          // who published it
   if (meta && ours(meta->writer, meta->writer_pid)) { // an image we took in: never sent back
     o.last_seq = v->seq();
     return false;
