@@ -11,5 +11,8 @@ target_include_directories(fb_nao_frame PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(fb_nao_frame PUBLIC fb_nao_io fb_blackboard ${OpenCV_LIBS})
 
 # fb-video: the `video` backend (camera from a file or /dev/videoN; motion commands recorded).
+add_library(fb_video_session STATIC video/video_session.cpp)
+target_include_directories(fb_video_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/video)
+target_link_libraries(fb_video_session PUBLIC fb_nao_frame fb_blackboard)
 add_executable(fb-video video/fb_video.cpp)
-target_link_libraries(fb-video PRIVATE fb_nao_frame fb_blackboard CLI11::CLI11)
+target_link_libraries(fb-video PRIVATE fb_video_session CLI11::CLI11)
