@@ -151,6 +151,111 @@ std::string jnum(double d) {
   return std::isfinite(d) ? fb::to_string(fb::Value{d}) : "null";
 }
 
+// k random scenarios, written into dir: the ball 0.5-5 m away at any bearing (behind included),
+// the robot at a random heading; a fifth of them rolling, a fifth with camera noise.
+std::vector<Run> random_runs(int k, std::uint64_t seed, const std::string &dir) {
+  std::vector<Run> runs;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (int i = 0; i < k; ++i) {
+    Run r;
+    double d = 0.5 + 4.5 * U(rng), b = -M_PI + 2 * M_PI * U(rng), th = -M_PI + 2 * M_PI * U(rng);
+    r.rolling = U(rng) < 0.2;
+    r.noisy = U(rng) < 0.2;
+    double bx = d * std::cos(th + b), by = d * std::sin(th + b);
+    double vx = 0, vy = 0;
+    if (r.rolling) {
+      double a = -M_PI + 2 * M_PI * U(rng), v = 0.1 + 0.3 * U(rng);
+      vx = v * std::cos(a);
+      vy = v * std::sin(a);
+    }
+    r.name = "random_" + std::to_string(i);
+    r.scenario = dir + "/" + r.name + ".scen.toml";
+    std::ofstream(r.scenario) << "robot = { x = 0, y = 0, theta = " << th << " }\n"
+                              << "ball = { x = " << bx << ", y = " << by << ", vx = " << vx
+                              << ", vy = " << vy << " }\n"
+                              << "noise = " << (r.noisy ? 6 : 0)
+                              << "\nseed = " << (seed * 1000 + std::uint64_t(i)) << "\n";
+    r.dist0 = d;
+    r.bearing0 = b;
+    runs.push_back(r);
+  }
+  return runs;
+}
+
+struct Summary {
+  int ok = 0;
+  std::int64_t overlap = 0, violations = 0;
+  std::vector<double> times, ratios, rtfs;
+};
+
+Summary summarise(const std::vector<Run> &runs) {
+  Summary m;
+  for (auto &r : runs) {
+    m.ok += r.success;
+    m.overlap += r.overlap;
+    m.violations += r.violations;
+    if (r.wall > 0)
+      m.rtfs.push_back(r.time / r.wall);
+    if (r.success) {
+      m.times.push_back(r.time);
+      if (r.oracle > 0)
+        m.ratios.push_back(r.time / r.oracle);
+    }
+  }
+  return m;
+}
+
+std::string results_json(const std::vector<Run> &runs, const Summary &m, std::uint64_t seed) {
+  const auto &times = m.times;
+  std::string js =
+      "{\n  \"runs\": " + std::to_string(runs.size()) +
+      ",\n  \"successes\": " + std::to_string(m.ok) +
+      ",\n  \"success_rate\": " + jnum(runs.empty() ? 0 : double(m.ok) / double(runs.size())) +
+      ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(times, 0.5)) +
+      ", \"p90\": " + jnum(pct(times, 0.9)) +
+      ", \"max\": " + jnum(times.empty() ? NAN : *std::max_element(times.begin(), times.end())) +
+      "},\n  \"oracle_ratio_p50\": " + jnum(pct(m.ratios, 0.5)) +
+      ",\n  \"rtf_p50\": " + jnum(pct(m.rtfs, 0.5)) +
+      ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(m.overlap) +
+      ",\n  \"head_limit_violations\": " + std::to_string(m.violations) +
+      ",\n  \"seed\": " + std::to_string(seed) + ",\n  \"per_run\": [\n";
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    auto &r = runs[i];
+    js += "    {\"name\": \"" + r.name + "\", \"success\": " + (r.success ? "true" : "false") +
+          ", \"stopped\": " + (r.stopped ? "true" : "false") + ", \"time_s\": " + jnum(r.time) +
+          ", \"distance_m\": " + jnum(r.distance) +
+          ", \"bearing_deg\": " + jnum(r.bearing * 180 / M_PI) +
+          ", \"start_distance_m\": " + jnum(r.dist0) +
+          ", \"start_bearing_deg\": " + jnum(r.bearing0 * 180 / M_PI) +
+          ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) +
+          ", \"rolling\": " + (r.rolling ? "true" : "false") +
+          ", \"noise\": " + (r.noisy ? "true" : "false") +
+          ", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" + r.error +
+          "\"}" + (i + 1 < runs.size() ? ",\n" : "\n");
+  }
+  return js + "  ]\n}\n";
+}
+
+// Time-to-ball histogram, 2 s bins up to 60 s.
+void write_histogram(const Summary &m, std::size_t runs, const std::string &file) {
+  cv::Mat img(300, 640, CV_8UC3, cv::Scalar(255, 255, 255));
+  std::vector<int> bins(30, 0);
+  for (double t : m.times)
+    bins[std::min<std::size_t>(29, std::size_t(t / 2))]++;
+  int mx = std::max(1, *std::max_element(bins.begin(), bins.end()));
+  for (int i = 0; i < 30; ++i) {
+    int h = 240 * bins[std::size_t(i)] / mx;
+    cv::rectangle(img, cv::Point(20 + i * 20, 270 - h), cv::Point(20 + i * 20 + 16, 270),
+                  cv::Scalar(40, 120, 220), cv::FILLED);
+  }
+  cv::putText(img,
+              "time to ball [s], 0..60, successes " + std::to_string(m.ok) + "/" +
+                  std::to_string(runs),
+              cv::Point(20, 292), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1);
+  cv::imwrite(file, img);
+}
+
 } // namespace
 
 int main(int argc, char **argv) {
@@ -177,39 +282,9 @@ int main(int argc, char **argv) {
   }
   char tmpl[] = "/tmp/fb-eval-XXXXXX";
   std::string dir = mkdtemp(tmpl);
-  std::vector<Run> runs;
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> U(0, 1);
-  for (int i = 0; i < random; ++i) {
-    Run r;
-    // Ball 0.5-5 m away at any bearing (behind included), robot at a random heading.
-    double d = 0.5 + 4.5 * U(rng), b = -M_PI + 2 * M_PI * U(rng), th = -M_PI + 2 * M_PI * U(rng);
-    r.rolling = U(rng) < 0.2;
-    r.noisy = U(rng) < 0.2;
-    double bx = d * std::cos(th + b), by = d * std::sin(th + b);
-    double vx = 0, vy = 0;
-    if (r.rolling) {
-      double a = -M_PI + 2 * M_PI * U(rng), v = 0.1 + 0.3 * U(rng);
-      vx = v * std::cos(a);
-      vy = v * std::sin(a);
-    }
-    r.name = "random_" + std::to_string(i);
-    r.scenario = dir + "/" + r.name + ".scen.toml";
-    std::ofstream(r.scenario) << "robot = { x = 0, y = 0, theta = " << th << " }\n"
-                              << "ball = { x = " << bx << ", y = " << by << ", vx = " << vx
-                              << ", vy = " << vy << " }\n"
-                              << "noise = " << (r.noisy ? 6 : 0)
-                              << "\nseed = " << (seed * 1000 + std::uint64_t(i)) << "\n";
-    r.dist0 = d;
-    r.bearing0 = b;
-    runs.push_back(r);
-  }
-  for (auto &f : files) {
-    Run r;
-    r.name = f;
-    r.scenario = f;
-    runs.push_back(r);
-  }
+  std::vector<Run> runs = random_runs(random, seed, dir);
+  for (auto &f : files)
+    runs.push_back(Run{.name = f, .scenario = f});
   for (std::size_t i = 0; i < runs.size(); ++i) {
     Run &r = runs[i];
     run_one(r, dir, int(i));
@@ -219,69 +294,13 @@ int main(int argc, char **argv) {
                  r.success ? "ok  " : "FAIL", r.time, r.distance, r.bearing * 180 / M_PI,
                  r.error.empty() ? "" : (" (" + r.error + ")").c_str());
   }
-  int ok = 0;
-  std::int64_t overlap = 0, violations = 0;
-  std::vector<double> times, ratios, rtfs;
-  for (auto &r : runs) {
-    ok += r.success;
-    overlap += r.overlap;
-    violations += r.violations;
-    if (r.wall > 0)
-      rtfs.push_back(r.time / r.wall);
-    if (r.success) {
-      times.push_back(r.time);
-      if (r.oracle > 0)
-        ratios.push_back(r.time / r.oracle);
-    }
-  }
-  std::string js =
-      "{\n  \"runs\": " + std::to_string(runs.size()) +
-      ",\n  \"successes\": " + std::to_string(ok) +
-      ",\n  \"success_rate\": " + jnum(runs.empty() ? 0 : double(ok) / double(runs.size())) +
-      ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(times, 0.5)) +
-      ", \"p90\": " + jnum(pct(times, 0.9)) +
-      ", \"max\": " + jnum(times.empty() ? NAN : *std::max_element(times.begin(), times.end())) +
-      "},\n  \"oracle_ratio_p50\": " + jnum(pct(ratios, 0.5)) +
-      ",\n  \"rtf_p50\": " + jnum(pct(rtfs, 0.5)) +
-      ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(overlap) +
-      ",\n  \"head_limit_violations\": " + std::to_string(violations) +
-      ",\n  \"seed\": " + std::to_string(seed) + ",\n  \"per_run\": [\n";
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    auto &r = runs[i];
-    js += "    {\"name\": \"" + r.name + "\", \"success\": " + (r.success ? "true" : "false") +
-          ", \"stopped\": " + (r.stopped ? "true" : "false") + ", \"time_s\": " + jnum(r.time) +
-          ", \"distance_m\": " + jnum(r.distance) +
-          ", \"bearing_deg\": " + jnum(r.bearing * 180 / M_PI) +
-          ", \"start_distance_m\": " + jnum(r.dist0) +
-          ", \"start_bearing_deg\": " + jnum(r.bearing0 * 180 / M_PI) +
-          ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) +
-          ", \"rolling\": " + (r.rolling ? "true" : "false") +
-          ", \"noise\": " + (r.noisy ? "true" : "false") +
-          ", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" + r.error +
-          "\"}" + (i + 1 < runs.size() ? ",\n" : "\n");
-  }
-  js += "  ]\n}\n";
+  Summary m = summarise(runs);
+  std::string js = results_json(runs, m, seed);
   if (!json_out.empty())
     std::ofstream(json_out) << js;
-  std::printf("%s", js.substr(0, js.find("\"per_run\"")).c_str());
-  std::printf("  ...\n");
-  if (!png_out.empty()) { // time-to-ball histogram, 2 s bins up to 60 s
-    cv::Mat img(300, 640, CV_8UC3, cv::Scalar(255, 255, 255));
-    std::vector<int> bins(30, 0);
-    for (double t : times)
-      bins[std::min<std::size_t>(29, std::size_t(t / 2))]++;
-    int mx = std::max(1, *std::max_element(bins.begin(), bins.end()));
-    for (int i = 0; i < 30; ++i) {
-      int h = 240 * bins[std::size_t(i)] / mx;
-      cv::rectangle(img, cv::Point(20 + i * 20, 270 - h), cv::Point(20 + i * 20 + 16, 270),
-                    cv::Scalar(40, 120, 220), cv::FILLED);
-    }
-    cv::putText(img,
-                "time to ball [s], 0..60, successes " + std::to_string(ok) + "/" +
-                    std::to_string(runs.size()),
-                cv::Point(20, 292), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1);
-    cv::imwrite(png_out, img);
-  }
+  std::printf("%s  ...\n", js.substr(0, js.find("\"per_run\"")).c_str());
+  if (!png_out.empty())
+    write_histogram(m, runs.size(), png_out);
   for (auto &r : runs)
     if (r.name.rfind("random_", 0) == 0)
       unlink(r.scenario.c_str());
