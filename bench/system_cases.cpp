@@ -27,7 +27,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "../components/followball/ball_detector.hpp"
+#include "ball_detector.hpp"
 #include "bench.hpp"
 #include "fb/nao/camera.hpp"
 #include "pingpong.hpp"

@@ -1,6 +1,8 @@
 # fb_component: the component runtime (a component = one process; see fb/component.hpp).
-add_library(fb_component src/component.cpp)
-target_include_directories(fb_component PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# components/: the runtime (runtime/), the launcher (launch/), the FollowBall behaviour
+# (followball/) and its evaluation harness (eval/).
+add_library(fb_component runtime/src/component.cpp)
+target_include_directories(fb_component PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
 target_link_libraries(fb_component PUBLIC fb_blackboard CLI11::CLI11)
 
 find_package(tomlplusplus REQUIRED)
@@ -11,14 +13,18 @@ add_executable(fb-launch launch/fb_launch.cpp)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(fb-launch PRIVATE fb_launch_file fb_blackboard CLI11::CLI11 nlohmann_json::nlohmann_json)
 
-# The FollowBall behaviour: five components, one process each.
+# The FollowBall behaviour: its pure parts (the ball detector, the PID, the walk axis) as the
+# library fb_followball that tests and the benchmark link, and five components, one process each.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+add_library(fb_followball INTERFACE)
+target_include_directories(fb_followball INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/followball)
+target_link_libraries(fb_followball INTERFACE fb_component fb_nao_io)
 foreach(c ball_perception head turn go_straight follow_ball)
   string(REPLACE "_" "" exe ${c})
   add_executable(fb-${exe} followball/${c}.cpp)
-  target_link_libraries(fb-${exe} PRIVATE fb_component fb_nao_io)
+  target_link_libraries(fb-${exe} PRIVATE fb_followball)
 endforeach()
 target_link_libraries(fb-ballperception PRIVATE ${OpenCV_LIBS})
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_executable(fb-eval followball/fb_eval.cpp)
+add_executable(fb-eval eval/fb_eval.cpp)
 target_link_libraries(fb-eval PRIVATE fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})

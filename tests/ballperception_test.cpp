@@ -4,7 +4,7 @@
 
 #include <random>
 
-#include "../components/followball/ball_detector.hpp"
+#include "ball_detector.hpp"
 #include "fb/nao/camera.hpp"
 #include "render.hpp"
 

@@ -7,8 +7,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "../components/followball/pid.hpp"
 #include "fb/activation.hpp"
+#include "pid.hpp"
 
 using namespace fb;
 using namespace fbtest;
