@@ -26,11 +26,13 @@ TEST(Subscription, RateLimitedCoalescesAndAlwaysDeliversTheLatest) {
   });
   int wakes = 0;
   std::int64_t last = 0;
+  std::uint64_t missed = 0; // missed() is per delivery: the writes coalesced into it
   auto t0 = std::chrono::steady_clock::now();
   while (last < kWrites) {
     auto got = sub.wait(after(10s));
     ASSERT_TRUE(got.ok() && *got) << "writer stalled";
     ++wakes;
+    missed += sub.missed();
     auto v = bb.read_as<std::int64_t>(h)->value;
     EXPECT_GE(v, last);
     last = v;
@@ -40,7 +42,7 @@ TEST(Subscription, RateLimitedCoalescesAndAlwaysDeliversTheLatest) {
   EXPECT_EQ(last, kWrites) << "the final write is delivered";
   EXPECT_LT(wakes, kWrites / 4) << "intermediate writes were coalesced";
   EXPECT_LE(wakes, int(secs * 20 * 1.5) + 3) << wakes << " wakes in " << secs << " s at max 20 Hz";
-  EXPECT_GT(sub.missed(), 0u);
+  EXPECT_GT(missed, 0u) << "coalesced writes are counted";
 }
 
 TEST(Subscription, OnChangeSkipsWritesOfTheSameValue) {
