@@ -1,6 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Tier unit: pure logic, no fbd, no other process.
+add_executable(unit_test unit_test.cpp)
+target_link_libraries(unit_test PRIVATE fb_blackboard fb_launch_file fb_sim_scenario fb_followball
+                                        fb_bridge GTest::gtest_main)
+gtest_discover_tests(unit_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
+
 # Helper binaries the tests run (tests/helpers/: none of them is a test).
 add_executable(fb-stub-component helpers/stub_component.cpp)
 target_link_libraries(fb-stub-component PRIVATE fb_component)
@@ -11,10 +17,14 @@ function(fb_test name)
   target_compile_definitions(${name} PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(${name} fbd fb-hello fb-bbdemo fb-stub-component fb-launch)
-  # Label "tsan": in-process concurrency, run again under ThreadSanitizer.
-  set(label multiprocess)
+  # Tiers (ctest -L): integration (real fbd and processes), sim (the simulated Nao), and tsan:
+  # integration tests of in-process concurrency, run again under ThreadSanitizer. (One label per
+  # test: gtest_discover_tests cannot pass a list of labels.)
+  set(label integration)
   if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test")
     set(label tsan)
+  elseif(name MATCHES "^(fbsim|followball)_test$")
+    set(label sim)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS ${label})
 endfunction()
@@ -39,7 +49,7 @@ fb_test(followball_test fb_followball nlohmann_json::nlohmann_json)
 add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval)
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GTest::gtest_main)
-gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
