@@ -117,11 +117,11 @@ void Session::declare() {
   gt_dist_ = decl("sim/ball_distance", Type::float64);
   gt_bearing_ = decl("sim/ball_bearing", Type::float64);
   gt_time_ = decl("sim/time_s", Type::float64);
-  clamped_ = decl("Sim/clamped", Type::int64);
+  clamped_ = decl("sim/clamped", Type::int64);
   overlap_h_ = decl("sim/overlap_cycles", Type::int64);
   violations_h_ = decl("sim/head_limit_violations", Type::int64);
   done_h_ = decl("sim/done", Type::boolean);
-  stale_h_ = decl("Sim/stale_stops", Type::int64);
+  stale_h_ = decl("sim/stale_stops", Type::int64);
   (void)bb_.write(done_h_, false);
   // The camera's settings, unless someone set them first.
   auto preset = [&](Handle h, Value v) {

@@ -90,7 +90,7 @@ TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   EXPECT_GT(robot[0], 0.2) << "walked forward";
   EXPECT_LT(robot[0], 0.3) << "no faster than 0.15 m/s";
   EXPECT_NEAR(std::get<double>(bb.get("HeadYaw/position")->value), 2.0857, 1e-6) << "at its limit";
-  EXPECT_GE(std::get<std::int64_t>(bb.get("Sim/clamped")->value), 1);
+  EXPECT_GE(std::get<std::int64_t>(bb.get("sim/clamped")->value), 1);
   auto img = bb.view(bb.find("Camera/image").value()).value();
   EXPECT_EQ(img.header().width, 640u);
   EXPECT_EQ(img.header().height, 480u);
@@ -117,7 +117,7 @@ TEST(FbSim, StaleCommandsStopTheRobot) {
   double yaw = std::get<double>(bb.get("HeadYaw/position")->value);
   EXPECT_LT(yaw, 0.7) << "the neck stopped after about 0.5 s at 1 rad/s";
   EXPECT_GT(yaw, 0.3);
-  EXPECT_GE(std::get<std::int64_t>(bb.get("Sim/stale_stops")->value), 2);
+  EXPECT_GE(std::get<std::int64_t>(bb.get("sim/stale_stops")->value), 2);
 }
 
 TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {

@@ -185,8 +185,8 @@ Status Blackboard::remove(std::string_view name) {
       }
     }
     blob = Type(v.type.load()) == Type::blob;
-    c0 = std::uint32_t(ld(vw(v, 0, 2)) >> 32);
-    c1 = std::uint32_t(ld(vw(v, 1, 2)) >> 32);
+    c0 = std::uint32_t(load_word(value_word(v, 0, 2)) >> 32);
+    c1 = std::uint32_t(load_word(value_word(v, 1, 2)) >> 32);
     v.gen.fetch_add(1); // even: free
     s_->hdr->vars_used.fetch_sub(1);
     if (v.reserved.load())

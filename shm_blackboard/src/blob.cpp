@@ -26,7 +26,7 @@ static bool referenced(const Shared &s, const ChunkSlot &c, std::uint32_t idx, s
   bool reachable = p == seq || (p + 1 == seq && ctrl_owner(ctrl) == 0);
   if (!reachable)
     return false;
-  std::uint64_t ref = ld(vw(v, p, 2));
+  std::uint64_t ref = load_word(value_word(v, p, 2));
   return ref == (std::uint64_t(idx) << 32 | gen);
 }
 
@@ -209,17 +209,18 @@ Status Blackboard::publish(BlobLoan &&loan) {
   std::uint64_t ctrl = lock_var(*s_, v);
   std::uint64_t seq = ctrl_seq(ctrl);
   const std::uint64_t b = seq + 1;
-  std::uint64_t old = ld(vw(v, b, 2));
-  bool had_old = ld(vw(v, b, 1)) != 0 || old != 0;
+  std::uint64_t old = load_word(value_word(v, b, 2));
+  bool had_old = load_word(value_word(v, b, 1)) != 0 || old != 0;
   c.var_gen.store(l.var_gen_);
   c.pub_seq.store(seq + 1);
   c.var.store(l.var_, std::memory_order_release);
-  st(vw(v, b, 0), s_->now());
-  st(vw(v, b, 1), std::uint64_t(std::uint32_t(s_->pid)) << 32 | std::uint64_t(s_->slot) << 16);
-  st(vw(v, b, 2), std::uint64_t(l.chunk_) << 32 | l.chunk_gen_);
+  store_word(value_word(v, b, 0), s_->now());
+  store_word(value_word(v, b, 1),
+             std::uint64_t(std::uint32_t(s_->pid)) << 32 | std::uint64_t(s_->slot) << 16);
+  store_word(value_word(v, b, 2), std::uint64_t(l.chunk_) << 32 | l.chunk_gen_);
   if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed))
     hook();
-  st(vw(v, b, 3), l.header_.size);
+  store_word(value_word(v, b, 3), l.header_.size);
   v.ctrl.store((seq + 1) << 8, std::memory_order_seq_cst);
   std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(s_->slot + 1), l.chunk_gen_);
   c.meta.compare_exchange_strong(m, chunk_meta(kChunkPublished, 0, l.chunk_gen_));

@@ -75,7 +75,7 @@ struct alignas(64) VarSlot {
 static_assert(offsetof(VarSlot, word0) + sizeof(VarSlot::word0) <= 64, "line 0 overflows");
 
 // Word i of buffer b (see VarSlot).
-inline std::uint64_t &vw(VarSlot &v, std::uint64_t b, std::size_t i) {
+inline std::uint64_t &value_word(VarSlot &v, std::uint64_t b, std::size_t i) {
   b &= 1;
   switch (i) {
   case 0:
@@ -88,8 +88,8 @@ inline std::uint64_t &vw(VarSlot &v, std::uint64_t b, std::size_t i) {
     return v.rest[b][i - 3];
   }
 }
-inline const std::uint64_t &vw(const VarSlot &v, std::uint64_t b, std::size_t i) {
-  return vw(const_cast<VarSlot &>(v), b, i);
+inline const std::uint64_t &value_word(const VarSlot &v, std::uint64_t b, std::size_t i) {
+  return value_word(const_cast<VarSlot &>(v), b, i);
 }
 
 enum ProcState : std::uint32_t { kProcFree = 0, kProcAlive = 1, kProcDying = 2, kProcDead = 3 };

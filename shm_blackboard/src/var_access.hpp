@@ -15,10 +15,10 @@
 namespace fb::detail {
 
 using Word = std::atomic_ref<std::uint64_t>;
-inline std::uint64_t ld(const std::uint64_t &w) {
+inline std::uint64_t load_word(const std::uint64_t &w) {
   return Word(const_cast<std::uint64_t &>(w)).load(std::memory_order_relaxed);
 }
-inline void st(std::uint64_t &w, std::uint64_t v) {
+inline void store_word(std::uint64_t &w, std::uint64_t v) {
   Word(w).store(v, std::memory_order_relaxed);
 }
 
@@ -121,18 +121,19 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
     next = rep->seq;
   const std::uint64_t stamp = rep ? rep->stamp_ns : s.now();
   auto fill = [&](std::uint64_t b) {
-    st(vw(v, b, 0), stamp);
-    st(vw(v, b, 1), std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
+    store_word(value_word(v, b, 0), stamp);
+    store_word(value_word(v, b, 1),
+               std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
     std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
     const std::size_t half = nwords / 2;
     if (nwords)
-      st(v.word0[b & 1], data[0]);
+      store_word(v.word0[b & 1], data[0]);
     for (std::size_t i = 1; i < half; ++i)
-      st(rest[i], data[i]);
+      store_word(rest[i], data[i]);
     if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed))
       hook();
     for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i)
-      st(rest[i], data[i]);
+      store_word(rest[i], data[i]);
   };
   if (((next - seq) & 1) == 0) {
     // An even jump would land on the buffer readers are copying (buf[seq & 1]). So publish the
@@ -169,14 +170,14 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
     if (seq == 0)
       return 0;
     const std::uint64_t b = seq;
-    out[0] = ld(vw(v, b, 0));
-    out[1] = ld(vw(v, b, 1));
+    out[0] = load_word(value_word(v, b, 0));
+    out[1] = load_word(value_word(v, b, 1));
     std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
     const std::uint64_t *rest = v.rest[b & 1] - 1;
     if (n)
-      out[2] = ld(v.word0[b & 1]);
+      out[2] = load_word(v.word0[b & 1]);
     for (std::size_t i = 1; i < n; ++i)
-      out[2 + i] = ld(rest[i]);
+      out[2 + i] = load_word(rest[i]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
@@ -195,8 +196,8 @@ inline std::uint64_t read_scalar(const VarSlot &v, std::uint64_t &stamp, std::ui
     std::uint64_t seq = ctrl_seq(c);
     if (seq == 0)
       return 0;
-    stamp = ld(v.stamp[seq & 1]);
-    w0 = ld(v.word0[seq & 1]);
+    stamp = load_word(v.stamp[seq & 1]);
+    w0 = load_word(v.word0[seq & 1]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
