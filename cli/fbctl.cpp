@@ -5,6 +5,7 @@
 // targets: target.hpp.
 #include "fbctl_cli.hpp"
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fbctl: see and steer a running followball system.\n"
                "Exit status: 0 ok, 1 usage or malformed input, 2 not found, 3 refused, 4 no "

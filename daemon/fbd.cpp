@@ -7,6 +7,7 @@
 #include "fb/daemon.hpp"
 #include "fb/usage.hpp"
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   // Blocked before anything else, so a signal that arrives while fbd sets up still removes the
   // segment (run_daemon takes them from a signalfd).

@@ -7,7 +7,7 @@ FB_PACKAGES=(build-essential cmake ninja-build pkg-config
   libgtest-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   cyclonedds-dev cyclonedds-tools libopencv-dev libeigen3-dev libsimbody-dev
   iceoryx libiceoryx-posh-dev gnuplot-nox python3
-  fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format universal-ctags)
+  fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags)
 
 fb_install_deps() {
   local missing=()

@@ -19,6 +19,7 @@ namespace {
 std::atomic<bool> g_stop{false}; // ends the run cleanly: the CSV and PNG still get written
 } // namespace
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-sim: a simulated Nao (Simbody + OpenCV) on the blackboard"};
   fb::sim::SessionOptions o;

@@ -35,6 +35,7 @@ void fill_ground(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometr
   std::vector<std::vector<cv::Point>> contours;
   for (auto &world_xy : polys) {
     std::vector<Eigen::Vector3d> pc;
+    pc.reserve(world_xy.size());
     for (auto &p : world_xy)
       pc.push_back(Tcw * Eigen::Vector3d(p.x(), p.y(), 0));
     auto clipped = clip_near(pc);
@@ -62,7 +63,7 @@ void fill_ground_poly(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Is
 }
 
 void ground_line(cv::Mat &img, const nao::CameraModel &cam, const Eigen::Isometry3d &Tcw,
-                 Eigen::Vector2d a, Eigen::Vector2d b, double width_m) {
+                 const Eigen::Vector2d &a, const Eigen::Vector2d &b, double width_m) {
   // A line is a thin ground quad, so it shrinks with distance like the real paint.
   Eigen::Vector2d d = (b - a).normalized(), n(-d.y(), d.x());
   n *= width_m / 2;

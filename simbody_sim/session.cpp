@@ -124,7 +124,7 @@ void Session::declare() {
   stale_h_ = decl("sim/stale_stops", Type::int64);
   (void)bb_.write(done_h_, false);
   // The camera's settings, unless someone set them first.
-  auto preset = [&](Handle h, Value v) {
+  auto preset = [&](Handle h, const Value &v) {
     if (bb_.read(h)->seq == 0)
       (void)bb_.write(h, v);
   };

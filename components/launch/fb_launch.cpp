@@ -76,6 +76,7 @@ pid_t start(const std::string &bin, const std::vector<std::string> &args, int de
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char *> a;
+  a.reserve(argv.size() + 1);
   for (auto &s : argv)
     a.push_back(s.data());
   a.push_back(nullptr);
@@ -498,6 +499,7 @@ private:
 
 } // namespace
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-launch: start fbd and a system of components from a TOML file"};
   std::string file, name;

@@ -78,6 +78,7 @@ std::string listed(const std::vector<Pattern> &ps) {
 
 } // namespace
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{
       "fb-bridge: a blackboard on Cyclone DDS (remote monitoring, components on another machine)"};

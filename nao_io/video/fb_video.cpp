@@ -22,6 +22,7 @@ namespace {
 std::atomic<bool> g_stop{false};
 } // namespace
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-video: camera frames from a video file or device; motion commands recorded, not "
                "executed"};

@@ -145,7 +145,7 @@ void VideoSession::declare() {
   (void)bb_.write(decl(nao::kHeadPitchPosition, Type::float64), o_.head_pitch);
   (void)bb_.write(decl(nao::kWalkOdometry, Type::vector), std::vector<double>{0, 0, 0});
   (void)bb_.write(done_h_, false);
-  auto preset = [&](Handle h, Value v) {
+  auto preset = [&](Handle h, const Value &v) {
     if (bb_.read(h)->seq == 0)
       (void)bb_.write(h, v);
   };

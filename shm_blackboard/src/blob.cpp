@@ -80,7 +80,7 @@ BlobLoan::~BlobLoan() {
   if (!shared_)
     return;
   ChunkSlot &c = shared_->chunk(chunk_);
-  std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(shared_->slot + 1), chunk_gen_);
+  std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(shared_->slot) + 1, chunk_gen_);
   c.meta.compare_exchange_strong(m, chunk_meta(kChunkFree, 0, chunk_gen_));
   shared_.reset();
 }
@@ -167,7 +167,7 @@ Result<BlobLoan> Blackboard::loan(Handle h, std::size_t bytes) {
         continue;
       std::uint32_t gen = meta_gen(m) + 1;
       if (!c.meta.compare_exchange_strong(
-              m, chunk_meta(kChunkLoaned, std::uint64_t(s_->slot + 1), gen)))
+              m, chunk_meta(kChunkLoaned, std::uint64_t(s_->slot) + 1, gen)))
         continue;
       pd.cursor.store((start + k + 1) % pd.count, std::memory_order_relaxed);
       c.var.store(UINT32_MAX); // not yet aimed at a variable: unreferenced if we die now
@@ -222,7 +222,7 @@ Status Blackboard::publish(BlobLoan &&loan) {
     hook();
   store_word(value_word(v, b, 3), l.header_.size);
   v.ctrl.store((seq + 1) << 8, std::memory_order_seq_cst);
-  std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(s_->slot + 1), l.chunk_gen_);
+  std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(s_->slot) + 1, l.chunk_gen_);
   c.meta.compare_exchange_strong(m, chunk_meta(kChunkPublished, 0, l.chunk_gen_));
   l.shared_.reset(); // the variable owns the chunk now
   if (had_old && std::uint32_t(old >> 32) < s_->hdr->total_chunks)

@@ -5,7 +5,7 @@ namespace fb::detail {
 
 Reclaimed reclaim(Shared &s, int slot) {
   Reclaimed r;
-  const std::uint64_t owner = std::uint64_t(slot + 1);
+  const std::uint64_t owner = std::uint64_t(slot) + 1;
   // Write locks: mark dirty (unlocked, "a write was in progress") so no reader that started on
   // the half-written buffer can validate, and the next writer simply overwrites it.
   std::uint32_t n = std::min(s.hdr->var_cursor.load(), s.hdr->capacity);

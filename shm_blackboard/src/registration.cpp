@@ -3,7 +3,9 @@
 // held and suspend or resume what a hung one holds.
 #include "fb/activation.hpp"
 
+#include <algorithm>
 #include <bit>
+#include <iterator>
 #include <tuple>
 
 #include "registry.hpp"
@@ -59,6 +61,12 @@ ActCmd to_cmd(const ActuatorCommand &c, Handle h) {
   return o;
 }
 
+// Field by field: doubles have no unique byte representation (0.0 and -0.0 are one safe value).
+bool same_command(const ActCmd &a, const ActCmd &b) {
+  return a.var == b.var && a.gen == b.gen && a.type == b.type && a.len == b.len &&
+         std::equal(std::begin(a.safe), std::end(a.safe), std::begin(b.safe));
+}
+
 // Under the lock. The first declaration with commands fixes them; an equal one is fine.
 Status install_actuator(Registry &r, const ActuatorSpec &a, const std::vector<Handle> &hs) {
   int k = r.actuator(a.name, true);
@@ -73,7 +81,7 @@ Status install_actuator(Registry &r, const ActuatorSpec &a, const std::vector<Ha
   if (as.n_cmd) {
     bool same = as.n_cmd == want.size();
     for (std::size_t i = 0; same && i < want.size(); ++i)
-      same = std::memcmp(&as.cmd[i], &want[i], sizeof(ActCmd)) == 0;
+      same = same_command(as.cmd[i], want[i]);
     if (same)
       return {};
     return {Errc::refused, "actuator '" + a.name +

@@ -27,7 +27,7 @@ std::string writer_name(const Shared &s, std::uint32_t slot, std::int32_t pid);
 
 // Takes the variable's write lock. Returns the control word as it was (its seq).
 inline std::uint64_t lock_var(const Shared &s, VarSlot &v) {
-  const std::uint64_t me = std::uint64_t(s.slot + 1);
+  const std::uint64_t me = std::uint64_t(s.slot) + 1;
   for (std::uint32_t i = 0;; ++i) {
     std::uint64_t c = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t owner = ctrl_owner(c);
@@ -140,7 +140,7 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
     // value at next-1 first, still holding the lock: readers then take that buffer while we
     // write the other one.
     fill(next - 1);
-    v.ctrl.store((next - 1) << 8 | std::uint64_t(s.slot + 1), std::memory_order_release);
+    v.ctrl.store((next - 1) << 8 | (std::uint64_t(s.slot) + 1), std::memory_order_release);
   }
   fill(next);
   v.ctrl.store(next << 8, std::memory_order_release);
