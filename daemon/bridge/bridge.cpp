@@ -59,11 +59,6 @@ int Bridge::run(const std::atomic<bool> &stop) {
   net_.start();
   std::thread in([this, &stop] { inbound(stop); });
   std::int64_t next_info = 0;
-  auto mono = [] {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(
-               std::chrono::steady_clock::now().time_since_epoch())
-        .count();
-  };
   while (!stop && !dead_) {
     scan();
     publish_components();
@@ -71,9 +66,9 @@ int Bridge::run(const std::atomic<bool> &stop) {
     count_undecodable();
     auto counters =
         std::make_tuple(published_.load(), received_.load(), rejected_.load(), components_);
-    if (mono() >= next_info || counters != last_counters_) {
+    if (mono_ns() >= next_info || counters != last_counters_) {
       publish_info();
-      next_info = mono() + kInfoPeriodNs;
+      next_info = mono_ns() + kInfoPeriodNs;
     }
     if (auto st = bb_.alive(); !st) { // the library's watcher saw fbd die or shut down
       std::fprintf(stderr, "fb-bridge: %s\n", st.message().c_str());

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -45,6 +46,13 @@ struct Config {
   int quality = 80;
   double image_hz = 15; // rate cap of images without their own @HZ
 };
+
+// CLOCK_MONOTONIC in ns: the bridge's rate caps, resends and log throttle.
+inline std::int64_t mono_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
 bool glob_match(const std::string &pattern, const std::string &s);

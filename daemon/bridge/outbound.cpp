@@ -11,12 +11,6 @@ namespace fb::bridge {
 
 namespace {
 
-std::int64_t mono_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 // Best-effort can lose a stream's last sample, and a lost last sample is a stale value for good
 // (a stop command that never arrives). So a stream variable that has been quiet this long is
 // sent once more; receivers drop the duplicate by (origin, seq).

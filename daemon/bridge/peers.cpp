@@ -12,12 +12,6 @@ namespace fb::bridge {
 
 namespace {
 
-std::int64_t mono_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 // Only changes go out: a fingerprint of what a reader would see.
 std::string fingerprint(const ComponentSample &s) {
   std::string fp = std::to_string(int(s.state)) + "|" + std::to_string(s.pid) + "|" +

@@ -321,16 +321,26 @@ Status unregister_component(Blackboard &bb, std::string_view name) {
 }
 
 namespace detail {
-// fbd, on a process death: its components are crashed, their actuators and subtrees released.
-int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
+
+namespace {
+// Under the lock: f(r, i) for each component the process (proc_slot, pid) registered; the sum of
+// what f returns.
+template <class F> int each_component_of(Blackboard &bb, int proc_slot, std::int32_t pid, F &&f) {
   Shared &s = Access::shared(bb);
   LockGuard g(s.hdr->meta_lock);
   Registry r{s, bb};
   int n = 0;
-  r.for_each_of(proc_slot, pid, [&](int i) {
+  r.for_each_of(proc_slot, pid, [&](int i) { n += f(r, i); });
+  return n;
+}
+} // namespace
+
+// fbd, on a process death: its components are crashed, their actuators and subtrees released.
+int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
+  return each_component_of(bb, proc_slot, pid, [](Registry &r, int i) {
     ComponentState st = r.state(i);
     if (st == ComponentState::not_running || st == ComponentState::crashed)
-      return;
+      return 0;
     CompSlot &c = r.c(i);
     std::memcpy(c.previous, c.holders, sizeof c.previous);
     for (auto &h : c.holders)
@@ -338,18 +348,14 @@ int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
     r.release_actuators(i);
     r.set_state(i, ComponentState::crashed);
     r.release_children_of(i);
-    ++n;
+    return 1;
   });
-  return n;
 }
 
 // fbd, on a hang: the actuators go safe and free, remembered as suspended by their holder.
 int suspend_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
-  Shared &s = Access::shared(bb);
-  LockGuard g(s.hdr->meta_lock);
-  Registry r{s, bb};
-  int n = 0;
-  r.for_each_of(proc_slot, pid, [&](int i) {
+  return each_component_of(bb, proc_slot, pid, [](Registry &r, int i) {
+    int n = 0;
     for (int a = 0; a < kMaxActuators; ++a) {
       ActSlot &as = r.acts()[a];
       if (Registry::holder_of(as) != i + 1)
@@ -359,17 +365,14 @@ int suspend_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
       as.suspended = i + 1;
       ++n;
     }
+    return n;
   });
-  return n;
 }
 
 // fbd, when a hung process steps again: it gets back what nobody took meanwhile.
 int resume_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
-  Shared &s = Access::shared(bb);
-  LockGuard g(s.hdr->meta_lock);
-  Registry r{s, bb};
-  int n = 0;
-  r.for_each_of(proc_slot, pid, [&](int i) {
+  return each_component_of(bb, proc_slot, pid, [](Registry &r, int i) {
+    int n = 0;
     bool lost = false, had = false;
     for (int a = 0; a < kMaxActuators; ++a) {
       ActSlot &as = r.acts()[a];
@@ -390,8 +393,8 @@ int resume_actuators_of(Blackboard &bb, int proc_slot, std::int32_t pid) {
         h.kind = kHolderNone;
       r.drop(i);
     }
+    return n;
   });
-  return n;
 }
 
 } // namespace detail
