@@ -24,7 +24,6 @@ using namespace std::chrono_literals;
 constexpr double kDt = 0.01;         // the physics and publishing step, s
 constexpr int kPictureEvery = 10;    // steps between points of the PNG's paths
 constexpr auto kStepClockWait = 30s; // a lockstep tick that takes longer is an error
-constexpr double kLimitSlack = 1e-9; // rad: the head counts as outside past this
 
 // A variable this process reads, and the seq it last acted on.
 struct In {
@@ -65,7 +64,6 @@ private:
   void declare();
   void publish(double t);
   void render_frame(double t, const Pose2 &r, const std::array<double, 3> &b);
-  void judge();
   bool until_holds();
   bool stale(Handle h);
   bool fresh(In &in);
@@ -83,13 +81,12 @@ private:
   Handle image_, yaw_pos_, pitch_pos_, odo_, synchro_, active_cam_, resolution_, fps_, colorspace_;
   In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_;
   Handle yaw_s_, pitch_s_;
-  Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, overlap_h_, violations_h_,
-      done_h_, stale_h_;
+  Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, done_h_, stale_h_;
   // Declared by other processes, maybe after we start: looked up by name until found, then read
   // by handle (a name lookup takes the segment lock; this runs every 10 ms).
-  std::optional<Handle> turn_state_, go_state_, until_h_;
+  std::optional<Handle> until_h_;
   std::string until_var_, until_val_;
-  std::int64_t stale_stops_ = 0, overlap_ = 0, violations_ = 0;
+  std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t frame_ = 0;
   double next_frame_ = 0, render_s_ = 0, physics_s_ = 0, last_t_ = 0;
@@ -118,8 +115,6 @@ void Session::declare() {
   gt_bearing_ = decl("sim/ball_bearing", Type::float64);
   gt_time_ = decl("sim/time_s", Type::float64);
   clamped_ = decl("sim/clamped", Type::int64);
-  overlap_h_ = decl("sim/overlap_cycles", Type::int64);
-  violations_h_ = decl("sim/head_limit_violations", Type::int64);
   done_h_ = decl("sim/done", Type::boolean);
   stale_h_ = decl("sim/stale_stops", Type::int64);
   (void)bb_.write(done_h_, false);
@@ -182,27 +177,6 @@ void Session::render_frame(double, const Pose2 &r, const std::array<double, 3> &
   loan->header() = {lay.size, std::uint32_t(w), std::uint32_t(h), lay.stride, lay.format,
                     0,        bb_.now_ns(),     frame_++};
   (void)bb_.publish(std::move(*loan));
-}
-
-// The judge's counters: Turn and GoStraight active in the same cycle; head outside its range.
-void Session::judge() {
-  auto active = [&](std::optional<Handle> &h, const char *name) {
-    if (!h)
-      if (auto f = bb_.find(name))
-        h = *f;
-    if (!h)
-      return false;
-    auto v = bb_.read(*h);
-    return v && v->seq && to_string(v->value) == "active";
-  };
-  if (active(turn_state_, "Turn/state") && active(go_state_, "GoStraight/state"))
-    ++overlap_;
-  double yaw = world_.head_yaw(), pitch = world_.head_pitch();
-  if (yaw < nao::kHeadYawMin - kLimitSlack || yaw > nao::kHeadYawMax + kLimitSlack ||
-      pitch < nao::kHeadPitchMin - kLimitSlack || pitch > nao::kHeadPitchMax + kLimitSlack)
-    ++violations_;
-  (void)bb_.write(overlap_h_, overlap_);
-  (void)bb_.write(violations_h_, violations_);
 }
 
 bool Session::until_holds() {
@@ -282,7 +256,6 @@ int Session::run(const std::atomic<bool> &stop) {
       auto b = world_.ball();
       traj_.sample(r.x, r.y, r.theta, b[0], b[1]);
     }
-    judge();
     if (until_holds() || t + 1e-9 >= sc_.duration)
       break;
     if (o_.lockstep) { // every component due at t steps on what we just published

@@ -46,7 +46,8 @@ gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS
 fb_test(fbsim_test)
 add_dependencies(fbsim_test fb-sim)
 fb_test(followball_test fb_followball nlohmann_json::nlohmann_json)
-add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval)
+add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
+                 fb-judge)
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GTest::gtest_main)
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
@@ -67,7 +68,7 @@ add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
 add_executable(determinism_test determinism_test.cpp)
 target_link_libraries(determinism_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(determinism_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-add_dependencies(determinism_test fb-eval fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
+add_dependencies(determinism_test fb-eval fb-judge fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
 # RUN_SERIAL: its CPU hogs must not slow the tests that run beside it.
 gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim RUN_SERIAL TRUE)

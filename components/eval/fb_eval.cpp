@@ -85,7 +85,8 @@ void run_one(Run &r, const std::string &dir, int idx) {
   std::string name = "fbeval_" + std::to_string(getpid()) + "_" + std::to_string(idx);
   std::string launch = dir + "/" + name + ".toml";
   std::ofstream(launch)
-      << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n"
+      << "activate = [\"Judge\", \"FollowBall\"]\n[blackboard]\nclock = \"external\"\n"
+      << "[[component]]\nname = \"Judge\"\nbinary = \"fb-judge\"\n"
       << "[[component]]\nname = \"BallPerception\"\nbinary = \"fb-ballperception\"\n"
       << "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n"
       << "[[component]]\nname = \"Turn\"\nbinary = \"fb-turn\"\n"
@@ -123,8 +124,8 @@ void run_one(Run &r, const std::string &dir, int idx) {
     r.time = num(*bb, "sim/time_s");
     r.distance = num(*bb, "sim/ball_distance");
     r.bearing = num(*bb, "sim/ball_bearing");
-    r.overlap = std::int64_t(num(*bb, "sim/overlap_cycles"));
-    r.violations = std::int64_t(num(*bb, "sim/head_limit_violations"));
+    r.overlap = std::int64_t(num(*bb, "Judge/overlap_cycles"));
+    r.violations = std::int64_t(num(*bb, "Judge/head_limit_violations"));
     auto st = bb->get("FollowBall/state");
     r.stopped = st && st->seq && fb::to_string(st->value) == "STOP";
     r.success =
