@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <iterator>
 
 #include "fb/activation.hpp"
 #include "fb/blob.hpp"
@@ -162,15 +163,19 @@ struct alignas(64) ChunkSlot {
 
 // --- the activation tree (see fb/activation.hpp); every field is used under meta_lock ---------
 inline constexpr int kMaxActuators = 32;
+inline constexpr std::size_t kComponentNameBytes = 32; // 31 chars and the NUL
+inline constexpr std::size_t kActuatorNameBytes = 24;  // 23 chars and the NUL
+inline constexpr std::size_t kParamNameBytes = 24;
+inline constexpr std::size_t kMaxSafeVectorLen = 8; // doubles in a vector command's safe value
 // Who holds a component active: another component (its parent) or an operator (fbctl,
 // fb-launch, a remote command).
 enum HolderKind : std::uint32_t { kHolderNone = 0, kHolderComponent = 1, kHolderOperator = 2 };
 struct HolderRec {
   std::uint32_t kind; // HolderKind
-  char name[32];
+  char name[kComponentNameBytes];
 };
 struct ParamRec {
-  char name[24];
+  char name[kParamNameBytes];
   std::uint32_t type;
   std::uint32_t var, gen; // Name/param/P
   double def, min, max;
@@ -185,11 +190,11 @@ struct alignas(64) CompSlot {
   std::int32_t order;
   std::int32_t pid;
   std::int32_t proc_slot;
-  char name[32];
+  char name[kComponentNameBytes];
   double default_hz;
   std::uint32_t state_var, state_gen, freq_var, freq_gen;
   std::uint32_t n_act;
-  char act[kMaxActuatorsPerComponent][24];
+  char act[kMaxActuatorsPerComponent][kActuatorNameBytes];
   HolderRec holders[kMaxHolders];
   HolderRec previous[kMaxHolders]; // holders at the crash, for a restart to restore
   std::uint32_t n_params;
@@ -199,11 +204,11 @@ struct alignas(64) CompSlot {
 struct ActCmd {
   std::uint32_t var, gen;  // the command variable
   std::uint32_t type, len; // the safe value: Type, and its length for a vector
-  double safe[8];
+  double safe[kMaxSafeVectorLen];
 };
 struct ActSlot {
   std::uint32_t used;
-  char name[24];
+  char name[kActuatorNameBytes];
   std::int32_t holder;    // component slot + 1 (read without the lock by writers: atomic_ref)
   std::int32_t suspended; // component slot + 1 whose hold was taken while it was hung
   std::uint32_t n_cmd;
@@ -211,6 +216,14 @@ struct ActSlot {
   std::uint64_t overrides; // operator writes past the holder (fbd logs new ones)
   char override_by[48];
 };
+
+// A holder is a component or a requester named like one; an activation record names actuators as
+// their slots do; the public limits fit the arrays sized for them.
+static_assert(sizeof(HolderRec::name) == sizeof(CompSlot::name));
+static_assert(sizeof(CompSlot::act[0]) == sizeof(ActSlot::name));
+static_assert(std::size(CompSlot{}.holders) == std::size_t(kMaxHolders));
+static_assert(std::size(CompSlot{}.params) == std::size_t(kMaxParams));
+static_assert(std::size(ActSlot{}.cmd) == std::size_t(kMaxCommandsPerActuator));
 
 struct PoolDesc {
   std::uint64_t chunk_size;

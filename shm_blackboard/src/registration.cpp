@@ -19,21 +19,24 @@ namespace {
 // Outside the lock (declare takes it): the command variables, typed by their safe values.
 Result<std::vector<Handle>> declare_commands(Blackboard &bb, const ActuatorSpec &a) {
   if (a.name.empty() || a.name.size() >= sizeof(ActSlot::name) || !validate_name(a.name))
-    return Error{Errc::invalid_argument,
-                 "bad actuator name '" + a.name + "': expected 1-23 chars of [A-Za-z0-9_.-/]"};
+    return Error{Errc::invalid_argument, "bad actuator name '" + a.name + "': expected 1-" +
+                                             std::to_string(kActuatorNameBytes - 1) +
+                                             " chars of [A-Za-z0-9_.-/]"};
   if (a.commands.size() > std::size_t(kMaxCommandsPerActuator))
     return Error{Errc::invalid_argument, "actuator '" + a.name + "': at most " +
                                              std::to_string(kMaxCommandsPerActuator) + " commands"};
   std::vector<Handle> hs;
   for (auto &c : a.commands) {
     Type t = type_of(c.safe);
-    bool ok = t == Type::boolean || t == Type::int64 || t == Type::float64 ||
-              (t == Type::vector && std::get<std::vector<double>>(c.safe).size() <= 8);
+    bool ok =
+        t == Type::boolean || t == Type::int64 || t == Type::float64 ||
+        (t == Type::vector && std::get<std::vector<double>>(c.safe).size() <= kMaxSafeVectorLen);
     if (!ok)
       return Error{Errc::invalid_argument, "actuator '" + a.name + "': the safe value of '" +
                                                c.var +
                                                "' must be a bool, int, double or a vector "
-                                               "of at most 8 doubles"};
+                                               "of at most " +
+                                               std::to_string(kMaxSafeVectorLen) + " doubles"};
     auto h = bb.declare(c.var, t);
     if (!h)
       return h.error();
@@ -49,7 +52,7 @@ ActCmd to_cmd(const ActuatorCommand &c, Handle h) {
   o.type = std::uint32_t(type_of(c.safe));
   if (auto *v = std::get_if<std::vector<double>>(&c.safe)) {
     o.len = std::uint32_t(v->size());
-    for (std::size_t k = 0; k < v->size() && k < 8; ++k)
+    for (std::size_t k = 0; k < v->size() && k < kMaxSafeVectorLen; ++k)
       o.safe[k] = (*v)[k];
   } else if (auto *d = std::get_if<double>(&c.safe)) {
     o.safe[0] = *d;
@@ -141,8 +144,9 @@ namespace {
 Status check_registration(const Registration &reg) {
   if (reg.name.empty() || reg.name.size() >= sizeof(CompSlot::name) ||
       reg.name.find('/') != std::string::npos || !validate_name(reg.name))
-    return {Errc::invalid_argument,
-            "bad component name '" + reg.name + "': expected 1-31 chars of [A-Za-z0-9_.-]"};
+    return {Errc::invalid_argument, "bad component name '" + reg.name + "': expected 1-" +
+                                        std::to_string(kComponentNameBytes - 1) +
+                                        " chars of [A-Za-z0-9_.-]"};
   if (reg.actuators.size() > std::size_t(kMaxActuatorsPerComponent))
     return {Errc::invalid_argument, "component '" + reg.name + "': at most " +
                                         std::to_string(kMaxActuatorsPerComponent) + " actuators"};

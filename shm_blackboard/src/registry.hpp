@@ -66,7 +66,7 @@ struct Registry {
   // have its command overwritten by them.
   void write_safe(ActSlot &a) {
     g_force_write = true;
-    for (std::uint32_t k = 0; k < a.n_cmd && k < 4; ++k) {
+    for (std::uint32_t k = 0; k < a.n_cmd && k < std::uint32_t(kMaxCommandsPerActuator); ++k) {
       const ActCmd &cmd = a.cmd[k];
       Handle h{cmd.var, cmd.gen};
       switch (Type(cmd.type)) {
@@ -77,7 +77,8 @@ struct Registry {
         (void)bb.write(h, std::int64_t(cmd.safe[0]));
         break;
       case Type::vector:
-        (void)bb.write(h, std::span<const double>(cmd.safe, std::min<std::uint32_t>(cmd.len, 8)));
+        (void)bb.write(h, std::span<const double>(
+                              cmd.safe, std::min<std::uint32_t>(cmd.len, kMaxSafeVectorLen)));
         break;
       default:
         (void)bb.write(h, cmd.safe[0]);
