@@ -9,9 +9,11 @@ find_package(tomlplusplus REQUIRED)
 add_library(fb_launch_file STATIC launch/launch_file.cpp)
 target_include_directories(fb_launch_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/launch)
 target_link_libraries(fb_launch_file PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
-add_executable(fb-launch launch/fb_launch.cpp)
 find_package(nlohmann_json REQUIRED)
-target_link_libraries(fb-launch PRIVATE fb_launch_file fb_blackboard CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_library(fb_launcher STATIC launch/launcher.cpp)
+target_link_libraries(fb_launcher PUBLIC fb_launch_file fb_blackboard PRIVATE nlohmann_json::nlohmann_json)
+add_executable(fb-launch launch/fb_launch.cpp)
+target_link_libraries(fb-launch PRIVATE fb_launcher CLI11::CLI11)
 
 # The FollowBall behaviour: its pure parts (the ball detector, the PID, the walk axis) as the
 # library fb_followball that tests and the benchmark link, and five components, one process each.
