@@ -2,6 +2,9 @@
 // parsers, the bridge's patterns and topic choice, the PID. (ctest label unit.)
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "bridge.hpp"
 #include "fb/blob.hpp"
 #include "fb/types.hpp"
@@ -14,7 +17,8 @@ using namespace fb;
 TEST(Names, VariableNamesAreCheckedAndTheErrorNamesTheInput) {
   EXPECT_TRUE(validate_name("BallPerception/x"));
   EXPECT_TRUE(validate_name("Head/param/kp"));
-  for (const char *bad : {"", "/x", "x//y", "x y", "a/b/", std::string(64, 'a').c_str()})
+  for (const std::string &bad :
+       std::vector<std::string>{"", "/x", "x//y", "x y", "a/b/", std::string(64, 'a')})
     EXPECT_FALSE(validate_name(bad)) << "'" << bad << "'";
   auto st = validate_name("Head/p\xff");
   ASSERT_FALSE(st);
