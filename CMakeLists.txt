@@ -32,6 +32,18 @@ if(FB_FUZZ)
 endif()
 
 find_package(CLI11 REQUIRED)
+include(GNUInstallDirs)
+
+# What to build: a robot needs neither the simulator nor the benchmark, a component author none
+# of them (the installed SDK, cmake/).
+option(FB_BUILD_SIM "fb-sim, the Simbody Nao" ON)
+option(FB_BUILD_BRIDGE "fb-bridge and fbctl --remote (Cyclone DDS)" ON)
+option(FB_BUILD_BENCH "the benchmarks (needs the simulator and the bridge)" ON)
+option(FB_BUILD_TESTS "the test suite (needs the simulator and the bridge)" ON)
+if((FB_BUILD_TESTS OR FB_BUILD_BENCH) AND NOT (FB_BUILD_SIM AND FB_BUILD_BRIDGE))
+  message(FATAL_ERROR "FB_BUILD_TESTS and FB_BUILD_BENCH need FB_BUILD_SIM and FB_BUILD_BRIDGE "
+                      "(or turn them off: -DFB_BUILD_TESTS=OFF -DFB_BUILD_BENCH=OFF)")
+endif()
 
 enable_testing()
 
@@ -40,9 +52,16 @@ add_subdirectory(daemon)
 add_subdirectory(nao_io)
 add_subdirectory(components)
 add_subdirectory(cli)
-add_subdirectory(simbody_sim)
-add_subdirectory(tests)
-add_subdirectory(bench)
+if(FB_BUILD_SIM)
+  add_subdirectory(simbody_sim)
+endif()
+if(FB_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+if(FB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+add_subdirectory(cmake)
 
 # The link graph of our targets (build/link_graph.txt: TARGET SOURCE_DIR DEP...), checked against
 # the layers of ARCHITECTURE.md by scripts/check-layers (ctest: Layering.Links).

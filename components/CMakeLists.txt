@@ -1,9 +1,12 @@
 # fb_component: the component runtime (a component = one process; see fb/component.hpp).
 # components/: the runtime (runtime/), the launcher (launch/), the FollowBall behaviour
 # (followball/) and its evaluation harness (eval/).
-add_library(fb_component runtime/src/component.cpp)
-target_include_directories(fb_component PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
-target_link_libraries(fb_component PUBLIC fb_blackboard CLI11::CLI11)
+add_library(fb_component STATIC runtime/src/component.cpp)
+target_include_directories(fb_component PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime/include>
+                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# CLI11 is header-only and used by component.cpp alone: a component author never needs it.
+target_link_libraries(fb_component PUBLIC fb_blackboard PRIVATE $<BUILD_INTERFACE:CLI11::CLI11>)
+set_target_properties(fb_component PROPERTIES EXPORT_NAME component POSITION_INDEPENDENT_CODE ON)
 
 find_package(tomlplusplus REQUIRED)
 add_library(fb_launch_file STATIC launch/launch_file.cpp)

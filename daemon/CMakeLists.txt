@@ -1,6 +1,9 @@
 add_executable(fbd fbd.cpp)
 target_link_libraries(fbd PRIVATE fb_blackboard CLI11::CLI11)
 
+if(NOT FB_BUILD_BRIDGE)
+  return()
+endif()
 # fb-bridge and fb_dds (shared with fbctl --remote): the blackboard on Cyclone DDS.
 find_package(CycloneDDS REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)

@@ -1,7 +1,9 @@
 # fb_nao_io: the robot's I/O contract (variable names, units, joint limits) and camera geometry.
 find_package(Eigen3 REQUIRED)
 add_library(fb_nao_io INTERFACE)
-target_include_directories(fb_nao_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(fb_nao_io INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(fb_nao_io PROPERTIES EXPORT_NAME nao_io)
 target_link_libraries(fb_nao_io INTERFACE Eigen3::Eigen)
 
 # fb_nao_frame: the camera backends' frame conversion (OpenCV).

@@ -3,8 +3,10 @@ add_library(fb_blackboard
   src/blob.cpp src/subscription.cpp src/reclaim.cpp src/activation.cpp src/registration.cpp src/waitset.cpp src/liveness.cpp
   src/daemon.cpp)
 add_library(fb::blackboard ALIAS fb_blackboard)
-target_include_directories(fb_blackboard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+target_include_directories(fb_blackboard PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+set_target_properties(fb_blackboard PROPERTIES EXPORT_NAME blackboard)
 target_link_libraries(fb_blackboard PUBLIC Threads::Threads)
 set_target_properties(fb_blackboard PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

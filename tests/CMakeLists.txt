@@ -9,7 +9,7 @@ gtest_discover_tests(unit_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS
 
 # Helper binaries the tests run (tests/helpers/: none of them is a test).
 add_executable(fb-stub-component helpers/stub_component.cpp)
-target_link_libraries(fb-stub-component PRIVATE fb_component)
+target_link_libraries(fb-stub-component PRIVATE fb_component CLI11::CLI11)
 
 function(fb_test name)
   add_executable(${name} ${name}.cpp)
@@ -95,4 +95,15 @@ if(fastrtps_FOUND AND FASTDDSGEN)
   target_link_libraries(fb-fastdds-client PRIVATE fastrtps fastcdr)
   add_dependencies(bridge_test fb-fastdds-client)
   target_compile_definitions(bridge_test PRIVATE FB_HAVE_FASTDDS=1)
+endif()
+
+# The SDK: install this build into a temporary prefix, build examples/component_template against
+# it, run it (tests/helpers/sdk_template_test.sh). Not under sanitizers: the template is built
+# without them and cannot link instrumented libraries.
+if(NOT FB_SANITIZE)
+  add_test(NAME Sdk.TemplateBuildsAgainstTheInstallAndRuns
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/helpers/sdk_template_test.sh ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR})
+  set_tests_properties(Sdk.TemplateBuildsAgainstTheInstallAndRuns PROPERTIES LABELS integration
+                       TIMEOUT 300)
 endif()
