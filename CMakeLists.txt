@@ -19,6 +19,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers -Wno-restrict)
 
 find_package(Threads REQUIRED)
+include(GNUInstallDirs)
 
 # The fuzzing configuration builds the library and its fuzz targets only (fuzz/CMakeLists.txt).
 option(FB_FUZZ "libFuzzer targets only (needs clang)" OFF)
@@ -32,7 +33,6 @@ if(FB_FUZZ)
 endif()
 
 find_package(CLI11 REQUIRED)
-include(GNUInstallDirs)
 
 # What to build: a robot needs neither the simulator nor the benchmark, a component author none
 # of them (the installed SDK, cmake/).
