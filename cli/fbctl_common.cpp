@@ -27,20 +27,6 @@ void check(const Status &s) {
     fail(s.error());
 }
 
-std::string escaped(const std::string &s) {
-  std::string o;
-  for (unsigned char c : s) {
-    if (c >= 0x20 && c < 0x7f)
-      o += char(c);
-    else {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\x%02x", c);
-      o += b;
-    }
-  }
-  return o;
-}
-
 bool parse_double(const std::string &s, double &d) {
   if (s.empty())
     return false;
@@ -63,7 +49,7 @@ bool parse_int(const std::string &s, std::int64_t &i) {
 
 Value parse_as(const std::string &what, const std::string &s, Type t) {
   auto bad = [&](const char *expect) -> Value {
-    fail(1, "bad value '" + escaped(s.substr(0, 80)) + "' for " + what + ": expected " + expect);
+    fail(1, "bad value '" + printable(s) + "' for " + what + ": expected " + expect);
   };
   switch (t) {
   case Type::boolean:
@@ -142,7 +128,7 @@ json to_json(const Value &v) {
 
 std::string abridged(const Value &v, std::size_t n) {
   std::string s = v.index() == 0 ? "(unset)" : to_string(v);
-  s = escaped(s);
+  s = printable(s);
   return s.size() > n ? s.substr(0, n - 3) + "..." : s;
 }
 

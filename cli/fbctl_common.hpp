@@ -35,9 +35,6 @@ struct Context {
 };
 Context &ctx();
 
-// Bytes outside printable ASCII as \xHH: command-line input quoted back in an error.
-std::string escaped(const std::string &s);
-
 bool parse_double(const std::string &s, double &d);
 bool parse_int(const std::string &s, std::int64_t &i);
 // s as a value of type t; fails (exit 1) naming `what` and what was expected.

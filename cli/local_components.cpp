@@ -164,12 +164,12 @@ Settings parse_settings(const std::string &comp, const std::vector<std::string> 
   for (auto &kv : kvs) {
     auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0)
-      fail(1, "bad setting '" + escaped(kv) + "': expected PARAM=VALUE");
+      fail(1, "bad setting '" + printable(kv) + "': expected PARAM=VALUE");
     std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
     if (k == "freq") {
       double f;
       if (!parse_double(v, f) || !(f > 0))
-        fail(1, "bad value '" + escaped(v) + "' for freq: expected a number of Hz > 0");
+        fail(1, "bad value '" + printable(v) + "' for freq: expected a number of Hz > 0");
       s.freq_hz = f;
       continue;
     }
@@ -181,7 +181,7 @@ Settings parse_settings(const std::string &comp, const std::vector<std::string> 
       std::string known;
       for (auto &p : c->params)
         known += (known.empty() ? "" : ", ") + p.name;
-      fail(2, "component '" + comp + "' has no parameter '" + escaped(k) + "'" +
+      fail(2, "component '" + comp + "' has no parameter '" + printable(k) + "'" +
                   (known.empty() ? "" : " (it has: " + known + ", freq)"));
     }
     s.params.emplace_back(

@@ -35,15 +35,15 @@ std::vector<std::pair<std::string, double>> remote_params(const std::vector<std:
   for (auto &kv : kvs) {
     auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0)
-      fail(1, "bad setting '" + escaped(kv) + "': expected PARAM=VALUE");
+      fail(1, "bad setting '" + printable(kv) + "': expected PARAM=VALUE");
     std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
     double d;
     if (v == "true" || v == "false")
       d = v == "true";
     else if (!parse_double(v, d))
-      fail(1, "bad value '" + escaped(v) + "' for " + k + ": expected a number or true/false");
+      fail(1, "bad value '" + printable(v) + "' for " + k + ": expected a number or true/false");
     if (k == "freq" && !(d > 0))
-      fail(1, "bad value '" + escaped(v) + "' for freq: expected a number of Hz > 0");
+      fail(1, "bad value '" + printable(v) + "' for freq: expected a number of Hz > 0");
     ps.emplace_back(k, d);
   }
   return ps;

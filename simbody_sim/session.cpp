@@ -63,7 +63,7 @@ private:
   }
   void declare();
   void publish(double t);
-  void render_frame(double t, const Pose2 &r, const std::array<double, 3> &b);
+  void render_frame(const Pose2 &r, const std::array<double, 3> &b);
   bool until_holds();
   bool stale(Handle h);
   bool fresh(In &in);
@@ -148,12 +148,12 @@ void Session::publish(double t) {
   (void)bb_.write(gt_time_, t);
   (void)bb_.write(clamped_, std::int64_t(world_.clamped()));
   if (!o_.no_camera && t + 1e-9 >= next_frame_)
-    render_frame(t, r, b);
+    render_frame(r, b);
   traj_.row(t, r.x, r.y, r.theta, world_.head_yaw(), world_.head_pitch(), b[0], b[1], dist,
             bearing);
 }
 
-void Session::render_frame(double, const Pose2 &r, const std::array<double, 3> &b) {
+void Session::render_frame(const Pose2 &r, const std::array<double, 3> &b) {
   std::int64_t fps = std::clamp<std::int64_t>(bb_.read_as<std::int64_t>(fps_)->value, 1, 30);
   next_frame_ += 1.0 / double(fps);
   int w = 640, h = 480;

@@ -46,10 +46,7 @@ public:
     std::lock_guard lk(m_);
     retired_.push_back("component:" + name);
   }
-  void publish_bridge(const BridgeSample &s) override {
-    std::lock_guard lk(m_);
-    infos_.push_back(s);
-  }
+  void publish_bridge(const BridgeSample &) override {}
   void withdraw_bridge(const BridgeSample &) override {}
   void reply(const ReplySample &r) override {
     std::lock_guard lk(m_);
@@ -112,7 +109,6 @@ private:
   std::vector<Sent> sent_;
   std::vector<std::string> retired_;
   std::vector<ComponentSample> comps_;
-  std::vector<BridgeSample> infos_;
   std::vector<ReplySample> replies_;
   std::deque<CommandSample> cmds_;
   std::vector<Peer> peers_;

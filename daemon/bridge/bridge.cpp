@@ -24,16 +24,15 @@ Bridge::Bridge(Config c, Blackboard bb, Transport &t, std::string origin)
   for (Handle h : {h_published_, h_received_, h_rejected_, h_peers_alive_})
     (void)bb_.write(h, std::int64_t(0));
   (void)bb_.write(h_peers_, "");
-  started_ns_ = std::uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                  std::chrono::system_clock::now().time_since_epoch())
-                                  .count());
+  info_.started_ns = std::uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                       std::chrono::system_clock::now().time_since_epoch())
+                                       .count());
   char host[64] = "";
   gethostname(host, sizeof host - 1);
   info_.origin = origin_;
   info_.blackboard = cfg_.bb_name;
   info_.host = host;
   info_.pid = getpid();
-  info_.started_ns = started_ns_;
   info_.allow_write = cfg_.allow;
   if (!cfg_.subscribe.empty())
     net_.on_variable([this](const VariableSample &s) {

@@ -104,7 +104,7 @@ private:
   void add_out(const VarInfo &v, const Pattern &p);
   void work(Worker &w);
   void publish_locked(Out &o, bool force);
-  bool publish_blob(Out &o, bool force, VariableSample &s);
+  void publish_blob(Out &o, bool force, VariableSample &s);
   bool rate_ok(Out &o, bool force);
   void write_sample(Out &o, const VariableSample &s);
   void retire(Out &o);
@@ -151,7 +151,6 @@ private:
   std::map<std::string, bool> peer_alive_;
   std::string last_peers_ = "-";
   BridgeSample info_;
-  std::uint64_t started_ns_;
 };
 
 } // namespace fb::bridge

@@ -175,10 +175,8 @@ void Bridge::publish_locked(Out &o, bool force) {
   if (o.gone)
     return;
   VariableSample s = keyed(o.name);
-  if (o.type == Type::blob) {
-    publish_blob(o, force, s);
-    return;
-  }
+  if (o.type == Type::blob)
+    return publish_blob(o, force, s);
   auto v = bb_.read(o.h);
   if (!v) {
     if (v.code() == Errc::removed)
@@ -202,22 +200,22 @@ void Bridge::publish_locked(Out &o, bool force) {
   write_sample(o, s);
 }
 
-bool Bridge::publish_blob(Out &o, bool force, VariableSample &s) {
+void Bridge::publish_blob(Out &o, bool force, VariableSample &s) {
   auto v = bb_.view(o.h);
   if (!v) {
     if (v.code() == Errc::removed)
       retire(o);
-    return false; // or never published yet
+    return; // or never published yet
   }
   if (v->seq() == o.last_seq && !force)
-    return false;
+    return;
   auto meta = bb_.read(o.h);                          // who published it
   if (meta && ours(meta->writer, meta->writer_pid)) { // an image we took in: never sent back
     o.last_seq = v->seq();
-    return false;
+    return;
   }
   if (!rate_ok(o, force))
-    return false;
+    return;
   o.last_seq = v->seq();
   s.seq = v->seq();
   s.stamp_ns = v->stamp_ns();
@@ -225,9 +223,8 @@ bool Bridge::publish_blob(Out &o, bool force, VariableSample &s) {
     s.writer = meta->writer, s.writer_pid = meta->writer_pid;
   std::vector<unsigned char> jpeg; // the bytes a JPEG sample points at, alive until written
   if (!encode_blob(*v, s, jpeg))
-    return false;
+    return;
   write_sample(o, s); // the view keeps the chunk while the transport reads it
-  return true;
 }
 
 bool Bridge::rate_ok(Out &o, bool force) {
