@@ -1,7 +1,8 @@
 // fb-bench's shared parts: the run (which cases, their rows), the processes a case starts, and
 // every case, by file: blackboard_cases.cpp (limits, ping-pong, payloads, fan-out, variables),
 // system_cases.cpp (step jitter, activation, fb-sim, FollowBall, BallPerception),
-// bridge_cases.cpp (fb-bridge over Cyclone), peers.cpp (iceoryx and Cyclone peers).
+// bridge_cases.cpp (fb-bridge over Cyclone), peers.cpp (iceoryx and Cyclone peers),
+// kernel_cases.cpp (the kernel fallbacks).
 #pragma once
 
 #include <optional>
@@ -68,5 +69,7 @@ std::vector<Stats> ballperception_frame(int frames);
 std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool quick);
 // peers.cpp
 void peer_cases(Bench &b);
+// kernel_cases.cpp: futex_waitv and pidfd beside their fallbacks (fb/kernel.hpp)
+std::vector<Stats> kernel_cases(const std::string &bin_dir, bool quick);
 
 } // namespace fbbench

@@ -193,7 +193,8 @@ json comp_json(const ComponentInfo &c, const std::function<json(const char *)> &
                 {"step_us_mean", stat("step_us_mean")},
                 {"overruns", stat("overruns")},
                 {"cpu_s", stat("cpu_s")},
-                {"steps", stat("steps")}};
+                {"steps", stat("steps")},
+                {"write_errors", stat("write_errors")}};
   return j;
 }
 

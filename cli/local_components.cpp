@@ -31,8 +31,8 @@ void cmd_ps() {
     out_json({{"components", c}, {"processes", p}});
     return;
   }
-  std::printf("%-16s %-12s %7s %8s %8s %9s %9s %6s %-10s %s\n", "COMPONENT", "STATE", "PID", "FREQ",
-              "ACTUAL", "JITTER99", "STEP", "CPU%", "ACTUATORS", "HELD BY");
+  std::printf("%-16s %-12s %7s %8s %8s %9s %9s %6s %6s %-10s %s\n", "COMPONENT", "STATE", "PID",
+              "FREQ", "ACTUAL", "JITTER99", "STEP", "CPU%", "WERR", "ACTUATORS", "HELD BY");
   for (auto &c : comps) {
     json j = local_comp_json(c);
     auto f = [&](const char *k) {
@@ -65,10 +65,13 @@ void cmd_ps() {
       return std::string(b);
     };
     std::string state = shown_state(c);
-    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6.1f %-10s %s\n", c.name.c_str(),
+    // Writes that failed and the component did not handle (fb::Output::write): 0 is the norm.
+    double werr = f("write_errors");
+    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6.1f %6.0f %-10s %s\n", c.name.c_str(),
                 state.c_str(), c.pid, c.freq_hz, fig(f("rate_hz"), "H").c_str(),
                 fig(f("jitter_us_max"), "u").c_str(), fig(f("step_us_mean"), "u").c_str(), cpu_pct,
-                acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
+                std::isfinite(werr) ? werr : 0.0, acts.empty() ? "-" : acts.c_str(),
+                held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-5s %7s %-20s %s\n", "SLOT", "PID", "PROCESS", "STATE");
   for (auto &p : procs)

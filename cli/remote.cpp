@@ -34,6 +34,8 @@ ComponentState state_of(fb_dds_CompState s) {
     return ComponentState::deactivating;
   case fb_dds_COMP_CRASHED:
     return ComponentState::crashed;
+  case fb_dds_COMP_ERROR:
+    return ComponentState::error;
   default:
     return ComponentState::not_running;
   }

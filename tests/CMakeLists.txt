@@ -35,8 +35,17 @@ fb_test(subscription_test)
 fb_test(crash_test)
 fb_test(daemon_test)
 fb_test(concurrency_test)
+# The kernel fallbacks (fb/kernel.hpp), forced: the same suites again as on a Nao's 4.4 kernel
+# (no futex_waitv, no pidfd_open); fbd and every child they start inherit the variable.
+foreach(t blackboard_test subscription_test crash_test daemon_test)
+  add_test(NAME Fallback.${t} COMMAND ${t})
+  set_tests_properties(Fallback.${t} PROPERTIES ENVIRONMENT FB_KERNEL_FALLBACK=all
+                       LABELS integration TIMEOUT 300)
+endforeach()
 fb_test(readme_test)
 fb_test(component_test)
+fb_test(component_api_test nlohmann_json::nlohmann_json)
+add_dependencies(component_api_test fbctl fb-head)
 find_package(nlohmann_json REQUIRED)
 fb_test(fbctl_test nlohmann_json::nlohmann_json)
 add_dependencies(fbctl_test fbctl)

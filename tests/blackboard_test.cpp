@@ -1,4 +1,5 @@
 // The blackboard API in one process against a real fbd: types, errors, links, batch, blobs.
+#include "fb/kernel.hpp"
 #include "fb/waitset.hpp"
 #include "fb_test_util.hpp"
 
@@ -308,6 +309,22 @@ TEST_F(BlackboardTest, ReplicaWritesKeepTheOriginsSeqAndStamp) {
   EXPECT_EQ(std::get<std::string>(bb.read(s)->value), "orange");
   EXPECT_FALSE(bb.write_replica(s, Value{1.0}, 3, 6)) << "type mismatch";
   EXPECT_EQ(bb.read(s)->seq, 2u);
+}
+
+// ctest runs this suite twice: as built, and as Fallback.blackboard_test with
+// FB_KERNEL_FALLBACK=all, where the WaitSet below sleeps on the segment-wide word.
+TEST(Kernel, TheForcedFallbackIsTheOneInUse) {
+  const char *env = std::getenv("FB_KERNEL_FALLBACK");
+  const KernelSupport &k = kernel_support();
+  if (env && std::string(env) == "all") {
+    EXPECT_FALSE(k.futex_waitv);
+    EXPECT_FALSE(k.pidfd);
+    EXPECT_TRUE(k.forced);
+    EXPECT_NE(kernel_summary().find("forced by FB_KERNEL_FALLBACK"), std::string::npos);
+  } else {
+    EXPECT_FALSE(k.forced);
+    EXPECT_EQ(kernel_summary().find("forced"), std::string::npos);
+  }
 }
 
 TEST_F(BlackboardTest, WaitSetWakesOnAnyOfItsVariables) {

@@ -132,11 +132,17 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
       return v && v->seq && to_string(v->value) == s;
     });
   };
+  // The percept is one record [x, y, n, seen, frame]: what FollowBall reads.
+  std::vector<double> ball{0, 0, 0, 0, 0};
+  auto set_ball = [&](int field, double v) {
+    ball[std::size_t(field)] = v;
+    ASSERT_TRUE(bb.set("BallPerception/ball", Value{ball}));
+  };
   auto active = [&](const char *n) { return component(bb, n)->state == ComponentState::active; };
   // What the real BallPerception and Head declare (the stand-ins do not).
   for (const char *n : {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt"})
     set(n, 0.0);
-  set("BallPerception/seen", false);
+  set_ball(3, 0);
   set("HeadYaw/position", 0.0);
   set("HeadPitch/position", 0.1);
   set("Camera/active", std::string("top"));
@@ -146,7 +152,7 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   EXPECT_EQ(bb.links().size(), 2u) << "x -> pan, y -> tilt";
   EXPECT_TRUE(std::get<bool>(bb.get("Head/scan")->value));
   // Ball seen far to the left: TURN, rotation negative (= left, the paper's sign).
-  set("BallPerception/seen", true);
+  set_ball(3, 1);
   set("HeadYaw/position", 1.0);
   EXPECT_TRUE(state_is("TURN"));
   EXPECT_TRUE(eventually([&] { return active("Turn") && !active("GoStraight"); }));
@@ -159,14 +165,14 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   EXPECT_DOUBLE_EQ(std::get<double>(bb.get("GoStraight/translation")->value), 1.0);
   // Looking down hard with the top camera and the ball low in the image: switch to the bottom.
   set("HeadPitch/position", 0.5);
-  set("BallPerception/y", 0.5);
+  set_ball(1, 0.5);
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "bottom"; }));
   // Bottom camera, pitch at the feet, straight ahead: STOP, both walk components off.
   set("HeadPitch/position", 0.45);
   EXPECT_TRUE(state_is("STOP"));
   EXPECT_TRUE(eventually([&] { return !active("GoStraight") && !active("Turn"); }));
   // Lost: SEARCH again, top camera.
-  set("BallPerception/seen", false);
+  set_ball(3, 0);
   EXPECT_TRUE(state_is("SEARCH"));
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
   EXPECT_GE(std::get<std::int64_t>(bb.get("FollowBall/transitions")->value), 5);

@@ -1,6 +1,7 @@
 // README's API example is the file that is built and run here, word for word.
 #include "fb_test_util.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -26,6 +27,24 @@ TEST(Readme, ApiExampleIsQuotedVerbatimAndRuns) {
   EXPECT_EQ(r.rc, 0) << r.err;
   const std::string &out = r.out;
   EXPECT_NE(out.find("Head/pan = 0.40 (seq 1)"), std::string::npos) << out;
+}
+
+TEST(Readme, ApiExampleWithoutFbdSaysSoInOneLine) {
+  auto r = run_capture({bin("fb-hello"), unique_name("nobody")});
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("fb-hello: ", 0), 0u) << r.err;
+}
+
+// The component example is the SDK template's component (built against an install by
+// Sdk.TemplateBuildsAgainstTheInstallAndRuns), quoted whole.
+TEST(Readme, ComponentExampleIsTheTemplatesComponentVerbatim) {
+  std::string readme = slurp(std::string(FB_SOURCE_DIR) + "/README.md");
+  std::string counter =
+      slurp(std::string(FB_SOURCE_DIR) + "/examples/component_template/counter.cpp");
+  ASSERT_FALSE(counter.empty());
+  EXPECT_NE(readme.find(counter), std::string::npos)
+      << "README.md must quote examples/component_template/counter.cpp verbatim";
 }
 
 TEST(Readme, DemoProgramRunsAgainstALiveFbd) {

@@ -1,5 +1,6 @@
 // Subscriptions: rate limits with latest-value semantics, on-change filtering, periodic ticks on
 // the wall clock, and lockstep on an external clock (deterministic order, acknowledgement).
+#include "fb/waitset.hpp"
 #include "fb_test_util.hpp"
 
 using namespace fb;
@@ -165,4 +166,32 @@ TEST(Subscription, WaitersGetAnErrorWhenFbdShutsDown) {
     got = sub.wait(after(20s)); // shutdown bumps every word once
   t.join();
   EXPECT_EQ(got.code(), Errc::no_daemon);
+}
+
+// Another process's write wakes a WaitSet (the fallback path relies on the writer seeing its
+// count in the segment, never on a private word).
+TEST(WaitSetProcesses, WakesOnAnotherProcessWrite) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("waiter");
+  auto h = bb.declare("W/remote", Type::int64).value();
+  auto go = bb.declare("W/go", Type::int64).value();
+  WaitSet ws(bb);
+  ASSERT_TRUE(ws.attach(h));
+  std::string name = fbd.name();
+  pid_t child = fork_child([name] {
+    auto b = Blackboard::attach(name, "writer").value();
+    auto w = b.find("W/remote").value();
+    // Wait for the parent's go (it is about to block), then write.
+    if (!b.wait_for_change("W/go", 0, after(10s)))
+      return 2;
+    return b.write(w, 7) ? 0 : 1;
+  });
+  ASSERT_TRUE(bb.write(go, 1));
+  auto got = ws.wait(after(10s)).value();
+  int st = 0;
+  waitpid(child, &st, 0);
+  EXPECT_EQ(exit_code(st), 0);
+  ASSERT_EQ(got.size(), 1u) << "woken by the other process's write, not the deadline";
+  EXPECT_EQ(bb.read_as<std::int64_t>(h)->value, 7);
 }

@@ -26,6 +26,16 @@ TEST(Names, VariableNamesAreCheckedAndTheErrorNamesTheInput) {
   EXPECT_EQ(printable("a\nb"), "a\\x0ab");
 }
 
+// Errors are values: nothing throws. value() of an error is a contract violation that names the
+// error and aborts (as iceoryx's expected); value_or() is the way that never needs a check.
+TEST(Results, ValueOfAnErrorIsACheckedContractViolation) {
+  fb::Result<int> bad(fb::Errc::not_found, "no variable 'Head/pann'");
+  EXPECT_EQ(bad.value_or(7), 7);
+  EXPECT_EQ(fb::Result<int>(3).value_or(7), 3);
+  EXPECT_DEATH((void)bad.value(), "followball: contract violation: Result::value\\(\\) of an "
+                                  "error: no variable 'Head/pann'");
+}
+
 TEST(Images, AHeaderMustAgreeWithItsBytes) {
   BlobHeader h{640 * 480 * 3, 640, 480, 640 * 3, PixelFormat::bgr8, 0, 0, 0};
   EXPECT_TRUE(validate_image(h, 640 * 480 * 3));

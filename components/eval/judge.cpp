@@ -24,35 +24,30 @@ public:
         .outputs = {{"./overlap_cycles", Type::int64, "ticks with Turn and GoStraight active"},
                     {"./head_limit_violations", Type::int64, "ticks with the neck out of range"}}};
   }
-  void on_activate() override {
-    turn_ = port("Turn/state");
-    go_ = port("GoStraight/state");
-    yaw_ = port(std::string(nao::kHeadYawPosition));
-    pitch_ = port(std::string(nao::kHeadPitchPosition));
-    overlap_h_ = port(name() + "/overlap_cycles");
-    violations_h_ = port(name() + "/head_limit_violations");
-    (void)bb().write(overlap_h_, overlap_);
-    (void)bb().write(violations_h_, violations_);
+  Status on_activate() override {
+    overlap_out_.write(overlap_);
+    violations_out_.write(violations_);
+    return {};
   }
   void step() override {
     if (active(turn_) && active(go_))
-      (void)bb().write(overlap_h_, ++overlap_);
-    constexpr double kSlack = 1e-9; // rad
-    auto y = bb().read_as<double>(yaw_), p = bb().read_as<double>(pitch_);
-    bool out = (y && y->seq &&
-                (y->value < nao::kHeadYawMin - kSlack || y->value > nao::kHeadYawMax + kSlack)) ||
-               (p && p->seq &&
-                (p->value < nao::kHeadPitchMin - kSlack || p->value > nao::kHeadPitchMax + kSlack));
+      overlap_out_.write(++overlap_);
+    constexpr double kSlack = 1e-9;          // rad
+    auto y = yaw_.read(), p = pitch_.read(); // never written: not a violation
+    bool out =
+        (y && (y->value < nao::kHeadYawMin - kSlack || y->value > nao::kHeadYawMax + kSlack)) ||
+        (p && (p->value < nao::kHeadPitchMin - kSlack || p->value > nao::kHeadPitchMax + kSlack));
     if (out)
-      (void)bb().write(violations_h_, ++violations_);
+      violations_out_.write(++violations_);
   }
 
 private:
-  bool active(Handle h) {
-    auto v = bb().read(h);
-    return v && v->seq && to_string(v->value) == "active";
-  }
-  Handle turn_, go_, yaw_, pitch_, overlap_h_, violations_h_;
+  static bool active(const Input<std::string> &state) { return state.value_or("") == "active"; }
+  Input<std::string> turn_{this, "Turn/state"}, go_{this, "GoStraight/state"};
+  Input<double> yaw_{this, std::string(nao::kHeadYawPosition)};
+  Input<double> pitch_{this, std::string(nao::kHeadPitchPosition)};
+  Output<std::int64_t> overlap_out_{this, "./overlap_cycles"};
+  Output<std::int64_t> violations_out_{this, "./head_limit_violations"};
   std::int64_t overlap_ = 0, violations_ = 0;
 };
 

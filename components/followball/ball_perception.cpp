@@ -2,7 +2,10 @@
 // HSV threshold (for BGR frames through a colour table built from it, see ball_detector.hpp), then
 // the largest connected blob (so noise specks and other orange bits do not drag the centroid),
 // whose centroid is written normalised to [-1,1]: x to the right, y down, (0,0) the image centre
-// (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels.
+// (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels. The percept is one
+// record, BallPerception/ball = [x, y, n, seen, frame seq], written in one write so a reader
+// sees all of it from the same frame; x, y, n and seen are also written alone, after it (for
+// links such as x -> Head/pan, and for people), and may be a frame apart from each other.
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
@@ -22,7 +25,9 @@ public:
             .actuators = {},
             .inputs = {{std::string(nao::kCameraImage), Type::blob,
                         "camera frame (BGR, HSV or YUV422)"}},
-            .outputs = {{"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
+            .outputs = {{"./ball", Type::vector,
+                         "the percept, one record: [x, y, n, seen (1/0), Camera/image seq]"},
+                        {"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
                         {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
                         {"./n", Type::int64, "pixels of the ball blob"},
                         {"./seen", Type::boolean, "n >= min_pixels"},
@@ -34,23 +39,21 @@ public:
                        {"min_pixels", Type::int64, 20, 1, 100000,
                         "smallest blob that counts as the ball"}}};
   }
-  void on_activate() override { img_ = bb().find(std::string(nao::kCameraImage)).value(); }
   void step() override {
     auto t0 = std::chrono::steady_clock::now();
-    auto v = bb().view(img_);
+    auto v = bb().view(image_.handle());
     if (!v)
-      return publish(0, 0, 0, t0);
+      return publish(0, 0, 0, 0, t0);
     const BlobHeader &h = v->header();
     // A header that lies about its bytes (a remote peer's, a buggy backend's) is not read at all.
     if (auto st = validate_image(h, v->data().size()); !st) {
       if (!warned_)
         std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
       warned_ = true;
-      return publish(0, 0, 0, t0);
+      return publish(0, 0, 0, v->seq(), t0);
     }
     auto *px = const_cast<std::byte *>(v->data().data());
-    BallThresholds t{int(param("h_min")), int(param("h_max")), int(param("s_min")),
-                     int(param("v_min")), int(param("min_pixels"))};
+    BallThresholds t{int(h_min_), int(h_max_), int(s_min_), int(v_min_), int(min_pixels_)};
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
@@ -63,23 +66,32 @@ public:
                    cv::COLOR_YUV2BGR_YUYV);
       b = det_.detect_bgr(bgr_, t);
     } else {
-      return publish(0, 0, 0, t0);
+      return publish(0, 0, 0, v->seq(), t0);
     }
-    publish(b.x, b.y, b.n, t0);
+    publish(b.x, b.y, b.n, v->seq(), t0);
   }
 
 private:
-  void publish(double x, double y, int n, std::chrono::steady_clock::time_point t0) {
-    bool seen = n >= int(param("min_pixels"));
-    (void)bb().write(port("BallPerception/x"), seen ? x : 0.0);
-    (void)bb().write(port("BallPerception/y"), seen ? y : 0.0);
-    (void)bb().write(port("BallPerception/n"), std::int64_t(n));
-    (void)bb().write(port("BallPerception/seen"), seen);
-    (void)bb().write(
-        port("BallPerception/ms"),
+  void publish(double x, double y, int n, std::uint64_t frame,
+               std::chrono::steady_clock::time_point t0) {
+    bool seen = n >= min_pixels_;
+    if (!seen)
+      x = y = 0;
+    ball_.write({x, y, double(n), seen ? 1.0 : 0.0, double(frame)});
+    x_.write(x);
+    y_.write(y);
+    n_.write(std::int64_t(n));
+    seen_.write(seen);
+    ms_.write(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  Handle img_;
+  Input<BlobRef> image_{this, std::string(nao::kCameraImage)};
+  Output<std::vector<double>> ball_{this, "./ball"};
+  Output<double> x_{this, "./x"}, y_{this, "./y"}, ms_{this, "./ms"};
+  Output<std::int64_t> n_{this, "./n"};
+  Output<bool> seen_{this, "./seen"};
+  Param<std::int64_t> h_min_{this, "h_min"}, h_max_{this, "h_max"}, s_min_{this, "s_min"};
+  Param<std::int64_t> v_min_{this, "v_min"}, min_pixels_{this, "min_pixels"};
   bool warned_ = false; // one line for a bad header, not one per frame
   cv::Mat bgr_;
   BallDetector det_;

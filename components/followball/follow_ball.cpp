@@ -26,14 +26,17 @@ public:
         .freq_hz = 2,
         .order = 2,
         .actuators = {},
-        .inputs = {{"BallPerception/seen", Type::boolean, "ball in the image"},
+        .inputs = {{"BallPerception/ball", Type::vector,
+                    "the ball percept, one record: [x, y, n, seen, frame seq]"},
                    {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
                    {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
-                   {std::string(nao::kCameraActive), Type::string, "top / bottom"},
-                   {"BallPerception/y", Type::float64, "ball row, + = low", -1, 1},
-                   {"BallPerception/x", Type::float64, "ball column, + = right", -1, 1}},
+                   {std::string(nao::kCameraActive), Type::string, "top / bottom"}},
         .outputs = {{"./state", Type::string, "STOP, TURN, WALK or SEARCH"},
                     {"./transitions", Type::int64, "state changes so far"},
+                    {"./child_error", Type::string,
+                     "the last child activation that was refused, and why"},
+                    {std::string(nao::kCameraActive), Type::string,
+                     "the camera BallPerception looks through: top / bottom"},
                     {"Turn/rotation", Type::float64, "-1 left .. 1 right", -1, 1},
                     {"GoStraight/translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
                     {"GoStraight/heading", Type::float64,
@@ -60,43 +63,48 @@ public:
         .children = {"BallPerception", "Head", "Turn", "GoStraight"}};
   }
 
-  void on_activate() override {
+  Status on_activate() override {
     state_ = "";
     lost_ = 0;
     search_ = 0;
     for (const char *c : {"BallPerception", "Head"})
-      report(activate(c));
-    report(connect("BallPerception/x", "Head/pan"));
-    report(connect("BallPerception/y", "Head/tilt"));
+      if (auto st = activate(c); !st)
+        return st;
+    if (auto st = connect("BallPerception/x", "Head/pan"); !st)
+      return st;
+    if (auto st = connect("BallPerception/y", "Head/tilt"); !st)
+      return st;
     enter("SEARCH");
+    return {};
   }
 
   void step() override {
-    bool seen = read_bool("BallPerception/seen");
-    double yaw = read_num(nao::kHeadYawPosition), pitch = read_num(nao::kHeadPitchPosition);
-    auto cam_s = bb().read(port(std::string(nao::kCameraActive)));
-    bool bottom = cam_s && cam_s->seq && to_string(cam_s->value) == "bottom";
+    // One record, so x, y and seen are from the same frame.
+    std::vector<double> ball = ball_.value_or({});
+    bool seen = ball.size() >= 4 && ball[3] != 0;
+    double bx = seen ? ball[0] : 0.0, by = seen ? ball[1] : 0.0;
+    double yaw = yaw_pos_.value_or(0.0), pitch = pitch_pos_.value_or(0.0);
+    bool bottom = camera_in_.value_or("top") == "bottom";
     lost_ = seen ? 0 : lost_ + 1;
-    double by = read_num("BallPerception/y");
     // Bearing of the ball from the neck: where the head points, corrected by where in the image
     // the ball sits (x = 1 is half the horizontal field of view to the right).
-    yaw -= read_num("BallPerception/x") * param("half_fov");
-    if (seen && !bottom && pitch > param("pitch_bottom") && by > 0.2)
+    yaw -= bx * half_fov_;
+    if (seen && !bottom && pitch > pitch_bottom_ && by > 0.2)
       set_camera(true);
-    if (seen && bottom && pitch < param("pitch_top"))
+    if (seen && bottom && pitch < pitch_top_)
       set_camera(false);
     if (!seen) {
-      if (lost_ > param("lost_steps") && state_ != "SEARCH")
+      if (lost_ > lost_steps_ && state_ != "SEARCH")
         enter("SEARCH");
     } else {
-      bool close = bottom && pitch >= param("pitch_stop");
+      bool close = bottom && pitch >= pitch_stop_;
       double ay = std::abs(yaw);
       std::string next;
-      if (close && ay <= param("yaw_stop"))
+      if (close && ay <= yaw_stop_)
         next = "STOP";
-      else if (state_ == "STOP" && close && ay <= param("yaw_turn"))
+      else if (state_ == "STOP" && close && ay <= yaw_turn_)
         next = "STOP"; // hysteresis
-      else if (ay > param("yaw_turn") || (state_ == "TURN" && ay > param("yaw_walk")))
+      else if (ay > yaw_turn_ || (state_ == "TURN" && ay > yaw_walk_))
         next = "TURN";
       else if (close)
         next = "TURN"; // at the ball but not facing it
@@ -106,17 +114,15 @@ public:
     }
     // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
     if (state_ == "TURN")
-      (void)bb().write(port("Turn/rotation"),
-                       std::clamp(-param("turn_gain") * yaw / kMaxPan, -1.0, 1.0));
+      rotation_.write(std::clamp(-turn_gain_ * yaw / kMaxPan, -1.0, 1.0));
     if (state_ == "WALK") {
-      (void)bb().write(port("GoStraight/translation"), bottom ? param("walk_near") : 1.0);
-      (void)bb().write(port("GoStraight/heading"),
-                       std::clamp(-param("steer_gain") * yaw, -1.0, 1.0));
+      translation_.write(bottom ? double(walk_near_) : 1.0);
+      heading_.write(std::clamp(-steer_gain_ * yaw, -1.0, 1.0));
     }
     if (state_ == "SEARCH") {
       ++search_;
-      if (search_ == int(param("scan_steps"))) { // swept without luck: turn in place too
-        (void)bb().write(port("Turn/rotation"), -0.8);
+      if (search_ == scan_steps_) { // swept without luck: turn in place too
+        rotation_.write(-0.8);
         report(activate("Turn"));
       }
     }
@@ -124,10 +130,10 @@ public:
 
   void on_deactivate() override {
     for (const char *c : {"Turn", "GoStraight", "Head", "BallPerception"})
-      (void)deactivate(c);
+      (void)deactivate(c); // not held (never activated, or already let go): nothing to undo
     (void)bb().disconnect("Head/pan");
     (void)bb().disconnect("Head/tilt");
-    (void)bb().write(port("FollowBall/state"), "STOP");
+    state_out_.write("STOP");
   }
 
 private:
@@ -139,7 +145,7 @@ private:
       report(deactivate_if("Turn"));
     if (s != "WALK")
       report(deactivate_if("GoStraight"));
-    (void)bb().write(port("Head/scan"), s == "SEARCH");
+    scan_.write(s == "SEARCH");
     if (s == "TURN")
       report(activate("Turn"));
     if (s == "WALK")
@@ -150,9 +156,8 @@ private:
       report(deactivate_if("Turn"));
     }
     state_ = s;
-    (void)bb().write(port("FollowBall/state"), s);
-    auto h = port("FollowBall/transitions");
-    (void)bb().write(h, bb().read_as<std::int64_t>(h)->value + 1);
+    state_out_.write(s);
+    transitions_.write(++transitions_n_);
   }
   Status deactivate_if(const char *c) {
     auto info = component(bb(), c);
@@ -163,23 +168,32 @@ private:
         return deactivate(c);
     return {};
   }
-  void set_camera(bool bottom) {
-    (void)bb().write(port(std::string(nao::kCameraActive)), bottom ? "bottom" : "top");
-  }
+  void set_camera(bool bottom) { camera_out_.write(bottom ? "bottom" : "top"); }
+  // A child that cannot be activated now (an operator holds the legs): the FSM goes on, and
+  // says so in ./child_error; the next state change asks again.
   void report(const Status &s) {
     if (!s)
-      (void)bb().set("FollowBall/error", s.message());
+      child_error_.write(s.message());
   }
-  double read_num(std::string_view v) {
-    auto r = bb().read_as<double>(port(std::string(v)));
-    return r ? r->value : 0.0;
-  }
-  bool read_bool(const char *v) {
-    auto r = bb().read_as<bool>(port(v));
-    return r && r->value;
-  }
+  Input<std::vector<double>> ball_{this, "BallPerception/ball"};
+  Input<double> yaw_pos_{this, std::string(nao::kHeadYawPosition)};
+  Input<double> pitch_pos_{this, std::string(nao::kHeadPitchPosition)};
+  Input<std::string> camera_in_{this, std::string(nao::kCameraActive)};
+  Output<std::string> state_out_{this, "./state"}, child_error_{this, "./child_error"};
+  Output<std::string> camera_out_{this, std::string(nao::kCameraActive)};
+  Output<std::int64_t> transitions_{this, "./transitions"};
+  Output<double> rotation_{this, "Turn/rotation"}, translation_{this, "GoStraight/translation"};
+  Output<double> heading_{this, "GoStraight/heading"};
+  Output<bool> scan_{this, "Head/scan"};
+  Param<double> yaw_turn_{this, "yaw_turn"}, yaw_walk_{this, "yaw_walk"};
+  Param<double> yaw_stop_{this, "yaw_stop"}, pitch_bottom_{this, "pitch_bottom"};
+  Param<double> pitch_top_{this, "pitch_top"}, pitch_stop_{this, "pitch_stop"};
+  Param<double> turn_gain_{this, "turn_gain"}, steer_gain_{this, "steer_gain"};
+  Param<double> walk_near_{this, "walk_near"}, half_fov_{this, "half_fov"};
+  Param<std::int64_t> lost_steps_{this, "lost_steps"}, scan_steps_{this, "scan_steps"};
   std::string state_;
   int lost_ = 0, search_ = 0;
+  std::int64_t transitions_n_ = 0;
 };
 
 int main(int argc, char **argv) {

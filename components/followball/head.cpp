@@ -42,24 +42,21 @@ public:
              "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
             {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"}}};
   }
-  void on_activate() override {
+  Status on_activate() override {
     pan_.reset();
     tilt_.reset();
     last_ = now_s();
+    return {};
   }
   void step() override {
     double t = now_s(), dt = std::max(1e-3, t - last_);
     last_ = t;
-    double ms = param("max_speed");
-    pan_.set_gains({param("kp_pan"), 0, param("kd_pan"), -nao::kHeadYawMaxSpeed * ms,
-                    nao::kHeadYawMaxSpeed * ms});
-    tilt_.set_gains(
-        {param("kp_tilt"), 0, 0, -nao::kHeadPitchMaxSpeed * ms, nao::kHeadPitchMaxSpeed * ms});
+    double ms = max_speed_;
+    pan_.set_gains({kp_pan_, 0, kd_pan_, -nao::kHeadYawMaxSpeed * ms, nao::kHeadYawMaxSpeed * ms});
+    tilt_.set_gains({kp_tilt_, 0, 0, -nao::kHeadPitchMaxSpeed * ms, nao::kHeadPitchMaxSpeed * ms});
     double yaw_rate, pitch_rate;
-    double yaw = bb().read_as<double>(port(std::string(nao::kHeadYawPosition)))->value;
-    double pitch = bb().read_as<double>(port(std::string(nao::kHeadPitchPosition)))->value;
-    auto cam = bb().read(port(std::string(nao::kCameraActive)));
-    bool bottom = cam && cam->seq && to_string(cam->value) == "bottom";
+    double yaw = yaw_pos_.value_or(0.0), pitch = pitch_pos_.value_or(0.0);
+    bool bottom = camera_.value_or("top") == "bottom";
     if (bottom != bottom_) {
       // The other camera looks 38.5 deg lower: move the neck by as much so the ball stays where
       // it was in the image, in one jump at full speed (ALMotion setAngles).
@@ -67,48 +64,59 @@ public:
       constexpr double kOffset = 0.672;
       double to =
           std::clamp(pitch + (bottom ? -kOffset : kOffset), nao::kHeadPitchMin, nao::kHeadPitchMax);
-      (void)bb().write(port(std::string(nao::kHeadYawSpeed)), 1.0);
-      (void)bb().write(port(std::string(nao::kHeadPitchSpeed)), 1.0);
-      (void)bb().write(port(std::string(nao::kHeadYawTarget)), yaw);
-      (void)bb().write(port(std::string(nao::kHeadPitchTarget)), to);
+      yaw_speed_.write(1.0);
+      pitch_speed_.write(1.0);
+      yaw_target_.write(yaw);
+      pitch_target_.write(to);
       pan_.reset();
       tilt_.reset();
       return;
     }
-    if (read_bool("Head/scan")) {
+    if (scan_.value_or(false)) {
       // Sweep left and right, alternately looking near (scan_pitch) and far (scan_pitch_far):
       // one pitch alone cannot see both 0.5 m and 5 m away.
       if (yaw > 1.8 && dir_ > 0)
         dir_ = -1, far_ = !far_;
       if (yaw < -1.8 && dir_ < 0)
         dir_ = 1, far_ = !far_;
-      yaw_rate = dir_ * param("scan_speed");
-      double want = far_ ? param("scan_pitch_far") : param("scan_pitch");
+      yaw_rate = dir_ * scan_speed_;
+      double want = far_ ? scan_pitch_far_ : scan_pitch_;
       pitch_rate = std::clamp(4.0 * (want - pitch), -3.0, 3.0);
     } else {
-      double pan = read_num("Head/pan"), tilt = read_num("Head/tilt");
+      double pan = unit(pan_in_), tilt = unit(tilt_in_);
       // Ball right of centre (pan > 0) needs the yaw to go negative (right); below (tilt > 0)
       // needs the pitch to go positive (down).
       yaw_rate = pan_.update(-pan, pan, dt);
       pitch_rate = tilt_.update(tilt, -tilt, dt);
     }
-    (void)bb().write(port(std::string(nao::kHeadYawVelocity)), yaw_rate);
-    (void)bb().write(port(std::string(nao::kHeadPitchVelocity)), pitch_rate);
+    yaw_vel_.write(yaw_rate);
+    pitch_vel_.write(pitch_rate);
   }
   void on_deactivate() override {
-    (void)bb().write(port(std::string(nao::kHeadYawVelocity)), 0.0);
-    (void)bb().write(port(std::string(nao::kHeadPitchVelocity)), 0.0);
+    yaw_vel_.write(0.0);
+    pitch_vel_.write(0.0);
   }
 
 private:
-  double read_num(const char *v) {
-    auto r = bb().read_as<double>(port(v));
-    return r && std::isfinite(r->value) ? std::clamp(r->value, -1.0, 1.0) : 0.0;
+  // An error in [-1,1]; missing or not finite: 0 (centred, no motion).
+  static double unit(const Input<double> &in) {
+    double v = in.value_or(0.0);
+    return std::isfinite(v) ? std::clamp(v, -1.0, 1.0) : 0.0;
   }
-  bool read_bool(const char *v) {
-    auto r = bb().read_as<bool>(port(v));
-    return r && r->value;
-  }
+  Input<double> pan_in_{this, "./pan"}, tilt_in_{this, "./tilt"};
+  Input<bool> scan_{this, "./scan"};
+  Input<double> yaw_pos_{this, std::string(nao::kHeadYawPosition)};
+  Input<double> pitch_pos_{this, std::string(nao::kHeadPitchPosition)};
+  Input<std::string> camera_{this, std::string(nao::kCameraActive)};
+  Output<double> yaw_vel_{this, std::string(nao::kHeadYawVelocity)};
+  Output<double> pitch_vel_{this, std::string(nao::kHeadPitchVelocity)};
+  Output<double> yaw_target_{this, std::string(nao::kHeadYawTarget)};
+  Output<double> pitch_target_{this, std::string(nao::kHeadPitchTarget)};
+  Output<double> yaw_speed_{this, std::string(nao::kHeadYawSpeed)};
+  Output<double> pitch_speed_{this, std::string(nao::kHeadPitchSpeed)};
+  Param<double> kp_pan_{this, "kp_pan"}, kd_pan_{this, "kd_pan"}, kp_tilt_{this, "kp_tilt"};
+  Param<double> max_speed_{this, "max_speed"}, scan_speed_{this, "scan_speed"};
+  Param<double> scan_pitch_{this, "scan_pitch"}, scan_pitch_far_{this, "scan_pitch_far"};
   Pid pan_, tilt_;
   double last_ = 0;
   bool bottom_ = false, far_ = false;

@@ -3,7 +3,10 @@
 // both stop the walk when deactivated. GoStraight also steers by GoStraight/heading.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <vector>
 
 #include "fb/component.hpp"
 #include "fb/nao/io.hpp"
@@ -13,43 +16,51 @@ namespace fb {
 
 class WalkAxis : public Component {
 public:
-  // axis: 0 = vx (GoStraight), 2 = wtheta (Turn). sign maps the input's convention onto it.
-  WalkAxis(int axis, double sign) : axis_(axis), sign_(sign) {}
-  void on_activate() override {
+  // axis: 0 = vx (GoStraight, input ./translation, steered by ./heading), 2 = wtheta (Turn,
+  // input ./rotation). sign maps the input's convention onto the axis.
+  WalkAxis(int axis, double sign)
+      : axis_(axis), sign_(sign), in_(this, axis == 0 ? "./translation" : "./rotation") {
+    if (axis_ == 0) {
+      heading_ = std::make_unique<Input<double>>(this, "./heading");
+      steer_max_ = std::make_unique<Param<double>>(this, "steer_max");
+    }
+  }
+  Status on_activate() override {
     pid_.reset();
     last_ = now_s();
-    // Looked up once, not by name in every step.
-    in_ = port(name() + (axis_ == 0 ? "/translation" : "/rotation"));
-    if (axis_ == 0)
-      heading_ = port(name() + "/heading");
-    target_ = port(std::string(nao::kWalkTarget));
+    return {};
   }
   void step() override {
     double t = now_s(), dt = std::max(1e-3, t - last_);
     last_ = t;
-    pid_.set_gains({param("kp"), param("ki"), 0, -param("max"), param("max")});
-    auto in = bb().read_as<double>(in_);
-    double e = in && std::isfinite(in->value) ? std::clamp(in->value, -1.0, 1.0) : 0.0;
+    pid_.set_gains({kp_, ki_, 0, -max_, max_});
+    double e = unit(in_);
     double u = pid_.update(e, -e, dt);
     std::vector<double> target{0, 0, 0};
     target[std::size_t(axis_)] = sign_ * u;
-    if (axis_ == 0) {
+    if (heading_) {
       // GoStraight steers while it walks (beyond the paper, whose robot stopped to turn): the
       // heading error turns the walk into an arc instead of a stop-and-turn.
-      auto hd = bb().read_as<double>(heading_);
-      double h = hd && std::isfinite(hd->value) ? std::clamp(hd->value, -1.0, 1.0) : 0.0;
-      target[2] = -h * param("steer_max");
+      target[2] = -unit(*heading_) * steer_max_->get();
     }
-    (void)bb().write(target_, target);
+    target_.write(target);
   }
-  void on_deactivate() override { (void)bb().write(target_, std::vector<double>{0, 0, 0}); }
+  void on_deactivate() override { target_.write(std::vector<double>{0, 0, 0}); }
 
 private:
+  static double unit(const Input<double> &in) {
+    double v = in.value_or(0.0);
+    return std::isfinite(v) ? std::clamp(v, -1.0, 1.0) : 0.0;
+  }
   int axis_;
   double sign_;
+  Input<double> in_;
+  std::unique_ptr<Input<double>> heading_;
+  std::unique_ptr<Param<double>> steer_max_;
+  Output<std::vector<double>> target_{this, std::string(nao::kWalkTarget)};
+  Param<double> kp_{this, "kp"}, ki_{this, "ki"}, max_{this, "max"};
   Pid pid_;
   double last_ = 0;
-  Handle in_, heading_, target_;
 };
 
 } // namespace fb

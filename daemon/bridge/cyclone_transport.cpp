@@ -64,6 +64,8 @@ int wire_state(ComponentState st) {
     return fb_dds_COMP_CRASHED;
   case ComponentState::inactive:
     return fb_dds_COMP_INACTIVE;
+  case ComponentState::error:
+    return fb_dds_COMP_ERROR;
   default:
     return fb_dds_COMP_GONE;
   }

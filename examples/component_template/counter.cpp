@@ -1,5 +1,5 @@
 // Counter: a component of your own. While active it adds `step` to Counter/count at its
-// frequency, and it starts again from 0 at each activation.
+// frequency (not while Counter/hold is true), and starts again from 0 at each activation.
 #include "fb/component.hpp"
 
 class Counter : public fb::Component {
@@ -8,20 +8,27 @@ public:
     return {.name = "Counter",
             .doc = "counts while active",
             .freq_hz = 20,
+            .inputs = {{"./hold", fb::Type::boolean, "while true, the count stays"}},
             .outputs = {{"./count", fb::Type::int64, "steps so far, times step"}},
             .params = {{"step", fb::Type::int64, 1, 1, 100, "added each step"}}};
   }
-  void on_activate() override {
+  fb::Status on_activate() override {
     count_ = 0;
-    out_ = port(name() + "/count");
+    return {};
   }
   void step() override {
-    count_ += std::int64_t(param("step"));
-    (void)bb().write(out_, count_);
+    if (hold_.value_or(false)) // never written: not holding (read() gives value, age, seq)
+      return;
+    count_ += step_;
+    out_.write(count_); // a failed write is counted in Counter/stats/write_errors
   }
 
 private:
-  fb::Handle out_;
+  // Typed, and bound to the contract by name when it registers: a misspelt name stops it there.
+  // "./" names are the instance's: `fb-counter --name C2` reads C2/hold, writes C2/count.
+  fb::Input<bool> hold_{this, "./hold"};
+  fb::Output<std::int64_t> out_{this, "./count"};
+  fb::Param<std::int64_t> step_{this, "step"};
   std::int64_t count_ = 0;
 };
 

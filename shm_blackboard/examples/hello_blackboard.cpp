@@ -5,7 +5,12 @@
 int main(int argc, char **argv) {
   using namespace std::chrono_literals;
   // Attach to the blackboard fbd owns ($FB_BLACKBOARD or "default"), under a process name.
-  auto bb = fb::Blackboard::attach(argc > 1 ? argv[1] : "", "hello").value();
+  auto att = fb::Blackboard::attach(argc > 1 ? argv[1] : "", "hello");
+  if (!att) { // errors are values, never throws: "no blackboard 'default': is fbd running?"
+    std::fprintf(stderr, "fb-hello: %s\n", att.message().c_str());
+    return 4;
+  }
+  fb::Blackboard bb = std::move(*att);
 
   // Declare once, then read and write by handle: O(1), no lookup, never blocks.
   fb::Handle x = bb.declare("BallPerception/x", fb::Type::float64).value();
@@ -19,7 +24,7 @@ int main(int argc, char **argv) {
   auto sub = bb.subscribe(pan, {fb::Trigger::on_write, /*max_hz=*/10}).value();
 
   if (auto st = bb.write(x, 0.8); !st)
-    return 1;                                             // errors are values, never throws
+    return 1;                                             // value() of an error would abort
   if (sub.wait(fb::after(1s)).value()) {                  // woken across processes by futex
     fb::Read<double> r = bb.read_as<double>(pan).value(); // 0.4, with the write's seq
     std::printf("Head/pan = %.2f (seq %llu)\n", r.value, (unsigned long long)r.seq);

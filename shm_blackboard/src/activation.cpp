@@ -22,6 +22,8 @@ const char *state_name(ComponentState s) {
     return "deactivating";
   case ComponentState::crashed:
     return "crashed";
+  case ComponentState::error:
+    return "error";
   }
   return "?";
 }

@@ -192,8 +192,7 @@ Status Blackboard::remove(std::string_view name) {
     if (v.reserved.load())
       s_->hdr->sys_vars_used.fetch_sub(1);
     // Wake its subscribers so they see the removal.
-    v.notify.fetch_add(1);
-    futex_wake(v.notify);
+    notify_changed(*s_, v, true);
   }
   if (blob) {
     if (c0 < s_->hdr->total_chunks)
@@ -576,8 +575,7 @@ Status Blackboard::connect(std::string_view src, std::string_view dst, double ga
   d.offset_bits.store(std::bit_cast<std::uint64_t>(offset));
   s_->var(si).link_out.fetch_add(1);
   d.link_src.store(si + 1, std::memory_order_release);
-  d.notify.fetch_add(1);
-  futex_wake(d.notify);
+  notify_changed(*s_, d, true);
   return {};
 }
 
@@ -594,8 +592,7 @@ Status Blackboard::disconnect(std::string_view dst) {
       s_->var(di).link_src.store(0, std::memory_order_release);
       s_->var(l.src.load()).link_out.fetch_sub(1);
       l.used.store(0);
-      s_->var(di).notify.fetch_add(1);
-      futex_wake(s_->var(di).notify);
+      notify_changed(*s_, s_->var(di), true);
       return {};
     }
   }

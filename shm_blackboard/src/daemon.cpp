@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "fb/activation.hpp"
+#include "fb/kernel.hpp"
 #include "shared.hpp"
 #include "var_access.hpp"
 
@@ -56,13 +57,18 @@ Result<std::uint64_t> parse_size(const std::string &s) {
   return std::uint64_t(v);
 }
 
+// -1 with errno ENOSYS on a kernel before 5.3 (or when FB_KERNEL_FALLBACK forces it).
 int pidfd_open(pid_t pid) {
+  if (!kernel_support().pidfd) {
+    errno = ENOSYS;
+    return -1;
+  }
   return int(syscall(SYS_pidfd_open, pid, 0));
 }
 
 struct Tracked {
   std::int32_t pid;
-  int fd;
+  int fd;            // -1: no pidfd (fallback), polled on the 10 ms timer by pid and start time
   std::uint32_t gen; // in the epoll tag: an event queued for a slot's previous process is stale
 };
 
@@ -100,6 +106,7 @@ public:
           if (read(tfd_, &exp, sizeof exp) < 0)
             continue;
           track_new();
+          poll_untracked();
           check_hung();
           if (++ticks % 10 == 0)
             housekeeping();
@@ -132,7 +139,8 @@ private:
       auto it = tracked_.find(i);
       if (it != tracked_.end() && (st != kProcAlive || it->second.pid != pid)) {
         // Detached cleanly (or the slot was re-used): stop watching the old process.
-        close(it->second.fd);
+        if (it->second.fd >= 0)
+          close(it->second.fd);
         tracked_.erase(it);
         it = tracked_.end();
         publish_proc(i);
@@ -140,12 +148,13 @@ private:
       if (st != kProcAlive || it != tracked_.end())
         continue;
       int fd = pidfd_open(pid);
-      if (fd < 0) { // gone before we looked
+      if (fd < 0 && errno != ENOSYS) { // gone before we looked
         died(i, pid);
         continue;
       }
       tracked_[i] = {pid, fd, ++gen_};
-      add_fd(fd, i, gen_);
+      if (fd >= 0)
+        add_fd(fd, i, gen_);
       logf("attached: %s (pid %d, slot %d)", p.name, pid, i);
       publish_proc(i);
     }
@@ -159,12 +168,25 @@ private:
     if (it == tracked_.end() || it->second.gen != gen)
       return;
     Tracked t = it->second;
-    epoll_ctl(ep_, EPOLL_CTL_DEL, t.fd, nullptr);
-    close(t.fd);
+    if (t.fd >= 0) {
+      epoll_ctl(ep_, EPOLL_CTL_DEL, t.fd, nullptr);
+      close(t.fd);
+    }
     tracked_.erase(it);
     ProcSlot &p = s_->proc(slot);
     if (p.state.load() == kProcAlive && p.pid.load() == t.pid)
       died(slot, t.pid);
+  }
+
+  // Without pidfds: a tracked process is dead when its pid is gone or now names another process
+  // (its start time differs from the one it registered with).
+  void poll_untracked() {
+    std::vector<std::pair<int, std::uint32_t>> dead;
+    for (auto &[slot, t] : tracked_)
+      if (t.fd < 0 && proc_gone(t.pid, s_->proc(slot).start_time.load()))
+        dead.emplace_back(slot, t.gen);
+    for (auto [slot, gen] : dead)
+      on_exit(slot, gen);
   }
 
   void died(int slot, std::int32_t pid) {
@@ -422,6 +444,7 @@ int run_daemon(const DaemonOptions &o) {
   logf("ready: %s, %u variables, pools%s, clock %s, %.1f MiB, mode %04o", path.c_str(), o.capacity,
        pool_txt.c_str(), o.external_clock ? "external" : "wall", double((*s)->size) / 1048576.0,
        cfg.mode);
+  logf("kernel: %s", kernel_summary().c_str());
   int rc;
   {
     Daemon d(*s);

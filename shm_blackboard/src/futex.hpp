@@ -30,8 +30,15 @@ bool futex_wait(std::atomic<std::uint32_t> &word, std::uint32_t expected,
                 std::int64_t deadline_mono_ns);
 void futex_wake(std::atomic<std::uint32_t> &word, int count = INT32_MAX);
 
+// The spin-wait hint of the CPU we run on: it lets a sibling hyperthread run and saves power.
 inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
   __builtin_ia32_pause();
+#elif defined(__aarch64__) || (defined(__arm__) && __ARM_ARCH >= 7)
+  asm volatile("yield" ::: "memory");
+#else
+  std::atomic_signal_fence(std::memory_order_seq_cst); // no hint: at least not optimised away
+#endif
 }
 
 // pthread robust, process-shared mutex living in shared memory. A holder that dies hands the lock

@@ -20,7 +20,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 6;
+inline constexpr std::uint32_t kLayoutVersion = 7;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -261,6 +261,10 @@ struct alignas(64) Header {
   // its parent has finished and written the child's inputs, whatever the scheduling.
   std::atomic<std::uint32_t> release_phase;
   std::atomic<std::uint32_t> ack; // futex: +1 per periodic ack or removed subscriber
+  // Kernels without futex_waitv (fb/kernel.hpp): while any_waiters > 0, every notify of any
+  // variable also bumps and wakes any_notify, the one word such a WaitSet sleeps on.
+  std::atomic<std::uint32_t> any_notify;
+  std::atomic<std::uint32_t> any_waiters; // may over-count after a crash, never under
   std::int64_t epoch_mono_ns;
 };
 

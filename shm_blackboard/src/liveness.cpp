@@ -20,6 +20,7 @@
 
 #include <memory>
 
+#include "fb/kernel.hpp"
 #include "shared.hpp"
 
 namespace fb::detail {
@@ -59,6 +60,8 @@ void wake_everyone(Shared &s) {
   futex_wake(h.clock_tick);
   h.ack.fetch_add(1, std::memory_order_seq_cst);
   futex_wake(h.ack);
+  h.any_notify.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake(h.any_notify);
 }
 
 void announce_gone(Shared &s, std::uint32_t why) {
@@ -82,7 +85,7 @@ struct DaemonWatch {
 
   bool daemon_dead() const {
     const Header &h = *s->hdr;
-    return !pid_alive(h.daemon_pid) || proc_start_time(h.daemon_pid) != h.daemon_start_time;
+    return proc_gone(h.daemon_pid, h.daemon_start_time);
   }
 
   void run() {
@@ -111,7 +114,7 @@ void start_watch(Shared &s) {
   w->s = &s;
   w->creator = getpid();
   w->stop_fd = eventfd(0, EFD_CLOEXEC);
-  w->pidfd = pidfd_open_(s.hdr->daemon_pid);
+  w->pidfd = kernel_support().pidfd ? pidfd_open_(s.hdr->daemon_pid) : -1;
   // Opened after open_segment() checked the pid's start time; check again now that the pidfd
   // pins the process, so a pid reused in between is never taken for our fbd.
   if (w->pidfd >= 0 && w->daemon_dead())

@@ -119,7 +119,8 @@ Status declare_actuator(Blackboard &bb, const ActuatorSpec &a) {
   return install_actuator(r, a, *hs);
 }
 
-Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why) {
+namespace {
+Status stop_with(Blackboard &bb, std::string_view name, std::string_view why, ComponentState to) {
   Shared &s = Access::shared(bb);
   if (auto h = bb.declare(std::string(name) + "/error", Type::string))
     (void)bb.write(*h, why.substr(0, kMaxStringLen));
@@ -135,8 +136,17 @@ Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view
     h.kind = kHolderNone;
   r.release_actuators(i);
   r.release_children_of(i);
-  r.set_state(i, ComponentState::inactive);
+  r.set_state(i, to);
   return {};
+}
+} // namespace
+
+Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why) {
+  return stop_with(bb, name, why, ComponentState::inactive);
+}
+
+Status fail_component(Blackboard &bb, std::string_view name, std::string_view why) {
+  return stop_with(bb, name, why, ComponentState::error);
 }
 
 namespace {

@@ -102,6 +102,20 @@ std::uint64_t proc_start_time(std::int32_t pid) {
   return 0;
 }
 
+bool proc_gone(std::int32_t pid, std::uint64_t start_time) {
+  if (!pid_alive(pid))
+    return true;
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto p = s.rfind(')');
+  if (p == std::string::npos || p + 2 >= s.size())
+    return !f.is_open(); // unreadable /proc (hidepid): trust kill(pid, 0)
+  // A zombie (killed, not yet reaped) has exited: what a pidfd would have said.
+  if (s[p + 2] == 'Z' || s[p + 2] == 'X')
+    return true;
+  return start_time && proc_start_time(pid) != start_time;
+}
+
 std::uint64_t Shared::now() const {
   if (hdr->clock_external)
     return hdr->clock_now.load(std::memory_order_acquire);

@@ -67,6 +67,9 @@ std::uint64_t layout_size(const SegmentConfig &cfg, std::uint32_t *hash_cap = nu
 
 bool pid_alive(std::int32_t pid);
 std::uint64_t proc_start_time(std::int32_t pid); // 0 if unknown
+// Exited (a zombie counts), or the pid names another process than the one started at
+// start_time (0: unknown, not compared). The pidfd-less way to see a death (fb/kernel.hpp).
+bool proc_gone(std::int32_t pid, std::uint64_t start_time);
 
 // fbd's side. reclaim(): a dead process's write locks, views, loans and subscriptions. sweep():
 // frees chunks orphaned by a crash at any point of a publish (a backstop, idempotent).
@@ -98,6 +101,21 @@ std::string gone_message(const Shared &s);
 Error gone_error(const Shared &s);
 inline bool gone(const Shared &s) {
   return s.hdr->shutdown.load(std::memory_order_relaxed) != 0;
+}
+
+// A variable changed (written, linked, removed): +1 on its futex word and a wake of whoever
+// sleeps on it. always: wake without looking at its waiters count (rare paths). The segment-wide
+// word is for WaitSets on kernels without futex_waitv; both loads pair, seq_cst, with a waiter's
+// count increment before its re-check (Dekker).
+inline void notify_changed(Shared &s, VarSlot &v, bool always = false) {
+  v.notify.fetch_add(1, std::memory_order_seq_cst);
+  if (always || v.waiters.load(std::memory_order_seq_cst))
+    futex_wake(v.notify);
+  Header &h = *s.hdr;
+  if (h.any_waiters.load(std::memory_order_seq_cst)) {
+    h.any_notify.fetch_add(1, std::memory_order_seq_cst);
+    futex_wake(h.any_notify);
+  }
 }
 
 struct Access {

@@ -3,10 +3,16 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "fb/blob.hpp"
 
 namespace fb {
+
+void contract_violation(const std::string &what) {
+  std::fprintf(stderr, "followball: contract violation: %s\n", what.c_str());
+  std::abort();
+}
 
 const char *errc_name(Errc e) {
   switch (e) {

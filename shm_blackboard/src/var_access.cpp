@@ -78,9 +78,7 @@ void propagate_links(Shared &s, std::uint32_t src, int depth) {
       continue;
     std::uint32_t d = l.dst.load(std::memory_order_relaxed);
     VarSlot &dv = s.var(d);
-    dv.notify.fetch_add(1, std::memory_order_seq_cst);
-    if (dv.waiters.load(std::memory_order_seq_cst))
-      futex_wake(dv.notify);
+    notify_changed(s, dv);
     if (dv.link_out.load(std::memory_order_relaxed))
       propagate_links(s, d, depth + 1);
   }

@@ -57,10 +57,7 @@ inline std::uint64_t lock_var(const Shared &s, VarSlot &v) {
 void propagate_links(Shared &s, std::uint32_t src, int depth);
 
 inline void notify_var(Shared &s, std::uint32_t idx, VarSlot &v) {
-  v.notify.fetch_add(1, std::memory_order_seq_cst);
-  // Pairs with the subscriber's waiters increment before its re-check (Dekker, both seq_cst).
-  if (v.waiters.load(std::memory_order_seq_cst))
-    futex_wake(v.notify);
+  notify_changed(s, v);
   if (v.link_out.load(std::memory_order_relaxed))
     propagate_links(s, idx, 0);
 }

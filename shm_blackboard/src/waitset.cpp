@@ -6,6 +6,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "fb/kernel.hpp"
 #include "futex.hpp"
 #include "shared.hpp"
 
@@ -45,6 +46,8 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
     }
     return !out.empty();
   };
+  if (!kernel_support().futex_waitv)
+    return wait_any(dl, collect, out);
   std::vector<futex_waitv> fw;
   for (;;) {
     if (gone(*s_))
@@ -63,23 +66,43 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
       fw.push_back({e.last_notify, reinterpret_cast<std::uint64_t>(&v.notify), FUTEX_32, 0});
     }
     bool ready = collect();
-    if (!ready) {
+    if (!ready && !fw.empty()) {
       timespec ts{}, *tsp = nullptr;
       if (dl != INT64_MAX) {
         ts.tv_sec = dl / 1'000'000'000;
         ts.tv_nsec = dl % 1'000'000'000;
         tsp = &ts;
       }
-      long r = fw.empty() ? -1
-                          : syscall(SYS_futex_waitv, fw.data(), unsigned(fw.size()), 0u, tsp,
-                                    CLOCK_MONOTONIC);
-      if (r == -1 && (errno == ENOSYS || fw.empty())) {
-        // A kernel before 5.16 (or nothing attached): poll, still bounded by the deadline.
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      }
+      syscall(SYS_futex_waitv, fw.data(), unsigned(fw.size()), 0u, tsp, CLOCK_MONOTONIC);
+    } else if (!ready) {
+      futex_wait(s_->hdr->any_notify, s_->hdr->any_notify.load(), dl); // nothing attached
     }
     for (auto &e : entries_)
       s_->var(e.h.index).waiters.fetch_sub(1, std::memory_order_seq_cst);
+    if (ready)
+      return out;
+  }
+}
+
+// Without futex_waitv: sleep on the segment-wide word every notify bumps while any_waiters > 0
+// (see notify_changed). Counted, then the word read, then the variables re-checked: a write
+// after the re-check finds the count and bumps the word, so the futex_wait returns at once.
+Result<std::vector<Handle>> WaitSet::wait_any(std::int64_t dl, const std::function<bool()> &collect,
+                                              std::vector<Handle> &out) {
+  Header &h = *s_->hdr;
+  for (;;) {
+    if (gone(*s_))
+      return gone_error(*s_);
+    if (collect())
+      return out;
+    if (dl != INT64_MAX && mono_ns() >= dl)
+      return out;
+    h.any_waiters.fetch_add(1, std::memory_order_seq_cst);
+    std::uint32_t word = h.any_notify.load(std::memory_order_seq_cst);
+    bool ready = collect();
+    if (!ready && !gone(*s_))
+      futex_wait(h.any_notify, word, dl);
+    h.any_waiters.fetch_sub(1, std::memory_order_seq_cst);
     if (ready)
       return out;
   }

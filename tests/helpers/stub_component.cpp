@@ -1,11 +1,15 @@
 // fb-stub-component: a configurable component for the runtime's tests.
 //   fb-stub-component --name X [--actuators a,b] [--children A,B] [--hz 10] [--order 0]
+//     [--extra-input NAME] [--extra-param NAME] [--refuse MSG] [--throw-at-step N]
+//     [--oversize-writes]
 // Counts its steps, activations and deactivations in X/out/*; activates its children on its first
 // step after each activation; on deactivation writes X/out/stopped = true (like Turn stopping the
-// walk).
+// walk). For the runtime's error paths: a typed member the contract lacks (--extra-input,
+// --extra-param), an on_activate() that refuses, a step() that throws, writes that fail.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <stdexcept>
 
 #include "fb/component.hpp"
 
@@ -15,13 +19,25 @@ class TestComponent : public Component {
 public:
   std::vector<std::string> children;
   bool spawned = false;
-  void on_activate() override {
+  std::string refuse;
+  int throw_at = 0;
+  bool oversize = false, thrown = false; // --throw-at-step throws once
+  std::unique_ptr<Input<double>> extra_in;
+  std::unique_ptr<Param<double>> extra_param;
+  Status on_activate() override {
     spawned = false;
     bump("X/out/activations");
     (void)bb().write(port(n("out/stopped")), false);
+    if (!refuse.empty())
+      return {Errc::refused, refuse};
+    return {};
   }
   void step() override {
     bump("X/out/steps");
+    if (throw_at && steps() + 1 == std::uint64_t(throw_at) && !thrown && (thrown = true))
+      throw std::runtime_error("stub: step " + std::to_string(throw_at) + " fails");
+    if (oversize) // over kMaxStringLen: refused by the blackboard, counted by the runtime
+      note_.write(std::string(300, 'x'));
     if (!spawned) {
       spawned = true;
       for (auto &c : children) {
@@ -37,11 +53,13 @@ public:
   }
 
 private:
+  Output<std::string> note_{this, "./out/note"};
   std::string n(const std::string &suffix) const { return name() + "/" + suffix; }
   void bump(const std::string &tmpl) {
     std::string v = name() + tmpl.substr(1);
     auto h = port(v);
-    (void)bb().write(h, bb().read_as<std::int64_t>(h)->value + 1);
+    auto r = bb().read_as<std::int64_t>(h); // fails once fbd is gone: the runtime then exits 4
+    (void)bb().write(h, r.value_or({}).value + 1);
   }
 };
 
@@ -61,6 +79,14 @@ int main(int argc, char **argv) {
   bool print = false;
   app.add_flag("--contract", print);
   app.add_option("--heartbeat-ms", o.heartbeat_ms);
+  std::string extra_input, extra_param, refuse;
+  int throw_at = 0;
+  bool oversize = false;
+  app.add_option("--extra-input", extra_input);
+  app.add_option("--extra-param", extra_param);
+  app.add_option("--refuse", refuse);
+  app.add_option("--throw-at-step", throw_at);
+  app.add_flag("--oversize-writes", oversize);
   CLI11_PARSE(app, argc, argv);
   Contract c{.name = o.name,
              .doc = "test component",
@@ -72,7 +98,8 @@ int main(int argc, char **argv) {
                          {"./out/activations", Type::int64, "times activated"},
                          {"./out/deactivations", Type::int64, "times deactivated"},
                          {"./out/stopped", Type::boolean, "on_deactivate ran last"},
-                         {"./out/gain_seen", Type::float64, "gain parameter as step() saw it"}},
+                         {"./out/gain_seen", Type::float64, "gain parameter as step() saw it"},
+                         {"./out/note", Type::string, "--oversize-writes"}},
              .params = {{"gain", Type::float64, 1.0, 0.0, 10.0, "a gain"},
                         {"mode", Type::int64, 0, 0, 3, "a mode"},
                         {"enabled", Type::boolean, 1, 0, 1, "a switch"}},
@@ -83,5 +110,12 @@ int main(int argc, char **argv) {
   }
   auto comp = std::make_unique<TestComponent>();
   comp->children = kids;
+  comp->refuse = refuse;
+  comp->throw_at = throw_at;
+  comp->oversize = oversize;
+  if (!extra_input.empty())
+    comp->extra_in = std::make_unique<Input<double>>(comp.get(), extra_input);
+  if (!extra_param.empty())
+    comp->extra_param = std::make_unique<Param<double>>(comp.get(), extra_param);
   return run_component(o, std::move(c), std::move(comp));
 }

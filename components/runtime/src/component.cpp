@@ -12,6 +12,7 @@
 #include <ctime>
 #include <mutex>
 #include <pthread.h>
+#include <stdexcept>
 #include <thread>
 
 namespace fb {
@@ -93,15 +94,88 @@ double Component::param(std::string_view p) const {
       auto r = bb_->read_as<double>(h);
       return r ? r->value : 0.0;
     }
-  return 0.0;
+  throw std::invalid_argument("'" + std::string(p) + "' is not a parameter of " + name() +
+                              " (see its contract)");
 }
 
 Handle Component::port(std::string_view var) const {
+  std::string f = full(name(), std::string(var));
   for (auto &[n, h] : ports_)
-    if (n == var)
+    if (n == f)
       return h;
+  throw std::invalid_argument("'" + std::string(var) + "' is not a port of " + name() +
+                              " (see its contract)");
+}
+
+namespace detail {
+
+Binding::Binding(Component *c, Kind k, std::string name, Type t)
+    : c_(c), kind_(k), name_(std::move(name)), type_(t) {
+  c->bindings_.push_back(this);
+}
+
+Result<Sample> Binding::read_sample(double max_age_s) const {
+  auto s = c_->bb().read(h_);
+  if (!s)
+    return s.error();
+  const std::string n = c_->bb().name(h_);
+  if (s->seq == 0)
+    return Error{Errc::not_found, "input '" + n + "' was never written"};
+  if (max_age_s < kAnyAge) {
+    std::uint64_t now = c_->bb().now_ns();
+    double age = double(now - std::min(now, s->stamp_ns)) / 1e9;
+    if (age > max_age_s)
+      return Error{Errc::timeout, "input '" + n + "' is " + num(age) + " s old (at most " +
+                                      num(max_age_s) + " s)"};
+  }
+  return s;
+}
+
+void Binding::count_write(const Status &st) const {
+  if (!st)
+    ++c_->write_errors_;
+}
+
+} // namespace detail
+
+namespace {
+
+const char *kind_name(detail::Binding::Kind k) {
+  return k == detail::Binding::input    ? "input"
+         : k == detail::Binding::output ? "output"
+                                        : "parameter";
+}
+
+// Every typed member against the contract: the same name (after ./ expansion) in the list of its
+// kind, the same type. Before the process attaches: a misspelt member is one line and exit 1.
+Status check_members(const std::vector<detail::Binding *> &bs, const Contract &k) {
+  for (auto *b : bs) {
+    std::string listed;
+    Type declared = Type::none;
+    auto consider = [&](const std::string &n, Type t, bool same) {
+      listed += (listed.empty() ? "" : ", ") + n;
+      if (same)
+        declared = t;
+    };
+    if (b->kind() == detail::Binding::param)
+      for (auto &p : k.params)
+        consider(p.name, p.type, p.name == b->declared());
+    else
+      for (auto &p : b->kind() == detail::Binding::input ? k.inputs : k.outputs)
+        consider(p.name, p.type, full(k.name, p.name) == full(k.name, b->declared()));
+    std::string what = k.name + ": " + kind_name(b->kind()) + " '" + b->declared() + "'";
+    if (declared == Type::none)
+      return {Errc::invalid_argument, what + " is not in the contract (its " +
+                                          kind_name(b->kind()) +
+                                          "s: " + (listed.empty() ? "none" : listed) + ")"};
+    if (declared != b->type())
+      return {Errc::type_mismatch, what + " is read as " + type_name(b->type()) +
+                                       ", the contract declares " + type_name(declared)};
+  }
   return {};
 }
+
+} // namespace
 
 Status Component::activate(std::string_view child, const Settings &s) {
   return fb::activate(*bb_, child, name(), false, s);
@@ -135,8 +209,12 @@ public:
     auto s = bb.declare(n + "/stats/steps", Type::int64);
     if (!s)
       return s.error();
+    auto w = bb.declare(n + "/stats/write_errors", Type::int64);
+    if (!w)
+      return w.error();
     st.overruns_ = *o;
     st.steps_ = *s;
+    st.write_errors_ = *w;
     return st;
   }
   void reset() {
@@ -144,7 +222,9 @@ public:
     durations_.clear();
     last_start_ = 0;
   }
-  void record(std::uint64_t start_ns, double step_us, double period_s, std::uint64_t steps) {
+  void record(std::uint64_t start_ns, double step_us, double period_s, std::uint64_t steps,
+              std::uint64_t write_errors) {
+    write_errors_n_ = write_errors;
     if (last_start_)
       periods_.push_back(double(start_ns - last_start_) / 1e9);
     last_start_ = start_ns;
@@ -194,13 +274,15 @@ public:
       (void)bb_->write(d_[i], vals[i]);
     (void)bb_->write(overruns_, std::int64_t(overruns_n_));
     (void)bb_->write(steps_, std::int64_t(steps));
+    (void)bb_->write(write_errors_, std::int64_t(write_errors_n_));
   }
 
 private:
   explicit Stats(Blackboard &bb) : bb_(&bb) {}
   Blackboard *bb_;
   std::vector<Handle> d_;
-  Handle overruns_, steps_;
+  Handle overruns_, steps_, write_errors_;
+  std::uint64_t write_errors_n_ = 0;
   std::vector<double> periods_, durations_;
   std::uint64_t last_start_ = 0;
   std::uint64_t overruns_n_ = 0;
@@ -244,6 +326,10 @@ public:
   static int run(const RunOptions &o, Contract contract, std::unique_ptr<Component> comp) {
     if (!o.name.empty())
       contract.name = o.name;
+    if (auto st = check_members(comp->bindings_, contract); !st) {
+      std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
+      return kBadInput;
+    }
     // Signals go to a thread that unregisters us, which wakes whatever the main loop waits on.
     sigset_t mask;
     sigemptyset(&mask);
@@ -364,10 +450,24 @@ private:
         return bad(h.status());
       comp.params_.emplace_back(p.name, *h);
     }
+    bind(comp);
     int rc = loop(bb, comp, contract, o, *stats, sd.stop);
     if (rc == kGone)
       std::fprintf(stderr, "%s: %s\n", prog(), gone_line(bb).c_str());
     return rc;
+  }
+
+  // The typed members get their handles (check_members() has matched every one already).
+  static void bind(Component &comp) {
+    const std::string &n = comp.name();
+    for (auto *b : comp.bindings_) {
+      auto &list = b->kind() == detail::Binding::param ? comp.params_ : comp.ports_;
+      std::string key =
+          b->kind() == detail::Binding::param ? b->declared() : full(n, b->declared());
+      for (auto &[name, h] : list)
+        if (name == key)
+          b->h_ = h;
+    }
   }
 
   static std::string gone_line(Blackboard &bb) {
@@ -402,9 +502,16 @@ private:
       if (!info)
         return info.code() == Errc::no_daemon ? kGone : kOk;
       if (info->state == ComponentState::active) {
-        if (int rc = guarded(bb, k, "on_activate", [&] { c.on_activate(); }); rc >= 0) {
+        Status refusal;
+        if (int rc = guarded(bb, k, "on_activate", [&] { refusal = c.on_activate(); }); rc >= 0) {
           if (rc)
             return rc;
+          continue;
+        }
+        if (!refusal) { // the component said no: the activation fails with its message
+          std::fprintf(stderr, "%s: %s refused the activation: %s\n", prog(), n.c_str(),
+                       refusal.message().c_str());
+          (void)refuse_activation(bb, n, refusal.message());
           continue;
         }
         stats.reset();
@@ -422,7 +529,7 @@ private:
         (void)finish_deactivation(bb, n);
         continue;
       }
-      if (info->state != ComponentState::inactive)
+      if (info->state != ComponentState::inactive && info->state != ComponentState::error)
         return kOk; // unregistered: exit
       auto w = bb.wait_for_change(n + "/state", cur->seq, kForever);
       if (!w && w.code() != Errc::timeout)
@@ -431,10 +538,11 @@ private:
     return kOk;
   }
 
-  // A callback that throws must not take the process down with the actuator still held: the
-  // activation is refused with the exception's text (its actuators go to their safe values) and
-  // the component stays available. Returns -1 when fn returned normally, else the exit status
-  // (kGone if fbd went away, which is what makes most calls fail), kOk to go on inactive.
+  // A callback that throws must not take the process down with the actuator still held: its
+  // actuators go to their safe values, the message to Name/error, and the component stays
+  // available: in state error after a step(), inactive (the activation refused) otherwise.
+  // Returns -1 when fn returned normally, else the exit status (kGone if fbd went away, which is
+  // what makes most calls fail), kOk to go on.
   template <class F>
   static int guarded(Blackboard &bb, const Contract &k, const char *what, F &&fn) {
     std::string why;
@@ -448,8 +556,12 @@ private:
     }
     if (!bb.alive())
       return kGone;
-    std::fprintf(stderr, "%s: %s() threw: %s\n", prog(), what, why.c_str());
-    (void)refuse_activation(bb, k.name, std::string(what) + "() threw: " + why);
+    std::fprintf(stderr, "%s: %s: %s() threw: %s\n", prog(), k.name.c_str(), what, why.c_str());
+    std::string msg = std::string(what) + "() threw: " + why;
+    if (std::string_view(what) == "step")
+      (void)fail_component(bb, k.name, msg);
+    else
+      (void)refuse_activation(bb, k.name, msg);
     return kOk;
   }
 
@@ -515,7 +627,7 @@ private:
       std::int64_t t1 = mono_ns();
       ++c.steps_;
       sub->ack();
-      stats.record(start, double(t1 - t0) / 1000.0, 1.0 / hz, c.steps_);
+      stats.record(start, double(t1 - t0) / 1000.0, 1.0 / hz, c.steps_, c.write_errors_);
       bb.heartbeat(heartbeat_ms(o, hz));
     }
     return kOk;

@@ -31,6 +31,8 @@ enum class ComponentState : std::uint32_t {
   active,
   deactivating, // asked to stop; runs on_deactivate, then releases its actuators
   crashed,      // its process died while registered
+  error,        // its step() threw while active: stopped, actuators at their safe values; the
+                // message is Name/error. Activatable again (a retry), like inactive.
 };
 const char *state_name(ComponentState s);
 
@@ -110,6 +112,9 @@ Status declare_actuator(Blackboard &bb, const ActuatorSpec &a);
 // message goes to Name/error, the holds and actuators are released, the state is inactive, and
 // the activate() that waits for the component to start returns it.
 Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why);
+// The component side: step() failed while active. As refuse_activation, but the state is
+// error (shown by fbctl ps) until the next activation.
+Status fail_component(Blackboard &bb, std::string_view name, std::string_view why);
 
 // Anyone. requester: the activating component's name, or an operator name with operator=true.
 // Returns once the component's process has started stepping (or refused: its Name/error), so a

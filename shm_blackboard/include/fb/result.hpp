@@ -1,9 +1,10 @@
 // Errors as values: every blackboard call that can fail returns Status or Result<T>, and the
-// message names the input and what was expected, so tools can print it as is.
+// message names the input and what was expected, so tools can print it as is. Nothing throws:
+// value() on an error is a contract violation (as iceoryx's expected: one line naming the error,
+// then abort), so check ok() first or use value_or().
 #pragma once
 
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 #include <utility>
 #include <variant>
@@ -30,6 +31,10 @@ enum class Errc : std::uint8_t {
 };
 
 const char *errc_name(Errc e);
+
+// A broken precondition of the API (value() of an error): prints `followball: contract
+// violation: WHAT` to stderr and aborts. Never returns.
+[[noreturn]] void contract_violation(const std::string &what);
 
 // The exit status followball's tools give for an error (fbctl's contract; fb-bridge answers
 // remote commands with the same codes): 0 ok, 1 bad input, 2 not found, 3 refused, 4 no
@@ -97,6 +102,8 @@ public:
     check();
     return std::get<0>(std::move(v_));
   }
+  // The value, or fallback when this is an error.
+  T value_or(T fallback) const & { return ok() ? std::get<0>(v_) : std::move(fallback); }
   T &operator*() & { return value(); }
   const T &operator*() const & { return value(); }
   T *operator->() { return &value(); }
@@ -112,7 +119,7 @@ public:
 private:
   void check() const {
     if (!ok())
-      throw std::runtime_error(std::get<1>(v_).message);
+      contract_violation("Result::value() of an error: " + std::get<1>(v_).message);
   }
   std::variant<T, Error> v_;
 };

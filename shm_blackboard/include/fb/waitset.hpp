@@ -1,12 +1,15 @@
 // fb::WaitSet: one thread waits for writes to any of up to 128 variables (iceoryx's WaitSet, for
 // bridges, loggers and recorders that follow many variables): one futex_waitv(2) call on the
-// variables' notify words, so an idle WaitSet costs nothing and a write wakes it at once.
+// variables' notify words, so an idle WaitSet costs nothing and a write wakes it at once. On a
+// kernel without futex_waitv (< 5.16) it sleeps on one segment-wide word instead (fb/kernel.hpp).
 //
 //   fb::WaitSet ws(bb);
 //   ws.attach(h1); ws.attach(h2);
 //   for (fb::Handle h : ws.wait(fb::after(100ms)).value()) handle(bb.read(h));
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -33,6 +36,9 @@ public:
   Result<std::vector<Handle>> wait(Deadline deadline = kForever);
 
 private:
+  Result<std::vector<Handle>> wait_any(std::int64_t deadline_mono_ns,
+                                       const std::function<bool()> &collect,
+                                       std::vector<Handle> &out);
   struct Entry {
     Handle h;
     std::uint32_t last_notify;

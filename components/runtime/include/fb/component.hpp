@@ -1,26 +1,44 @@
 // fb::Component: a behaviour component as its own process (the paper's §IV). Its whole contract
-// sits in one static function, the way B-Human's MODULE block does:
+// sits in one static function, the way B-Human's MODULE block does, and its typed ports and
+// parameters are members bound to that contract by name when it registers:
 //
 //   class Head : public fb::Component {
 //   public:
 //     static fb::Contract contract() {
 //       return {.name = "Head", .freq_hz = 10, .order = 1, .actuators = {"head"},
-//               .inputs = {{"Head/pan", fb::Type::float64, "pan error", -1, 1}},
+//               .inputs = {{"./pan", fb::Type::float64, "pan error", -1, 1}},
 //               .outputs = {{"HeadYaw/velocity", fb::Type::float64, "rad/s", -8.27, 8.27}},
 //               .params = {{"kp", fb::Type::float64, 2.0, 0, 20, "proportional gain"}}};
 //     }
-//     void step() override { ... }
+//     void step() override { yaw_.write(kp_ * pan_.value_or(0.0, 0.5)); }
+//   private:
+//     fb::Input<double> pan_{this, "./pan"};
+//     fb::Output<double> yaw_{this, "HeadYaw/velocity"};
+//     fb::Param<double> kp_{this, "kp"};
 //   };
 //   int main(int argc, char **argv) { return fb::run_component<Head>(argc, argv); }
+//
+// "./x" is Name/x under the instance's name (--name Head2: Head2/pan), any other name is
+// absolute. A member whose name or C++ type disagrees with the contract stops the process before
+// it registers, with one line naming it (exit 1): no silent 0 for a misspelt gain.
 //
 // The process attaches, registers (contract published as Name/contract, JSON), and waits
 // inactive. While active, step() runs at Name/freq Hz on the blackboard clock (lockstep when the
 // clock is external, in ascending `order` within a tick). Parameters are Name/param/P.
+//
+// Errors are values: on_activate() returns a Status (an error refuses the activation with its
+// message: fbctl activate exits 3); a step() that throws is caught, logged with the component's
+// name, and the component goes to state `error` with its actuators at their safe values, the
+// process alive; an Output's failed write is counted in Name/stats/write_errors (fbctl ps WERR).
 #pragma once
 
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "fb/activation.hpp"
@@ -48,20 +66,116 @@ struct Contract {
 
 std::string contract_json(const Contract &c);
 
+class Component;
+class Runtime;
+
+// One read of an input: its value, how old it is on the blackboard clock, and its write count.
+template <class T> struct In {
+  T value{};
+  double age_s = 0;
+  std::uint64_t seq = 0;
+};
+
+inline constexpr double kAnyAge = std::numeric_limits<double>::infinity();
+
+namespace detail {
+template <class T> constexpr Type port_type() {
+  if constexpr (std::is_same_v<T, bool>)
+    return Type::boolean;
+  else if constexpr (std::is_same_v<T, std::int64_t>)
+    return Type::int64;
+  else if constexpr (std::is_same_v<T, double>)
+    return Type::float64;
+  else if constexpr (std::is_same_v<T, std::string>)
+    return Type::string;
+  else if constexpr (std::is_same_v<T, std::vector<double>>)
+    return Type::vector;
+  else if constexpr (std::is_same_v<T, BlobRef>) // read its bytes with bb().view(handle())
+    return Type::blob;
+  else
+    static_assert(!sizeof(T), "a port is bool, std::int64_t, double, std::string, "
+                              "std::vector<double> or fb::BlobRef");
+}
+
+// What Input, Output and Param share: the member registers itself with its component when
+// constructed; the runtime binds it (checks it against the contract, finds its handle).
+class Binding {
+public:
+  enum Kind { input, output, param };
+  Binding(Component *c, Kind k, std::string name, Type t);
+  Binding(const Binding &) = delete;
+  Binding &operator=(const Binding &) = delete;
+  Kind kind() const { return kind_; }
+  Type type() const { return type_; }
+  const std::string &declared() const { return name_; } // as the member was given it
+  Handle handle() const { return h_; }
+
+protected:
+  Component *c_;
+  Handle h_;
+  Result<Sample> read_sample(double max_age_s) const;
+  void count_write(const Status &st) const;
+
+private:
+  friend class ::fb::Component;
+  friend class ::fb::Runtime;
+  Kind kind_;
+  std::string name_;
+  Type type_;
+};
+} // namespace detail
+
+// An input port: Input<double> pan{this, "./pan"}.
+template <class T> class Input : public detail::Binding {
+public:
+  Input(Component *c, std::string name)
+      : Binding(c, input, std::move(name), detail::port_type<T>()) {}
+  // Error: never written (not_found), older than max_age_s (timeout), or the blackboard's.
+  Result<In<T>> read(double max_age_s = kAnyAge) const;
+  // The value, or fallback when it is missing or older than max_age_s.
+  T value_or(T fallback, double max_age_s = kAnyAge) const {
+    auto r = read(max_age_s);
+    return r ? std::move(r.value().value) : std::move(fallback);
+  }
+};
+
+// An output port. write() counts a failure in Name/stats/write_errors; try_write() returns it.
+template <class T> class Output : public detail::Binding {
+public:
+  Output(Component *c, std::string name)
+      : Binding(c, output, std::move(name), detail::port_type<T>()) {}
+  void write(const T &v) const { count_write(try_write(v)); }
+  Status try_write(const T &v) const;
+};
+
+// A parameter (Name/param/P): its current value, range-checked by activate/modulate.
+template <class T> class Param : public detail::Binding {
+  static_assert(std::is_same_v<T, bool> || std::is_same_v<T, std::int64_t> ||
+                    std::is_same_v<T, double>,
+                "a parameter is bool, std::int64_t or double");
+
+public:
+  Param(Component *c, std::string name)
+      : Binding(c, param, std::move(name), detail::port_type<T>()) {}
+  T get() const;
+  operator T() const { return get(); }
+};
+
 class Component {
 public:
   virtual ~Component() = default;
-  virtual void on_activate() {}
+  // An error refuses the activation with its message (the component stays inactive).
+  virtual Status on_activate() { return {}; }
   virtual void step() = 0;
   virtual void on_deactivate() {}
 
   Blackboard &bb() { return *bb_; }
   const Contract &contract() const { return contract_; }
   const std::string &name() const { return contract_.name; }
-  // The current value of a parameter (Name/param/P), read by handle.
+  // By name, for components that choose their ports at run time. A name that is not in the
+  // contract throws (the runtime catches it: the component goes to state error, naming it).
   double param(std::string_view p) const;
-  // Handles of the contract's ports, by variable name (declared at start).
-  Handle port(std::string_view var) const;
+  Handle port(std::string_view var) const; // "./x" or the full name
   double now_s() const { return double(bb_->now_ns()) / 1e9; }
   std::uint64_t steps() const { return steps_; }
 
@@ -73,11 +187,41 @@ public:
 
 private:
   friend class Runtime;
+  friend class detail::Binding;
   Blackboard *bb_ = nullptr;
   Contract contract_;
   std::vector<std::pair<std::string, Handle>> ports_, params_;
-  std::uint64_t steps_ = 0;
+  std::vector<detail::Binding *> bindings_;
+  std::uint64_t steps_ = 0, write_errors_ = 0;
 };
+
+// --- the typed members' bodies -----------------------------------------------------------------
+template <class T> Result<In<T>> Input<T>::read(double max_age_s) const {
+  auto s = read_sample(max_age_s);
+  if (!s)
+    return s.error();
+  In<T> in;
+  in.seq = s->seq;
+  in.age_s = double(c_->bb().now_ns() - std::min(c_->bb().now_ns(), s->stamp_ns)) / 1e9;
+  if constexpr (std::is_same_v<T, double>) { // a numeric input may be fed by a link of ints
+    if (auto *d = std::get_if<double>(&s->value))
+      in.value = *d;
+    else if (auto *i = std::get_if<std::int64_t>(&s->value))
+      in.value = double(*i);
+  } else if (auto *v = std::get_if<T>(&s->value)) {
+    in.value = *v;
+  }
+  return in;
+}
+
+template <class T> Status Output<T>::try_write(const T &v) const {
+  return c_->bb().write(h_, v);
+}
+
+template <class T> T Param<T>::get() const {
+  auto r = c_->bb().read_as<T>(h_);
+  return r ? r->value : T{};
+}
 
 struct RunOptions {
   std::string blackboard;  // "" = $FB_BLACKBOARD or default
