@@ -59,11 +59,13 @@ Result<std::uint64_t> parse_size(const std::string &s) {
 
 // -1 with errno ENOSYS on a kernel before 5.3 (or when FB_KERNEL_FALLBACK forces it).
 int pidfd_open(pid_t pid) {
-  if (!kernel_support().pidfd) {
-    errno = ENOSYS;
-    return -1;
-  }
-  return int(syscall(SYS_pidfd_open, pid, 0));
+#ifdef SYS_pidfd_open // kernel headers >= 5.3
+  if (kernel_support().pidfd)
+    return int(syscall(SYS_pidfd_open, pid, 0));
+#endif
+  (void)pid;
+  errno = ENOSYS;
+  return -1;
 }
 
 struct Tracked {

@@ -46,6 +46,7 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
     }
     return !out.empty();
   };
+#if defined(SYS_futex_waitv) && defined(FUTEX_32) // kernel headers >= 5.16 (a Nao SDK's are 4.4)
   if (!kernel_support().futex_waitv)
     return wait_any(dl, collect, out);
   std::vector<futex_waitv> fw;
@@ -82,6 +83,9 @@ Result<std::vector<Handle>> WaitSet::wait(Deadline deadline) {
     if (ready)
       return out;
   }
+#else
+  return wait_any(dl, collect, out);
+#endif
 }
 
 // Without futex_waitv: sleep on the segment-wide word every notify bumps while any_waiters > 0
