@@ -1,7 +1,7 @@
 # fb_component: the component runtime (a component = one process; see fb/component.hpp).
 # components/: the runtime (runtime/), the launcher (launch/), the FollowBall behaviour
 # (followball/) and its evaluation harness (eval/).
-add_library(fb_component STATIC runtime/src/component.cpp)
+add_library(fb_component STATIC runtime/src/component.cpp runtime/src/step_order.cpp)
 target_include_directories(fb_component PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime/include>
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # CLI11 is header-only and used by component.cpp alone: a component author never needs it.

@@ -81,7 +81,8 @@ private:
   Handle image_, yaw_pos_, pitch_pos_, odo_, synchro_, active_cam_, resolution_, fps_, colorspace_;
   In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_;
   Handle yaw_s_, pitch_s_;
-  Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, done_h_, stale_h_;
+  Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, done_h_, stale_h_,
+      model_h_;
   // Declared by other processes, maybe after we start: looked up by name until found, then read
   // by handle (a name lookup takes the segment lock; this runs every 10 ms).
   std::optional<Handle> until_h_;
@@ -116,6 +117,8 @@ void Session::declare() {
   gt_time_ = decl("sim/time_s", Type::float64);
   clamped_ = decl("sim/clamped", Type::int64);
   done_h_ = decl("sim/done", Type::boolean);
+  model_h_ = decl(nao::kCameraModel, Type::string);
+  (void)bb_.write(model_h_, sc_.camera == "v4" ? std::string("v4") : std::string("v3"));
   stale_h_ = decl("sim/stale_stops", Type::int64);
   (void)bb_.write(done_h_, false);
   // The camera's settings, unless someone set them first.

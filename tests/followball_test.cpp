@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
+#include "fb/step_order.hpp"
 #include "pid.hpp"
 
 using namespace fb;
@@ -71,7 +72,15 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("right", "robot = { theta = 0.3 }\nball = { x = 1.2, y = -1.0 }\n"),
         std::make_pair("behind", "robot = { theta = 3.0 }\nball = { x = 1.0, y = 0.3 }\n"),
         std::make_pair("far", "robot = { x = -2.0 }\nball = { x = 1.5, y = 0.5 }\n"),
-        std::make_pair("rolling", "ball = { x = 1.2, y = -0.3, vx = 0.0, vy = 0.25 }\n")),
+        std::make_pair("rolling", "ball = { x = 1.2, y = -0.3, vx = 0.0, vy = 0.25 }\n"),
+        // Where SEARCH used to fail or take long: at the feet (the bottom camera's ring), far
+        // (7 m), kicked across the path, and with the V4 head's wider cameras.
+        std::make_pair("feet_front", "ball = { x = 0.15, y = 0.0 }\n"),
+        std::make_pair("feet_behind", "robot = { theta = 3.14159 }\nball = { x = 0.3, y = 0.0 }\n"),
+        std::make_pair("feet_right", "ball = { x = 0.0, y = -0.3 }\n"),
+        std::make_pair("seven_m", "robot = { x = -3.5, y = -2.0 }\nball = { x = 3.0, y = 0.5 }\n"),
+        std::make_pair("kicked", "ball = { x = 2.0, y = -1.0, vx = 0.0, vy = 0.8 }\n"),
+        std::make_pair("v4_camera", "camera = \"v4\"\nball = { x = 1.5, y = -0.8 }\n")),
     [](auto &i) { return std::string(i.param.first); });
 
 TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
@@ -140,8 +149,10 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   };
   auto active = [&](const char *n) { return component(bb, n)->state == ComponentState::active; };
   // What the real BallPerception and Head declare (the stand-ins do not).
-  for (const char *n : {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt"})
+  for (const char *n :
+       {"BallPerception/x", "BallPerception/y", "Head/pan", "Head/tilt", "Head/seen"})
     set(n, 0.0);
+  set("BallPerception/seen", false);
   set_ball(3, 0);
   set("HeadYaw/position", 0.0);
   set("HeadPitch/position", 0.1);
@@ -149,8 +160,12 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   ASSERT_TRUE(activate(bb, "FollowBall", "injector", true));
   EXPECT_TRUE(state_is("SEARCH"));
   EXPECT_TRUE(eventually([&] { return active("Head") && active("BallPerception"); }));
-  EXPECT_EQ(bb.links().size(), 2u) << "x -> pan, y -> tilt";
+  EXPECT_EQ(bb.links().size(), 3u) << "x -> pan, y -> tilt, seen -> seen";
   EXPECT_TRUE(std::get<bool>(bb.get("Head/scan")->value));
+  // SEARCH looks at the feet first (bottom camera); one sweep later, near with the top camera.
+  EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "bottom"; }));
+  set("Head/sweeps", Value{std::int64_t(1)});
+  EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
   // Ball seen far to the left: TURN, rotation negative (= left, the paper's sign).
   set_ball(3, 1);
   set("HeadYaw/position", 1.0);
@@ -171,9 +186,18 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   set("HeadPitch/position", 0.45);
   EXPECT_TRUE(state_is("STOP"));
   EXPECT_TRUE(eventually([&] { return !active("GoStraight") && !active("Turn"); }));
-  // Lost: SEARCH again, top camera.
+  // Lost: SEARCH again, the feet first (bottom camera), then, a head sweep later, near with the
+  // top camera (the stand-in Head does not sweep: its count is set here).
   set_ball(3, 0);
   EXPECT_TRUE(state_is("SEARCH"));
+  EXPECT_TRUE(eventually([&] {
+    auto r = bb.get("Head/scan_ring");
+    return r && r->seq && std::get<std::int64_t>(r->value) == 0;
+  }));
+  EXPECT_EQ(to_string(bb.get("Camera/active")->value), "bottom");
+  std::int64_t sweeps =
+      bb.get("Head/sweeps")->seq ? std::get<std::int64_t>(bb.get("Head/sweeps")->value) : 0;
+  set("Head/sweeps", Value{sweeps + 1});
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
   EXPECT_GE(std::get<std::int64_t>(bb.get("FollowBall/transitions")->value), 5);
   ASSERT_TRUE(deactivate(bb, "FollowBall", "injector", true));
@@ -183,4 +207,42 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
     kill(k, SIGTERM);
     wait_exit(k);
   }
+}
+
+// The step order within a tick is derived from the real contracts: FollowBall's commands reach
+// Turn, GoStraight and Head in the tick it decides them.
+TEST(StepOrder, FollowBallStepsBeforeTheControllersItCommands) {
+  std::vector<Dataflow> df;
+  for (const char *exe : {"ballperception", "head", "turn", "gostraight", "followball"}) {
+    auto r = run_capture({bin(std::string("fb-") + exe), "--contract"});
+    ASSERT_EQ(r.rc, 0) << exe;
+    auto d = parse_dataflow(r.out.substr(0, r.out.find_last_not_of('\n') + 1));
+    ASSERT_TRUE(d) << exe << ": " << r.out;
+    df.push_back(*d);
+  }
+  auto so = step_orders(df);
+  EXPECT_TRUE(so.cycle.empty());
+  EXPECT_LT(so.order["BallPerception"], so.order["FollowBall"]);
+  for (const char *c : {"Turn", "GoStraight", "Head"})
+    EXPECT_LT(so.order["FollowBall"], so.order[c]) << c;
+  // Live: a component derives its order when activated, from the contracts registered then.
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("op");
+  std::vector<pid_t> kids;
+  for (const char *exe : {"ballperception", "head", "turn", "gostraight", "followball"})
+    kids.push_back(spawn({bin(std::string("fb-") + exe), "-b", fbd.name()}));
+  for (const char *n : {"BallPerception", "Head", "Turn", "GoStraight", "FollowBall"})
+    ASSERT_TRUE(eventually([&] {
+      auto c = component(bb, n);
+      return c && c->state == ComponentState::inactive;
+    })) << n;
+  ASSERT_TRUE(activate(bb, "Turn", "op", true));
+  auto o = bb.get("Turn/step_order");
+  ASSERT_TRUE(o);
+  EXPECT_EQ(std::get<std::int64_t>(o->value), so.order["Turn"]);
+  for (pid_t k : kids)
+    kill(k, SIGTERM);
+  for (pid_t k : kids)
+    waitpid(k, nullptr, 0);
 }

@@ -2,12 +2,17 @@
 // parsers, the bridge's patterns and topic choice, the PID. (ctest label unit.)
 #include <gtest/gtest.h>
 
+#include <array>
 #include <string>
 #include <vector>
 
 #include "bridge.hpp"
 #include "fb/blob.hpp"
+#include "fb/component.hpp"
+#include "fb/nao/camera.hpp"
+#include "fb/step_order.hpp"
 #include "fb/types.hpp"
+#include "follow_ball_fsm.hpp"
 #include "launch_file.hpp"
 #include "pid.hpp"
 #include "scenario.hpp"
@@ -104,4 +109,158 @@ TEST(Pid, SaturatesWithoutWindingUp) {
   double wound = pid.integral();
   EXPECT_LT(wound, 1.0) << "the integral stops growing while the output saturates";
   EXPECT_LT(pid.update(-0.5, 0.0, 0.01), 1.0) << "and the output comes off the limit at once";
+}
+
+// FollowBall's decisions without processes: the FSM as a pure function of what it sees.
+TEST(FollowBallDecisions, SearchTurnWalkStopAndBackToSearch) {
+  using namespace fb::followball;
+  FsmParams p;
+  FsmMemory m;
+  m.state = "SEARCH";
+  FsmInputs none;
+  // The feet first (bottom camera), then near and far with the top one, a head sweep each.
+  auto c = decide(m, none, p);
+  EXPECT_EQ(c.state, "SEARCH");
+  EXPECT_EQ(c.scan_ring, std::optional<std::int64_t>(0));
+  EXPECT_EQ(c.camera_bottom, std::optional<bool>(true));
+  EXPECT_FALSE(c.search_turn);
+  none.bottom = true;
+  none.head_sweeps = 1;
+  c = decide(m, none, p);
+  EXPECT_EQ(c.scan_ring, std::optional<std::int64_t>(1));
+  EXPECT_EQ(c.camera_bottom, std::optional<bool>(false));
+  EXPECT_FALSE(c.search_turn) << "not before two sweeps";
+  none.bottom = false;
+  none.head_sweeps = 2; // swept the feet and near without luck: turn in place too, left first
+  c = decide(m, none, p);
+  EXPECT_EQ(c.scan_ring, std::optional<std::int64_t>(2));
+  EXPECT_TRUE(c.search_turn);
+  EXPECT_DOUBLE_EQ(*c.rotation, -0.8);
+  EXPECT_FALSE(decide(m, none, p).search_turn) << "once per SEARCH";
+  // Seen far to the left (yaw 1 rad > yaw_turn): TURN left (negative rotation, the paper's sign).
+  FsmInputs left{.seen = true, .x = 0, .y = 0, .yaw = 1.0, .pitch = 0.1, .bottom = false};
+  c = decide(m, left, p);
+  EXPECT_EQ(c.state, "TURN");
+  EXPECT_LT(*c.rotation, -0.5);
+  // Hysteresis: 0.6 rad is inside yaw_turn but not yet below yaw_walk: still TURN.
+  left.yaw = 0.6;
+  EXPECT_EQ(decide(m, left, p).state, "TURN");
+  // Facing it: WALK at full speed, steering by the bearing (x corrects the neck's yaw).
+  FsmInputs ahead{.seen = true, .x = 0.1, .y = 0, .yaw = 0.0, .pitch = 0.1, .bottom = false};
+  c = decide(m, ahead, p);
+  EXPECT_EQ(c.state, "WALK");
+  EXPECT_DOUBLE_EQ(*c.translation, 1.0);
+  EXPECT_NEAR(*c.heading, p.steer_gain * 0.1 * p.half_fov, 1e-12) << "ball right: steer right";
+  // Looking down hard, the ball low in the image: switch to the bottom camera.
+  FsmInputs low{.seen = true, .x = 0, .y = 0.5, .yaw = 0, .pitch = 0.5, .bottom = false};
+  EXPECT_EQ(decide(m, low, p).camera_bottom, std::optional<bool>(true));
+  // Bottom camera, pitch at the feet, facing it: STOP; slightly off still STOP (hysteresis).
+  FsmInputs feet{.seen = true, .x = 0, .y = 0, .yaw = 0.02, .pitch = 0.45, .bottom = true};
+  EXPECT_EQ(decide(m, feet, p).state, "STOP");
+  feet.yaw = 0.5;
+  EXPECT_EQ(decide(m, feet, p).state, "STOP");
+  // Lost for more than lost_steps: SEARCH again.
+  for (int i = 0; i < 2; ++i)
+    EXPECT_EQ(decide(m, none, p).state, "STOP");
+  EXPECT_EQ(decide(m, none, p).state, "SEARCH");
+}
+
+TEST(FollowBallDecisions, SearchTurnsTowardTheLastSightingElseAlternates) {
+  using namespace fb::followball;
+  FsmParams p;
+  FsmMemory m;
+  m.state = "WALK";
+  // Seen on the right, then lost: SEARCH turns right (positive rotation).
+  FsmInputs right{.seen = true, .x = 0.5, .y = 0, .yaw = -0.3, .pitch = 0.1, .bottom = false};
+  decide(m, right, p);
+  FsmInputs none;
+  FsmCommands c;
+  for (int i = 0; i < 3; ++i)
+    c = decide(m, none, p);
+  ASSERT_EQ(c.state, "SEARCH");
+  none.head_sweeps = 2;
+  c = decide(m, none, p);
+  ASSERT_TRUE(c.search_turn);
+  EXPECT_DOUBLE_EQ(*c.rotation, 0.8);
+  // Long forgotten: the default side, and the other one the next time.
+  FsmMemory old;
+  old.state = "SEARCH";
+  FsmInputs later;
+  later.head_sweeps = 2;
+  double first = *decide(old, later, p).rotation;
+  old.state = "WALK";
+  old.lost = 10;
+  decide(old, none, p); // back into SEARCH
+  later.head_sweeps = 4;
+  double second = *decide(old, later, p).rotation;
+  EXPECT_DOUBLE_EQ(first, -second);
+}
+
+TEST(FollowBallDecisions, TheBearingUsesTheCameraModelsFieldOfView) {
+  using namespace fb::followball;
+  FsmParams v3, v4;
+  v3.half_fov = 0.417;
+  v4.half_fov = 0.531;
+  FsmMemory a{"WALK", 0, 0}, b{"WALK", 0, 0};
+  FsmInputs edge{.seen = true, .x = 0.3, .y = 0, .yaw = 0, .pitch = 0.1, .bottom = false};
+  EXPECT_LT(*decide(a, edge, v3).heading, *decide(b, edge, v4).heading)
+      << "the wider V4 view puts the same image column further right";
+}
+
+// The step order within a tick comes from the contracts: a writer before its readers.
+TEST(StepOrder, WritersStepBeforeReadersAndFloorsHold) {
+  std::vector<fb::Dataflow> df{
+      {"Turn", 0, {"Turn/rotation"}, {"Walk/target"}},
+      {"FollowBall", 0, {"BallPerception/ball"}, {"Turn/rotation", "Head/scan"}},
+      {"BallPerception", 0, {"Camera/image"}, {"BallPerception/ball"}},
+      {"Head", 0, {"Head/scan"}, {"HeadYaw/velocity"}},
+      {"Judge", 9, {"Turn/state"}, {"Judge/overlaps"}}};
+  auto so = fb::step_orders(df);
+  EXPECT_TRUE(so.cycle.empty());
+  EXPECT_EQ(so.order["BallPerception"], 0);
+  EXPECT_EQ(so.order["FollowBall"], 1);
+  EXPECT_EQ(so.order["Turn"], 2);
+  EXPECT_EQ(so.order["Head"], 2);
+  EXPECT_EQ(so.order["Judge"], 9) << "a floor holds";
+  // A cycle is reported, and its members keep their floors.
+  df.push_back({"Echo", 0, {"Walk/target"}, {"Turn/rotation"}});
+  so = fb::step_orders(df);
+  EXPECT_FALSE(so.cycle.empty());
+  EXPECT_EQ(so.order["Turn"], 0);
+}
+
+TEST(StepOrder, ParsesThePublishedContract) {
+  fb::Contract c{.name = "Head", .order = 3};
+  c.inputs = {{"./pan", fb::Type::float64, "a \"quoted\" doc, with ] and }", -1, 1},
+              {"Head2/sweeps", fb::Type::int64, "feedback: \"feedback\":true}", 0, 0, true}};
+  c.outputs = {{"HeadYaw/velocity", fb::Type::float64, "rad/s"}};
+  auto d = fb::parse_dataflow(fb::contract_json(c));
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->name, "Head");
+  EXPECT_EQ(d->floor, 3);
+  EXPECT_EQ(d->reads, std::vector<std::string>{"Head/pan"}) << "a feedback input orders nothing";
+  EXPECT_EQ(fb::dataflow_of(c).reads, d->reads);
+  EXPECT_EQ(d->writes, std::vector<std::string>{"HeadYaw/velocity"});
+  EXPECT_FALSE(fb::parse_dataflow("{\"name\":\"x\"")) << "truncated";
+  EXPECT_FALSE(fb::parse_dataflow("garbage"));
+}
+
+// The camera model's ground projection inverts its projection: a ball put on the ground at the
+// feet, to the side and far is found where it is, with either camera.
+TEST(CameraModel, GroundPointInvertsTheProjection) {
+  using namespace fb::nao;
+  for (bool bottom : {false, true})
+    for (auto [bx, by, yaw, pitch] : std::vector<std::array<double, 4>>{
+             {0.15, 0.03, 0.0, 0.45}, {0.3, -0.3, -0.8, 0.4}, {3.0, 1.0, 0.3, 0.0}}) {
+      CameraModel cam = CameraModel::v4();
+      Eigen::Isometry3d T = camera_pose(0, 0, 0, yaw, pitch, bottom);
+      auto px = cam.project(T.inverse() * Eigen::Vector3d(bx, by, 0.0325));
+      if (!px)
+        continue; // behind this camera
+      Eigen::Vector2d n = cam.normalized(px->x(), px->y());
+      auto g = ground_point(cam, yaw, pitch, bottom, n.x(), n.y());
+      ASSERT_TRUE(g);
+      EXPECT_NEAR(g->x(), bx, 1e-9);
+      EXPECT_NEAR(g->y(), by, 1e-9);
+    }
 }

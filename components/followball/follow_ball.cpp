@@ -9,13 +9,11 @@
 #include <cmath>
 
 #include "fb/component.hpp"
+#include "fb/nao/camera.hpp"
 #include "fb/nao/io.hpp"
+#include "follow_ball_fsm.hpp"
 
 using namespace fb;
-
-namespace {
-constexpr double kMaxPan = nao::kHeadYawMax; // the paper's MAX_PANANGLE
-}
 
 class FollowBall : public Component {
 public:
@@ -24,13 +22,16 @@ public:
         .name = "FollowBall",
         .doc = "finds the ball and walks to it",
         .freq_hz = 2,
-        .order = 2,
         .actuators = {},
         .inputs = {{"BallPerception/ball", Type::vector,
                     "the ball percept, one record: [x, y, n, seen, frame seq]"},
                    {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
                    {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
-                   {std::string(nao::kCameraActive), Type::string, "top / bottom"}},
+                   {std::string(nao::kCameraActive), Type::string, "top / bottom"},
+                   {"Head/sweeps", Type::int64, "head sweeps finished (SEARCH's rings)", 0, 0,
+                    true}, // feedback from a child: read as the last tick left it
+                   {std::string(nao::kCameraModel), Type::string,
+                    "v3 / v4: the field of view the bearing is computed with"}},
         .outputs = {{"./state", Type::string, "STOP, TURN, WALK or SEARCH"},
                     {"./transitions", Type::int64, "state changes so far"},
                     {"./child_error", Type::string,
@@ -41,10 +42,11 @@ public:
                     {"GoStraight/translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
                     {"GoStraight/heading", Type::float64,
                      "steering while walking, -1 left .. 1 right", -1, 1},
-                    {"Head/scan", Type::boolean, "sweep the head"}},
+                    {"Head/scan", Type::boolean, "sweep the head"},
+                    {"Head/scan_ring", Type::int64, "SEARCH's ring: 0 feet, 1 near, 2 far"}},
         .params = {{"yaw_turn", Type::float64, 0.9, 0, 2, "|yaw| above: TURN, rad"},
                    {"yaw_walk", Type::float64, 0.5, 0, 2, "|yaw| below: WALK again, rad"},
-                   {"yaw_stop", Type::float64, 0.08, 0, 2, "|bearing| within: may STOP, rad"},
+                   {"yaw_stop", Type::float64, 0.06, 0, 2, "|bearing| within: may STOP, rad"},
                    {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52,
                     "top-camera pitch above (ball low in the image): switch to bottom"},
                    {"pitch_top", Type::float64, -0.25, -0.7, 0.52,
@@ -57,22 +59,29 @@ public:
                     "GoStraight/heading = -gain * yaw (rad)"},
                    {"walk_near", Type::float64, 0.85, 0, 1, "translation with the bottom camera"},
                    {"lost_steps", Type::int64, 2, 0, 100, "steps without the ball before SEARCH"},
-                   {"half_fov", Type::float64, 0.417, 0, 1,
-                    "half the camera's horizontal field of view, rad"},
-                   {"scan_steps", Type::int64, 3, 0, 100, "SEARCH steps sweeping before turning"}},
+                   {"sweeps_before_turn", Type::int64, 2, 0, 100,
+                    "SEARCH: head sweeps (the feet, then near) before turning in place too"},
+                   {"memory_steps", Type::int64, 20, 0, 1000,
+                    "a sighting this many steps old still decides which way SEARCH turns"},
+                   {"perception_hz", Type::float64, 10, 0.1, 100,
+                    "BallPerception's and Head's frequency (Table I)"},
+                   {"walk_hz", Type::float64, 5, 0.1, 100,
+                    "Turn's and GoStraight's frequency (Table I)"}},
         .children = {"BallPerception", "Head", "Turn", "GoStraight"}};
   }
 
   Status on_activate() override {
-    state_ = "";
-    lost_ = 0;
-    search_ = 0;
+    mem_ = {};
+    // The parent sets its children's rates, as the paper's parents do (Table I).
     for (const char *c : {"BallPerception", "Head"})
-      if (auto st = activate(c); !st)
+      if (auto st = activate(c, {.freq_hz = perception_hz_}); !st)
         return st;
     if (auto st = connect("BallPerception/x", "Head/pan"); !st)
       return st;
     if (auto st = connect("BallPerception/y", "Head/tilt"); !st)
+      return st;
+    // Head tracks the moment the ball is in the image, at its own rate, not at the next decision.
+    if (auto st = connect("BallPerception/seen", "Head/seen"); !st)
       return st;
     enter("SEARCH");
     return {};
@@ -81,51 +90,37 @@ public:
   void step() override {
     // One record, so x, y and seen are from the same frame.
     std::vector<double> ball = ball_.value_or({});
-    bool seen = ball.size() >= 4 && ball[3] != 0;
-    double bx = seen ? ball[0] : 0.0, by = seen ? ball[1] : 0.0;
-    double yaw = yaw_pos_.value_or(0.0), pitch = pitch_pos_.value_or(0.0);
-    bool bottom = camera_in_.value_or("top") == "bottom";
-    lost_ = seen ? 0 : lost_ + 1;
-    // Bearing of the ball from the neck: where the head points, corrected by where in the image
-    // the ball sits (x = 1 is half the horizontal field of view to the right).
-    yaw -= bx * half_fov_;
-    if (seen && !bottom && pitch > pitch_bottom_ && by > 0.2)
-      set_camera(true);
-    if (seen && bottom && pitch < pitch_top_)
-      set_camera(false);
-    if (!seen) {
-      if (lost_ > lost_steps_ && state_ != "SEARCH")
-        enter("SEARCH");
-    } else {
-      bool close = bottom && pitch >= pitch_stop_;
-      double ay = std::abs(yaw);
-      std::string next;
-      if (close && ay <= yaw_stop_)
-        next = "STOP";
-      else if (state_ == "STOP" && close && ay <= yaw_turn_)
-        next = "STOP"; // hysteresis
-      else if (ay > yaw_turn_ || (state_ == "TURN" && ay > yaw_walk_))
-        next = "TURN";
-      else if (close)
-        next = "TURN"; // at the ball but not facing it
-      else
-        next = "WALK";
-      enter(next);
+    followball::FsmInputs in;
+    in.seen = ball.size() >= 4 && ball[3] != 0;
+    in.x = in.seen ? ball[0] : 0.0;
+    in.y = in.seen ? ball[1] : 0.0;
+    in.yaw = yaw_pos_.value_or(0.0);
+    in.pitch = pitch_pos_.value_or(0.0);
+    in.bottom = camera_in_.value_or("top") == "bottom";
+    in.head_sweeps = head_sweeps_.value_or(0);
+    if (in.seen) { // where on the ground, by the camera model: right at the feet too
+      auto cam = nao::CameraModel::named(model_.value_or("v3"));
+      if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y))
+        in.ground_bearing = std::atan2(g->y(), g->x());
     }
-    // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
-    if (state_ == "TURN")
-      rotation_.write(std::clamp(-turn_gain_ * yaw / kMaxPan, -1.0, 1.0));
-    if (state_ == "WALK") {
-      translation_.write(bottom ? double(walk_near_) : 1.0);
-      heading_.write(std::clamp(-steer_gain_ * yaw, -1.0, 1.0));
+    std::string was = mem_.state;
+    followball::FsmCommands c = followball::decide(mem_, in, params());
+    if (c.camera_bottom)
+      set_camera(*c.camera_bottom);
+    if (c.state != was) {
+      mem_.state = was; // enter() carries the change out
+      enter(c.state);
     }
-    if (state_ == "SEARCH") {
-      ++search_;
-      if (search_ == scan_steps_) { // swept without luck: turn in place too
-        rotation_.write(-0.8);
-        report(activate("Turn"));
-      }
-    }
+    if (c.scan_ring)
+      scan_ring_.write(*c.scan_ring);
+    if (c.rotation)
+      rotation_.write(*c.rotation);
+    if (c.translation)
+      translation_.write(*c.translation);
+    if (c.heading)
+      heading_.write(*c.heading);
+    if (c.search_turn)
+      report(activate("Turn", {.freq_hz = walk_hz_}));
   }
 
   void on_deactivate() override {
@@ -133,12 +128,25 @@ public:
       (void)deactivate(c); // not held (never activated, or already let go): nothing to undo
     (void)bb().disconnect("Head/pan");
     (void)bb().disconnect("Head/tilt");
+    (void)bb().disconnect("Head/seen");
     state_out_.write("STOP");
   }
 
 private:
+  followball::FsmParams params() const {
+    followball::FsmParams p;
+    p.yaw_turn = yaw_turn_, p.yaw_walk = yaw_walk_, p.yaw_stop = yaw_stop_;
+    p.pitch_bottom = pitch_bottom_, p.pitch_top = pitch_top_, p.pitch_stop = pitch_stop_;
+    p.turn_gain = turn_gain_, p.steer_gain = steer_gain_, p.walk_near = walk_near_;
+    p.lost_steps = lost_steps_, p.sweeps_before_turn = sweeps_before_turn_;
+    p.memory_steps = memory_steps_;
+    p.half_fov = nao::CameraModel::named(model_.value_or("v3")).hfov / 2;
+    p.max_pan = nao::kHeadYawMax;
+    return p;
+  }
+  // A change of state: who is active, and what the head does.
   void enter(const std::string &s) {
-    if (s == state_)
+    if (s == mem_.state)
       return;
     // Never two walk components: let the old one go before the new one is asked for.
     if (s != "TURN" && s != "SEARCH")
@@ -147,15 +155,12 @@ private:
       report(deactivate_if("GoStraight"));
     scan_.write(s == "SEARCH");
     if (s == "TURN")
-      report(activate("Turn"));
+      report(activate("Turn", {.freq_hz = walk_hz_}));
     if (s == "WALK")
-      report(activate("GoStraight"));
-    if (s == "SEARCH") {
-      search_ = 0;
-      set_camera(false); // search far with the top camera
+      report(activate("GoStraight", {.freq_hz = walk_hz_}));
+    if (s == "SEARCH") // decide() picks each sweep's camera, and when to turn again
       report(deactivate_if("Turn"));
-    }
-    state_ = s;
+    mem_.state = s;
     state_out_.write(s);
     transitions_.write(++transitions_n_);
   }
@@ -189,10 +194,15 @@ private:
   Param<double> yaw_stop_{this, "yaw_stop"}, pitch_bottom_{this, "pitch_bottom"};
   Param<double> pitch_top_{this, "pitch_top"}, pitch_stop_{this, "pitch_stop"};
   Param<double> turn_gain_{this, "turn_gain"}, steer_gain_{this, "steer_gain"};
-  Param<double> walk_near_{this, "walk_near"}, half_fov_{this, "half_fov"};
-  Param<std::int64_t> lost_steps_{this, "lost_steps"}, scan_steps_{this, "scan_steps"};
-  std::string state_;
-  int lost_ = 0, search_ = 0;
+  Param<double> walk_near_{this, "walk_near"};
+  Param<double> perception_hz_{this, "perception_hz"}, walk_hz_{this, "walk_hz"};
+  Input<std::string> model_{this, std::string(nao::kCameraModel)};
+  Param<std::int64_t> lost_steps_{this, "lost_steps"};
+  Param<std::int64_t> sweeps_before_turn_{this, "sweeps_before_turn"};
+  Param<std::int64_t> memory_steps_{this, "memory_steps"};
+  Input<std::int64_t> head_sweeps_{this, "Head/sweeps"};
+  Output<std::int64_t> scan_ring_{this, "Head/scan_ring"};
+  followball::FsmMemory mem_;
   std::int64_t transitions_n_ = 0;
 };
 

@@ -13,7 +13,6 @@ public:
         .name = "GoStraight",
         .doc = "walks straight ahead or back",
         .freq_hz = 5,
-        .order = 1,
         .actuators = {fb::nao::legs()},
         .inputs = {{"./translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
                    {"./heading", Type::float64, "steer while walking: -1 left .. 1 right", -1, 1}},

@@ -6,6 +6,7 @@
 
 #include "fb/component.hpp"
 #include "fb/nao/actuators.hpp"
+#include "fb/nao/camera.hpp"
 #include "fb/nao/io.hpp"
 #include "pid.hpp"
 
@@ -18,11 +19,19 @@ public:
         .name = "Head",
         .doc = "centres the ball in the image with the neck",
         .freq_hz = 10,
-        .order = 1,
         .actuators = {fb::nao::head()},
         .inputs = {{"./pan", Type::float64, "horizontal error, + = ball right of centre", -1, 1},
                    {"./tilt", Type::float64, "vertical error, + = ball below centre", -1, 1},
-                   {"./scan", Type::boolean, "sweep instead of tracking"},
+                   {"./scan", Type::boolean, "sweep while the target is not seen"},
+                   {"./seen", Type::float64,
+                    "> 0.5: the target is in the image (FollowBall links BallPerception/seen): "
+                    "track it, never sweep"},
+                   {std::string(nao::kWalkOdometry), Type::vector,
+                    "[x, y, theta]: the body's turn, to keep pointing at a lost target"},
+                   {std::string(nao::kCameraModel), Type::string, "v3 / v4 (field of view)"},
+                   {"./scan_ring", Type::int64,
+                    "the ground a sweep looks at: 0 the feet (bottom camera, scan_pitch), 1 near "
+                    "(scan_pitch), 2 far (scan_pitch_far); never written: near and far in turn"},
                    {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
                    {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
                    {std::string(nao::kCameraActive), Type::string, "top / bottom"}},
@@ -31,21 +40,26 @@ public:
                     {std::string(nao::kHeadYawTarget), Type::float64, "rad (camera switch)"},
                     {std::string(nao::kHeadPitchTarget), Type::float64, "rad (camera switch)"},
                     {std::string(nao::kHeadYawSpeed), Type::float64, "fraction"},
-                    {std::string(nao::kHeadPitchSpeed), Type::float64, "fraction"}},
+                    {std::string(nao::kHeadPitchSpeed), Type::float64, "fraction"},
+                    {"./sweeps", Type::int64, "sweeps finished (edge to edge) while scanning"}},
         .params = {
             {"kp_pan", Type::float64, 2.0, 0, 20, "rad/s per unit of pan error"},
             {"kd_pan", Type::float64, 0.0, 0, 5, "derivative gain"},
             {"kp_tilt", Type::float64, 1.5, 0, 20, "rad/s per unit of tilt error"},
             {"max_speed", Type::float64, 0.4, 0, 1, "fraction of the joints' top speed"},
-            {"scan_speed", Type::float64, 1.5, 0, 8, "rad/s while scanning"},
+            {"scan_speed", Type::float64, 2.5, 0, 8, "rad/s while scanning"},
             {"scan_pitch", Type::float64, 0.5, -0.6, 0.515,
              "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
-            {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"}}};
+            {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"},
+            {"predict_s", Type::float64, 1.0, 0, 10,
+             "after the target left the image, point where it should be (its last bearing and "
+             "the body's turn) for this long, s"}}};
   }
   Status on_activate() override {
     pan_.reset();
     tilt_.reset();
     last_ = now_s();
+    had_target_ = false;
     return {};
   }
   void step() override {
@@ -57,6 +71,10 @@ public:
     double yaw_rate, pitch_rate;
     double yaw = yaw_pos_.value_or(0.0), pitch = pitch_pos_.value_or(0.0);
     bool bottom = camera_.value_or("top") == "bottom";
+    bool seen = seen_in_.value_or(0.0) > 0.5;
+    bool scanning = scan_.value_or(false) && !seen;
+    if (bottom != bottom_ && scanning)
+      bottom_ = bottom; // a search switches cameras to see another ring: no jump to undo
     if (bottom != bottom_) {
       // The other camera looks 38.5 deg lower: move the neck by as much so the ball stays where
       // it was in the image, in one jump at full speed (ALMotion setAngles).
@@ -72,15 +90,31 @@ public:
       tilt_.reset();
       return;
     }
-    if (scan_.value_or(false)) {
+    double theta = odometry_theta();
+    if (seen) { // where it is, in the odometry frame: it stays put while the body turns
+      double half_fov = nao::CameraModel::named(model_.value_or("v3")).hfov / 2;
+      target_world_ = yaw - unit(pan_in_) * half_fov + theta;
+      seen_at_ = t;
+      had_target_ = true;
+    }
+    if (!seen && had_target_ && t - seen_at_ < predict_s_) {
+      // Lost a moment ago: turn the neck to where it should be, not freeze (nor sweep yet).
+      double want = std::clamp(target_world_ - theta, nao::kHeadYawMin, nao::kHeadYawMax);
+      double top = nao::kHeadYawMaxSpeed * ms;
+      yaw_rate = std::clamp(4.0 * (want - yaw), -top, top);
+      pitch_rate = 0;
+      pan_.reset();
+    } else if (scanning) {
       // Sweep left and right, alternately looking near (scan_pitch) and far (scan_pitch_far):
       // one pitch alone cannot see both 0.5 m and 5 m away.
-      if (yaw > 1.8 && dir_ > 0)
-        dir_ = -1, far_ = !far_;
-      if (yaw < -1.8 && dir_ < 0)
-        dir_ = 1, far_ = !far_;
+      if ((yaw > 1.8 && dir_ > 0) || (yaw < -1.8 && dir_ < 0)) {
+        dir_ = -dir_, far_ = !far_;
+        sweeps_out_.write(++sweeps_);
+      }
       yaw_rate = dir_ * scan_speed_;
-      double want = far_ ? scan_pitch_far_ : scan_pitch_;
+      auto ring = ring_.read(); // given: that ring; else near and far in turn
+      bool far = ring ? ring->value == 2 : far_;
+      double want = far ? scan_pitch_far_ : scan_pitch_;
       pitch_rate = std::clamp(4.0 * (want - pitch), -3.0, 3.0);
     } else {
       double pan = unit(pan_in_), tilt = unit(tilt_in_);
@@ -99,6 +133,10 @@ public:
 
 private:
   // An error in [-1,1]; missing or not finite: 0 (centred, no motion).
+  double odometry_theta() const {
+    auto o = odometry_.value_or({});
+    return o.size() >= 3 && std::isfinite(o[2]) ? o[2] : 0.0;
+  }
   static double unit(const Input<double> &in) {
     double v = in.value_or(0.0);
     return std::isfinite(v) ? std::clamp(v, -1.0, 1.0) : 0.0;
@@ -108,6 +146,15 @@ private:
   Input<double> yaw_pos_{this, std::string(nao::kHeadYawPosition)};
   Input<double> pitch_pos_{this, std::string(nao::kHeadPitchPosition)};
   Input<std::string> camera_{this, std::string(nao::kCameraActive)};
+  Input<double> seen_in_{this, "./seen"};
+  Input<std::vector<double>> odometry_{this, std::string(nao::kWalkOdometry)};
+  Input<std::string> model_{this, std::string(nao::kCameraModel)};
+  Param<double> predict_s_{this, "predict_s"};
+  Input<std::int64_t> ring_{this, "./scan_ring"};
+  Output<std::int64_t> sweeps_out_{this, "./sweeps"};
+  std::int64_t sweeps_ = 0;
+  double target_world_ = 0, seen_at_ = 0;
+  bool had_target_ = false;
   Output<double> yaw_vel_{this, std::string(nao::kHeadYawVelocity)};
   Output<double> pitch_vel_{this, std::string(nao::kHeadPitchVelocity)};
   Output<double> yaw_target_{this, std::string(nao::kHeadYawTarget)};

@@ -12,7 +12,6 @@ public:
     return {.name = "Turn",
             .doc = "turns the robot in place",
             .freq_hz = 5,
-            .order = 1,
             .actuators = {fb::nao::legs()},
             .inputs = {{"./rotation", Type::float64, "turn error: -1 left .. 1 right", -1, 1}},
             .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[0, 0, wtheta] fractions"}},

@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "fb/step_order.hpp"
 #include "fb/usage.hpp"
 
 #include <atomic>
@@ -65,7 +66,7 @@ std::string contract_json(const Contract &c) {
            type_name(ps[i].type) + "\",\"doc\":\"" + esc(ps[i].doc) + "\"";
       if (ps[i].min != 0 || ps[i].max != 0)
         o += ",\"min\":" + num(ps[i].min) + ",\"max\":" + num(ps[i].max);
-      o += "}";
+      o += ps[i].feedback ? ",\"feedback\":true}" : "}"; // last: step_order.cpp looks for it
     }
     return o + "]";
   };
@@ -439,6 +440,9 @@ private:
     auto stats = Stats::make(bb, n);
     if (!stats)
       return bad(stats.status());
+    auto order_h = bb.declare(n + "/step_order", Type::int64);
+    if (!order_h)
+      return bad(order_h.status());
     publish_contract(bb, contract); // before registering: a registered component has a contract
     Registration reg{n, contract.freq_hz, contract.order, contract.actuators, contract.params};
     if (auto st = register_component(bb, reg); !st)
@@ -468,6 +472,38 @@ private:
         if (name == key)
           b->h_ = h;
     }
+  }
+
+  // This tick's place among the components registered now (fb/step_order.hpp): after every
+  // writer of what it reads. Published as Name/step_order.
+  static int step_order(Blackboard &bb, const Contract &k) {
+    std::vector<Dataflow> df{dataflow_of(k)};
+    for (auto &c : components(bb)) {
+      if (c.name == k.name || c.state == ComponentState::not_running ||
+          c.state == ComponentState::crashed)
+        continue;
+      auto h = bb.find(c.name + "/contract");
+      auto v = h ? bb.view(*h) : Result<BlobView>(h.error());
+      if (!v)
+        continue;
+      auto bytes = v->data();
+      if (auto d = parse_dataflow({reinterpret_cast<const char *>(bytes.data()), bytes.size()}))
+        df.push_back(std::move(*d));
+    }
+    StepOrders so = step_orders(df);
+    if (!so.cycle.empty()) {
+      std::string names;
+      for (auto &c : so.cycle)
+        names += (names.empty() ? "" : ", ") + c;
+      std::fprintf(stderr,
+                   "%s: step order: %s read what each other write (a cycle): declared "
+                   "orders used\n",
+                   prog(), names.c_str());
+    }
+    int o = so.order[k.name];
+    if (auto h = bb.find(k.name + "/step_order"))
+      (void)bb.write(*h, std::int64_t(o));
+    return o;
   }
 
   static std::string gone_line(Blackboard &bb) {
@@ -577,7 +613,9 @@ private:
     if (!f0)
       return f0.code() == Errc::no_daemon ? kGone : kRefused;
     double hz = f0->value > 0 ? f0->value : k.freq_hz;
-    Periodic p{hz, bb.clock_mode() == ClockMode::external, k.order, WaitMode::block, 50, state_h};
+    Periodic p{
+        hz,     bb.clock_mode() == ClockMode::external, step_order(bb, k), WaitMode::block, 50,
+        state_h};
     auto sub = bb.subscribe_periodic(p);
     if (!sub) {
       // Refused, not exited: the activation fails with this message and we stay available.

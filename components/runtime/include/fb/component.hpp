@@ -5,7 +5,7 @@
 //   class Head : public fb::Component {
 //   public:
 //     static fb::Contract contract() {
-//       return {.name = "Head", .freq_hz = 10, .order = 1, .actuators = {"head"},
+//       return {.name = "Head", .freq_hz = 10, .actuators = {"head"},
 //               .inputs = {{"./pan", fb::Type::float64, "pan error", -1, 1}},
 //               .outputs = {{"HeadYaw/velocity", fb::Type::float64, "rad/s", -8.27, 8.27}},
 //               .params = {{"kp", fb::Type::float64, 2.0, 0, 20, "proportional gain"}}};
@@ -51,13 +51,18 @@ struct Port {
   Type type = Type::float64;
   std::string doc;
   double min = 0, max = 0; // meaning range; 0,0: none
+  // An input read as the previous tick left it (B-Human's USES): feedback that must not order
+  // the reader after its writer, e.g. a parent reading the status of a child it commands.
+  bool feedback = false;
 };
 
 struct Contract {
   std::string name;
   std::string doc;
   double freq_hz = 10;
-  int order = 0; // step order within one lockstep tick: perception < control < decision
+  // Step order within one lockstep tick: at least this, and after every writer of what it reads
+  // (derived at activation, fb/step_order.hpp). 0 unless it must come later (a referee: 9).
+  int order = 0;
   std::vector<ActuatorSpec> actuators; // "legs", or a spec with its commands (fb/nao/actuators.hpp)
   std::vector<Port> inputs, outputs;
   std::vector<ParamSpec> params;

@@ -23,6 +23,10 @@ struct CameraModel {
   static CameraModel v4(int w = 640, int h = 480) {
     return {w, h, 60.9 * M_PI / 180, 47.6 * M_PI / 180};
   }
+  // By Camera/model's value; anything but "v4" is the V3 (the paper's robot).
+  static CameraModel named(const std::string &model, int w = 640, int h = 480) {
+    return model == "v4" ? v4(w, h) : v3(w, h);
+  }
 
   // Pixel of a point given in the camera frame; nothing if it is behind the camera.
   std::optional<Eigen::Vector2d> project(const Eigen::Vector3d &p) const {
@@ -61,6 +65,22 @@ inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double ya
   T.translate(bottom ? g.bottom_camera : g.top_camera);
   T.rotate(Eigen::AngleAxisd(bottom ? g.bottom_pitch : g.top_pitch, Eigen::Vector3d::UnitY()));
   return T;
+}
+
+// Where on the ground (robot frame: x forward, y left, origin under the torso) the centre of a
+// ball of radius r lies that a camera sees at normalised image position (nx, ny) (the [-1,1]
+// coordinates of CameraModel::normalized). Nothing when that ray does not go down. Near the
+// feet this differs much from "yaw + image column": the bottom camera looks steeply down.
+inline std::optional<Eigen::Vector2d> ground_point(const CameraModel &cam, double yaw, double pitch,
+                                                   bool bottom, double nx, double ny,
+                                                   double r = 0.0325, const HeadGeometry &g = {}) {
+  Eigen::Isometry3d T = camera_pose(0, 0, 0, yaw, pitch, bottom, g);
+  double u = cam.cx() + nx * cam.width / 2.0, v = cam.cy() + ny * cam.height / 2.0;
+  Eigen::Vector3d d = T.linear() * cam.bearing(u, v), o = T.translation();
+  if (d.z() >= -1e-6)
+    return std::nullopt;
+  Eigen::Vector3d p = o + (r - o.z()) / d.z() * d;
+  return Eigen::Vector2d(p.x(), p.y());
 }
 
 } // namespace fb::nao

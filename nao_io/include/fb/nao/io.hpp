@@ -2,28 +2,27 @@
 // backend (the Simbody simulator, a video file, a real robot) stands behind them. Perception and
 // actuation components use these names only, so the same code runs on robot and simulator.
 //
-// | variable              | type   | unit / meaning                                              |
-// who writes |
-// |-----------------------|--------|-------------------------------------------------------------|------------|
-// | Camera/image          | blob   | image header (width, height, stride, format, capture_ns,
-// frame) | backend | | Camera/resolution     | string | "640x480", "320x240" or "160x120" (NaoCam
-// kVGA/kQVGA/kQQVGA) | anyone     | | Camera/colorspace     | string | "BGR", "HSV" or "YUV422" |
-// anyone     | | Camera/fps            | int    | frames per second, 1..30 | anyone     | |
-// Camera/active         | string | "top" or "bottom" (NaoCam's camera switch)                   |
-// anyone     | | HeadYaw/position      | double | rad, + = left; limits ±2.0857 | backend    | |
-// HeadPitch/position    | double | rad, + = down; limits −0.672 … +0.515                        |
-// backend    | | HeadYaw/velocity      | double | rad/s command, clamped to ±8.27
-// (changeAngles-like)          | Head       | | HeadPitch/velocity    | double | rad/s command,
-// clamped to ±7.19                              | Head       | | HeadYaw/target        | double |
-// rad, with HeadYaw/speed (fraction 0..1): setAngles           | anyone     | | HeadPitch/target |
-// double | rad, with HeadPitch/speed                                    | anyone     | |
-// Walk/target           | vector | [vx, vy, wtheta] as fractions in [−1, 1] of the walk's maxima
-// (setWalkTargetVelocity); all 0 = stop | Turn, GoStraight | | Walk/odometry         | vector | [x
-// m, y m, theta rad] since start, in the odometry frame     | backend    | | Motion/Synchro | int
-// | ms of the robot clock (the paper's motion tick)              | backend    |
+// variable            type    unit / meaning                                     written by
+// Camera/image        blob    image header (width, height, stride, format,       backend
+//                             capture_ns, frame) and pixels
+// Camera/resolution   string  "640x480", "320x240", "160x120" (kVGA/kQVGA/kQQVGA) anyone
+// Camera/colorspace   string  "BGR", "HSV" or "YUV422"                           anyone
+// Camera/fps          int     frames per second, 1..30                           anyone
+// Camera/active       string  "top" or "bottom" (NaoCam's camera switch)         anyone
+// Camera/model        string  "v3" or "v4": the head's cameras (fields of view)  backend
+// HeadYaw/position    double  rad, + = left; limits +-2.0857                     backend
+// HeadPitch/position  double  rad, + = down; limits -0.672 .. +0.515             backend
+// HeadYaw/velocity    double  rad/s command, clamped to +-8.27 (changeAngles)    Head
+// HeadPitch/velocity  double  rad/s command, clamped to +-7.19                   Head
+// HeadYaw/target      double  rad, with HeadYaw/speed (fraction 0..1): setAngles anyone
+// HeadPitch/target    double  rad, with HeadPitch/speed                          anyone
+// Walk/target         vector  [vx, vy, wtheta], fractions in [-1, 1] of the      Turn,
+//                             walk's maxima (setWalkTargetVelocity); 0 = stop    GoStraight
+// Walk/odometry       vector  [x m, y m, theta rad] since start                  backend
+// Motion/Synchro      int     ms of the robot clock (the paper's motion tick)    backend
 //
 // The last written of velocity and target decides a head joint's mode. Out-of-range commands are
-// clamped and counted (Sim/clamped).
+// clamped and counted (sim/clamped).
 #pragma once
 
 #include <string_view>
@@ -35,6 +34,9 @@ inline constexpr std::string_view kCameraResolution = "Camera/resolution";
 inline constexpr std::string_view kCameraColorspace = "Camera/colorspace";
 inline constexpr std::string_view kCameraFps = "Camera/fps";
 inline constexpr std::string_view kCameraActive = "Camera/active";
+// string, "v3" or "v4": which Nao head's cameras (their fields of view, fb/nao/camera.hpp) the
+// backend has. Written by the backend; behaviours take their geometry from it.
+inline constexpr std::string_view kCameraModel = "Camera/model";
 inline constexpr std::string_view kHeadYawPosition = "HeadYaw/position";
 inline constexpr std::string_view kHeadPitchPosition = "HeadPitch/position";
 inline constexpr std::string_view kHeadYawVelocity = "HeadYaw/velocity";
