@@ -34,6 +34,8 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 # The referee fb-eval adds to each run (a component: it steps in lockstep after the behaviour).
 add_executable(fb-judge eval/judge.cpp)
 target_link_libraries(fb-judge PRIVATE fb_component fb_nao_io)
-add_executable(fb-eval eval/fb_eval.cpp)
-target_link_libraries(fb-eval PRIVATE fb_blackboard CLI11::CLI11 ${OpenCV_LIBS})
-add_dependencies(fb-eval fb-judge fb-launch)
+if(FB_BUILD_SIM) # fb-eval runs fb-sim, and reads its scenario files for the oracle
+  add_executable(fb-eval eval/fb_eval.cpp)
+  target_link_libraries(fb-eval PRIVATE fb_blackboard fb_sim_scenario CLI11::CLI11 ${OpenCV_LIBS})
+  add_dependencies(fb-eval fb-judge fb-launch)
+endif()

@@ -114,6 +114,30 @@ TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
   unlink(png.c_str());
 }
 
+// A scenario file gets the oracle too (where the ball starts, from the file); a bad one is one line
+// naming file, line and key, exit 1, and nothing runs.
+TEST(FbEval, ScenarioFilesGetAnOracleAndABadOneRunsNothing) {
+  std::string name = unique_name("evs");
+  std::string good = "/tmp/" + name + ".good.toml", bad = "/tmp/" + name + ".bad.toml",
+              json = "/tmp/" + name + ".json";
+  std::ofstream(good) << "robot = { theta = 1.5707963 }\nball = { x = 0.0, y = 0.2 }\n";
+  std::ofstream(bad) << "ball = { x = \"far\" }\n";
+  auto r = run_capture({bin("fb-eval"), "--scenario", good, bad, "--json", json});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_EQ(r.err, "fb-eval: " + bad + ":1: key 'ball.x': expected a number\n");
+  EXPECT_NE(access(json.c_str(), F_OK), 0) << "nothing ran";
+  r = run_capture({bin("fb-eval"), "--scenario", good, "--json", json},
+                  std::chrono::milliseconds(240000));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(slurp_file(json));
+  auto &run = j["per_run"][0];
+  EXPECT_NEAR(run["start_distance_m"].get<double>(), 0.2, 1e-9);
+  EXPECT_NEAR(run["start_bearing_deg"].get<double>(), 0.0, 1e-4) << "straight ahead of it";
+  EXPECT_GT(run["oracle_s"].get<double>(), 0.0);
+  for (auto &f : {good, bad, json})
+    unlink(f.c_str());
+}
+
 // FollowBall alone, its children stood in for by test components (same names and actuators), the
 // robot's state injected on the blackboard: every transition of the FSM.
 TEST(FollowBallFsm, TransitionsFromInjectedInputs) {

@@ -4,7 +4,8 @@
 //   fb-eval --scenario FILE... [--json OUT] [--png OUT]
 // A run succeeds when, within 60 s of sim time, the ball is <= 0.25 m from the robot, within
 // ±10° of its heading, and FollowBall is in STOP. The oracle bound is the straight-line distance
-// at the walk's top speed plus the initial turn at its top rate.
+// at the walk's top speed plus the initial turn at its top rate (for --scenario files too: they
+// are read first, and a bad one is one line, exit 1, before anything runs).
 #include <CLI/CLI.hpp>
 
 #include "fb/usage.hpp"
@@ -25,6 +26,7 @@
 #include <unistd.h>
 
 #include "fb/blackboard.hpp"
+#include "scenario.hpp"
 
 extern char **environ;
 using namespace std::chrono_literals;
@@ -184,6 +186,25 @@ std::vector<Run> random_runs(int k, std::uint64_t seed, const std::string &dir) 
   return runs;
 }
 
+// A --scenario file, read here too for the oracle (where the ball starts); a bad one is one line
+// naming file, line and key.
+std::optional<Run> file_run(const std::string &f) {
+  Run r{.name = f, .scenario = f};
+  try {
+    fb::sim::Scenario sc = fb::sim::load_scenario(f);
+    const auto &w = sc.world;
+    double dx = w.ball[0] - w.robot.x, dy = w.ball[1] - w.robot.y;
+    r.dist0 = std::hypot(dx, dy);
+    r.bearing0 = std::remainder(std::atan2(dy, dx) - w.robot.theta, 2 * M_PI);
+    r.rolling = w.ball_velocity[0] != 0 || w.ball_velocity[1] != 0;
+    r.noisy = sc.noise > 0;
+  } catch (const fb::sim::BadScenario &e) {
+    std::fprintf(stderr, "fb-eval: %s\n", e.msg.c_str());
+    return std::nullopt;
+  }
+  return r;
+}
+
 struct Summary {
   int ok = 0;
   std::int64_t overlap = 0, violations = 0;
@@ -284,8 +305,14 @@ int main(int argc, char **argv) {
   char tmpl[] = "/tmp/fb-eval-XXXXXX";
   std::string dir = mkdtemp(tmpl);
   std::vector<Run> runs = random_runs(random, seed, dir);
-  for (auto &f : files)
-    runs.push_back(Run{.name = f, .scenario = f});
+  for (auto &f : files) {
+    auto r = file_run(f);
+    if (!r) {
+      rmdir(dir.c_str());
+      return 1;
+    }
+    runs.push_back(*r);
+  }
   for (std::size_t i = 0; i < runs.size(); ++i) {
     Run &r = runs[i];
     run_one(r, dir, int(i));
