@@ -56,6 +56,29 @@ Stats waitset_wake(const std::string &bin_dir, const char *fallback) {
                                   "wakes, writes Pong/x, subscription wake");
 }
 
+// Until fbd's sys/proc/SLOT names the process (it is tracking it), or 5 s.
+bool tracked(fb::Blackboard &bb, pid_t pid) {
+  int slot = -1;
+  for (auto &p : bb.processes())
+    if (p.pid == pid)
+      slot = p.slot;
+  if (slot < 0)
+    return false;
+  const std::string var = "sys/proc/" + std::to_string(slot);
+  const std::string want = "pid=" + std::to_string(pid) + " ";
+  auto dl = fb::after(std::chrono::seconds(5));
+  while (std::chrono::steady_clock::now() < dl) {
+    auto v = bb.get(var);
+    if (v && v->seq && fb::to_string(v->value).rfind(want, 0) == 0)
+      return true;
+    if (!bb.wait_for_change(var, v ? v->seq : 0, dl) && v)
+      return false; // timed out (a missing variable is retried: not declared yet)
+    if (!v)
+      usleep(1000);
+  }
+  return false;
+}
+
 Stats death_seen(const std::string &bin_dir, const char *fallback, int n) {
   std::vector<double> ms;
   ForcedFallback env(fallback); // fbd is started under it
@@ -81,16 +104,9 @@ Stats death_seen(const std::string &bin_dir, const char *fallback, int n) {
     bool up = read(ready[0], &c, 1) == 1;
     close(ready[0]);
     close(ready[1]);
-    // fbd tracks a new attacher on its 10 ms timer: wait until it has, so only the death counts.
-    for (int k = 0; up && k < 100; ++k) {
-      bool seen = false;
-      for (auto &p : bb.processes())
-        seen |= p.pid == child;
-      if (seen)
-        break;
-      usleep(10000);
-    }
-    usleep(30000);
+    // fbd tracks a new attacher on its 10 ms timer and then publishes sys/proc/SLOT: wait for
+    // that, so only the death is timed.
+    up = up && tracked(bb, child);
     std::int64_t t0 = now_ns();
     kill(child, SIGKILL);
     bool counted = false;

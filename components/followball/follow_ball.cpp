@@ -83,6 +83,10 @@ public:
     // Head tracks the moment the ball is in the image, at its own rate, not at the next decision.
     if (auto st = connect("BallPerception/seen", "Head/seen"); !st)
       return st;
+    // It starts searching, its rings counted from the head sweeps so far (Head keeps counting
+    // across activations).
+    mem_.state = "SEARCH";
+    mem_.sweeps_at_search = head_sweeps_.value_or(0);
     enter("SEARCH");
     return {};
   }
@@ -107,10 +111,8 @@ public:
     followball::FsmCommands c = followball::decide(mem_, in, params());
     if (c.camera_bottom)
       set_camera(*c.camera_bottom);
-    if (c.state != was) {
-      mem_.state = was; // enter() carries the change out
+    if (c.state != was)
       enter(c.state);
-    }
     if (c.scan_ring)
       scan_ring_.write(*c.scan_ring);
     if (c.rotation)
@@ -144,10 +146,9 @@ private:
     p.max_pan = nao::kHeadYawMax;
     return p;
   }
-  // A change of state: who is active, and what the head does.
+  // The side effects of a change of state (decide() has changed mem_.state): who is active, and
+  // what the head does.
   void enter(const std::string &s) {
-    if (s == mem_.state)
-      return;
     // Never two walk components: let the old one go before the new one is asked for.
     if (s != "TURN" && s != "SEARCH")
       report(deactivate_if("Turn"));
@@ -160,7 +161,6 @@ private:
       report(activate("GoStraight", {.freq_hz = walk_hz_}));
     if (s == "SEARCH") // decide() picks each sweep's camera, and when to turn again
       report(deactivate_if("Turn"));
-    mem_.state = s;
     state_out_.write(s);
     transitions_.write(++transitions_n_);
   }

@@ -37,7 +37,6 @@ struct FsmInputs {
 struct FsmMemory {
   std::string state;                 // "" before the first step
   int lost = 0;                      // steps without the ball
-  int search = 0;                    // steps in SEARCH
   std::int64_t sweeps_at_search = 0; // Head/sweeps when SEARCH began
   bool turning = false;              // SEARCH has started turning in place
   int last_side = 0;                 // +1 left, -1 right: where the ball was last seen
@@ -78,7 +77,6 @@ inline std::string next_state(const FsmMemory &m, const FsmInputs &in, double be
 // then near and far (top camera); after sweeps_before_turn sweeps it also turns in place, toward
 // the side the ball was last seen on if that was recent, else the other way from last time.
 inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCommands &c) {
-  ++m.search;
   std::int64_t k = std::max<std::int64_t>(0, in.head_sweeps - m.sweeps_at_search);
   std::int64_t ring = k % 3;
   c.scan_ring = ring;
@@ -115,7 +113,6 @@ inline FsmCommands decide(FsmMemory &m, const FsmInputs &in, const FsmParams &p)
     ++m.since_seen;
   }
   if (c.state != m.state && c.state == "SEARCH") {
-    m.search = 0;
     m.sweeps_at_search = in.head_sweeps;
     m.turning = false;
   }

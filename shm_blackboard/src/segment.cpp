@@ -87,33 +87,41 @@ bool pid_alive(std::int32_t pid) {
   return kill(pid, 0) == 0 || errno == EPERM;
 }
 
-std::uint64_t proc_start_time(std::int32_t pid) {
+namespace {
+// /proc/PID/stat's state (field 3) and starttime (field 22), from one read; false if unreadable.
+bool read_stat(std::int32_t pid, char &state, std::uint64_t &start) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
   std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  auto p = s.rfind(')');
-  if (p == std::string::npos)
-    return 0;
+  auto p = s.rfind(')'); // the command may hold anything, ')' included
+  if (p == std::string::npos || p + 2 >= s.size())
+    return false;
+  state = s[p + 2];
   std::istringstream in(s.substr(p + 2));
   std::string field;
-  // Fields after the command: state is field 3; starttime is field 22.
   for (int i = 3; i <= 22 && in >> field; ++i)
-    if (i == 22)
-      return std::strtoull(field.c_str(), nullptr, 10);
-  return 0;
+    if (i == 22) {
+      start = std::strtoull(field.c_str(), nullptr, 10);
+      return true;
+    }
+  return false;
+}
+} // namespace
+
+std::uint64_t proc_start_time(std::int32_t pid) {
+  char state = 0;
+  std::uint64_t start = 0;
+  return read_stat(pid, state, start) ? start : 0;
 }
 
 bool proc_gone(std::int32_t pid, std::uint64_t start_time) {
   if (!pid_alive(pid))
     return true;
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  auto p = s.rfind(')');
-  if (p == std::string::npos || p + 2 >= s.size())
-    return !f.is_open(); // unreadable /proc (hidepid): trust kill(pid, 0)
+  char state = 0;
+  std::uint64_t start = 0;
+  if (!read_stat(pid, state, start))
+    return false; // unreadable /proc (hidepid): trust kill(pid, 0)
   // A zombie (killed, not yet reaped) has exited: what a pidfd would have said.
-  if (s[p + 2] == 'Z' || s[p + 2] == 'X')
-    return true;
-  return start_time && proc_start_time(pid) != start_time;
+  return state == 'Z' || state == 'X' || (start_time && start != start_time);
 }
 
 std::uint64_t Shared::now() const {

@@ -115,21 +115,16 @@ Binding::Binding(Component *c, Kind k, std::string name, Type t)
   c->bindings_.push_back(this);
 }
 
-Result<Sample> Binding::read_sample(double max_age_s) const {
-  auto s = c_->bb().read(h_);
-  if (!s)
-    return s.error();
-  const std::string n = c_->bb().name(h_);
-  if (s->seq == 0)
-    return Error{Errc::not_found, "input '" + n + "' was never written"};
-  if (max_age_s < kAnyAge) {
-    std::uint64_t now = c_->bb().now_ns();
-    double age = double(now - std::min(now, s->stamp_ns)) / 1e9;
-    if (age > max_age_s)
-      return Error{Errc::timeout, "input '" + n + "' is " + num(age) + " s old (at most " +
-                                      num(max_age_s) + " s)"};
-  }
-  return s;
+Status Binding::check_age(std::uint64_t seq, std::uint64_t stamp_ns, double max_age_s,
+                          double &age_s) const {
+  std::uint64_t now = c_->bb().now_ns();
+  age_s = double(now - std::min(now, stamp_ns)) / 1e9;
+  if (seq == 0) // the name is looked up for the message only, never on the read path
+    return {Errc::not_found, "input '" + c_->bb().name(h_) + "' was never written"};
+  if (age_s > max_age_s)
+    return {Errc::timeout, "input '" + c_->bb().name(h_) + "' is " + num(age_s) +
+                               " s old (at most " + num(max_age_s) + " s)"};
+  return {};
 }
 
 void Binding::count_write(const Status &st) const {
@@ -225,7 +220,6 @@ public:
   }
   void record(std::uint64_t start_ns, double step_us, double period_s, std::uint64_t steps,
               std::uint64_t write_errors) {
-    write_errors_n_ = write_errors;
     if (last_start_)
       periods_.push_back(double(start_ns - last_start_) / 1e9);
     last_start_ = start_ns;
@@ -239,10 +233,10 @@ public:
     // Publish at most ~100 times a second.
     if (++since_ > std::max(1.0, 0.01 / period_s)) {
       since_ = 0;
-      publish(period_s, steps);
+      publish(period_s, steps, write_errors);
     }
   }
-  void publish(double period_s, std::uint64_t steps) {
+  void publish(double period_s, std::uint64_t steps, std::uint64_t write_errors) {
     double mean = 0, mn = 1e30, mx = -1e30, var = 0;
     for (double p : periods_)
       mean += p;
@@ -275,7 +269,7 @@ public:
       (void)bb_->write(d_[i], vals[i]);
     (void)bb_->write(overruns_, std::int64_t(overruns_n_));
     (void)bb_->write(steps_, std::int64_t(steps));
-    (void)bb_->write(write_errors_, std::int64_t(write_errors_n_));
+    (void)bb_->write(write_errors_, std::int64_t(write_errors));
   }
 
 private:
@@ -283,7 +277,6 @@ private:
   Blackboard *bb_;
   std::vector<Handle> d_;
   Handle overruns_, steps_, write_errors_;
-  std::uint64_t write_errors_n_ = 0;
   std::vector<double> periods_, durations_;
   std::uint64_t last_start_ = 0;
   std::uint64_t overruns_n_ = 0;

@@ -118,7 +118,9 @@ public:
 protected:
   Component *c_;
   Handle h_;
-  Result<Sample> read_sample(double max_age_s) const;
+  // Never written (seq 0): not_found; older than max_age_s: timeout. Sets age_s either way.
+  Status check_age(std::uint64_t seq, std::uint64_t stamp_ns, double max_age_s,
+                   double &age_s) const;
   void count_write(const Status &st) const;
 
 private:
@@ -202,20 +204,23 @@ private:
 
 // --- the typed members' bodies -----------------------------------------------------------------
 template <class T> Result<In<T>> Input<T>::read(double max_age_s) const {
-  auto s = read_sample(max_age_s);
-  if (!s)
-    return s.error();
   In<T> in;
-  in.seq = s->seq;
-  in.age_s = double(c_->bb().now_ns() - std::min(c_->bb().now_ns(), s->stamp_ns)) / 1e9;
-  if constexpr (std::is_same_v<T, double>) { // a numeric input may be fed by a link of ints
-    if (auto *d = std::get_if<double>(&s->value))
-      in.value = *d;
-    else if (auto *i = std::get_if<std::int64_t>(&s->value))
-      in.value = double(*i);
-  } else if (auto *v = std::get_if<T>(&s->value)) {
-    in.value = *v;
+  std::uint64_t stamp = 0;
+  if constexpr (std::is_arithmetic_v<T>) { // the allocation-free typed read; links convert
+    auto r = c_->bb().template read_as<T>(h_);
+    if (!r)
+      return r.error();
+    in.value = r->value, in.seq = r->seq, stamp = r->stamp_ns;
+  } else {
+    auto r = c_->bb().read(h_);
+    if (!r)
+      return r.error();
+    in.seq = r->seq, stamp = r->stamp_ns;
+    if (auto *v = std::get_if<T>(&r->value))
+      in.value = std::move(*v);
   }
+  if (auto st = check_age(in.seq, stamp, max_age_s, in.age_s); !st)
+    return st.error();
   return in;
 }
 
