@@ -3,7 +3,7 @@
 // positions, odometry, Motion/Synchro and ground truth under sim/, and writes a CSV trajectory
 // and a top-down PNG of the run (the session: session.cpp).
 //   fb-sim [-b NAME] [--scenario FILE] [--realtime | --lockstep] [--duration S] [--csv F] [--png F]
-//          [--no-camera] [--command-timeout S]
+//          [--no-camera] [--command-timeout S] [--until VAR=VALUE [--hold S]]
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
@@ -39,6 +39,10 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(0.01, 3600.0));
   app.add_option("--until", o.until,
                  "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP)");
+  app.add_option("--hold", o.hold,
+                 "with --until: stop once VAR=VALUE has held this many seconds without a break "
+                 "(sim/until_at: [time, ball distance, bearing] when it began)")
+      ->check(CLI::Range(0.0, 3600.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

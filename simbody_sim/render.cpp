@@ -11,6 +11,37 @@ namespace {
 
 constexpr double kNear = 0.02;
 
+// Gaussian pixel noise from a bank drawn once per sigma and size (drawing 900k normal samples per
+// frame cost 10+ ms, most of a noisy run's time): twice the image's height of noise, split into
+// its positive and negative parts so two saturating 8-bit operations add it exactly (a pixel has
+// only one of them); each frame takes the rows from an offset its seed picks.
+struct NoiseBank {
+  double sigma = -1;
+  cv::Size size;
+  cv::Mat plus, minus;
+};
+
+void add_noise(cv::Mat &out, double sigma, std::uint64_t seed) {
+  thread_local NoiseBank bank;
+  if (bank.sigma != sigma || bank.size != out.size()) {
+    cv::Mat n(out.rows * 2, out.cols, CV_16SC3);
+    cv::RNG rng(0x5eedULL);
+    rng.fill(n, cv::RNG::NORMAL, 0, sigma);
+    n.convertTo(bank.plus, CV_8UC3); // saturates the negatives to 0
+    cv::Mat neg = -n;
+    neg.convertTo(bank.minus, CV_8UC3); // and the positives
+    bank.sigma = sigma;
+    bank.size = out.size();
+  }
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL; // splitmix64: neighbouring seeds, far offsets
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  int row = int((z ^ (z >> 31)) % std::uint64_t(out.rows));
+  cv::Rect r(0, row, out.cols, out.rows);
+  cv::add(out, bank.plus(r), out);
+  cv::subtract(out, bank.minus(r), out);
+}
+
 // Sutherland-Hodgman against the plane x = kNear in camera coordinates.
 std::vector<Eigen::Vector3d> clip_near(const std::vector<Eigen::Vector3d> &poly) {
   std::vector<Eigen::Vector3d> out;
@@ -122,15 +153,8 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
     out.convertTo(out, -1, look.brightness, 0);
   if (look.blur > 0)
     cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur);
-  if (look.noise_sigma > 0) {
-    cv::Mat noise(out.size(), CV_16SC3);
-    cv::theRNG().state = seed ? seed : 1;
-    cv::randn(noise, 0, look.noise_sigma);
-    cv::Mat tmp;
-    out.convertTo(tmp, CV_16SC3);
-    tmp += noise;
-    tmp.convertTo(out, CV_8UC3);
-  }
+  if (look.noise_sigma > 0)
+    add_noise(out, look.noise_sigma, seed);
 }
 
 } // namespace fb::sim

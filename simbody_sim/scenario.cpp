@@ -36,8 +36,8 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
     throw BadScenario{file + ": " + e.what()};
   }
   for (auto &[k, v] : t) {
-    static const char *known[] = {"robot", "head", "ball",     "camera", "field",
-                                  "noise", "blur", "duration", "seed"};
+    static const char *known[] = {"robot", "head", "ball",     "camera",   "field",
+                                  "noise", "blur", "lighting", "duration", "seed"};
     bool ok = false;
     for (auto *n : known)
       ok |= k.str() == n;
@@ -45,7 +45,7 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
       throw BadScenario{
           file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" +
           std::string(k.str()) +
-          "' (expected robot, head, ball, camera, field, noise, blur, duration, seed)"};
+          "' (expected robot, head, ball, camera, field, noise, blur, lighting, duration, seed)"};
   }
   auto tab = [&](const char *k) -> const toml::table * {
     const toml::node *n = t.get(k);
@@ -83,11 +83,15 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
   }
   s.noise = num(t, "noise", 0, "", file);
   s.blur = num(t, "blur", 0, "", file);
+  s.lighting = num(t, "lighting", 1, "", file);
   s.duration = num(t, "duration", 60, "", file);
   if (s.duration <= 0)
     throw BadScenario{file + ": key 'duration': expected seconds > 0"};
   if (s.noise < 0 || s.blur < 0)
     throw BadScenario{file + ": keys 'noise' and 'blur' must be >= 0"};
+  if (s.lighting < 0.1 || s.lighting > 3)
+    throw BadScenario{file + ": key 'lighting': expected a brightness factor in 0.1..3 (1 = as "
+                             "rendered)"};
   double seed = num(t, "seed", 1, "", file);
   if (seed < 0 || seed != std::floor(seed))
     throw BadScenario{file + ": key 'seed': expected an integer >= 0"};

@@ -15,6 +15,7 @@ struct Scenario {
   WorldConfig world;
   std::string camera = "v3", field = "spl";
   double noise = 0, blur = 0, duration = 60;
+  double lighting = 1; // brightness factor of every frame (the lights of the hall)
   std::uint64_t seed = 1;
 };
 

@@ -44,6 +44,7 @@ public:
       field_.length = 6, field_.width = 4;
     look_.noise_sigma = sc_.noise;
     look_.blur = sc_.blur;
+    look_.brightness = sc_.lighting;
     declare();
     auto eq = o.until.find('=');
     if (!o.until.empty())
@@ -65,6 +66,7 @@ private:
   void publish(double t);
   void render_frame(const Pose2 &r, const std::array<double, 3> &b);
   bool until_holds();
+  bool until_done(double t);
   bool stale(Handle h);
   bool fresh(In &in);
   void take_commands();
@@ -82,11 +84,12 @@ private:
   In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_;
   Handle yaw_s_, pitch_s_;
   Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, done_h_, stale_h_,
-      model_h_;
+      model_h_, until_at_;
   // Declared by other processes, maybe after we start: looked up by name until found, then read
   // by handle (a name lookup takes the segment lock; this runs every 10 ms).
   std::optional<Handle> until_h_;
   std::string until_var_, until_val_;
+  double held_since_ = -1; // sim time the --until condition began to hold; -1: it does not
   std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t frame_ = 0;
@@ -120,6 +123,7 @@ void Session::declare() {
   model_h_ = decl(nao::kCameraModel, Type::string);
   (void)bb_.write(model_h_, sc_.camera == "v4" ? std::string("v4") : std::string("v3"));
   stale_h_ = decl("sim/stale_stops", Type::int64);
+  until_at_ = decl("sim/until_at", Type::vector);
   (void)bb_.write(done_h_, false);
   // The camera's settings, unless someone set them first.
   auto preset = [&](Handle h, const Value &v) {
@@ -194,6 +198,26 @@ bool Session::until_holds() {
   return v && v->seq && to_string(v->value) == until_val_;
 }
 
+// --until with --hold: the condition must hold without a break for that long. When it begins to
+// hold, sim/until_at gets [time, ball distance, ball bearing] (a referee judges the start of the
+// hold as well as its end).
+bool Session::until_done(double t) {
+  if (!until_holds()) {
+    held_since_ = -1;
+    return false;
+  }
+  if (held_since_ < 0) {
+    held_since_ = t;
+    auto r = world_.robot();
+    auto b = world_.ball();
+    double dx = b[0] - r.x, dy = b[1] - r.y;
+    (void)bb_.write(until_at_,
+                    std::vector<double>{t, std::hypot(dx, dy),
+                                        std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI)});
+  }
+  return t - held_since_ + 1e-9 >= o_.hold;
+}
+
 // A command older than the timeout (or never written) counts as its safe value.
 bool Session::stale(Handle h) {
   auto s = bb_.read(h);
@@ -259,7 +283,7 @@ int Session::run(const std::atomic<bool> &stop) {
       auto b = world_.ball();
       traj_.sample(r.x, r.y, r.theta, b[0], b[1]);
     }
-    if (until_holds() || t + 1e-9 >= sc_.duration)
+    if (until_done(t) || t + 1e-9 >= sc_.duration)
       break;
     if (o_.lockstep) { // every component due at t steps on what we just published
       if (auto st = step_clock(t); !st) {

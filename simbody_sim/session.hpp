@@ -12,6 +12,7 @@ namespace fb::sim {
 struct SessionOptions {
   std::string bb_name, scenario, csv, png;
   std::string until;     // "VAR=VALUE": stop once that string variable holds it
+  double hold = 0;       // ... and has held it this many seconds without a break
   bool realtime = false; // pace to the wall clock
   bool lockstep = false; // drive the blackboard clock (fbd --clock external); implied by it
   bool no_camera = false;

@@ -57,6 +57,12 @@ add_dependencies(fbsim_test fb-sim)
 fb_test(followball_test fb_followball nlohmann_json::nlohmann_json)
 add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
                  fb-judge)
+# fb-eval's library alone: oracle, profiles, report.
+if(FB_BUILD_SIM)
+  add_executable(eval_test eval_test.cpp)
+  target_link_libraries(eval_test PRIVATE fb_eval GTest::gtest_main nlohmann_json::nlohmann_json)
+  gtest_discover_tests(eval_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
+endif()
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GTest::gtest_main)
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)

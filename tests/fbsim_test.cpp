@@ -2,6 +2,7 @@
 // determinism, the nao_io commands executed, camera frames published, bad scenarios refused.
 #include "fb_test_util.hpp"
 
+#include <cmath>
 #include <fstream>
 
 #include "fb/activation.hpp"
@@ -130,6 +131,7 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
                {"speed = 3\n", ":1: unknown key 'speed'"},
                {"duration = -1\n", "key 'duration': expected seconds > 0"},
                {"robot = 3\n", ":1: key 'robot': expected a table"},
+               {"lighting = 9\n", "key 'lighting': expected a brightness factor in 0.1..3"},
                {"[[[\n", ":1:"}};
   for (auto &c : cases) {
     std::string f = scenario(c.body), err;
@@ -143,4 +145,31 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
   EXPECT_EQ(run_sim(wall.name(), {"--lockstep", "--duration", "1"}, &err), 1);
   EXPECT_NE(err.find("--clock external"), std::string::npos) << err;
   EXPECT_EQ(run_sim(unique_name("none"), {"--duration", "1"}, &err), 4);
+}
+
+// --until with --hold: the session ends once the condition has held that long (not at once), and
+// sim/until_at says when it began and where the ball was.
+TEST(FbSim, UntilWithHoldEndsOnceTheConditionHeldThatLong) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  ASSERT_TRUE(bb.set("Flag/state", std::string("STOP")));
+  std::string f = scenario("ball = { x = 0.6, y = 0.8 }\n"), err;
+  EXPECT_EQ(run_sim(fbd.name(),
+                    {"--scenario", f, "--no-camera", "--duration", "10", "--until",
+                     "Flag/state=STOP", "--hold", "1.5"},
+                    &err),
+            0)
+      << err;
+  EXPECT_NEAR(std::get<double>(bb.get("sim/time_s")->value), 1.5, 1e-9);
+  auto at = std::get<std::vector<double>>(bb.get("sim/until_at")->value);
+  ASSERT_EQ(at.size(), 3u);
+  EXPECT_EQ(at[0], 0.0) << "it held from the start";
+  EXPECT_NEAR(at[1], 1.0, 1e-6) << "the ball's distance then";
+  EXPECT_NEAR(at[2], std::atan2(0.8, 0.6), 1e-6) << "and bearing";
+  EXPECT_EQ(run_sim(fbd.name(), {"--scenario", f, "--no-camera", "--duration", "10", "--until",
+                                 "Flag/state=STOP"}),
+            0);
+  EXPECT_EQ(std::get<double>(bb.get("sim/time_s")->value), 0.0) << "no hold: at once";
+  unlink(f.c_str());
 }

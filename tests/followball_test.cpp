@@ -105,13 +105,45 @@ TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
   ASSERT_EQ(exit_code(wait_exit(p, std::chrono::milliseconds(240000))), 0);
   std::ifstream f(json);
   std::string js((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  for (const char *k : {"\"runs\": 2", "\"successes\"", "\"success_rate\"", "\"time_to_ball_s\"",
-                        "\"oracle_ratio_p50\"", "\"turn_gostraight_overlap_cycles\": 0",
-                        "\"head_limit_violations\": 0", "\"per_run\""})
+  for (const char *k :
+       {"\"profile\": \"paper\"", "\"runs\": 2", "\"successes\"", "\"success_rate\"",
+        "\"time_to_ball_s\"", "\"oracle_ratio_p50\"", "\"turn_gostraight_overlap_cycles\": 0",
+        "\"head_limit_violations\": 0", "\"categories\"", "\"per_run\""})
     EXPECT_NE(js.find(k), std::string::npos) << k << " in " << js;
   EXPECT_EQ(access(png.c_str(), F_OK), 0);
   unlink(json.c_str());
   unlink(png.c_str());
+}
+
+// --profile hard and --trace: each run's CSV and top-down PNG, a progress line per run, the
+// categories of the report; an unwritable trace directory is one line before anything runs.
+TEST(FbEval, HardProfileWithATracePerRun) {
+  std::string name = unique_name("evh"), dir = "/tmp/" + name, json = dir + ".json";
+  auto r = run_capture({bin("fb-eval"), "--profile", "hard", "--random", "2", "--seed", "11",
+                        "--trace", dir, "--json", json},
+                       std::chrono::milliseconds(240000));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("fb-eval: [1/2] random_0 "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("fb-eval: [2/2] random_1 "), std::string::npos) << r.err;
+  auto j = nlohmann::json::parse(slurp_file(json));
+  EXPECT_EQ(j["profile"], "hard");
+  int rows = 0;
+  for (auto &c : j["categories"])
+    rows += c["by"] == "distance" ? c["runs"].get<int>() : 0;
+  EXPECT_EQ(rows, 2) << "each run in one distance ring";
+  for (const char *run : {"random_0", "random_1"}) {
+    std::string csv = slurp_file(dir + "/" + run + ".csv");
+    EXPECT_EQ(csv.rfind("t,robot_x,robot_y", 0), 0u) << csv.substr(0, 80);
+    EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 100) << "a row every 10 ms";
+    EXPECT_EQ(access((dir + "/" + run + ".png").c_str(), F_OK), 0);
+    unlink((dir + "/" + run + ".csv").c_str());
+    unlink((dir + "/" + run + ".png").c_str());
+  }
+  rmdir(dir.c_str());
+  unlink(json.c_str());
+  r = run_capture({bin("fb-eval"), "--random", "1", "--trace", "/proc/none"});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_EQ(r.err, "fb-eval: --trace /proc/none: cannot write there\n");
 }
 
 // A scenario file gets the oracle too (where the ball starts, from the file); a bad one is one line

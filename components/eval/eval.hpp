@@ -1,0 +1,71 @@
+// fb-eval as a library: scenarios drawn from a profile (or read from files) with their oracle,
+// each run in lockstep with every component as its own process, and the report (JSON with
+// per-category rows, a histogram). fb_eval.cpp is only its command line.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace fb::eval {
+
+// Where the ball starts and what the run is like, as the categories of the report need it.
+struct RunSetup {
+  double dist0 = 0, bearing0 = 0; // m, rad (from the robot's heading, + left)
+  double vx = 0, vy = 0;          // the ball's initial velocity in the robot's frame, m/s
+  bool noisy = false;
+  std::string camera = "v3", field = "spl";
+};
+
+struct Run {
+  std::string name, scenario;
+  RunSetup setup;
+  double oracle = 0; // s: the fastest any walk of the sim's limits could get there
+  // Outcome.
+  bool success = false, stopped = false;
+  double time = 0;                  // s: when the STOP that held began (or the end of the run)
+  double sim_s = 0;                 // s: sim time at the end of the run
+  double distance = 0, bearing = 0; // at the end, m / rad
+  double wall = 0;                  // s: fb-launch to the end
+  std::int64_t overlap = 0, violations = 0;
+  std::string error;
+};
+
+enum class Profile { paper, hard };
+std::optional<Profile> profile_named(const std::string &s);
+const char *profile_name(Profile p);
+
+// k scenarios of the profile written into dir as fb-sim scenario files, deterministic in seed.
+//   paper: the ball 0.5-5 m at any bearing on the SPL field, v3 camera, a fifth rolling
+//          (0.1-0.4 m/s), a fifth with pixel noise 6.
+//   hard:  0.1-8 m at any bearing, up to the field's edges and corners (SPL or 2009), 30%
+//          rolling or kicked at up to 1.5 m/s in any direction, v3 or v4, noise 0-15, blur 0-5,
+//          lighting 0.6-1.4, the head anywhere within its limits.
+std::vector<Run> random_runs(Profile p, int k, std::uint64_t seed, const std::string &dir);
+// A scenario file, read for its setup and oracle; nullopt after one line on stderr when bad.
+std::optional<Run> file_run(const std::string &file);
+
+// The oracle: the earliest t at which a robot that turns at the walk's top rate and then walks at
+// its top speed could be where the ball is at t (the ball decelerating as fb-sim's does).
+double oracle_s(const RunSetup &s);
+
+struct RunOptions {
+  std::string trace_dir; // "": no trace; else NAME.csv and NAME.png from fb-sim
+  double limit_s = 60;   // the STOP must begin by then
+  double hold_s = 2;     // ... and hold this long
+};
+// One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
+// FollowBall/state=STOP --hold) and the verdict.
+void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o);
+// dir exists (made if missing) and can be written to.
+bool writable_dir(const std::string &dir);
+
+// The report: totals, percentiles and per-category rows (distance ring, bearing sector,
+// rolling, camera, field) as JSON; a time-to-ball histogram as PNG.
+std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files);
+bool write_histogram(const std::vector<Run> &runs, const std::string &file);
+// One line for the progress of the i-th of n runs.
+std::string progress_line(const Run &r, std::size_t i, std::size_t n);
+
+} // namespace fb::eval

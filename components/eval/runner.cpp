@@ -1,0 +1,161 @@
+// One evaluation run: a launch file for fb-launch (fbd on an external clock, the five components,
+// the referee fb-judge, fb-sim until FollowBall has been in STOP for the hold), then the verdict
+// from the blackboard before fb-launch is stopped.
+#include <chrono>
+#include <cmath>
+#include <fcntl.h>
+#include <fstream>
+#include <optional>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+#include "eval.hpp"
+#include "fb/blackboard.hpp"
+
+extern char **environ;
+using namespace std::chrono_literals;
+
+namespace fb::eval {
+
+namespace {
+
+std::string bin_dir() {
+  char buf[4096];
+  ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  buf[n > 0 ? n : 0] = 0;
+  return std::string(buf).substr(0, std::string(buf).rfind('/'));
+}
+
+// $FB_EVAL_LOG names a file the runs' logs (fbd, fb-launch, the components) are appended to;
+// by default they are dropped.
+pid_t spawn(const std::vector<std::string> &argv) {
+  std::vector<char *> a;
+  for (auto &s : argv)
+    a.push_back(const_cast<char *>(s.c_str()));
+  a.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  const char *log = std::getenv("FB_EVAL_LOG");
+  posix_spawn_file_actions_addopen(&fa, 2, log && *log ? log : "/dev/null",
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0)
+    pid = -1;
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+double num(Blackboard &bb, const char *n) {
+  auto s = bb.get(n);
+  if (!s || !s->seq)
+    return NAN;
+  if (auto *d = std::get_if<double>(&s->value))
+    return *d;
+  if (auto *i = std::get_if<std::int64_t>(&s->value))
+    return double(*i);
+  return NAN;
+}
+
+// The trace's file name: a random run's name, or a scenario file's without directory and suffix.
+std::string trace_stem(const Run &r) {
+  std::string n = r.name.substr(r.name.rfind('/') + 1);
+  return n.substr(0, n.find('.'));
+}
+
+void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
+  std::ofstream f(file);
+  f << "activate = [\"Judge\", \"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
+  for (const char *c : {"Judge", "BallPerception", "Head", "Turn", "GoStraight", "FollowBall"}) {
+    std::string bin = c;
+    for (auto &ch : bin)
+      ch = char(std::tolower(ch));
+    f << "[[component]]\nname = \"" << c << "\"\nbinary = \"fb-" << bin << "\"\n";
+  }
+  f << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \"" << r.scenario
+    << "\", \"--duration\", \"" << o.limit_s + o.hold_s
+    << "\", \"--until\", \"FollowBall/state=STOP\", \"--hold\", \"" << o.hold_s << "\"";
+  if (!o.trace_dir.empty()) {
+    std::string stem = o.trace_dir + "/" + trace_stem(r);
+    f << ", \"--csv\", \"" << stem << ".csv\", \"--png\", \"" << stem << ".png\"";
+  }
+  f << "]\n";
+}
+
+// The verdict: the STOP began by the limit with the ball <= 0.25 m away and within ±10°, and it
+// still held hold_s later (fb-sim ends then) with the ball still there.
+void judge(Run &r, Blackboard &bb, const RunOptions &o) {
+  r.time = num(bb, "sim/time_s");
+  r.sim_s = r.time;
+  r.distance = num(bb, "sim/ball_distance");
+  r.bearing = num(bb, "sim/ball_bearing");
+  r.overlap = std::int64_t(num(bb, "Judge/overlap_cycles"));
+  r.violations = std::int64_t(num(bb, "Judge/head_limit_violations"));
+  auto st = bb.get("FollowBall/state");
+  r.stopped = st && st->seq && fb::to_string(st->value) == "STOP";
+  auto at = bb.get("sim/until_at");
+  const auto *v = at && at->seq ? std::get_if<std::vector<double>>(&at->value) : nullptr;
+  if (!r.stopped || !v || v->size() < 3)
+    return;
+  constexpr double kDist = 0.25, kBearing = 10 * M_PI / 180;
+  auto there = [&](double d, double b) { return d <= kDist && std::abs(b) <= kBearing; };
+  bool held = r.time - (*v)[0] + 1e-6 >= o.hold_s;
+  r.success = held && (*v)[0] <= o.limit_s + 1e-9 && there((*v)[1], (*v)[2]) &&
+              there(r.distance, r.bearing);
+  if (r.success)
+    r.time = (*v)[0];
+}
+
+} // namespace
+
+bool writable_dir(const std::string &dir) {
+  return (mkdir(dir.c_str(), 0755) == 0 || errno == EEXIST) && access(dir.c_str(), W_OK) == 0;
+}
+
+void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
+  std::string name = "fbeval_" + std::to_string(getpid()) + "_" + std::to_string(idx);
+  std::string launch = dir + "/" + name + ".toml";
+  write_launch(r, launch, o);
+  auto wall0 = std::chrono::steady_clock::now();
+  pid_t l = spawn({bin_dir() + "/fb-launch", launch, "--name", name});
+  std::optional<Blackboard> bb;
+  auto end = wall0 + 300s;
+  bool done = false;
+  while (l > 0 && !done && std::chrono::steady_clock::now() < end) {
+    if (!bb) {
+      if (auto a = Blackboard::attach(name, "fb-eval")) {
+        bb.emplace(std::move(*a));
+      } else {
+        int st;
+        if (waitpid(l, &st, WNOHANG) == l) {
+          r.error = "fb-launch exited";
+          l = -1;
+          break;
+        }
+        std::this_thread::sleep_for(5ms); // fbd not up yet: nothing to wait on but time
+        continue;
+      }
+    }
+    auto cur = bb->get("sim/done");
+    (void)bb->wait_for_change("sim/done", cur ? cur->seq : 0, after(2s));
+    auto v = bb->get("sim/done");
+    done = v && v->seq && std::get<bool>(v->value);
+  }
+  if (bb && done) {
+    r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    judge(r, *bb, o);
+  } else if (r.error.empty()) {
+    r.error = l > 0 ? "no result within 300 s of wall time" : "fb-launch did not start";
+  }
+  bb.reset();
+  if (l > 0) {
+    kill(l, SIGTERM);
+    waitpid(l, nullptr, 0);
+  }
+  unlink(launch.c_str());
+}
+
+} // namespace fb::eval
