@@ -154,11 +154,21 @@ TEST(FollowBallDecisions, SearchTurnWalkStopAndBackToSearch) {
   // Looking down hard, the ball low in the image: switch to the bottom camera.
   FsmInputs low{.seen = true, .x = 0, .y = 0.5, .yaw = 0, .pitch = 0.5, .bottom = false};
   EXPECT_EQ(decide(m, low, p).camera_bottom, std::optional<bool>(true));
-  // Bottom camera, pitch at the feet, facing it: STOP; slightly off still STOP (hysteresis).
+  // Bottom camera, pitch at the feet, facing it, but the body still turning: not yet STOP (it
+  // would drift on past the tolerance); TURN settles it, slowly this near.
   FsmInputs feet{.seen = true, .x = 0, .y = 0, .yaw = 0.02, .pitch = 0.45, .bottom = true};
+  feet.body_rate = 0.3;
+  c = decide(m, feet, p);
+  EXPECT_EQ(c.state, "TURN");
+  EXPECT_LE(std::abs(*c.rotation), p.turn_near_max);
+  feet.body_rate = 0.0; // stopped turning: STOP
   EXPECT_EQ(decide(m, feet, p).state, "STOP");
-  feet.yaw = 0.5;
+  feet.yaw = 0.12; // slightly off: the STOP holds (yaw_hold)
   EXPECT_EQ(decide(m, feet, p).state, "STOP");
+  feet.yaw = 0.3; // the ball moved: no longer
+  EXPECT_EQ(decide(m, feet, p).state, "TURN");
+  feet.yaw = 0.02;
+  ASSERT_EQ(decide(m, feet, p).state, "STOP");
   // Lost for more than lost_steps: SEARCH again.
   for (int i = 0; i < 2; ++i)
     EXPECT_EQ(decide(m, none, p).state, "STOP");
@@ -194,6 +204,67 @@ TEST(FollowBallDecisions, SearchTurnsTowardTheLastSightingElseAlternates) {
   later.head_sweeps = 4;
   double second = *decide(old, later, p).rotation;
   EXPECT_DOUBLE_EQ(first, -second);
+}
+
+// By the ground distance (the tilt through the camera model): full speed far off, slower near
+// the ball, STOP within stop_dist once facing it; the STOP holds while the ball stays within
+// hold_dist, and ends when it rolls off.
+TEST(FollowBallDecisions, SpeedFollowsTheDistanceAndTheStopHolds) {
+  using namespace fb::followball;
+  FsmParams p;
+  FsmMemory m{"WALK"};
+  FsmInputs in{.seen = true, .yaw = 0, .pitch = 0.3};
+  in.ground_bearing = 0.0;
+  in.ground_dist = 2.0;
+  EXPECT_DOUBLE_EQ(*decide(m, in, p).translation, 1.0);
+  in.ground_dist = 0.3;
+  double near = *decide(m, in, p).translation;
+  EXPECT_LT(near, 1.0);
+  EXPECT_GE(near, p.walk_min);
+  in.ground_dist = 0.2;
+  EXPECT_EQ(decide(m, in, p).state, "STOP");
+  in.ground_dist = 0.24;
+  EXPECT_EQ(decide(m, in, p).state, "STOP") << "held within hold_dist";
+  in.ground_dist = 0.4;
+  EXPECT_EQ(decide(m, in, p).state, "WALK") << "the ball rolled off";
+}
+
+// TURN is a PD on the bearing: the same bearing closing fast asks for less turn than a still one.
+TEST(FollowBallDecisions, TurnIsDampedAsTheBearingCloses) {
+  using namespace fb::followball;
+  FsmParams p;
+  FsmMemory still{"TURN"}, closing{"TURN"};
+  FsmInputs in{.seen = true, .yaw = 0.8, .pitch = 0.1};
+  decide(still, in, p);
+  double a = *decide(still, in, p).rotation;
+  in.yaw = 1.2;
+  decide(closing, in, p);
+  in.yaw = 0.8;
+  double b = *decide(closing, in, p).rotation;
+  EXPECT_LT(a, 0) << "the ball is left: turn left";
+  EXPECT_LT(std::abs(b), std::abs(a));
+}
+
+// SEARCH that turned a full circle without a sighting walks on, then turns again.
+TEST(FollowBallDecisions, AFullCircleInVainWalksOnThenTurnsAgain) {
+  using namespace fb::followball;
+  FsmParams p;
+  FsmMemory m{"SEARCH"};
+  FsmInputs none;
+  none.head_sweeps = 2;
+  ASSERT_TRUE(decide(m, none, p).search_turn);
+  none.body_theta = 3.0;
+  EXPECT_FALSE(decide(m, none, p).search_walk) << "half way round";
+  none.body_theta = 6.2;
+  auto c = decide(m, none, p);
+  EXPECT_TRUE(c.search_walk);
+  EXPECT_DOUBLE_EQ(*c.translation, 1.0);
+  EXPECT_FALSE(c.rotation);
+  for (int i = 0; i < p.explore_steps; ++i)
+    EXPECT_FALSE(decide(m, none, p).search_turn);
+  c = decide(m, none, p);
+  EXPECT_TRUE(c.search_turn) << "walked explore_steps: turn again";
+  EXPECT_TRUE(c.rotation);
 }
 
 TEST(FollowBallDecisions, TheBearingUsesTheCameraModelsFieldOfView) {

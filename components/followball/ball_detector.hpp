@@ -18,7 +18,9 @@
 namespace fb {
 
 struct BallThresholds {
-  int h_min = 5, h_max = 25, s_min = 120, v_min = 70, min_pixels = 20;
+  // s_min 80 and 8 pixels find a ball 7 m away through blur 4 and noise 14 (120 and 20 did not),
+  // with no false ball in 2160 noisy, dim and bright frames without one.
+  int h_min = 5, h_max = 25, s_min = 80, v_min = 70, min_pixels = 8;
   friend bool operator==(const BallThresholds &, const BallThresholds &) = default;
 };
 

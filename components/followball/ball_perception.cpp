@@ -34,9 +34,9 @@ public:
                         {"./ms", Type::float64, "processing time of the last frame, ms"}},
             .params = {{"h_min", Type::int64, 5, 0, 179, "hue lower bound (OpenCV 0..179)"},
                        {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
-                       {"s_min", Type::int64, 120, 0, 255, "saturation lower bound"},
+                       {"s_min", Type::int64, 80, 0, 255, "saturation lower bound"},
                        {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
-                       {"min_pixels", Type::int64, 20, 1, 100000,
+                       {"min_pixels", Type::int64, 8, 1, 100000,
                         "smallest blob that counts as the ball"}}};
   }
   void step() override {

@@ -31,7 +31,9 @@ public:
                    {"Head/sweeps", Type::int64, "head sweeps finished (SEARCH's rings)", 0, 0,
                     true}, // feedback from a child: read as the last tick left it
                    {std::string(nao::kCameraModel), Type::string,
-                    "v3 / v4: the field of view the bearing is computed with"}},
+                    "v3 / v4: the field of view the bearing is computed with"},
+                   {std::string(nao::kWalkOdometry), Type::vector,
+                    "[x, y, theta]: is the body still turning; has SEARCH turned a full circle"}},
         .outputs = {{"./state", Type::string, "STOP, TURN, WALK or SEARCH"},
                     {"./transitions", Type::int64, "state changes so far"},
                     {"./child_error", Type::string,
@@ -47,6 +49,15 @@ public:
         .params = {{"yaw_turn", Type::float64, 0.9, 0, 2, "|yaw| above: TURN, rad"},
                    {"yaw_walk", Type::float64, 0.5, 0, 2, "|yaw| below: WALK again, rad"},
                    {"yaw_stop", Type::float64, 0.06, 0, 2, "|bearing| within: may STOP, rad"},
+                   {"yaw_hold", Type::float64, 0.15, 0, 2, "|bearing| within: STOP holds, rad"},
+                   {"yaw_arc", Type::float64, 1.6, 0, 3.2,
+                    "|bearing| above: TURN in place even when the ball is beyond arc_dist, rad"},
+                   {"arc_dist", Type::float64, 0.8, 0, 10,
+                    "ball beyond: WALK arcs toward it up to yaw_arc, m"},
+                   {"stop_dist", Type::float64, 0.22, 0, 2, "ball within: may STOP, m"},
+                   {"hold_dist", Type::float64, 0.25, 0, 2, "ball within: STOP holds, m"},
+                   {"still_rate", Type::float64, 0.1, 0, 5,
+                    "STOP once the body turns slower than this, rad/s"},
                    {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52,
                     "top-camera pitch above (ball low in the image): switch to bottom"},
                    {"pitch_top", Type::float64, -0.25, -0.7, 0.52,
@@ -55,9 +66,19 @@ public:
                     "bottom-camera pitch above: STOP (~0.25 m)"},
                    {"turn_gain", Type::float64, 3.0, 0, 10,
                     "Turn/rotation = -gain * yaw / MAX_PAN"},
+                   {"turn_kd", Type::float64, 0.3, 0, 10,
+                    "TURN's derivative gain (damps the turn as the bearing closes)"},
+                   {"turn_near_max", Type::float64, 0.5, 0, 1,
+                    "largest Turn/rotation within 2 hold_dist of the ball"},
+                   {"walk_min", Type::float64, 0.6, 0, 1,
+                    "translation at stop_dist (the speed follows the tilt)"},
+                   {"slow_dist", Type::float64, 0.45, 0, 5, "full speed beyond this distance, m"},
+                   {"explore_steps", Type::int64, 12, 0, 1000,
+                    "SEARCH turned a full circle in vain: walk on this many steps"},
                    {"steer_gain", Type::float64, 3.0, 0, 20,
                     "GoStraight/heading = -gain * yaw (rad)"},
-                   {"walk_near", Type::float64, 0.85, 0, 1, "translation with the bottom camera"},
+                   {"walk_near", Type::float64, 0.85, 0, 1,
+                    "translation with the bottom camera when the ground distance is unknown"},
                    {"lost_steps", Type::int64, 2, 0, 100, "steps without the ball before SEARCH"},
                    {"sweeps_before_turn", Type::int64, 2, 0, 100,
                     "SEARCH: head sweeps (the feet, then near) before turning in place too"},
@@ -72,6 +93,7 @@ public:
 
   Status on_activate() override {
     mem_ = {};
+    last_t_ = 0;
     // The parent sets its children's rates, as the paper's parents do (Table I).
     for (const char *c : {"BallPerception", "Head"})
       if (auto st = activate(c, {.freq_hz = perception_hz_}); !st)
@@ -104,9 +126,17 @@ public:
     in.head_sweeps = head_sweeps_.value_or(0);
     if (in.seen) { // where on the ground, by the camera model: right at the feet too
       auto cam = nao::CameraModel::named(model_.value_or("v3"));
-      if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y))
+      if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y)) {
         in.ground_bearing = std::atan2(g->y(), g->x());
+        in.ground_dist = g->norm();
+      }
     }
+    std::vector<double> odo = odometry_.value_or({});
+    double t = now_s();
+    in.body_theta = odo.size() >= 3 ? odo[2] : 0.0;
+    in.dt = last_t_ > 0 ? std::max(1e-3, t - last_t_) : 0.5; // 0.5: the contract's 2 Hz
+    in.body_rate = last_t_ > 0 ? (in.body_theta - last_theta_) / in.dt : 0.0;
+    last_t_ = t, last_theta_ = in.body_theta;
     std::string was = mem_.state;
     followball::FsmCommands c = followball::decide(mem_, in, params());
     if (c.camera_bottom)
@@ -121,8 +151,14 @@ public:
       translation_.write(*c.translation);
     if (c.heading)
       heading_.write(*c.heading);
-    if (c.search_turn)
+    if (c.search_turn) { // one walk component at a time: the other goes first
+      report(deactivate_if("GoStraight"));
       report(activate("Turn", {.freq_hz = walk_hz_}));
+    }
+    if (c.search_walk) {
+      report(deactivate_if("Turn"));
+      report(activate("GoStraight", {.freq_hz = walk_hz_}));
+    }
   }
 
   void on_deactivate() override {
@@ -138,6 +174,10 @@ private:
   followball::FsmParams params() const {
     followball::FsmParams p;
     p.yaw_turn = yaw_turn_, p.yaw_walk = yaw_walk_, p.yaw_stop = yaw_stop_;
+    p.yaw_arc = yaw_arc_, p.arc_dist = arc_dist_;
+    p.yaw_hold = yaw_hold_, p.stop_dist = stop_dist_, p.hold_dist = hold_dist_;
+    p.still_rate = still_rate_, p.turn_kd = turn_kd_, p.turn_near_max = turn_near_max_;
+    p.walk_min = walk_min_, p.slow_dist = slow_dist_, p.explore_steps = explore_steps_;
     p.pitch_bottom = pitch_bottom_, p.pitch_top = pitch_top_, p.pitch_stop = pitch_stop_;
     p.turn_gain = turn_gain_, p.steer_gain = steer_gain_, p.walk_near = walk_near_;
     p.lost_steps = lost_steps_, p.sweeps_before_turn = sweeps_before_turn_;
@@ -195,6 +235,14 @@ private:
   Param<double> pitch_top_{this, "pitch_top"}, pitch_stop_{this, "pitch_stop"};
   Param<double> turn_gain_{this, "turn_gain"}, steer_gain_{this, "steer_gain"};
   Param<double> walk_near_{this, "walk_near"};
+  Param<double> yaw_arc_{this, "yaw_arc"}, arc_dist_{this, "arc_dist"};
+  Param<double> yaw_hold_{this, "yaw_hold"}, stop_dist_{this, "stop_dist"};
+  Param<double> hold_dist_{this, "hold_dist"}, still_rate_{this, "still_rate"};
+  Param<double> turn_kd_{this, "turn_kd"}, turn_near_max_{this, "turn_near_max"};
+  Param<double> walk_min_{this, "walk_min"}, slow_dist_{this, "slow_dist"};
+  Param<std::int64_t> explore_steps_{this, "explore_steps"};
+  Input<std::vector<double>> odometry_{this, std::string(nao::kWalkOdometry)};
+  double last_t_ = 0, last_theta_ = 0; // the last decision's time and body heading
   Param<double> perception_hz_{this, "perception_hz"}, walk_hz_{this, "walk_hz"};
   Input<std::string> model_{this, std::string(nao::kCameraModel)};
   Param<std::int64_t> lost_steps_{this, "lost_steps"};

@@ -9,15 +9,23 @@
 #include <optional>
 #include <string>
 
+#include "pid.hpp"
+
 namespace fb::followball {
 
 struct FsmParams {
   double yaw_turn = 0.9, yaw_walk = 0.5, yaw_stop = 0.06; // rad
+  double yaw_hold = 0.15;                                 // rad: STOP holds within this
+  double yaw_arc = 1.6, arc_dist = 0.8; // a ball further than arc_dist: WALK arcs up to yaw_arc
   double pitch_bottom = 0.45, pitch_top = -0.25, pitch_stop = 0.42;
-  double turn_gain = 3.0, steer_gain = 3.0, walk_near = 0.85;
+  double stop_dist = 0.22, hold_dist = 0.25; // m: STOP within, and held within
+  double still_rate = 0.1;                   // rad/s: the body has stopped turning below this
+  double turn_gain = 3.0, turn_kd = 0.3, turn_near_max = 0.5, steer_gain = 3.0;
+  double walk_near = 0.85, walk_min = 0.6, slow_dist = 0.45; // speed from the tilt
   std::int64_t lost_steps = 2;
   std::int64_t sweeps_before_turn = 2; // SEARCH: head sweeps (feet, near) before turning too
   std::int64_t memory_steps = 20;      // a sighting this recent decides the turn's side
+  std::int64_t explore_steps = 12;     // SEARCH turned a full circle in vain: walk this long
   double half_fov = 0.417;             // rad, from the camera model
   double max_pan = 2.0857;             // the paper's MAX_PANANGLE (HeadYaw's limit)
 };
@@ -28,21 +36,30 @@ struct FsmInputs {
   double yaw = 0, pitch = 0;    // the neck, rad
   bool bottom = false;          // Camera/active
   std::int64_t head_sweeps = 0; // Head/sweeps: sweeps the head has finished
-  // The ball's bearing from the body, from the camera model's ground projection (the caller's
-  // geometry); missing: the neck's yaw corrected by the image column.
-  std::optional<double> ground_bearing;
+  // The ball's bearing and distance from the body, from the camera model's ground projection
+  // of the tilt and image position (the caller's geometry); missing: the neck's yaw corrected
+  // by the image column, and the pitch rule for "at the feet".
+  std::optional<double> ground_bearing, ground_dist;
+  double body_theta = 0; // Walk/odometry's heading, rad
+  double body_rate = 0;  // how fast the body turns, rad/s (from the odometry)
+  double dt = 0.5;       // s since the last decision
 };
+
+enum class SearchPhase { sweep, turn, walk };
 
 // What persists from one step to the next.
 struct FsmMemory {
   std::string state;                 // "" before the first step
   int lost = 0;                      // steps without the ball
   std::int64_t sweeps_at_search = 0; // Head/sweeps when SEARCH began
-  bool turning = false;              // SEARCH has started turning in place
-  int last_side = 0;                 // +1 left, -1 right: where the ball was last seen
-  int since_seen = 1 << 20;          // steps since then
-  int default_side = 1;              // no recent sighting: alternate, starting left
-  int search_side = 1;               // the side this SEARCH turns to
+  SearchPhase phase = SearchPhase::sweep;
+  double turned_from = 0;   // body heading when the SEARCH turn began
+  int walked = 0;           // SEARCH's exploring steps so far
+  int last_side = 0;        // +1 left, -1 right: where the ball was last seen
+  int since_seen = 1 << 20; // steps since then
+  int default_side = 1;     // no recent sighting: alternate, starting left
+  int search_side = 1;      // the side this SEARCH turns to
+  Pid turn_pid;             // TURN's controller on the bearing
 };
 
 struct FsmCommands {
@@ -52,46 +69,86 @@ struct FsmCommands {
   std::optional<double> translation;     // GoStraight/translation
   std::optional<double> heading;         // GoStraight/heading
   std::optional<std::int64_t> scan_ring; // Head/scan_ring: 0 feet, 1 near, 2 far
-  bool search_turn = false;              // SEARCH swept without luck: Turn in place too
+  bool search_turn = false;              // SEARCH: Turn in place (now)
+  bool search_walk = false;              // SEARCH: walk on instead (GoStraight)
 };
+
+// The ball within distance d: by the ground projection when there is one, else by the pitch.
+inline bool within(const FsmInputs &in, double d, const FsmParams &p) {
+  return in.ground_dist ? *in.ground_dist <= d : in.bottom && in.pitch >= p.pitch_stop;
+}
 
 // The state a step moves to, from the current one and what is seen.
 inline std::string next_state(const FsmMemory &m, const FsmInputs &in, double bearing,
                               const FsmParams &p) {
   if (!in.seen)
     return m.lost > p.lost_steps && m.state != "SEARCH" ? "SEARCH" : m.state;
-  bool close = in.bottom && in.pitch >= p.pitch_stop;
   double ay = std::abs(bearing);
-  if (close && ay <= p.yaw_stop)
+  if (m.state == "STOP" && within(in, p.hold_dist, p) && ay <= p.yaw_hold)
+    return "STOP"; // held while the ball stays where it was
+  bool close = within(in, p.stop_dist, p);
+  // STOP only once the body has stopped turning: it would drift on past the tolerance.
+  if (close && ay <= p.yaw_stop && std::abs(in.body_rate) <= p.still_rate)
     return "STOP";
-  if (m.state == "STOP" && close && ay <= p.yaw_turn)
-    return "STOP"; // hysteresis
-  if (ay > p.yaw_turn || (m.state == "TURN" && ay > p.yaw_walk))
+  // Far off, walking an arc (at the walk's top turn rate) beats turning in place first; near the
+  // ball the arc's radius would circle it.
+  bool arc = in.ground_dist && *in.ground_dist > p.arc_dist;
+  double turn_at = arc ? p.yaw_arc : p.yaw_turn;
+  double walk_at = arc ? p.yaw_arc - (p.yaw_turn - p.yaw_walk) : p.yaw_walk;
+  if (ay > turn_at || (m.state == "TURN" && ay > walk_at))
     return "TURN";
   if (close)
-    return "TURN"; // at the ball but not facing it
+    return "TURN"; // at the ball but not facing it, or still turning: TURN settles it
   return "WALK";
 }
 
 // SEARCH covers the ground nearest first, one head sweep per ring: the feet (bottom camera),
 // then near and far (top camera); after sweeps_before_turn sweeps it also turns in place, toward
-// the side the ball was last seen on if that was recent, else the other way from last time.
+// the side the ball was last seen on if that was recent, else the other way from last time. A
+// full circle in vain (a ball too far or too blurred to see): it walks on for explore_steps and
+// turns again.
 inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCommands &c) {
   std::int64_t k = std::max<std::int64_t>(0, in.head_sweeps - m.sweeps_at_search);
   std::int64_t ring = k % 3;
   c.scan_ring = ring;
   if (in.bottom != (ring == 0))
     c.camera_bottom = ring == 0;
-  if (k >= p.sweeps_before_turn && !m.turning) {
-    m.turning = true;
+  if (m.phase == SearchPhase::sweep && k >= p.sweeps_before_turn) {
+    m.phase = SearchPhase::turn, m.turned_from = in.body_theta;
     c.search_turn = true;
     bool recent = m.last_side != 0 && m.since_seen < p.memory_steps;
     m.search_side = recent ? m.last_side : m.default_side;
     if (!recent)
       m.default_side = -m.default_side;
+  } else if (m.phase == SearchPhase::turn &&
+             std::abs(in.body_theta - m.turned_from) >= 2 * M_PI - 0.2) {
+    m.phase = SearchPhase::walk, m.walked = 0;
+    c.search_walk = true;
+  } else if (m.phase == SearchPhase::walk && ++m.walked > p.explore_steps) {
+    m.phase = SearchPhase::turn, m.turned_from = in.body_theta;
+    c.search_turn = true;
   }
-  if (m.turning)
+  if (m.phase == SearchPhase::turn)
     c.rotation = m.search_side > 0 ? -0.8 : 0.8; // -1 turns left (the paper's sign)
+  if (m.phase == SearchPhase::walk)
+    c.translation = 1.0, c.heading = 0.0;
+}
+
+// TURN: a PD on the bearing (the derivative on the measurement: the body's own turn damps it),
+// slower at the ball, where a 2 Hz decision overshoots easily.
+inline double turn_command(FsmMemory &m, const FsmInputs &in, double bearing, const FsmParams &p) {
+  double lim = within(in, 2 * p.hold_dist, p) ? p.turn_near_max : 1.0;
+  m.turn_pid.set_gains({p.turn_gain / p.max_pan, 0, p.turn_kd, -lim, lim});
+  return -m.turn_pid.update(bearing, -bearing, in.dt); // -1 turns left: toward a ball on the left
+}
+
+// WALK: full speed while far, slowing to walk_min near the ball (the paper's speed from the
+// tilt: the ground distance is the tilt through the camera model).
+inline double walk_speed(const FsmInputs &in, const FsmParams &p) {
+  if (!in.ground_dist)
+    return in.bottom ? p.walk_near : 1.0;
+  double f = (*in.ground_dist - p.stop_dist) / std::max(1e-3, p.slow_dist - p.stop_dist);
+  return std::clamp(p.walk_min + (1 - p.walk_min) * f, p.walk_min, 1.0);
 }
 
 inline FsmCommands decide(FsmMemory &m, const FsmInputs &in, const FsmParams &p) {
@@ -114,14 +171,16 @@ inline FsmCommands decide(FsmMemory &m, const FsmInputs &in, const FsmParams &p)
   }
   if (c.state != m.state && c.state == "SEARCH") {
     m.sweeps_at_search = in.head_sweeps;
-    m.turning = false;
+    m.phase = SearchPhase::sweep;
   }
+  if (c.state != m.state && c.state == "TURN")
+    m.turn_pid.reset();
   m.state = c.state;
   // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
   if (c.state == "TURN")
-    c.rotation = std::clamp(-p.turn_gain * bearing / p.max_pan, -1.0, 1.0);
+    c.rotation = turn_command(m, in, bearing, p);
   if (c.state == "WALK") {
-    c.translation = in.bottom ? p.walk_near : 1.0;
+    c.translation = walk_speed(in, p);
     c.heading = std::clamp(-p.steer_gain * bearing, -1.0, 1.0);
   }
   if (c.state == "SEARCH")

@@ -47,7 +47,7 @@ public:
             {"kd_pan", Type::float64, 0.0, 0, 5, "derivative gain"},
             {"kp_tilt", Type::float64, 1.5, 0, 20, "rad/s per unit of tilt error"},
             {"max_speed", Type::float64, 0.4, 0, 1, "fraction of the joints' top speed"},
-            {"scan_speed", Type::float64, 2.5, 0, 8, "rad/s while scanning"},
+            {"scan_speed", Type::float64, 3.5, 0, 8, "rad/s while scanning"},
             {"scan_pitch", Type::float64, 0.5, -0.6, 0.515,
              "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
             {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"},

@@ -20,7 +20,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 7;
+inline constexpr std::uint32_t kLayoutVersion = 8;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;

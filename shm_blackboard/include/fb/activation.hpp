@@ -22,7 +22,7 @@ namespace fb {
 inline constexpr int kMaxComponents = 64;
 inline constexpr int kMaxHolders = 8;
 inline constexpr int kMaxActuatorsPerComponent = 4;
-inline constexpr int kMaxParams = 16;
+inline constexpr int kMaxParams = 32;
 inline constexpr double kMaxFreqHz = 1000; // a component steps at (0, kMaxFreqHz]
 
 enum class ComponentState : std::uint32_t {
