@@ -222,9 +222,10 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "bottom"; }));
   set("Head/sweeps", Value{std::int64_t(1)});
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "top"; }));
-  // Ball seen far to the left: TURN, rotation negative (= left, the paper's sign).
+  // Ball seen far to the left (beyond yaw_arc: at a smaller bearing this far off WALK would arc
+  // toward it): TURN, rotation negative (= left, the paper's sign).
   set_ball(3, 1);
-  set("HeadYaw/position", 1.0);
+  set("HeadYaw/position", 1.8);
   EXPECT_TRUE(state_is("TURN"));
   EXPECT_TRUE(eventually([&] { return active("Turn") && !active("GoStraight"); }));
   EXPECT_TRUE(eventually([&] { return std::get<double>(bb.get("Turn/rotation")->value) < -0.5; }));
@@ -234,9 +235,10 @@ TEST(FollowBallFsm, TransitionsFromInjectedInputs) {
   EXPECT_TRUE(state_is("WALK"));
   EXPECT_TRUE(eventually([&] { return active("GoStraight") && !active("Turn"); }));
   EXPECT_DOUBLE_EQ(std::get<double>(bb.get("GoStraight/translation")->value), 1.0);
-  // Looking down hard with the top camera and the ball low in the image: switch to the bottom.
+  // Looking down hard with the top camera and the ball low in the image, nearer than the top
+  // camera's nearest ground at full pitch plus the margin (~0.6 m): switch to the bottom.
   set("HeadPitch/position", 0.5);
-  set_ball(1, 0.5);
+  set_ball(1, 0.8);
   EXPECT_TRUE(eventually([&] { return to_string(bb.get("Camera/active")->value) == "bottom"; }));
   // Bottom camera, pitch at the feet, straight ahead: STOP, both walk components off.
   set("HeadPitch/position", 0.45);

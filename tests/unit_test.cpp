@@ -10,6 +10,7 @@
 #include "fb/blob.hpp"
 #include "fb/component.hpp"
 #include "fb/nao/camera.hpp"
+#include "fb/nao/io.hpp"
 #include "fb/step_order.hpp"
 #include "fb/types.hpp"
 #include "follow_ball_fsm.hpp"
@@ -334,4 +335,31 @@ TEST(CameraModel, GroundPointInvertsTheProjection) {
       EXPECT_NEAR(g->x(), bx, 1e-9);
       EXPECT_NEAR(g->y(), by, 1e-9);
     }
+}
+
+// Where the cameras switch comes from the model: the top camera's nearest ground at full pitch
+// (the V4's wider view sees nearer), and FollowBall hands a ball over by its ground distance.
+TEST(CameraModel, TheCameraSwitchFollowsTheModelsNearestGround) {
+  using namespace fb::nao;
+  double v3 = nearest_ground(CameraModel::v3(), kHeadPitchMax, false);
+  double v4 = nearest_ground(CameraModel::v4(), kHeadPitchMax, false);
+  EXPECT_GT(v3, 0.4);
+  EXPECT_LT(v3, 0.5);
+  EXPECT_LT(v4, v3);
+  EXPECT_LT(nearest_ground(CameraModel::v3(), kHeadPitchMax, true), 0.1) << "the feet";
+  using namespace fb::followball;
+  FsmParams p;
+  p.to_bottom_dist = v3 + 0.15, p.to_top_dist = p.to_bottom_dist + 0.3;
+  FsmMemory m{"WALK"};
+  FsmInputs in{.seen = true, .pitch = 0.4};
+  in.ground_bearing = 0.0;
+  in.ground_dist = p.to_bottom_dist + 0.05;
+  EXPECT_FALSE(decide(m, in, p).camera_bottom);
+  in.ground_dist = p.to_bottom_dist - 0.05;
+  EXPECT_EQ(decide(m, in, p).camera_bottom, std::optional<bool>(true));
+  in.bottom = true;
+  in.ground_dist = p.to_top_dist - 0.05;
+  EXPECT_FALSE(decide(m, in, p).camera_bottom) << "hysteresis";
+  in.ground_dist = p.to_top_dist + 0.05;
+  EXPECT_EQ(decide(m, in, p).camera_bottom, std::optional<bool>(false));
 }

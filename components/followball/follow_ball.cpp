@@ -58,12 +58,11 @@ public:
                    {"hold_dist", Type::float64, 0.25, 0, 2, "ball within: STOP holds, m"},
                    {"still_rate", Type::float64, 0.1, 0, 5,
                     "STOP once the body turns slower than this, rad/s"},
-                   {"pitch_bottom", Type::float64, 0.45, -0.7, 0.52,
-                    "top-camera pitch above (ball low in the image): switch to bottom"},
-                   {"pitch_top", Type::float64, -0.25, -0.7, 0.52,
-                    "bottom-camera pitch below: back to top"},
-                   {"pitch_stop", Type::float64, 0.42, -0.7, 0.52,
-                    "bottom-camera pitch above: STOP (~0.25 m)"},
+                   {"switch_margin", Type::float64, 0.15, 0, 2,
+                    "to the bottom camera this far outside the top one's nearest ground at full "
+                    "pitch (the camera model's), m"},
+                   {"switch_back", Type::float64, 0.3, 0, 2,
+                    "back to the top camera this much further out, m"},
                    {"turn_gain", Type::float64, 3.0, 0, 10,
                     "Turn/rotation = -gain * yaw / MAX_PAN"},
                    {"turn_kd", Type::float64, 0.3, 0, 10,
@@ -178,11 +177,13 @@ private:
     p.yaw_hold = yaw_hold_, p.stop_dist = stop_dist_, p.hold_dist = hold_dist_;
     p.still_rate = still_rate_, p.turn_kd = turn_kd_, p.turn_near_max = turn_near_max_;
     p.walk_min = walk_min_, p.slow_dist = slow_dist_, p.explore_steps = explore_steps_;
-    p.pitch_bottom = pitch_bottom_, p.pitch_top = pitch_top_, p.pitch_stop = pitch_stop_;
+    auto cam = nao::CameraModel::named(model_.value_or("v3"));
+    p.to_bottom_dist = nao::nearest_ground(cam, nao::kHeadPitchMax, false) + switch_margin_;
+    p.to_top_dist = p.to_bottom_dist + switch_back_;
     p.turn_gain = turn_gain_, p.steer_gain = steer_gain_, p.walk_near = walk_near_;
     p.lost_steps = lost_steps_, p.sweeps_before_turn = sweeps_before_turn_;
     p.memory_steps = memory_steps_;
-    p.half_fov = nao::CameraModel::named(model_.value_or("v3")).hfov / 2;
+    p.half_fov = cam.hfov / 2;
     p.max_pan = nao::kHeadYawMax;
     return p;
   }
@@ -231,8 +232,8 @@ private:
   Output<double> heading_{this, "GoStraight/heading"};
   Output<bool> scan_{this, "Head/scan"};
   Param<double> yaw_turn_{this, "yaw_turn"}, yaw_walk_{this, "yaw_walk"};
-  Param<double> yaw_stop_{this, "yaw_stop"}, pitch_bottom_{this, "pitch_bottom"};
-  Param<double> pitch_top_{this, "pitch_top"}, pitch_stop_{this, "pitch_stop"};
+  Param<double> yaw_stop_{this, "yaw_stop"}, switch_margin_{this, "switch_margin"};
+  Param<double> switch_back_{this, "switch_back"};
   Param<double> turn_gain_{this, "turn_gain"}, steer_gain_{this, "steer_gain"};
   Param<double> walk_near_{this, "walk_near"};
   Param<double> yaw_arc_{this, "yaw_arc"}, arc_dist_{this, "arc_dist"};

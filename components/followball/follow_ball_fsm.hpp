@@ -17,7 +17,11 @@ struct FsmParams {
   double yaw_turn = 0.9, yaw_walk = 0.5, yaw_stop = 0.06; // rad
   double yaw_hold = 0.15;                                 // rad: STOP holds within this
   double yaw_arc = 1.6, arc_dist = 0.8; // a ball further than arc_dist: WALK arcs up to yaw_arc
-  double pitch_bottom = 0.45, pitch_top = -0.25, pitch_stop = 0.42;
+  double pitch_bottom = 0.45, pitch_top = -0.25, pitch_stop = 0.42; // without a ground distance
+  // Cameras by the ground distance: the top one hands a ball nearer than to_bottom_dist to the
+  // bottom one, which hands it back beyond to_top_dist (the component computes both from the
+  // camera model: the top camera's nearest ground at full pitch, plus margins).
+  double to_bottom_dist = 0.58, to_top_dist = 0.88;
   double stop_dist = 0.22, hold_dist = 0.25; // m: STOP within, and held within
   double still_rate = 0.1;                   // rad/s: the body has stopped turning below this
   double turn_gain = 3.0, turn_kd = 0.3, turn_near_max = 0.5, steer_gain = 3.0;
@@ -59,7 +63,7 @@ struct FsmMemory {
   int since_seen = 1 << 20; // steps since then
   int default_side = 1;     // no recent sighting: alternate, starting left
   int search_side = 1;      // the side this SEARCH turns to
-  Pid turn_pid;             // TURN's controller on the bearing
+  Pid turn_pid{PidGains{}}; // TURN's controller on the bearing
 };
 
 struct FsmCommands {
@@ -158,10 +162,17 @@ inline FsmCommands decide(FsmMemory &m, const FsmInputs &in, const FsmParams &p)
   // the ball sits (x = 1 is half the horizontal field of view to the right).
   double bearing = in.seen && in.ground_bearing ? *in.ground_bearing
                                                 : in.yaw - (in.seen ? in.x : 0.0) * p.half_fov;
-  if (in.seen && !in.bottom && in.pitch > p.pitch_bottom && in.y > 0.2)
-    c.camera_bottom = true;
-  if (in.seen && in.bottom && in.pitch < p.pitch_top)
-    c.camera_bottom = false;
+  if (in.seen && in.ground_dist) {
+    if (!in.bottom && *in.ground_dist < p.to_bottom_dist)
+      c.camera_bottom = true;
+    if (in.bottom && *in.ground_dist > p.to_top_dist)
+      c.camera_bottom = false;
+  } else if (in.seen) {
+    if (!in.bottom && in.pitch > p.pitch_bottom && in.y > 0.2)
+      c.camera_bottom = true;
+    if (in.bottom && in.pitch < p.pitch_top)
+      c.camera_bottom = false;
+  }
   c.state = next_state(m, in, bearing, p);
   if (in.seen) {
     m.last_side = bearing > 0 ? 1 : -1;

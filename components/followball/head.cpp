@@ -48,6 +48,8 @@ public:
             {"kp_tilt", Type::float64, 1.5, 0, 20, "rad/s per unit of tilt error"},
             {"max_speed", Type::float64, 0.4, 0, 1, "fraction of the joints' top speed"},
             {"scan_speed", Type::float64, 3.5, 0, 8, "rad/s while scanning"},
+            {"scan_speed_far", Type::float64, 2.0, 0, 8,
+             "rad/s while scanning the far ring (a far ball is small: more frames see it)"},
             {"scan_pitch", Type::float64, 0.5, -0.6, 0.515,
              "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
             {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"},
@@ -111,9 +113,9 @@ public:
         dir_ = -dir_, far_ = !far_;
         sweeps_out_.write(++sweeps_);
       }
-      yaw_rate = dir_ * scan_speed_;
       auto ring = ring_.read(); // given: that ring; else near and far in turn
       bool far = ring ? ring->value == 2 : far_;
+      yaw_rate = dir_ * (far ? scan_speed_far_ : scan_speed_);
       double want = far ? scan_pitch_far_ : scan_pitch_;
       pitch_rate = std::clamp(4.0 * (want - pitch), -3.0, 3.0);
     } else {
@@ -163,6 +165,7 @@ private:
   Output<double> pitch_speed_{this, std::string(nao::kHeadPitchSpeed)};
   Param<double> kp_pan_{this, "kp_pan"}, kd_pan_{this, "kd_pan"}, kp_tilt_{this, "kp_tilt"};
   Param<double> max_speed_{this, "max_speed"}, scan_speed_{this, "scan_speed"};
+  Param<double> scan_speed_far_{this, "scan_speed_far"};
   Param<double> scan_pitch_{this, "scan_pitch"}, scan_pitch_far_{this, "scan_pitch_far"};
   Pid pan_, tilt_;
   double last_ = 0;

@@ -83,4 +83,12 @@ inline std::optional<Eigen::Vector2d> ground_point(const CameraModel &cam, doubl
   return Eigen::Vector2d(p.x(), p.y());
 }
 
+// The nearest ground a camera sees straight ahead at a pitch (its image's bottom edge, for a ball
+// of radius r): where the top camera loses a ball at the feet, so where to switch cameras.
+inline double nearest_ground(const CameraModel &cam, double pitch, bool bottom, double r = 0.0325,
+                             const HeadGeometry &g = {}) {
+  auto p = ground_point(cam, 0, pitch, bottom, 0, 1, r, g);
+  return p ? p->norm() : 0.0;
+}
+
 } // namespace fb::nao
