@@ -78,3 +78,40 @@ TEST(BallPerception, NoiseSpecksDoNotMoveTheCentroid) {
     EXPECT_NEAR(s.y, g.y(), 0.02);
   }
 }
+
+// The default thresholds (S >= 80, 8 pixels) find a ball 7 m away through blur 4.3, noise 13.6
+// and dim light, which S >= 120 and 20 pixels did not; and no false ball in noisy, blurred, dim
+// and bright frames of either camera without one.
+TEST(BallPerception, DefaultsSeeAFarBlurredBallAndNoFalseOne) {
+  nao::CameraModel cam = nao::CameraModel::v3();
+  sim::Look look;
+  look.blur = 4.3, look.noise_sigma = 13.6, look.brightness = 0.62;
+  auto T = nao::camera_pose(0, 0, 0, 0, 0.04, false);
+  Eigen::Vector3d ball(7.0, 0, look.ball_radius);
+  cv::Mat bgr;
+  sim::render(cam, T, sim::Field{}, ball, look, 7, bgr);
+  BallDetector det;
+  BallSeen s = det.detect_bgr(bgr, {});
+  ASSERT_TRUE(s.seen) << s.n << " pixels";
+  auto uv = cam.project(T.inverse() * ball);
+  auto g = cam.normalized(uv->x(), uv->y());
+  EXPECT_NEAR(s.x, g.x(), 0.02);
+  EXPECT_NEAR(s.y, g.y(), 0.02);
+  EXPECT_FALSE(det.detect_bgr(bgr, {.s_min = 120, .min_pixels = 20}).seen) << "the old defaults";
+  int frames = 0, false_balls = 0;
+  for (bool v4 : {false, true})
+    for (double noise : {0.0, 8.0, 15.0})
+      for (double blur : {0.0, 2.5, 5.0})
+        for (double light : {0.6, 1.0, 1.4})
+          for (int k = 0; k < 8; ++k) {
+            sim::Look l;
+            l.noise_sigma = noise, l.blur = blur, l.brightness = light;
+            auto Tk =
+                nao::camera_pose(0.2 * k, -0.1 * k, 0.1 * k, 0.3 * (k % 4), -0.6 + 0.14 * k, k % 2);
+            sim::render(v4 ? nao::CameraModel::v4() : cam, Tk, sim::Field{},
+                        Eigen::Vector3d(-50, -50, l.ball_radius), l, 100 + std::uint64_t(k), bgr);
+            ++frames;
+            false_balls += det.detect_bgr(bgr, {}).seen;
+          }
+  EXPECT_EQ(false_balls, 0) << "of " << frames << " frames without a ball";
+}
