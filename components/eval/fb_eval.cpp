@@ -14,6 +14,7 @@
 
 using namespace fb::eval;
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-eval: FollowBall over many scenarios, each in lockstep with every component as "
                "a process"};

@@ -119,6 +119,7 @@ std::string run_json(const Run &r) {
 
 std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files) {
   std::vector<const Run *> all;
+  all.reserve(runs.size());
   for (auto &r : runs)
     all.push_back(&r);
   Summary m = summarise(all);

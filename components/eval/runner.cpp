@@ -34,6 +34,7 @@ std::string bin_dir() {
 // by default they are dropped.
 pid_t spawn(const std::vector<std::string> &argv) {
   std::vector<char *> a;
+  a.reserve(argv.size() + 1);
   for (auto &s : argv)
     a.push_back(const_cast<char *>(s.c_str()));
   a.push_back(nullptr);

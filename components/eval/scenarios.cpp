@@ -1,4 +1,5 @@
 // The scenarios fb-eval runs: drawn from a profile, or read from files, each with its oracle.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -106,6 +107,7 @@ const char *profile_name(Profile p) {
 
 std::vector<Run> random_runs(Profile p, int k, std::uint64_t seed, const std::string &dir) {
   std::vector<Run> runs;
+  runs.reserve(std::size_t(std::max(0, k)));
   std::mt19937_64 rng(seed);
   for (int i = 0; i < k; ++i)
     runs.push_back(draw(p, rng, seed, i, dir));
