@@ -107,10 +107,10 @@ inline std::string next_state(const FsmMemory &m, const FsmInputs &in, double be
 }
 
 // SEARCH covers the ground nearest first, one head sweep per ring: the feet (bottom camera),
-// then near and far (top camera), then far, near, far, feet, ...; after sweeps_before_turn sweeps it also turns in place, toward
-// the side the ball was last seen on if that was recent, else the other way from last time. A
-// full circle in vain (a ball too far or too blurred to see): it walks on for explore_steps and
-// turns again.
+// then near and far (top camera), then far, near, far, feet, ...; after sweeps_before_turn sweeps
+// it also turns in place, toward the side the ball was last seen on if that was recent, else the
+// other way from last time. A full circle in vain (a ball too far or too blurred to see): it walks
+// on for explore_steps and turns again.
 inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCommands &c) {
   std::int64_t k = std::max<std::int64_t>(0, in.head_sweeps - m.sweeps_at_search);
   // Once turning, the far ring (beyond ~1.3 m: most of the field) gets every other sweep.
