@@ -5,6 +5,7 @@
 //     with a pidfd or, FB_KERNEL_FALLBACK=pidfd, by its 10 ms pid poll.
 #include <csignal>
 #include <cstdlib>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -79,6 +80,13 @@ bool tracked(fb::Blackboard &bb, pid_t pid) {
   return false;
 }
 
+// fbd's death count; 0 before the first death (declared, or not yet, but never written).
+std::int64_t deaths(fb::Blackboard &bb) {
+  auto v = bb.get("sys/procs/deaths");
+  const auto *n = v && v->seq ? std::get_if<std::int64_t>(&v->value) : nullptr;
+  return n ? *n : 0;
+}
+
 Stats death_seen(const std::string &bin_dir, const char *fallback, int n) {
   std::vector<double> ms;
   ForcedFallback env(fallback); // fbd is started under it
@@ -86,13 +94,13 @@ Stats death_seen(const std::string &bin_dir, const char *fallback, int n) {
   auto bb = fb::Blackboard::attach(fbd.name, "watcher").value();
   // Round 0 is not timed: sys/procs/deaths exists only after the first death.
   for (int i = 0; i <= n; ++i) {
-    auto before = bb.get("sys/procs/deaths");
-    std::int64_t want = before ? std::get<std::int64_t>(before->value) + 1 : 1;
+    std::int64_t want = deaths(bb) + 1;
     int ready[2];
     if (pipe(ready) != 0)
       break;
     pid_t child = fork();
     if (child == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL); // never outlive the bench (a pipe held open stalls ctest)
       auto b = fb::Blackboard::attach(fbd.name, "victim");
       char c = 1;
       if (!b || write(ready[1], &c, 1) != 1)
@@ -113,7 +121,7 @@ Stats death_seen(const std::string &bin_dir, const char *fallback, int n) {
     for (auto dl = fb::after(std::chrono::seconds(5));
          !counted && std::chrono::steady_clock::now() < dl;) {
       auto got = bb.get("sys/procs/deaths");
-      counted = got && std::get<std::int64_t>(got->value) >= want;
+      counted = deaths(bb) >= want;
       if (!counted && got)
         (void)bb.wait_for_change("sys/procs/deaths", got->seq, dl);
       else if (!counted)
