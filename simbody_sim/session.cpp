@@ -90,6 +90,7 @@ private:
   std::optional<Handle> until_h_;
   std::string until_var_, until_val_;
   double held_since_ = -1; // sim time the --until condition began to hold; -1: it does not
+  double last_dist_ = 0, last_bearing_ = 0; // the ball as publish() last saw it
   std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t frame_ = 0;
@@ -150,6 +151,7 @@ void Session::publish(double t) {
   (void)bb_.write(synchro_, std::int64_t(std::llround(t * 1000)));
   (void)bb_.write(gt_robot_, std::vector<double>{r.x, r.y, r.theta});
   (void)bb_.write(gt_ball_, std::vector<double>{b[0], b[1], b[2]});
+  last_dist_ = dist, last_bearing_ = bearing;
   (void)bb_.write(gt_dist_, dist);
   (void)bb_.write(gt_bearing_, bearing);
   (void)bb_.write(gt_time_, t);
@@ -207,13 +209,8 @@ bool Session::until_done(double t) {
     return false;
   }
   if (held_since_ < 0) {
-    held_since_ = t;
-    auto r = world_.robot();
-    auto b = world_.ball();
-    double dx = b[0] - r.x, dy = b[1] - r.y;
-    (void)bb_.write(until_at_,
-                    std::vector<double>{t, std::hypot(dx, dy),
-                                        std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI)});
+    held_since_ = t; // the ball as publish(t) just put it on the blackboard
+    (void)bb_.write(until_at_, std::vector<double>{t, last_dist_, last_bearing_});
   }
   return t - held_since_ + 1e-9 >= o_.hold;
 }

@@ -30,12 +30,11 @@ double approach(double cur, double target, double max_step) {
   return cur + std::clamp(target - cur, -max_step, max_step);
 }
 
-// Hunt-Crossley contact alone never stops a rolling ball: a smoothed constant deceleration plus
-// viscous drag while it touches the ground, and a little spin damping.
+// BallRolling (world.hpp) while the ball touches the ground, and a little spin damping.
 class RollingResistance : public Force::Custom::Implementation {
 public:
-  RollingResistance(const MobilizedBody &ball, double radius, double mass)
-      : ball_(ball), r_(radius), m_(mass) {}
+  RollingResistance(const MobilizedBody &ball, double radius, double mass, const BallRolling &k)
+      : ball_(ball), r_(radius), m_(mass), k_(k) {}
   void calcForce(const State &s, Vector_<SpatialVec> &body_forces, Vector_<Vec3> &,
                  Vector &) const override {
     Vec3 p = ball_.getBodyOriginLocation(s);
@@ -46,7 +45,7 @@ public:
     Real speed = vh.norm();
     Vec3 f(0);
     if (speed > 1e-9)
-      f = -m_ * (0.4 * std::tanh(speed / 0.02) * vh / speed + 0.3 * vh);
+      f = -m_ * (k_.decel * std::tanh(speed / k_.smooth) * vh / speed + k_.drag * vh);
     Vec3 w = ball_.getBodyAngularVelocity(s);
     ball_.applyBodyForce(s, SpatialVec(-2e-5 * w, f), body_forces);
   }
@@ -55,6 +54,7 @@ public:
 private:
   MobilizedBody ball_;
   double r_, m_;
+  BallRolling k_;
 };
 
 } // namespace
@@ -142,7 +142,8 @@ World::World(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   Body::Rigid ball_body(MassProperties(c.ball_mass, Vec3(0), UnitInertia(2.0 / 3.0 * R * R)));
   ball_body.addContactSurface(Transform(), ContactSurface(ContactGeometry::Sphere(R), mat));
   w.ball = MobilizedBody::Free(w.matter.Ground(), Transform(), ball_body, Transform());
-  Force::Custom(w.forces, new RollingResistance(w.ball, R, c.ball_mass)); // forces owns it
+  Force::Custom(w.forces,
+                new RollingResistance(w.ball, R, c.ball_mass, c.rolling)); // forces owns it
   // Unit inertia about the body origin (the ground point), so it includes the 0.3 m to the COM.
   Body::Rigid torso_body(MassProperties(4.5, Vec3(0, 0, 0.3), UnitInertia(0.15, 0.15, 0.05)));
   // Shins: two spheres in front of the torso that push the ball (they never touch the ground).

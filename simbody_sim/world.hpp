@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <memory>
 
 namespace fb::sim {
@@ -20,6 +21,15 @@ struct WalkLimits {
   double a_ang = 2.0;   // rad/s^2
 };
 
+// How a rolling ball slows on the carpet (Hunt-Crossley contact alone never stops it): a constant
+// deceleration smoothed near rest, plus viscous drag. fb-eval's oracle rolls the ball by it too.
+struct BallRolling {
+  double decel = 0.4;   // m/s^2
+  double smooth = 0.02; // m/s: the deceleration is decel * tanh(speed / smooth)
+  double drag = 0.3;    // 1/s
+  double slowdown(double speed) const { return decel * std::tanh(speed / smooth) + drag * speed; }
+};
+
 struct Pose2 {
   double x = 0, y = 0, theta = 0;
 };
@@ -30,6 +40,7 @@ struct WorldConfig {
   std::array<double, 2> ball{1.0, 0.0}, ball_velocity{0.0, 0.0};
   double ball_radius = 0.0325, ball_mass = 0.055;
   WalkLimits walk;
+  BallRolling rolling;
   double control_dt = 0.01; // the walk model and head servo update period, s
 };
 

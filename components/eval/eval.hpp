@@ -16,6 +16,7 @@ struct RunSetup {
   double vx = 0, vy = 0;          // the ball's initial velocity in the robot's frame, m/s
   bool noisy = false;
   std::string camera = "v3", field = "spl";
+  bool rolling() const { return vx != 0 || vy != 0; }
 };
 
 struct Run {

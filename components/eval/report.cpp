@@ -74,7 +74,7 @@ const std::vector<std::pair<const char *, std::function<std::string(const RunSet
                 : b > 0             ? "left"
                                     : "right";
        }},
-      {"ball", [](const RunSetup &s) { return s.vx != 0 || s.vy != 0 ? "rolling" : "still"; }},
+      {"ball", [](const RunSetup &s) { return s.rolling() ? "rolling" : "still"; }},
       {"camera", [](const RunSetup &s) { return s.camera; }},
       {"field", [](const RunSetup &s) { return s.field; }}};
   return a;
@@ -108,7 +108,7 @@ std::string run_json(const Run &r) {
          ", \"start_distance_m\": " + jnum(s.dist0) +
          ", \"start_bearing_deg\": " + jnum(s.bearing0 * 180 / M_PI) +
          ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) +
-         ", \"rolling\": " + jbool(s.vx != 0 || s.vy != 0) +
+         ", \"rolling\": " + jbool(s.rolling()) +
          ", \"ball_speed_mps\": " + jnum(std::hypot(s.vx, s.vy)) +
          ", \"noise\": " + jbool(s.noisy) + ", \"camera\": \"" + s.camera + "\", \"field\": \"" +
          s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" +
@@ -175,7 +175,7 @@ std::string progress_line(const Run &r, std::size_t i, std::size_t n) {
                 "| from %.2fm %+4.0fdeg%s %s %s%s",
                 i + 1, n, r.name.c_str(), r.success ? "ok  " : "FAIL", r.time, r.oracle, r.distance,
                 r.bearing * 180 / M_PI, s.dist0, s.bearing0 * 180 / M_PI,
-                s.vx != 0 || s.vy != 0 ? " rolling" : "", s.camera.c_str(), s.field.c_str(),
+                s.rolling() ? " rolling" : "", s.camera.c_str(), s.field.c_str(),
                 r.error.empty() ? "" : (" (" + r.error + ")").c_str());
   return buf;
 }

@@ -13,7 +13,11 @@ namespace fb::eval {
 
 namespace {
 
-constexpr double kVmax = 0.15, kWmax = 0.8; // the sim's WalkLimits defaults
+// The ball's velocity (world frame) as seen from a robot facing th.
+void set_velocity(RunSetup &s, double th, double vx, double vy) {
+  s.vx = std::cos(th) * vx + std::sin(th) * vy;
+  s.vy = -std::sin(th) * vx + std::cos(th) * vy;
+}
 
 struct Placed {
   double rx, ry, th, bx, by; // robot pose and ball, world frame
@@ -76,8 +80,7 @@ Run draw(Profile p, std::mt19937_64 &rng, std::uint64_t seed, int i, const std::
   double a = -M_PI + 2 * M_PI * U(rng); // the roll's direction, world frame
   double vx = rolling ? speed * std::cos(a) : 0, vy = rolling ? speed * std::sin(a) : 0;
   s.dist0 = d, s.bearing0 = b;
-  s.vx = std::cos(w.th) * vx + std::sin(w.th) * vy; // into the robot's frame
-  s.vy = -std::sin(w.th) * vx + std::cos(w.th) * vy;
+  set_velocity(s, w.th, vx, vy);
   r.name = "random_" + std::to_string(i);
   r.scenario = dir + "/" + r.name + ".scen.toml";
   std::ofstream f(r.scenario);
@@ -123,9 +126,7 @@ std::optional<Run> file_run(const std::string &file) {
     RunSetup &s = r.setup;
     s.dist0 = std::hypot(dx, dy);
     s.bearing0 = std::remainder(std::atan2(dy, dx) - th, 2 * M_PI);
-    double vx = w.ball_velocity[0], vy = w.ball_velocity[1];
-    s.vx = std::cos(th) * vx + std::sin(th) * vy;
-    s.vy = -std::sin(th) * vx + std::cos(th) * vy;
+    set_velocity(s, th, w.ball_velocity[0], w.ball_velocity[1]);
     s.noisy = sc.noise > 0;
     s.camera = sc.camera, s.field = sc.field;
   } catch (const fb::sim::BadScenario &e) {
@@ -139,15 +140,18 @@ std::optional<Run> file_run(const std::string &file) {
 double oracle_s(const RunSetup &s) {
   double px = s.dist0 * std::cos(s.bearing0), py = s.dist0 * std::sin(s.bearing0);
   double vx = s.vx, vy = s.vy;
-  auto need = [&] { return std::hypot(px, py) / kVmax + std::abs(std::atan2(py, px)) / kWmax; };
+  const fb::sim::WorldConfig world; // fb-sim's walk limits and rolling resistance
+  auto need = [&] {
+    return std::hypot(px, py) / world.walk.vx_max + std::abs(std::atan2(py, px)) / world.walk.w_max;
+  };
   if (vx == 0 && vy == 0)
     return need();
   constexpr double dt = 0.01;
   double t = 0;
-  for (; t < 120 && need() > t; t += dt) { // fb-sim's rolling resistance (world.cpp)
+  for (; t < 120 && need() > t; t += dt) {
     double v = std::hypot(vx, vy);
     if (v > 1e-9) {
-      double dec = (0.4 * std::tanh(v / 0.02) + 0.3 * v) * dt, nv = std::max(0.0, v - dec);
+      double nv = std::max(0.0, v - world.rolling.slowdown(v) * dt);
       vx *= nv / v, vy *= nv / v;
     }
     px += vx * dt, py += vy * dt;

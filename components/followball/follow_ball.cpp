@@ -123,8 +123,8 @@ public:
     in.pitch = pitch_pos_.value_or(0.0);
     in.bottom = camera_in_.value_or("top") == "bottom";
     in.head_sweeps = head_sweeps_.value_or(0);
+    auto cam = nao::CameraModel::named(model_.value_or("v3"));
     if (in.seen) { // where on the ground, by the camera model: right at the feet too
-      auto cam = nao::CameraModel::named(model_.value_or("v3"));
       if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y)) {
         in.ground_bearing = std::atan2(g->y(), g->x());
         in.ground_dist = g->norm();
@@ -137,7 +137,7 @@ public:
     in.body_rate = last_t_ > 0 ? (in.body_theta - last_theta_) / in.dt : 0.0;
     last_t_ = t, last_theta_ = in.body_theta;
     std::string was = mem_.state;
-    followball::FsmCommands c = followball::decide(mem_, in, params());
+    followball::FsmCommands c = followball::decide(mem_, in, params(cam));
     if (c.camera_bottom)
       set_camera(*c.camera_bottom);
     if (c.state != was)
@@ -170,14 +170,13 @@ public:
   }
 
 private:
-  followball::FsmParams params() const {
+  followball::FsmParams params(const nao::CameraModel &cam) const {
     followball::FsmParams p;
     p.yaw_turn = yaw_turn_, p.yaw_walk = yaw_walk_, p.yaw_stop = yaw_stop_;
     p.yaw_arc = yaw_arc_, p.arc_dist = arc_dist_;
     p.yaw_hold = yaw_hold_, p.stop_dist = stop_dist_, p.hold_dist = hold_dist_;
     p.still_rate = still_rate_, p.turn_kd = turn_kd_, p.turn_near_max = turn_near_max_;
     p.walk_min = walk_min_, p.slow_dist = slow_dist_, p.explore_steps = explore_steps_;
-    auto cam = nao::CameraModel::named(model_.value_or("v3"));
     p.to_bottom_dist = nao::nearest_ground(cam, nao::kHeadPitchMax, false) + switch_margin_;
     p.to_top_dist = p.to_bottom_dist + switch_back_;
     p.turn_gain = turn_gain_, p.steer_gain = steer_gain_, p.walk_near = walk_near_;
