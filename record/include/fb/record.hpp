@@ -1,0 +1,76 @@
+// Recording a blackboard to MCAP (fb-record) and reading a recording back (fb-record info).
+//
+// Each variable is a channel named as the variable, JSON-encoded with a JSON Schema per type
+// (fb.Bool, fb.Int64, fb.Float64, fb.String, fb.Vector, fb.Blob): {"value", "seq", "stamp_ns",
+// "writer"}; the log and publish times are the write's blackboard stamp. Images are
+// foxglove.CompressedImage (JPEG) or foxglove.RawImage, so Foxglove Studio shows the camera.
+// The component registry (states, holders, actuators, parameters, frequencies) is the channel
+// fb/registry, one message each time it changes. The metadata record "fb-record" says where and
+// how it was recorded and what was dropped.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "fb/mcap.hpp"
+#include "fb/result.hpp"
+
+namespace fb::record {
+
+struct Options {
+  std::string blackboard;
+  std::string out;
+  std::vector<std::string> include; // globs; none: everything but sys/
+  std::vector<std::string> exclude;
+  double duration_s = 0; // 0: until stopped
+  bool jpeg = true;
+  int jpeg_quality = 80;
+  double image_hz = 0; // 0: every frame
+  mcap::Compression compression = mcap::Compression::zstd;
+};
+
+struct ChannelReport {
+  std::string topic;
+  std::uint64_t messages = 0;
+  std::uint64_t dropped = 0; // writes that came and went before the recorder read them
+};
+struct Report {
+  std::uint64_t messages = 0, dropped = 0, bytes = 0;
+  double seconds = 0;
+  std::vector<ChannelReport> channels;
+  std::string ended; // why the recording ended: "stopped", "duration", "blackboard gone"
+};
+
+// The include/exclude rule: a name is recorded when it matches an include (or, with none, is not
+// under sys/) and no exclude.
+bool selected(const Options &o, const std::string &name);
+
+// Records until stop is set, the duration passed or the blackboard went away; the file is then
+// complete. Error: the blackboard or the file could not be opened (nothing is left behind).
+Result<Report> record(const Options &o, const std::atomic<bool> &stop);
+
+// What is in a recording (fb-record info): read from the whole data section, so a recording that
+// was never finished is described too.
+struct ChannelInfo {
+  std::uint16_t id = 0;
+  std::string topic, schema, encoding;
+  std::uint64_t messages = 0, dropped = 0;
+  std::uint64_t bytes = 0; // message payloads
+};
+struct Info {
+  std::string library, profile;
+  std::uint64_t start_ns = 0, end_ns = 0, messages = 0, chunks = 0;
+  std::uint64_t file_bytes = 0, compressed = 0, uncompressed = 0;
+  std::vector<std::string> compressions;
+  std::vector<ChannelInfo> channels;
+  std::vector<std::string> components; // "Name (state)" from the last fb/registry message
+  mcap::StringMap metadata;            // the "fb-record" metadata record
+  bool complete = false;
+  std::string stopped; // when incomplete: where and why the readable part ends
+};
+Result<Info> info(const std::string &path);
+std::string format_info(const std::string &path, const Info &i);
+
+} // namespace fb::record

@@ -1,0 +1,268 @@
+// The MCAP reader: the data section in file order, every length checked against the bytes there
+// and every chunk's CRC and size checked after decompression; the first bad or missing byte ends
+// the scan with what was read before it (a recording cut short by kill -9 ends at a whole chunk).
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <lz4frame.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zstd.h>
+
+#include "codec.hpp"
+#include "fb/types.hpp"
+
+namespace fb::mcap {
+
+using detail::In;
+
+std::uint32_t crc32(const void *data, std::size_t n, std::uint32_t crc) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k)
+        c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  crc = ~crc;
+  const auto *p = static_cast<const unsigned char *>(data);
+  for (std::size_t i = 0; i < n; ++i)
+    crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+namespace {
+
+// A chunk claiming more than this uncompressed is refused, not allocated (a hostile file).
+constexpr std::uint64_t kMaxChunkBytes = 1ull << 30;
+
+std::string at(std::uint64_t off) {
+  return "at byte " + std::to_string(off);
+}
+
+// The chunk's records, or "" with why set.
+std::string inflate(const std::string &comp, std::string_view body, std::uint64_t size,
+                    std::string &why) {
+  if (size > kMaxChunkBytes) {
+    why = "claims " + std::to_string(size) + " bytes uncompressed (at most 1 GiB)";
+    return {};
+  }
+  std::string out(std::size_t(size), '\0');
+  if (comp.empty()) {
+    if (body.size() != size)
+      why = "holds " + std::to_string(body.size()) + " bytes, claims " + std::to_string(size);
+    return std::string(body);
+  }
+  if (comp == "zstd") {
+    std::size_t n = ZSTD_decompress(out.data(), out.size(), body.data(), body.size());
+    if (ZSTD_isError(n) || n != size)
+      why = std::string("zstd: ") + (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "size differs");
+    return out;
+  }
+  if (comp == "lz4") {
+    LZ4F_dctx *ctx = nullptr;
+    (void)LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION);
+    std::size_t dst = out.size(), src = body.size();
+    std::size_t r = LZ4F_decompress(ctx, out.data(), &dst, body.data(), &src, nullptr);
+    LZ4F_freeDecompressionContext(ctx);
+    if (LZ4F_isError(r) || r != 0 || dst != size)
+      why = std::string("lz4: ") + (LZ4F_isError(r) ? LZ4F_getErrorName(r) : "size differs");
+    return out;
+  }
+  why = "unknown compression '" + printable(comp) + "'";
+  return {};
+}
+
+} // namespace
+
+namespace {
+
+// One record (not a chunk) to the visitor; false if its fields do not fit its length.
+bool visit_record(std::uint8_t op, std::string_view body, const Visitor &v) {
+  In r(body);
+  switch (op) {
+  case detail::kHeader: {
+    std::string profile = r.str(), lib = r.str();
+    if (r.ok && v.header)
+      v.header(profile, lib);
+    break;
+  }
+  case detail::kSchema: {
+    Schema s;
+    s.id = r.u16(), s.name = r.str(), s.encoding = r.str(), s.data = r.str();
+    if (r.ok && v.schema)
+      v.schema(s);
+    break;
+  }
+  case detail::kChannel: {
+    Channel c;
+    c.id = r.u16(), c.schema_id = r.u16(), c.topic = r.str(), c.message_encoding = r.str();
+    c.metadata = r.map();
+    if (r.ok && v.channel)
+      v.channel(c);
+    break;
+  }
+  case detail::kMessage: {
+    Message m;
+    m.channel_id = r.u16(), m.sequence = r.u32(), m.log_time = r.u64(), m.publish_time = r.u64();
+    m.data = std::string(r.rest());
+    if (r.ok && v.message)
+      v.message(m);
+    break;
+  }
+  case detail::kMetadata: {
+    std::string name = r.str();
+    StringMap kv = r.map();
+    if (r.ok && v.metadata)
+      v.metadata(name, kv);
+    break;
+  }
+  default:
+    break; // indexes, statistics, attachments, records of later versions: not needed here
+  }
+  return r.ok;
+}
+
+// A chunk: decompressed, checked, its records visited. "" or what was wrong.
+std::string visit_chunk(std::string_view body, const Visitor &v) {
+  In r(body);
+  r.u64(), r.u64();
+  std::uint64_t size = r.u64();
+  std::uint32_t crc = r.u32();
+  std::string comp = r.str();
+  std::string_view packed = r.take(r.u64());
+  if (!r.ok)
+    return "its fields do not fit its length";
+  std::string why;
+  std::string raw = inflate(comp, packed, size, why);
+  if (!why.empty())
+    return why;
+  if (crc != 0 && crc32(raw.data(), raw.size()) != crc)
+    return "CRC mismatch";
+  In in(raw);
+  while (in.at < in.n) {
+    std::uint8_t op = in.u8();
+    std::string_view rec = in.take(in.u64());
+    if (!in.ok)
+      return "a record inside runs past the chunk's end";
+    if (!visit_record(op, rec, v))
+      return "a record inside (opcode " + std::to_string(op) + ") does not fit its length";
+  }
+  if (v.chunk)
+    v.chunk(comp, packed.size(), size);
+  return {};
+}
+
+bool footer_ok(std::string_view file, std::uint64_t summary_from) {
+  if (file.size() < detail::kFooterBytes + 8 ||
+      file.substr(file.size() - 8) != std::string_view(detail::kMagic, 8))
+    return false;
+  In f(file.substr(file.size() - 8 - detail::kFooterBytes, detail::kFooterBytes));
+  if (f.u8() != detail::kFooter || f.u64() != 20)
+    return false;
+  std::uint64_t start = f.u64();
+  return start >= summary_from && start <= file.size();
+}
+
+} // namespace
+
+Result<ScanEnd> scan(const std::string &path, const Visitor &v) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    return {Errc::not_found, path + ": cannot open: " + std::strerror(errno)};
+  struct stat st {};
+  fstat(fd, &st);
+  ScanEnd end;
+  end.size = std::uint64_t(st.st_size);
+  if (end.size < 8) {
+    ::close(fd);
+    return {Errc::invalid_argument, path + ": not an MCAP file (shorter than its magic)"};
+  }
+  void *map = mmap(nullptr, end.size, PROT_READ, MAP_PRIVATE, fd, 0);
+  ::close(fd);
+  if (map == MAP_FAILED)
+    return {Errc::system, path + ": cannot map: " + std::strerror(errno)};
+  std::string_view file(static_cast<const char *>(map), end.size);
+  if (file.substr(0, 8) != std::string_view(detail::kMagic, 8)) {
+    munmap(map, end.size);
+    return {Errc::invalid_argument, path + ": not an MCAP file (no MCAP magic at its start)"};
+  }
+  In in(file);
+  in.at = end.valid = 8;
+  while (true) {
+    if (in.at == in.n) {
+      end.stopped = "the file ends " + at(in.at) + " without a data end (not finished)";
+      break;
+    }
+    std::uint64_t rec_at = in.at;
+    std::uint8_t op = in.u8();
+    std::string_view body = in.take(in.u64());
+    if (!in.ok) {
+      end.stopped = "the record " + at(rec_at) + " runs past the end of the file (cut short)";
+      break;
+    }
+    if (op == detail::kDataEnd) {
+      end.valid = in.at;
+      end.complete = footer_ok(file, in.at);
+      if (!end.complete)
+        end.stopped = "no summary and footer after the data end";
+      break;
+    }
+    std::string why = op == detail::kChunk        ? visit_chunk(body, v)
+                      : visit_record(op, body, v) ? ""
+                                                  : "its fields do not fit its length";
+    if (!why.empty()) {
+      end.stopped = "the record " + at(rec_at) + " (opcode " + std::to_string(op) + "): " + why;
+      break;
+    }
+    end.valid = in.at;
+  }
+  munmap(map, end.size);
+  return end;
+}
+
+Result<ScanEnd> recover(const std::string &in, const std::string &out, const WriterOptions &o) {
+  const std::string tmp = out + ".recovering";
+  auto w = Writer::create(tmp, o);
+  if (!w)
+    return w.error();
+  Status st; // the first failure to write the new file
+  Visitor v;
+  v.schema = [&](const Schema &s) {
+    if (st)
+      st = w->add_schema(s);
+  };
+  v.channel = [&](const Channel &c) {
+    if (st)
+      st = w->add_channel(c);
+  };
+  v.message = [&](const Message &m) {
+    Status put = w->write(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data);
+    if (st && put.code() != Errc::not_found) // a message of no channel read is left out
+      st = put;
+  };
+  v.metadata = [&](const std::string &name, const StringMap &kv) {
+    if (st)
+      st = w->add_metadata(name, kv);
+  };
+  auto end = scan(in, v);
+  if (st)
+    st = w->close();
+  if (!end || !st) {
+    ::unlink(tmp.c_str());
+    return end ? Result<ScanEnd>(st.error()) : end;
+  }
+  if (::rename(tmp.c_str(), out.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    return {Errc::system, out + ": cannot write: " + std::strerror(errno)};
+  }
+  return end;
+}
+
+} // namespace fb::mcap

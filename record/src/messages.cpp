@@ -1,0 +1,245 @@
+// The recorded messages' JSON. Foxglove's image schemas are its published JSON Schemas (fields
+// timestamp, frame_id, format|encoding, data as base64); our own fields ride beside them.
+#include "messages.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace fb::record::msg {
+
+using nlohmann::json;
+
+namespace {
+
+json meta_props() {
+  return {{"seq", {{"type", "integer"}}},
+          {"stamp_ns", {{"type", "integer"}}},
+          {"writer", {{"type", "string"}}}};
+}
+
+std::string value_schema(const char *title, json value) {
+  json props = meta_props();
+  props["value"] = std::move(value);
+  return json{{"title", title}, {"type", "object"}, {"properties", props}}.dump();
+}
+
+json time_schema() {
+  return {{"type", "object"},
+          {"properties",
+           {{"sec", {{"type", "integer"}, {"minimum", 0}}},
+            {"nsec", {{"type", "integer"}, {"minimum", 0}, {"maximum", 999999999}}}}}};
+}
+
+std::string image_schema(bool compressed) {
+  json props = meta_props();
+  props["timestamp"] = time_schema();
+  props["frame_id"] = {{"type", "string"}};
+  props["data"] = {{"type", "string"}, {"contentEncoding", "base64"}};
+  props["frame"] = {{"type", "integer"}};
+  if (compressed) {
+    props["format"] = {{"type", "string"}};
+  } else {
+    for (const char *k : {"width", "height", "step"})
+      props[k] = {{"type", "integer"}, {"minimum", 0}};
+    props["encoding"] = {{"type", "string"}};
+  }
+  return json{{"title", compressed ? "foxglove.CompressedImage" : "foxglove.RawImage"},
+              {"type", "object"},
+              {"properties", props}}
+      .dump();
+}
+
+json number_or_null(double d) {
+  return std::isfinite(d) ? json(d) : json(nullptr);
+}
+
+json value_json(const Value &v) {
+  if (auto *b = std::get_if<bool>(&v))
+    return *b;
+  if (auto *i = std::get_if<std::int64_t>(&v))
+    return *i;
+  if (auto *d = std::get_if<double>(&v))
+    return number_or_null(*d);
+  if (auto *s = std::get_if<std::string>(&v))
+    return json(*s); // JSON strings are UTF-8: a string that is none is dumped with replacements
+  if (auto *vec = std::get_if<std::vector<double>>(&v)) {
+    json a = json::array();
+    for (double d : *vec)
+      a.push_back(number_or_null(d));
+    return a;
+  }
+  return nullptr;
+}
+
+std::string dump(const json &j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+// The image as 8-bit BGR or gray, for the JPEG encoder.
+cv::Mat to_bgr(const BlobHeader &h, const std::byte *px) {
+  auto *p = const_cast<std::byte *>(px); // read only: cv::Mat has no const view
+  int w = int(h.width), hh = int(h.height);
+  cv::Mat m, out;
+  switch (h.format) {
+  case PixelFormat::gray8:
+    return cv::Mat(hh, w, CV_8UC1, p, h.stride);
+  case PixelFormat::bgr8:
+    return cv::Mat(hh, w, CV_8UC3, p, h.stride);
+  case PixelFormat::rgb8:
+    cv::cvtColor(cv::Mat(hh, w, CV_8UC3, p, h.stride), out, cv::COLOR_RGB2BGR);
+    return out;
+  case PixelFormat::hsv8:
+    cv::cvtColor(cv::Mat(hh, w, CV_8UC3, p, h.stride), out, cv::COLOR_HSV2BGR);
+    return out;
+  case PixelFormat::yuv422:
+    cv::cvtColor(cv::Mat(hh, w, CV_8UC2, p, h.stride), out, cv::COLOR_YUV2BGR_YUYV);
+    return out;
+  default:
+    return m;
+  }
+}
+
+const char *raw_encoding(PixelFormat f) {
+  switch (f) {
+  case PixelFormat::gray8:
+    return "mono8";
+  case PixelFormat::rgb8:
+    return "rgb8";
+  case PixelFormat::yuv422:
+    return "yuyv";
+  default:
+    return "bgr8";
+  }
+}
+
+} // namespace
+
+std::vector<mcap::Schema> schemas() {
+  const char *js = "jsonschema";
+  return {
+      {kBool, "fb.Bool", js, value_schema("fb.Bool", {{"type", "boolean"}})},
+      {kInt64, "fb.Int64", js, value_schema("fb.Int64", {{"type", "integer"}})},
+      {kFloat64, "fb.Float64", js, value_schema("fb.Float64", {{"type", {"number", "null"}}})},
+      {kString, "fb.String", js, value_schema("fb.String", {{"type", "string"}})},
+      {kVector, "fb.Vector", js,
+       value_schema("fb.Vector", {{"type", "array"}, {"items", {{"type", {"number", "null"}}}}})},
+      {kBlob, "fb.Blob", js,
+       value_schema("fb.Blob", {{"type", "string"}, {"contentEncoding", "base64"}})},
+      {kCompressedImage, "foxglove.CompressedImage", js, image_schema(true)},
+      {kRawImage, "foxglove.RawImage", js, image_schema(false)},
+      {kRegistry, "fb.Registry", js,
+       json{{"title", "fb.Registry"},
+            {"type", "object"},
+            {"properties", {{"components", {{"type", "array"}}}}}}
+           .dump()},
+  };
+}
+
+std::uint16_t schema_for(Type t, bool image, bool jpeg) {
+  switch (t) {
+  case Type::boolean:
+    return kBool;
+  case Type::int64:
+    return kInt64;
+  case Type::float64:
+    return kFloat64;
+  case Type::string:
+    return kString;
+  case Type::vector:
+    return kVector;
+  case Type::blob:
+    return image ? (jpeg ? kCompressedImage : kRawImage) : kBlob;
+  default:
+    return 0;
+  }
+}
+
+std::string sample_json(const Sample &s) {
+  return dump({{"value", value_json(s.value)},
+               {"seq", s.seq},
+               {"stamp_ns", s.stamp_ns},
+               {"writer", s.writer}});
+}
+
+std::string base64(const unsigned char *p, std::size_t n) {
+  static const char *t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string o;
+  o.reserve((n + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < n; i += 3) {
+    std::uint32_t v = (p[i] << 16) | (p[i + 1] << 8) | p[i + 2];
+    o += t[v >> 18], o += t[(v >> 12) & 63], o += t[(v >> 6) & 63], o += t[v & 63];
+  }
+  if (i < n) {
+    std::uint32_t v = p[i] << 16 | (i + 1 < n ? p[i + 1] << 8 : 0);
+    o += t[v >> 18], o += t[(v >> 12) & 63];
+    o += i + 1 < n ? t[(v >> 6) & 63] : '=';
+    o += '=';
+  }
+  return o;
+}
+
+std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, int quality) {
+  const BlobHeader &h = v.header();
+  auto bytes = v.data();
+  const auto *u = reinterpret_cast<const unsigned char *>(bytes.data());
+  json j{{"seq", v.seq()}, {"stamp_ns", v.stamp_ns()}, {"writer", writer}};
+  if (h.format == PixelFormat::none) {
+    j["value"] = base64(u, bytes.size());
+    return dump(j);
+  }
+  if (!validate_image(h, bytes.size()))
+    return {};
+  j["timestamp"] = {{"sec", h.capture_ns / 1000000000}, {"nsec", h.capture_ns % 1000000000}};
+  j["frame_id"] = "camera";
+  j["frame"] = h.frame;
+  if (jpeg) {
+    std::vector<unsigned char> out;
+    cv::Mat m = to_bgr(h, bytes.data());
+    if (m.empty() || !cv::imencode(".jpg", m, out, {cv::IMWRITE_JPEG_QUALITY, quality}))
+      return {};
+    j["format"] = "jpeg";
+    j["data"] = base64(out.data(), out.size());
+    return dump(j);
+  }
+  if (h.format == PixelFormat::hsv8) { // Foxglove has no HSV: stored as BGR
+    cv::Mat m = to_bgr(h, bytes.data());
+    j["encoding"] = "bgr8", j["width"] = h.width, j["height"] = h.height, j["step"] = m.step[0];
+    j["data"] = base64(m.data, m.step[0] * m.rows);
+    return dump(j);
+  }
+  j["encoding"] = raw_encoding(h.format);
+  j["width"] = h.width, j["height"] = h.height, j["step"] = h.stride;
+  j["data"] = base64(u, std::size_t(h.stride) * h.height);
+  return dump(j);
+}
+
+std::string registry_json(const std::vector<ComponentInfo> &cs) {
+  json a = json::array();
+  for (auto &c : cs) {
+    json holders = json::array(), params = json::array();
+    for (auto &h : c.holders)
+      holders.push_back({{"name", h.name}, {"component", h.component}});
+    for (auto &p : c.params)
+      params.push_back({{"name", p.name},
+                        {"type", type_name(p.type)},
+                        {"default", p.def},
+                        {"min", p.min},
+                        {"max", p.max}});
+    a.push_back({{"name", c.name},
+                 {"state", state_name(c.state)},
+                 {"pid", c.pid},
+                 {"alive", c.alive},
+                 {"hung", c.hung},
+                 {"freq_hz", c.freq_hz},
+                 {"actuators", c.actuators},
+                 {"holders", holders},
+                 {"params", params},
+                 {"activations", c.activations}});
+  }
+  return dump({{"components", a}});
+}
+
+} // namespace fb::record::msg

@@ -1,0 +1,42 @@
+// What a recorded message looks like: the JSON Schemas of the channels and the JSON of a sample,
+// an image (Foxglove's CompressedImage or RawImage) and the component registry.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "fb/activation.hpp"
+#include "fb/blackboard.hpp"
+#include "fb/mcap.hpp"
+
+namespace fb::record::msg {
+
+// Schema ids, fixed: every recording carries all of them.
+enum SchemaId : std::uint16_t {
+  kBool = 1,
+  kInt64,
+  kFloat64,
+  kString,
+  kVector,
+  kBlob,
+  kCompressedImage,
+  kRawImage,
+  kRegistry,
+};
+std::vector<mcap::Schema> schemas();
+// The schema a variable of type t is recorded with (images: by the recorder's image choice).
+std::uint16_t schema_for(Type t, bool image, bool jpeg);
+
+// {"value":V,"seq":N,"stamp_ns":T,"writer":"W"} (NaN and infinities as null).
+std::string sample_json(const Sample &s);
+// An image as foxglove.CompressedImage (jpeg) or foxglove.RawImage, with the blackboard's seq,
+// writer and frame beside Foxglove's fields; a blob that is no image as fb.Blob. Empty when the
+// header does not describe the bytes (validate_image): such a frame is not recorded.
+std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, int quality);
+// The registry as {"components":[{name, state, pid, alive, hung, freq_hz, actuators, holders,
+// params, activations}]}.
+std::string registry_json(const std::vector<ComponentInfo> &cs);
+
+std::string base64(const unsigned char *p, std::size_t n);
+
+} // namespace fb::record::msg

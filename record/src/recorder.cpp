@@ -1,0 +1,370 @@
+// fb-record's recorder. Threads: the main loop finds new variables (and registry changes) every
+// 100 ms; WaitSet workers (128 variables each, and one per blob, whose encoding takes
+// milliseconds) read each write as it happens and queue its message; the writer thread alone
+// owns the MCAP file. Nothing here ever waits on a blackboard writer: reads never block, and a
+// write the recorder could not read before the next one replaced it is counted as dropped, by
+// the gap in the variable's seq.
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <fnmatch.h>
+#include <mutex>
+#include <thread>
+
+#include "fb/record.hpp"
+#include "fb/waitset.hpp"
+#include "messages.hpp"
+
+namespace fb::record {
+
+bool selected(const Options &o, const std::string &name) {
+  auto any = [&](const std::vector<std::string> &globs) {
+    for (auto &g : globs)
+      if (fnmatch(g.c_str(), name.c_str(), 0) == 0)
+        return true;
+    return false;
+  };
+  bool in = o.include.empty() ? name.rfind("sys/", 0) != 0 : any(o.include);
+  return in && !any(o.exclude);
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+constexpr auto kScanEvery = 100ms;
+// A chunk ends at least this often, so a recorder killed with -9 loses at most this much.
+constexpr auto kChunkEvery = 1s;
+// Messages waiting for the writer beyond this are dropped (and counted), never buffered on.
+constexpr std::size_t kQueueBytes = 256u << 20;
+const char *kRegistryTopic = "fb/registry";
+
+struct Var {
+  Handle h;
+  std::string name;
+  Type type = Type::none;
+  std::uint16_t channel = 0;
+  std::uint64_t last_seq = 0;      // its worker's alone
+  std::uint64_t last_image_ns = 0; // its worker's alone
+  std::atomic<std::uint64_t> messages{0}, dropped{0};
+  std::atomic<bool> gone{false};
+};
+
+struct Item {
+  bool is_channel = false;
+  mcap::Channel ch;
+  std::uint16_t channel = 0;
+  std::uint32_t seq = 0;
+  std::uint64_t t = 0;
+  std::string data;
+  Var *var = nullptr;
+};
+
+struct Worker {
+  std::thread t;
+  std::mutex m;
+  std::vector<Var *> incoming;
+  std::size_t count = 0;
+  bool blob = false;
+};
+
+class Recorder {
+public:
+  Recorder(const Options &o, Blackboard bb, mcap::Writer w)
+      : o_(o), bb_(std::move(bb)), w_(std::move(w)) {}
+  Result<Report> run(const std::atomic<bool> &stop);
+
+private:
+  void scan();
+  void add(const VarInfo &v);
+  void work(Worker &w);
+  void take(Var &v);
+  void push(Item &&it);
+  void write_loop();
+  void registry();
+  void warn_drops();
+  Report report(const std::string &ended);
+
+  Options o_;
+  Blackboard bb_;
+  mcap::Writer w_;
+  std::deque<Var> vars_; // stable addresses; grown by the main thread only
+  std::map<std::string, Var *> by_name_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::uint16_t next_channel_ = 1, registry_channel_ = 0;
+  std::string last_registry_;
+  std::atomic<bool> stop_workers_{false};
+  std::mutex qm_;
+  std::condition_variable qcv_;
+  std::deque<Item> q_;
+  std::size_t q_bytes_ = 0;
+  bool q_done_ = false;
+  Status write_error_;
+  std::uint64_t warned_dropped_ = 0;
+  std::uint64_t registry_messages_ = 0;
+};
+
+void Recorder::push(Item &&it) {
+  {
+    std::lock_guard lk(qm_);
+    if (!it.is_channel && q_bytes_ + it.data.size() > kQueueBytes) {
+      if (it.var)
+        ++it.var->dropped;
+      return;
+    }
+    q_bytes_ += it.data.size();
+    q_.push_back(std::move(it));
+  }
+  qcv_.notify_one();
+}
+
+void Recorder::write_loop() {
+  auto last_chunk = Clock::now();
+  while (true) {
+    std::deque<Item> batch;
+    bool done;
+    {
+      std::unique_lock lk(qm_);
+      qcv_.wait_for(lk, kScanEvery, [&] { return !q_.empty() || q_done_; });
+      batch.swap(q_);
+      q_bytes_ = 0;
+      done = q_done_;
+    }
+    for (auto &it : batch) {
+      Status st =
+          it.is_channel ? w_.add_channel(it.ch) : w_.write(it.channel, it.seq, it.t, it.t, it.data);
+      if (!st && write_error_)
+        write_error_ = st;
+      if (st && it.var)
+        ++it.var->messages;
+    }
+    if (Clock::now() - last_chunk >= kChunkEvery) {
+      if (auto st = w_.flush(); !st && write_error_)
+        write_error_ = st;
+      last_chunk = Clock::now();
+    }
+    if (done && batch.empty())
+      return;
+  }
+}
+
+void Recorder::add(const VarInfo &v) {
+  auto h = bb_.find(v.name);
+  if (!h)
+    return;
+  Var &var = vars_.emplace_back();
+  var.h = *h, var.name = v.name, var.type = v.type, var.channel = next_channel_++;
+  by_name_[v.name] = &var;
+  bool image = v.type == Type::blob; // decided per frame; the channel says what it carries
+  if (image) {
+    auto view = bb_.view(*h);
+    image = !view || view->header().format != PixelFormat::none;
+  }
+  Item it;
+  it.is_channel = true;
+  it.ch = {var.channel,
+           msg::schema_for(v.type, image, o_.jpeg),
+           v.name,
+           "json",
+           {{"fb.type", type_name(v.type)}}};
+  push(std::move(it));
+  Worker *w = nullptr;
+  for (auto &x : workers_)
+    if (!x->blob && v.type != Type::blob && x->count < WaitSet::kCapacity)
+      w = x.get();
+  if (!w) {
+    workers_.push_back(std::make_unique<Worker>());
+    w = workers_.back().get();
+    w->blob = v.type == Type::blob;
+    w->t = std::thread([this, w] { work(*w); });
+  }
+  std::lock_guard lk(w->m);
+  w->incoming.push_back(&var);
+  ++w->count;
+}
+
+void Recorder::scan() {
+  for (auto &v : bb_.list("*")) {
+    if (!selected(o_, v.name) || v.type == Type::none)
+      continue;
+    auto it = by_name_.find(v.name);
+    if (it != by_name_.end() && !it->second->gone)
+      continue; // known; a variable removed and declared again gets a new channel of its name
+    add(v);
+  }
+}
+
+void Recorder::work(Worker &w) {
+  WaitSet ws(bb_);
+  std::map<std::uint32_t, Var *> of; // handle index -> variable
+  while (!stop_workers_) {
+    std::vector<Var *> fresh;
+    {
+      std::lock_guard lk(w.m);
+      fresh.swap(w.incoming);
+    }
+    for (Var *v : fresh) {
+      (void)ws.attach(v->h);
+      of[v->h.index] = v;
+      take(*v); // its value when recording began
+    }
+    auto got = ws.wait(after(kScanEvery));
+    if (!got)
+      return; // the blackboard is gone: the main loop sees it too
+    for (Handle h : *got) {
+      Var &v = *of[h.index];
+      take(v);
+      if (v.gone)
+        ws.detach(h);
+    }
+  }
+}
+
+void Recorder::take(Var &v) {
+  auto s = bb_.read(v.h);
+  if (!s) {
+    if (s.code() == Errc::removed)
+      v.gone = true;
+    return;
+  }
+  if (s->seq == 0 || s->seq == v.last_seq)
+    return;
+  if (v.last_seq && s->seq > v.last_seq + 1)
+    v.dropped += s->seq - v.last_seq - 1;
+  v.last_seq = s->seq;
+  Item it;
+  it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq), it.t = s->stamp_ns;
+  if (v.type != Type::blob) {
+    it.data = msg::sample_json(*s);
+    return push(std::move(it));
+  }
+  if (o_.image_hz > 0 && v.last_image_ns &&
+      double(s->stamp_ns - v.last_image_ns) < 1e9 / o_.image_hz)
+    return; // over the --image-hz cap: skipped on purpose, not dropped
+  auto view = bb_.view(v.h);
+  if (!view)
+    return;
+  v.last_image_ns = s->stamp_ns;
+  it.t = view->stamp_ns();
+  it.seq = std::uint32_t(view->seq());
+  it.data = msg::blob_json(*view, view->seq() == s->seq ? s->writer : "", o_.jpeg, o_.jpeg_quality);
+  if (view->seq() > v.last_seq) { // a newer frame came between the two reads
+    v.dropped += view->seq() - v.last_seq - 1;
+    v.last_seq = view->seq();
+  }
+  if (!it.data.empty())
+    push(std::move(it));
+}
+
+void Recorder::registry() {
+  std::string j = msg::registry_json(components(bb_));
+  if (j == last_registry_)
+    return;
+  last_registry_ = j;
+  ++registry_messages_;
+  Item it;
+  it.channel = registry_channel_, it.t = bb_.now_ns(), it.data = std::move(j);
+  push(std::move(it));
+}
+
+void Recorder::warn_drops() {
+  std::uint64_t total = 0;
+  std::string which;
+  for (auto &v : vars_)
+    if (std::uint64_t d = v.dropped) {
+      total += d;
+      which += " " + v.name + " " + std::to_string(d);
+    }
+  if (total > warned_dropped_)
+    std::fprintf(stderr, "fb-record: dropped so far: %llu (%s )\n", (unsigned long long)total,
+                 which.c_str() + 1);
+  warned_dropped_ = total;
+}
+
+Result<Report> Recorder::run(const std::atomic<bool> &stop) {
+  for (auto &s : msg::schemas())
+    if (auto st = w_.add_schema(s); !st)
+      return st.error();
+  registry_channel_ = next_channel_++;
+  Item reg;
+  reg.is_channel = true;
+  reg.ch = {registry_channel_, msg::kRegistry, kRegistryTopic, "json", {}};
+  push(std::move(reg));
+  std::thread writer([this] { write_loop(); });
+  const auto start = Clock::now();
+  auto last_warn = start;
+  std::string ended = "stopped";
+  while (!stop) {
+    if (!bb_.alive()) {
+      ended = "blackboard gone";
+      break;
+    }
+    scan();
+    registry();
+    if (Clock::now() - last_warn >= 1s)
+      warn_drops(), last_warn = Clock::now();
+    if (o_.duration_s > 0 && Clock::now() - start >= std::chrono::duration<double>(o_.duration_s)) {
+      ended = "duration";
+      break;
+    }
+    std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+  }
+  stop_workers_ = true;
+  for (auto &w : workers_)
+    w->t.join();
+  {
+    std::lock_guard lk(qm_);
+    q_done_ = true;
+  }
+  qcv_.notify_one();
+  writer.join();
+  Report r = report(ended);
+  r.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  mcap::StringMap meta{{"blackboard", bb_.blackboard_name()},
+                       {"clock", bb_.clock_mode() == ClockMode::external ? "external" : "wall"},
+                       {"ended", ended},
+                       {"dropped", std::to_string(r.dropped)}};
+  for (auto &c : r.channels)
+    meta["dropped/" + c.topic] = std::to_string(c.dropped);
+  Status st = write_error_;
+  if (st)
+    st = w_.add_metadata("fb-record", meta);
+  if (st)
+    st = w_.close();
+  if (!st)
+    return st.error();
+  r.bytes = w_.stats().file_bytes;
+  return r;
+}
+
+Report Recorder::report(const std::string &ended) {
+  Report r;
+  r.ended = ended;
+  r.channels.push_back({kRegistryTopic, registry_messages_, 0});
+  r.messages += registry_messages_;
+  for (auto &v : vars_) {
+    r.channels.push_back({v.name, v.messages, v.dropped});
+    r.messages += v.messages;
+    r.dropped += v.dropped;
+  }
+  return r;
+}
+
+} // namespace
+
+Result<Report> record(const Options &o, const std::atomic<bool> &stop) {
+  auto bb = Blackboard::attach(o.blackboard, "fb-record");
+  if (!bb)
+    return bb.error();
+  mcap::WriterOptions wo;
+  wo.compression = o.compression;
+  auto w = mcap::Writer::create(o.out, wo);
+  if (!w)
+    return w.error();
+  Recorder rec(o, std::move(*bb), std::move(*w));
+  return rec.run(stop);
+}
+
+} // namespace fb::record
