@@ -45,9 +45,10 @@ int run_record(Args &a, const std::atomic<bool> &stop) {
   }
   a.rec.jpeg = a.image == "jpeg";
   a.rec.compression = mcap::parse_compression(a.compression).value_or(mcap::Compression::zstd);
-  std::fprintf(stderr, "fb-record: recording blackboard '%s' to %s\n", a.rec.blackboard.c_str(),
-               a.rec.out.c_str());
-  auto r = record(a.rec, stop);
+  auto r = record(a.rec, stop, [&] {
+    std::fprintf(stderr, "fb-record: recording blackboard '%s' to %s\n", a.rec.blackboard.c_str(),
+                 a.rec.out.c_str());
+  });
   if (!r) {
     std::fprintf(stderr, "fb-record: %s\n", r.message().c_str());
     return r.code() == Errc::no_daemon || r.code() == Errc::version_mismatch ? 4 : 1;

@@ -87,6 +87,25 @@ add_dependencies(determinism_test fb-eval fb-judge fb-launch fbd fb-sim fb-ballp
                  fb-gostraight fb-followball)
 # RUN_SERIAL: its CPU hogs must not slow the tests that run beside it.
 gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim RUN_SERIAL TRUE)
+# Recording: the reference MCAP reader (@mcap/core, Foxglove's) from npm, installed into the build
+# folder once per build (the fixture), pinned by tests/helpers/npm/package-lock.json, with the
+# scripts that use it (an .mjs finds its packages from its own folder up).
+find_program(NPM npm)
+add_test(NAME Npm.InstallReferenceClients
+         COMMAND sh -c "mkdir -p npm && cp ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package-lock.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/mcap_check.mjs npm/ && cd npm && ${NPM} ci --no-audit --no-fund --ignore-scripts --loglevel=error"
+         WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(Npm.InstallReferenceClients PROPERTIES FIXTURES_SETUP npm LABELS integration
+                     TIMEOUT 300)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+add_executable(record_test record_test.cpp)
+target_link_libraries(record_test PRIVATE fb_record GTest::gtest_main nlohmann_json::nlohmann_json
+                                          ${OpenCV_LIBS})
+target_compile_definitions(record_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+                                               FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                               FB_NPM_DIR="${CMAKE_BINARY_DIR}/npm")
+add_dependencies(record_test fbd fb-record fb-sim)
+gtest_discover_tests(record_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS integration
+                     FIXTURES_REQUIRED npm)
 fb_test(hardening_test nlohmann_json::nlohmann_json)
 add_dependencies(hardening_test fbctl fb-imgdump fb-ballperception fb-launch)
 

@@ -183,6 +183,40 @@ inline pid_t fork_child(const std::function<int()> &fn) {
   return pid;
 }
 
+// A child process that is SIGTERMed (SIGKILLed if it ignores that) and reaped at scope exit.
+struct Child {
+  pid_t pid = -1;
+  Child() = default;
+  explicit Child(const std::vector<std::string> &argv, int stderr_fd = -1)
+      : pid(spawn(argv, stderr_fd)) {}
+  Child(Child &&o) noexcept : pid(o.pid) { o.pid = -1; }
+  Child &operator=(Child &&o) noexcept {
+    std::swap(pid, o.pid);
+    return *this;
+  }
+  ~Child() { stop(); }
+  // Sends sig and waits; the wait status (-1 if it had to be killed or was not running).
+  int stop(int sig = SIGTERM) {
+    if (pid <= 0)
+      return -1;
+    kill(pid, sig);
+    int st = wait_exit(pid);
+    if (st == -1) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+    pid = -1;
+    return st;
+  }
+  // Waits for it to exit on its own; the wait status, or -1 at the deadline (still running).
+  int wait(std::chrono::milliseconds limit = std::chrono::milliseconds(60000)) {
+    int st = wait_exit(pid, limit);
+    if (st != -1)
+      pid = -1;
+    return st;
+  }
+};
+
 inline int exit_code(int status) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }

@@ -220,6 +220,9 @@ void Recorder::work(Worker &w) {
         ws.detach(h);
     }
   }
+  for (auto &[index, v] : of) // the last value of each, however the recording ends
+    if (!v->gone)
+      take(*v);
 }
 
 void Recorder::take(Var &v) {
@@ -354,7 +357,8 @@ Report Recorder::report(const std::string &ended) {
 
 } // namespace
 
-Result<Report> record(const Options &o, const std::atomic<bool> &stop) {
+Result<Report> record(const Options &o, const std::atomic<bool> &stop,
+                      const std::function<void()> &started) {
   auto bb = Blackboard::attach(o.blackboard, "fb-record");
   if (!bb)
     return bb.error();
@@ -363,6 +367,8 @@ Result<Report> record(const Options &o, const std::atomic<bool> &stop) {
   auto w = mcap::Writer::create(o.out, wo);
   if (!w)
     return w.error();
+  if (started)
+    started();
   Recorder rec(o, std::move(*bb), std::move(*w));
   return rec.run(stop);
 }

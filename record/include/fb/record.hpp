@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -48,8 +49,10 @@ struct Report {
 bool selected(const Options &o, const std::string &name);
 
 // Records until stop is set, the duration passed or the blackboard went away; the file is then
-// complete. Error: the blackboard or the file could not be opened (nothing is left behind).
-Result<Report> record(const Options &o, const std::atomic<bool> &stop);
+// complete. started runs once the blackboard and the file are open. Error: the blackboard or the
+// file could not be opened (nothing is left behind).
+Result<Report> record(const Options &o, const std::atomic<bool> &stop,
+                      const std::function<void()> &started = {});
 
 // What is in a recording (fb-record info): read from the whole data section, so a recording that
 // was never finished is described too.

@@ -1,0 +1,367 @@
+// Recording: our MCAP writer and reader on crafted files (every compression, cut and corrupt
+// tails, recovery), then fb-record on a live fb-sim session read back by the reference reader,
+// @mcap/core (tests/helpers/mcap_check.mjs, installed into the build folder by the npm fixture),
+// killed with -9 and recovered, and fed bad input.
+#include <fcntl.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "fb/mcap.hpp"
+#include "fb/record.hpp"
+#include "fb_test_util.hpp"
+
+using namespace fbtest;
+using namespace fb;
+using nlohmann::json;
+
+namespace {
+
+std::string tmp_file(const char *tag, const char *ext = ".mcap") {
+  return "/tmp/" + unique_name(tag) + ext;
+}
+
+// Writes `chunks` chunks of `per_chunk` messages on three channels; returns the messages' data.
+std::vector<std::string> write_file(const std::string &path, mcap::Compression c, int chunks,
+                                    int per_chunk) {
+  mcap::WriterOptions o;
+  o.compression = c;
+  o.chunk_bytes = 1u << 30; // chunks end where flush() says
+  auto w = mcap::Writer::create(path, o);
+  EXPECT_TRUE(w.ok()) << w.message();
+  EXPECT_TRUE(w->add_schema({1, "fb.Float64", "jsonschema", "{}"}));
+  std::vector<std::string> sent;
+  for (std::uint16_t ch = 1; ch <= 3; ++ch)
+    EXPECT_TRUE(w->add_channel({ch, 1, "v/" + std::to_string(ch), "json", {{"k", "v"}}}));
+  for (int k = 0; k < chunks; ++k) {
+    for (int i = 0; i < per_chunk; ++i) {
+      int n = k * per_chunk + i;
+      sent.push_back("{\"value\":" + std::to_string(n) + std::string(n % 50, ' ') + "}");
+      EXPECT_TRUE(
+          w->write(std::uint16_t(1 + n % 3), std::uint32_t(n), 1000 * n, 1000 * n, sent.back()));
+    }
+    EXPECT_TRUE(w->flush());
+  }
+  EXPECT_TRUE(w->add_metadata("fb-record", {{"dropped", "0"}}));
+  EXPECT_TRUE(w->close());
+  return sent;
+}
+
+struct Scanned {
+  std::vector<std::string> data;
+  std::map<std::string, int> per_topic;
+  int chunks = 0;
+  mcap::StringMap meta;
+  mcap::ScanEnd end;
+};
+Scanned scan_file(const std::string &path) {
+  Scanned s;
+  std::map<std::uint16_t, std::string> topics;
+  mcap::Visitor v;
+  v.channel = [&](const mcap::Channel &c) { topics[c.id] = c.topic; };
+  v.message = [&](const mcap::Message &m) {
+    s.data.push_back(m.data);
+    ++s.per_topic[topics[m.channel_id]];
+  };
+  v.chunk = [&](const std::string &, std::uint64_t, std::uint64_t) { ++s.chunks; };
+  v.metadata = [&](const std::string &, const mcap::StringMap &kv) { s.meta = kv; };
+  auto r = mcap::scan(path, v);
+  EXPECT_TRUE(r.ok()) << r.message();
+  if (r)
+    s.end = *r;
+  return s;
+}
+
+void truncate_to(const std::string &path, std::uint64_t n) {
+  ASSERT_EQ(::truncate(path.c_str(), off_t(n)), 0);
+}
+
+} // namespace
+
+TEST(Mcap, EachCompressionRoundTripsThroughOurReader) {
+  for (auto c : {mcap::Compression::none, mcap::Compression::zstd, mcap::Compression::lz4}) {
+    std::string f = tmp_file("rt");
+    auto sent = write_file(f, c, 4, 250);
+    Scanned s = scan_file(f);
+    EXPECT_TRUE(s.end.complete) << s.end.stopped;
+    EXPECT_EQ(s.end.valid + 8 < s.end.size, true) << "the summary and footer follow the data";
+    EXPECT_EQ(s.data, sent) << mcap::compression_name(c);
+    EXPECT_EQ(s.chunks, 4);
+    EXPECT_EQ(s.per_topic["v/1"], 334);
+    EXPECT_EQ(s.meta["dropped"], "0");
+    unlink(f.c_str());
+  }
+}
+
+TEST(Mcap, ACutFileIsReadUpToItsLastWholeChunkAndRecovered) {
+  std::string f = tmp_file("cut"), whole = tmp_file("whole");
+  auto sent = write_file(f, mcap::Compression::zstd, 5, 100);
+  Scanned full = scan_file(f);
+  // Cut one byte before the data end: the metadata record is cut, the five chunks are whole.
+  std::uint64_t cut = full.end.valid - 1;
+  truncate_to(f, cut);
+  Scanned s = scan_file(f);
+  EXPECT_FALSE(s.end.complete);
+  EXPECT_EQ(s.chunks, 5) << "the metadata record after the chunks was cut, not a chunk";
+  truncate_to(f, cut / 2);
+  s = scan_file(f);
+  EXPECT_FALSE(s.end.complete);
+  EXPECT_NE(s.end.stopped.find("cut short"), std::string::npos) << s.end.stopped;
+  ASSERT_GE(s.chunks, 1);
+  ASSERT_LT(s.chunks, 5);
+  EXPECT_EQ(s.data, std::vector<std::string>(sent.begin(), sent.begin() + 100 * s.chunks));
+  auto r = mcap::recover(f, whole, {});
+  ASSERT_TRUE(r.ok()) << r.message();
+  Scanned rec = scan_file(whole);
+  EXPECT_TRUE(rec.end.complete) << rec.end.stopped;
+  EXPECT_EQ(rec.data, s.data);
+  unlink(f.c_str());
+  unlink(whole.c_str());
+}
+
+TEST(Mcap, ACorruptChunkOrAHostileSizeEndsTheScanThere) {
+  std::string f = tmp_file("bad");
+  auto sent = write_file(f, mcap::Compression::none, 3, 50);
+  std::string bytes = slurp_file(f);
+  // Flip a byte inside the second chunk's records: its CRC no longer matches.
+  std::size_t second = bytes.find(sent[75]);
+  ASSERT_NE(second, std::string::npos);
+  bytes[second + 2] ^= 0x20;
+  std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
+  Scanned s = scan_file(f);
+  EXPECT_FALSE(s.end.complete);
+  EXPECT_NE(s.end.stopped.find("CRC mismatch"), std::string::npos) << s.end.stopped;
+  EXPECT_EQ(s.chunks, 1);
+  EXPECT_EQ(s.data.size(), 50u);
+  // A chunk that claims 2^40 bytes uncompressed is refused, not allocated.
+  bytes = slurp_file(f);
+  const std::size_t chunk = 8 + 9 + 4 + 4 + std::string("followball fb-record").size();
+  ASSERT_EQ(bytes[chunk], '\x06') << "the first chunk follows the magic and the header";
+  std::uint64_t huge = 1ull << 40;
+  std::memcpy(&bytes[chunk + 9 + 16], &huge, 8);
+  std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
+  s = scan_file(f);
+  EXPECT_NE(s.end.stopped.find("at most 1 GiB"), std::string::npos) << s.end.stopped;
+  EXPECT_EQ(s.data.size(), 0u);
+  std::ofstream(f, std::ios::trunc) << "not an mcap file at all";
+  auto r = mcap::scan(f, {});
+  EXPECT_EQ(r.code(), Errc::invalid_argument);
+  EXPECT_NE(r.message().find("not an MCAP file"), std::string::npos) << r.message();
+  unlink(f.c_str());
+}
+
+namespace {
+
+// @mcap/core's verdict on a file (tests/helpers/mcap_check.mjs), or null with the error in err.
+json reference_read(const std::string &file, const std::string &image_out, std::string &err) {
+  // The npm fixture put the script beside the packages it imports.
+  std::string local = std::string(FB_NPM_DIR) + "/mcap_check.mjs";
+  auto r = run_capture({"/usr/bin/node", local, file, "Camera/image", image_out},
+                       std::chrono::milliseconds(60000));
+  err = r.err;
+  if (r.rc != 0)
+    return nullptr;
+  return json::parse(r.out, nullptr, false);
+}
+
+// fb-record's per-channel counts as `fb-record info` prints them.
+std::map<std::string, int> info_counts(const std::string &file, std::string *text = nullptr) {
+  auto r = run_capture({bin("fb-record"), "info", file});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  if (text)
+    *text = r.out;
+  std::map<std::string, int> out;
+  std::istringstream in(r.out);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream l(line);
+    std::string topic, msgs;
+    int n = 0;
+    if (line.rfind("  ", 0) == 0 && (l >> topic >> n >> msgs) && msgs == "msgs")
+      out[topic] = n;
+  }
+  return out;
+}
+
+std::uint64_t reported_messages(const std::string &err) {
+  auto at = err.find(": wrote ");
+  if (at == std::string::npos)
+    return 0;
+  auto colon = err.find(": ", at + 8);
+  return std::strtoull(err.c_str() + colon + 2, nullptr, 10);
+}
+
+int records_of(const std::string &bb) {
+  auto b = fb::Blackboard::attach(bb, "probe");
+  int n = 0;
+  if (b)
+    for (auto &p : b->processes())
+      n += p.name == "fb-record" && p.state == "alive";
+  return n;
+}
+
+} // namespace
+
+TEST(FbRecord, ALiveSimSessionReadsInTheReferenceReader) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  std::string out = tmp_file("live"), err_file = tmp_file("live", ".err");
+  int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child rec({bin("fb-record"), "-b", fbd.name(), "-o", out}, efd);
+  ASSERT_TRUE(eventually([&] { return records_of(fbd.name()) == 1; }));
+  auto sim =
+      run_capture({bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--realtime", "--duration", "3"},
+                  std::chrono::milliseconds(60000));
+  ASSERT_EQ(sim.rc, 0) << sim.err;
+  EXPECT_EQ(exit_code(rec.stop(SIGINT)), 0) << "SIGINT finishes the file";
+  ::close(efd);
+  std::string err = slurp_file(err_file);
+  auto bb = fbd.attach();
+  std::string image = tmp_file("frame", ".jpg"), why;
+  json ref = reference_read(out, image, why);
+  ASSERT_TRUE(ref.is_object()) << why;
+  auto ours = info_counts(out);
+  const json &stream = ref["stream"], &indexed = ref["indexed"];
+  EXPECT_TRUE(stream["dataEnd"].get<bool>() && stream["footer"].get<bool>());
+  EXPECT_EQ(stream["header"]["library"], "followball fb-record");
+  EXPECT_GE(stream["chunks"].get<int>(), 2) << "a chunk a second at least";
+  EXPECT_EQ(indexed["chunkIndexes"], stream["chunks"]);
+  std::uint64_t total = 0;
+  for (auto &[topic, n] : indexed["statistics"]["perTopic"].items()) {
+    EXPECT_EQ(n, stream["counts"][topic]) << topic;
+    EXPECT_EQ(n, indexed["counts"][topic]) << topic;
+    EXPECT_EQ(n.get<int>(), ours[topic]) << topic;
+    total += n.get<std::uint64_t>();
+  }
+  EXPECT_EQ(total, indexed["statistics"]["messageCount"].get<std::uint64_t>());
+  EXPECT_EQ(total, reported_messages(err)) << err;
+  EXPECT_GE(ours["Camera/image"], 30) << "3 s of camera";
+  EXPECT_EQ(ours.count("sys/clock_ns"), 0u) << "sys/ is not recorded by default";
+  const json &schemas = indexed["schemas"];
+  EXPECT_EQ(schemas["Camera/image"]["schema"], "foxglove.CompressedImage");
+  EXPECT_EQ(schemas["Camera/image"]["schemaEncoding"], "jsonschema");
+  EXPECT_EQ(schemas["Camera/image"]["messageEncoding"], "json");
+  EXPECT_EQ(schemas["sim/time_s"]["schema"], "fb.Float64");
+  EXPECT_EQ(schemas["Walk/target"]["schema"], "fb.Vector");
+  EXPECT_EQ(schemas["fb/registry"]["schema"], "fb.Registry");
+  EXPECT_EQ(indexed["image"]["format"], "jpeg");
+  cv::Mat frame = cv::imread(image);
+  std::string res = std::get<std::string>(bb.get("Camera/resolution")->value);
+  EXPECT_EQ(std::to_string(frame.cols) + "x" + std::to_string(frame.rows), res);
+  for (auto *f : {&out, &err_file, &image})
+    unlink(f->c_str());
+}
+
+TEST(FbRecord, KilledWithSigkillItsFileIsReadableUpToItsLastChunkAndRecovers) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  std::string out = tmp_file("killed"), whole = tmp_file("whole");
+  Child sim({bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--realtime", "--duration", "60"});
+  Child rec({bin("fb-record"), "-b", fbd.name(), "-o", out});
+  // A chunk a second: wait for two whole chunks on disk, then kill it mid-recording.
+  ASSERT_TRUE(eventually([&] { return mcap::scan(out, {}).ok() && scan_file(out).chunks >= 2; },
+                         std::chrono::milliseconds(30000)));
+  ASSERT_TRUE(WIFSIGNALED(rec.stop(SIGKILL)));
+  sim.stop();
+  Scanned cut = scan_file(out);
+  EXPECT_FALSE(cut.end.complete);
+  ASSERT_GE(cut.chunks, 2);
+  EXPECT_GT(cut.data.size(), 100u);
+  std::string text;
+  auto counts = info_counts(out, &text);
+  EXPECT_NE(text.find("not finished"), std::string::npos) << text;
+  EXPECT_GT(counts["Camera/image"], 0) << text;
+  auto r = run_capture({bin("fb-record"), "recover", out, "-o", whole});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::string why;
+  json ref = reference_read(whole, "", why);
+  ASSERT_TRUE(ref.is_object()) << why;
+  EXPECT_EQ(ref["indexed"]["statistics"]["messageCount"].get<std::size_t>(), cut.data.size());
+  EXPECT_EQ(scan_file(whole).data, cut.data) << "every message of the whole chunks, nothing else";
+  for (auto *f : {&out, &whole})
+    unlink(f->c_str());
+}
+
+// Every write of a variable is either in the file or counted as dropped, even when a writer
+// outpaces the recorder: the messages and the drops add up to the writes since the first one
+// recorded, and the last write is always there.
+TEST(FbRecord, EveryWriteIsRecordedOrCountedAsDropped) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("writer");
+  auto h = bb.declare("Burst/n", Type::int64);
+  ASSERT_TRUE(h.ok());
+  ASSERT_TRUE(bb.write(*h, std::int64_t{0}));
+  std::string out = tmp_file("burst"), err_file = tmp_file("burst", ".err");
+  int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child rec({bin("fb-record"), "-b", fbd.name(), "-o", out, "--include", "Burst/*"}, efd);
+  ASSERT_TRUE(eventually([&] { return records_of(fbd.name()) == 1; }));
+  const std::int64_t n = 200000;
+  for (std::int64_t i = 1; i <= n; ++i)
+    ASSERT_TRUE(bb.write(*h, i));
+  EXPECT_EQ(exit_code(rec.stop(SIGTERM)), 0);
+  ::close(efd);
+  std::vector<std::uint64_t> seqs;
+  std::map<std::uint16_t, std::string> topics;
+  mcap::Visitor v;
+  v.message = [&](const mcap::Message &m) {
+    auto j = json::parse(m.data);
+    if (j.contains("seq") && j["value"].is_number())
+      seqs.push_back(j["seq"].get<std::uint64_t>());
+  };
+  ASSERT_TRUE(mcap::scan(out, v).ok());
+  ASSERT_FALSE(seqs.empty());
+  EXPECT_EQ(seqs.back(), std::uint64_t(n + 1)) << "the last write (seq n + 1) is recorded";
+  EXPECT_TRUE(std::is_sorted(seqs.begin(), seqs.end()));
+  auto i = record::info(out);
+  ASSERT_TRUE(i.ok()) << i.message();
+  std::uint64_t dropped = 0;
+  for (auto &c : i->channels)
+    if (c.topic == "Burst/n")
+      dropped = c.dropped;
+  EXPECT_EQ(seqs.size() + dropped, seqs.back() - seqs.front() + 1);
+  std::string err = slurp_file(err_file);
+  if (dropped) {
+    EXPECT_NE(err.find("Burst/n: dropped " + std::to_string(dropped)), std::string::npos) << err;
+  }
+  std::printf("Burst/n: %zu writes recorded, %llu dropped\n", seqs.size(),
+              (unsigned long long)dropped);
+  for (auto *f : {&out, &err_file})
+    unlink(f->c_str());
+}
+
+TEST(FbRecord, BadInputIsOneLineAnExitCodeAndNothingLeftBehind) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string text = tmp_file("text", ".txt"), exists = tmp_file("exists");
+  std::ofstream(text) << "hello\n";
+  std::ofstream(exists) << "precious\n";
+  struct Case {
+    std::vector<std::string> args;
+    int rc;
+    std::string says;
+  } cases[] = {
+      {{"info", "/nonexistent/x.mcap"}, 2, "cannot open"},
+      {{"info", text}, 1, "not an MCAP file"},
+      {{"recover", text}, 1, "not an MCAP file"},
+      {{"-b", fbd.name(), "-o", exists}, 1, "exists (-f overwrites it)"},
+      {{"-b", fbd.name()}, 1, "-o FILE.mcap is required"},
+      {{"-b", fbd.name(), "-o", "/nonexistent/dir/x.mcap"}, 1, "cannot create"},
+      {{"-b", fbd.name(), "-o", tmp_file("c"), "--compression", "bzip9"}, 1, "--compression"},
+      {{"-b", "no_such_blackboard_here", "-o", tmp_file("nobb")}, 4, "no_such_blackboard_here"},
+  };
+  for (auto &c : cases) {
+    std::vector<std::string> argv{bin("fb-record")};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    auto r = run_capture(argv);
+    std::string all = c.args[0] + " " + c.args[1];
+    EXPECT_EQ(r.rc, c.rc) << all << ": " << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << all << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << all << ": " << r.err;
+  }
+  EXPECT_EQ(slurp_file(exists), "precious\n");
+  EXPECT_EQ(slurp_file(text), "hello\n") << "recover of a bad file changes nothing";
+  EXPECT_NE(::access((text + ".recovering").c_str(), F_OK), 0);
+  for (auto *f : {&text, &exists})
+    unlink(f->c_str());
+}
