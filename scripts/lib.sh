@@ -7,7 +7,8 @@ FB_PACKAGES=(build-essential cmake ninja-build pkg-config
   libgtest-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   cyclonedds-dev cyclonedds-tools libopencv-dev libeigen3-dev libsimbody-dev
   iceoryx libiceoryx-posh-dev gnuplot-nox python3
-  fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags)
+  fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags
+  libzstd-dev liblz4-dev nodejs)
 
 fb_install_deps() {
   local missing=()
@@ -20,6 +21,13 @@ fb_install_deps() {
     [ "$(id -u)" -ne 0 ] && SUDO="sudo"
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+  # The tests' reference clients come from npm (tests/helpers/npm/): Debian's nodejs has npm apart,
+  # NodeSource's nodejs has it inside.
+  if ! command -v npm > /dev/null; then
+    local SUDO=""
+    [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends npm
   fi
 }
 
