@@ -23,6 +23,10 @@ void add_options(CLI::App &app, Args &a) {
       ->check(CLI::Range(0.1, 1000.0));
   app.add_option("--compression", a.compression, "chunk compression: zstd, lz4 or none")
       ->check(CLI::IsMember({"zstd", "lz4", "none"}));
+  app.add_option("--lockstep", a.rec.lockstep_hz,
+                 "record as a lockstep subscriber at HZ, after each tick's components (every "
+                 "write of a lockstep run; the clock waits for the recorder)")
+      ->check(CLI::Range(0.1, 1000.0));
   a.info = app.add_subcommand("info", "what a recording holds (also one never finished)");
   a.info->add_option("file", a.file, "the MCAP file")->required();
   a.recover = app.add_subcommand(

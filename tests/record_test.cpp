@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "fb/activation.hpp"
 #include "fb/mcap.hpp"
 #include "fb/record.hpp"
 #include "fb_test_util.hpp"
@@ -364,4 +365,199 @@ TEST(FbRecord, BadInputIsOneLineAnExitCodeAndNothingLeftBehind) {
   EXPECT_NE(::access((text + ".recovering").c_str(), F_OK), 0);
   for (auto *f : {&text, &exists})
     unlink(f->c_str());
+}
+
+namespace {
+
+// The five FollowBall components, FollowBall activated, on an existing lockstep blackboard.
+Child launch_components(const Fbd &fbd) {
+  std::string file = tmp_file("components", ".toml");
+  std::ofstream f(file);
+  f << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
+  for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
+                              {"Head", "fb-head"},
+                              {"Turn", "fb-turn"},
+                              {"GoStraight", "fb-gostraight"},
+                              {"FollowBall", "fb-followball"}})
+    f << "[[component]]\nname = \"" << name << "\"\nbinary = \"" << binary << "\"\n";
+  f.close();
+  Child c({bin("fb-launch"), file, "--name", fbd.name(), "--attach"});
+  auto bb = fbd.attach("probe");
+  EXPECT_TRUE(eventually([&] {
+    auto fb = component(bb, "FollowBall");
+    return fb && fb->state == ComponentState::active;
+  }));
+  return c;
+}
+
+// fb-record --lockstep on fbd, started: its "recording" line is out (its subscription exists).
+Child lockstep_recorder(const Fbd &fbd, const std::string &out, const std::string &err_file) {
+  int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child c({bin("fb-record"), "-b", fbd.name(), "-o", out, "--image", "raw", "--lockstep", "100"},
+          efd);
+  ::close(efd);
+  EXPECT_TRUE(eventually(
+      [&] { return slurp_file(err_file).find("recording blackboard") != std::string::npos; }));
+  return c;
+}
+
+// Every message of the topics: [log time, stamp, value] each.
+std::map<std::string, std::vector<json>> messages_of(const std::string &file,
+                                                     const std::vector<std::string> &topics) {
+  std::map<std::uint16_t, std::string> names;
+  std::map<std::string, std::vector<json>> out;
+  mcap::Visitor v;
+  v.channel = [&](const mcap::Channel &c) { names[c.id] = c.topic; };
+  v.message = [&](const mcap::Message &m) {
+    const std::string &t = names[m.channel_id];
+    if (std::find(topics.begin(), topics.end(), t) == topics.end())
+      return;
+    auto j = json::parse(m.data);
+    out[t].push_back({m.log_time, j["stamp_ns"], j["value"]});
+  };
+  EXPECT_TRUE(mcap::scan(file, v).ok());
+  return out;
+}
+
+} // namespace
+
+// The issue's replay test: a lockstep session recorded, then only its camera, neck and odometry
+// written into a fresh blackboard where BallPerception, Head and FollowBall (and the walk
+// controllers FollowBall commands) run: their outputs are the recorded ones, value and stamp.
+TEST(FbReplay, ALockstepReplayReproducesTheComponentsRecordedOutputs) {
+  std::string orig = tmp_file("orig"), again = tmp_file("again"), e1 = tmp_file("e1", ".err"),
+              e2 = tmp_file("e2", ".err"), scen = tmp_file("scen", ".toml");
+  std::ofstream(scen) << "ball = { x = 1.5, y = 0.7 }\nrobot = { theta = -0.3 }\ncamera = "
+                         "\"v3\"\nseed = 3\n";
+  const std::vector<std::string> outputs{"BallPerception/ball", "HeadYaw/velocity",
+                                         "HeadPitch/velocity", "FollowBall/state", "Walk/target"};
+  {
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    Child comps = launch_components(fbd);
+    Child rec = lockstep_recorder(fbd, orig, e1);
+    auto sim = run_capture(
+        {bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--scenario", scen, "--duration", "5"},
+        std::chrono::milliseconds(120000));
+    ASSERT_EQ(sim.rc, 0) << sim.err;
+    ASSERT_EQ(exit_code(rec.stop(SIGINT)), 0) << slurp_file(e1);
+  }
+  {
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    Child comps = launch_components(fbd);
+    Child rec = lockstep_recorder(fbd, again, e2);
+    auto rp = run_capture({bin("fb-replay"), orig, "-b", fbd.name(), "--lockstep", "--include",
+                           "Camera/*", "--include", "HeadYaw/position", "--include",
+                           "HeadPitch/position", "--include", "Walk/odometry"},
+                          std::chrono::milliseconds(120000));
+    ASSERT_EQ(rp.rc, 0) << rp.err;
+    ASSERT_EQ(exit_code(rec.stop(SIGINT)), 0) << slurp_file(e2);
+  }
+  for (auto *e : {&e1, &e2})
+    EXPECT_NE(slurp_file(*e).find("dropped 0 "), std::string::npos) << slurp_file(*e);
+  auto a = messages_of(orig, outputs), b = messages_of(again, outputs);
+  for (auto &t : outputs) {
+    EXPECT_GT(a[t].size(), t == "FollowBall/state" ? 1u : 10u) << t; // the state: on change
+    ASSERT_EQ(a[t].size(), b[t].size()) << t;
+    for (std::size_t i = 0; i < a[t].size(); ++i)
+      ASSERT_EQ(a[t][i], b[t][i]) << t << " message " << i;
+  }
+  EXPECT_NE(a["FollowBall/state"].back()[2], "SEARCH") << "the robot found the ball";
+  for (auto *f : {&orig, &again, &e1, &e2, &scen})
+    unlink(f->c_str());
+}
+
+namespace {
+
+// A recording as fb-record makes one: Tick/n (an int) every 100 ms for 2 s, n = 0..20.
+std::string tick_recording() {
+  std::string f = tmp_file("ticks");
+  auto w = mcap::Writer::create(f, {});
+  EXPECT_TRUE(w.ok());
+  for (auto &s : {mcap::Schema{3, "fb.Int64", "jsonschema", "{}"}})
+    EXPECT_TRUE(w->add_schema(s));
+  EXPECT_TRUE(
+      w->add_channel({1, 3, "Tick/n", "json", {{"fb.type", "int"}, {"fb.log_time", "write"}}}));
+  for (int n = 0; n <= 20; ++n) {
+    std::uint64_t t = 5'000'000'000ull + std::uint64_t(n) * 100'000'000ull;
+    EXPECT_TRUE(w->write(1, std::uint32_t(n + 1), t, t,
+                         "{\"value\":" + std::to_string(n) + ",\"seq\":" + std::to_string(n + 1) +
+                             ",\"stamp_ns\":" + std::to_string(t) + ",\"writer\":\"x\"}"));
+  }
+  EXPECT_TRUE(w->close());
+  return f;
+}
+
+} // namespace
+
+// --rate 2 plays 2 s of recording in 1 s: never sooner (each write waits for its time), and well
+// before the recorded 2 s.
+TEST(FbReplay, AWallClockReplayAtRateTwoTakesHalfTheRecordedTime) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string f = tick_recording();
+  auto r = run_capture({bin("fb-replay"), f, "-b", fbd.name(), "--rate", "2"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("wrote 21 messages (0 refused)"), std::string::npos) << r.err;
+  auto bb = fbd.attach();
+  auto last = bb.get("Tick/n");
+  ASSERT_TRUE(last.ok());
+  EXPECT_EQ(std::get<std::int64_t>(last->value), 20);
+  EXPECT_EQ(last->seq, 21u) << "every message written, once";
+  double took = 0;
+  ASSERT_EQ(std::sscanf(r.err.c_str() + r.err.find(" in ") + 4, "%lf", &took), 1) << r.err;
+  EXPECT_GE(took, 1.0);
+  EXPECT_LT(took, 1.6) << "half of the recorded 2 s, with room for a loaded machine";
+  unlink(f.c_str());
+}
+
+TEST(FbReplay, StartEndAndIncludeSelectWhatIsWritten) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string f = tick_recording();
+  auto r = run_capture(
+      {bin("fb-replay"), f, "-b", fbd.name(), "--rate", "50", "--start", "0.95", "--end", "1.55"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("wrote 6 messages"), std::string::npos) << "n = 10..15: " << r.err;
+  auto bb = fbd.attach();
+  EXPECT_EQ(std::get<std::int64_t>(bb.get("Tick/n")->value), 15);
+  r = run_capture({bin("fb-replay"), f, "-b", fbd.name(), "--rate", "50", "--exclude", "Tick/*"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("wrote 0 messages"), std::string::npos) << r.err;
+  unlink(f.c_str());
+}
+
+TEST(FbReplay, BadInputIsOneLineAndAnExitCode) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string f = tick_recording(), text = tmp_file("text", ".txt");
+  std::ofstream(text) << "hello\n";
+  {
+    auto bb = fbd.attach();
+    ASSERT_TRUE(bb.set("Tick/n", std::string("a string already")));
+  }
+  struct Case {
+    std::vector<std::string> args;
+    int rc;
+    std::string says;
+  } cases[] = {
+      {{"/nonexistent.mcap", "-b", fbd.name()}, 2, "cannot open"},
+      {{text, "-b", fbd.name()}, 1, "not an MCAP file"},
+      {{f, "-b", fbd.name(), "--lockstep"}, 1, "runs on the wall clock"},
+      {{f, "-b", "no_such_bb_for_replay"}, 4, "no_such_bb_for_replay"},
+      {{f, "-b", fbd.name(), "--rate", "0"}, 1, "--rate"},
+      {{f, "-b", fbd.name(), "--rate", "100"}, 3, "Tick/n: refused"},
+  };
+  for (auto &c : cases) {
+    std::vector<std::string> argv{bin("fb-replay")};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    auto r = run_capture(argv);
+    EXPECT_EQ(r.rc, c.rc) << c.args[0] << ": " << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args[0] << ": " << r.err;
+  }
+  auto bb = fbd.attach();
+  EXPECT_EQ(std::get<std::string>(bb.get("Tick/n")->value), "a string already");
+  for (auto *p : {&f, &text})
+    unlink(p->c_str());
 }

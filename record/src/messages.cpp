@@ -2,6 +2,7 @@
 // timestamp, frame_id, format|encoding, data as base64); our own fields ride beside them.
 #include "messages.hpp"
 
+#include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -179,6 +180,39 @@ std::string base64(const unsigned char *p, std::size_t n) {
     o += '=';
   }
   return o;
+}
+
+bool unbase64(std::string_view s, std::string &out) {
+  static const auto rev = [] {
+    std::array<int, 256> r{};
+    r.fill(-1);
+    const char *t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for (int i = 0; i < 64; ++i)
+      r[static_cast<unsigned char>(t[i])] = i;
+    return r;
+  }();
+  out.clear();
+  if (s.size() % 4)
+    return false;
+  out.reserve(s.size() / 4 * 3);
+  for (std::size_t i = 0; i < s.size(); i += 4) {
+    int pad = (s[i + 3] == '=') + (s[i + 2] == '=' && s[i + 3] == '=');
+    if (pad && i + 4 != s.size())
+      return false;
+    std::uint32_t v = 0;
+    for (int k = 0; k < 4; ++k) {
+      int d = k >= 4 - pad ? 0 : rev[static_cast<unsigned char>(s[i + k])];
+      if (d < 0)
+        return false;
+      v = v << 6 | std::uint32_t(d);
+    }
+    out += char(v >> 16);
+    if (pad < 2)
+      out += char((v >> 8) & 0xFF);
+    if (pad < 1)
+      out += char(v & 0xFF);
+  }
+  return true;
 }
 
 std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, int quality) {

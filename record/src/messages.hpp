@@ -38,5 +38,7 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
 std::string registry_json(const std::vector<ComponentInfo> &cs);
 
 std::string base64(const unsigned char *p, std::size_t n);
+// The bytes of base64 text; false on a character outside the alphabet or a bad length.
+bool unbase64(std::string_view s, std::string &out);
 
 } // namespace fb::record::msg

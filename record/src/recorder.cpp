@@ -74,9 +74,13 @@ class Recorder {
 public:
   Recorder(const Options &o, Blackboard bb, mcap::Writer w)
       : o_(o), bb_(std::move(bb)), w_(std::move(w)) {}
-  Result<Report> run(const std::atomic<bool> &stop);
+  Result<Report> run(const std::atomic<bool> &stop, const std::function<void()> &started);
 
 private:
+  Result<std::string> loop_wall(const std::atomic<bool> &stop);
+  Result<std::string> loop_lockstep(const std::atomic<bool> &stop,
+                                    const std::function<void()> &started);
+  bool duration_over() const;
   void scan();
   void add(const VarInfo &v);
   void work(Worker &w);
@@ -95,6 +99,8 @@ private:
   std::vector<std::unique_ptr<Worker>> workers_;
   std::uint16_t next_channel_ = 1, registry_channel_ = 0;
   std::string last_registry_;
+  Clock::time_point start_ = Clock::now();
+  std::uint64_t tick_ns_ = 0; // lockstep: the tick being recorded (every message's log time)
   std::atomic<bool> stop_workers_{false};
   std::mutex qm_;
   std::condition_variable qcv_;
@@ -164,12 +170,15 @@ void Recorder::add(const VarInfo &v) {
   }
   Item it;
   it.is_channel = true;
-  it.ch = {var.channel,
-           msg::schema_for(v.type, image, o_.jpeg),
-           v.name,
-           "json",
-           {{"fb.type", type_name(v.type)}}};
+  it.ch = {
+      var.channel,
+      msg::schema_for(v.type, image, o_.jpeg),
+      v.name,
+      "json",
+      {{"fb.type", type_name(v.type)}, {"fb.log_time", o_.lockstep_hz > 0 ? "tick" : "write"}}};
   push(std::move(it));
+  if (o_.lockstep_hz > 0)
+    return; // the lockstep loop reads every variable itself, each tick
   Worker *w = nullptr;
   for (auto &x : workers_)
     if (!x->blob && v.type != Type::blob && x->count < WaitSet::kCapacity)
@@ -238,7 +247,8 @@ void Recorder::take(Var &v) {
     v.dropped += s->seq - v.last_seq - 1;
   v.last_seq = s->seq;
   Item it;
-  it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq), it.t = s->stamp_ns;
+  it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq);
+  it.t = o_.lockstep_hz > 0 ? tick_ns_ : s->stamp_ns;
   if (v.type != Type::blob) {
     it.data = msg::sample_json(*s);
     return push(std::move(it));
@@ -250,7 +260,7 @@ void Recorder::take(Var &v) {
   if (!view)
     return;
   v.last_image_ns = s->stamp_ns;
-  it.t = view->stamp_ns();
+  it.t = o_.lockstep_hz > 0 ? tick_ns_ : view->stamp_ns();
   it.seq = std::uint32_t(view->seq());
   it.data = msg::blob_json(*view, view->seq() == s->seq ? s->writer : "", o_.jpeg, o_.jpeg_quality);
   if (view->seq() > v.last_seq) { // a newer frame came between the two reads
@@ -286,7 +296,61 @@ void Recorder::warn_drops() {
   warned_dropped_ = total;
 }
 
-Result<Report> Recorder::run(const std::atomic<bool> &stop) {
+bool Recorder::duration_over() const {
+  return o_.duration_s > 0 && Clock::now() - start_ >= std::chrono::duration<double>(o_.duration_s);
+}
+
+Result<std::string> Recorder::loop_wall(const std::atomic<bool> &stop) {
+  auto last_warn = start_;
+  while (!stop) {
+    if (!bb_.alive())
+      return std::string("blackboard gone");
+    scan();
+    registry();
+    if (Clock::now() - last_warn >= 1s)
+      warn_drops(), last_warn = Clock::now();
+    if (duration_over())
+      return std::string("duration");
+    std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+  }
+  return std::string("stopped");
+}
+
+// Last within each tick: every component due then has written when this reads.
+constexpr int kRecorderOrder = 1 << 30;
+
+Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
+                                            const std::function<void()> &started) {
+  Periodic p;
+  p.hz = o_.lockstep_hz, p.lockstep = true, p.order = kRecorderOrder;
+  auto sub = bb_.subscribe_periodic(p);
+  if (!sub)
+    return sub.error();
+  if (started)
+    started();
+  auto last_warn = start_;
+  while (!stop) {
+    auto tick = sub->wait(after(kScanEvery));
+    if (!tick)
+      return std::string("blackboard gone");
+    if (*tick) { // between ticks nothing is read: a write then belongs to the next tick
+      tick_ns_ = sub->tick_ns();
+      scan();
+      for (auto &v : vars_)
+        if (!v.gone)
+          take(v);
+      registry();
+      sub->ack();
+    }
+    if (Clock::now() - last_warn >= 1s)
+      warn_drops(), last_warn = Clock::now();
+    if (duration_over())
+      return std::string("duration");
+  }
+  return std::string("stopped");
+}
+
+Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<void()> &started) {
   for (auto &s : msg::schemas())
     if (auto st = w_.add_schema(s); !st)
       return st.error();
@@ -296,23 +360,14 @@ Result<Report> Recorder::run(const std::atomic<bool> &stop) {
   reg.ch = {registry_channel_, msg::kRegistry, kRegistryTopic, "json", {}};
   push(std::move(reg));
   std::thread writer([this] { write_loop(); });
-  const auto start = Clock::now();
-  auto last_warn = start;
-  std::string ended = "stopped";
-  while (!stop) {
-    if (!bb_.alive()) {
-      ended = "blackboard gone";
-      break;
-    }
-    scan();
-    registry();
-    if (Clock::now() - last_warn >= 1s)
-      warn_drops(), last_warn = Clock::now();
-    if (o_.duration_s > 0 && Clock::now() - start >= std::chrono::duration<double>(o_.duration_s)) {
-      ended = "duration";
-      break;
-    }
-    std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+  start_ = Clock::now();
+  Result<std::string> ended = std::string("stopped");
+  if (o_.lockstep_hz > 0) {
+    ended = loop_lockstep(stop, started);
+  } else {
+    if (started)
+      started();
+    ended = loop_wall(stop);
   }
   stop_workers_ = true;
   for (auto &w : workers_)
@@ -323,15 +378,16 @@ Result<Report> Recorder::run(const std::atomic<bool> &stop) {
   }
   qcv_.notify_one();
   writer.join();
-  Report r = report(ended);
-  r.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  Report r = report(ended.value_or("failed"));
+  r.seconds = std::chrono::duration<double>(Clock::now() - start_).count();
   mcap::StringMap meta{{"blackboard", bb_.blackboard_name()},
                        {"clock", bb_.clock_mode() == ClockMode::external ? "external" : "wall"},
-                       {"ended", ended},
+                       {"ended", r.ended},
+                       {"lockstep_hz", std::to_string(o_.lockstep_hz)},
                        {"dropped", std::to_string(r.dropped)}};
   for (auto &c : r.channels)
     meta["dropped/" + c.topic] = std::to_string(c.dropped);
-  Status st = write_error_;
+  Status st = ended ? write_error_ : ended.status();
   if (st)
     st = w_.add_metadata("fb-record", meta);
   if (st)
@@ -367,10 +423,8 @@ Result<Report> record(const Options &o, const std::atomic<bool> &stop,
   auto w = mcap::Writer::create(o.out, wo);
   if (!w)
     return w.error();
-  if (started)
-    started();
   Recorder rec(o, std::move(*bb), std::move(*w));
-  return rec.run(stop);
+  return rec.run(stop, started);
 }
 
 } // namespace fb::record

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct Options {
   int jpeg_quality = 80;
   double image_hz = 0; // 0: every frame
   mcap::Compression compression = mcap::Compression::zstd;
+  // > 0: record as a lockstep subscriber at this rate, after every component of each tick (the
+  // clock waits for it), so every write of a lockstep run written at most once a tick is kept.
+  double lockstep_hz = 0;
 };
 
 struct ChannelReport {
@@ -75,5 +79,34 @@ struct Info {
 };
 Result<Info> info(const std::string &path);
 std::string format_info(const std::string &path, const Info &i);
+
+// Writing a recording back into a blackboard (fb-replay). Every selected channel's messages are
+// written to the variable of its name (declared with the recorded type if missing), images
+// decoded to bgr8 (JPEG) or as recorded (raw), in the order of their log times:
+//  - wall clock: at their recorded times from the first, scaled by 1/rate (0: 1);
+//  - lockstep (fbd --clock external): the blackboard clock is driven by the recorded times, so
+//    components step on recorded time (stepping the clock releases every component due and waits
+//    for it). A recording made with fb-record --lockstep holds what was there at each tick: the
+//    messages of tick t are written, then the clock steps to t, as the simulator did. In one made
+//    at the writes, a message stamped t was written once the clock was at t: the clock steps to t
+//    first. At the end the clock steps to the recording's last time. rate > 0 also paces this to
+//    the wall clock; 0 runs as fast as the components step. A --lockstep recording of a lockstep
+//    run replayed into the same components gives their recorded outputs (tests/record_test.cpp).
+struct ReplayOptions {
+  std::string file, blackboard;
+  double rate = 0;
+  bool lockstep = false;
+  std::vector<std::string> include, exclude; // none: every channel but fb/registry
+  double start_s = 0, end_s = 0;             // from the recording's first stamp; end 0: all
+  bool loop = false;
+};
+struct ReplayReport {
+  std::uint64_t written = 0, refused = 0;
+  std::uint64_t loops = 0;
+  double seconds = 0;
+  std::map<std::string, std::string> refusals; // variable -> the first refusal's message
+  std::string stopped;                         // a recording cut short: where it ended
+};
+Result<ReplayReport> replay(const ReplayOptions &o, const std::atomic<bool> &stop);
 
 } // namespace fb::record
