@@ -71,5 +71,7 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
 void peer_cases(Bench &b);
 // kernel_cases.cpp: futex_waitv and pidfd beside their fallbacks (fb/kernel.hpp)
 std::vector<Stats> kernel_cases(const std::string &bin_dir, bool quick);
+// record_cases.cpp: fb-record under a camera and 200 variables; the MCAP writer beside write(2)
+std::vector<Stats> record_cases(const std::string &bin_dir, bool quick);
 
 } // namespace fbbench

@@ -60,6 +60,9 @@ void system_cases(Bench &b) {
   if (b.want("kernel"))
     for (auto &s : kernel_cases(dir, b.quick))
       b.add(s);
+  if (b.want("record") && exists(dir + "/fb-record"))
+    for (auto &s : record_cases(dir, b.quick))
+      b.add(s);
   if (b.want("vars"))
     for (int n : b.quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(dir, n))

@@ -47,7 +47,9 @@ for case, ours, peer, target in [
         ("pingpong_8B", "fb-bridge-x2", "cyclonedds", "<= 2"),
         ("payload_921600", "fb-blob", "memcpy", ""),
         ("payload_921600", "fb-blob", "iceoryx-loan", ""),
-        ("payload_4194304", "fb-blob", "memcpy", "")]:
+        ("payload_4194304", "fb-blob", "memcpy", ""),
+        ("mcap_write_mb_per_s_10000B", "fb_mcap none", "write(2)", ""),
+        ("mcap_write_mb_per_s_100B", "fb_mcap none", "write(2)", "")]:
     x = ratio(case, ours, peer)
     if x is not None:
         md.append(f"- {case}: {ours} / {peer} = **{x:.2f}**" + (f" [{target}]" if target else ""))

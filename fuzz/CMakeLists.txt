@@ -6,15 +6,21 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 set(src ${CMAKE_SOURCE_DIR})
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 
 add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/simbody_sim/scenario.cpp
-                                ${src}/cli/snapshot.cpp ${src}/daemon/bridge/blob_in.cpp)
+                                ${src}/cli/snapshot.cpp ${src}/daemon/bridge/blob_in.cpp
+                                ${src}/record/src/mcap_reader.cpp ${src}/record/src/mcap_writer.cpp)
 target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
-                                               ${src}/daemon/bridge ${OpenCV_INCLUDE_DIRS})
+                                               ${src}/daemon/bridge ${src}/record/include
+                                               ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
-                                          ${OpenCV_LIBS})
+                                          ${OpenCV_LIBS} PkgConfig::ZSTD PkgConfig::LZ4 PkgConfig::ZLIB)
 
-foreach(name launch scenario segment load blob)
+foreach(name launch scenario segment load blob mcap)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE fuzz_parsers)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

@@ -3,9 +3,10 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 add_library(fb_mcap STATIC src/mcap_writer.cpp src/mcap_reader.cpp)
 target_include_directories(fb_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(fb_mcap PUBLIC fb_blackboard PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
+target_link_libraries(fb_mcap PUBLIC fb_blackboard PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 PkgConfig::ZLIB)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json REQUIRED)

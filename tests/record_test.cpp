@@ -537,11 +537,24 @@ TEST(FbReplay, BadInputIsOneLineAndAnExitCode) {
     auto bb = fbd.attach();
     ASSERT_TRUE(bb.set("Tick/n", std::string("a string already")));
   }
+  // A damaged image message: a width that is a string, bytes that are not base64.
+  std::string hostile = tmp_file("hostile");
+  {
+    auto w = mcap::Writer::create(hostile, {});
+    ASSERT_TRUE(w.ok());
+    ASSERT_TRUE(w->add_schema({8, "foxglove.RawImage", "jsonschema", "{}"}));
+    ASSERT_TRUE(w->add_channel({1, 8, "Cam/image", "json", {{"fb.type", "blob"}}}));
+    ASSERT_TRUE(w->write(1, 1, 10, 10, R"({"width":"x","height":2,"data":"AAAA"})"));
+    ASSERT_TRUE(w->write(1, 2, 20, 20, R"({"width":2,"height":2,"data":"@@@@"})"));
+    ASSERT_TRUE(w->write(1, 3, 30, 30, R"([1,2,3])"));
+    ASSERT_TRUE(w->close());
+  }
   struct Case {
     std::vector<std::string> args;
     int rc;
     std::string says;
   } cases[] = {
+      {{hostile, "-b", fbd.name(), "--rate", "100"}, 3, "Cam/image: refused: a malformed message"},
       {{"/nonexistent.mcap", "-b", fbd.name()}, 2, "cannot open"},
       {{text, "-b", fbd.name()}, 1, "not an MCAP file"},
       {{f, "-b", fbd.name(), "--lockstep"}, 1, "runs on the wall clock"},
@@ -558,6 +571,7 @@ TEST(FbReplay, BadInputIsOneLineAndAnExitCode) {
   }
   auto bb = fbd.attach();
   EXPECT_EQ(std::get<std::string>(bb.get("Tick/n")->value), "a string already");
-  for (auto *p : {&f, &text})
+  EXPECT_EQ(bb.get("Cam/image")->seq, 0u) << "nothing of the damaged file was published";
+  for (auto *p : {&f, &text, &hostile})
     unlink(p->c_str());
 }

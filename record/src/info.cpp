@@ -26,9 +26,13 @@ std::vector<std::string> components_of(const std::string &registry_json) {
   auto j = nlohmann::json::parse(registry_json, nullptr, false);
   if (j.is_discarded() || !j.contains("components") || !j["components"].is_array())
     return out;
-  for (auto &c : j["components"])
-    if (c.is_object() && c.value("name", nlohmann::json()).is_string())
-      out.push_back(c["name"].get<std::string>() + " (" + c.value("state", std::string("?")) + ")");
+  try { // a field of another type (a hand-made file): the components read so far
+    for (auto &c : j["components"])
+      if (c.is_object() && c.value("name", nlohmann::json()).is_string())
+        out.push_back(c["name"].get<std::string>() + " (" + c.value("state", std::string("?")) +
+                      ")");
+  } catch (const nlohmann::json::exception &) {
+  }
   return out;
 }
 

@@ -10,6 +10,7 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 #include <zstd.h>
 
 #include "codec.hpp"
@@ -20,21 +21,9 @@ namespace fb::mcap {
 using detail::In;
 
 std::uint32_t crc32(const void *data, std::size_t n, std::uint32_t crc) {
-  static const auto table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k)
-        c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  const auto *p = static_cast<const unsigned char *>(data);
-  for (std::size_t i = 0; i < n; ++i)
-    crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
-  return ~crc;
+  // zlib's (braided, several bytes a step): a byte-wise table made the uncompressed writer
+  // CRC-bound at 71 MB/s (fb-bench --only record).
+  return std::uint32_t(crc32_z(crc, static_cast<const Bytef *>(data), n));
 }
 
 namespace {
@@ -172,27 +161,11 @@ bool footer_ok(std::string_view file, std::uint64_t summary_from) {
 
 } // namespace
 
-Result<ScanEnd> scan(const std::string &path, const Visitor &v) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0)
-    return {Errc::not_found, path + ": cannot open: " + std::strerror(errno)};
-  struct stat st {};
-  fstat(fd, &st);
+Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v) {
   ScanEnd end;
-  end.size = std::uint64_t(st.st_size);
-  if (end.size < 8) {
-    ::close(fd);
-    return {Errc::invalid_argument, path + ": not an MCAP file (shorter than its magic)"};
-  }
-  void *map = mmap(nullptr, end.size, PROT_READ, MAP_PRIVATE, fd, 0);
-  ::close(fd);
-  if (map == MAP_FAILED)
-    return {Errc::system, path + ": cannot map: " + std::strerror(errno)};
-  std::string_view file(static_cast<const char *>(map), end.size);
-  if (file.substr(0, 8) != std::string_view(detail::kMagic, 8)) {
-    munmap(map, end.size);
-    return {Errc::invalid_argument, path + ": not an MCAP file (no MCAP magic at its start)"};
-  }
+  end.size = file.size();
+  if (file.size() < 8 || file.substr(0, 8) != std::string_view(detail::kMagic, 8))
+    return {Errc::invalid_argument, "not an MCAP file (no MCAP magic at its start)"};
   In in(file);
   in.at = end.valid = 8;
   while (true) {
@@ -223,7 +196,28 @@ Result<ScanEnd> scan(const std::string &path, const Visitor &v) {
     }
     end.valid = in.at;
   }
-  munmap(map, end.size);
+  return end;
+}
+
+Result<ScanEnd> scan(const std::string &path, const Visitor &v) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    return {Errc::not_found, path + ": cannot open: " + std::strerror(errno)};
+  struct stat st {};
+  fstat(fd, &st);
+  const auto size = std::size_t(st.st_size);
+  if (size < 8) {
+    ::close(fd);
+    return {Errc::invalid_argument, path + ": not an MCAP file (shorter than its magic)"};
+  }
+  void *map = mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
+  ::close(fd);
+  if (map == MAP_FAILED)
+    return {Errc::system, path + ": cannot map: " + std::strerror(errno)};
+  auto end = scan_bytes(std::string_view(static_cast<const char *>(map), size), v);
+  munmap(map, size);
+  if (!end)
+    return {end.code(), path + ": " + end.message()};
   return end;
 }
 

@@ -236,7 +236,13 @@ Status Replayer::deliver(const Pending &p, const std::atomic<bool> &stop) {
     return st;
   if (tg.tick)
     group_ = true, group_t_ = std::max(group_t_, p.t);
-  if (auto st = write(tg, p.data); !st)
+  Status st;
+  try { // a field of the wrong type (a hand-made or damaged file) is that message's refusal
+    st = write(tg, p.data);
+  } catch (const nlohmann::json::exception &e) {
+    st = {Errc::invalid_argument, std::string("a malformed message: ") + e.what()};
+  }
+  if (!st)
     refuse(tg, st.message());
   else
     ++r_.written;

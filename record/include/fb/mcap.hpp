@@ -112,6 +112,8 @@ struct ScanEnd {
 // size. A truncated or corrupt tail ends the scan there (ScanEnd::stopped says what was wrong):
 // what came before was visited. Error: not an MCAP file, or unreadable.
 Result<ScanEnd> scan(const std::string &path, const Visitor &v);
+// The same on a file's bytes in memory (what the fuzzer drives).
+Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v);
 // Writes to out a complete file of every schema, channel, metadata and message scan() can read in
 // in (a recording whose writer was killed): out is written beside and renamed into place only
 // when complete, so in == out is safe. Returns what the scan found.
