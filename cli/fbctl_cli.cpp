@@ -1,8 +1,11 @@
 #include "fbctl_cli.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <map>
+#include <unistd.h>
 
 #include "fb/blackboard.hpp"
 #include "fbctl_common.hpp"
@@ -85,6 +88,12 @@ void add_board_commands(CLI::App &app, Args &a) {
   auto *lod = app.add_subcommand("load", "load a dump: all or nothing");
   lod->add_option("FILE", a.file)->required();
   json_flag(app.add_subcommand("daemon", "the blackboard: capacity, use, pools, clock, uptime"));
+  // ros2 bag's verbs under the one tool: fb-record and fb-replay on this blackboard, all their
+  // options passed on (fbctl record --help is theirs).
+  for (auto [verb, what] :
+       {std::pair{"record", "record to MCAP (fb-record -b BB ARGS...)"},
+        std::pair{"replay", "replay an MCAP recording (fb-replay -b BB ARGS...)"}})
+    app.add_subcommand(verb, what)->prefix_command()->set_help_flag();
 }
 
 // An explicit --freq or --period must be positive: 0 would silently mean "keep".
@@ -162,7 +171,33 @@ int usage_failure(CLI::App &app, const CLI::ParseError &e, int argc, char **argv
   return 1;
 }
 
+// fbctl record|replay ARGS: becomes fb-record|fb-replay -b BB ARGS (the sibling binary).
+int exec_sibling(const std::string &verb, std::vector<std::string> rest) {
+  if (ctx().remote) {
+    std::fprintf(stderr, "fbctl: %s works on the local blackboard only (no --remote)\n",
+                 verb.c_str());
+    return 1;
+  }
+  char self[4096];
+  ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  std::string dir = n > 0 ? std::string(self, std::size_t(n)) : std::string("./fbctl");
+  std::string exe = dir.substr(0, dir.rfind('/') + 1) + "fb-" + verb;
+  std::vector<std::string> argv{exe, "-b", ctx().bb};
+  argv.insert(argv.end(), rest.begin(), rest.end());
+  std::vector<char *> av;
+  for (auto &s : argv)
+    av.push_back(s.data());
+  av.push_back(nullptr);
+  execv(exe.c_str(), av.data());
+  std::fprintf(stderr, "fbctl: %s: cannot run %s: %s\n", verb.c_str(), exe.c_str(),
+               std::strerror(errno));
+  return 1;
+}
+
 int run(CLI::App &app, const Args &a) {
+  auto *sub = app.get_subcommands().at(0);
+  if (sub->get_name() == "record" || sub->get_name() == "replay")
+    return exec_sibling(sub->get_name(), sub->remaining());
   try {
     auto target = ctx().remote ? remote_target() : local_target();
     dispatch(*target, app.get_subcommands().at(0)->get_name(), a);

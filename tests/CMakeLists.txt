@@ -103,7 +103,7 @@ target_link_libraries(record_test PRIVATE fb_record GTest::gtest_main nlohmann_j
 target_compile_definitions(record_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                                FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                FB_NPM_DIR="${CMAKE_BINARY_DIR}/npm")
-add_dependencies(record_test fbd fb-record fb-replay fb-sim fb-launch fb-ballperception fb-head fb-turn
+add_dependencies(record_test fbd fbctl fb-record fb-replay fb-sim fb-launch fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
 gtest_discover_tests(record_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS integration
                      FIXTURES_REQUIRED npm)

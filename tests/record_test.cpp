@@ -575,3 +575,24 @@ TEST(FbReplay, BadInputIsOneLineAndAnExitCode) {
   for (auto *p : {&f, &text, &hostile})
     unlink(p->c_str());
 }
+
+// ros2 bag's verbs under fbctl: fbctl -b BB record|replay ARGS runs fb-record|fb-replay on BB.
+TEST(Fbctl, RecordAndReplayRunTheToolsOnItsBlackboard) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  ASSERT_TRUE(bb.set("Front/x", 2.5));
+  std::string f = tmp_file("front");
+  auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "record", "-o", f, "--duration", "0.3"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("recording blackboard '" + fbd.name() + "'"), std::string::npos) << r.err;
+  EXPECT_EQ(info_counts(f)["Front/x"], 1);
+  ASSERT_TRUE(bb.set("Front/x", 0.0));
+  r = run_capture({bin("fbctl"), "-b", fbd.name(), "replay", f, "--rate", "10"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(std::get<double>(bb.get("Front/x")->value), 2.5);
+  r = run_capture({bin("fbctl"), "--remote", "record", "-o", f});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("local blackboard only"), std::string::npos) << r.err;
+  unlink(f.c_str());
+}
