@@ -2,8 +2,10 @@
 // 100 Hz, written by this process while fb-record records them — with each compression: the
 // recorder's CPU, the bytes a second it writes, and what it dropped (the aim: none). Then the
 // MCAP writer alone (messages a second, MB/s) beside a plain write(2) of the same bytes.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fcntl.h>
 #include <thread>
@@ -47,7 +49,9 @@ void load(const std::string &bb_name, const std::atomic<bool> &stop) {
         (void)bb.publish(std::move(*loan));
       }
     }
-    ++tick;
+    // A tick this process overslept is skipped, not caught up: two writes back to back would be
+    // this generator's burst, not a 100 Hz writer, and the recorder would be blamed for it.
+    tick = std::max(tick + 1, std::uint64_t((Clock::now() - t0) / std::chrono::milliseconds(10)));
   }
 }
 
@@ -72,8 +76,14 @@ std::vector<Stats> record_under_load(const std::string &bin_dir, const std::stri
     return rows;
   double dur = double(info->end_ns - info->start_ns) / 1e9;
   std::uint64_t dropped = 0;
-  for (auto &c : info->channels)
+  std::string which;
+  for (auto &c : info->channels) {
     dropped += c.dropped;
+    if (c.dropped)
+      which += " " + c.topic + " " + std::to_string(c.dropped);
+  }
+  if (dropped) // where the recorder fell behind
+    std::fprintf(stderr, "fb-bench: fb-record %s dropped:%s\n", comp.c_str(), which.substr(0, 300).c_str());
   std::string m = "fb-record --compression " + comp +
                   " (JPEG q80) of 640x480 bgr8 at 30 Hz + 200 float64 at 100 Hz for " +
                   std::to_string(int(seconds)) + " s";

@@ -6,6 +6,7 @@
 // file, 4 no blackboard.
 #include <CLI/CLI.hpp>
 #include <csignal>
+#include <malloc.h>
 #include <cstdio>
 #include <sys/stat.h>
 
@@ -34,6 +35,10 @@ int main(int argc, char **argv) {
     return record::cli::run_info(a.file);
   if (a.recover->parsed())
     return record::cli::run_recover(a.file, a.recover_out.empty() ? a.file : a.recover_out);
+  // Chunks and frames are megabytes: malloc would mmap and munmap each one, and every munmap
+  // stalls the other threads' page faults (readers that must not miss a write). Keep them.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   std::signal(SIGINT, [](int) { g_stop = true; });
   std::signal(SIGTERM, [](int) { g_stop = true; });
   return record::cli::run_record(a, g_stop);

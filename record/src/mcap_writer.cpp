@@ -7,6 +7,7 @@
 #include <functional>
 #include <lz4frame.h>
 #include <tuple>
+#include <sys/uio.h>
 #include <unistd.h>
 #include <vector>
 #include <zstd.h>
@@ -88,17 +89,34 @@ struct Writer::Impl {
   bool closed = false;
 
   Status put(const std::string &bytes, bool data_section = true) {
-    for (std::size_t done = 0; done < bytes.size();) {
-      ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    return put({std::string_view(bytes)}, data_section);
+  }
+  // The parts in order, with as few writev(2) calls as the kernel allows.
+  Status put(std::initializer_list<std::string_view> parts, bool data_section = true) {
+    std::vector<iovec> iov;
+    std::size_t total = 0;
+    for (auto p : parts) {
+      if (data_section)
+        data_crc = crc32(p.data(), p.size(), data_crc);
+      iov.push_back({const_cast<char *>(p.data()), p.size()});
+      total += p.size();
+    }
+    for (std::size_t done = 0, i = 0; done < total;) {
+      ssize_t n = ::writev(fd, iov.data() + i, int(iov.size() - i));
       if (n < 0 && errno == EINTR)
         continue;
       if (n <= 0)
         return {Errc::system, path + ": write failed: " + std::strerror(errno)};
       done += std::size_t(n);
+      for (auto k = std::size_t(n); k > 0;) { // past what was written
+        std::size_t step = std::min(k, iov[i].iov_len);
+        iov[i].iov_base = static_cast<char *>(iov[i].iov_base) + step;
+        iov[i].iov_len -= step, k -= step;
+        if (iov[i].iov_len == 0)
+          ++i;
+      }
     }
-    if (data_section)
-      data_crc = crc32(bytes.data(), bytes.size(), data_crc);
-    pos += bytes.size();
+    pos += total;
     stats.file_bytes = pos;
     return {};
   }
@@ -189,23 +207,27 @@ Status Writer::Impl::end_chunk() {
   if (used != Compression::none && packed.empty())
     used = Compression::none; // the compressor failed: keep the chunk, uncompressed
   const std::string &body = used == Compression::none ? raw : packed;
+  // The chunk record's head, its body (never copied: a megabyte) and the message indexes go out
+  // in one writev(2).
   Out c;
   c.u64(index.empty() ? 0 : chunk_start), c.u64(index.empty() ? 0 : chunk_end);
   c.u64(raw.size()), c.u32(crc32(raw.data(), raw.size()));
   c.str(compression_name(used));
   c.u64(body.size());
-  c.b.append(body);
-  Out out;
-  out.record(detail::kChunk, c.b);
+  Out head;
+  head.u8(detail::kChunk);
+  head.u64(c.b.size() + body.size());
+  head.b += c.b;
   ChunkIndex ci;
   ci.start = index.empty() ? 0 : chunk_start;
   ci.end = index.empty() ? 0 : chunk_end;
   ci.offset = pos;
-  ci.length = out.b.size();
+  ci.length = head.b.size() + body.size();
+  Out out; // the message indexes
   ci.compressed = body.size(), ci.uncompressed = raw.size();
   ci.compression = used;
   for (auto &[ch, entries] : index) {
-    ci.index_offsets[ch] = pos + out.b.size();
+    ci.index_offsets[ch] = pos + ci.length + out.b.size();
     Out m, list;
     for (auto &[t, off] : entries)
       list.u64(t), list.u64(off);
@@ -213,8 +235,8 @@ Status Writer::Impl::end_chunk() {
     m.bytes32(list.b);
     out.record(detail::kMessageIndex, m.b);
   }
-  ci.index_length = pos + out.b.size() - ci.offset - ci.length;
-  if (auto st = put(out.b); !st)
+  ci.index_length = out.b.size();
+  if (auto st = put({head.b, body, out.b}); !st)
     return st;
   chunk_indexes.push_back(ci);
   ++stats.chunks;

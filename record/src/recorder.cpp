@@ -10,7 +10,10 @@
 #include <deque>
 #include <fnmatch.h>
 #include <mutex>
+#include <optional>
+#include <sys/resource.h>
 #include <thread>
+#include <unistd.h>
 
 #include "fb/record.hpp"
 #include "fb/waitset.hpp"
@@ -59,6 +62,7 @@ struct Item {
   std::uint32_t seq = 0;
   std::uint64_t t = 0;
   std::string data;
+  std::optional<Sample> sample; // a scalar's read: the writer thread makes its JSON
   Var *var = nullptr;
 };
 
@@ -84,8 +88,9 @@ private:
   void scan();
   void add(const VarInfo &v);
   void work(Worker &w);
-  void take(Var &v);
+  void take(Var &v, std::vector<Item> &out);
   void push(Item &&it);
+  void hand_over(std::vector<Item> &items, bool block);
   void write_loop();
   void registry();
   void warn_drops();
@@ -113,20 +118,46 @@ private:
 };
 
 void Recorder::push(Item &&it) {
-  {
-    std::lock_guard lk(qm_);
-    if (!it.is_channel && q_bytes_ + it.data.size() > kQueueBytes) {
+  std::vector<Item> one;
+  one.push_back(std::move(it));
+  hand_over(one, true);
+}
+
+// A reader never waits for the queue's lock (its holder may be the nicer writer thread, which
+// would then hold up every reader: priority inversion): what it cannot hand over now it keeps
+// for its next wake, unless that grows past a bound.
+void Recorder::hand_over(std::vector<Item> &items, bool block) {
+  if (items.empty())
+    return;
+  std::unique_lock lk(qm_, std::defer_lock);
+  if (block || items.size() > 100000)
+    lk.lock();
+  else if (!lk.try_lock())
+    return;
+  for (auto &it : items) {
+    const std::size_t bytes = it.data.size() + (it.sample ? sizeof(Sample) : 0);
+    if (!it.is_channel && q_bytes_ + bytes > kQueueBytes) {
       if (it.var)
         ++it.var->dropped;
-      return;
+      continue;
     }
-    q_bytes_ += it.data.size();
+    q_bytes_ += bytes;
     q_.push_back(std::move(it));
   }
+  items.clear();
+  lk.unlock();
   qcv_.notify_one();
 }
 
+// The threads that only read variables must run the moment a write wakes them; the image encoder
+// and the file writer can wait a little. A nicer calling thread lets the readers preempt it (the
+// blackboard keeps only the last value: a reader that waits a period loses a write).
+void lower_priority() {
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+}
+
 void Recorder::write_loop() {
+  lower_priority();
   auto last_chunk = Clock::now();
   while (true) {
     std::deque<Item> batch;
@@ -139,6 +170,8 @@ void Recorder::write_loop() {
       done = q_done_;
     }
     for (auto &it : batch) {
+      if (it.sample) // here, not in the reader: the reader's only job is not to miss a write
+        it.data = msg::sample_json(*it.sample);
       Status st =
           it.is_channel ? w_.add_channel(it.ch) : w_.write(it.channel, it.seq, it.t, it.t, it.data);
       if (!st && write_error_)
@@ -206,8 +239,11 @@ void Recorder::scan() {
 }
 
 void Recorder::work(Worker &w) {
+  if (w.blob)
+    lower_priority();
   WaitSet ws(bb_);
   std::map<std::uint32_t, Var *> of; // handle index -> variable
+  std::vector<Item> out;
   while (!stop_workers_) {
     std::vector<Var *> fresh;
     {
@@ -217,24 +253,26 @@ void Recorder::work(Worker &w) {
     for (Var *v : fresh) {
       (void)ws.attach(v->h);
       of[v->h.index] = v;
-      take(*v); // its value when recording began
+      take(*v, out); // its value when recording began
     }
     auto got = ws.wait(after(kScanEvery));
     if (!got)
       return; // the blackboard is gone: the main loop sees it too
     for (Handle h : *got) {
       Var &v = *of[h.index];
-      take(v);
+      take(v, out);
       if (v.gone)
         ws.detach(h);
     }
+    hand_over(out, false);
   }
   for (auto &[index, v] : of) // the last value of each, however the recording ends
     if (!v->gone)
-      take(*v);
+      take(*v, out);
+  hand_over(out, true);
 }
 
-void Recorder::take(Var &v) {
+void Recorder::take(Var &v, std::vector<Item> &out) {
   auto s = bb_.read(v.h);
   if (!s) {
     if (s.code() == Errc::removed)
@@ -250,8 +288,9 @@ void Recorder::take(Var &v) {
   it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq);
   it.t = o_.lockstep_hz > 0 ? tick_ns_ : s->stamp_ns;
   if (v.type != Type::blob) {
-    it.data = msg::sample_json(*s);
-    return push(std::move(it));
+    it.sample = std::move(*s);
+    out.push_back(std::move(it));
+    return;
   }
   if (o_.image_hz > 0 && v.last_image_ns &&
       double(s->stamp_ns - v.last_image_ns) < 1e9 / o_.image_hz)
@@ -268,7 +307,7 @@ void Recorder::take(Var &v) {
     v.last_seq = view->seq();
   }
   if (!it.data.empty())
-    push(std::move(it));
+    out.push_back(std::move(it));
 }
 
 void Recorder::registry() {
@@ -329,25 +368,33 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
   if (started)
     started();
   auto last_warn = start_;
+  std::vector<Item> pending;
+  std::string ended = "stopped";
   while (!stop) {
     auto tick = sub->wait(after(kScanEvery));
-    if (!tick)
-      return std::string("blackboard gone");
+    if (!tick) {
+      ended = "blackboard gone";
+      break;
+    }
     if (*tick) { // between ticks nothing is read: a write then belongs to the next tick
       tick_ns_ = sub->tick_ns();
       scan();
       for (auto &v : vars_)
         if (!v.gone)
-          take(v);
+          take(v, pending);
+      hand_over(pending, false);
       registry();
       sub->ack();
     }
     if (Clock::now() - last_warn >= 1s)
       warn_drops(), last_warn = Clock::now();
-    if (duration_over())
-      return std::string("duration");
+    if (duration_over()) {
+      ended = "duration";
+      break;
+    }
   }
-  return std::string("stopped");
+  hand_over(pending, true);
+  return ended;
 }
 
 Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<void()> &started) {
