@@ -83,7 +83,8 @@ std::vector<Stats> record_under_load(const std::string &bin_dir, const std::stri
       which += " " + c.topic + " " + std::to_string(c.dropped);
   }
   if (dropped) // where the recorder fell behind
-    std::fprintf(stderr, "fb-bench: fb-record %s dropped:%s\n", comp.c_str(), which.substr(0, 300).c_str());
+    std::fprintf(stderr, "fb-bench: fb-record %s dropped:%s\n", comp.c_str(),
+                 which.substr(0, 300).c_str());
   std::string m = "fb-record --compression " + comp +
                   " (JPEG q80) of 640x480 bgr8 at 30 Hz + 200 float64 at 100 Hz for " +
                   std::to_string(int(seconds)) + " s";

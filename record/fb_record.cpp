@@ -6,8 +6,8 @@
 // file, 4 no blackboard.
 #include <CLI/CLI.hpp>
 #include <csignal>
-#include <malloc.h>
 #include <cstdio>
+#include <malloc.h>
 #include <sys/stat.h>
 
 #include "fb/blackboard.hpp"

@@ -6,8 +6,8 @@
 #include <fcntl.h>
 #include <functional>
 #include <lz4frame.h>
-#include <tuple>
 #include <sys/uio.h>
+#include <tuple>
 #include <unistd.h>
 #include <vector>
 #include <zstd.h>
