@@ -245,6 +245,9 @@ TEST(FbRecord, ALiveSimSessionReadsInTheReferenceReader) {
   EXPECT_EQ(schemas["sim/time_s"]["schema"], "fb.Float64");
   EXPECT_EQ(schemas["Walk/target"]["schema"], "fb.Vector");
   EXPECT_EQ(schemas["fb/registry"]["schema"], "fb.Registry");
+  EXPECT_EQ(schemas["sim/robot/pose"]["schema"], "foxglove.PoseInFrame") << "Foxglove's 3D panel";
+  EXPECT_EQ(ours["sim/robot/pose"], ours["sim/robot"]);
+  EXPECT_EQ(ours["sim/ball/pose"], ours["sim/ball"]);
   EXPECT_EQ(indexed["image"]["format"], "jpeg");
   cv::Mat frame = cv::imread(image);
   std::string res = std::get<std::string>(bb.get("Camera/resolution")->value);

@@ -52,6 +52,23 @@ std::string image_schema(bool compressed) {
       .dump();
 }
 
+std::string pose_schema() {
+  auto xyz = [](std::initializer_list<const char *> keys) {
+    json p = json::object();
+    for (const char *k : keys)
+      p[k] = {{"type", "number"}};
+    return json{{"type", "object"}, {"properties", p}};
+  };
+  json pose{{"type", "object"},
+            {"properties",
+             {{"position", xyz({"x", "y", "z"})}, {"orientation", xyz({"x", "y", "z", "w"})}}}};
+  return json{{"title", "foxglove.PoseInFrame"},
+              {"type", "object"},
+              {"properties",
+               {{"timestamp", time_schema()}, {"frame_id", {{"type", "string"}}}, {"pose", pose}}}}
+      .dump();
+}
+
 json number_or_null(double d) {
   return std::isfinite(d) ? json(d) : json(nullptr);
 }
@@ -130,6 +147,7 @@ std::vector<mcap::Schema> schemas() {
        value_schema("fb.Blob", {{"type", "string"}, {"contentEncoding", "base64"}})},
       {kCompressedImage, "foxglove.CompressedImage", js, image_schema(true)},
       {kRawImage, "foxglove.RawImage", js, image_schema(false)},
+      {kPoseInFrame, "foxglove.PoseInFrame", js, pose_schema()},
       {kRegistry, "fb.Registry", js,
        json{{"title", "fb.Registry"},
             {"type", "object"},
@@ -248,6 +266,20 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
   j["width"] = h.width, j["height"] = h.height, j["step"] = h.stride;
   j["data"] = base64(u, std::size_t(h.stride) * h.height);
   return dump(j);
+}
+
+std::string pose_json(const Sample &s, bool yaw) {
+  auto *v = std::get_if<std::vector<double>>(&s.value);
+  if (!v || v->size() < 3)
+    return {};
+  const auto &p = *v;
+  double z = yaw ? 0 : p[2], half = yaw ? p[2] / 2 : 0; // the robot: a heading about z
+  return dump({{"timestamp", {{"sec", s.stamp_ns / 1000000000}, {"nsec", s.stamp_ns % 1000000000}}},
+               {"frame_id", "field"},
+               {"pose",
+                {{"position", {{"x", p[0]}, {"y", p[1]}, {"z", z}}},
+                 {"orientation",
+                  {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(half)}, {"w", std::cos(half)}}}}}});
 }
 
 std::string registry_json(const std::vector<ComponentInfo> &cs) {

@@ -22,6 +22,7 @@ enum SchemaId : std::uint16_t {
   kCompressedImage,
   kRawImage,
   kRegistry,
+  kPoseInFrame,
 };
 std::vector<mcap::Schema> schemas();
 // The schema a variable of type t is recorded with (images: by the recorder's image choice).
@@ -36,6 +37,9 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
 // The registry as {"components":[{name, state, pid, alive, hung, freq_hz, actuators, holders,
 // params, activations}]}.
 std::string registry_json(const std::vector<ComponentInfo> &cs);
+// A simulator's ground truth ([x, y, theta] of the robot, or [x, y, z] of the ball) as
+// foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel; empty if too short.
+std::string pose_json(const Sample &s, bool yaw);
 
 std::string base64(const unsigned char *p, std::size_t n);
 // The bytes of base64 text; false on a character outside the alphabet or a bad length.

@@ -49,9 +49,11 @@ struct Var {
   std::string name;
   Type type = Type::none;
   std::uint16_t channel = 0;
+  std::uint16_t pose_channel = 0;  // sim/robot, sim/ball: also as foxglove.PoseInFrame
+  bool yaw = false;                // sim/robot: [x, y, theta]
   std::uint64_t last_seq = 0;      // its worker's alone
   std::uint64_t last_image_ns = 0; // its worker's alone
-  std::atomic<std::uint64_t> messages{0}, dropped{0};
+  std::atomic<std::uint64_t> messages{0}, dropped{0}, pose_messages{0};
   std::atomic<bool> gone{false};
 };
 
@@ -63,6 +65,7 @@ struct Item {
   std::uint64_t t = 0;
   std::string data;
   std::optional<Sample> sample; // a scalar's read: the writer thread makes its JSON
+  int pose = 0;                 // 1: sample as a pose, 2: as a pose with a heading
   Var *var = nullptr;
 };
 
@@ -137,7 +140,7 @@ void Recorder::hand_over(std::vector<Item> &items, bool block) {
   for (auto &it : items) {
     const std::size_t bytes = it.data.size() + (it.sample ? sizeof(Sample) : 0);
     if (!it.is_channel && q_bytes_ + bytes > kQueueBytes) {
-      if (it.var)
+      if (it.var && !it.pose) // a pose is the same write again: not a second drop
         ++it.var->dropped;
       continue;
     }
@@ -171,13 +174,15 @@ void Recorder::write_loop() {
     }
     for (auto &it : batch) {
       if (it.sample) // here, not in the reader: the reader's only job is not to miss a write
-        it.data = msg::sample_json(*it.sample);
+        it.data = it.pose ? msg::pose_json(*it.sample, it.pose == 2) : msg::sample_json(*it.sample);
+      if (it.pose && it.data.empty())
+        continue; // a ground truth too short to be a pose
       Status st =
           it.is_channel ? w_.add_channel(it.ch) : w_.write(it.channel, it.seq, it.t, it.t, it.data);
       if (!st && write_error_)
         write_error_ = st;
       if (st && it.var)
-        ++it.var->messages;
+        ++(it.pose ? it.var->pose_messages : it.var->messages);
     }
     if (Clock::now() - last_chunk >= kChunkEvery) {
       if (auto st = w_.flush(); !st && write_error_)
@@ -210,6 +215,13 @@ void Recorder::add(const VarInfo &v) {
       "json",
       {{"fb.type", type_name(v.type)}, {"fb.log_time", o_.lockstep_hz > 0 ? "tick" : "write"}}};
   push(std::move(it));
+  if (v.type == Type::vector && (v.name == "sim/robot" || v.name == "sim/ball")) {
+    var.pose_channel = next_channel_++, var.yaw = v.name == "sim/robot";
+    Item pose;
+    pose.is_channel = true;
+    pose.ch = {var.pose_channel, msg::kPoseInFrame, v.name + "/pose", "json", {}};
+    push(std::move(pose));
+  }
   if (o_.lockstep_hz > 0)
     return; // the lockstep loop reads every variable itself, each tick
   Worker *w = nullptr;
@@ -288,6 +300,11 @@ void Recorder::take(Var &v, std::vector<Item> &out) {
   it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq);
   it.t = o_.lockstep_hz > 0 ? tick_ns_ : s->stamp_ns;
   if (v.type != Type::blob) {
+    if (v.pose_channel) {
+      Item pose = it;
+      pose.sample = *s, pose.channel = v.pose_channel, pose.pose = v.yaw ? 2 : 1;
+      out.push_back(std::move(pose));
+    }
     it.sample = std::move(*s);
     out.push_back(std::move(it));
     return;
@@ -452,7 +469,9 @@ Report Recorder::report(const std::string &ended) {
   r.messages += registry_messages_;
   for (auto &v : vars_) {
     r.channels.push_back({v.name, v.messages, v.dropped});
-    r.messages += v.messages;
+    r.messages += v.messages + v.pose_messages;
+    if (v.pose_channel)
+      r.channels.push_back({v.name + "/pose", v.pose_messages, 0});
     r.dropped += v.dropped;
   }
   return r;
