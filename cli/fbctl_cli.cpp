@@ -185,6 +185,7 @@ int exec_sibling(const std::string &verb, std::vector<std::string> rest) {
   std::vector<std::string> argv{exe, "-b", ctx().bb};
   argv.insert(argv.end(), rest.begin(), rest.end());
   std::vector<char *> av;
+  av.reserve(argv.size() + 1);
   for (auto &s : argv)
     av.push_back(s.data());
   av.push_back(nullptr);
