@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <fnmatch.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -133,6 +134,13 @@ const char *raw_encoding(PixelFormat f) {
 }
 
 } // namespace
+
+bool any_glob(const std::vector<std::string> &globs, const std::string &name) {
+  for (auto &g : globs)
+    if (fnmatch(g.c_str(), name.c_str(), 0) == 0)
+      return true;
+  return false;
+}
 
 std::vector<mcap::Schema> schemas() {
   const char *js = "jsonschema";

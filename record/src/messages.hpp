@@ -41,6 +41,9 @@ std::string registry_json(const std::vector<ComponentInfo> &cs);
 // foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel; empty if too short.
 std::string pose_json(const Sample &s, bool yaw);
 
+// Whether name matches one of the globs (fnmatch: *, ?, [..]): --include and --exclude.
+bool any_glob(const std::vector<std::string> &globs, const std::string &name);
+
 std::string base64(const unsigned char *p, std::size_t n);
 // The bytes of base64 text; false on a character outside the alphabet or a bad length.
 bool unbase64(std::string_view s, std::string &out);

@@ -8,7 +8,6 @@
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
-#include <fnmatch.h>
 #include <mutex>
 #include <optional>
 #include <sys/resource.h>
@@ -22,14 +21,8 @@
 namespace fb::record {
 
 bool selected(const Options &o, const std::string &name) {
-  auto any = [&](const std::vector<std::string> &globs) {
-    for (auto &g : globs)
-      if (fnmatch(g.c_str(), name.c_str(), 0) == 0)
-        return true;
-    return false;
-  };
-  bool in = o.include.empty() ? name.rfind("sys/", 0) != 0 : any(o.include);
-  return in && !any(o.exclude);
+  bool in = o.include.empty() ? name.rfind("sys/", 0) != 0 : msg::any_glob(o.include, name);
+  return in && !msg::any_glob(o.exclude, name);
 }
 
 namespace {

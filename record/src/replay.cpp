@@ -3,7 +3,6 @@
 // threads queue them out of order by at most a batch), and each is written when due.
 #include <chrono>
 #include <cmath>
-#include <fnmatch.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <queue>
@@ -39,13 +38,8 @@ struct Target {
 };
 
 bool chosen(const ReplayOptions &o, const std::string &topic) {
-  auto any = [&](const std::vector<std::string> &globs) {
-    for (auto &g : globs)
-      if (fnmatch(g.c_str(), topic.c_str(), 0) == 0)
-        return true;
-    return false;
-  };
-  return topic != "fb/registry" && (o.include.empty() || any(o.include)) && !any(o.exclude);
+  return topic != "fb/registry" && (o.include.empty() || msg::any_glob(o.include, topic)) &&
+         !msg::any_glob(o.exclude, topic);
 }
 
 Value json_value(Type t, const json &v) {
