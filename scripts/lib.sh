@@ -31,12 +31,14 @@ fb_install_deps() {
   fi
 }
 
-# fb_build DIR [cmake args...]
+# fb_build DIR [cmake args...]; $FB_TARGETS (space-separated): build only those (and what they need)
 fb_build() {
   local dir="$1"; shift
   # The configure log lives in the build folder: a build never dirties the tree.
   mkdir -p "$dir"
   cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" > "$dir/configure.log" 2>&1 \
     || { cat "$dir/configure.log"; return 1; }
-  cmake --build "$dir" -j "$(nproc)"
+  local targets=()
+  for t in ${FB_TARGETS:-}; do targets+=(--target "$t"); done
+  cmake --build "$dir" -j "$(nproc)" "${targets[@]}"
 }
