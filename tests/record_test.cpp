@@ -62,7 +62,7 @@ Scanned scan_file(const std::string &path) {
   mcap::Visitor v;
   v.channel = [&](const mcap::Channel &c) { topics[c.id] = c.topic; };
   v.message = [&](const mcap::Message &m) {
-    s.data.push_back(m.data);
+    s.data.emplace_back(m.data);
     ++s.per_topic[topics[m.channel_id]];
   };
   v.chunk = [&](const std::string &, std::uint64_t, std::uint64_t) { ++s.chunks; };

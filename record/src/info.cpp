@@ -63,7 +63,7 @@ Result<Info> info(const std::string &path) {
     i.end_ns = i.messages ? std::max(i.end_ns, m.log_time) : m.log_time;
     ++i.messages;
     if (it->second.topic == "fb/registry")
-      last_registry = m.data;
+      last_registry = std::string(m.data);
   };
   v.metadata = [&](const std::string &name, const mcap::StringMap &kv) {
     if (name == "fb-record")

@@ -42,12 +42,12 @@ std::string inflate(const std::string &comp, std::string_view body, std::uint64_
     why = "claims " + std::to_string(size) + " bytes uncompressed (at most 1 GiB)";
     return {};
   }
-  std::string out(std::size_t(size), '\0');
   if (comp.empty()) {
     if (body.size() != size)
       why = "holds " + std::to_string(body.size()) + " bytes, claims " + std::to_string(size);
     return std::string(body);
   }
+  std::string out(std::size_t(size), '\0'); // only what a decompressor fills
   if (comp == "zstd") {
     std::size_t n = ZSTD_decompress(out.data(), out.size(), body.data(), body.size());
     if (ZSTD_isError(n) || n != size)
@@ -67,10 +67,6 @@ std::string inflate(const std::string &comp, std::string_view body, std::uint64_
   why = "unknown compression '" + printable(comp) + "'";
   return {};
 }
-
-} // namespace
-
-namespace {
 
 // One record (not a chunk) to the visitor; false if its fields do not fit its length.
 bool visit_record(std::uint8_t op, std::string_view body, const Visitor &v) {
@@ -100,7 +96,7 @@ bool visit_record(std::uint8_t op, std::string_view body, const Visitor &v) {
   case detail::kMessage: {
     Message m;
     m.channel_id = r.u16(), m.sequence = r.u32(), m.log_time = r.u64(), m.publish_time = r.u64();
-    m.data = std::string(r.rest());
+    m.data = r.rest();
     if (r.ok && v.message)
       v.message(m);
     break;

@@ -1,5 +1,5 @@
 // The MCAP writer: records go into a chunk buffer; a full chunk is compressed and written with its
-// message indexes in one write(2), so the file on disk always ends at a whole chunk.
+// message indexes in one writev(2), so the file on disk always ends at a whole chunk.
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -57,6 +57,21 @@ std::string compress(Compression c, const std::string &in) {
     out.resize(LZ4F_isError(n) ? 0 : n);
   }
   return out;
+}
+
+// A schema's and a channel's record: in the chunk where they first appear, again in the summary.
+std::string schema_record(const Schema &s) {
+  Out c, r;
+  c.u16(s.id), c.str(s.name), c.str(s.encoding), c.bytes32(s.data);
+  r.record(detail::kSchema, c.b);
+  return r.b;
+}
+std::string channel_record(const Channel &ch) {
+  Out c, r;
+  c.u16(ch.id), c.u16(ch.schema_id), c.str(ch.topic), c.str(ch.message_encoding);
+  c.map(ch.metadata);
+  r.record(detail::kChannel, c.b);
+  return r.b;
 }
 
 struct ChunkIndex {
@@ -156,9 +171,7 @@ const Stats &Writer::stats() const {
 Status Writer::add_schema(const Schema &s) {
   if (s.id == 0)
     return {Errc::invalid_argument, "MCAP schema '" + s.name + "': id 0 means no schema"};
-  Out c;
-  c.u16(s.id), c.str(s.name), c.str(s.encoding), c.bytes32(s.data);
-  p_->chunk.record(detail::kSchema, c.b);
+  p_->chunk.b += schema_record(s);
   p_->schemas[s.id] = s;
   return {};
 }
@@ -167,10 +180,7 @@ Status Writer::add_channel(const Channel &ch) {
   if (ch.schema_id && !p_->schemas.count(ch.schema_id))
     return {Errc::not_found, "MCAP channel '" + ch.topic + "': schema " +
                                  std::to_string(ch.schema_id) + " was not added"};
-  Out c;
-  c.u16(ch.id), c.u16(ch.schema_id), c.str(ch.topic), c.str(ch.message_encoding);
-  c.map(ch.metadata);
-  p_->chunk.record(detail::kChannel, c.b);
+  p_->chunk.b += channel_record(ch);
   p_->channels[ch.id] = ch;
   return {};
 }
@@ -209,8 +219,9 @@ Status Writer::Impl::end_chunk() {
   const std::string &body = used == Compression::none ? raw : packed;
   // The chunk record's head, its body (never copied: a megabyte) and the message indexes go out
   // in one writev(2).
+  const std::uint64_t start = index.empty() ? 0 : chunk_start, end = index.empty() ? 0 : chunk_end;
   Out c;
-  c.u64(index.empty() ? 0 : chunk_start), c.u64(index.empty() ? 0 : chunk_end);
+  c.u64(start), c.u64(end);
   c.u64(raw.size()), c.u32(crc32(raw.data(), raw.size()));
   c.str(compression_name(used));
   c.u64(body.size());
@@ -219,8 +230,7 @@ Status Writer::Impl::end_chunk() {
   head.u64(c.b.size() + body.size());
   head.b += c.b;
   ChunkIndex ci;
-  ci.start = index.empty() ? 0 : chunk_start;
-  ci.end = index.empty() ? 0 : chunk_end;
+  ci.start = start, ci.end = end;
   ci.offset = pos;
   ci.length = head.b.size() + body.size();
   Out out; // the message indexes
@@ -290,19 +300,12 @@ Status Writer::Impl::write_summary() {
       groups.emplace_back(op, summary_start + at, s.b.size() - at);
   };
   group(detail::kSchema, [&] {
-    for (auto &[id, sc] : schemas) {
-      Out r;
-      r.u16(id), r.str(sc.name), r.str(sc.encoding), r.bytes32(sc.data);
-      s.record(detail::kSchema, r.b);
-    }
+    for (auto &[id, sc] : schemas)
+      s.b += schema_record(sc);
   });
   group(detail::kChannel, [&] {
-    for (auto &[id, ch] : channels) {
-      Out r;
-      r.u16(id), r.u16(ch.schema_id), r.str(ch.topic), r.str(ch.message_encoding);
-      r.map(ch.metadata);
-      s.record(detail::kChannel, r.b);
-    }
+    for (auto &[id, ch] : channels)
+      s.b += channel_record(ch);
   });
   group(detail::kStatistics, [&] {
     Out r, counts;

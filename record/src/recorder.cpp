@@ -58,7 +58,6 @@ struct Item {
   std::uint64_t t = 0;
   std::string data;
   std::optional<Sample> sample; // a scalar's read: the writer thread makes its JSON
-  int pose = 0;                 // 1: sample as a pose, 2: as a pose with a heading
   Var *var = nullptr;
 };
 
@@ -88,6 +87,7 @@ private:
   void push(Item &&it);
   void hand_over(std::vector<Item> &items, bool block);
   void write_loop();
+  void write_item(Item &it); // the writer thread's
   void registry();
   void warn_drops();
   Report report(const std::string &ended);
@@ -110,7 +110,7 @@ private:
   bool q_done_ = false;
   Status write_error_;
   std::uint64_t warned_dropped_ = 0;
-  std::uint64_t registry_messages_ = 0;
+  std::uint64_t registry_messages_ = 0; // the writer thread's (read once it is joined)
 };
 
 void Recorder::push(Item &&it) {
@@ -133,7 +133,7 @@ void Recorder::hand_over(std::vector<Item> &items, bool block) {
   for (auto &it : items) {
     const std::size_t bytes = it.data.size() + (it.sample ? sizeof(Sample) : 0);
     if (!it.is_channel && q_bytes_ + bytes > kQueueBytes) {
-      if (it.var && !it.pose) // a pose is the same write again: not a second drop
+      if (it.var)
         ++it.var->dropped;
       continue;
     }
@@ -165,18 +165,8 @@ void Recorder::write_loop() {
       q_bytes_ = 0;
       done = q_done_;
     }
-    for (auto &it : batch) {
-      if (it.sample) // here, not in the reader: the reader's only job is not to miss a write
-        it.data = it.pose ? msg::pose_json(*it.sample, it.pose == 2) : msg::sample_json(*it.sample);
-      if (it.pose && it.data.empty())
-        continue; // a ground truth too short to be a pose
-      Status st =
-          it.is_channel ? w_.add_channel(it.ch) : w_.write(it.channel, it.seq, it.t, it.t, it.data);
-      if (!st && write_error_)
-        write_error_ = st;
-      if (st && it.var)
-        ++(it.pose ? it.var->pose_messages : it.var->messages);
-    }
+    for (auto &it : batch)
+      write_item(it);
     if (Clock::now() - last_chunk >= kChunkEvery) {
       if (auto st = w_.flush(); !st && write_error_)
         write_error_ = st;
@@ -184,6 +174,32 @@ void Recorder::write_loop() {
     }
     if (done && batch.empty())
       return;
+  }
+}
+
+void Recorder::write_item(Item &it) {
+  auto keep = [&](const Status &st) {
+    if (!st && write_error_)
+      write_error_ = st;
+    return st.ok();
+  };
+  if (it.is_channel) {
+    keep(w_.add_channel(it.ch));
+    return;
+  }
+  if (it.sample) // here, not in the reader: the reader's only job is not to miss a write
+    it.data = msg::sample_json(*it.sample);
+  if (!keep(w_.write(it.channel, it.seq, it.t, it.t, it.data)))
+    return;
+  if (!it.var) {
+    registry_messages_ += it.channel == registry_channel_;
+    return;
+  }
+  ++it.var->messages;
+  if (it.var->pose_channel && it.sample) { // the same write again, as a pose for Foxglove's 3D
+    std::string pose = msg::pose_json(*it.sample, it.var->yaw);
+    if (!pose.empty() && keep(w_.write(it.var->pose_channel, it.seq, it.t, it.t, pose)))
+      ++it.var->pose_messages;
   }
 }
 
@@ -293,11 +309,6 @@ void Recorder::take(Var &v, std::vector<Item> &out) {
   it.channel = v.channel, it.var = &v, it.seq = std::uint32_t(s->seq);
   it.t = o_.lockstep_hz > 0 ? tick_ns_ : s->stamp_ns;
   if (v.type != Type::blob) {
-    if (v.pose_channel) {
-      Item pose = it;
-      pose.sample = *s, pose.channel = v.pose_channel, pose.pose = v.yaw ? 2 : 1;
-      out.push_back(std::move(pose));
-    }
     it.sample = std::move(*s);
     out.push_back(std::move(it));
     return;
@@ -325,7 +336,6 @@ void Recorder::registry() {
   if (j == last_registry_)
     return;
   last_registry_ = j;
-  ++registry_messages_;
   Item it;
   it.channel = registry_channel_, it.t = bb_.now_ns(), it.data = std::move(j);
   push(std::move(it));

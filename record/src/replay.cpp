@@ -263,7 +263,7 @@ Status Replayer::pass(const std::atomic<bool> &stop) {
     if (!st || stop || it == targets_.end() || !it->second.selected || m.log_time < from_ ||
         m.log_time > to_)
       return;
-    heap.push({m.log_time, order++, m.channel_id, m.data});
+    heap.push({m.log_time, order++, m.channel_id, std::string(m.data)});
     newest = std::max(newest, m.log_time);
     while (st && !stop && heap.top().t + kReorderNs < newest) {
       st = deliver(heap.top(), stop);

@@ -47,7 +47,7 @@ struct Message {
   std::uint16_t channel_id = 0;
   std::uint32_t sequence = 0;
   std::uint64_t log_time = 0, publish_time = 0;
-  std::string data;
+  std::string_view data; // valid during the visitor's call: copy what you keep
 };
 
 struct WriterOptions {
