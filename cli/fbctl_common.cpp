@@ -190,9 +190,11 @@ json comp_json(const ComponentInfo &c, const std::function<json(const char *)> &
   j["stats"] = {{"rate_hz", stat("rate_hz")},
                 {"jitter_us_max", stat("jitter_us_max")},
                 {"jitter_us_std", stat("jitter_us_std")},
+                {"jitter_us_p99", stat("jitter_us_p99")},
                 {"step_us_mean", stat("step_us_mean")},
                 {"overruns", stat("overruns")},
                 {"cpu_s", stat("cpu_s")},
+                {"cpu_pct", stat("cpu_pct")},
                 {"steps", stat("steps")},
                 {"write_errors", stat("write_errors")}};
   return j;

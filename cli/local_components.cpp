@@ -43,17 +43,8 @@ void cmd_ps() {
       acts += (acts.empty() ? "" : ",") + a;
     for (auto &h : c.holders)
       held += (held.empty() ? "" : ",") + h.name + (h.component ? "" : "(op)");
-    double cpu = f("cpu_s");
-    auto up = bb().get("sys/uptime_s");
-    double cpu_pct = NAN;
-    if (up && std::isfinite(cpu)) {
-      for (auto &p : procs)
-        if (p.pid == c.pid && p.state == "alive") {
-          double alive_s = double(bb().now_ns() - std::min(p.attach_ns, bb().now_ns())) / 1e9;
-          if (bb().clock_mode() == ClockMode::wall && alive_s > 0)
-            cpu_pct = 100 * cpu / alive_s;
-        }
-    }
+    // The component's own figure over its last second of wall time (any clock mode).
+    double cpu_pct = f("cpu_pct");
     // Only a component that is stepping has a rate: a hung, inactive or crashed one shows '-'
     // instead of the last figure it published.
     bool stepping = c.state == ComponentState::active && c.alive && !c.hung;
@@ -67,11 +58,11 @@ void cmd_ps() {
     std::string state = shown_state(c);
     // Writes that failed and the component did not handle (fb::Output::write): 0 is the norm.
     double werr = f("write_errors");
-    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6.1f %6.0f %-10s %s\n", c.name.c_str(),
+    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6s %6.0f %-10s %s\n", c.name.c_str(),
                 state.c_str(), c.pid, c.freq_hz, fig(f("rate_hz"), "H").c_str(),
-                fig(f("jitter_us_max"), "u").c_str(), fig(f("step_us_mean"), "u").c_str(), cpu_pct,
-                std::isfinite(werr) ? werr : 0.0, acts.empty() ? "-" : acts.c_str(),
-                held.empty() ? "-" : held.c_str());
+                fig(f("jitter_us_p99"), "u").c_str(), fig(f("step_us_mean"), "u").c_str(),
+                fig(cpu_pct, "").c_str(), std::isfinite(werr) ? werr : 0.0,
+                acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-5s %7s %-20s %s\n", "SLOT", "PID", "PROCESS", "STATE");
   for (auto &p : procs)

@@ -92,7 +92,7 @@ gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 90
 # scripts that use it (an .mjs finds its packages from its own folder up).
 find_program(NPM npm)
 add_test(NAME Npm.InstallReferenceClients
-         COMMAND sh -c "mkdir -p npm && cp ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package-lock.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/mcap_check.mjs npm/ && cd npm && ${NPM} ci --no-audit --no-fund --ignore-scripts --loglevel=error"
+         COMMAND sh -c "mkdir -p npm && cp ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/npm/package-lock.json ${CMAKE_CURRENT_SOURCE_DIR}/helpers/*.mjs npm/ && cd npm && ${NPM} ci --no-audit --no-fund --ignore-scripts --loglevel=error"
          WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(Npm.InstallReferenceClients PROPERTIES FIXTURES_SETUP npm LABELS integration
                      TIMEOUT 300)
@@ -106,6 +106,18 @@ target_compile_definitions(record_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPU
 add_dependencies(record_test fbd fbctl fb-record fb-replay fb-sim fb-launch fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
 gtest_discover_tests(record_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS integration
+                     FIXTURES_REQUIRED npm)
+# The live monitor: its page in headless Chromium (puppeteer-core) and its Foxglove endpoint
+# through @foxglove/ws-protocol, both from the npm fixture.
+find_program(NODE node REQUIRED)
+add_executable(web_test web_test.cpp)
+target_link_libraries(web_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(web_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+                                            FB_BUILD_DIR="${CMAKE_BINARY_DIR}" FB_NODE="${NODE}"
+                                            FB_NPM_DIR="${CMAKE_BINARY_DIR}/npm")
+add_dependencies(web_test fbd fbctl fb-web fb-sim fb-launch fb-ballperception fb-head fb-turn
+                 fb-gostraight fb-followball)
+gtest_discover_tests(web_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS integration
                      FIXTURES_REQUIRED npm)
 fb_test(hardening_test nlohmann_json::nlohmann_json)
 add_dependencies(hardening_test fbctl fb-imgdump fb-ballperception fb-launch)

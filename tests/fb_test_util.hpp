@@ -8,6 +8,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <spawn.h>
 #include <string>
@@ -16,6 +17,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
 
 extern char **environ;
@@ -219,6 +221,29 @@ struct Child {
 
 inline int exit_code(int status) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The five FollowBall components, FollowBall activated, on an existing lockstep blackboard
+// (fb-launch --attach; the simulator is the test's to start).
+inline Child launch_followball(const Fbd &fbd) {
+  std::string file = "/tmp/" + unique_name("components") + ".toml";
+  std::ofstream f(file);
+  f << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
+  for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
+                              {"Head", "fb-head"},
+                              {"Turn", "fb-turn"},
+                              {"GoStraight", "fb-gostraight"},
+                              {"FollowBall", "fb-followball"}})
+    f << "[[component]]\nname = \"" << name << "\"\nbinary = \"" << binary << "\"\n";
+  f.close();
+  Child c({bin("fb-launch"), file, "--name", fbd.name(), "--attach"});
+  auto bb = fbd.attach("probe");
+  EXPECT_TRUE(eventually([&] {
+    auto fb = fb::component(bb, "FollowBall");
+    return fb && fb->state == fb::ComponentState::active;
+  }));
+  unlink(file.c_str());
+  return c;
 }
 
 } // namespace fbtest

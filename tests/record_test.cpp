@@ -372,27 +372,6 @@ TEST(FbRecord, BadInputIsOneLineAnExitCodeAndNothingLeftBehind) {
 
 namespace {
 
-// The five FollowBall components, FollowBall activated, on an existing lockstep blackboard.
-Child launch_components(const Fbd &fbd) {
-  std::string file = tmp_file("components", ".toml");
-  std::ofstream f(file);
-  f << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
-  for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
-                              {"Head", "fb-head"},
-                              {"Turn", "fb-turn"},
-                              {"GoStraight", "fb-gostraight"},
-                              {"FollowBall", "fb-followball"}})
-    f << "[[component]]\nname = \"" << name << "\"\nbinary = \"" << binary << "\"\n";
-  f.close();
-  Child c({bin("fb-launch"), file, "--name", fbd.name(), "--attach"});
-  auto bb = fbd.attach("probe");
-  EXPECT_TRUE(eventually([&] {
-    auto fb = component(bb, "FollowBall");
-    return fb && fb->state == ComponentState::active;
-  }));
-  return c;
-}
-
 // fb-record --lockstep on fbd, started: its "recording" line is out (its subscription exists).
 Child lockstep_recorder(const Fbd &fbd, const std::string &out, const std::string &err_file) {
   int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -437,7 +416,7 @@ TEST(FbReplay, ALockstepReplayReproducesTheComponentsRecordedOutputs) {
   {
     Fbd fbd({"--clock", "external"});
     ASSERT_TRUE(fbd.ready());
-    Child comps = launch_components(fbd);
+    Child comps = launch_followball(fbd);
     Child rec = lockstep_recorder(fbd, orig, e1);
     auto sim = run_capture(
         {bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--scenario", scen, "--duration", "5"},
@@ -448,7 +427,7 @@ TEST(FbReplay, ALockstepReplayReproducesTheComponentsRecordedOutputs) {
   {
     Fbd fbd({"--clock", "external"});
     ASSERT_TRUE(fbd.ready());
-    Child comps = launch_components(fbd);
+    Child comps = launch_followball(fbd);
     Child rec = lockstep_recorder(fbd, again, e2);
     auto rp = run_capture({bin("fb-replay"), orig, "-b", fbd.name(), "--lockstep", "--include",
                            "Camera/*", "--include", "HeadYaw/position", "--include",

@@ -1,6 +1,6 @@
 // The recorded messages' JSON. Foxglove's image schemas are its published JSON Schemas (fields
 // timestamp, frame_id, format|encoding, data as base64); our own fields ride beside them.
-#include "messages.hpp"
+#include "fb/record/messages.hpp"
 
 #include <array>
 #include <cmath>
@@ -257,12 +257,9 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
   j["frame"] = h.frame;
   if (jpeg) {
     std::vector<unsigned char> out;
-    cv::Mat m = to_bgr(h, bytes.data());
-    if (m.empty() || !cv::imencode(".jpg", m, out, {cv::IMWRITE_JPEG_QUALITY, quality}))
+    if (!encode_jpeg(v, quality, out))
       return {};
-    j["format"] = "jpeg";
-    j["data"] = base64(out.data(), out.size());
-    return dump(j);
+    return jpeg_json(v, writer, out);
   }
   if (h.format == PixelFormat::hsv8) { // Foxglove has no HSV: stored as BGR
     cv::Mat m = to_bgr(h, bytes.data());
@@ -273,6 +270,26 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
   j["encoding"] = raw_encoding(h.format);
   j["width"] = h.width, j["height"] = h.height, j["step"] = h.stride;
   j["data"] = base64(u, std::size_t(h.stride) * h.height);
+  return dump(j);
+}
+
+bool encode_jpeg(const BlobView &v, int quality, std::vector<unsigned char> &out) {
+  const BlobHeader &h = v.header();
+  if (h.format == PixelFormat::none || !validate_image(h, v.data().size()))
+    return false;
+  cv::Mat m = to_bgr(h, v.data().data());
+  return !m.empty() && cv::imencode(".jpg", m, out, {cv::IMWRITE_JPEG_QUALITY, quality});
+}
+
+std::string jpeg_json(const BlobView &v, const std::string &writer,
+                      const std::vector<unsigned char> &jpeg) {
+  const BlobHeader &h = v.header();
+  json j{{"seq", v.seq()}, {"stamp_ns", v.stamp_ns()}, {"writer", writer}};
+  j["timestamp"] = {{"sec", h.capture_ns / 1000000000}, {"nsec", h.capture_ns % 1000000000}};
+  j["frame_id"] = "camera";
+  j["frame"] = h.frame;
+  j["format"] = "jpeg";
+  j["data"] = base64(jpeg.data(), jpeg.size());
   return dump(j);
 }
 

@@ -15,8 +15,8 @@
 #include <unistd.h>
 
 #include "fb/record.hpp"
+#include "fb/record/messages.hpp"
 #include "fb/waitset.hpp"
-#include "messages.hpp"
 
 namespace fb::record {
 

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "fb/record.hpp"
-#include "messages.hpp"
+#include "fb/record/messages.hpp"
 
 namespace fb::record {
 

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
@@ -34,6 +35,12 @@ std::string sample_json(const Sample &s);
 // writer and frame beside Foxglove's fields; a blob that is no image as fb.Blob. Empty when the
 // header does not describe the bytes (validate_image): such a frame is not recorded.
 std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, int quality);
+// An image's pixels as JPEG (false: no image, or its header does not describe its bytes), and
+// the foxglove.CompressedImage JSON of those bytes: what blob_json makes, in two steps for a
+// caller that keeps the JPEG too (fb-web sends it to browsers as it is).
+bool encode_jpeg(const BlobView &v, int quality, std::vector<unsigned char> &out);
+std::string jpeg_json(const BlobView &v, const std::string &writer,
+                      const std::vector<unsigned char> &jpeg);
 // The registry as {"components":[{name, state, pid, alive, hung, freq_hz, actuators, holders,
 // params, activations}]}.
 std::string registry_json(const std::vector<ComponentInfo> &cs);

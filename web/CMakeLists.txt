@@ -1,0 +1,20 @@
+# The live monitor: fb_web (hub, page and Foxglove sessions, steering; websocketpp in
+# ws_server.cpp alone, built as C++17 because websocketpp 0.8 is not C++20) and fb-web.
+find_package(nlohmann_json REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/page_asset.cpp
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/page/index.html
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/page_asset.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/embed.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/page/index.html ${CMAKE_CURRENT_SOURCE_DIR}/embed.cmake
+  COMMENT "embedding web/page/index.html")
+add_library(fb_web STATIC src/hub.cpp src/components.cpp src/steer.cpp src/page.cpp
+                          src/foxglove.cpp src/web.cpp src/ws_server.cpp
+                          ${CMAKE_CURRENT_BINARY_DIR}/page_asset.cpp)
+set_source_files_properties(src/ws_server.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
+target_include_directories(fb_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(fb_web PUBLIC fb_blackboard PRIVATE fb_record nlohmann_json::nlohmann_json
+                                                          Threads::Threads)
+add_executable(fb-web fb_web.cpp)
+target_link_libraries(fb-web PRIVATE fb_web CLI11::CLI11)

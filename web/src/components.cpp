@@ -1,0 +1,104 @@
+// The components' view for the page: the registry with each one's contract (Name/contract, the
+// JSON its runtime published), parameter values and statistics (Name/stats/*).
+#include "components.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "fb/activation.hpp"
+
+namespace fb::web {
+
+using json = nlohmann::json;
+
+namespace {
+
+json value_json(const Value &v) {
+  if (auto *b = std::get_if<bool>(&v))
+    return *b;
+  if (auto *i = std::get_if<std::int64_t>(&v))
+    return *i;
+  if (auto *d = std::get_if<double>(&v))
+    return std::isfinite(*d) ? json(*d) : json(nullptr);
+  if (auto *s = std::get_if<std::string>(&v))
+    return *s;
+  if (auto *x = std::get_if<std::vector<double>>(&v)) {
+    json a = json::array();
+    for (double e : *x)
+      a.push_back(std::isfinite(e) ? json(e) : json(nullptr));
+    return a;
+  }
+  return nullptr;
+}
+
+json contract_of(const Blackboard &bb, const std::string &name) {
+  auto h = bb.find(name + "/contract");
+  if (!h)
+    return nullptr;
+  auto v = bb.view(*h);
+  if (!v)
+    return nullptr;
+  std::string js(reinterpret_cast<const char *>(v->data().data()), v->data().size());
+  json c = json::parse(js, nullptr, false);
+  return c.is_discarded() ? json(nullptr) : c;
+}
+
+json component_json(const Blackboard &bb, const ComponentInfo &c) {
+  json holders = json::array();
+  for (auto &x : c.holders)
+    holders.push_back({{"name", x.name}, {"component", x.component}});
+  // Only a component that is stepping has figures: a hung, inactive or crashed one shows none
+  // instead of the last it published (as fbctl ps).
+  bool stepping = c.state == ComponentState::active && c.alive && !c.hung;
+  json stats = json::object();
+  for (const char *k : {"rate_hz", "jitter_us_p99", "step_us_mean", "cpu_pct", "overruns", "steps",
+                        "write_errors"}) {
+    auto s = bb.get(c.name + "/stats/" + k);
+    stats[k] = stepping && s && s->seq ? value_json(s->value) : json(nullptr);
+  }
+  json contract = contract_of(bb, c.name);
+  json params = json::array();
+  for (auto &p : c.params) {
+    auto cur = bb.get(c.name + "/param/" + p.name);
+    std::string doc = p.doc;
+    if (doc.empty() && contract.is_object() && contract["params"].is_array())
+      for (auto &cp : contract["params"])
+        if (cp.is_object() && cp.value("name", "") == p.name)
+          doc = cp.value("doc", "");
+    params.push_back({{"name", p.name},
+                      {"type", type_name(p.type)},
+                      {"default", p.def},
+                      {"min", p.min},
+                      {"max", p.max},
+                      {"doc", doc},
+                      {"value", cur && cur->seq ? value_json(cur->value) : json(nullptr)}});
+  }
+  return {{"name", c.name},
+          {"state", c.hung ? "hung" : state_name(c.state)},
+          {"pid", c.pid},
+          {"alive", c.alive},
+          {"hung", c.hung},
+          {"freq_hz", c.freq_hz},
+          {"actuators", c.actuators},
+          {"holders", holders},
+          {"activations", c.activations},
+          {"stats", stats},
+          {"contract", contract},
+          {"params", params}};
+}
+
+} // namespace
+
+std::string components_json(const Blackboard &bb) {
+  json cs = json::array(), links = json::array();
+  for (auto &c : components(bb))
+    cs.push_back(component_json(bb, c));
+  for (auto &l : bb.links())
+    links.push_back({{"src", l.src}, {"dst", l.dst}, {"gain", l.gain}, {"offset", l.offset}});
+  return json{{"clock", bb.clock_mode() == ClockMode::wall ? "wall" : "external"},
+              {"now_ns", bb.now_ns()},
+              {"components", cs},
+              {"links", links}}
+      .dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+} // namespace fb::web

@@ -1,0 +1,291 @@
+// The hub's threads: the main loop finds variables (every 200 ms) and rebuilds the components'
+// view (every 500 ms); a WaitSet thread per 128 variables takes each write as it comes; the camera
+// thread encodes at most image_hz frames a second, and only while someone looks.
+#include "hub.hpp"
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+
+#include "components.hpp"
+#include "fb/record/messages.hpp"
+#include "fb/waitset.hpp"
+
+namespace fb::web {
+
+using namespace std::chrono_literals;
+namespace msg = fb::record::msg;
+
+namespace {
+constexpr auto kScanEvery = 200ms;
+constexpr std::int64_t kComponentsEveryNs = 500'000'000;
+constexpr std::int64_t kRateWindowNs = 1'000'000'000;
+
+} // namespace
+
+double wall_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
+}
+
+std::int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+Hub::Hub(Blackboard bb, HubConfig c) : bb_(std::move(bb)), cfg_(std::move(c)) {}
+
+Hub::~Hub() {
+  stop();
+}
+
+void Hub::start(std::function<void()> changed) {
+  changed_ = std::move(changed);
+  scan();
+  main_ = std::thread([this] {
+    while (!stop_ && bb_.alive()) {
+      std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+      scan();
+    }
+    notify(); // the server sees the blackboard gone
+  });
+  camera_ = std::thread([this] { camera_loop(); });
+}
+
+void Hub::stop() {
+  stop_ = true;
+  for (std::thread *t : {&main_, &camera_})
+    if (t->joinable())
+      t->join();
+  for (auto &w : workers_)
+    if (w->t.joinable())
+      w->t.join();
+  workers_.clear();
+}
+
+void Hub::notify() {
+  if (changed_)
+    changed_();
+}
+
+std::uint64_t Hub::changed_since(std::uint64_t since,
+                                 const std::function<void(const Var &)> &f) const {
+  std::lock_guard lk(mu_);
+  for (auto &[name, v] : vars_)
+    if (v.version > since)
+      f(v);
+  return version_;
+}
+
+void Hub::with_var(const std::string &name, const std::function<void(const Var &)> &f) const {
+  std::lock_guard lk(mu_);
+  if (auto it = vars_.find(name); it != vars_.end() && !it->second.gone)
+    f(it->second);
+}
+
+std::shared_ptr<const Frame> Hub::frame() const {
+  std::lock_guard lk(mu_);
+  return frame_;
+}
+
+std::pair<std::string, std::uint64_t> Hub::components() const {
+  std::lock_guard lk(mu_);
+  return {comps_, comps_version_};
+}
+
+void Hub::scan() {
+  bool any = false;
+  auto list = bb_.list("*");
+  std::vector<Handle> fresh;
+  {
+    std::lock_guard lk(mu_);
+    std::map<std::string, const VarInfo *> seen;
+    for (auto &info : list) {
+      seen[info.name] = &info;
+      auto [it, added] = vars_.try_emplace(info.name);
+      Var &v = it->second;
+      if (added || v.gone) {
+        auto h = bb_.find(info.name);
+        if (!h)
+          continue;
+        v = Var{};
+        v.h = *h, v.name = info.name, v.type = info.type, v.version = ++version_;
+        by_index_[h->index] = info.name;
+        any = true;
+        if (info.type == Type::blob && info.name == cfg_.camera) {
+          camera_h_ = *h;
+          have_camera_ = true;
+        } else if (info.type != Type::blob) {
+          fresh.push_back(*h);
+        }
+      }
+      if (v.link_src != info.link_src)
+        v.link_src = info.link_src, v.version = ++version_, any = true;
+      if (info.type == Type::blob && info.seq != v.seq) {
+        take_blob_summary(v, info);
+        any = true;
+      }
+    }
+    for (auto &[name, v] : vars_)
+      if (!v.gone && !seen.count(name)) {
+        v.gone = true, v.version = ++version_, any = true;
+        if (name == cfg_.camera)
+          have_camera_ = false;
+      }
+  }
+  // New variables go to the worker with room, or a new one (128 each: a WaitSet's capacity).
+  for (Handle h : fresh) {
+    if (workers_.empty() || workers_.back()->count >= WaitSet::kCapacity) {
+      workers_.push_back(std::make_unique<Worker>());
+      Worker *w = workers_.back().get();
+      w->t = std::thread([this, w] { work(*w); });
+    }
+    Worker &w = *workers_.back();
+    ++w.count;
+    std::lock_guard lk(w.m);
+    w.incoming.push_back(h);
+  }
+  if (mono_ns() >= next_components_ns_) {
+    next_components_ns_ = mono_ns() + kComponentsEveryNs;
+    update_components();
+    any = true;
+  }
+  if (any)
+    notify();
+}
+
+void Hub::update_components() {
+  std::string js = components_json(bb_);
+  std::lock_guard lk(mu_);
+  if (js != comps_)
+    comps_ = std::move(js), ++comps_version_;
+}
+
+void Hub::take_blob_summary(Var &v, const VarInfo &info) {
+  v.seq = info.seq, v.stamp_ns = info.stamp_ns, v.writer = info.writer, v.read_wall_ms = wall_ms();
+  v.version = ++version_;
+  auto view = bb_.view(v.h);
+  if (!view) {
+    v.summary = "blob";
+    return;
+  }
+  const BlobHeader &bh = view->header();
+  char b[96];
+  if (bh.format != PixelFormat::none)
+    std::snprintf(b, sizeof b, "image %ux%u %s, frame %llu", bh.width, bh.height,
+                  pixel_format_name(bh.format), (unsigned long long)bh.frame);
+  else
+    std::snprintf(b, sizeof b, "blob %zu B", view->data().size());
+  v.summary = b;
+}
+
+void Hub::work(Worker &w) {
+  WaitSet ws(bb_);
+  while (!stop_) {
+    std::vector<Handle> fresh;
+    {
+      std::lock_guard lk(w.m);
+      fresh.swap(w.incoming);
+    }
+    for (Handle h : fresh) {
+      (void)ws.attach(h);
+      take(h);
+    }
+    if (!fresh.empty())
+      notify();
+    auto got = ws.wait(after(kScanEvery));
+    if (!got)
+      return; // the blackboard is gone: the main loop tells the server
+    for (Handle h : *got)
+      take(h);
+    if (!got->empty())
+      notify();
+  }
+}
+
+// One variable's latest value into the table (a write that came and went in between is simply
+// not shown: the page shows the latest, the rate counts seqs).
+void Hub::take(Handle h) {
+  auto s = bb_.read(h);
+  if (!s)
+    return; // removed: the next scan marks it gone
+  std::string js = s->seq ? msg::sample_json(*s) : std::string();
+  double now_ms = wall_ms();
+  std::int64_t now = mono_ns();
+  std::lock_guard lk(mu_);
+  auto n = by_index_.find(h.index);
+  if (n == by_index_.end())
+    return;
+  Var &v = vars_[n->second];
+  if (v.gone || !(v.h == h) || (s->seq == v.seq && !v.json.empty()))
+    return;
+  if (v.win_start_ns == 0)
+    v.win_start_ns = now, v.win_seq = s->seq;
+  if (now - v.win_start_ns >= kRateWindowNs) {
+    v.rate_hz = double(s->seq - v.win_seq) / (double(now - v.win_start_ns) / 1e9);
+    v.win_start_ns = now, v.win_seq = s->seq;
+  }
+  v.json = std::move(js);
+  v.seq = s->seq, v.stamp_ns = s->stamp_ns, v.writer = s->writer, v.read_wall_ms = now_ms;
+  v.version = ++version_;
+}
+
+void Hub::camera_loop() {
+  // Encoding is the heaviest thing fb-web does: below the components in priority.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+  const auto min_gap = std::chrono::nanoseconds(std::int64_t(1e9 / cfg_.image_hz));
+  auto next = std::chrono::steady_clock::now();
+  std::uint64_t last_seq = 0;
+  while (!stop_ && bb_.alive()) {
+    if (!have_camera_ || (want_frames == 0 && want_foxglove_frames == 0)) {
+      std::this_thread::sleep_for(50ms); // nobody looks: nothing to encode
+      continue;
+    }
+    Handle h;
+    {
+      std::lock_guard lk(mu_);
+      h = camera_h_;
+    }
+    auto seq = bb_.wait_for_change(cfg_.camera, last_seq, after(kScanEvery));
+    if (!seq || *seq == last_seq)
+      continue;
+    std::this_thread::sleep_until(next); // the rate cap: then the newest frame
+    next = std::chrono::steady_clock::now() + min_gap;
+    auto view = bb_.view(h);
+    if (!view)
+      continue;
+    last_seq = view->seq();
+    auto f = std::make_shared<Frame>();
+    if (!msg::encode_jpeg(*view, cfg_.quality, f->jpeg))
+      continue;
+    const BlobHeader &bh = view->header();
+    auto active = bb_.get("Camera/active");
+    auto *cam = active ? std::get_if<std::string>(&active->value) : nullptr;
+    auto infos = bb_.list(cfg_.camera);
+    std::string writer = infos.empty() ? "" : infos[0].writer;
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "{\"name\":\"%s\",\"seq\":%llu,\"frame\":%llu,\"width\":%u,\"height\":%u,"
+                  "\"format\":\"%s\",\"camera\":\"%s\",\"capture_ns\":%llu}",
+                  cfg_.camera.c_str(), (unsigned long long)view->seq(),
+                  (unsigned long long)bh.frame, bh.width, bh.height, pixel_format_name(bh.format),
+                  cam && (*cam == "top" || *cam == "bottom") ? cam->c_str() : "",
+                  (unsigned long long)bh.capture_ns);
+    f->meta = b;
+    if (want_foxglove_frames > 0)
+      f->foxglove = msg::jpeg_json(*view, writer, f->jpeg);
+    {
+      std::lock_guard lk(mu_);
+      f->version = ++version_;
+      frame_ = std::move(f);
+    }
+    notify();
+  }
+}
+
+} // namespace fb::web

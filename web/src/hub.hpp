@@ -1,0 +1,122 @@
+// fb-web's view of one blackboard: each variable's latest value (as fb-record's JSON message, so
+// the page and the Foxglove endpoint share it), the camera as JPEG, and the components with their
+// contracts and statistics. WaitSet threads keep it current (no polling per client); the server
+// thread takes what changed since its client last looked, at the client's pace. A slow or gone
+// client therefore never holds up a blackboard reader: it only sees fewer, newer values.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "fb/blackboard.hpp"
+
+namespace fb::web {
+
+// CLOCK_REALTIME in ms (what a browser's Date.now() reads) and CLOCK_MONOTONIC in ns.
+double wall_ms();
+std::int64_t mono_ns();
+
+struct Var {
+  Handle h;
+  std::string name;
+  Type type = Type::none;
+  std::string json;    // {"value":..,"seq":..,"stamp_ns":..,"writer":..}; "" if never written
+  std::string summary; // a blob: what it is ("image 640x480 bgr8", "blob 812 B")
+  std::uint64_t seq = 0, stamp_ns = 0;
+  std::string writer, link_src;
+  double read_wall_ms = 0; // when fb-web read this value
+  double rate_hz = 0;      // writes per second over the last second or more
+  std::uint64_t version = 0;
+  bool gone = false;
+  // the rate's window
+  std::int64_t win_start_ns = 0;
+  std::uint64_t win_seq = 0;
+};
+
+// The camera's latest frame, encoded once for every client.
+struct Frame {
+  std::uint64_t version = 0;
+  std::string meta;     // {"name","seq","frame","width","height","format","camera","capture_ns"}
+  std::string foxglove; // foxglove.CompressedImage JSON of the same bytes, if wanted
+  std::vector<unsigned char> jpeg;
+};
+
+struct HubConfig {
+  double image_hz = 10; // at most this many frames a second are encoded
+  int quality = 70;
+  std::string camera = "Camera/image";
+};
+
+class Hub {
+public:
+  Hub(Blackboard bb, HubConfig c);
+  ~Hub();
+  Hub(const Hub &) = delete;
+  Hub &operator=(const Hub &) = delete;
+
+  // Starts the threads; changed() runs (on them) after each change: it must only post work.
+  void start(std::function<void()> changed);
+  void stop();
+  // Ok until the blackboard goes.
+  Status alive() const { return bb_.alive(); }
+  Blackboard &bb() { return bb_; }
+
+  // Calls f for each variable whose version is above since (in name order), under the hub's lock;
+  // returns the newest version.
+  std::uint64_t changed_since(std::uint64_t since, const std::function<void(const Var &)> &f) const;
+  // Calls f with the variable called name, if the hub has it, under the hub's lock.
+  void with_var(const std::string &name, const std::function<void(const Var &)> &f) const;
+  std::uint64_t version() const { return version_; }
+  std::shared_ptr<const Frame> frame() const;
+  // {"components":[...]} with contracts, parameters' values and statistics; its version.
+  std::pair<std::string, std::uint64_t> components() const;
+
+  // Clients that want frames (the page's camera panel, a Foxglove subscription): without any, no
+  // frame is encoded.
+  std::atomic<int> want_frames{0}, want_foxglove_frames{0};
+
+  // One pass of the main loop (new and removed variables, blobs, components); start() runs it
+  // every 200 ms. For tests.
+  void scan();
+
+private:
+  struct Worker {
+    std::thread t;
+    std::mutex m;
+    std::vector<Handle> incoming;
+    std::size_t count = 0;
+  };
+  void work(Worker &w);
+  void camera_loop();
+  void take(Handle h);
+  void take_blob_summary(Var &v, const VarInfo &info);
+  void encode_frame();
+  void update_components();
+  void notify();
+
+  Blackboard bb_;
+  HubConfig cfg_;
+  std::function<void()> changed_;
+  mutable std::mutex mu_; // vars_, version_'s increments, frame_, comps_
+  std::map<std::string, Var> vars_;
+  std::map<std::uint32_t, std::string> by_index_; // handle index -> name
+  std::atomic<std::uint64_t> version_{0};
+  std::shared_ptr<const Frame> frame_;
+  std::string comps_;
+  std::uint64_t comps_version_ = 0;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::thread main_, camera_;
+  std::atomic<bool> stop_{false};
+  Handle camera_h_{};
+  std::atomic<bool> have_camera_{false};
+  std::int64_t next_components_ns_ = 0;
+};
+
+} // namespace fb::web

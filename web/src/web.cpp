@@ -1,0 +1,297 @@
+// fb-web's server logic: sessions on connections, the per-client rate cap and back-pressure, the
+// steering thread. A client is flushed when the hub changed and its last update is at least
+// 1/var_hz old; a client whose socket has more than kMaxBuffered unsent bytes is skipped until it
+// drained (it then gets the newest values, never a backlog), so no client can slow another or
+// the blackboard.
+#include "fb/web.hpp"
+
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "components.hpp"
+#include "fb/blackboard.hpp"
+#include "foxglove.hpp"
+#include "page.hpp"
+#include "ws_server.hpp"
+
+namespace fb::web {
+
+extern const char kIndexHtml[];
+
+namespace {
+
+constexpr std::size_t kMaxBuffered = 1 << 20;
+constexpr int kRetryMs = 20;
+
+struct Job {
+  ConnId conn;
+  std::uint32_t id;
+  std::string command;
+};
+
+class Server {
+public:
+  Server(const Config &c, Blackboard bb)
+      : cfg_(c), hub_(std::move(bb), HubConfig{c.image_hz, c.quality, "Camera/image"}),
+        ws_(handlers()) {}
+
+  int run(const std::atomic<bool> &stop);
+
+private:
+  struct Client : Out {
+    Server *s = nullptr;
+    ConnId id = 0;
+    std::unique_ptr<PageSession> page;
+    std::unique_ptr<fox::Session> fox;
+    double last_ms = -1e18;
+    bool timer = false;
+    void text(std::string m) override { s->ws_.send(id, false, m); }
+    void binary(std::string m) override { s->ws_.send(id, true, m); }
+    void steer(std::uint32_t call, std::string command) override {
+      s->enqueue({id, call, std::move(command)});
+    }
+  };
+
+  Handlers handlers();
+  HttpReply http(const std::string &path);
+  bool accept(Endpoint e, const std::string &path, const std::string &origin,
+              const std::string &host, std::string &why) const;
+  void open(Endpoint e, ConnId id);
+  void message(ConnId id, bool binary, const std::string &payload);
+  void flush_all();
+  void flush(ConnId id);
+  void enqueue(Job j);
+  void steer_loop();
+  void watch(const std::atomic<bool> &stop);
+
+  Config cfg_;
+  Hub hub_;
+  WsServer ws_;
+  fox::Channels channels_;
+  std::map<ConnId, std::unique_ptr<Client>> clients_;
+  std::atomic<bool> flush_posted_{false}, gone_{false}, done_{false};
+  std::mutex jm_;
+  std::condition_variable jcv_;
+  std::deque<Job> jobs_;
+};
+
+Handlers Server::handlers() {
+  Handlers h;
+  h.http = [this](const std::string &p) { return http(p); };
+  h.accept = [this](Endpoint e, const std::string &p, const std::string &o, const std::string &ho,
+                    std::string &why) { return accept(e, p, o, ho, why); };
+  h.open = [this](Endpoint e, ConnId id) { open(e, id); };
+  h.message = [this](ConnId id, bool b, std::string p) { message(id, b, p); };
+  h.close = [this](ConnId id) { clients_.erase(id); };
+  return h;
+}
+
+HttpReply Server::http(const std::string &path) {
+  std::string p = path.substr(0, path.find('?'));
+  if (p == "/" || p == "/index.html")
+    return {200, "text/html; charset=utf-8", kIndexHtml};
+  if (p == "/api/components")
+    return {200, "application/json", hub_.components().first};
+  return {404, "text/plain; charset=utf-8",
+          "fb-web: no page '" + p + "' (the monitor is at /, its live feed at /ws)\n"};
+}
+
+// The page's socket steers the robot when --allow-write says so: a page of another site that the
+// user's browser opens must not reach it (cross-site WebSocket hijacking), so a browser's Origin
+// must be this server. Clients that are no browser send no Origin.
+bool Server::accept(Endpoint e, const std::string &path, const std::string &origin,
+                    const std::string &host, std::string &why) const {
+  if (e == Endpoint::foxglove)
+    return true;
+  if (path.substr(0, path.find('?')) != "/ws") {
+    why = "no WebSocket at '" + path + "' (the page's is /ws)";
+    return false;
+  }
+  if (!origin.empty() && origin != "http://" + host) {
+    why = "origin '" + origin + "' is not this server (http://" + host + ")";
+    return false;
+  }
+  return true;
+}
+
+void Server::open(Endpoint e, ConnId id) {
+  auto c = std::make_unique<Client>();
+  c->s = this, c->id = id;
+  if (e == Endpoint::page) {
+    c->page = std::make_unique<PageSession>(hub_, cfg_.allow, cfg_.bb_name, cfg_.var_hz);
+    c->page->open(*c);
+  } else {
+    c->fox =
+        std::make_unique<fox::Session>(hub_, channels_, cfg_.allow, cfg_.bb_name, "Camera/image");
+    c->fox->open(*c);
+  }
+  clients_[id] = std::move(c);
+  flush(id);
+}
+
+void Server::message(ConnId id, bool binary, const std::string &payload) {
+  auto it = clients_.find(id);
+  if (it == clients_.end())
+    return;
+  Client &c = *it->second;
+  if (c.page) {
+    if (binary)
+      return c.text(PageSession::reply(0, false, 1, "the page's socket takes JSON text"));
+    c.page->on_text(payload, c);
+    return flush(id); // a camera switched on gets its frame now
+  }
+  if (binary)
+    c.fox->on_binary(payload, c);
+  else
+    c.fox->on_text(payload, c);
+}
+
+void Server::flush_all() {
+  flush_posted_ = false;
+  if (gone_) {
+    ws_.stop();
+    return;
+  }
+  for (auto &[id, c] : clients_)
+    flush(id);
+}
+
+void Server::flush(ConnId id) {
+  auto it = clients_.find(id);
+  if (it == clients_.end())
+    return;
+  Client &c = *it->second;
+  double now = wall_ms(), gap = 1000.0 / cfg_.var_hz;
+  int wait = 0;
+  if (now - c.last_ms < gap)
+    wait = int(gap - (now - c.last_ms)) + 1;
+  else if (ws_.buffered(id) > kMaxBuffered)
+    wait = kRetryMs; // a slow client: skip, then send the newest
+  if (wait) {
+    if (!c.timer) {
+      c.timer = true;
+      ws_.after(wait, [this, id] {
+        if (auto i = clients_.find(id); i != clients_.end()) {
+          i->second->timer = false;
+          flush(id);
+        }
+      });
+    }
+    return;
+  }
+  c.last_ms = now;
+  if (c.page)
+    c.page->flush(c);
+  else
+    c.fox->flush(c);
+}
+
+void Server::enqueue(Job j) {
+  std::lock_guard lk(jm_);
+  if (jobs_.size() >= 64) { // a client flooding commands gets refusals, not a queue
+    ConnId conn = j.conn;
+    std::uint32_t call = j.id;
+    ws_.post([this, conn, call] {
+      if (auto it = clients_.find(conn); it != clients_.end() && it->second->page)
+        it->second->text(PageSession::reply(call, false, 3, "too many commands queued"));
+    });
+    return;
+  }
+  jobs_.push_back(std::move(j));
+  jcv_.notify_one();
+}
+
+void Server::steer_loop() {
+  for (;;) {
+    Job j;
+    {
+      std::unique_lock lk(jm_);
+      jcv_.wait(lk, [&] { return done_ || !jobs_.empty(); });
+      if (done_)
+        return;
+      j = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    Reply r = steer(hub_.bb(), cfg_.allow, cfg_.bb_name, j.command);
+    if (!r.ok)
+      std::fprintf(stderr, "fb-web: refused %s: %s\n", j.command.substr(0, 200).c_str(),
+                   r.message.c_str());
+    ws_.post([this, j, r] {
+      auto it = clients_.find(j.conn);
+      if (it == clients_.end())
+        return;
+      Client &c = *it->second;
+      if (c.page)
+        return c.text(PageSession::reply(j.id, r.ok, r.code, r.message));
+      nlohmann::json rep = {{"ok", r.ok}, {"code", r.code}, {"message", r.message}};
+      c.binary(fox::Session::response(
+          j.id, rep.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+    });
+  }
+}
+
+// The stop flag and the blackboard's life, every 100 ms.
+void Server::watch(const std::atomic<bool> &stop) {
+  if (stop || !hub_.alive())
+    return ws_.stop();
+  ws_.after(100, [this, &stop] { watch(stop); });
+}
+
+int Server::run(const std::atomic<bool> &stop) {
+  std::string err;
+  if (!ws_.listen(Endpoint::page, cfg_.bind, cfg_.port, err) ||
+      (cfg_.foxglove_port >= 0 &&
+       !ws_.listen(Endpoint::foxglove, cfg_.bind, cfg_.foxglove_port, err))) {
+    std::fprintf(stderr, "fb-web: %s\n", err.c_str());
+    return kNoListen;
+  }
+  std::string fox = cfg_.foxglove_port >= 0 ? ", Foxglove ws://" + cfg_.bind + ":" +
+                                                  std::to_string(ws_.port(Endpoint::foxglove))
+                                            : "";
+  std::string allow;
+  for (auto &a : cfg_.allow)
+    allow += " " + a;
+  std::fprintf(stderr, "fb-web: http://%s:%d/ on blackboard '%s'%s; allow-write%s\n",
+               cfg_.bind.c_str(), ws_.port(Endpoint::page), cfg_.bb_name.c_str(), fox.c_str(),
+               allow.empty() ? " (none: read-only)" : allow.c_str());
+  hub_.start([this] {
+    if (!hub_.alive())
+      gone_ = true;
+    if (!flush_posted_.exchange(true))
+      ws_.post([this] { flush_all(); });
+  });
+  std::thread steering([this] { steer_loop(); });
+  watch(stop);
+  ws_.run();
+  {
+    std::lock_guard lk(jm_);
+    done_ = true;
+  }
+  jcv_.notify_all();
+  steering.join();
+  clients_.clear();
+  hub_.stop();
+  if (auto st = hub_.alive(); !st) {
+    std::fprintf(stderr, "fb-web: %s\n", st.message().c_str());
+    return kGone;
+  }
+  return kStopped;
+}
+
+} // namespace
+
+int run(const Config &c, const std::atomic<bool> &stop) {
+  auto bb = Blackboard::attach(c.bb_name, "fb-web");
+  if (!bb) {
+    std::fprintf(stderr, "fb-web: %s\n", bb.message().c_str());
+    return kGone;
+  }
+  return Server(c, std::move(*bb)).run(stop);
+}
+
+} // namespace fb::web
