@@ -1,9 +1,13 @@
+find_package(nlohmann_json REQUIRED)
 add_executable(fb-bench fb_bench.cpp common.cpp blackboard_cases.cpp system_cases.cpp bridge_cases.cpp
-                        peers.cpp kernel_cases.cpp record_cases.cpp)
-target_link_libraries(fb-bench PRIVATE fb_blackboard fb_followball fb_sim_render fb_record CLI11::CLI11)
+                        peers.cpp kernel_cases.cpp record_cases.cpp web_cases.cpp)
+target_link_libraries(fb-bench PRIVATE fb_blackboard fb_followball fb_sim_render fb_record CLI11::CLI11
+                                       nlohmann_json::nlohmann_json)
+target_compile_definitions(fb-bench PRIVATE FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(fb-bench-waitset-echo peers/waitset_echo.cpp)
 target_link_libraries(fb-bench-waitset-echo PRIVATE fb_blackboard)
-add_dependencies(fb-bench fbd fb-stub-component fb-sim fb-bridge fb-eval fb-bench-waitset-echo fb-record)
+add_dependencies(fb-bench fbd fb-stub-component fb-sim fb-bridge fb-eval fb-bench-waitset-echo fb-record
+                 fb-web fb-launch fb-ballperception fb-head fb-turn fb-gostraight fb-followball)
 # Keeps the benchmark building and running; its figures are never a pass condition.
 add_test(NAME bench_quick COMMAND fb-bench --quick)
 set_tests_properties(bench_quick PROPERTIES TIMEOUT 300 LABELS bench)

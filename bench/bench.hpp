@@ -73,5 +73,7 @@ void peer_cases(Bench &b);
 std::vector<Stats> kernel_cases(const std::string &bin_dir, bool quick);
 // record_cases.cpp: fb-record under a camera and 200 variables; the MCAP writer beside write(2)
 std::vector<Stats> record_cases(const std::string &bin_dir, bool quick);
+// web_cases.cpp: fb-web with a headless browser on its page: CPU, write -> browser latency
+std::vector<Stats> web_cases(const std::string &bin_dir, bool quick);
 
 } // namespace fbbench

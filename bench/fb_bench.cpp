@@ -63,6 +63,9 @@ void system_cases(Bench &b) {
   if (b.want("record") && exists(dir + "/fb-record"))
     for (auto &s : record_cases(dir, b.quick))
       b.add(s);
+  if (b.want("web") && exists(dir + "/fb-web"))
+    for (auto &s : web_cases(dir, b.quick))
+      b.add(s);
   if (b.want("vars"))
     for (int n : b.quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(dir, n))

@@ -11,9 +11,10 @@ rows = data["rows"]
 
 
 def val(r, q):
-    for u in ("us", "ns", "ms", "x"):
-        if f"{q}_{u}" in r:
-            return r[f"{q}_{u}"], u
+    # Keys are QUANTILE_UNIT: us, ns, ms, x, and the recorder's and fb-web's pct_core, MB_per_s...
+    for k, v in r.items():
+        if k.startswith(q + "_"):
+            return v, k[len(q) + 1:]
     return None, None
 
 
@@ -49,7 +50,8 @@ for case, ours, peer, target in [
         ("payload_921600", "fb-blob", "iceoryx-loan", ""),
         ("payload_4194304", "fb-blob", "memcpy", ""),
         ("mcap_write_mb_per_s_10000B", "fb_mcap none", "write(2)", ""),
-        ("mcap_write_mb_per_s_100B", "fb_mcap none", "write(2)", "")]:
+        ("mcap_write_mb_per_s_100B", "fb_mcap none", "write(2)", ""),
+        ("web_write_to_browser", "fb-web", "limit-rate-cap", "<= 1.5")]:
     x = ratio(case, ours, peer)
     if x is not None:
         md.append(f"- {case}: {ours} / {peer} = **{x:.2f}**" + (f" [{target}]" if target else ""))

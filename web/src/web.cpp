@@ -86,7 +86,7 @@ Handlers Server::handlers() {
   h.accept = [this](Endpoint e, const std::string &p, const std::string &o, const std::string &ho,
                     std::string &why) { return accept(e, p, o, ho, why); };
   h.open = [this](Endpoint e, ConnId id) { open(e, id); };
-  h.message = [this](ConnId id, bool b, std::string p) { message(id, b, p); };
+  h.message = [this](ConnId id, bool b, const std::string &p) { message(id, b, p); };
   h.close = [this](ConnId id) { clients_.erase(id); };
   return h;
 }

@@ -36,13 +36,13 @@ struct WsServer::Impl {
     s.set_reuse_addr(true);
     s.set_max_message_size(kMaxIncoming);
     s.set_max_http_body_size(kMaxIncoming);
-    s.set_validate_handler([this, &s, e](Hdl hdl) { return validate(s, e, hdl); });
-    s.set_open_handler([this, &s, e](Hdl hdl) {
+    s.set_validate_handler([this, &s, e](const Hdl &hdl) { return validate(s, e, hdl); });
+    s.set_open_handler([this, &s, e](const Hdl &hdl) {
       ConnId id = next++;
       conns[id] = hdl, ids[hdl] = id, of[id] = &s;
       guard([&] { h.open(e, id); });
     });
-    auto gone = [this](Hdl hdl) {
+    auto gone = [this](const Hdl &hdl) {
       auto it = ids.find(hdl);
       if (it == ids.end())
         return;
@@ -52,18 +52,18 @@ struct WsServer::Impl {
     };
     s.set_close_handler(gone);
     s.set_fail_handler(gone);
-    s.set_message_handler([this](Hdl hdl, Ws::message_ptr m) {
+    s.set_message_handler([this](const Hdl &hdl, const Ws::message_ptr &m) {
       auto it = ids.find(hdl);
       if (it == ids.end())
         return;
       bool bin = m->get_opcode() == websocketpp::frame::opcode::binary;
-      guard([&] { h.message(it->second, bin, std::move(m->get_raw_payload())); });
+      guard([&] { h.message(it->second, bin, m->get_payload()); });
     });
     if (e == Endpoint::page)
-      s.set_http_handler([this, &s](Hdl hdl) { http(s, hdl); });
+      s.set_http_handler([this, &s](const Hdl &hdl) { http(s, hdl); });
   }
 
-  bool validate(Ws &s, Endpoint e, Hdl hdl) {
+  bool validate(Ws &s, Endpoint e, const Hdl &hdl) {
     bool ok = false;
     guard([&] {
       auto c = s.get_con_from_hdl(hdl);
@@ -89,7 +89,7 @@ struct WsServer::Impl {
     return ok;
   }
 
-  void http(Ws &s, Hdl hdl) {
+  void http(Ws &s, const Hdl &hdl) {
     guard([&] {
       auto c = s.get_con_from_hdl(hdl);
       if (c->get_request().get_method() != "GET") {
@@ -102,7 +102,7 @@ struct WsServer::Impl {
       c->append_header("Content-Type", r.content_type);
       c->append_header("Cache-Control", "no-store");
       c->append_header("X-Content-Type-Options", "nosniff");
-      c->set_body(std::move(r.body));
+      c->set_body(r.body);
     });
   }
 

@@ -28,7 +28,7 @@ struct Handlers {
                      const std::string &host, std::string &why)>
       accept;
   std::function<void(Endpoint, ConnId)> open;
-  std::function<void(ConnId, bool binary, std::string payload)> message;
+  std::function<void(ConnId, bool binary, const std::string &payload)> message;
   std::function<void(ConnId)> close;
 };
 
