@@ -355,7 +355,12 @@ TEST(FbWeb, HostileClientsAreRefusedAndTheServerLivesOn) {
 TEST(FbWeb, AClientThatStopsReadingHoldsUpNoOneElse) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
+  // Under AddressSanitizer freed memory waits in a quarantine (256 MB) before reuse, which would
+  // be counted as fb-web's: its RSS is only fb-web's own without one.
+  std::string asan = getenv("ASAN_OPTIONS") ? getenv("ASAN_OPTIONS") : "";
+  setenv("ASAN_OPTIONS", (asan + (asan.empty() ? "" : ":") + "quarantine_size_mb=0").c_str(), 1);
   Web web(fbd.name(), {});
+  setenv("ASAN_OPTIONS", asan.c_str(), 1);
   auto bb = fbd.attach("writer");
   std::vector<Handle> hs; // 800 strings of 255 bytes: ~250 kB of JSON per update
   for (int i = 0; i < 800; ++i) {
@@ -372,19 +377,23 @@ TEST(FbWeb, AClientThatStopsReadingHoldsUpNoOneElse) {
   std::thread reader([&] { // the other client reads all along
     caught_up = fast.read_until("the last one", std::chrono::milliseconds(20000));
   });
-  long before = rss_kb(web.c.pid);
   std::string text(kMaxStringLen, 'a');
   std::int64_t last = 0;
-  auto end = std::chrono::steady_clock::now() + std::chrono::seconds(3);
-  while (std::chrono::steady_clock::now() < end) { // as fast as it goes
+  long before = 0;
+  auto t0 = std::chrono::steady_clock::now();
+  // As fast as it goes for 6 s; fb-web's memory is measured from 2 s on, when its table and
+  // buffers are full: what grows after that is a backlog.
+  while (std::chrono::steady_clock::now() < t0 + std::chrono::seconds(6)) {
     text[0] = char('a' + (++last % 26));
     ASSERT_TRUE(bb.write(hs[std::size_t(last) % hs.size()], text));
+    if (!before && std::chrono::steady_clock::now() > t0 + std::chrono::seconds(2))
+      before = rss_kb(web.c.pid);
   }
   ASSERT_TRUE(bb.write(hs[0], std::string("the last one")));
   reader.join();
   EXPECT_TRUE(caught_up);
   long after = rss_kb(web.c.pid);
-  EXPECT_LT(after - before, 16 * 1024) << "kB: a stalled client must not make fb-web buffer";
+  EXPECT_LT(after - before, 8 * 1024) << "kB: a stalled client must not make fb-web buffer";
   EXPECT_GT(last, 100);
 }
 
