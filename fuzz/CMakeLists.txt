@@ -20,9 +20,19 @@ target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/s
 target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
                                           ${OpenCV_LIBS} PkgConfig::ZSTD PkgConfig::LZ4 PkgConfig::ZLIB)
 
-foreach(name launch scenario segment load blob mcap)
+# fb-web's sessions and steering, over the hub (its threads included: they run as in fb-web).
+add_library(fuzz_web_sessions STATIC ${src}/web/src/hub.cpp ${src}/web/src/components.cpp
+                                     ${src}/web/src/steer.cpp ${src}/web/src/page.cpp
+                                     ${src}/web/src/foxglove.cpp ${src}/record/src/messages.cpp)
+target_include_directories(fuzz_web_sessions PUBLIC ${src}/web/src ${src}/web/include)
+target_link_libraries(fuzz_web_sessions PUBLIC fuzz_parsers Threads::Threads)
+
+foreach(name launch scenario segment load blob mcap web)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE fuzz_parsers)
+  if(name STREQUAL "web")
+    target_link_libraries(fuzz_${name} PRIVATE fuzz_web_sessions)
+  endif()
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   set(scratch ${CMAKE_BINARY_DIR}/fuzz-scratch/${name})
   add_test(NAME fuzz_${name}

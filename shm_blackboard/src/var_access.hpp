@@ -121,16 +121,18 @@ inline Status write_words(Shared &s, Handle h, Type t, const std::uint64_t *data
     store_word(value_word(v, b, 0), stamp);
     store_word(value_word(v, b, 1),
                std::uint64_t(std::uint32_t(s.pid)) << 32 | std::uint64_t(s.slot) << 16 | len);
-    std::uint64_t *rest = v.rest[b & 1] - 1; // payload word i >= 1 lives at rest[i - 1]
+    // Payload word i >= 1 lives at rest[i - 1] (indexed so: a pointer before the array's start
+    // would be undefined behaviour, which clang's UBSan reports).
+    std::uint64_t *rest = v.rest[b & 1];
     const std::size_t half = nwords / 2;
     if (nwords)
       store_word(v.word0[b & 1], data[0]);
     for (std::size_t i = 1; i < half; ++i)
-      store_word(rest[i], data[i]);
+      store_word(rest[i - 1], data[i]);
     if (auto hook = g_mid_write_hook.load(std::memory_order_relaxed))
       hook();
     for (std::size_t i = std::max<std::size_t>(half, 1); i < nwords; ++i)
-      store_word(rest[i], data[i]);
+      store_word(rest[i - 1], data[i]);
   };
   if (((next - seq) & 1) == 0) {
     // An even jump would land on the buffer readers are copying (buf[seq & 1]). So publish the
@@ -170,11 +172,11 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
     out[0] = load_word(value_word(v, b, 0));
     out[1] = load_word(value_word(v, b, 1));
     std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
-    const std::uint64_t *rest = v.rest[b & 1] - 1;
+    const std::uint64_t *rest = v.rest[b & 1];
     if (n)
       out[2] = load_word(v.word0[b & 1]);
     for (std::size_t i = 1; i < n; ++i)
-      out[2 + i] = load_word(rest[i]);
+      out[2 + i] = load_word(rest[i - 1]);
     std::atomic_thread_fence(std::memory_order_acquire);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);

@@ -62,8 +62,9 @@ json component_json(const Blackboard &bb, const ComponentInfo &c) {
     std::string doc = p.doc;
     if (doc.empty() && contract.is_object() && contract["params"].is_array())
       for (auto &cp : contract["params"])
-        if (cp.is_object() && cp.value("name", "") == p.name)
-          doc = cp.value("doc", "");
+        if (cp.is_object() && cp.contains("name") && cp["name"] == p.name && cp.contains("doc") &&
+            cp["doc"].is_string())
+          doc = cp["doc"].get<std::string>();
     params.push_back({{"name", p.name},
                       {"type", type_name(p.type)},
                       {"default", p.def},

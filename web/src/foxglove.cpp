@@ -35,6 +35,16 @@ bool get32(std::string_view &b, std::uint32_t &v) {
   return true;
 }
 
+// A member of a client's JSON object, null when it is none or has none (a const json's
+// operator[] on a missing key is undefined behaviour).
+const json &field(const json &j, const char *k) {
+  static const json null;
+  if (!j.is_object())
+    return null;
+  auto it = j.find(k);
+  return it == j.end() ? null : *it;
+}
+
 const mcap::Schema *schema(std::uint16_t id) {
   static const std::vector<mcap::Schema> all = msg::schemas();
   for (auto &s : all)
@@ -223,20 +233,21 @@ void Session::on_text(std::string_view s, Out &out) {
 }
 
 void Session::subscribe(const json &j, Out &out) {
-  if (!j["subscriptions"].is_array())
+  if (!field(j, "subscriptions").is_array())
     return out.text(status(2, "subscribe: expected \"subscriptions\": [{id, channelId}]"));
-  for (auto &s : j["subscriptions"]) {
-    if (!s.is_object() || !s["id"].is_number_unsigned() || !s["channelId"].is_number_unsigned()) {
+  for (auto &s : field(j, "subscriptions")) {
+    if (!s.is_object() || !field(s, "id").is_number_unsigned() ||
+        !field(s, "channelId").is_number_unsigned()) {
       out.text(status(2, "subscribe: expected {id, channelId} with unsigned integers"));
       continue;
     }
-    auto chan = s["channelId"].get<std::uint32_t>();
+    auto chan = field(s, "channelId").get<std::uint32_t>();
     const std::string *topic = ch_.topic_of(chan);
     if (!topic || !advertised_.count(chan)) {
       out.text(status(2, "subscribe: no channel " + std::to_string(chan)));
       continue;
     }
-    auto sub = s["id"].get<std::uint32_t>();
+    auto sub = field(s, "id").get<std::uint32_t>();
     subs_[sub] = chan;
     // The latest value at once: a state that rarely changes is seen without waiting for it.
     hub_.with_var(*topic, [&](const Var &v) {
@@ -249,8 +260,8 @@ void Session::subscribe(const json &j, Out &out) {
 }
 
 void Session::unsubscribe(const json &j) {
-  if (j["subscriptionIds"].is_array())
-    for (auto &id : j["subscriptionIds"])
+  if (field(j, "subscriptionIds").is_array())
+    for (auto &id : field(j, "subscriptionIds"))
       if (id.is_number_unsigned())
         subs_.erase(id.get<std::uint32_t>());
 }
@@ -259,14 +270,16 @@ void Session::client_advertise(const json &j, Out &out) {
   if (allow_.empty())
     return out.text(status(2, "fb-web on '" + bb_name_ +
                                   "' is read-only: client publishing needs --allow-write"));
-  if (!j["channels"].is_array())
+  if (!field(j, "channels").is_array())
     return out.text(status(2, "advertise: expected \"channels\": [{id, topic, encoding}]"));
-  for (auto &c : j["channels"]) {
-    if (!c.is_object() || !c["id"].is_number_unsigned() || !c["topic"].is_string()) {
+  for (auto &c : field(j, "channels")) {
+    if (!c.is_object() || !field(c, "id").is_number_unsigned() || !field(c, "topic").is_string()) {
       out.text(status(2, "advertise: expected {id, topic, encoding, schemaName}"));
       continue;
     }
-    std::string topic = c["topic"], enc = c.value("encoding", "");
+    std::string topic = field(c, "topic"), enc = field(c, "encoding").is_string()
+                                                     ? field(c, "encoding").get<std::string>()
+                                                     : "";
     if (enc != "json") {
       out.text(status(2, "advertise '" + topic + "': fb-web takes json, not '" + enc + "'"));
       continue;
@@ -276,7 +289,7 @@ void Session::client_advertise(const json &j, Out &out) {
           status(2, "fb-web on '" + bb_name_ + "' does not allow '" + topic + "' (--allow-write)"));
       continue;
     }
-    published_[c["id"].get<std::uint32_t>()] = topic;
+    published_[field(c, "id").get<std::uint32_t>()] = topic;
   }
 }
 

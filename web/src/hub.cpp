@@ -160,7 +160,13 @@ void Hub::scan() {
 }
 
 void Hub::update_components() {
-  std::string js = components_json(bb_);
+  std::string js;
+  try { // a component's contract is another process's JSON: nothing in it may end fb-web
+    js = components_json(bb_);
+  } catch (const std::exception &e) {
+    std::fprintf(stderr, "fb-web: the components' view failed: %s\n", e.what());
+    return;
+  }
   std::lock_guard lk(mu_);
   if (js != comps_)
     comps_ = std::move(js), ++comps_version_;

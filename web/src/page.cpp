@@ -94,7 +94,7 @@ void PageSession::on_text(std::string_view s, Out &out) {
     return out.text(reply(0, false, 1, "expected a JSON object with a \"type\""));
   std::string type = j["type"];
   if (type == "frames")
-    return frames(j.value("on", false));
+    return frames(j["on"].is_boolean() && j["on"].get<bool>());
   if (type == "command") {
     std::uint32_t id = j["id"].is_number_unsigned() ? j["id"].get<std::uint32_t>() : 0;
     j.erase("type");
