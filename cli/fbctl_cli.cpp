@@ -89,10 +89,11 @@ void add_board_commands(CLI::App &app, Args &a) {
   lod->add_option("FILE", a.file)->required();
   json_flag(app.add_subcommand("daemon", "the blackboard: capacity, use, pools, clock, uptime"));
   // ros2 bag's verbs under the one tool: fb-record and fb-replay on this blackboard, all their
-  // options passed on (fbctl record --help is theirs).
+  // options passed on (fbctl record --help is theirs); and the live monitor, fb-web.
   for (auto [verb, what] :
        {std::pair{"record", "record to MCAP (fb-record -b BB ARGS...)"},
-        std::pair{"replay", "replay an MCAP recording (fb-replay -b BB ARGS...)"}})
+        std::pair{"replay", "replay an MCAP recording (fb-replay -b BB ARGS...)"},
+        std::pair{"web", "serve the live monitor (fb-web -b BB ARGS...)"}})
     app.add_subcommand(verb, what)->prefix_command()->set_help_flag();
 }
 
@@ -171,7 +172,7 @@ int usage_failure(CLI::App &app, const CLI::ParseError &e, int argc, char **argv
   return 1;
 }
 
-// fbctl record|replay ARGS: becomes fb-record|fb-replay -b BB ARGS (the sibling binary).
+// fbctl record|replay|web ARGS: becomes fb-record|fb-replay|fb-web -b BB ARGS (the sibling).
 int exec_sibling(const std::string &verb, std::vector<std::string> rest) {
   if (ctx().remote) {
     std::fprintf(stderr, "fbctl: %s works on the local blackboard only (no --remote)\n",
@@ -197,7 +198,7 @@ int exec_sibling(const std::string &verb, std::vector<std::string> rest) {
 
 int run(CLI::App &app, const Args &a) {
   auto *sub = app.get_subcommands().at(0);
-  if (sub->get_name() == "record" || sub->get_name() == "replay")
+  if (sub->get_name() == "record" || sub->get_name() == "replay" || sub->get_name() == "web")
     return exec_sibling(sub->get_name(), sub->remaining());
   try {
     auto target = ctx().remote ? remote_target() : local_target();

@@ -421,3 +421,17 @@ TEST(FbWeb, BadInvocationsAreOneLineWithTheirExitCode) {
   EXPECT_EQ(exit_code(first.c.wait(std::chrono::milliseconds(10000))), 4) << first.err();
   EXPECT_NE(first.err().find("is gone"), std::string::npos) << first.err();
 }
+
+TEST(Fbctl, WebRunsFbWebOnItsBlackboard) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string err_file = "/tmp/" + unique_name("fbctlweb") + ".err";
+  int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child c({bin("fbctl"), "-b", fbd.name(), "web", "--port", "0"}, fd);
+  ::close(fd);
+  EXPECT_TRUE(eventually([&] {
+    return slurp_file(err_file).find("on blackboard '" + fbd.name() + "'") != std::string::npos;
+  })) << slurp_file(err_file);
+  EXPECT_EQ(exit_code(c.stop(SIGINT)), 0) << "fbctl became fb-web: its signal, its exit";
+  unlink(err_file.c_str());
+}
