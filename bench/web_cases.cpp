@@ -126,6 +126,17 @@ std::vector<Stats> web_cases(const std::string &bin_dir, bool quick) {
   lat.p90 = lat.p99 = l["p99_ms"].get<double>();
   lat.max = l["max_ms"].get<double>();
   rows.push_back(lat);
+  // Where the time goes: the write to fb-web's read (its WaitSet), its read to its send (the
+  // rate cap), its send to the page's receipt (socket and the browser's main thread).
+  for (const char *k : {"to_read", "read_to_send", "send_to_page"}) {
+    if (!l.contains(k) || !l[k]["p50_ms"].is_number())
+      continue;
+    Stats part = lat;
+    part.case_name = std::string("web_") + k;
+    part.p50 = part.mean = l[k]["p50_ms"].get<double>();
+    part.p90 = part.p99 = part.max = l[k]["p99_ms"].get<double>();
+    rows.push_back(part);
+  }
   // The limit: fb-web sends a client at most --rate (30) updates a second, so a write waits for
   // the next one: 0..33 ms, 16.7 ms on average, before any socket or browser work.
   Stats cap = lat;

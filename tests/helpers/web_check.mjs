@@ -83,12 +83,18 @@ try {
   if (shot) await step("screenshot", () => page.screenshot({ path: shot, fullPage: true }));
   if (probe) {
     await step("probe", async () => {
-      await page.evaluate(() => { window.fb.latency.length = 0; });
+      await page.evaluate(() => { window.fb.latency.length = 0; window.fb.split.length = 0; });
       await new Promise((r) => setTimeout(r, seconds * 1000));
       const l = await page.evaluate(() => window.fb.latency.slice());
+      const split = await page.evaluate(() => window.fb.split.slice());
+      const q = (a, x) => a[Math.min(a.length - 1, Math.floor(x * a.length))];
       l.sort((a, b) => a - b);
-      const p = (x) => l[Math.min(l.length - 1, Math.floor(x * l.length))];
-      out.latency = { n: l.length, p50_ms: p(0.5), p99_ms: p(0.99), max_ms: l[l.length - 1] };
+      out.latency = { n: l.length, p50_ms: q(l, 0.5), p99_ms: q(l, 0.99), max_ms: l[l.length - 1] };
+      // write -> fb-web's read, its read -> its send, its send -> the page's receipt
+      ["to_read", "read_to_send", "send_to_page"].forEach((k, i) => {
+        const a = split.map((s) => s[i]).sort((x, y) => x - y);
+        out.latency[k] = { p50_ms: q(a, 0.5), p99_ms: q(a, 0.99) };
+      });
     });
   }
   out.page_errors = errors;
