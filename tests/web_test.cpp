@@ -317,6 +317,21 @@ TEST(FbWeb, HostileClientsAreRefusedAndTheServerLivesOn) {
   }
   EXPECT_NE(web.err().find("origin 'http://evil.example' is not this server"), std::string::npos);
   {
+    // DNS rebinding: a site's own name resolving to this machine, Origin and Host agreeing.
+    RawWs rebound(web.port);
+    rebound.send_all("GET /ws HTTP/1.1\r\nHost: evil.example:" + std::to_string(web.port) +
+                     "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: "
+                     "dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\nOrigin: "
+                     "http://evil.example:" +
+                     std::to_string(web.port) + "\r\n\r\n");
+    ASSERT_TRUE(rebound.read_until("\r\n\r\n", std::chrono::milliseconds(5000)));
+    EXPECT_EQ(rebound.got.rfind("HTTP/1.1 403", 0), 0u) << rebound.got;
+    RawWs page(web.port);
+    page.send_all("GET / HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n");
+    ASSERT_TRUE(page.read_until("\r\n\r\n", std::chrono::milliseconds(5000)));
+    EXPECT_EQ(page.got.rfind("HTTP/1.1 403", 0), 0u) << page.got;
+  }
+  {
     RawWs fox(web.fox); // no foxglove.websocket.v1 subprotocol
     EXPECT_EQ(fox.handshake(web.fox, "/", "").rfind("HTTP/1.1 403", 0), 0u);
   }

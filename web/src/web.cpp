@@ -5,6 +5,10 @@
 // the blackboard.
 #include "fb/web.hpp"
 
+#include <arpa/inet.h>
+#include <unistd.h>
+
+#include <cctype>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
@@ -34,6 +38,29 @@ struct Job {
   std::string command;
 };
 
+// A browser's Host must name this machine: an address, localhost or its host name. A site that
+// re-binds its own name to this machine's address (DNS rebinding) would otherwise pass as the
+// same origin and read the page, or steer through it.
+bool host_ok(const std::string &host, std::string &why) {
+  std::string name = host;
+  if (!name.empty() && name[0] == '[') // [v6]:port
+    name = name.substr(1, name.find(']') == std::string::npos ? 0 : name.find(']') - 1);
+  else if (auto colon = name.rfind(':'); colon != std::string::npos)
+    name = name.substr(0, colon);
+  for (auto &c : name)
+    c = char(std::tolower(static_cast<unsigned char>(c)));
+  char self[256] = {};
+  gethostname(self, sizeof self - 1);
+  std::string me = self;
+  in6_addr a6{};
+  in_addr a4{};
+  if (name.empty() || name == "localhost" || name == me || name == me + ".local" ||
+      inet_pton(AF_INET, name.c_str(), &a4) == 1 || inet_pton(AF_INET6, name.c_str(), &a6) == 1)
+    return true;
+  why = "host '" + host + "' is not this machine's address or name";
+  return false;
+}
+
 class Server {
 public:
   Server(const Config &c, Blackboard bb)
@@ -58,7 +85,7 @@ private:
   };
 
   Handlers handlers();
-  HttpReply http(const std::string &path);
+  HttpReply http(const std::string &path, const std::string &host);
   bool accept(Endpoint e, const std::string &path, const std::string &origin,
               const std::string &host, std::string &why) const;
   void open(Endpoint e, ConnId id);
@@ -82,7 +109,7 @@ private:
 
 Handlers Server::handlers() {
   Handlers h;
-  h.http = [this](const std::string &p) { return http(p); };
+  h.http = [this](const std::string &p, const std::string &host) { return http(p, host); };
   h.accept = [this](Endpoint e, const std::string &p, const std::string &o, const std::string &ho,
                     std::string &why) { return accept(e, p, o, ho, why); };
   h.open = [this](Endpoint e, ConnId id) { open(e, id); };
@@ -91,7 +118,10 @@ Handlers Server::handlers() {
   return h;
 }
 
-HttpReply Server::http(const std::string &path) {
+HttpReply Server::http(const std::string &path, const std::string &host) {
+  std::string why;
+  if (!host_ok(host, why))
+    return {403, "text/plain; charset=utf-8", "fb-web: " + why + "\n"};
   std::string p = path.substr(0, path.find('?'));
   if (p == "/" || p == "/index.html")
     return {200, "text/html; charset=utf-8", kIndexHtml};
@@ -116,7 +146,7 @@ bool Server::accept(Endpoint e, const std::string &path, const std::string &orig
     why = "origin '" + origin + "' is not this server (http://" + host + ")";
     return false;
   }
-  return true;
+  return origin.empty() || host_ok(host, why);
 }
 
 void Server::open(Endpoint e, ConnId id) {

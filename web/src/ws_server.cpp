@@ -97,7 +97,7 @@ struct WsServer::Impl {
         c->set_body("fb-web serves GET only\n");
         return;
       }
-      HttpReply r = h.http(c->get_resource());
+      HttpReply r = h.http(c->get_resource(), c->get_request_header("Host"));
       c->set_status(websocketpp::http::status_code::value(r.status));
       c->append_header("Content-Type", r.content_type);
       c->append_header("Cache-Control", "no-store");

@@ -21,8 +21,8 @@ struct HttpReply {
 };
 
 struct Handlers {
-  // GET path (query string included) on the page's port.
-  std::function<HttpReply(const std::string &path)> http;
+  // GET path (query string included) on the page's port, with the request's Host header.
+  std::function<HttpReply(const std::string &path, const std::string &host)> http;
   // Whether to take a WebSocket handshake; why: the refusal, logged and answered with 403.
   std::function<bool(Endpoint, const std::string &path, const std::string &origin,
                      const std::string &host, std::string &why)>
