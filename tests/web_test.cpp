@@ -450,3 +450,41 @@ TEST(Fbctl, WebRunsFbWebOnItsBlackboard) {
   EXPECT_EQ(exit_code(c.stop(SIGINT)), 0) << "fbctl became fb-web: its signal, its exit";
   unlink(err_file.c_str());
 }
+
+namespace {
+int threads_of(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("Threads:", 0) == 0)
+      return std::atoi(line.c_str() + 8);
+  return -1;
+}
+} // namespace
+
+// Variables declared and removed round after round: each round's reader threads are reused, so
+// fb-web's threads stay those of the most variables it followed at once.
+TEST(FbWeb, VariablesThatComeAndGoLeaveNoThreadsBehind) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  Web web(fbd.name(), {});
+  auto bb = fbd.attach("churn");
+  RawWs ws(web.port);
+  ASSERT_EQ(ws.handshake(web.port, "/ws", "").rfind("HTTP/1.1 101", 0), 0u);
+  int most = 0;
+  for (int round = 0; round < 6; ++round) {
+    std::string last = "Churn/r" + std::to_string(round) + "_299";
+    for (int i = 0; i < 300; ++i)
+      ASSERT_TRUE(bb.set("Churn/r" + std::to_string(round) + "_" + std::to_string(i), 1.0 * i));
+    ASSERT_TRUE(ws.read_until("\"n\":\"" + last + "\",\"ty\":\"double\",\"m\":{",
+                              std::chrono::milliseconds(10000)));
+    most = std::max(most, threads_of(web.c.pid));
+    for (int i = 0; i < 300; ++i)
+      ASSERT_TRUE(bb.remove("Churn/r" + std::to_string(round) + "_" + std::to_string(i)));
+    ASSERT_TRUE(ws.read_until("\"n\":\"" + last + "\",\"ty\":\"double\",\"gone\":true",
+                              std::chrono::milliseconds(10000)));
+    ws.got.clear();
+  }
+  EXPECT_LE(threads_of(web.c.pid), most) << "1800 variables came and went, 300 at a time";
+  EXPECT_LE(most, 12) << "its own 5 or so and 3 readers of 128 for 300 variables";
+}

@@ -138,14 +138,19 @@ void Hub::scan() {
           have_camera_ = false;
       }
   }
-  // New variables go to the worker with room, or a new one (128 each: a WaitSet's capacity).
+  // New variables go to the first worker with room (a removed variable leaves room), or a new
+  // one (128 each: a WaitSet's capacity).
   for (Handle h : fresh) {
-    if (workers_.empty() || workers_.back()->count >= WaitSet::kCapacity) {
+    Worker *room = nullptr;
+    for (auto &w : workers_)
+      if (!room && w->count < WaitSet::kCapacity)
+        room = w.get();
+    if (!room) {
       workers_.push_back(std::make_unique<Worker>());
-      Worker *w = workers_.back().get();
-      w->t = std::thread([this, w] { work(*w); });
+      room = workers_.back().get();
+      room->t = std::thread([this, room] { work(*room); });
     }
-    Worker &w = *workers_.back();
+    Worker &w = *room;
     ++w.count;
     std::lock_guard lk(w.m);
     w.incoming.push_back(h);
@@ -200,7 +205,10 @@ void Hub::work(Worker &w) {
     }
     for (Handle h : fresh) {
       (void)ws.attach(h);
-      take(h);
+      if (!take(h)) {
+        ws.detach(h);
+        --w.count;
+      }
     }
     if (!fresh.empty())
       notify();
@@ -208,7 +216,10 @@ void Hub::work(Worker &w) {
     if (!got)
       return; // the blackboard is gone: the main loop tells the server
     for (Handle h : *got)
-      take(h);
+      if (!take(h)) {
+        ws.detach(h);
+        --w.count;
+      }
     if (!got->empty())
       notify();
   }
@@ -216,20 +227,20 @@ void Hub::work(Worker &w) {
 
 // One variable's latest value into the table (a write that came and went in between is simply
 // not shown: the page shows the latest, the rate counts seqs).
-void Hub::take(Handle h) {
+bool Hub::take(Handle h) {
   auto s = bb_.read(h);
   if (!s)
-    return; // removed: the next scan marks it gone
+    return s.code() != Errc::removed; // removed: the next scan marks it gone
   std::string js = s->seq ? msg::sample_json(*s) : std::string();
   double now_ms = wall_ms();
   std::int64_t now = mono_ns();
   std::lock_guard lk(mu_);
   auto n = by_index_.find(h.index);
   if (n == by_index_.end())
-    return;
+    return true;
   Var &v = vars_[n->second];
   if (v.gone || !(v.h == h) || (s->seq == v.seq && !v.json.empty()))
-    return;
+    return true;
   if (v.win_start_ns == 0)
     v.win_start_ns = now, v.win_seq = s->seq;
   if (now - v.win_start_ns >= kRateWindowNs) {
@@ -239,6 +250,7 @@ void Hub::take(Handle h) {
   v.json = std::move(js);
   v.seq = s->seq, v.stamp_ns = s->stamp_ns, v.writer = s->writer, v.read_wall_ms = now_ms;
   v.version = ++version_;
+  return true;
 }
 
 void Hub::camera_loop() {

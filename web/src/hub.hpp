@@ -91,11 +91,12 @@ private:
     std::thread t;
     std::mutex m;
     std::vector<Handle> incoming;
-    std::size_t count = 0;
+    std::atomic<std::size_t> count{0}; // attached, or about to be: a removed variable leaves
   };
   void work(Worker &w);
   void camera_loop();
-  void take(Handle h);
+  // false once the variable is gone (its worker lets it go)
+  bool take(Handle h);
   void take_blob_summary(Var &v, const VarInfo &info);
   void encode_frame();
   void update_components();
