@@ -70,28 +70,6 @@ std::string pose_schema() {
       .dump();
 }
 
-json number_or_null(double d) {
-  return std::isfinite(d) ? json(d) : json(nullptr);
-}
-
-json value_json(const Value &v) {
-  if (auto *b = std::get_if<bool>(&v))
-    return *b;
-  if (auto *i = std::get_if<std::int64_t>(&v))
-    return *i;
-  if (auto *d = std::get_if<double>(&v))
-    return number_or_null(*d);
-  if (auto *s = std::get_if<std::string>(&v))
-    return json(*s); // JSON strings are UTF-8: a string that is none is dumped with replacements
-  if (auto *vec = std::get_if<std::vector<double>>(&v)) {
-    json a = json::array();
-    for (double d : *vec)
-      a.push_back(number_or_null(d));
-    return a;
-  }
-  return nullptr;
-}
-
 std::string dump(const json &j) {
   return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }
@@ -134,6 +112,31 @@ const char *raw_encoding(PixelFormat f) {
 }
 
 } // namespace
+
+namespace {
+json number_or_null(double d) {
+  return std::isfinite(d) ? json(d) : json(nullptr);
+}
+
+} // namespace
+
+json value_json(const Value &v) {
+  if (auto *b = std::get_if<bool>(&v))
+    return *b;
+  if (auto *i = std::get_if<std::int64_t>(&v))
+    return *i;
+  if (auto *d = std::get_if<double>(&v))
+    return number_or_null(*d);
+  if (auto *s = std::get_if<std::string>(&v))
+    return json(*s); // JSON strings are UTF-8: a string that is none is dumped with replacements
+  if (auto *vec = std::get_if<std::vector<double>>(&v)) {
+    json a = json::array();
+    for (double d : *vec)
+      a.push_back(number_or_null(d));
+    return a;
+  }
+  return nullptr;
+}
 
 bool any_glob(const std::vector<std::string> &globs, const std::string &name) {
   for (auto &g : globs)

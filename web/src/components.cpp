@@ -5,30 +5,14 @@
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
+#include "fb/record/messages.hpp"
 
 namespace fb::web {
 
 using json = nlohmann::json;
+using fb::record::msg::value_json;
 
 namespace {
-
-json value_json(const Value &v) {
-  if (auto *b = std::get_if<bool>(&v))
-    return *b;
-  if (auto *i = std::get_if<std::int64_t>(&v))
-    return *i;
-  if (auto *d = std::get_if<double>(&v))
-    return std::isfinite(*d) ? json(*d) : json(nullptr);
-  if (auto *s = std::get_if<std::string>(&v))
-    return *s;
-  if (auto *x = std::get_if<std::vector<double>>(&v)) {
-    json a = json::array();
-    for (double e : *x)
-      a.push_back(std::isfinite(e) ? json(e) : json(nullptr));
-    return a;
-  }
-  return nullptr;
-}
 
 json contract_of(const Blackboard &bb, const std::string &name) {
   auto h = bb.find(name + "/contract");

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,8 @@ std::vector<mcap::Schema> schemas();
 // The schema a variable of type t is recorded with (images: by the recorder's image choice).
 std::uint16_t schema_for(Type t, bool image, bool jpeg);
 
+// A value as JSON: bool, integer, number (NaN and infinities as null), string, array.
+nlohmann::json value_json(const Value &v);
 // {"value":V,"seq":N,"stamp_ns":T,"writer":"W"} (NaN and infinities as null).
 std::string sample_json(const Sample &s);
 // An image as foxglove.CompressedImage (jpeg) or foxglove.RawImage, with the blackboard's seq,
