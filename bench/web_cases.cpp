@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "bench.hpp"
+#include "fb/activation.hpp"
 
 namespace fbbench {
 
@@ -81,7 +82,13 @@ std::vector<Stats> web_cases(const std::string &bin_dir, bool quick) {
       f << "[[component]]\nname = \"" << n << "\"\nbinary = \"" << b << "\"\n";
   }
   Proc comps({bin_dir + "/fb-launch", toml, "--name", fbd.name, "--attach"});
-  std::this_thread::sleep_for(std::chrono::seconds(2)); // the components register and activate
+  if (auto bb = fb::Blackboard::attach(fbd.name, "bench-wait")) // FollowBall active, then the sim
+    for (int i = 0; i < 2000; ++i) {
+      auto c = fb::component(*bb, "FollowBall");
+      if (c && c->state == fb::ComponentState::active)
+        break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   Proc sim({bin_dir + "/fb-sim", "-b", fbd.name, "--lockstep", "--realtime", "--duration", "600"});
   int port = free_port();
   Proc web({bin_dir + "/fb-web", "-b", fbd.name, "--port", std::to_string(port)});

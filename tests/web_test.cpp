@@ -177,13 +177,17 @@ std::string http_get(int port, const std::string &what) {
   return s.got;
 }
 
-long rss_kb(pid_t pid) {
+// A number from /proc/PID/status ("VmRSS:" in kB, "Threads:"); -1 if it is not there.
+long proc_status(pid_t pid, const std::string &key) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");
   std::string line;
   while (std::getline(f, line))
-    if (line.rfind("VmRSS:", 0) == 0)
-      return std::atol(line.c_str() + 6);
+    if (line.rfind(key, 0) == 0)
+      return std::atol(line.c_str() + key.size());
   return -1;
+}
+long rss_kb(pid_t pid) {
+  return proc_status(pid, "VmRSS:");
 }
 
 } // namespace
@@ -261,7 +265,7 @@ TEST(FbWeb, ReadOnlyByDefaultTheSameChangesAreRefusedAndNothingChanges) {
   EXPECT_NE(r["log"].get<std::string>().find("refused (3)"), std::string::npos) << r["log"];
   json f = node("foxglove_check.mjs",
                 {"ws://127.0.0.1:" + std::to_string(web.fox), "BallPerception/x", "--publish",
-                 "Head/param/kp_tilt={\"value\":3}"},
+                 "Head/param/kp_tilt={\"value\":3}", "--statuses", "1"},
                 &err);
   ASSERT_TRUE(f.is_object()) << err;
   EXPECT_EQ(f["capabilities"].size(), 0u) << "read-only: no client publishing, no services";
@@ -279,7 +283,7 @@ TEST(FbWeb, AFoxgloveClientGetsTheCameraAndAVariableAndSteersWhatIsAllowed) {
   json f = node("foxglove_check.mjs",
                 {"ws://127.0.0.1:" + std::to_string(web.fox), "Camera/image", "BallPerception/x",
                  "--publish", "Head/param/kp_tilt={\"value\":2.5}", "--publish",
-                 "FollowBall/param/stop_dist={\"value\":0.3}", "--steer",
+                 "FollowBall/param/stop_dist={\"value\":0.3}", "--statuses", "1", "--steer",
                  R"({"verb":"modulate","component":"Head","params":{"kp_pan":4}})"},
                 &err);
   ASSERT_TRUE(f.is_object()) << err;
@@ -451,17 +455,6 @@ TEST(Fbctl, WebRunsFbWebOnItsBlackboard) {
   unlink(err_file.c_str());
 }
 
-namespace {
-int threads_of(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("Threads:", 0) == 0)
-      return std::atoi(line.c_str() + 8);
-  return -1;
-}
-} // namespace
-
 // Variables declared and removed round after round: each round's reader threads are reused, so
 // fb-web's threads stay those of the most variables it followed at once.
 TEST(FbWeb, VariablesThatComeAndGoLeaveNoThreadsBehind) {
@@ -471,20 +464,21 @@ TEST(FbWeb, VariablesThatComeAndGoLeaveNoThreadsBehind) {
   auto bb = fbd.attach("churn");
   RawWs ws(web.port);
   ASSERT_EQ(ws.handshake(web.port, "/ws", "").rfind("HTTP/1.1 101", 0), 0u);
-  int most = 0;
+  long most = 0;
   for (int round = 0; round < 6; ++round) {
     std::string last = "Churn/r" + std::to_string(round) + "_299";
     for (int i = 0; i < 300; ++i)
       ASSERT_TRUE(bb.set("Churn/r" + std::to_string(round) + "_" + std::to_string(i), 1.0 * i));
     ASSERT_TRUE(ws.read_until("\"n\":\"" + last + "\",\"ty\":\"double\",\"m\":{",
                               std::chrono::milliseconds(10000)));
-    most = std::max(most, threads_of(web.c.pid));
+    most = std::max(most, proc_status(web.c.pid, "Threads:"));
     for (int i = 0; i < 300; ++i)
       ASSERT_TRUE(bb.remove("Churn/r" + std::to_string(round) + "_" + std::to_string(i)));
     ASSERT_TRUE(ws.read_until("\"n\":\"" + last + "\",\"ty\":\"double\",\"gone\":true",
                               std::chrono::milliseconds(10000)));
     ws.got.clear();
   }
-  EXPECT_LE(threads_of(web.c.pid), most) << "1800 variables came and went, 300 at a time";
+  EXPECT_LE(proc_status(web.c.pid, "Threads:"), most)
+      << "1800 variables came and went, 300 at a time";
   EXPECT_LE(most, 12) << "its own 5 or so and 3 readers of 128 for 300 variables";
 }

@@ -1,9 +1,11 @@
 // A Foxglove WebSocket client (@foxglove/ws-protocol, Foxglove's own) against fb-web:
 //   node foxglove_check.mjs ws://HOST:PORT TOPIC... [--publish TOPIC=JSON] [--steer JSON]
+//        [--statuses N]
 // Subscribes to each TOPIC, waits for 3 messages of each (10 s at most), decodes them (JSON; an
 // image's data is base64 of a JPEG) and prints one JSON line: per topic the count, schema and the
 // last value; with --publish, the statuses the server sent after publishing; with --steer, the
-// fb/steer service's response. Exit 0 when every topic got its messages, 1 otherwise.
+// fb/steer service's response. It also waits for N status messages (the refusals expected).
+// Exit 0 when every topic got its messages, 1 otherwise.
 import wsProtocol from "@foxglove/ws-protocol";
 import WebSocket from "ws";
 
@@ -11,10 +13,12 @@ const { FoxgloveClient } = wsProtocol;
 
 const url = process.argv[2];
 const topics = [], publish = [], steer = [];
+let statuses = 0;
 for (let i = 3; i < process.argv.length; ++i) {
   const a = process.argv[i];
   if (a === "--publish") publish.push(process.argv[++i]);
   else if (a === "--steer") steer.push(process.argv[++i]);
+  else if (a === "--statuses") statuses = Number(process.argv[++i]);
   else topics.push(a);
 }
 const out = { topics: {}, statuses: [], steer: [], capabilities: null, subprotocol: null };
@@ -33,12 +37,12 @@ function finish(code) {
 }
 function check() {
   if (topics.every((t) => out.topics[t] && out.topics[t].count >= 3) &&
-      out.steer.length >= steer.length && (publish.length === 0 || out.statuses.length >= 0))
-    setTimeout(() => finish(0), publish.length ? 500 : 0); // statuses of a publish come quickly
+      out.steer.length >= steer.length && out.statuses.length >= statuses)
+    finish(0);
 }
 ws.on("open", () => { out.subprotocol = ws.protocol; });
 client.on("serverInfo", (i) => { out.capabilities = i.capabilities; });
-client.on("status", (s) => out.statuses.push(s.message));
+client.on("status", (s) => { out.statuses.push(s.message); check(); });
 client.on("advertise", (chs) => {
   for (const ch of chs) {
     byChannel.set(ch.topic, ch);

@@ -191,13 +191,9 @@ void Session::send_frame(Out &out) {
   if (!f || f->version <= frame_version_ || f->foxglove.empty())
     return;
   frame_version_ = f->version;
-  std::uint64_t t = 0;
-  auto p = f->meta.find("\"capture_ns\":");
-  if (p != std::string::npos)
-    t = std::strtoull(f->meta.c_str() + p + 13, nullptr, 10);
   for (auto &[sub, chan] : subs_)
     if (const std::string *topic = ch_.topic_of(chan); topic && *topic == camera_)
-      out.binary(message_data(sub, t, f->foxglove));
+      out.binary(message_data(sub, f->capture_ns, f->foxglove));
 }
 
 bool Session::wants_frames() const {

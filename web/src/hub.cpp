@@ -265,9 +265,12 @@ void Hub::camera_loop() {
       continue;
     }
     Handle h;
+    std::string writer; // as the table has it (the scan keeps it)
     {
       std::lock_guard lk(mu_);
       h = camera_h_;
+      if (auto it = vars_.find(cfg_.camera); it != vars_.end())
+        writer = it->second.writer;
     }
     auto seq = bb_.wait_for_change(cfg_.camera, last_seq, after(kScanEvery));
     if (!seq || *seq == last_seq)
@@ -284,8 +287,6 @@ void Hub::camera_loop() {
     const BlobHeader &bh = view->header();
     auto active = bb_.get("Camera/active");
     auto *cam = active ? std::get_if<std::string>(&active->value) : nullptr;
-    auto infos = bb_.list(cfg_.camera);
-    std::string writer = infos.empty() ? "" : infos[0].writer;
     char b[320];
     std::snprintf(b, sizeof b,
                   "{\"name\":\"%s\",\"seq\":%llu,\"frame\":%llu,\"width\":%u,\"height\":%u,"
@@ -295,6 +296,7 @@ void Hub::camera_loop() {
                   cam && (*cam == "top" || *cam == "bottom") ? cam->c_str() : "",
                   (unsigned long long)bh.capture_ns);
     f->meta = b;
+    f->capture_ns = bh.capture_ns;
     if (want_foxglove_frames > 0)
       f->foxglove = msg::jpeg_json(*view, writer, f->jpeg);
     {

@@ -43,6 +43,7 @@ struct Var {
 // The camera's latest frame, encoded once for every client.
 struct Frame {
   std::uint64_t version = 0;
+  std::uint64_t capture_ns = 0; // the frame's capture stamp (blackboard clock)
   std::string meta;     // {"name","seq","frame","width","height","format","camera","capture_ns"}
   std::string foxglove; // foxglove.CompressedImage JSON of the same bytes, if wanted
   std::vector<unsigned char> jpeg;
@@ -73,7 +74,6 @@ public:
   std::uint64_t changed_since(std::uint64_t since, const std::function<void(const Var &)> &f) const;
   // Calls f with the variable called name, if the hub has it, under the hub's lock.
   void with_var(const std::string &name, const std::function<void(const Var &)> &f) const;
-  std::uint64_t version() const { return version_; }
   std::shared_ptr<const Frame> frame() const;
   // {"components":[...]} with contracts, parameters' values and statistics; its version.
   std::pair<std::string, std::uint64_t> components() const;
