@@ -97,21 +97,64 @@ TEST(BallPerception, DefaultsSeeAFarBlurredBallAndNoFalseOne) {
   auto g = cam.normalized(uv->x(), uv->y());
   EXPECT_NEAR(s.x, g.x(), 0.02);
   EXPECT_NEAR(s.y, g.y(), 0.02);
-  EXPECT_FALSE(det.detect_bgr(bgr, {.s_min = 120, .min_pixels = 20}).seen) << "the old defaults";
+  EXPECT_FALSE(det.detect_bgr(bgr, {.s_min = 120, .min_pixels = 20, .faint_contrast = 0}).seen)
+      << "the old defaults";
   int frames = 0, false_balls = 0;
-  for (bool v4 : {false, true})
-    for (double noise : {0.0, 8.0, 15.0})
-      for (double blur : {0.0, 2.5, 5.0})
-        for (double light : {0.6, 1.0, 1.4})
-          for (int k = 0; k < 8; ++k) {
-            sim::Look l;
-            l.noise_sigma = noise, l.blur = blur, l.brightness = light;
-            auto Tk =
-                nao::camera_pose(0.2 * k, -0.1 * k, 0.1 * k, 0.3 * (k % 4), -0.6 + 0.14 * k, k % 2);
-            sim::render(v4 ? nao::CameraModel::v4() : cam, Tk, sim::Field{},
-                        Eigen::Vector3d(-50, -50, l.ball_radius), l, 100 + std::uint64_t(k), bgr);
-            ++frames;
-            false_balls += det.detect_bgr(bgr, {}).seen;
-          }
+  sim::Field field_2009;
+  field_2009.length = 6, field_2009.width = 4;
+  for (const sim::Field &field : {sim::Field{}, field_2009})
+    for (bool v4 : {false, true})
+      for (double noise : {0.0, 8.0, 15.0})
+        for (double blur : {0.0, 2.5, 5.0})
+          for (double light : {0.6, 1.0, 1.4})
+            for (int k = 0; k < 16; ++k) { // poses: on the field and its edges, looking anywhere
+              sim::Look l;
+              l.noise_sigma = noise, l.blur = blur, l.brightness = light;
+              auto Tk = nao::camera_pose(0.2 * k - 1.5, -0.1 * k, 0.4 * k, 0.3 * (k % 4) - 0.5,
+                                         -0.6 + 0.07 * k, k % 2);
+              sim::render(v4 ? nao::CameraModel::v4() : cam, Tk, field,
+                          Eigen::Vector3d(-50, -50, l.ball_radius), l, 100 + std::uint64_t(k), bgr);
+              ++frames;
+              false_balls += det.detect_bgr(bgr, {}).seen;
+            }
   EXPECT_EQ(false_balls, 0) << "of " << frames << " frames without a ball";
+}
+
+// A ball 8 m away through blur 5 keeps neither hue nor saturation: the colour test finds no blob,
+// the faint-smudge search (faint_contrast) finds it, with the V4's wider view (a smaller ball),
+// noise 15 and lighting 0.8, in front of the carpet (and up to 7 m of the walls), centroid within
+// 0.03.
+TEST(BallPerception, AFarBallThroughHeavyBlurIsFoundAsAFaintSmudge) {
+  BallDetector det;
+  cv::Mat bgr;
+  int frames = 0, colour = 0, faint = 0;
+  double worst = 0;
+  for (double d : {6.0, 7.0, 8.0})
+    for (bool walls_behind : {false, true})
+      for (int k = 0; k < 6; ++k) {
+        if (walls_behind && d > 7)
+          continue; // the walls are colder than the carpet: 8 m before them is found half the time
+        nao::CameraModel cam = k % 2 ? nao::CameraModel::v4() : nao::CameraModel::v3();
+        sim::Field field;
+        field.length = walls_behind ? 2 * d : 30, field.width = walls_behind ? 10 : 30;
+        sim::Look l;
+        l.blur = 5, l.noise_sigma = 15, l.brightness = 0.8;
+        auto T = nao::camera_pose(0, 0, 0, -0.25 + 0.1 * k, 0.02 * k, false);
+        Eigen::Vector3d ball(d, 0, l.ball_radius);
+        sim::render(cam, T, field, ball, l, 200 + std::uint64_t(k), bgr);
+        ++frames;
+        colour += det.detect_bgr(bgr, {.faint_contrast = 0}).seen;
+        BallSeen s = det.detect_bgr(bgr, {});
+        faint += s.seen;
+        auto uv = cam.project(T.inverse() * ball);
+        auto g = cam.normalized(uv->x(), uv->y());
+        if (s.seen)
+          worst = std::max({worst, std::abs(s.x - g.x()), std::abs(s.y - g.y())});
+      }
+  EXPECT_LE(colour, frames / 4) << "the colour test alone";
+  EXPECT_GE(faint, frames * 9 / 10) << "of " << frames;
+  EXPECT_LE(worst, 0.03);
+  std::printf("[ BallPerception ] far blurred balls: colour %d, with the faint search %d of %d, "
+              "worst centroid error %.3f\n",
+              colour, faint, frames, worst);
 }

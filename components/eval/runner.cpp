@@ -120,6 +120,11 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
   std::string name = "fbeval_" + std::to_string(getpid()) + "_" + std::to_string(idx);
   std::string launch = dir + "/" + name + ".toml";
   write_launch(r, launch, o);
+  // A drawn scenario is kept beside its trace, so a miss can be run again with --scenario.
+  if (!o.trace_dir.empty() && r.name.rfind("random_", 0) == 0) {
+    std::ifstream in(r.scenario);
+    std::ofstream(o.trace_dir + "/" + trace_stem(r) + ".scen.toml") << in.rdbuf();
+  }
   auto wall0 = std::chrono::steady_clock::now();
   pid_t l = spawn({bin_dir() + "/fb-launch", launch, "--name", name});
   std::optional<Blackboard> bb;

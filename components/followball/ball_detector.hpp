@@ -10,6 +10,7 @@
 // centroid, and it costs nothing extra.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -21,6 +22,13 @@ struct BallThresholds {
   // s_min 80 and 8 pixels find a ball 7 m away through blur 4 and noise 14 (120 and 20 did not),
   // with no false ball in 2160 noisy, dim and bright frames without one.
   int h_min = 5, h_max = 25, s_min = 80, v_min = 70, min_pixels = 8;
+  // A far ball through heavy blur keeps neither its hue nor its saturation: it is a faint warm
+  // smudge. When no blob passes the colour test, a BGR frame's red-minus-blue, averaged over a
+  // window the size of such a smudge, is searched for a peak of at least this many grey levels
+  // (0: off). The field, its white lines and the walls are not warmer than neutral (R - B <= 0).
+  // 10: a ball 8 m away on the carpet through blur 5, noise 15 and dim light is found in most
+  // frames, and no ball in 1728 frames without one (up to 7 gave false balls).
+  int faint_contrast = 10;
   friend bool operator==(const BallThresholds &, const BallThresholds &) = default;
 };
 
@@ -72,13 +80,69 @@ struct BallDetector {
   // BGR, CV_8UC3, through the colour table.
   BallSeen detect_bgr(const cv::Mat &bgr, const BallThresholds &t) {
     table.build(t);
-    return run(bgr, t, [&](const std::uint8_t *p) { return table(p); });
+    BallSeen r = run(bgr, t, [&](const std::uint8_t *p) { return table(p); });
+    return r.seen || t.faint_contrast <= 0 ? r : faint(bgr, t, r);
   }
 
   ColourTable table;
-  cv::Mat grid, labels, stats, centroids;
+  cv::Mat grid, labels, stats, centroids, warm, warm_box;
 
 private:
+  // The faint-ball search (see BallThresholds::faint_contrast): per 2x2 cell the warmth
+  // w = R - B - 0.1 (R + G + B) / 3 (the small brightness term puts white lines and the grey
+  // walls below the green carpet), box-averaged over 7x7 cells (14 px: most of a 65 mm ball 7 m
+  // away blurred by sigma 5 px), against the warmest of its surroundings
+  // on all four sides 16 px away (so an edge or a wide warm region is no ball); then the
+  // contrast-weighted centroid around the peak. n = the pixels of cells above half the contrast.
+  BallSeen faint(const cv::Mat &img, const BallThresholds &t, BallSeen r) {
+    const int gw = img.cols / 2, gh = img.rows / 2;
+    warm.create(gh, gw, CV_32F);
+    for (int y = 0; y < gh; ++y) {
+      const std::uint8_t *a = img.ptr<std::uint8_t>(2 * y), *b = img.ptr<std::uint8_t>(2 * y + 1);
+      float *w = warm.ptr<float>(y);
+      for (int x = 0; x < gw; ++x) {
+        const std::uint8_t *p = a + 6 * x, *q = b + 6 * x;
+        int rb = int(p[2]) - p[0] + p[5] - p[3] + q[2] - q[0] + q[5] - q[3];
+        int sum = p[0] + p[1] + p[2] + p[3] + p[4] + p[5] + q[0] + q[1] + q[2] + q[3] + q[4] + q[5];
+        w[x] = (float(rb) - float(sum) * (0.1f / 3)) * 0.25f;
+      }
+    }
+    constexpr int kBox = 7, kRing = 8; // cells: the smudge's window, its surround's distance
+    cv::boxFilter(warm, warm_box, CV_32F, cv::Size(kBox, kBox));
+    // A ball is warmer than the carpet on all four sides; an edge (the horizon, a line) is not.
+    double peak = 0;
+    cv::Point at;
+    for (int y = kRing; y < gh - kRing; ++y) {
+      const float *m = warm_box.ptr<float>(y), *up = warm_box.ptr<float>(y - kRing),
+                  *dn = warm_box.ptr<float>(y + kRing);
+      for (int x = kRing; x < gw - kRing; ++x) {
+        float c = std::min(std::min(m[x] - m[x - kRing], m[x] - m[x + kRing]),
+                           std::min(m[x] - up[x], m[x] - dn[x]));
+        if (c > peak)
+          peak = c, at = {x, y};
+      }
+    }
+    if (peak < t.faint_contrast)
+      return r;
+    const float base = warm_box.at<float>(at.y, at.x) - float(peak);
+    double sw = 0, sx = 0, sy = 0;
+    int cells = 0;
+    for (int y = std::max(0, at.y - kBox); y < std::min(gh, at.y + kBox + 1); ++y)
+      for (int x = std::max(0, at.x - kBox); x < std::min(gw, at.x + kBox + 1); ++x) {
+        float w = warm.at<float>(y, x) - base;
+        cells += w >= peak / 2;
+        if (w > 0)
+          sw += w, sx += w * (2 * x + 0.5), sy += w * (2 * y + 0.5);
+      }
+    if (sw <= 0)
+      return r;
+    r.n = std::max(r.n, 4 * cells);
+    r.x = (sx / sw - (img.cols - 1) / 2.0) / (img.cols / 2.0);
+    r.y = (sy / sw - (img.rows - 1) / 2.0) / (img.rows / 2.0);
+    r.seen = true;
+    return r;
+  }
+
   template <class IsOrange>
   BallSeen run(const cv::Mat &img, const BallThresholds &t, IsOrange &&is) {
     const int gw = img.cols / 2, gh = img.rows / 2;

@@ -2,10 +2,11 @@
 // HSV threshold (for BGR frames through a colour table built from it, see ball_detector.hpp), then
 // the largest connected blob (so noise specks and other orange bits do not drag the centroid),
 // whose centroid is written normalised to [-1,1]: x to the right, y down, (0,0) the image centre
-// (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels. The percept is one
-// record, BallPerception/ball = [x, y, n, seen, frame seq], written in one write so a reader
-// sees all of it from the same frame; x, y, n and seen are also written alone, after it (for
-// links such as x -> Head/pan, and for people), and may be a frame apart from each other.
+// (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels, or, failing any such
+// blob in a BGR frame, a faint warm smudge of faint_contrast (a far ball through heavy blur). The
+// percept is one record, BallPerception/ball = [x, y, n, seen, frame seq], written in one write so
+// a reader sees all of it from the same frame; x, y, n and seen are also written alone, after it
+// (for links such as x -> Head/pan, and for people), and may be a frame apart from each other.
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
@@ -30,30 +31,34 @@ public:
                         {"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
                         {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
                         {"./n", Type::int64, "pixels of the ball blob"},
-                        {"./seen", Type::boolean, "n >= min_pixels"},
+                        {"./seen", Type::boolean, "n >= min_pixels, or a faint smudge"},
                         {"./ms", Type::float64, "processing time of the last frame, ms"}},
-            .params = {{"h_min", Type::int64, 5, 0, 179, "hue lower bound (OpenCV 0..179)"},
-                       {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
-                       {"s_min", Type::int64, 80, 0, 255, "saturation lower bound"},
-                       {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
-                       {"min_pixels", Type::int64, 8, 1, 100000,
-                        "smallest blob that counts as the ball"}}};
+            .params = {
+                {"h_min", Type::int64, 5, 0, 179, "hue lower bound (OpenCV 0..179)"},
+                {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
+                {"s_min", Type::int64, 80, 0, 255, "saturation lower bound"},
+                {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
+                {"min_pixels", Type::int64, 8, 1, 100000, "smallest blob that counts as the ball"},
+                {"faint_contrast", Type::int64, 10, 0, 255,
+                 "no blob: a warm smudge this much warmer (R - B) than all around it is the "
+                 "ball (far, blurred); 0 off"}}};
   }
   void step() override {
     auto t0 = std::chrono::steady_clock::now();
     auto v = bb().view(image_.handle());
     if (!v)
-      return publish(0, 0, 0, 0, t0);
+      return publish({}, 0, t0);
     const BlobHeader &h = v->header();
     // A header that lies about its bytes (a remote peer's, a buggy backend's) is not read at all.
     if (auto st = validate_image(h, v->data().size()); !st) {
       if (!warned_)
         std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
       warned_ = true;
-      return publish(0, 0, 0, v->seq(), t0);
+      return publish({}, v->seq(), t0);
     }
     auto *px = const_cast<std::byte *>(v->data().data());
-    BallThresholds t{int(h_min_), int(h_max_), int(s_min_), int(v_min_), int(min_pixels_)};
+    BallThresholds t{int(h_min_), int(h_max_),      int(s_min_),
+                     int(v_min_), int(min_pixels_), int(faint_contrast_)};
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
@@ -66,22 +71,20 @@ public:
                    cv::COLOR_YUV2BGR_YUYV);
       b = det_.detect_bgr(bgr_, t);
     } else {
-      return publish(0, 0, 0, v->seq(), t0);
+      return publish({}, v->seq(), t0);
     }
-    publish(b.x, b.y, b.n, v->seq(), t0);
+    publish(b, v->seq(), t0);
   }
 
 private:
-  void publish(double x, double y, int n, std::uint64_t frame,
-               std::chrono::steady_clock::time_point t0) {
-    bool seen = n >= min_pixels_;
-    if (!seen)
-      x = y = 0;
-    ball_.write({x, y, double(n), seen ? 1.0 : 0.0, double(frame)});
-    x_.write(x);
-    y_.write(y);
-    n_.write(std::int64_t(n));
-    seen_.write(seen);
+  void publish(BallSeen b, std::uint64_t frame, std::chrono::steady_clock::time_point t0) {
+    if (!b.seen)
+      b.x = b.y = 0;
+    ball_.write({b.x, b.y, double(b.n), b.seen ? 1.0 : 0.0, double(frame)});
+    x_.write(b.x);
+    y_.write(b.y);
+    n_.write(std::int64_t(b.n));
+    seen_.write(b.seen);
     ms_.write(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -92,6 +95,7 @@ private:
   Output<bool> seen_{this, "./seen"};
   Param<std::int64_t> h_min_{this, "h_min"}, h_max_{this, "h_max"}, s_min_{this, "s_min"};
   Param<std::int64_t> v_min_{this, "v_min"}, min_pixels_{this, "min_pixels"};
+  Param<std::int64_t> faint_contrast_{this, "faint_contrast"};
   bool warned_ = false; // one line for a bad header, not one per frame
   cv::Mat bgr_;
   BallDetector det_;
