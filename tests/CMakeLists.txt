@@ -154,3 +154,15 @@ if(NOT FB_SANITIZE)
   set_tests_properties(Sdk.TemplateBuildsAgainstTheInstallAndRuns PROPERTIES LABELS integration
                        TIMEOUT 300)
 endif()
+
+# The Python package (python/): pytest against real fbds, one ctest per file. No bytecode or
+# pytest cache is written into the source tree.
+if(TARGET _followball)
+  foreach(t blackboard components session readme)
+    add_test(NAME Python.${t}
+             COMMAND ${FB_PYTHON} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
+    set_tests_properties(Python.${t} PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;FB_BUILD_DIR=${CMAKE_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()

@@ -1,0 +1,73 @@
+"""Python components as processes: registered, activated by fbctl, stepping at their frequency,
+shown by fbctl info/ps/tree, a failing step() is state error with the Python message."""
+import os
+import subprocess
+
+import pytest
+
+import followball
+from conftest import fbctl, py_env
+
+COUNTER = os.path.join(os.path.dirname(__file__), "components", "counter.py")
+
+
+@pytest.fixture
+def counter(fbd):
+    p = subprocess.Popen([COUNTER, "-b", fbd.name], env=py_env(), stderr=subprocess.PIPE,
+                         text=True)
+    # Registered once its state reads inactive (fbctl wait also waits for the variable to exist).
+    fbctl(fbd.name, "wait", "Counter/state", "--until", "== inactive", "--timeout", "20")
+    assert p.poll() is None
+    yield p
+    p.terminate()
+    assert p.wait(10) == 0
+
+
+def test_activated_by_fbctl_it_steps_at_its_frequency(fbd, counter):
+    bb = fbd.bb
+    info = fbctl(fbd.name, "info", "Counter").stdout
+    assert "counts its steps" in info and "gain" in info and "Counter/count" in info
+    sub = bb.subscribe("Counter/t", on="write")
+    fbctl(fbd.name, "activate", "Counter", "--freq", "40")
+    stamps = []
+    while len(stamps) < 41:
+        assert sub.wait(5)
+        stamps.append(bb.get("Counter/t"))
+    hz = 40 / (stamps[-1] - stamps[0])
+    assert 30 < hz < 50, hz  # 40 Hz on the blackboard clock, whatever the machine's load
+    ps = fbctl(fbd.name, "ps").stdout
+    line = next(l for l in ps.splitlines() if l.startswith("Counter"))
+    assert "active" in line, ps
+    assert "Counter" in fbctl(fbd.name, "tree").stdout
+    c = followball.component(bb, "Counter")
+    assert c["state"] == "active" and c["pid"] == counter.pid and c["freq_hz"] == 40
+    followball.modulate(bb, "Counter", params={"gain": 2.5})
+    assert bb.get("Counter/param/gain") == 2.5
+    with pytest.raises(followball.InvalidArgument):
+        followball.modulate(bb, "Counter", params={"gain": 11})  # out of its range
+    assert bb.get("Counter/param/gain") == 2.5
+    followball.deactivate(bb, "Counter")
+    assert followball.component(bb, "Counter")["state"] in ("inactive", "deactivating")
+
+
+def test_a_step_that_raises_is_state_error_with_the_python_message(fbd, counter):
+    bb = fbd.bb
+    followball.activate(bb, "Counter")
+    sub = bb.subscribe("Counter/state", on="write")
+    bb.set("Counter/fail", True)
+    while bb.get("Counter/state") != "error":
+        assert sub.wait(5)
+    assert "asked to fail" in bb.get("Counter/error")
+    assert counter.poll() is None  # the process lives on
+    bb.set("Counter/fail", False)
+    followball.activate(bb, "Counter")  # activatable again, a retry
+    assert followball.component(bb, "Counter")["state"] == "active"
+
+
+def test_on_activate_can_refuse_with_a_reason(fbd, counter):
+    bb = fbd.bb
+    with pytest.raises(followball.Refused) as e:
+        followball.activate(bb, "Counter", params={"refuse": True})
+    assert "asked to refuse" in str(e.value) and e.value.exit_status == 3
+    r = fbctl(fbd.name, "activate", "Counter", "refuse=1", check=False)
+    assert r.returncode == 3 and "asked to refuse" in r.stderr

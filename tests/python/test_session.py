@@ -1,0 +1,47 @@
+"""A lockstep FollowBall session in which the Python BallPerception (examples/python/) replaces
+the C++ one, through fb-launch: FollowBall still reaches the ball, and the ball logger example
+logs the session."""
+import os
+import signal
+import subprocess
+
+import followball
+from conftest import BIN, ROOT, attach_when_up, fbctl, py_env
+
+
+def test_python_ballperception_replaces_the_cpp_one_and_followball_reaches_the_ball(tmp_path):
+    name = f"pysession{os.getpid()}"
+    launch = open(os.path.join(ROOT, "launch", "followball_python.toml")).read()
+    launch = launch.replace('"examples/python/ball_perception.py"',
+                            '"' + os.path.join(ROOT, "examples/python/ball_perception.py") + '"')
+    launch = launch.replace(
+        '"launch/demo_scenario.toml", "--realtime", "--png", "build/followball_python.png"',
+        '"' + os.path.join(ROOT, "launch/demo_scenario.toml") +
+        '", "--until", "FollowBall/state=STOP", "--hold", "2"')
+    assert "--until" in launch and "--realtime" not in launch
+    f = tmp_path / "session.toml"
+    f.write_text(launch)
+    env = py_env()
+    env["PATH"] = BIN + os.pathsep + env["PATH"]
+    fl = subprocess.Popen([os.path.join(BIN, "fb-launch"), str(f), "--name", name], env=env,
+                          stderr=subprocess.PIPE, text=True, start_new_session=True)
+    logger = None
+    try:
+        bb = attach_when_up(name, fl, within=30)
+        fbctl(name, "wait", "BallPerception/state", "--until", "!= not_running", "--timeout", "60")
+        logger = subprocess.Popen([os.path.join(ROOT, "examples/python/ball_logger.py"), "-b", name,
+                                   "--samples", "20"], env=env, stdout=subprocess.PIPE, text=True)
+        fbctl(name, "wait", "sim/done", "--until", "== true", "--timeout", "240")
+        pid = followball.component(bb, "BallPerception")["pid"]
+        assert "ball_perception.py" in open(f"/proc/{pid}/cmdline").read()
+        assert bb.get("FollowBall/state") == "STOP"
+        assert bb.get("sim/ball_distance") <= 0.25
+        assert abs(bb.get("sim/ball_bearing")) <= 0.175
+        assert bb.sample("BallPerception/ball").seq > 50  # the Python one's percepts
+        out = logger.communicate(timeout=60)[0].splitlines()
+        assert logger.returncode == 0 and len(out) == 20 and any(" x " in l for l in out), out
+    finally:
+        if logger and logger.poll() is None:
+            logger.kill()
+        os.killpg(fl.pid, signal.SIGTERM)
+        fl.wait(30)
