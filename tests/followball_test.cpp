@@ -139,6 +139,18 @@ TEST(FbEval, HardProfileWithATracePerRun) {
     unlink((dir + "/" + run + ".csv").c_str());
     unlink((dir + "/" + run + ".png").c_str());
   }
+  // Each drawn scenario is kept, and runs again to the same end (lockstep is deterministic).
+  std::string scen = dir + "/random_0.scen.toml", json2 = dir + "_again.json";
+  EXPECT_EQ(slurp_file(scen).rfind("robot = {", 0), 0u);
+  r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", json2},
+                  std::chrono::milliseconds(120000));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto again = nlohmann::json::parse(slurp_file(json2));
+  EXPECT_EQ(again["per_run"][0]["success"], j["per_run"][0]["success"]);
+  EXPECT_EQ(again["per_run"][0]["time_s"], j["per_run"][0]["time_s"]);
+  unlink(scen.c_str());
+  unlink((dir + "/random_1.scen.toml").c_str());
+  unlink(json2.c_str());
   rmdir(dir.c_str());
   unlink(json.c_str());
   r = run_capture({bin("fb-eval"), "--random", "1", "--trace", "/proc/none"});

@@ -20,7 +20,7 @@ namespace fb {
 
 struct BallThresholds {
   // s_min 80 and 8 pixels find a ball 7 m away through blur 4 and noise 14 (120 and 20 did not),
-  // with no false ball in 2160 noisy, dim and bright frames without one.
+  // with no false ball in 1728 noisy, dim and bright frames without one.
   int h_min = 5, h_max = 25, s_min = 80, v_min = 70, min_pixels = 8;
   // A far ball through heavy blur keeps neither its hue nor its saturation: it is a faint warm
   // smudge. When no blob passes the colour test, a BGR frame's red-minus-blue, averaged over a
