@@ -4,6 +4,12 @@ add_executable(fb-bench fb_bench.cpp common.cpp blackboard_cases.cpp system_case
 target_link_libraries(fb-bench PRIVATE fb_blackboard fb_followball fb_sim_render fb_record CLI11::CLI11
                                        nlohmann_json::nlohmann_json)
 target_compile_definitions(fb-bench PRIVATE FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+if(TARGET _followball) # the Python rows (bench/python_cases.cpp)
+  target_sources(fb-bench PRIVATE python_cases.cpp)
+  target_compile_definitions(fb-bench PRIVATE FB_PYTHON="${FB_PYTHON}"
+                                              FB_PYTHON_DIR="${CMAKE_BINARY_DIR}/python")
+  add_dependencies(fb-bench _followball)
+endif()
 add_executable(fb-bench-waitset-echo peers/waitset_echo.cpp)
 target_link_libraries(fb-bench-waitset-echo PRIVATE fb_blackboard)
 add_dependencies(fb-bench fbd fb-stub-component fb-sim fb-bridge fb-eval fb-bench-waitset-echo fb-record

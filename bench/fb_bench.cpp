@@ -66,6 +66,11 @@ void system_cases(Bench &b) {
   if (b.want("web") && exists(dir + "/fb-web"))
     for (auto &s : web_cases(dir, b.quick))
       b.add(s);
+#ifdef FB_PYTHON
+  if (b.want("python"))
+    for (auto &s : python_cases(dir, b.quick))
+      b.add(s);
+#endif
   if (b.want("vars"))
     for (int n : b.quick ? std::vector<int>{100} : std::vector<int>{100, 1000, 10000})
       for (auto &s : fb_vars(dir, n))

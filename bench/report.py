@@ -51,7 +51,11 @@ for case, ours, peer, target in [
         ("payload_4194304", "fb-blob", "memcpy", ""),
         ("mcap_write_mb_per_s_10000B", "fb_mcap none", "write(2)", ""),
         ("mcap_write_mb_per_s_100B", "fb_mcap none", "write(2)", ""),
-        ("web_write_to_browser", "fb-web", "limit-rate-cap", "<= 1.5")]:
+        ("web_write_to_browser", "fb-web", "limit-rate-cap", "<= 1.5"),
+        ("python_get", "python", "c++", ""),
+        ("python_set", "python", "c++", ""),
+        ("python_wakeup_rtt", "python-echo", "c++-echo", ""),
+        ("ballperception_frame", "python", "fb-bgr", "")]:
     x = ratio(case, ours, peer)
     if x is not None:
         md.append(f"- {case}: {ours} / {peer} = **{x:.2f}**" + (f" [{target}]" if target else ""))

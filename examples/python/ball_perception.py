@@ -48,29 +48,34 @@ class BallPerception(followball.Component):
         seq, fmt = view.seq, view.header["format"]
         with view as img:
             if fmt == "yuv422":
-                img = cv2.cvtColor(img, cv2.COLOR_YUV2BGR_YUYV)
-            if fmt in ("bgr8", "yuv422"):
-                hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
-            elif fmt == "hsv8":
-                hsv, img = img, None
-            else:
+                img, fmt = cv2.cvtColor(img, cv2.COLOR_YUV2BGR_YUYV), "bgr8"
+            if fmt not in ("bgr8", "hsv8"):
                 return self.publish(None, seq, t0)
-            found = self.detect(hsv) or (img is not None and self.faint(img))
+            found = self.detect(img, fmt == "hsv8") or (fmt == "bgr8" and self.faint(img))
         self.publish(found, seq, t0)
 
-    def detect(self, hsv):
+    def detect(self, img, is_hsv):
+        """As the C++ detector: blobs on a half-resolution grid, then the largest one's box in
+        full resolution for its pixel count and centroid (4x less colour conversion)."""
         p = self.param
         lo = np.array([p("h_min"), p("s_min"), p("v_min")], np.uint8)
         hi = np.array([p("h_max"), 255, 255], np.uint8)
-        mask = cv2.inRange(hsv, lo, hi)
-        k, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+
+        def mask(part):
+            part = np.ascontiguousarray(part)
+            return cv2.inRange(part if is_hsv else cv2.cvtColor(part, cv2.COLOR_BGR2HSV), lo, hi)
+        k, _, stats, _ = cv2.connectedComponentsWithStats(mask(img[::2, ::2]), connectivity=8)
         if k < 2:
             return None
         best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))  # the largest blob, as in C++
-        n = int(stats[best, cv2.CC_STAT_AREA])
+        x, y, w, h = (int(v) for v in stats[best, :4])
+        x0, y0 = max(0, 2 * x - 2), max(0, 2 * y - 2)
+        box = mask(img[y0:2 * (y + h) + 2, x0:2 * (x + w) + 2])
+        n = int(cv2.countNonZero(box))
         if n < p("min_pixels"):
             return None
-        return self.normalised(centroids[best], hsv.shape, n)
+        m = cv2.moments(box, binaryImage=True)
+        return self.normalised((x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]), img.shape, n)
 
     def faint(self, bgr):
         """The C++ detector's faint-smudge search (ball_detector.hpp), in numpy."""
