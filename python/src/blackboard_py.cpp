@@ -302,8 +302,9 @@ void bind_board_blobs(pyb::class_<Board, std::shared_ptr<Board>> &cls) {
                 Periodic{.hz = hz, .lockstep = lockstep, .order = order})));
           },
           pyb::arg("hz"), pyb::arg("lockstep") = true, pyb::arg("order") = 0,
-          "Wakes hz times a second of the blackboard clock; in lockstep (fb-sim's external clock) "
-          "the clock waits for each tick's ack().");
+          "Wakes hz times a second of the blackboard clock: wait() for a tick, do the step, ack() "
+          "(the next tick is due a period after this one; until the ack, wait() returns at "
+          "once). In lockstep (fb-sim's external clock) the clock waits for each tick's ack().");
 }
 
 } // namespace
@@ -352,7 +353,7 @@ message; nothing is changed by a call that raised.)doc");
           "type: bool, int, float, str, list (the Python types or their names) or 'blob'.")
       .def(
           "remove", [](Board &b, const std::string &n) { check(b.bb().remove(n)); },
-          pyb::arg("name"))
+          pyb::arg("name"), "Removes the variable (its subscribers get Removed).")
       .def(
           "list", [](Board &b, const std::string &g) { return b.bb().list(g); },
           pyb::arg("glob") = "*", "Variables whose name matches the glob, sorted.")
@@ -361,27 +362,33 @@ message; nothing is changed by a call that raised.)doc");
           [](Board &b, const std::string &src, const std::string &dst, double gain, double off) {
             check(b.bb().connect(src, dst, gain, off));
           },
-          pyb::arg("src"), pyb::arg("dst"), pyb::arg("gain") = 1.0, pyb::arg("offset") = 0.0)
+          pyb::arg("src"), pyb::arg("dst"), pyb::arg("gain") = 1.0, pyb::arg("offset") = 0.0,
+          "Reads of numeric dst return gain * src + offset; dst's subscribers wake when src "
+          "changes (the paper's BallPerception/x -> Head/pan). Cycle if it would close a loop.")
       .def(
           "disconnect", [](Board &b, const std::string &dst) { check(b.bb().disconnect(dst)); },
-          pyb::arg("dst"))
-      .def("links", [](Board &b) { return b.bb().links(); })
-      .def("daemon_info",
-           [](Board &b) {
-             DaemonInfo d = b.bb().daemon_info();
-             pyb::dict o;
-             o["name"] = d.name, o["pid"] = d.pid, o["layout_version"] = d.layout_version;
-             o["segment_bytes"] = d.segment_bytes, o["capacity"] = d.capacity;
-             o["used"] = d.used, o["clock"] = d.clock == ClockMode::wall ? "wall" : "external";
-             o["now_ns"] = d.now_ns, o["deaths"] = d.deaths, o["processes"] = d.processes;
-             o["subscriptions"] = d.subscriptions, o["links"] = d.links;
-             pyb::list pools;
-             for (auto &p : d.pools)
-               pools.append(pyb::dict(pyb::arg("chunk_size") = p.chunk_size,
-                                      pyb::arg("count") = p.count, pyb::arg("used") = p.used));
-             o["pools"] = pools;
-             return o;
-           })
+          pyb::arg("dst"), "Removes dst's link (NotFound if it has none).")
+      .def(
+          "links", [](Board &b) { return b.bb().links(); }, "Every link (followball.Link).")
+      .def(
+          "daemon_info",
+          [](Board &b) {
+            DaemonInfo d = b.bb().daemon_info();
+            pyb::dict o;
+            o["name"] = d.name, o["pid"] = d.pid, o["layout_version"] = d.layout_version;
+            o["segment_bytes"] = d.segment_bytes, o["capacity"] = d.capacity;
+            o["used"] = d.used, o["clock"] = d.clock == ClockMode::wall ? "wall" : "external";
+            o["now_ns"] = d.now_ns, o["deaths"] = d.deaths, o["processes"] = d.processes;
+            o["subscriptions"] = d.subscriptions, o["links"] = d.links;
+            pyb::list pools;
+            for (auto &p : d.pools)
+              pools.append(pyb::dict(pyb::arg("chunk_size") = p.chunk_size,
+                                     pyb::arg("count") = p.count, pyb::arg("used") = p.used));
+            o["pools"] = pools;
+            return o;
+          },
+          "fbd's view: name, pid, segment_bytes, capacity, used, pools, clock, now_ns, "
+          "deaths, processes, subscriptions, links (a dict, as fbctl daemon --json)")
       .def(
           "now_ns", [](Board &b) { return b.bb().now_ns(); }, "the blackboard clock, ns")
       .def(

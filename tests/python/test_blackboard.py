@@ -135,3 +135,28 @@ def test_subscribe_wait_and_watch(fbd):
     assert first.value == 2 and first.writer == "fbctl"
     bb.set("W/y", 3)
     assert [s.value for s in got] == [3]  # then 0.3 s without a write ends it
+
+
+def test_a_blob_that_is_no_image_is_its_bytes(fbd):
+    bb = fbd.bb
+    bb.declare("B/raw", "blob")
+    with bb.loan("B/raw", (10,)) as a:
+        a[:] = range(10)
+    with bb.view("B/raw") as v:
+        assert v.shape == (10,) and list(v) == list(range(10))
+    with bb.view("B/raw", raw=True) as v:
+        assert v.dtype.name == "uint8" and v.nbytes == 10
+    with pytest.raises(followball.TypeMismatch):
+        bb.set("B/raw", 1.0)  # a blob takes no scalar
+
+
+def test_a_periodic_subscription_ticks_on_the_blackboard_clock(fbd):
+    bb = fbd.bb
+    sub = bb.subscribe_periodic(50, lockstep=False)
+    ticks = []
+    for _ in range(6):
+        assert sub.wait(5)
+        ticks.append(sub.tick_ns)
+        sub.ack()  # this tick is done: the next one is due a period later
+    periods = {b - a for a, b in zip(ticks, ticks[1:])}
+    assert periods == {20_000_000}, periods  # due times are exact multiples; lateness is not here

@@ -19,8 +19,9 @@ def counter(fbd):
     fbctl(fbd.name, "wait", "Counter/state", "--until", "== inactive", "--timeout", "20")
     assert p.poll() is None
     yield p
-    p.terminate()
-    assert p.wait(10) == 0
+    if p.poll() is None:
+        p.terminate()
+        assert p.wait(10) == 0
 
 
 def test_activated_by_fbctl_it_steps_at_its_frequency(fbd, counter):
@@ -71,3 +72,18 @@ def test_on_activate_can_refuse_with_a_reason(fbd, counter):
     assert "asked to refuse" in str(e.value) and e.value.exit_status == 3
     r = fbctl(fbd.name, "activate", "Counter", "refuse=1", check=False)
     assert r.returncode == 3 and "asked to refuse" in r.stderr
+
+
+def test_killed_with_sigkill_it_reads_crashed_and_its_name_is_free_again(fbd, counter):
+    bb = fbd.bb
+    followball.activate(bb, "Counter")
+    counter.kill()
+    counter.wait(10)
+    fbctl(fbd.name, "wait", "Counter/state", "--until", "== crashed", "--timeout", "10")
+    assert followball.component(bb, "Counter")["state"] == "crashed"
+    again = subprocess.Popen([COUNTER, "-b", fbd.name], env=py_env())
+    fbctl(fbd.name, "wait", "Counter/state", "--until", "== inactive", "--timeout", "20")
+    followball.activate(bb, "Counter")
+    assert followball.component(bb, "Counter")["pid"] == again.pid
+    again.terminate()
+    assert again.wait(10) == 0
