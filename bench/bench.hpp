@@ -60,7 +60,7 @@ Stats memcpy_payload(std::size_t bytes);
 std::vector<Stats> fb_fanout(const std::string &bb_name, int k);
 std::vector<Stats> fb_vars(const std::string &bin_dir, int n);
 // system_cases.cpp
-Stats step_jitter(const std::string &bb_name, double hz, int steps, bool loaded);
+std::vector<Stats> step_jitter(const std::string &bb_name, double hz, int steps, bool loaded);
 Stats activation_latency(const std::string &bin_dir, const std::string &bb_name, int n);
 std::vector<Stats> sim_rtf(const std::string &bin_dir, double seconds);
 Stats followball_rtf(const std::string &bin_dir, int runs);

@@ -35,7 +35,8 @@ void blackboard_cases(Bench &b) {
   if (b.want("jitter"))
     for (bool loaded : {false, true})
       for (double hz : {10.0, 100.0, 1000.0})
-        b.add(step_jitter(fbd.name, hz, b.quick ? int(hz / 5) + 2 : int(hz * 3), loaded));
+        for (auto &s : step_jitter(fbd.name, hz, b.quick ? int(hz / 5) + 10 : int(hz * 3), loaded))
+          b.add(s);
   if (b.want("activation"))
     b.add(activation_latency(b.bin_dir, fbd.name, b.quick ? 5 : 50));
   if (b.want("fanout"))

@@ -15,6 +15,7 @@
 #include <signal.h>
 #include <sstream>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <sys/utsname.h>
 #include <sys/wait.h>
@@ -40,7 +41,51 @@ using namespace std::chrono_literals;
 
 // Lateness of each periodic wake against its due time: the mechanism every component's step()
 // rides on. Measured in a child process pinned to cpu0, optionally with a busy loop on cpu1.
-Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded) {
+namespace {
+
+// The limit a periodic wake can reach: a clock_nanosleep(TIMER_ABSTIME) loop with the thread's
+// timer slack at 1 ns (what the subscription's thread also has), lateness in us.
+void nanosleep_lateness(double hz, int ticks, std::vector<double> &late) {
+  (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  const std::int64_t period = std::int64_t(1e9 / hz);
+  std::int64_t due = (now_ns() / period + 1) * period;
+  for (int i = 0; i < ticks; ++i, due += period) {
+    timespec ts{time_t(due / 1'000'000'000), long(due % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    late.push_back(double(now_ns() - due) / 1000.0);
+  }
+}
+
+void send_vector(int fd, const std::vector<double> &v) {
+  std::size_t n = v.size();
+  if (write(fd, &n, sizeof n) != sizeof n)
+    _exit(1);
+  if (n && write(fd, v.data(), n * sizeof(double)) != ssize_t(n * sizeof(double)))
+    _exit(1);
+}
+
+std::vector<double> read_vector(int fd) {
+  std::size_t n = 0;
+  std::vector<double> v;
+  if (read(fd, &n, sizeof n) != sizeof n || n >= 1000000)
+    return v;
+  v.resize(n);
+  std::size_t got = 0;
+  while (got < n * sizeof(double)) {
+    ssize_t r = read(fd, reinterpret_cast<char *>(v.data()) + got, n * sizeof(double) - got);
+    if (r <= 0)
+      break;
+    got += std::size_t(r);
+  }
+  return v;
+}
+
+} // namespace
+
+// A periodic subscription's lateness beside the clock_nanosleep limit, interleaved in five blocks
+// on the same thread (this VM's timer figures drift over seconds: only alternation compares).
+std::vector<Stats> step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded) {
   pid_t hog = -1;
   if (loaded) {
     hog = fork();
@@ -58,36 +103,25 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
   if (child == 0) {
     pin(0);
     auto bb = fb::Blackboard::attach(bb_name, "jitter").value();
-    auto sub = bb.subscribe_periodic({hz, false}).value();
-    std::vector<double> late;
-    for (int i = 0; i < ticks + 3; ++i) {
-      if (!sub.wait(fb::after(5s)).value())
-        break;
-      double l = double(std::int64_t(bb.now_ns()) - std::int64_t(sub.tick_ns())) / 1000.0;
-      if (i >= 3)
-        late.push_back(l);
-      sub.ack();
+    std::vector<double> ours, limit;
+    const int block = std::max(2, ticks / 5);
+    for (int round = 0; round < 5; ++round) {
+      auto sub = bb.subscribe_periodic({hz, false}).value();
+      for (int i = 0; i < block + 3; ++i) {
+        if (!sub.wait(fb::after(5s)).value())
+          break;
+        double l = double(std::int64_t(bb.now_ns()) - std::int64_t(sub.tick_ns())) / 1000.0;
+        if (i >= 3)
+          ours.push_back(l);
+        sub.ack();
+      }
+      nanosleep_lateness(hz, block, limit);
     }
-    std::size_t n = late.size();
-    if (write(fds[1], &n, sizeof n) != sizeof n)
-      _exit(1);
-    if (n && write(fds[1], late.data(), n * sizeof(double)) != ssize_t(n * sizeof(double)))
-      _exit(1);
+    send_vector(fds[1], ours);
+    send_vector(fds[1], limit);
     _exit(0);
   }
-  std::size_t n = 0;
-  std::vector<double> late;
-  if (read(fds[0], &n, sizeof n) == sizeof n && n < 1000000) {
-    late.resize(n);
-    std::size_t got = 0;
-    while (got < n * sizeof(double)) {
-      ssize_t r =
-          read(fds[0], reinterpret_cast<char *>(late.data()) + got, n * sizeof(double) - got);
-      if (r <= 0)
-        break;
-      got += std::size_t(r);
-    }
-  }
+  std::vector<double> ours = read_vector(fds[0]), limit = read_vector(fds[0]);
   waitpid(child, nullptr, 0);
   close(fds[0]);
   close(fds[1]);
@@ -97,11 +131,17 @@ Stats step_jitter(const std::string &bb_name, double hz, int ticks, bool loaded)
   }
   char hzs[16];
   std::snprintf(hzs, sizeof hzs, "%g", hz);
-  return summarize(late, std::string("step_jitter_") + hzs + "hz", loaded ? "fb-loaded" : "fb",
-                   "us",
-                   "lateness of each periodic wake after its due time (blackboard wall clock), " +
-                       std::to_string(ticks) + " ticks after 3 warm-up, subscriber on cpu0, " +
-                       (loaded ? "a busy loop on cpu1" : "machine otherwise idle"));
+  std::string where = std::string(", subscriber on cpu0, ") +
+                      (loaded ? "a busy loop on cpu1" : "machine otherwise idle") +
+                      "; five blocks alternating with the limit";
+  std::string c = std::string("step_jitter_") + hzs + "hz";
+  return {summarize(ours, c, loaded ? "fb-loaded" : "fb", "us",
+                    "lateness of each periodic wake after its due time (blackboard wall clock), " +
+                        std::to_string(ours.size()) + " ticks" + where),
+          summarize(limit, c, loaded ? "limit-nanosleep-loaded" : "limit-nanosleep", "us",
+                    "clock_nanosleep(TIMER_ABSTIME) loop, timer slack 1 ns, lateness after each "
+                    "due time, " +
+                        std::to_string(limit.size()) + " ticks" + where)};
 }
 
 // Request -> first step: activate() a component process, timed to the stamp of its first step's

@@ -1,5 +1,7 @@
 // Subscriptions: rate limits with latest-value semantics, on-change filtering, periodic ticks on
 // the wall clock, and lockstep on an external clock (deterministic order, acknowledgement).
+#include <sys/prctl.h>
+
 #include "fb/waitset.hpp"
 #include "fb_test_util.hpp"
 
@@ -86,6 +88,26 @@ TEST(Subscription, PeriodicOnTheWallClockTicksAtItsRate) {
   auto t1 = std::chrono::steady_clock::now();
   ASSERT_TRUE(sub.wait(after(1s)).value());
   EXPECT_GE(std::chrono::steady_clock::now() - t1, 50ms) << "new rate from the next tick";
+}
+
+// A thread that waits for wall-clock ticks runs with a 1 ns timer slack: the default 50 us made
+// every wake up to that late (scripts/bench's step_jitter rows set it beside the limit).
+TEST(Subscription, AThreadWaitingForTicksHasATimerSlackOf1ns) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach();
+  const long main_slack = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
+  long before = -1, after_wait = -1;
+  std::thread t([&] {
+    before = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
+    auto sub = bb.subscribe_periodic({200.0, false}).value();
+    if (sub.wait(after(1s)).value_or(false))
+      after_wait = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
+  });
+  t.join();
+  EXPECT_EQ(before, main_slack) << "a new thread's, inherited";
+  EXPECT_EQ(after_wait, 1);
+  EXPECT_EQ(prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0), main_slack) << "only the waiting thread's";
 }
 
 TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {

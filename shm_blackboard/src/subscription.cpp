@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <sys/prctl.h>
 
 #include "shared.hpp"
 #include "var_access.hpp"
@@ -261,6 +262,13 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
   }
   // Wall clock: the due time is a CLOCK_MONOTONIC instant; a timed sleep is the wait (on the
   // interrupt variable's futex word when there is one, so a write to it ends the sleep).
+  // The thread's timer slack (50 us by default) would make every such wake up to that late: a
+  // thread that waits for ticks asks for 1 ns, once.
+  thread_local bool slack_set = false;
+  if (!slack_set) {
+    (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); // best effort: lateness, not correctness
+    slack_set = true;
+  }
   std::int64_t due_mono = h.epoch_mono_ns + std::int64_t(due);
   std::int64_t target = std::min(due_mono, dl);
   WaitMode mode = periodic_cfg_.mode;
