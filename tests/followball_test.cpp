@@ -111,7 +111,22 @@ TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
         "\"head_limit_violations\": 0", "\"categories\"", "\"per_run\""})
     EXPECT_NE(js.find(k), std::string::npos) << k << " in " << js;
   EXPECT_EQ(access(png.c_str(), F_OK), 0);
+  // Two at a time: the same runs end the same way (lockstep), each reported in its place.
+  std::string json2 = json + ".jobs2";
+  auto r =
+      run_capture({bin("fb-eval"), "--random", "2", "--seed", "3", "--jobs", "2", "--json", json2},
+                  std::chrono::milliseconds(240000));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("fb-eval: [2/2] random_1 "), std::string::npos) << r.err;
+  auto one = nlohmann::json::parse(js), two = nlohmann::json::parse(slurp_file(json2));
+  ASSERT_EQ(two["per_run"].size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(two["per_run"][i]["name"], one["per_run"][i]["name"]);
+    EXPECT_EQ(two["per_run"][i]["time_s"], one["per_run"][i]["time_s"]) << i;
+    EXPECT_EQ(two["per_run"][i]["distance_m"], one["per_run"][i]["distance_m"]) << i;
+  }
   unlink(json.c_str());
+  unlink(json2.c_str());
   unlink(png.c_str());
 }
 

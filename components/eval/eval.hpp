@@ -59,6 +59,9 @@ struct RunOptions {
 // One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
 // FollowBall/state=STOP --hold) and the verdict.
 void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o);
+// Every run, `jobs` at a time (each its own blackboard and processes; lockstep makes a run's
+// outcome independent of the machine's load), a progress line on stderr as each ends.
+void run_all(std::vector<Run> &runs, const std::string &dir, const RunOptions &o, int jobs);
 // dir exists (made if missing) and can be written to.
 bool writable_dir(const std::string &dir);
 

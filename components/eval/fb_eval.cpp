@@ -2,7 +2,7 @@
 // every component as its own process; a run succeeds when within 60 s of sim time FollowBall is
 // in STOP with the ball <= 0.25 m away and within ±10°, and all of it still holds 2 s later.
 //   fb-eval [--profile paper|hard] --random K [--seed S] | --scenario FILE...
-//           [--json OUT] [--png OUT] [--trace DIR]
+//           [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -31,6 +31,9 @@ int main(int argc, char **argv) {
   app.add_option("--json", json_out, "write the results here");
   app.add_option("--png", png_out, "write a time-to-ball histogram here");
   app.add_option("--trace", trace, "write each run's trajectory here: NAME.csv and NAME.png");
+  int jobs = 1;
+  app.add_option("--jobs,-j", jobs, "runs at a time (each run is 7 processes in lockstep)")
+      ->check(CLI::Range(1, 64));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
@@ -50,11 +53,7 @@ int main(int argc, char **argv) {
       return rmdir(dir.c_str()), 1;
     runs.push_back(*r);
   }
-  RunOptions o{.trace_dir = trace};
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    run_one(runs[i], dir, int(i), o);
-    std::fprintf(stderr, "%s\n", progress_line(runs[i], i, runs.size()).c_str());
-  }
+  run_all(runs, dir, RunOptions{.trace_dir = trace}, jobs);
   std::string js = results_json(runs, seed, p, !files.empty());
   if (!json_out.empty())
     std::ofstream(json_out) << js;

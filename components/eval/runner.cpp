@@ -1,10 +1,12 @@
 // One evaluation run: a launch file for fb-launch (fbd on an external clock, the five components,
 // the referee fb-judge, fb-sim until FollowBall has been in STOP for the hold), then the verdict
 // from the blackboard before fb-launch is stopped.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fcntl.h>
 #include <fstream>
+#include <mutex>
 #include <optional>
 #include <signal.h>
 #include <spawn.h>
@@ -162,6 +164,24 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
     waitpid(l, nullptr, 0);
   }
   unlink(launch.c_str());
+}
+
+void run_all(std::vector<Run> &runs, const std::string &dir, const RunOptions &o, int jobs) {
+  std::atomic<std::size_t> next{0};
+  std::mutex out;
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < runs.size();) {
+      run_one(runs[i], dir, int(i), o);
+      std::lock_guard<std::mutex> g(out);
+      std::fprintf(stderr, "%s\n", progress_line(runs[i], i, runs.size()).c_str());
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 1; j < jobs; ++j)
+    pool.emplace_back(worker);
+  worker();
+  for (auto &t : pool)
+    t.join();
 }
 
 } // namespace fb::eval
