@@ -390,8 +390,49 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
 
 // --- variables: lookup and write cost as the table fills --------------------------------------
 
+namespace {
+
+// Resident memory of a process, MB (VmRSS: its private pages and the shared ones it touched).
+double rss_mb(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("VmRSS:", 0) == 0)
+      return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+
+Stats one_figure(const std::string &c, const std::string &sys, double v, const std::string &m) {
+  Stats s;
+  s.case_name = c, s.system = sys, s.unit = "MB", s.method = m, s.n = 1;
+  s.p50 = s.p90 = s.p99 = s.max = s.mean = v;
+  return s;
+}
+
+// The segment's size, fbd's resident memory and a registered component's (fb-stub-component,
+// inactive) with n variables declared and written once.
+std::vector<Stats> memory_rows(const std::string &bin_dir, const FbdProc &fbd, int n) {
+  auto bb = fb::Blackboard::attach(fbd.name, "memory").value();
+  Proc comp({bin_dir + "/fb-stub-component", "-b", fbd.name, "--name", "Mem", "--hz", "10"});
+  for (int i = 0; i < 5000; ++i) { // polls its start-up: nothing to wait on before it registers
+    auto c = fb::component(bb, "Mem");
+    if (c && c->state == fb::ComponentState::inactive)
+      break;
+    std::this_thread::sleep_for(1ms);
+  }
+  std::string c = "memory_" + std::to_string(n) + "_vars";
+  std::string m = std::to_string(n) + " float64 variables declared and written, fbd --capacity " +
+                  std::to_string(n + 64) + ", default pools";
+  return {one_figure(c, "segment", double(bb.daemon_info().segment_bytes) / (1 << 20),
+                     "the segment's bytes (/dev/shm/fb.NAME, reserved whole at start); " + m),
+          one_figure(c, "fbd-rss", rss_mb(fbd.pid), "fbd's VmRSS; " + m),
+          one_figure(c, "component-rss", rss_mb(comp.pid),
+                     "a registered component's VmRSS (fb-stub-component, inactive); " + m)};
+}
+
+} // namespace
+
 std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
-  FbdProc fbd(bin_dir, {"--capacity", std::to_string(n + 16)});
+  FbdProc fbd(bin_dir, {"--capacity", std::to_string(n + 64)});
   auto bb = fb::Blackboard::attach(fbd.name, "vars").value();
   std::vector<fb::Handle> hs;
   for (int i = 0; i < n; ++i)
@@ -414,8 +455,12 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
   std::string m = std::to_string(n) +
                   " variables declared; each op timed alone with CLOCK_MONOTONIC "
                   "(includes ~20-40 ns of clock read)";
-  return {summarize(look, "vars_" + std::to_string(n), "fb-lookup", "ns", "find(name); " + m),
-          summarize(wr, "vars_" + std::to_string(n), "fb-write", "ns", "write(handle); " + m)};
+  std::vector<Stats> out{
+      summarize(look, "vars_" + std::to_string(n), "fb-lookup", "ns", "find(name); " + m),
+      summarize(wr, "vars_" + std::to_string(n), "fb-write", "ns", "write(handle); " + m)};
+  for (auto &s : memory_rows(bin_dir, fbd, n))
+    out.push_back(s);
+  return out;
 }
 
 } // namespace fbbench
