@@ -46,6 +46,7 @@ struct Proc {
 };
 
 bool exists(const std::string &path);
+std::string run_out(const std::string &cmd); // a shell command's stdout
 std::string machine();
 std::string json_escape(const std::string &s);
 

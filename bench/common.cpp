@@ -42,6 +42,18 @@ std::string method_rtt() {
          " timed; pinger on cpu0, echo process on cpu1";
 }
 
+// What a shell command prints on stdout ("" if it cannot run).
+std::string run_out(const std::string &cmd) {
+  std::string out;
+  if (FILE *p = popen(cmd.c_str(), "r")) {
+    char b[4096];
+    for (std::size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;)
+      out.append(b, n);
+    pclose(p);
+  }
+  return out;
+}
+
 bool exists(const std::string &p) {
   return access(p.c_str(), X_OK) == 0;
 }

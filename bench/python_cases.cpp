@@ -23,15 +23,7 @@ std::string python(const std::string &args) {
 }
 
 nlohmann::json run_json(const std::string &cmd) {
-  std::string out;
-  if (FILE *p = popen(cmd.c_str(), "r")) {
-    char b[4096];
-    for (std::size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;)
-      out.append(b, n);
-    if (pclose(p) != 0)
-      return {};
-  }
-  return nlohmann::json::parse(out, nullptr, false);
+  return nlohmann::json::parse(run_out(cmd), nullptr, false);
 }
 
 std::vector<double> doubles(const nlohmann::json &j) {

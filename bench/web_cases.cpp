@@ -49,17 +49,6 @@ bool npm_ready(const std::string &npm_dir) {
   return std::system(cmd.c_str()) == 0;
 }
 
-std::string run_out(const std::string &cmd) {
-  std::string out;
-  if (FILE *p = popen(cmd.c_str(), "r")) {
-    char b[4096];
-    for (std::size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;)
-      out.append(b, n);
-    pclose(p);
-  }
-  return out;
-}
-
 } // namespace
 
 std::vector<Stats> web_cases(const std::string &bin_dir, bool quick) {
