@@ -3,6 +3,7 @@
 #include "fb_test_util.hpp"
 
 #include <fstream>
+#include <sched.h>
 
 #include "fb/activation.hpp"
 #include "shared.hpp"
@@ -365,6 +366,10 @@ TEST(Launch, AMalformedFileNamesLineAndKeyAndStartsNothing) {
       {"activate = [\"Ghost\"]\n", ":1: key 'activate': expected names of [[component]] entries"},
       {"[[component]]\nname = \"A\"\nbinary = \"no-such-binary\"\n", "not found or not executable"},
       {"this is = = not toml\n", ":1:"},
+      {"[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\ncpus = [0, -1]\n",
+       ":4: key 'component[0].cpus': expected an array of CPU numbers in [0, 1023]"},
+      {"[[process]]\nname = \"p\"\nbinary = \"fb-stub-component\"\npriority = 100\n",
+       ":4: key 'process[0].priority': expected a SCHED_FIFO priority, an integer in [1, 99]"},
   };
   for (auto &c : cases) {
     std::string file = "/tmp/" + name + ".toml";
@@ -385,4 +390,50 @@ TEST(Launch, AMalformedFileNamesLineAndKeyAndStartsNothing) {
     EXPECT_NE(access(("/dev/shm/fb." + name).c_str(), F_OK), 0);
     unlink(file.c_str());
   }
+}
+
+// cpus and priority in a launch file: applied to the process where the user has the right (root
+// here: CPU 0 only, SCHED_FIFO 10); without it, one line says so and the process runs as usual.
+TEST(Launch, CpusAndPriorityArePlacedWhereAllowed) {
+  std::string name = unique_name("place");
+  std::string file = "/tmp/" + name + ".toml";
+  {
+    std::ofstream f(file);
+    f << "[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\ncpus = [0]\n"
+         "priority = 10\n";
+  }
+  char errp[] = "/tmp/fbtest_place_XXXXXX";
+  int fd = mkstemp(errp);
+  pid_t launcher = spawn({bin("fb-launch"), file, "--name", name}, fd);
+  std::optional<Blackboard> bb;
+  ASSERT_TRUE(eventually([&] {
+    if (!bb) {
+      auto r = Blackboard::attach(name, "watcher");
+      if (r)
+        bb.emplace(std::move(*r));
+    }
+    auto c = bb ? component(*bb, "A") : Result<ComponentInfo>(Errc::not_found, "");
+    return c && c->state == ComponentState::inactive;
+  }));
+  pid_t a = component(*bb, "A")->pid;
+  cpu_set_t set;
+  ASSERT_EQ(sched_getaffinity(a, sizeof set, &set), 0);
+  sched_param sp{};
+  ASSERT_EQ(sched_getparam(a, &sp), 0);
+  std::ifstream e(errp);
+  std::string err((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
+  if (geteuid() == 0) {
+    EXPECT_EQ(CPU_COUNT(&set), 1);
+    EXPECT_TRUE(CPU_ISSET(0, &set));
+    EXPECT_EQ(sched_getscheduler(a), SCHED_FIFO);
+    EXPECT_EQ(sp.sched_priority, 10);
+  } else {
+    EXPECT_NE(err.find("SCHED_FIFO priority 10 not applied"), std::string::npos) << err;
+    EXPECT_EQ(sched_getscheduler(a), SCHED_OTHER);
+  }
+  kill(launcher, SIGTERM);
+  EXPECT_EQ(exit_code(wait_exit(launcher)), 0);
+  close(fd);
+  unlink(errp);
+  unlink(file.c_str());
 }

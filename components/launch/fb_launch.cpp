@@ -18,6 +18,8 @@
 //   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling
 //   max_restarts = 5             #   to 5 s, and give up after max_restarts within
 //   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
+//   cpus = [1]                   # optional, any table: the CPUs it may run on, and a
+//   priority = 50                #   SCHED_FIFO priority 1-99, where the user has the right
 //   [[process]]                  # not a component: started after the components and roots
 //   name = "sim"
 //   binary = "fb-sim"

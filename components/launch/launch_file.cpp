@@ -155,10 +155,11 @@ Config parse_launch(std::string_view text, const std::string &file) {
       if (comp)
         only_keys(file, t, ctx,
                   {"name", "binary", "args", "freq", "params", "restart", "max_restarts",
-                   "restart_window"});
+                   "restart_window", "cpus", "priority"});
       else
         only_keys(file, t, ctx,
-                  {"name", "binary", "args", "restart", "max_restarts", "restart_window"});
+                  {"name", "binary", "args", "restart", "max_restarts", "restart_window", "cpus",
+                   "priority"});
       Spec s;
       s.component = comp;
       s.line = int(e.source().begin.line);
@@ -182,6 +183,20 @@ Config parse_launch(std::string_view text, const std::string &file) {
         if (!w->is_number() || !(w->value<double>().value_or(0) > 0))
           bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
         s.restart_window_s = w->value<double>().value();
+      }
+      if (auto *c = t.get("cpus")) {
+        if (!c->is_array())
+          bad(file, *c, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
+        for (auto &n : *c->as_array()) {
+          if (!n.is_integer() || n.as_integer()->get() < 0 || n.as_integer()->get() > 1023)
+            bad(file, n, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
+          s.cpus.push_back(int(n.as_integer()->get()));
+        }
+      }
+      if (auto *r = t.get("priority")) {
+        if (!r->is_integer() || r->as_integer()->get() < 1 || r->as_integer()->get() > 99)
+          bad(file, *r, ctx + "priority", "a SCHED_FIFO priority, an integer in [1, 99]");
+        s.priority = int(r->as_integer()->get());
       }
       if (auto *f = t.get("freq")) {
         if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 ||

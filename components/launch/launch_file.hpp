@@ -26,6 +26,10 @@ struct Spec {
   int max_restarts = 5;
   double restart_window_s = 60;
   bool component = true;
+  // Real-time placement, where the user has the right (never required): the CPUs it may run on
+  // (empty: any) and a SCHED_FIFO priority (0: the normal scheduler).
+  std::vector<int> cpus;
+  int priority = 0;
   int line = 0; // of its [[component]] / [[process]] table, for errors found after parsing
   pid_t pid = -1;
   int restarts = 0;

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <poll.h>
+#include <sched.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -267,6 +268,27 @@ private:
     return 0;
   }
 
+  // The launch file's cpus and priority, set by us on the started process: where the user lacks
+  // the right (CAP_SYS_NICE, an rtprio limit) it runs as usual, after one line saying so.
+  static void place(const Spec &s) {
+    if (!s.cpus.empty()) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      for (int c : s.cpus)
+        CPU_SET(c, &set);
+      if (sched_setaffinity(s.pid, sizeof set, &set) != 0)
+        log("'%s': cpus not applied (%s): it runs on any CPU", s.name.c_str(), strerror(errno));
+    }
+    if (s.priority > 0) {
+      sched_param sp{};
+      sp.sched_priority = s.priority;
+      if (sched_setscheduler(s.pid, SCHED_FIFO, &sp) != 0)
+        log("'%s': SCHED_FIFO priority %d not applied (%s: needs CAP_SYS_NICE or an rtprio "
+            "limit): it runs at normal priority",
+            s.name.c_str(), s.priority, strerror(errno));
+    }
+  }
+
   bool spawn_one(Spec &s) {
     std::vector<std::string> args{"--blackboard", cfg_.name};
     if (s.component)
@@ -276,6 +298,7 @@ private:
     s.started_at = mono_ns();
     if (s.pid < 0)
       return false;
+    place(s);
     if (!s.component)
       return true;
     if (!wait_registered(*bb_, s, 10s)) {
