@@ -127,6 +127,24 @@ void parse_blackboard(const std::string &file, const toml::node &bbn_ref, Config
     bad(file, *t.get("clock"), "blackboard.clock", "\"wall\" or \"external\"");
 }
 
+// cpus = [...] and priority = N of a [[component]] or [[process]] table.
+void placement(const std::string &file, const toml::table &t, const std::string &ctx, Spec &s) {
+  if (auto *c = t.get("cpus")) {
+    if (!c->is_array())
+      bad(file, *c, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
+    for (auto &n : *c->as_array()) {
+      if (!n.is_integer() || n.as_integer()->get() < 0 || n.as_integer()->get() > 1023)
+        bad(file, n, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
+      s.cpus.push_back(int(n.as_integer()->get()));
+    }
+  }
+  if (auto *r = t.get("priority")) {
+    if (!r->is_integer() || r->as_integer()->get() < 1 || r->as_integer()->get() > 99)
+      bad(file, *r, ctx + "priority", "a SCHED_FIFO priority, an integer in [1, 99]");
+    s.priority = int(r->as_integer()->get());
+  }
+}
+
 } // namespace
 
 Config parse_launch(std::string_view text, const std::string &file) {
@@ -184,20 +202,7 @@ Config parse_launch(std::string_view text, const std::string &file) {
           bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
         s.restart_window_s = w->value<double>().value();
       }
-      if (auto *c = t.get("cpus")) {
-        if (!c->is_array())
-          bad(file, *c, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
-        for (auto &n : *c->as_array()) {
-          if (!n.is_integer() || n.as_integer()->get() < 0 || n.as_integer()->get() > 1023)
-            bad(file, n, ctx + "cpus", "an array of CPU numbers in [0, 1023]");
-          s.cpus.push_back(int(n.as_integer()->get()));
-        }
-      }
-      if (auto *r = t.get("priority")) {
-        if (!r->is_integer() || r->as_integer()->get() < 1 || r->as_integer()->get() > 99)
-          bad(file, *r, ctx + "priority", "a SCHED_FIFO priority, an integer in [1, 99]");
-        s.priority = int(r->as_integer()->get());
-      }
+      placement(file, t, ctx, s);
       if (auto *f = t.get("freq")) {
         if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 ||
             f->value<double>().value_or(0) > 1000)
