@@ -388,6 +388,65 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
                     "duration of write() with the futex wake of all subscribers; " + m)};
 }
 
+// The same fan-out with nothing but a futex: k processes FUTEX_WAIT on one shared word, the
+// writer bumps it and wakes all with one FUTEX_WAKE; the latency is the waker's clock at its
+// stamp minus the writer's, max over the k per write. What any one-word design can reach here.
+std::vector<Stats> limit_fanout(int k) {
+  const int rounds = std::max(200, g_rounds / 20);
+  const std::size_t bytes = 4096 + std::size_t(k) * std::size_t(rounds) * sizeof(double);
+  void *m = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  auto *word = new (m) std::atomic<std::uint32_t>{0};
+  auto *stamp = new (static_cast<char *>(m) + 64) std::atomic<std::int64_t>{0};
+  auto *ready = new (static_cast<char *>(m) + 128) std::atomic<int>{0};
+  auto *lat = reinterpret_cast<double *>(static_cast<char *>(m) + 4096);
+  std::vector<pid_t> kids;
+  for (int i = 0; i < k; ++i) {
+    pid_t p = fork();
+    if (p == 0) {
+      ready->fetch_add(1);
+      for (std::uint32_t r = 1; r <= std::uint32_t(rounds);) {
+        std::uint32_t w = word->load(std::memory_order_acquire);
+        if (w < r) {
+          syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(word), FUTEX_WAIT, w, nullptr,
+                  nullptr, 0);
+          continue;
+        }
+        lat[std::size_t(i) * std::size_t(rounds) + (w - 1)] =
+            double(now_ns() - stamp->load(std::memory_order_acquire)) / 1000.0;
+        r = w + 1;
+      }
+      _exit(0);
+    }
+    kids.push_back(p);
+  }
+  while (ready->load() < k)
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(20)); // all of them in FUTEX_WAIT
+  std::vector<double> cost, last(std::size_t(rounds), 0);
+  for (std::uint32_t r = 1; r <= std::uint32_t(rounds); ++r) {
+    std::int64_t t0 = now_ns();
+    stamp->store(t0, std::memory_order_release);
+    word->store(r, std::memory_order_release);
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t *>(word), FUTEX_WAKE, INT32_MAX, nullptr,
+            nullptr, 0);
+    cost.push_back(double(now_ns() - t0) / 1000.0);
+    std::this_thread::sleep_for(std::chrono::microseconds(200 + 50 * k)); // as fb_fanout's
+  }
+  for (pid_t p : kids)
+    waitpid(p, nullptr, 0);
+  for (int i = 0; i < k; ++i)
+    for (int r = 0; r < rounds; ++r)
+      last[std::size_t(r)] = std::max(last[std::size_t(r)],
+                                      lat[std::size_t(i) * std::size_t(rounds) + std::size_t(r)]);
+  munmap(m, bytes);
+  std::string mth = std::to_string(rounds) + " wakes paced as fb-blocking's to " +
+                    std::to_string(k) + " processes in FUTEX_WAIT on one shared word (2 cores)";
+  return {summarize(last, "fanout_" + std::to_string(k), "limit-futex", "us",
+                    "latency to the last waker; " + mth),
+          summarize(cost, "fanout_" + std::to_string(k), "limit-futex-writer", "us",
+                    "duration of the one FUTEX_WAKE(all); " + mth)};
+}
+
 // --- variables: lookup and write cost as the table fills --------------------------------------
 
 namespace {

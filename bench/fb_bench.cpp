@@ -16,7 +16,8 @@ namespace {
 
 void blackboard_cases(Bench &b) {
   FbdProc fbd(b.bin_dir,
-              {"--pool", "4K:64", "--pool", "1M:16", "--pool", "4M:4", "--capacity", "512"});
+              {"--pool", "4K:64", "--pool", "16K:72", "--pool", "1M:16", "--pool", "4M:4",
+               "--capacity", "512"}); // 16K: each fan-out subscriber reports 8 kB of latencies
   if (b.want("fb-blocking") || b.want("pingpong"))
     b.add(fb_pingpong(fbd.name, fb::WaitMode::block));
   if (b.want("fb-spin") || b.want("pingpong"))
@@ -40,9 +41,12 @@ void blackboard_cases(Bench &b) {
   if (b.want("activation"))
     b.add(activation_latency(b.bin_dir, fbd.name, b.quick ? 5 : 50));
   if (b.want("fanout"))
-    for (int k : b.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64})
+    for (int k : b.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16, 64}) {
       for (auto &s : fb_fanout(fbd.name, k))
         b.add(s);
+      for (auto &s : limit_fanout(k))
+        b.add(s);
+    }
 }
 
 void system_cases(Bench &b) {
