@@ -77,6 +77,8 @@ std::vector<Stats> kernel_cases(const std::string &bin_dir, bool quick);
 std::vector<Stats> record_cases(const std::string &bin_dir, bool quick);
 // web_cases.cpp: fb-web with a headless browser on its page: CPU, write -> browser latency
 std::vector<Stats> web_cases(const std::string &bin_dir, bool quick);
+// latency_cases.cpp: a camera frame's capture to the head command it causes (wall clock)
+std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick);
 // python_cases.cpp: the Python package beside C++ (get/set, wake-up round trip, BallPerception)
 std::vector<Stats> python_cases(const std::string &bin_dir, bool quick);
 

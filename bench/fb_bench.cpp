@@ -71,6 +71,9 @@ void system_cases(Bench &b) {
   if (b.want("web") && exists(dir + "/fb-web"))
     for (auto &s : web_cases(dir, b.quick))
       b.add(s);
+  if (b.want("latency") && exists(dir + "/fb-sim"))
+    for (auto &s : latency_cases(dir, b.quick))
+      b.add(s);
 #ifdef FB_PYTHON
   if (b.want("python"))
     for (auto &s : python_cases(dir, b.quick))

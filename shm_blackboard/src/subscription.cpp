@@ -1,5 +1,6 @@
 #include "fb/subscription.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <sys/prctl.h>
@@ -28,6 +29,8 @@ static void sleep_until_mono(std::int64_t t) {
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
+
+static constexpr std::int64_t kStaggerNs = 2'000'000; // per step-order rank, wall clock
 
 static std::uint64_t period_of(double hz) {
   return std::uint64_t(std::llround(1e9 / hz));
@@ -269,7 +272,12 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
     (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); // best effort: lateness, not correctness
     slack_set = true;
   }
-  std::int64_t due_mono = h.epoch_mono_ns + std::int64_t(due);
+  // Step order on the wall clock: order k is due k x 2 ms after the period's tick (at most half a
+  // period), so a reader steps after the writers of what it reads, as lockstep orders them (a
+  // frame's percept then reaches Head in the tick it was made, not one period later).
+  const std::int64_t stagger = std::min<std::int64_t>(std::int64_t(std::max(order, 0)) * kStaggerNs,
+                                                      std::int64_t(sub.period_ns.load() / 2));
+  std::int64_t due_mono = h.epoch_mono_ns + std::int64_t(due) + stagger;
   std::int64_t target = std::min(due_mono, dl);
   WaitMode mode = periodic_cfg_.mode;
   VarSlot *iv = periodic_cfg_.interrupt.valid() ? &s.var(periodic_cfg_.interrupt.index) : nullptr;
@@ -313,7 +321,7 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
     return true;
   if (mono_ns() < due_mono)
     return false;
-  tick_ns_ = due;
+  tick_ns_ = due + std::uint64_t(stagger);
   sub.delivered.fetch_add(1, std::memory_order_relaxed);
   return true;
 }

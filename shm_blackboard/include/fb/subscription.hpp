@@ -34,7 +34,9 @@ struct OnChange {
 };
 
 // Periodic on the blackboard clock (wall or simulator time). In lockstep, the clock does not pass
-// a due time until this subscriber has ack()ed it; lower `order` steps first within one tick.
+// a due time until this subscriber has ack()ed it; lower `order` steps first within one tick. On
+// the wall clock, order k's ticks are due k x 2 ms (at most half a period) after the period's, so
+// there too a reader steps after the writers of what it reads; tick_ns() includes that offset.
 struct Periodic {
   double hz = 10;
   bool lockstep = true;
