@@ -129,12 +129,13 @@ def test_subscribe_wait_and_watch(fbd):
     writer.wait(10)
     assert bb.get("W/x") == 2.5
     bb.set("W/y", 1)
-    got = bb.watch("W/y", on="write", timeout=0.3)  # subscribed from here on
+    got = bb.watch("W/y", on="write", timeout=30)  # subscribed from here on
     fbctl(fbd.name, "set", "W/y", "2")
     first = next(got)
     assert first.value == 2 and first.writer == "fbctl"
     bb.set("W/y", 3)
-    assert [s.value for s in got] == [3]  # then 0.3 s without a write ends it
+    assert next(got).value == 3
+    assert list(bb.watch("W/y", timeout=0.1)) == []  # 0.1 s without a write ends it
 
 
 def test_a_blob_that_is_no_image_is_its_bytes(fbd):

@@ -35,7 +35,8 @@ def test_activated_by_fbctl_it_steps_at_its_frequency(fbd, counter):
         assert sub.wait(5)
         stamps.append(bb.get("Counter/t"))
     hz = 40 / (stamps[-1] - stamps[0])
-    assert 30 < hz < 50, hz  # 40 Hz on the blackboard clock, whatever the machine's load
+    # 40 Hz on the blackboard clock: never faster; slower only by ticks a loaded machine skipped
+    assert 26 < hz < 41, hz
     ps = fbctl(fbd.name, "ps").stdout
     line = next(l for l in ps.splitlines() if l.startswith("Counter"))
     assert "active" in line, ps

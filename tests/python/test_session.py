@@ -4,9 +4,18 @@ logs the session."""
 import os
 import signal
 import subprocess
+import time
 
 import followball
-from conftest import BIN, ROOT, attach_when_up, fbctl, py_env
+from conftest import BIN, ROOT, attach_when_up, py_env
+
+
+def until(cond, within, what):
+    """Polls a condition that has nothing to wait on (a process's start-up), bounded."""
+    end = time.monotonic() + within
+    while not cond():
+        assert time.monotonic() < end, what
+        time.sleep(0.01)
 
 
 def test_python_ballperception_replaces_the_cpp_one_and_followball_reaches_the_ball(tmp_path):
@@ -14,24 +23,32 @@ def test_python_ballperception_replaces_the_cpp_one_and_followball_reaches_the_b
     launch = open(os.path.join(ROOT, "launch", "followball_python.toml")).read()
     launch = launch.replace('"examples/python/ball_perception.py"',
                             '"' + os.path.join(ROOT, "examples/python/ball_perception.py") + '"')
-    launch = launch.replace(
-        '"launch/demo_scenario.toml", "--realtime", "--png", "build/followball_python.png"',
-        '"' + os.path.join(ROOT, "launch/demo_scenario.toml") +
-        '", "--until", "FollowBall/state=STOP", "--hold", "2"')
-    assert "--until" in launch and "--realtime" not in launch
+    launch = launch[:launch.index("[[process]]")]  # the sim (the file's last entry): below
+    assert 'binary = "fb-sim"' not in launch and "[[component]]" in launch
     f = tmp_path / "session.toml"
     f.write_text(launch)
     env = py_env()
-    env["PATH"] = BIN + os.pathsep + env["PATH"]
     fl = subprocess.Popen([os.path.join(BIN, "fb-launch"), str(f), "--name", name], env=env,
                           stderr=subprocess.PIPE, text=True, start_new_session=True)
     logger = None
     try:
         bb = attach_when_up(name, fl, within=30)
-        fbctl(name, "wait", "BallPerception/state", "--until", "!= not_running", "--timeout", "60")
+
+        def active():
+            try:
+                return followball.component(bb, "FollowBall")["state"] == "active"
+            except followball.NotFound:
+                return False
+        until(active, 60, "FollowBall active")
+        subs = bb.daemon_info()["subscriptions"]
         logger = subprocess.Popen([os.path.join(ROOT, "examples/python/ball_logger.py"), "-b", name,
                                    "--samples", "20"], env=env, stdout=subprocess.PIPE, text=True)
-        fbctl(name, "wait", "sim/done", "--until", "== true", "--timeout", "240")
+        until(lambda: bb.daemon_info()["subscriptions"] > subs, 60, "the logger subscribed")
+        sim = subprocess.run([os.path.join(BIN, "fb-sim"), "-b", name, "--scenario",
+                              os.path.join(ROOT, "launch/demo_scenario.toml"), "--until",
+                              "FollowBall/state=STOP", "--hold", "2"], capture_output=True,
+                             text=True, timeout=240)
+        assert sim.returncode == 0, sim.stderr
         pid = followball.component(bb, "BallPerception")["pid"]
         assert "ball_perception.py" in open(f"/proc/{pid}/cmdline").read()
         assert bb.get("FollowBall/state") == "STOP"
