@@ -269,6 +269,10 @@ void bind_board_blobs(pyb::class_<Board, std::shared_ptr<Board>> &cls) {
               hd.height = std::uint32_t(shape[0]), hd.width = std::uint32_t(shape[1]);
               hd.stride = std::uint32_t(bytes / std::size_t(shape[0]));
               hd.capture_ns = b->bb().now_ns();
+              // A shape that does not fit the format would publish a header every reader refuses.
+              if (auto st = validate_image(hd, bytes); !st)
+                raise({Errc::invalid_argument,
+                       "shape for " + pyb::cast<std::string>(format) + ": " + st.message()});
             }
             auto *keep = new std::shared_ptr<BlobLoan>(l->l);
             pyb::capsule base(keep,

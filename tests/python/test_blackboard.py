@@ -1,12 +1,13 @@
 """followball.Blackboard against a real fbd: every type, errors with codes, zero-copy views."""
 import os
+import signal
 import subprocess
 
 import numpy as np
 import pytest
 
 import followball
-from conftest import BIN, ROOT, fbctl
+from conftest import BIN, ROOT, fbctl, py_env
 
 
 def test_every_type_round_trips_and_cpp_reads_it(fbd):
@@ -111,6 +112,9 @@ def test_a_loan_publishes_an_image_cpp_reads(fbd):
     assert "64x48" in out or "9216" in out, out
     with pytest.raises(followball.InvalidArgument):
         bb.loan("Cam/image", (0, 4), format="gray8")
+    with pytest.raises(followball.InvalidArgument) as e:  # 3 bytes a row cannot hold 3 BGR pixels
+        bb.loan("Cam/image", (2, 3), format="bgr8")
+    assert "stride" in str(e.value), str(e.value)
     with pytest.raises(RuntimeError):  # an exception inside the block: nothing published
         with bb.loan("Cam/image", (2, 2), format="gray8"):
             raise RuntimeError("camera failed")
@@ -161,3 +165,18 @@ def test_a_periodic_subscription_ticks_on_the_blackboard_clock(fbd):
         sub.ack()  # this tick is done: the next one is due a period later
     periods = {b - a for a, b in zip(ticks, ticks[1:])}
     assert periods == {20_000_000}, periods  # due times are exact multiples; lateness is not here
+
+
+def test_ctrl_c_interrupts_a_wait_that_holds_no_gil(fbd):
+    code = ("import followball, sys\n"
+            "bb = followball.attach(sys.argv[1])\n"
+            "bb.declare('I/x', float)\n"
+            "sub = bb.subscribe('I/x')\n"
+            "print('waiting', flush=True)\n"
+            "sub.wait()\n")
+    p = subprocess.Popen(["/usr/bin/python3", "-c", code, fbd.name], env=py_env(),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == "waiting\n"
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=10)
+    assert p.returncode != 0 and "KeyboardInterrupt" in err, err
