@@ -109,19 +109,12 @@ Value to_value(const pyb::handle &o, Type want) {
 pyb::object from_value(const Value &v) {
   return std::visit(
       [](const auto &x) -> pyb::object {
-        using T = std::decay_t<decltype(x)>;
-        if constexpr (std::is_same_v<T, std::monostate>)
-          return pyb::none();
-        else if constexpr (std::is_same_v<T, BlobRef>)
-          return pyb::cast(x);
+        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::monostate>)
+          return pyb::none(); // declared, never written
         else
-          return pyb::cast(x);
+          return pyb::cast(x); // a BlobRef as followball.BlobRef
       },
       v);
-}
-
-pyb::object from_sample(const Sample &s) {
-  return pyb::cast(s);
 }
 
 const char *py_type_name(Type t) {

@@ -28,7 +28,6 @@ template <class T> T take(Result<T> &&r) {
 // not fit raises followball.InvalidArgument naming the value.
 Value to_value(const pyb::handle &o, Type want = Type::none);
 pyb::object from_value(const Value &v);
-pyb::object from_sample(const Sample &s); // followball.Sample
-const char *py_type_name(Type t);         // "bool", "int", "float", "str", "list", "blob"
+const char *py_type_name(Type t); // "bool", "int", "float", "str", "list", "blob"
 
 } // namespace fb::py
