@@ -47,6 +47,8 @@ struct Proc {
 
 bool exists(const std::string &path);
 std::string run_out(const std::string &cmd); // a shell command's stdout
+// A launch file of the five FollowBall components, FollowBall the root (for fb-launch --attach).
+std::string followball_launch_file(const std::string &tag, bool external_clock);
 std::string machine();
 std::string json_escape(const std::string &s);
 

@@ -54,6 +54,21 @@ std::string run_out(const std::string &cmd) {
   return out;
 }
 
+std::string followball_launch_file(const std::string &tag, bool external_clock) {
+  std::string toml = "/tmp/fb_bench_" + tag + "_" + std::to_string(getpid()) + ".toml";
+  std::ofstream f(toml);
+  f << "activate = [\"FollowBall\"]\n";
+  if (external_clock)
+    f << "[blackboard]\nclock = \"external\"\n";
+  for (auto [n, b] : {std::pair{"BallPerception", "fb-ballperception"},
+                      {"Head", "fb-head"},
+                      {"Turn", "fb-turn"},
+                      {"GoStraight", "fb-gostraight"},
+                      {"FollowBall", "fb-followball"}})
+    f << "[[component]]\nname = \"" << n << "\"\nbinary = \"" << b << "\"\n";
+  return toml;
+}
+
 bool exists(const std::string &p) {
   return access(p.c_str(), X_OK) == 0;
 }

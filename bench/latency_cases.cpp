@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -46,17 +45,7 @@ void follow(const std::string &bb_name, const std::string &var, std::atomic<bool
 
 std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick) {
   FbdProc fbd(bin_dir, {}, "_lat");
-  std::string toml = "/tmp/fb_bench_lat_" + std::to_string(getpid()) + ".toml";
-  {
-    std::ofstream f(toml);
-    f << "activate = [\"FollowBall\"]\n";
-    for (auto [n, b] : {std::pair{"BallPerception", "fb-ballperception"},
-                        {"Head", "fb-head"},
-                        {"Turn", "fb-turn"},
-                        {"GoStraight", "fb-gostraight"},
-                        {"FollowBall", "fb-followball"}})
-      f << "[[component]]\nname = \"" << n << "\"\nbinary = \"" << b << "\"\n";
-  }
+  std::string toml = followball_launch_file("lat", false);
   Log log;
   std::atomic<bool> stop{false};
   std::thread cam([&] {

@@ -72,7 +72,8 @@ Stats python_echo_rtt(const std::string &bb_name, int rounds, int warmup) {
   pin(0);
   (void)bb.wait_for_change("Echo/ready", 0, fb::after(std::chrono::seconds(30)));
   std::vector<double> rtt;
-  bool ok = bb.read(ready) && bb.read(ready)->seq > 0;
+  auto r = bb.read(ready);
+  bool ok = r && r->seq > 0;
   for (std::int64_t k = 1; ok && k <= rounds + warmup; ++k) {
     std::int64_t t0 = now_ns();
     (void)bb.write(ping, k);

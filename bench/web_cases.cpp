@@ -59,17 +59,7 @@ std::vector<Stats> web_cases(const std::string &bin_dir, bool quick) {
     return rows;
   }
   FbdProc fbd(bin_dir, {"--clock", "external"}, "_web");
-  std::string toml = "/tmp/fb_bench_web_" + std::to_string(getpid()) + ".toml";
-  {
-    std::ofstream f(toml);
-    f << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
-    for (auto [n, b] : {std::pair{"BallPerception", "fb-ballperception"},
-                        {"Head", "fb-head"},
-                        {"Turn", "fb-turn"},
-                        {"GoStraight", "fb-gostraight"},
-                        {"FollowBall", "fb-followball"}})
-      f << "[[component]]\nname = \"" << n << "\"\nbinary = \"" << b << "\"\n";
-  }
+  std::string toml = followball_launch_file("web", true);
   Proc comps({bin_dir + "/fb-launch", toml, "--name", fbd.name, "--attach"});
   if (auto bb = fb::Blackboard::attach(fbd.name, "bench-wait")) // FollowBall active, then the sim
     for (int i = 0; i < 2000; ++i) {

@@ -315,6 +315,20 @@ TEST(ComponentsLockstep, ComponentsStepOnSimulatedTime) {
   EXPECT_EQ(std::get<std::int64_t>(bb.get("B/out/steps")->value), 6);
 }
 
+// fb-launch's blackboard, attached once fbd is up, until component comp is in state st.
+bool reaches(std::optional<Blackboard> &bb, const std::string &name, const char *comp,
+             ComponentState st) {
+  return eventually([&] {
+    if (!bb) {
+      auto r = Blackboard::attach(name, "watcher");
+      if (r)
+        bb.emplace(std::move(*r));
+    }
+    auto c = bb ? component(*bb, comp) : Result<ComponentInfo>(Errc::not_found, "");
+    return c && c->state == st;
+  });
+}
+
 TEST(Launch, StartsActivatesRestartsAndStopsEverything) {
   std::string name = unique_name("launch");
   std::string file = "/tmp/" + name + ".toml";
@@ -328,15 +342,7 @@ TEST(Launch, StartsActivatesRestartsAndStopsEverything) {
   }
   pid_t launcher = spawn({bin("fb-launch"), file, "--name", name});
   std::optional<Blackboard> bb;
-  ASSERT_TRUE(eventually([&] {
-    if (!bb) {
-      auto r = Blackboard::attach(name, "watcher");
-      if (r)
-        bb.emplace(std::move(*r));
-    }
-    auto c = bb ? component(*bb, "A") : Result<ComponentInfo>(Errc::not_found, "");
-    return c && c->state == ComponentState::active;
-  }));
+  ASSERT_TRUE(reaches(bb, name, "A", ComponentState::active));
   EXPECT_DOUBLE_EQ(std::get<double>(bb->get("A/param/gain")->value), 3.5);
   EXPECT_DOUBLE_EQ(component(*bb, "A")->freq_hz, 40.0);
   pid_t first = component(*bb, "A")->pid;
@@ -406,15 +412,7 @@ TEST(Launch, CpusAndPriorityArePlacedWhereAllowed) {
   int fd = mkstemp(errp);
   pid_t launcher = spawn({bin("fb-launch"), file, "--name", name}, fd);
   std::optional<Blackboard> bb;
-  ASSERT_TRUE(eventually([&] {
-    if (!bb) {
-      auto r = Blackboard::attach(name, "watcher");
-      if (r)
-        bb.emplace(std::move(*r));
-    }
-    auto c = bb ? component(*bb, "A") : Result<ComponentInfo>(Errc::not_found, "");
-    return c && c->state == ComponentState::inactive;
-  }));
+  ASSERT_TRUE(reaches(bb, name, "A", ComponentState::inactive));
   pid_t a = component(*bb, "A")->pid;
   cpu_set_t set;
   ASSERT_EQ(sched_getaffinity(a, sizeof set, &set), 0);
