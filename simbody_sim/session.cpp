@@ -94,7 +94,8 @@ private:
   std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t frame_ = 0;
-  double next_frame_ = 0, render_s_ = 0, physics_s_ = 0, last_t_ = 0;
+  double next_frame_ = 0, render_s_ = 0, physics_s_ = 0, lockstep_s_ = 0, publish_s_ = 0,
+         last_t_ = 0;
 };
 
 void Session::declare() {
@@ -269,12 +270,18 @@ int Session::run(const std::atomic<bool> &stop) {
   auto wall0 = std::chrono::steady_clock::now();
   const std::uint64_t clock0 = o_.lockstep ? bb_.now_ns() : 0;
   auto step_clock = [&](double t) {
-    return bb_.step_clock_to(clock0 + std::uint64_t(std::llround(t * 1e9)), after(kStepClockWait));
+    auto w0 = std::chrono::steady_clock::now();
+    auto st =
+        bb_.step_clock_to(clock0 + std::uint64_t(std::llround(t * 1e9)), after(kStepClockWait));
+    lockstep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    return st;
   };
   for (int k = 0;; ++k) {
     const double t = k * kDt;
     last_t_ = t;
+    auto q0 = std::chrono::steady_clock::now();
     publish(t);
+    publish_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - q0).count();
     if (k % kPictureEvery == 0) {
       auto r = world_.robot();
       auto b = world_.ball();
@@ -316,8 +323,11 @@ void Session::report(double wall) const {
                "fb-sim: %.2f s simulated in %.2f s (real-time factor %.1f), %llu frames, %ld "
                "steps\n",
                last_t_, wall, last_t_ / wall, (unsigned long long)frame_, world_.steps());
-  std::fprintf(stderr, "fb-sim: physics %.3f s, rendering %.3f s (%.2f ms/frame)\n", physics_s_,
-               render_s_, frame_ ? 1000 * render_s_ / double(frame_) : 0.0);
+  std::fprintf(stderr,
+               "fb-sim: physics %.3f s, rendering %.3f s (%.2f ms/frame), publishing %.3f s (the "
+               "rendering included), waiting for the components' steps %.3f s\n",
+               physics_s_, render_s_, frame_ ? 1000 * render_s_ / double(frame_) : 0.0, publish_s_,
+               lockstep_s_);
 }
 
 } // namespace

@@ -148,7 +148,11 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
       }
     }
     auto cur = bb->get("sim/done");
-    (void)bb->wait_for_change("sim/done", cur ? cur->seq : 0, after(2s));
+    if (!cur) { // fb-sim has not declared it yet: a wait on it would return at once
+      std::this_thread::sleep_for(5ms);
+      continue;
+    }
+    (void)bb->wait_for_change("sim/done", cur->seq, after(2s));
     auto v = bb->get("sim/done");
     done = v && v->seq && std::get<bool>(v->value);
   }

@@ -20,7 +20,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 8;
+inline constexpr std::uint32_t kLayoutVersion = 9;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -123,6 +123,9 @@ struct alignas(64) SubSlot {
   std::atomic<std::uint64_t> next_due_ns;
   std::atomic<std::uint64_t> delivered;
   std::atomic<std::uint32_t> joined_phase; // lockstep: release_phase when it was made
+  // futex: a lockstep subscriber sleeps here, so the clock wakes only the subscribers it
+  // releases (on the shared clock word every step woke every component of the tree).
+  std::atomic<std::uint32_t> wake;
 };
 
 struct alignas(64) LinkSlot {

@@ -56,8 +56,7 @@ void wake_everyone(Shared &s) {
     s.var(i).notify.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(s.var(i).notify);
   }
-  h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
-  futex_wake(h.clock_tick);
+  nudge_clock_waiters(s);
   h.ack.fetch_add(1, std::memory_order_seq_cst);
   futex_wake(h.ack);
   h.any_notify.fetch_add(1, std::memory_order_seq_cst);

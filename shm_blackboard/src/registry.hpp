@@ -48,10 +48,8 @@ struct Registry {
     c(i).state.store(std::uint32_t(st));
     Handle h{c(i).state_var, c(i).state_gen};
     (void)bb.write(h, std::string_view(state_name(st)));
-    if (s.hdr->clock_external) { // a lockstep wait sleeps on the clock: nudge it
-      s.hdr->clock_tick.fetch_add(1);
-      futex_wake(s.hdr->clock_tick);
-    }
+    if (s.hdr->clock_external) // a lockstep wait sleeps on the clock: nudge it
+      nudge_clock_waiters(s);
     // An activate() waiting for the component to start (or to refuse, or die) sleeps on ack.
     s.hdr->ack.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(s.hdr->ack);

@@ -97,6 +97,9 @@ void stop_watch(Shared &s);
 // Marks the segment gone (first reason wins) and wakes every waiter of every kind.
 void announce_gone(Shared &s, std::uint32_t why);
 void wake_everyone(Shared &s);
+// Wakes every periodic wait on the external clock (the clock word and each lockstep
+// subscriber's own), so each re-checks its state: a component's state changed, or fbd is gone.
+void nudge_clock_waiters(Shared &s);
 std::string gone_message(const Shared &s);
 Error gone_error(const Shared &s);
 inline bool gone(const Shared &s) {

@@ -242,7 +242,8 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
     for (;;) {
       if (gone(s))
         return gone_error(s);
-      std::uint32_t t = h.clock_tick.load(std::memory_order_seq_cst);
+      std::atomic<std::uint32_t> &word = lockstep ? sub.wake : h.clock_tick;
+      std::uint32_t t = word.load(std::memory_order_seq_cst);
       std::uint64_t now = h.clock_now.load(std::memory_order_seq_cst);
       if (interrupt_changed())
         return true;
@@ -259,7 +260,7 @@ Result<bool> Subscription::wait_tick(Deadline deadline) {
         cpu_relax();
         continue;
       }
-      if (!futex_wait(h.clock_tick, t, dl) && h.clock_tick.load() == t)
+      if (!futex_wait(word, t, dl) && word.load() == t)
         return false;
     }
   }
@@ -395,9 +396,9 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
     std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
     if (!owner || sub.kind.load(std::memory_order_acquire) != kSubPeriodic || !sub.lockstep.load())
       continue;
-    if (slot_dead(s, int(owner) - 1))
+    if (sub.next_due_ns.load(std::memory_order_seq_cst) > t) // before the liveness syscall
       continue;
-    if (sub.next_due_ns.load(std::memory_order_seq_cst) > t)
+    if (slot_dead(s, int(owner) - 1))
       continue;
     if (skip_joined && sub.joined_phase.load(std::memory_order_seq_cst) ==
                            s.hdr->release_phase.load(std::memory_order_seq_cst))
@@ -412,6 +413,50 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
       *min_order = std::min(*min_order, o);
   }
   return any;
+}
+
+namespace {
+// A lockstep step is most often microseconds of work on the other core: the simulator spins that
+// long for its ack before it sleeps, and so saves both a futex sleep and the wake-up of an idle
+// core (tens of microseconds on a VM) on every tick.
+constexpr std::int64_t kAckSpinNs = 40'000;
+
+// Wakes the lockstep subscribers this round releases (due by t, order <= o), each on its word.
+void wake_released(Shared &s, std::uint64_t t, std::int32_t o) {
+  for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
+    SubSlot &sub = s.sub(i);
+    if (!sub.owner.load(std::memory_order_acquire) ||
+        sub.kind.load(std::memory_order_acquire) != kSubPeriodic || !sub.lockstep.load() ||
+        sub.next_due_ns.load(std::memory_order_seq_cst) > t || sub.order.load() > o)
+      continue;
+    sub.wake.fetch_add(1, std::memory_order_seq_cst);
+    futex_wake(sub.wake);
+  }
+}
+
+bool ack_wait(std::atomic<std::uint32_t> &word, std::uint32_t seen, std::int64_t deadline) {
+  const std::int64_t spin_end = mono_ns() + kAckSpinNs;
+  do {
+    for (int i = 0; i < 64; ++i) {
+      if (word.load(std::memory_order_seq_cst) != seen)
+        return true;
+      cpu_relax();
+    }
+  } while (mono_ns() < spin_end);
+  return futex_wait(word, seen, deadline);
+}
+} // namespace
+
+void detail::nudge_clock_waiters(Shared &s) {
+  s.hdr->clock_tick.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake(s.hdr->clock_tick);
+  for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
+    SubSlot &sub = s.sub(i);
+    if (sub.owner.load(std::memory_order_acquire) && sub.lockstep.load()) {
+      sub.wake.fetch_add(1, std::memory_order_seq_cst);
+      futex_wake(sub.wake);
+    }
+  }
 }
 
 Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
@@ -441,8 +486,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
       break;
     h.release_phase.fetch_add(1, std::memory_order_seq_cst);
     h.release_order.store(o, std::memory_order_seq_cst);
-    h.clock_tick.fetch_add(1, std::memory_order_seq_cst);
-    futex_wake(h.clock_tick);
+    wake_released(*s_, t, o);
     bool timed_out = false;
     for (;;) {
       std::uint32_t a = h.ack.load(std::memory_order_seq_cst);
@@ -453,7 +497,7 @@ Status Blackboard::step_clock_to(std::uint64_t t, Deadline deadline) {
       }
       if (!pending(*s_, t, o, nullptr, &who, /*skip_joined=*/true))
         break;
-      if (!futex_wait(h.ack, a, dl) && h.ack.load() == a) {
+      if (!ack_wait(h.ack, a, dl) && h.ack.load() == a) {
         ProcSlot &p = s_->proc(int(who));
         result = {Errc::timeout, "step_clock_to: process '" +
                                      std::string(p.name, strnlen(p.name, sizeof p.name)) +
