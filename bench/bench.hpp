@@ -47,8 +47,10 @@ struct Proc {
 
 bool exists(const std::string &path);
 std::string run_out(const std::string &cmd); // a shell command's stdout
-// A launch file of the five FollowBall components, FollowBall the root (for fb-launch --attach).
-std::string followball_launch_file(const std::string &tag, bool external_clock);
+// A launch file of the five FollowBall components, FollowBall the root (for fb-launch --attach);
+// activate = false: they only register.
+std::string followball_launch_file(const std::string &tag, bool external_clock,
+                                   bool activate = true);
 std::string machine();
 std::string json_escape(const std::string &s);
 
@@ -79,7 +81,8 @@ std::vector<Stats> kernel_cases(const std::string &bin_dir, bool quick);
 std::vector<Stats> record_cases(const std::string &bin_dir, bool quick);
 // web_cases.cpp: fb-web with a headless browser on its page: CPU, write -> browser latency
 std::vector<Stats> web_cases(const std::string &bin_dir, bool quick);
-// latency_cases.cpp: a camera frame's capture to the head command it causes (wall clock)
+// latency_cases.cpp: a camera frame's capture to the head command it causes, and the time to the
+// ball, on the wall clock: every process on one blackboard, and the remote-broker case
 std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick);
 // python_cases.cpp: the Python package beside C++ (get/set, wake-up round trip, BallPerception)
 std::vector<Stats> python_cases(const std::string &bin_dir, bool quick);

@@ -54,10 +54,11 @@ std::string run_out(const std::string &cmd) {
   return out;
 }
 
-std::string followball_launch_file(const std::string &tag, bool external_clock) {
+std::string followball_launch_file(const std::string &tag, bool external_clock, bool activate) {
   std::string toml = "/tmp/fb_bench_" + tag + "_" + std::to_string(getpid()) + ".toml";
   std::ofstream f(toml);
-  f << "activate = [\"FollowBall\"]\n";
+  if (activate)
+    f << "activate = [\"FollowBall\"]\n";
   if (external_clock)
     f << "[blackboard]\nclock = \"external\"\n";
   for (auto [n, b] : {std::pair{"BallPerception", "fb-ballperception"},

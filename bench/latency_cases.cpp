@@ -1,13 +1,20 @@
-// What a robot user feels: the latency from a camera frame's capture to the head command it
-// causes, on the wall clock, with fb-sim in real time and the five components as processes.
-// A frame's capture stamp (its blob header) -> BallPerception/ball naming that frame's seq -> the
-// next HeadYaw/velocity write after that percept (Head reads the percept on its next step).
+// What a robot user feels, on the wall clock with fb-sim in real time and the five components as
+// processes: the latency from a camera frame's capture to the head command it causes, and the
+// time from FollowBall's activation to its STOP at the ball (the demo scenario). Once with every
+// process on one blackboard, once as the remote-broker case: fb-sim on the robot's blackboard,
+// the components on a PC's, two fb-bridges on loopback between them.
+// Latency: a frame's capture stamp (its blob header, robot clock; a bridge keeps the header, not
+// the seq) -> BallPerception/ball naming that frame's seq where it runs -> the first
+// HeadYaw/velocity write seen on the robot's blackboard after it (each event timed on the robot's
+// clock when an observer thread wakes for it).
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "bench.hpp"
@@ -17,18 +24,23 @@ namespace fbbench {
 
 namespace {
 
+using namespace std::chrono_literals;
+
 struct Log {
   std::mutex mu;
-  std::map<std::uint64_t, std::uint64_t> capture;                // frame seq -> capture_ns
-  std::vector<std::pair<std::uint64_t, std::uint64_t>> percepts; // stamp, frame seq
-  std::vector<std::uint64_t> head;                               // HeadYaw/velocity stamps
+  std::map<std::uint64_t, std::uint64_t> capture;                // seq (pc) -> capture_ns
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> percepts; // robot time, frame seq
+  std::vector<std::uint64_t> head;                               // robot time of each command
 };
 
-// Until stop: every write of var, handed to f with the GIL-free blackboard of this thread.
-void follow(const std::string &bb_name, const std::string &var, std::atomic<bool> &stop,
-            const std::function<void(fb::Blackboard &, fb::Handle)> &f) {
+// Until stop: every write of var on bb_name, handed to f with this thread's attachments (that
+// blackboard's, and the robot's for the clock).
+void follow(const std::string &bb_name, const std::string &robot, const std::string &var,
+            std::atomic<bool> &stop,
+            const std::function<void(fb::Blackboard &, fb::Handle, fb::Blackboard &)> &f) {
   auto bb = fb::Blackboard::attach(bb_name, "bench-latency");
-  if (!bb)
+  auto rb = fb::Blackboard::attach(robot, "bench-latency");
+  if (!bb || !rb)
     return;
   auto h = bb->declare(var, var == "Camera/image"          ? fb::Type::blob
                             : var == "BallPerception/ball" ? fb::Type::vector
@@ -37,61 +49,136 @@ void follow(const std::string &bb_name, const std::string &var, std::atomic<bool
     return;
   auto sub = bb->subscribe(*h, {});
   while (sub && !stop)
-    if (sub->wait(fb::after(std::chrono::milliseconds(100))).value_or(false))
-      f(*bb, *h);
+    if (sub->wait(fb::after(100ms)).value_or(false))
+      f(*bb, *h, *rb);
+}
+
+struct Outcome {
+  std::vector<double> latency_ms;
+  std::optional<double> time_to_ball_s;
+};
+
+// Waits (polling: these are other processes starting) until ready() or the limit.
+bool ready_within(const std::function<bool()> &ready, std::chrono::seconds limit) {
+  auto end = std::chrono::steady_clock::now() + limit;
+  while (!ready())
+    if (std::chrono::steady_clock::now() > end)
+      return false;
+    else
+      std::this_thread::sleep_for(20ms);
+  return true;
+}
+
+Outcome followball_run(const std::string &bin_dir, bool remote, std::chrono::seconds limit) {
+  FbdProc robot(bin_dir, {}, "_lat_robot");
+  std::optional<FbdProc> pc_fbd;
+  if (remote)
+    pc_fbd.emplace(bin_dir, std::vector<std::string>{}, "_lat_pc");
+  const std::string pc = remote ? pc_fbd->name : robot.name;
+  const std::string dom = std::to_string(100 + getpid() % 100);
+  std::optional<Proc> bridge_robot, bridge_pc;
+  if (remote) {
+    bridge_robot.emplace(std::vector<std::string>{
+        bin_dir + "/fb-bridge", "-b", robot.name, "--loopback", "--domain", dom, "--mirror", "*",
+        "--allow-write", "Walk/target", "--allow-write", "Head*/velocity", "--allow-write",
+        "Head*/target", "--allow-write", "Head*/speed", "--allow-write", "Camera/active"});
+    bridge_pc.emplace(std::vector<std::string>{bin_dir + "/fb-bridge", "-b", pc, "--loopback",
+                                               "--domain", dom, "--mirror", "*", "--allow-write",
+                                               "*"});
+  }
+  Log log;
+  std::atomic<bool> stop{false};
+  std::thread cam([&] {
+    follow(pc, robot.name, "Camera/image", stop,
+           [&](fb::Blackboard &bb, fb::Handle h, fb::Blackboard &) {
+             if (auto v = bb.view(h)) {
+               std::lock_guard<std::mutex> g(log.mu);
+               log.capture[v->seq()] = v->header().capture_ns;
+             }
+           });
+  });
+  std::thread per([&] {
+    follow(pc, robot.name, "BallPerception/ball", stop,
+           [&](fb::Blackboard &bb, fb::Handle h, fb::Blackboard &rb) {
+             auto s = bb.read(h);
+             const auto *v = s ? std::get_if<std::vector<double>>(&s->value) : nullptr;
+             if (v && v->size() >= 5) {
+               std::lock_guard<std::mutex> g(log.mu);
+               log.percepts.emplace_back(rb.now_ns(), std::uint64_t((*v)[4]));
+             }
+           });
+  });
+  std::thread head([&] {
+    follow(robot.name, robot.name, "HeadYaw/velocity", stop,
+           [&](fb::Blackboard &, fb::Handle, fb::Blackboard &rb) {
+             std::lock_guard<std::mutex> g(log.mu);
+             log.head.push_back(rb.now_ns());
+           });
+  });
+  std::string toml = followball_launch_file("lat", false, /*activate=*/false);
+  Proc comps({bin_dir + "/fb-launch", toml, "--name", pc, "--attach"});
+  Proc sim({bin_dir + "/fb-sim", "-b", robot.name, "--scenario",
+            std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
+            "600"});
+  Outcome out;
+  auto pcb = fb::Blackboard::attach(pc, "bench-latency");
+  // The tree registered, and the robot's camera and joints seen where it runs.
+  bool up = pcb && ready_within(
+                       [&] {
+                         return fb::component(*pcb, "FollowBall").ok() &&
+                                pcb->find("Camera/image").ok() && pcb->get("HeadYaw/position");
+                       },
+                       30s);
+  if (up && fb::activate(*pcb, "FollowBall", "bench", true)) {
+    auto t0 = std::chrono::steady_clock::now();
+    auto end = t0 + limit;
+    while (std::chrono::steady_clock::now() < end) {
+      auto s = pcb->get("FollowBall/state");
+      if (s && s->seq && fb::to_string(s->value) == "STOP") {
+        out.time_to_ball_s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        break;
+      }
+      (void)pcb->wait_for_change("FollowBall/state", s ? s->seq : 0, fb::after(200ms));
+    }
+  }
+  stop = true;
+  cam.join(), per.join(), head.join();
+  std::remove(toml.c_str());
+  for (auto [t, frame] : log.percepts) {
+    auto c = log.capture.find(frame);
+    auto next = std::upper_bound(log.head.begin(), log.head.end(), t);
+    if (c != log.capture.end() && next != log.head.end())
+      out.latency_ms.push_back(double(*next - c->second) / 1e6);
+  }
+  return out;
 }
 
 } // namespace
 
 std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick) {
-  FbdProc fbd(bin_dir, {}, "_lat");
-  std::string toml = followball_launch_file("lat", false);
-  Log log;
-  std::atomic<bool> stop{false};
-  std::thread cam([&] {
-    follow(fbd.name, "Camera/image", stop, [&](fb::Blackboard &bb, fb::Handle h) {
-      if (auto v = bb.view(h)) {
-        std::lock_guard<std::mutex> g(log.mu);
-        log.capture[v->seq()] = v->header().capture_ns;
-      }
-    });
-  });
-  std::thread per([&] {
-    follow(fbd.name, "BallPerception/ball", stop, [&](fb::Blackboard &bb, fb::Handle h) {
-      auto s = bb.read(h);
-      const auto *v = s ? std::get_if<std::vector<double>>(&s->value) : nullptr;
-      if (v && v->size() >= 5) {
-        std::lock_guard<std::mutex> g(log.mu);
-        log.percepts.emplace_back(s->stamp_ns, std::uint64_t((*v)[4]));
-      }
-    });
-  });
-  std::thread head([&] {
-    follow(fbd.name, "HeadYaw/velocity", stop, [&](fb::Blackboard &bb, fb::Handle h) {
-      if (auto s = bb.read(h)) {
-        std::lock_guard<std::mutex> g(log.mu);
-        log.head.push_back(s->stamp_ns);
-      }
-    });
-  });
-  Proc comps({bin_dir + "/fb-launch", toml, "--name", fbd.name, "--attach"});
-  Proc sim({bin_dir + "/fb-sim", "-b", fbd.name, "--realtime", "--duration", "600"});
-  std::this_thread::sleep_for(std::chrono::seconds(quick ? 3 : 20)); // the run itself
-  stop = true;
-  cam.join(), per.join(), head.join();
-  std::remove(toml.c_str());
-  std::vector<double> ms;
-  for (auto [stamp, frame] : log.percepts) {
-    auto c = log.capture.find(frame);
-    auto next = std::upper_bound(log.head.begin(), log.head.end(), stamp);
-    if (c != log.capture.end() && next != log.head.end())
-      ms.push_back(double(*next - c->second) / 1e6);
+  std::vector<Stats> rows;
+  const std::string how =
+      "fb-sim --realtime on the wall clock (launch/demo_scenario.toml, 640x480 BGR at 30 Hz), "
+      "the five components as processes at Table I rates";
+  const std::string bridges = "; fb-sim on the robot's blackboard, the components on a PC's, two "
+                              "fb-bridges --loopback (--mirror '*', JPEG images at 15 Hz)";
+  // A quick run: the local case for a few seconds, no time to the ball.
+  for (bool remote : quick ? std::vector<bool>{false} : std::vector<bool>{false, true}) {
+    auto o = followball_run(bin_dir, remote, quick ? 3s : 90s);
+    const std::string sys = remote ? "fb-remote" : "fb";
+    rows.push_back(summarize(o.latency_ms, "camera_to_head_command", sys, "ms",
+                             how + (remote ? bridges : "") +
+                                 ": a frame's capture stamp to the first HeadYaw/velocity write "
+                                 "seen on the robot's blackboard after BallPerception's percept "
+                                 "of it; " +
+                                 std::to_string(o.latency_ms.size()) + " percepts"));
+    if (o.time_to_ball_s)
+      rows.push_back(summarize({*o.time_to_ball_s}, "followball_time_to_ball", sys, "s",
+                               how + (remote ? bridges : "") +
+                                   ": activate(FollowBall) to its STOP at the ball, one run"));
   }
-  return {summarize(ms, "camera_to_head_command", "fb", "ms",
-                    "fb-sim --realtime on the wall clock (640x480 BGR at 30 Hz), the five "
-                    "components as processes at Table I rates: a frame's capture stamp to the "
-                    "first HeadYaw/velocity write after BallPerception's percept of it; " +
-                        std::to_string(ms.size()) + " percepts")};
+  return rows;
 }
 
 } // namespace fbbench

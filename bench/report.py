@@ -60,7 +60,9 @@ for case, ours, peer, target in [
         ("python_get", "python", "c++", ""),
         ("python_set", "python", "c++", ""),
         ("python_wakeup_rtt", "python-echo", "c++-echo", ""),
-        ("ballperception_frame", "python", "fb-bgr", "")]:
+        ("ballperception_frame", "python", "fb-bgr", ""),
+        ("followball_time_to_ball", "fb-remote", "fb", "<= 1.2"),
+        ("camera_to_head_command", "fb-remote", "fb", "")]:
     x = ratio(case, ours, peer)
     if x is not None:
         md.append(f"- {case}: {ours} / {peer} = **{x:.2f}**" + (f" [{target}]" if target else ""))

@@ -69,7 +69,8 @@ gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
-add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
+add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample fb-sim fb-ballperception fb-turn
+                             fb-gostraight fb-followball)
 # A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
 # information so Cyclone matches it by name and the bridge's reader cannot deserialise it.
 find_package(CycloneDDS REQUIRED)

@@ -557,3 +557,37 @@ TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
   EXPECT_EQ(exit_code(st), 4) << err;
   EXPECT_NE(err.find("is gone (its DDS liveliness was lost)"), std::string::npos) << err;
 }
+
+// The remote-broker case whole: the simulated robot (fb-sim in real time) on blackboard A, the
+// five FollowBall components on the PC's blackboard B, two bridges on loopback. The robot takes
+// in only the neck and walk commands and the camera switch; the tree on the PC must walk it to
+// the ball.
+TEST(Bridge, TheFollowBallTreeOnAPcWalksTheRobotToTheBall) {
+  Fbd robot, pc;
+  ASSERT_TRUE(robot.ready() && pc.ready());
+  auto br = robot.attach("judge"), bp = pc.attach("judge");
+  Child sim({bin("fb-sim"), "-b", robot.name(), "--scenario",
+             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
+             "300"});
+  BridgeProc pr(robot.name(), {"--mirror", "*", "--allow-write", "Walk/target", "--allow-write",
+                               "Head*/velocity", "--allow-write", "Head*/target", "--allow-write",
+                               "Head*/speed", "--allow-write", "Camera/active"});
+  BridgeProc pp(pc.name(), {"--mirror", "*", "--allow-write", "*"});
+  Child comps = launch_followball(pc, /*lockstep=*/false, /*activate=*/false);
+  // The robot's camera and joints are seen on the PC before the tree starts.
+  ASSERT_TRUE(eventually([&] { return bp.find("Camera/image").ok(); }, 20s)) << pp.log();
+  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bp, "HeadYaw/position")); }, 20s));
+  auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(activate(bp, "FollowBall", "test", true));
+  EXPECT_TRUE(eventually([&] { return str(bp, "FollowBall/state") == "STOP"; }, 90s))
+      << "robot: " << pr.log() << "\npc: " << pp.log();
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RecordProperty("time_to_ball_s", std::to_string(s));
+  // At the ball, as fb-eval judges it: within 0.25 m and 10 degrees, with the camera the tree
+  // chose (a switch to the bottom camera that never reached the robot once stopped it short).
+  EXPECT_TRUE(eventually([&] { return str(br, "Camera/active") == str(bp, "Camera/active"); }, 5s));
+  EXPECT_LE(num(br, "sim/ball_distance"), 0.25) << "robot: " << pr.log() << "\npc: " << pp.log();
+  EXPECT_LE(std::abs(num(br, "sim/ball_bearing")), 10 * M_PI / 180);
+  EXPECT_EQ(br.get("Walk/target")->writer, "fb-bridge") << "the walk came from the PC";
+  EXPECT_GE(num(br, "Bridge/rejected"), 1) << "what the robot does not allow is refused";
+}

@@ -224,11 +224,15 @@ inline int exit_code(int status) {
 }
 
 // The five FollowBall components, FollowBall activated, on an existing lockstep blackboard
-// (fb-launch --attach; the simulator is the test's to start).
-inline Child launch_followball(const Fbd &fbd) {
+// (fb-launch --attach; the simulator is the test's to start). On a wall-clock blackboard with
+// lockstep = false; with activate = false they only register (the test activates).
+inline Child launch_followball(const Fbd &fbd, bool lockstep = true, bool activate = true) {
   std::string file = "/tmp/" + unique_name("components") + ".toml";
   std::ofstream f(file);
-  f << "activate = [\"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
+  if (activate)
+    f << "activate = [\"FollowBall\"]\n";
+  if (lockstep)
+    f << "[blackboard]\nclock = \"external\"\n";
   for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
                               {"Head", "fb-head"},
                               {"Turn", "fb-turn"},
@@ -240,7 +244,7 @@ inline Child launch_followball(const Fbd &fbd) {
   auto bb = fbd.attach("probe");
   EXPECT_TRUE(eventually([&] {
     auto fb = fb::component(bb, "FollowBall");
-    return fb && fb->state == fb::ComponentState::active;
+    return fb && (!activate || fb->state == fb::ComponentState::active);
   }));
   unlink(file.c_str());
   return c;

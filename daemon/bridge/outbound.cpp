@@ -121,6 +121,10 @@ void Bridge::work(Worker &w) {
         (void)ws.attach(outs_[i].h);
         idx_of[outs_[i].h.index] = i;
         mine.push_back(i);
+        // The WaitSet counts writes from here on; one made since add_out() sent the value (this
+        // worker may have been busy for seconds, in a write to a slow reliable reader) would be
+        // lost until the next: a camera switch never reached the robot that way.
+        publish_locked(outs_[i], false);
       }
       for (auto i : mine) {
         if (outs_[i].pending)
