@@ -62,7 +62,7 @@ Stats fb_pingpong(const std::string &bb_name, fb::WaitMode mode);
 std::vector<Stats> fb_scalar(const std::string &bb_name, bool contended);
 Stats fb_payload(const std::string &bb_name, std::size_t bytes);
 Stats memcpy_payload(std::size_t bytes);
-std::vector<Stats> fb_fanout(const std::string &bb_name, int k);
+std::vector<Stats> fb_fanout(const std::string &bb_name, int k, bool fifo = false);
 std::vector<Stats> limit_fanout(int k); // one futex word, one FUTEX_WAKE for all
 std::vector<Stats> fb_vars(const std::string &bin_dir, int n);
 // system_cases.cpp

@@ -315,7 +315,7 @@ Stats memcpy_payload(std::size_t bytes) {
 
 // --- fan-out: one writer, k blocked subscriber processes -------------------------------------
 
-std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
+std::vector<Stats> fb_fanout(const std::string &bb_name, int k, bool fifo) {
   const int rounds = std::max(200, g_rounds / 20);
   {
     auto bb = fb::Blackboard::attach(bb_name, "setup").value();
@@ -359,6 +359,16 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
   for (int i = 0; i < k; ++i)
     (void)bb.wait_for_change("Fan/ready/" + std::to_string(i), 0, fb::after(30s));
   auto x = bb.find("Fan/x").value();
+  // With the writer at SCHED_FIFO (a launch file's `priority`), the woken subscribers cannot
+  // preempt it on its way out of the wake: its write() is then the syscall's own cost.
+  sched_param rt{.sched_priority = 1};
+  if (fifo && sched_setscheduler(0, SCHED_FIFO, &rt) != 0) {
+    std::fprintf(stderr,
+                 "fb-bench: fanout_%d fb-blocking-writer-fifo skipped: SCHED_FIFO is "
+                 "not permitted here\n",
+                 k);
+    fifo = false, k = -k; // still run, so the subscribers end; report nothing
+  }
   std::vector<double> cost;
   for (std::int64_t r = 1; r <= rounds; ++r) {
     std::int64_t t0 = now_ns();
@@ -368,8 +378,14 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
     // Paced so every subscriber is back asleep: this measures wake-up, not backlog.
     std::this_thread::sleep_for(std::chrono::microseconds(200 + 50 * k));
   }
+  if (fifo) {
+    sched_param other{.sched_priority = 0};
+    (void)sched_setscheduler(0, SCHED_OTHER, &other);
+  }
   for (pid_t p : kids)
     waitpid(p, nullptr, 0);
+  if (k < 0)
+    return {};
   std::vector<double> last(std::size_t(rounds), 0);
   for (int i = 0; i < k; ++i) {
     auto v = bb.view(bb.find("Fan/lat/" + std::to_string(i)).value());
@@ -383,9 +399,10 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k) {
                   " us apart to " + std::to_string(k) +
                   " blocked subscriber processes (2 cores); latency = subscriber's clock at wake "
                   "minus the write stamp, max over subscribers per write";
-  return {summarize(last, "fanout_" + std::to_string(k), "fb-blocking", "us", m),
-          summarize(cost, "fanout_" + std::to_string(k), "fb-blocking-writer", "us",
-                    "duration of write() with the futex wake of all subscribers; " + m)};
+  const std::string tag = fifo ? "-fifo" : "", who = fifo ? "; the writer at SCHED_FIFO 1" : "";
+  return {summarize(last, "fanout_" + std::to_string(k), "fb-blocking" + tag, "us", m + who),
+          summarize(cost, "fanout_" + std::to_string(k), "fb-blocking-writer" + tag, "us",
+                    "duration of write() with the futex wake of all subscribers; " + m + who)};
 }
 
 // The same fan-out with nothing but a futex: k processes FUTEX_WAIT on one shared word, the

@@ -15,6 +15,7 @@
 #include <signal.h>
 #include <sstream>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <sys/utsname.h>
 #include <sys/wait.h>
@@ -134,6 +135,10 @@ void updates(Pair &p, bool quick, std::vector<Stats> &out) {
   std::int64_t k = p.k;
   auto B = fb::Blackboard::attach(b.name, "bench-count").value();
   auto recv_h = B.find("Bridge/received").value();
+  // Evenly spaced means each sleep ends on time: with the default 50 us timer slack a 50 us
+  // period would be offered as bursts of writes (which coalesce) after late wake-ups.
+  const int slack = prctl(PR_GET_TIMERSLACK, 0UL, 0UL, 0UL, 0UL);
+  (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   for (int per_ms : {1, 5, 20}) {
     auto recv0 = B.read_as<std::int64_t>(recv_h)->value;
     auto t0 = now_ns();
@@ -160,6 +165,8 @@ void updates(Pair &p, bool quick, std::vector<Stats> &out) {
                "always arrives";
     out.push_back(s);
   }
+  if (slack > 0)
+    (void)prctl(PR_SET_TIMERSLACK, static_cast<unsigned long>(slack), 0UL, 0UL, 0UL);
 }
 
 // A 640x480 BGR stream at 30 Hz for 3 s, JPEG: frames that arrive and the bridges' CPU.

@@ -46,6 +46,9 @@ void blackboard_cases(Bench &b) {
         b.add(s);
       for (auto &s : limit_fanout(k))
         b.add(s);
+      if (k == 64)
+        for (auto &s : fb_fanout(fbd.name, k, /*fifo=*/true))
+          b.add(s);
     }
 }
 

@@ -57,6 +57,7 @@ for case, ours, peer, target in [
         ("step_jitter_1000hz", "fb", "limit-nanosleep", "<= 1.2"),
         ("fanout_64", "fb-blocking", "limit-futex", ""),
         ("fanout_64", "fb-blocking-writer", "limit-futex-writer", ""),
+        ("fanout_64", "fb-blocking-writer-fifo", "limit-futex-writer", ""),
         ("python_get", "python", "c++", ""),
         ("python_set", "python", "c++", ""),
         ("python_wakeup_rtt", "python-echo", "c++-echo", ""),
