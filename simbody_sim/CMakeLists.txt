@@ -1,5 +1,7 @@
 find_package(Simbody REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 
 # Simbody 3.7's headers do not compile as C++20 with g++ 12, and Debian built it without NDEBUG
 # (some inline classes change layout under NDEBUG: Release builds would segfault in
@@ -19,8 +21,8 @@ add_library(fb_sim_scenario STATIC scenario.cpp)
 target_include_directories(fb_sim_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fb_sim_scenario PUBLIC tomlplusplus::tomlplusplus)
 # A session: the simulated Nao on a blackboard (the robot backend fb-sim runs).
-add_library(fb_sim_session STATIC session.cpp trajectory.cpp)
+add_library(fb_sim_session STATIC session.cpp trajectory.cpp png.cpp)
 target_link_libraries(fb_sim_session PUBLIC fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame
-                                            fb_blackboard)
+                                            fb_blackboard PRIVATE PkgConfig::ZLIB)
 add_executable(fb-sim fb_sim.cpp)
 target_link_libraries(fb-sim PRIVATE fb_sim_session CLI11::CLI11)

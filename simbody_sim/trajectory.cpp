@@ -1,7 +1,8 @@
 #include "trajectory.hpp"
 
+#include "png.hpp"
+
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace fb::sim {
@@ -54,7 +55,7 @@ bool Trajectory::write_png(const std::string &file, const Field &field) const {
     cv::circle(img, px(ball_.back()), 5, ball, cv::FILLED);
   if (!robot_.empty())
     cv::circle(img, px(robot_.back()), 6, robot, cv::FILLED);
-  return cv::imwrite(file, img);
+  return write_png_bgr(file, img.data, img.cols, img.rows, img.step);
 }
 
 } // namespace fb::sim

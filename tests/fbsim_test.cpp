@@ -7,6 +7,8 @@
 
 #include "fb/activation.hpp"
 
+#include <opencv2/imgcodecs.hpp>
+
 using namespace fb;
 using namespace fbtest;
 
@@ -97,7 +99,13 @@ TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   EXPECT_EQ(img.header().height, 480u);
   EXPECT_EQ(img.header().format, PixelFormat::bgr8);
   EXPECT_NEAR(double(img.header().frame), 60, 2) << "30 fps for 2 s";
-  EXPECT_GT(slurp(png).size(), 1000u) << "top-down picture written";
+  // The top-down picture, read by OpenCV's PNG reader: the field's size at 80 px/m, lossless.
+  cv::Mat pic = cv::imread(png, cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(pic.empty()) << "a PNG that libpng reads: " << slurp(png).size() << " bytes";
+  EXPECT_EQ(pic.type(), CV_8UC3);
+  EXPECT_EQ(pic.cols, 832) << "(9 m + 2 x 0.7 m) x 80";
+  EXPECT_EQ(pic.rows, 592) << "(6 m + 2 x 0.7 m) x 80";
+  EXPECT_EQ(pic.at<cv::Vec3b>(0, 0), cv::Vec3b(40, 120, 30)) << "the carpet, B G R";
   unlink(png.c_str());
 }
 
