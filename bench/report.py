@@ -41,11 +41,11 @@ for r in rows:
 md += ["", "Ratios of p50 (ours / reference; targets in brackets):", ""]
 for case, ours, peer, target in [
         ("pingpong_8B", "fb-blocking", "limit-futex", "<= 1.15"),
-        ("pingpong_8B", "fb-blocking", "iceoryx-waitset", "<= 0.6"),
+        ("pingpong_8B", "fb-blocking", "iceoryx-waitset", "0.6 withdrawn: at the futex limit"),
         ("pingpong_8B", "fb-spin", "limit-spin", "<= 2"),
         ("pingpong_8B", "fb-spin", "iceoryx-spin", ""),
         ("pingpong_8B", "fb-blocking", "cyclonedds", ""),
-        ("pingpong_8B", "fb-bridge-x2", "cyclonedds", "<= 2"),
+        ("pingpong_8B", "fb-bridge-x2", "cyclonedds", "<= 1.5"),
         ("payload_921600", "fb-blob", "memcpy", ""),
         ("payload_921600", "fb-blob", "iceoryx-loan", ""),
         ("payload_4194304", "fb-blob", "memcpy", ""),
@@ -57,7 +57,6 @@ for case, ours, peer, target in [
         ("step_jitter_1000hz", "fb", "limit-nanosleep", "<= 1.2"),
         ("fanout_64", "fb-blocking", "limit-futex", ""),
         ("fanout_64", "fb-blocking-writer", "limit-futex-writer", ""),
-        ("fanout_64", "fb-blocking-writer-fifo", "limit-futex-writer", ""),
         ("python_get", "python", "c++", ""),
         ("python_set", "python", "c++", ""),
         ("python_wakeup_rtt", "python-echo", "c++-echo", ""),
@@ -67,6 +66,15 @@ for case, ours, peer, target in [
     x = ratio(case, ours, peer)
     if x is not None:
         md.append(f"- {case}: {ours} / {peer} = **{x:.2f}**" + (f" [{target}]" if target else ""))
+# Aims on a figure of their own (not a ratio): the bridge's share of a 20 kHz offer, the
+# lockstep scenario's real-time factor, the SCHED_FIFO writer's cost with 64 subscribers.
+for case, system, target, scale, unit in [
+        ("bridge_updates_20000", "fb-bridge", ">= 95%", 100 / 20000, "%"),
+        ("followball_rtf", "fb-eval", ">= 25x", 1, "x"),
+        ("fanout_64", "fb-blocking-writer-fifo", "<= 70 us", 1, " us")]:
+    r = find(case, system)
+    if r:
+        md.append(f"- {case}: {system} = **{val(r, 'p50')[0] * scale:.1f}{unit}** [{target}]")
 a, b = find("payload_921600", "fb-blob"), find("payload_8", "fb-blob")
 if a and b:
     md.append(f"- fb-blob 640x480x3 frame / 8 B = **{val(a,'p50')[0]/val(b,'p50')[0]:.2f}** [<= 2]")
