@@ -54,7 +54,7 @@ void follow(const std::string &bb_name, const std::string &robot, const std::str
 }
 
 struct Outcome {
-  std::vector<double> latency_ms;
+  std::vector<double> latency_ms, age_ms, percept_to_head_ms; // the whole; its two parts
   std::optional<double> time_to_ball_s;
 };
 
@@ -148,8 +148,11 @@ Outcome followball_run(const std::string &bin_dir, bool remote, std::chrono::sec
   for (auto [t, frame] : log.percepts) {
     auto c = log.capture.find(frame);
     auto next = std::upper_bound(log.head.begin(), log.head.end(), t);
-    if (c != log.capture.end() && next != log.head.end())
+    if (c != log.capture.end() && next != log.head.end()) {
       out.latency_ms.push_back(double(*next - c->second) / 1e6);
+      out.age_ms.push_back(double(std::int64_t(t) - std::int64_t(c->second)) / 1e6);
+      out.percept_to_head_ms.push_back(double(*next - t) / 1e6);
+    }
   }
   return out;
 }
@@ -173,6 +176,14 @@ std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick) {
                                  "seen on the robot's blackboard after BallPerception's percept "
                                  "of it; " +
                                  std::to_string(o.latency_ms.size()) + " percepts"));
+    rows.push_back(summarize(o.age_ms, "camera_to_percept", sys, "ms",
+                             "the first part: a frame's capture stamp to its percept seen "
+                             "(the frame's age when BallPerception's 10 Hz tick takes it, 0-33 "
+                             "ms by the phase of the 30 Hz camera to the tick, plus its step)"));
+    rows.push_back(summarize(o.percept_to_head_ms, "percept_to_head_command", sys, "ms",
+                             "the second part: the percept seen to the next HeadYaw/velocity "
+                             "write seen on the robot's blackboard (Head steps 2 ms after "
+                             "BallPerception on the wall clock)"));
     if (o.time_to_ball_s)
       rows.push_back(summarize({*o.time_to_ball_s}, "followball_time_to_ball", sys, "s",
                                how + (remote ? bridges : "") +
