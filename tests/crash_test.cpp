@@ -4,8 +4,11 @@
 
 #include <csignal>
 #include <cstring>
+#include <sys/wait.h>
+#include <thread>
 
 #include "layout.hpp"
+#include "shared.hpp"
 
 using namespace fb;
 using namespace fbtest;
@@ -188,6 +191,27 @@ TEST_F(Crash, BlockedSubscriberKilledIsReclaimedAndWritesGoOn) {
   for (auto &p : bb.processes())
     dead_listed |= p.name == "subscriber" && p.state == "dead";
   EXPECT_TRUE(dead_listed) << "the death stays visible";
+}
+
+// The pid-poll death watch (no pidfd: a Nao's 4.4 kernel) reads /proc/PID/stat of processes that
+// may exit and be reaped at any moment: between its open and its read the read fails with ESRCH,
+// which an ifstream once threw out of fbd's watcher thread (fbd died). 200 processes reaped
+// while they are being looked at: every look answers, and a reaped one is gone.
+TEST(DeathWatch, ALookAtAProcessReapedMidReadAnswersAndSaysGone) {
+  for (int i = 0; i < 200; ++i) {
+    pid_t p = fork();
+    if (p == 0)
+      _exit(0);
+    ASSERT_GT(p, 0);
+    std::uint64_t start = fb::detail::proc_start_time(p);
+    std::thread reaper([p] { waitpid(p, nullptr, 0); });
+    bool gone = false;
+    for (int k = 0; k < 100000 && !gone; ++k)
+      gone = fb::detail::proc_gone(p, start);
+    reaper.join();
+    EXPECT_TRUE(gone || fb::detail::proc_gone(p, start)) << "pid " << p;
+    EXPECT_EQ(fb::detail::proc_start_time(p), 0u) << "a reaped pid has no /proc entry";
+  }
 }
 
 TEST(CrashLockstep, SubscriberKilledOwingAnAckDoesNotWedgeTheClock) {

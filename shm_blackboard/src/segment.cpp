@@ -89,9 +89,22 @@ bool pid_alive(std::int32_t pid) {
 
 namespace {
 // /proc/PID/stat's state (field 3) and starttime (field 22), from one read; false if unreadable.
+// read(2), not an ifstream: a process that exits between the open and the read makes the read
+// fail with ESRCH, which libstdc++'s filebuf throws as ios_failure (it killed fbd's watcher).
 bool read_stat(std::int32_t pid, char &state, std::uint64_t &start) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string path = "/proc/" + std::to_string(pid) + "/stat";
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    return false;
+  char buf[1024]; // pid, a 16-byte comm (escaped at most 4x), 50 numbers: well under 1 KiB
+  ssize_t n;
+  do
+    n = ::read(fd, buf, sizeof buf);
+  while (n < 0 && errno == EINTR);
+  ::close(fd);
+  if (n <= 0)
+    return false;
+  std::string s(buf, std::size_t(n));
   auto p = s.rfind(')'); // the command may hold anything, ')' included
   if (p == std::string::npos || p + 2 >= s.size())
     return false;
@@ -119,7 +132,7 @@ bool proc_gone(std::int32_t pid, std::uint64_t start_time) {
   char state = 0;
   std::uint64_t start = 0;
   if (!read_stat(pid, state, start))
-    return false; // unreadable /proc (hidepid): trust kill(pid, 0)
+    return !pid_alive(pid); // unreadable /proc (hidepid), or it just exited: trust kill(pid, 0)
   // A zombie (killed, not yet reaped) has exited: what a pidfd would have said.
   return state == 'Z' || state == 'X' || (start_time && start != start_time);
 }
