@@ -362,13 +362,12 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k, bool fifo) {
   // With the writer at SCHED_FIFO (a launch file's `priority`), the woken subscribers cannot
   // preempt it on its way out of the wake: its write() is then the syscall's own cost.
   sched_param rt{.sched_priority = 1};
-  if (fifo && sched_setscheduler(0, SCHED_FIFO, &rt) != 0) {
+  bool refused = fifo && sched_setscheduler(0, SCHED_FIFO, &rt) != 0;
+  if (refused) // still run, so the subscribers end; report nothing
     std::fprintf(stderr,
                  "fb-bench: fanout_%d fb-blocking-writer-fifo skipped: SCHED_FIFO is "
                  "not permitted here\n",
                  k);
-    fifo = false, k = -k; // still run, so the subscribers end; report nothing
-  }
   std::vector<double> cost;
   for (std::int64_t r = 1; r <= rounds; ++r) {
     std::int64_t t0 = now_ns();
@@ -378,13 +377,13 @@ std::vector<Stats> fb_fanout(const std::string &bb_name, int k, bool fifo) {
     // Paced so every subscriber is back asleep: this measures wake-up, not backlog.
     std::this_thread::sleep_for(std::chrono::microseconds(200 + 50 * k));
   }
-  if (fifo) {
+  if (fifo && !refused) {
     sched_param other{.sched_priority = 0};
     (void)sched_setscheduler(0, SCHED_OTHER, &other);
   }
   for (pid_t p : kids)
     waitpid(p, nullptr, 0);
-  if (k < 0)
+  if (refused)
     return {};
   std::vector<double> last(std::size_t(rounds), 0);
   for (int i = 0; i < k; ++i) {

@@ -9,7 +9,6 @@
 // clock when an observer thread wakes for it).
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <map>

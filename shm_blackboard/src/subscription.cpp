@@ -363,6 +363,12 @@ void Subscription::set_hz(double hz) {
 
 // --- the clock driver --------------------------------------------------------------------------
 
+// A live slot of a lockstep periodic subscription: what the clock driver waits for and wakes.
+static bool lockstep_periodic(const SubSlot &sub) {
+  return sub.owner.load(std::memory_order_acquire) &&
+         sub.kind.load(std::memory_order_acquire) == kSubPeriodic && sub.lockstep.load();
+}
+
 // skip_joined: leave out subscribers made during the current release (they step at the next one).
 static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
                     std::int32_t *min_order, std::uint32_t *who, bool skip_joined = false) {
@@ -393,9 +399,9 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
   }
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     const SubSlot &sub = s.sub(i);
-    std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
-    if (!owner || sub.kind.load(std::memory_order_acquire) != kSubPeriodic || !sub.lockstep.load())
+    if (!lockstep_periodic(sub))
       continue;
+    std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
     if (sub.next_due_ns.load(std::memory_order_seq_cst) > t) // before the liveness syscall
       continue;
     if (slot_dead(s, int(owner) - 1))
@@ -425,9 +431,8 @@ constexpr std::int64_t kAckSpinNs = 40'000;
 void wake_released(Shared &s, std::uint64_t t, std::int32_t o) {
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     SubSlot &sub = s.sub(i);
-    if (!sub.owner.load(std::memory_order_acquire) ||
-        sub.kind.load(std::memory_order_acquire) != kSubPeriodic || !sub.lockstep.load() ||
-        sub.next_due_ns.load(std::memory_order_seq_cst) > t || sub.order.load() > o)
+    if (!lockstep_periodic(sub) || sub.next_due_ns.load(std::memory_order_seq_cst) > t ||
+        sub.order.load() > o)
       continue;
     sub.wake.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(sub.wake);
@@ -452,7 +457,7 @@ void detail::nudge_clock_waiters(Shared &s) {
   futex_wake(s.hdr->clock_tick);
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     SubSlot &sub = s.sub(i);
-    if (sub.owner.load(std::memory_order_acquire) && sub.lockstep.load()) {
+    if (lockstep_periodic(sub)) {
       sub.wake.fetch_add(1, std::memory_order_seq_cst);
       futex_wake(sub.wake);
     }
@@ -518,10 +523,9 @@ std::uint64_t Blackboard::next_due_ns() const {
   std::uint64_t best = UINT64_MAX;
   for (std::uint32_t i = 0; i < kMaxSubs; ++i) {
     const SubSlot &sub = s_->sub(i);
-    std::uint32_t owner = sub.owner.load(std::memory_order_acquire);
-    if (!owner || sub.kind.load() != kSubPeriodic || !sub.lockstep.load())
+    if (!lockstep_periodic(sub))
       continue;
-    if (slot_dead(*s_, int(owner) - 1))
+    if (slot_dead(*s_, int(sub.owner.load(std::memory_order_acquire)) - 1))
       continue;
     best = std::min(best, sub.next_due_ns.load());
   }
