@@ -3,7 +3,7 @@ _fbctl() {
   local cur prev verbs bb=()
   cur="${COMP_WORDS[COMP_CWORD]}"
   prev="${COMP_WORDS[COMP_CWORD-1]}"
-  verbs="ls get set watch hz wait ps tree info activate deactivate modulate connect disconnect links dump load daemon record replay web"
+  verbs="ls get set rm watch hz wait ps tree info activate deactivate modulate connect disconnect links dump load daemon record replay web"
   local i verb=""
   for ((i = 1; i < COMP_CWORD; i++)); do
     case "${COMP_WORDS[i]}" in
@@ -21,7 +21,7 @@ _fbctl() {
   case "$verb" in
     info|activate|deactivate|modulate)
       COMPREPLY=($(compgen -W "$(fbctl "${bb[@]}" ps --json 2>/dev/null | grep -o '"name": "[^"]*"' | cut -d'"' -f4)" -- "$cur")) ;;
-    get|set|watch|hz|wait|connect|disconnect|ls|dump)
+    get|set|rm|watch|hz|wait|connect|disconnect|ls|dump)
       COMPREPLY=($(compgen -W "$(fbctl "${bb[@]}" ls --json 2>/dev/null | grep -o '"name": "[^"]*"' | cut -d'"' -f4)" -- "$cur")) ;;
   esac
 }

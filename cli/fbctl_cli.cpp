@@ -35,6 +35,9 @@ void add_variable_commands(CLI::App &app, Args &a) {
   set->add_option("--type", a.type, "bool, int, double, string or vector");
   set->add_flag("--force", a.force,
                 "write an actuator's command although a component holds it (logged by fbd)");
+  auto *rm = app.add_subcommand("rm", "remove a variable (only its owner may, while it lives)");
+  rm->add_option("NAME", a.one, "variable")->required();
+  rm->add_flag("--force", a.force, "remove it past its owner, as an operator (said on stderr)");
   auto *wat = app.add_subcommand("watch", "print on change");
   wat->add_option("NAME", a.names, "variables")->required();
   wat->add_option("--hz", a.hz, "at most this many lines per second");
@@ -113,6 +116,7 @@ void dispatch(Target &t, const std::string &verb, const Args &a) {
       {"ls", [](Target &t, const Args &a) { t.ls(a.glob, a.lng); }},
       {"get", [](Target &t, const Args &a) { t.get(a.names, a.lng, a.out); }},
       {"set", [](Target &t, const Args &a) { t.set(a.one, a.value, a.type, a.force); }},
+      {"rm", [](Target &t, const Args &a) { t.remove(a.one, a.force); }},
       {"watch", [](Target &t, const Args &a) { t.watch(a.names, a.hz, a.count); }},
       {"hz", [](Target &t, const Args &a) { t.hz(a.one, a.window, a.duration); }},
       {"wait", [](Target &t, const Args &a) { t.wait(a.one, a.until, a.timeout); }},

@@ -1,5 +1,6 @@
 // fbctl on shared memory: the local Target, over the verbs of local_variables.cpp and
 // local_components.cpp.
+#include <cstdio>
 #include <memory>
 
 #include "fbctl_common.hpp"
@@ -19,6 +20,12 @@ public:
   void set(const std::string &name, const std::string &value, const std::string &type,
            bool force) override {
     cmd_set(name, value, type, force);
+  }
+  void remove(const std::string &name, bool force) override {
+    check(force ? bb().remove_forced(name) : bb().remove(name));
+    if (force) // the override is the operator's, and says so where the operator's log goes
+      std::fprintf(stderr, "fbctl: removed '%s' (--force: past its owner, if it had one)\n",
+                   printable(name).c_str());
   }
   void watch(const std::vector<std::string> &names, double hz, int count) override {
     cmd_watch(names, hz, count);

@@ -24,7 +24,7 @@ using namespace std::chrono_literals;
 Blackboard &bb() {
   static std::optional<Blackboard> b;
   if (!b) {
-    auto r = Blackboard::attach(ctx().bb, "fbctl");
+    auto r = Blackboard::attach(ctx().bb, "fbctl", AttachRole::operator_tool);
     if (!r)
       fail(r.error());
     b.emplace(std::move(*r));

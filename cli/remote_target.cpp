@@ -172,6 +172,7 @@ public:
   void watch(const std::vector<std::string> &names, double, int count) override {
     remote_watch(names, count);
   }
+  void remove(const std::string &, bool) override { unavailable("rm"); }
   void hz(const std::string &, int, double) override { unavailable("hz"); }
   void wait(const std::string &, const std::string &, double) override { unavailable("wait"); }
   void ps() override { remote_ps(); }

@@ -17,6 +17,7 @@ public:
   virtual void get(const std::vector<std::string> &names, bool lng, const std::string &png) = 0;
   virtual void set(const std::string &name, const std::string &value, const std::string &type,
                    bool force) = 0;
+  virtual void remove(const std::string &name, bool force) = 0;
   virtual void watch(const std::vector<std::string> &names, double hz, int count) = 0;
   virtual void hz(const std::string &name, int window, double duration) = 0;
   virtual void wait(const std::string &name, const std::string &until, double timeout) = 0;

@@ -25,6 +25,10 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(1u, 1u << 20));
   app.add_option("--pool", o.pools, "blob pool SIZE:COUNT (SIZE in bytes, or with K/M); repeatable")
       ->take_all();
+  app.add_option("--max-attach-per-process", o.max_attach_per_process,
+                 "attachments one process may hold at once (0: no limit)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, fb::kMaxProcesses - fb::kOperatorSlots));
   app.add_option("--mode", o.mode, "segment permissions, octal")->capture_default_str();
   app.add_option("--clock", clock, "blackboard clock: wall or external (driven by a simulator)")
       ->check(CLI::IsMember({"wall", "external"}));

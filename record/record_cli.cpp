@@ -66,7 +66,7 @@ int run_record(Args &a, const std::atomic<bool> &stop) {
                "dropped %llu (%s)\n",
                a.rec.out.c_str(), (unsigned long long)r->messages, r->channels.size(), r->seconds,
                (unsigned long long)r->bytes, (unsigned long long)r->dropped, r->ended.c_str());
-  return 0;
+  return r->ended == kEndedGone ? 4 : 0;
 }
 
 int run_info(const std::string &file) {

@@ -2,6 +2,7 @@
 // components and long-running fbctl verbs; a killed or frozen actuator holder; writes to a held
 // actuator's commands; fb-launch on a live name and killed with -9; restarts that back off.
 #include <fcntl.h>
+#include <filesystem>
 #include <fstream>
 #include <sys/stat.h>
 
@@ -367,6 +368,63 @@ TEST(Faults, KillingLaunchLeavesNoProcessBehind) {
         5s))
         << "pid " << p << " still runs";
   unlink(f.c_str());
+}
+
+// Every live process's comm, parent and process group, from /proc.
+struct ProcRow {
+  pid_t pid, ppid, pgrp;
+  std::string comm;
+};
+std::vector<ProcRow> processes() {
+  std::vector<ProcRow> out;
+  for (auto &e : std::filesystem::directory_iterator("/proc")) {
+    std::string n = e.path().filename();
+    if (n.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    std::string st = slurp_file("/proc/" + n + "/stat");
+    auto open = st.find('('), close = st.rfind(')');
+    char state = 0;
+    int ppid = 0, pgrp = 0;
+    if (open != std::string::npos && close != std::string::npos &&
+        std::sscanf(st.c_str() + close + 2, "%c %d %d", &state, &ppid, &pgrp) == 3 && state != 'Z')
+      out.push_back({std::stoi(n), ppid, pgrp, st.substr(open + 1, close - open - 1)});
+  }
+  return out;
+}
+std::size_t group_size(pid_t pgid) {
+  std::size_t n = 0;
+  for (auto &p : processes())
+    n += p.pgrp == pgid;
+  return n;
+}
+
+// A [[process]] that forks (a wrapper script with two children of its own) is stopped whole:
+// by a clean SIGTERM of fb-launch and by its kill -9 (the guard process ends the group).
+TEST(Faults, LaunchStopsWhatItsProcessesForked) {
+  for (int sig : {SIGTERM, SIGKILL}) {
+    std::string script = "/tmp/" + unique_name("wrap") + ".sh";
+    {
+      std::ofstream w(script);
+      w << "#!/bin/sh\nsleep 600 &\nsleep 600 &\nwait\n";
+    }
+    chmod(script.c_str(), 0755);
+    std::string f = launch_file("[[process]]\nname = \"wrapper\"\nbinary = \"" + script + "\"\n");
+    Proc launch({bin("fb-launch"), f, "--name", unique_name("bb")});
+    pid_t wrapper = -1;
+    ASSERT_TRUE(eventually([&] {
+      for (auto &p : processes())
+        if (p.ppid == launch.pid && p.comm != "fbd")
+          wrapper = p.pid;
+      return wrapper > 0 && group_size(wrapper) == 3; // sh and its sleeps, a group of their own
+    })) << "wrapper "
+        << wrapper;
+    kill(launch.pid, sig);
+    EXPECT_TRUE(eventually([&] { return group_size(wrapper) == 0; }, 10s))
+        << (sig == SIGKILL ? "kill -9" : "SIGTERM") << ": " << group_size(wrapper)
+        << " of the wrapper's group still run";
+    unlink(f.c_str());
+    unlink(script.c_str());
+  }
 }
 
 TEST(Faults, RestartsBackOffAndGiveUp) {

@@ -286,6 +286,33 @@ TEST(FbRecord, KilledWithSigkillItsFileIsReadableUpToItsLastChunkAndRecovers) {
     unlink(f->c_str());
 }
 
+// fbd dies under a recording: fb-record finishes its file and exits 4, as every client does.
+TEST(FbRecord, FbdsDeathEndsTheRecordingCompleteWithExitFour) {
+  for (bool lockstep : {false, true}) {
+    Fbd fbd(lockstep ? std::vector<std::string>{"--clock", "external"}
+                     : std::vector<std::string>{});
+    ASSERT_TRUE(fbd.ready());
+    auto bb = fbd.attach("writer");
+    ASSERT_TRUE(bb.set("Rec/x", Value{1.0}));
+    std::string out = tmp_file("orphan");
+    std::vector<std::string> argv{bin("fb-record"), "-b", fbd.name(), "-o", out};
+    if (lockstep)
+      argv.insert(argv.end(), {"--lockstep", "100"});
+    Child rec(argv);
+    ASSERT_TRUE(eventually([&] {
+      for (auto &p : bb.processes())
+        if (p.name == "fb-record")
+          return true;
+      return false;
+    }));
+    fbd.stop(SIGKILL);
+    EXPECT_EQ(exit_code(rec.wait(std::chrono::milliseconds(10000))), 4)
+        << (lockstep ? "lockstep" : "wall clock");
+    EXPECT_TRUE(scan_file(out).end.complete) << "the file is finished";
+    unlink(out.c_str());
+  }
+}
+
 // Every write of a variable is either in the file or counted as dropped, even when a writer
 // outpaces the recorder: the messages and the drops add up to the writes since the first one
 // recorded, and the last write is always there.

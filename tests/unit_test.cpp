@@ -72,6 +72,20 @@ TEST(LaunchFile, ParsesAndNamesFileLineAndKeyOnError) {
   EXPECT_THROW(launch::parse_launch("[[component\n", "t.toml"), launch::BadFile);
 }
 
+// NaN compares false with every bound, so a range written as two refusals let it through.
+TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {
+  const std::string head = "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n";
+  for (const char *line : {"freq = nan", "freq = inf", "freq = -nan", "params = { kp = nan }",
+                           "params = { kp = inf }", "restart = \"always\"\nrestart_window = inf"}) {
+    try {
+      launch::parse_launch(head + line + "\n", "t.toml");
+      ADD_FAILURE() << line << " accepted";
+    } catch (const launch::BadFile &b) {
+      EXPECT_EQ(b.msg.rfind("t.toml:", 0), 0u) << b.msg;
+    }
+  }
+}
+
 TEST(Scenario, ParsesAndNamesFileLineAndKeyOnError) {
   auto s = sim::parse_scenario("ball = { x = 2.0, y = 0.5 }\nduration = 10\nseed = 7\n", "s.toml");
   EXPECT_EQ(s.world.ball[0], 2.0);

@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -198,14 +199,15 @@ Config parse_launch(std::string_view text, const std::string &file) {
         s.max_restarts = int(m->as_integer()->get());
       }
       if (auto *w = t.get("restart_window")) {
-        if (!w->is_number() || !(w->value<double>().value_or(0) > 0))
-          bad(file, *w, ctx + "restart_window", "a number of seconds > 0");
+        double v = w->value<double>().value_or(0);
+        if (!w->is_number() || !(v > 0 && std::isfinite(v)))
+          bad(file, *w, ctx + "restart_window", "a finite number of seconds > 0");
         s.restart_window_s = w->value<double>().value();
       }
       placement(file, t, ctx, s);
       if (auto *f = t.get("freq")) {
-        if (!(f->is_number()) || f->value<double>().value_or(0) <= 0 ||
-            f->value<double>().value_or(0) > 1000)
+        double v = f->value<double>().value_or(0);
+        if (!f->is_number() || !(v > 0 && v <= 1000)) // written so that NaN fails too
           bad(file, *f, ctx + "freq", "a number of Hz in (0, 1000]");
         s.freq = f->value<double>().value();
       }
@@ -220,6 +222,8 @@ Config parse_launch(std::string_view text, const std::string &file) {
           else if (v.is_integer())
             s.params.emplace_back(std::string(k.str()),
                                   fb::Value{std::int64_t(v.as_integer()->get())});
+          else if (v.is_floating_point() && !std::isfinite(v.as_floating_point()->get()))
+            bad(file, v, key, "a finite number (nan and inf are no parameter value)");
           else if (v.is_floating_point())
             s.params.emplace_back(std::string(k.str()), fb::Value{v.as_floating_point()->get()});
           else

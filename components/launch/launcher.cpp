@@ -1,4 +1,5 @@
 #include "launcher.hpp"
+#include "reaper.hpp"
 
 #include <cerrno>
 #include <csignal>
@@ -38,7 +39,10 @@ std::string resolve(const std::string &b) {
 
 // fork + exec rather than posix_spawn: the child must die with us (PR_SET_PDEATHSIG), which
 // posix_spawn cannot ask for. Only async-signal-safe calls between fork and exec.
-pid_t start(const std::string &bin, const std::vector<std::string> &args, int deathsig) {
+// own_group: the child leads a process group of its own (set on both sides of the fork, so it
+// holds before either runs on), which stop() and the Reaper signal as a whole.
+pid_t start(const std::string &bin, const std::vector<std::string> &args, int deathsig,
+            bool own_group = false) {
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char *> a;
@@ -52,12 +56,17 @@ pid_t start(const std::string &bin, const std::vector<std::string> &args, int de
     prctl(PR_SET_PDEATHSIG, deathsig);
     if (getppid() != parent)
       _exit(127); // we died before the prctl: follow at once
+    if (own_group)
+      setpgid(0, 0);
+    std::signal(SIGPIPE, SIG_DFL); // fb-launch ignores it (the Reaper's pipe); children must not
     sigset_t none;
     sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr); // children get the signals we block for sigwait
     execv(a[0], a.data());
     _exit(127);
   }
+  if (pid > 0 && own_group)
+    setpgid(pid, pid);
   return pid;
 }
 
@@ -294,10 +303,11 @@ private:
     if (s.component)
       args.insert(args.end(), {"--name", s.name});
     args.insert(args.end(), s.args.begin(), s.args.end());
-    s.pid = start(resolve(s.binary), args, SIGKILL);
+    s.pid = start(resolve(s.binary), args, SIGKILL, true);
     s.started_at = mono_ns();
     if (s.pid < 0)
       return false;
+    reaper_.watch(s.pid);
     place(s);
     if (!s.component)
       return true;
@@ -369,6 +379,7 @@ private:
       for (auto &s : cfg_.procs) {
         if (s.pid != p)
           continue;
+        end_group(s.pid); // what it forked goes with it, also before a restart
         bool crashed = WIFSIGNALED(st) || (WIFEXITED(st) && WEXITSTATUS(st) != 0);
         log("'%s' (pid %d) %s", s.name.c_str(), p,
             crashed ? (WIFSIGNALED(st) ? strsignal(WTERMSIG(st)) : "failed") : "exited");
@@ -454,7 +465,7 @@ private:
     }
     for (auto it = cfg_.procs.rbegin(); it != cfg_.procs.rend(); ++it)
       if (it->pid > 0)
-        kill(it->pid, SIGTERM);
+        signal_group(it->pid, SIGTERM); // the process and whatever it forked
     for (auto &s : cfg_.procs) {
       if (s.pid <= 0)
         continue;
@@ -468,6 +479,7 @@ private:
         }
         std::this_thread::sleep_for(2ms);
       }
+      end_group(s.pid);
     }
     bb_.reset();
     if (fbd_ > 0) {
@@ -477,6 +489,13 @@ private:
     return rc;
   }
 
+  // A group whose leader is reaped: what is left of it is killed, and the guard forgets it.
+  void end_group(pid_t pgid) {
+    signal_group(pgid, SIGKILL);
+    reaper_.forget(pgid);
+  }
+
+  Reaper reaper_; // first: forked before any thread exists
   Config cfg_;
   std::string file_;
   bool attach_;

@@ -116,6 +116,9 @@ struct Loan {
       raise({Errc::invalid_argument, "loan: already published or dropped"});
     check(board->bb().publish(std::move(*l)));
     l.reset();
+    // Published is immutable: readers map this very chunk, so the array a user still holds must
+    // no longer write to it (numpy raises "assignment destination is read-only").
+    arr.attr("setflags")(pyb::arg("write") = false);
   }
 };
 
@@ -176,8 +179,9 @@ void bind_blobs(pyb::module_ &m) {
   pyb::class_<Loan, std::shared_ptr<Loan>>(
       m, "Loan",
       "A blob chunk loaned for writing: fill .array (writable, zero-copy) and publish() it, or "
-      "use `with bb.loan(...) as a:`, which publishes at the end unless the block raised. Do not "
-      "write to the array after publishing: readers see the chunk itself.")
+      "use `with bb.loan(...) as a:`, which publishes at the end unless the block raised. At "
+      "publish() the array becomes read-only: readers see the chunk itself. (Views you sliced "
+      "from it before publishing are not covered: slice after, or not at all.)")
       .def_property_readonly("array", [](Loan &l) { return l.arr; })
       .def_property_readonly("header", [](Loan &l) { return header_dict(l.l->header()); })
       .def_property(

@@ -363,14 +363,16 @@ Result<std::string> Recorder::loop_wall(const std::atomic<bool> &stop) {
   auto last_warn = start_;
   while (!stop) {
     if (!bb_.alive())
-      return std::string("blackboard gone");
+      return std::string(kEndedGone);
     scan();
     registry();
     if (Clock::now() - last_warn >= 1s)
       warn_drops(), last_warn = Clock::now();
     if (duration_over())
       return std::string("duration");
-    std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+    // The period of looking for new variables, cut short by fbd's death.
+    if (!bb_.wait_gone(after(kScanEvery)))
+      return std::string(kEndedGone);
   }
   return std::string("stopped");
 }
@@ -393,7 +395,7 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
   while (!stop) {
     auto tick = sub->wait(after(kScanEvery));
     if (!tick) {
-      ended = "blackboard gone";
+      ended = kEndedGone;
       break;
     }
     if (*tick) { // between ticks nothing is read: a write then belongs to the next tick

@@ -43,7 +43,7 @@ static constexpr std::uint32_t kTomb = 0xffffffffu;
 
 // Caller holds meta_lock. Returns the var index or UINT32_MAX.
 static std::uint32_t lookup_locked(const Shared &s, std::string_view name) {
-  std::uint32_t mask = s.hdr->hash_cap - 1;
+  std::uint32_t mask = s.geo.hash_cap - 1;
   for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask, n = 0; n <= mask;
        i = (i + 1) & mask, ++n) {
     std::uint32_t e = s.hash(i).load(std::memory_order_acquire);
@@ -52,31 +52,36 @@ static std::uint32_t lookup_locked(const Shared &s, std::string_view name) {
     if (e == kTomb)
       continue;
     const VarSlot &v = s.var(e - 1);
-    if (std::string_view(v.name) == name)
+    if (std::string_view(v.name, strnlen(v.name, sizeof v.name)) == name)
       return e - 1;
   }
   return UINT32_MAX;
 }
 
-static void hash_insert_locked(Shared &s, std::string_view name, std::uint32_t idx) {
-  std::uint32_t mask = s.hdr->hash_cap - 1;
-  for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask;; i = (i + 1) & mask) {
+// False when no entry is free: only a corrupted table is ever full (it has twice the slots of the
+// variable table). An entry naming no variable slot is garbage and is taken as free.
+static bool hash_insert_locked(Shared &s, std::string_view name, std::uint32_t idx) {
+  std::uint32_t mask = s.geo.hash_cap - 1;
+  for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask, n = 0; n <= mask;
+       i = (i + 1) & mask, ++n) {
     std::uint32_t e = s.hash(i).load();
-    if (e == 0 || e == kTomb) {
+    if (e == 0 || e == kTomb || e > s.geo.capacity) {
       s.hash(i).store(idx + 1, std::memory_order_release);
-      return;
+      return true;
     }
   }
+  return false;
 }
 
 static void hash_erase_locked(Shared &s, std::string_view name) {
-  std::uint32_t mask = s.hdr->hash_cap - 1;
+  std::uint32_t mask = s.geo.hash_cap - 1;
   for (std::uint32_t i = std::uint32_t(hash_name(name)) & mask, n = 0; n <= mask;
        i = (i + 1) & mask, ++n) {
     std::uint32_t e = s.hash(i).load();
     if (e == 0)
       return;
-    if (e != kTomb && std::string_view(s.var(e - 1).name) == name) {
+    if (e != kTomb &&
+        std::string_view(s.var(e - 1).name, strnlen(s.var(e - 1).name, kMaxNameLen + 1)) == name) {
       s.hash(i).store(kTomb, std::memory_order_release);
       return;
     }
@@ -102,11 +107,11 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
                                  " variables; start fbd with a larger --capacity)"};
   std::uint32_t pick = UINT32_MAX;
   std::uint32_t cur = s.hdr->var_cursor.load();
-  if (cur < s.hdr->capacity) {
+  if (cur < s.geo.capacity) {
     pick = cur;
     s.hdr->var_cursor.store(cur + 1);
   } else {
-    for (std::uint32_t i = 0; i < s.hdr->capacity; ++i)
+    for (std::uint32_t i = 0; i < s.geo.capacity; ++i)
       if ((s.var(i).gen.load() & 1) == 0) {
         pick = i;
         break;
@@ -124,12 +129,17 @@ static Result<Handle> declare_locked(Shared &s, std::string_view name, Type type
   v.reserved.store(user ? 0 : 1);
   v.actuator.store(0);
   v.ranged.store(kRangeNone);
+  take_ownership(s, v);
   std::memset(v.name, 0, sizeof v.name);
   std::memcpy(v.name, name.data(), name.size());
   std::uint32_t gen = v.gen.load() + 1; // odd: declared
   v.gen.store(gen, std::memory_order_release);
   // Inserted last: a crash above leaves an unreachable slot, never a half-made variable.
-  hash_insert_locked(s, name, pick);
+  if (!hash_insert_locked(s, name, pick)) {
+    v.gen.store(gen + 1); // free again
+    return Error{Errc::full, "cannot declare '" + std::string(name) + "': the name table of '" +
+                                 s.bb_name + "' is full (corrupt: restart fbd)"};
+  }
   s.hdr->vars_used.fetch_add(1);
   if (!user)
     s.hdr->sys_vars_used.fetch_add(1);
@@ -161,7 +171,46 @@ Result<Handle> Blackboard::find(std::string_view name) const {
   return Handle{idx, s_->var(idx).gen.load()};
 }
 
+void detail::take_ownership(const Shared &s, VarSlot &v) {
+  bool mine = s.slot >= 0 && !s.owner; // fbd's own variables belong to no one process
+  v.owner_slot.store(mine ? std::uint32_t(s.slot + 1) : 0);
+  v.owner_pid.store(mine ? s.pid : 0);
+  v.owner_start.store(mine ? s.proc(s.slot).start_time.load() : 0);
+}
+
+// Why this attachment may not remove v (empty: it may). Removing another's variable and declaring
+// it again would bypass everything bound to it: an actuator's holder, a parameter's range, fbd's
+// safe value, the owner's own writes. The owner's death frees the name.
+static std::string remove_refusal(const Shared &s, const VarSlot &v, std::string_view name) {
+  std::string n(name);
+  if (std::uint32_t a = v.actuator.load(); a != 0 && a <= std::uint32_t(kMaxActuators)) {
+    const ActSlot &as = s.acts()[a - 1];
+    return "'" + n + "' is the command of actuator '" +
+           std::string(as.name, strnlen(as.name, sizeof as.name)) +
+           "': it stays while the actuator does";
+  }
+  std::uint32_t os = v.owner_slot.load();
+  if (os == 0 || int(os - 1) == s.slot || os > std::uint32_t(kMaxProcesses))
+    return {};
+  const ProcSlot &p = s.proc(int(os - 1));
+  bool alive = p.state.load() == kProcAlive && p.pid.load() == v.owner_pid.load() &&
+               p.start_time.load() == v.owner_start.load();
+  if (!alive)
+    return {};
+  return "'" + n + "' belongs to " + std::string(p.name, strnlen(p.name, sizeof p.name)) +
+         " (pid " + std::to_string(v.owner_pid.load()) + "): only it may remove it" +
+         (v.ranged.load() ? " (a component's parameter or frequency)" : "");
+}
+
 Status Blackboard::remove(std::string_view name) {
+  return remove_var(name, false);
+}
+
+Status Blackboard::remove_forced(std::string_view name) {
+  return remove_var(name, true);
+}
+
+Status Blackboard::remove_var(std::string_view name, bool force) {
   if (auto st = validate_name(name); !st)
     return st;
   std::uint32_t c0 = 0, c1 = 0;
@@ -172,6 +221,8 @@ Status Blackboard::remove(std::string_view name) {
     if (idx == UINT32_MAX)
       return {Errc::not_found, "no variable '" + std::string(name) + "' to remove"};
     VarSlot &v = s_->var(idx);
+    if (std::string why = force ? "" : remove_refusal(*s_, v, name); !why.empty())
+      return {Errc::refused, why + " (fbctl rm --force overrides, as an operator)"};
     hash_erase_locked(*s_, name);
     // Links into or out of it go with it.
     for (std::uint32_t i = 0; i < kMaxLinks; ++i) {
@@ -195,16 +246,16 @@ Status Blackboard::remove(std::string_view name) {
     notify_changed(*s_, v, true);
   }
   if (blob) {
-    if (c0 < s_->hdr->total_chunks)
+    if (c0 < s_->geo.total_chunks)
       try_free_chunk(*s_, c0);
-    if (c1 < s_->hdr->total_chunks)
+    if (c1 < s_->geo.total_chunks)
       try_free_chunk(*s_, c1);
   }
   return {};
 }
 
 Result<Type> Blackboard::type(Handle h) const {
-  if (!h.valid() || h.index >= s_->hdr->capacity)
+  if (!h.valid() || h.index >= s_->geo.capacity)
     return Error{Errc::invalid_argument, "bad handle"};
   const VarSlot &v = s_->var(h.index);
   if (v.gen.load(std::memory_order_acquire) != h.gen)
@@ -213,7 +264,7 @@ Result<Type> Blackboard::type(Handle h) const {
 }
 
 std::string Blackboard::name(Handle h) const {
-  if (!h.valid() || h.index >= s_->hdr->capacity)
+  if (!h.valid() || h.index >= s_->geo.capacity)
     return {};
   const VarSlot &v = s_->var(h.index);
   std::string n(v.name, strnlen(v.name, sizeof v.name));
@@ -351,7 +402,7 @@ Status Blackboard::write_forced(Handle h, const Value &v) {
   if (a == 0 || a > std::uint32_t(kMaxActuators))
     return st;
   LockGuard g(s_->hdr->meta_lock);
-  ActSlot &as = reinterpret_cast<ActSlot *>(s_->base + s_->hdr->acts_off)[a - 1];
+  ActSlot &as = s_->acts()[a - 1];
   if (std::atomic_ref<std::int32_t>(as.holder).load() == 0)
     return st; // nobody held it
   std::string by = s_->proc_name + " (pid " + std::to_string(s_->pid) + ")";
@@ -415,7 +466,7 @@ Result<std::vector<Sample>> Blackboard::read_many(std::span<const Handle> hs) co
   for (int attempt = 0; attempt < 1000; ++attempt) {
     std::vector<std::uint64_t> before(hs.size());
     for (std::size_t i = 0; i < hs.size(); ++i) {
-      if (!hs[i].valid() || hs[i].index >= s_->hdr->capacity)
+      if (!hs[i].valid() || hs[i].index >= s_->geo.capacity)
         return Error{Errc::invalid_argument, "bad handle in read_many"};
       before[i] = effective_ctrl(*s_, hs[i].index);
     }
@@ -442,7 +493,7 @@ std::vector<VarInfo> Blackboard::list(std::string_view glob) const {
   std::vector<std::pair<std::uint32_t, std::uint32_t>> live;
   {
     LockGuard g(s_->hdr->meta_lock);
-    std::uint32_t n = std::min(s_->hdr->var_cursor.load(), s_->hdr->capacity);
+    std::uint32_t n = std::min(s_->hdr->var_cursor.load(), s_->geo.capacity);
     for (std::uint32_t i = 0; i < n; ++i) {
       std::uint32_t gen = s_->var(i).gen.load();
       if (gen & 1)
@@ -680,6 +731,14 @@ Status Blackboard::alive() const {
   if (gone(*s_))
     return gone_error(*s_);
   return {};
+}
+
+Status Blackboard::wait_gone(Deadline deadline) const {
+  std::int64_t until = to_mono_ns(deadline);
+  while (!gone(*s_))
+    if (!futex_wait(s_->hdr->shutdown, 0, until) && !gone(*s_))
+      return {};
+  return gone_error(*s_);
 }
 
 std::uint64_t Blackboard::now_ns() const {

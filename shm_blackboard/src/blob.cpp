@@ -15,7 +15,7 @@ namespace detail {
 // because the variable's control word only moves forward (see layout.hpp).
 static bool referenced(const Shared &s, const ChunkSlot &c, std::uint32_t idx, std::uint32_t gen) {
   std::uint32_t vi = c.var.load(std::memory_order_acquire);
-  if (vi >= s.hdr->capacity)
+  if (vi >= s.geo.capacity)
     return false;
   const VarSlot &v = s.var(vi);
   std::uint64_t p = c.pub_seq.load(std::memory_order_acquire);
@@ -225,7 +225,7 @@ Status Blackboard::publish(BlobLoan &&loan) {
   std::uint64_t m = chunk_meta(kChunkLoaned, std::uint64_t(s_->slot) + 1, l.chunk_gen_);
   c.meta.compare_exchange_strong(m, chunk_meta(kChunkPublished, 0, l.chunk_gen_));
   l.shared_.reset(); // the variable owns the chunk now
-  if (had_old && std::uint32_t(old >> 32) < s_->hdr->total_chunks)
+  if (had_old && std::uint32_t(old >> 32) < s_->geo.total_chunks)
     try_free_chunk(*s_, std::uint32_t(old >> 32));
   notify_var(*s_, l.var_, v);
   return {};
@@ -246,7 +246,7 @@ Result<BlobView> Blackboard::view(Handle h) const {
     if (seq == 0)
       return Error{Errc::not_found, "blob '" + name(h) + "' has no value yet"};
     std::uint32_t ci = std::uint32_t(w[2] >> 32), gen = std::uint32_t(w[2]);
-    if (ci >= s_->hdr->total_chunks)
+    if (ci >= s_->geo.total_chunks)
       continue;
     take_hold(*s_, ci);
     ChunkSlot &c = s_->chunk(ci);

@@ -311,7 +311,7 @@ private:
   }
 
   void log_overrides() {
-    const auto *acts = reinterpret_cast<const ActSlot *>(s_->base + s_->hdr->acts_off);
+    const auto *acts = s_->acts();
     for (int a = 0; a < kMaxActuators; ++a) {
       std::uint64_t n =
           std::atomic_ref<std::uint64_t>(const_cast<std::uint64_t &>(acts[a].overrides)).load();
@@ -385,6 +385,7 @@ bool segment_config(const DaemonOptions &o, SegmentConfig &cfg) {
   }
   cfg.capacity = o.capacity;
   cfg.external_clock = o.external_clock;
+  cfg.max_attach_per_process = o.max_attach_per_process;
   char *end = nullptr;
   unsigned long mode = std::strtoul(o.mode.c_str(), &end, 8);
   if (end == o.mode.c_str() || *end || mode > 0777) {

@@ -20,7 +20,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 9;
+inline constexpr std::uint32_t kLayoutVersion = 10;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -70,6 +70,12 @@ struct alignas(64) VarSlot {
   // modulate() checks it (a RangeKind).
   std::atomic<std::uint32_t> ranged;
   std::atomic<std::uint64_t> range_lo_bits, range_hi_bits;
+  // Who may remove it: the process that declared it, or the one that made it a component's
+  // parameter or an actuator's command (registry slot + 1, its pid and start time; 0 = fbd or
+  // nobody). Anyone else is refused while that process lives (Blackboard::remove).
+  std::atomic<std::uint32_t> owner_slot;
+  std::atomic<std::int32_t> owner_pid;
+  std::atomic<std::uint64_t> owner_start;
   char name[kMaxNameLen + 1];
   std::uint64_t rest[2][kValueWords - 1];
 };
@@ -269,6 +275,7 @@ struct alignas(64) Header {
   std::atomic<std::uint32_t> any_notify;
   std::atomic<std::uint32_t> any_waiters; // may over-count after a crash, never under
   std::int64_t epoch_mono_ns;
+  std::uint32_t max_attach_per_process; // 0: no limit (fbd --max-attach-per-process)
 };
 
 // Test hook: called in the middle of a write (after half the payload is stored), so a test can

@@ -52,7 +52,7 @@ void wake_everyone(Shared &s) {
   Header &h = *s.hdr;
   // Each word is bumped before the wake, so a waiter between its check and its futex_wait
   // returns at once instead of sleeping on a value that will never change again.
-  for (std::uint32_t i = 0; i < h.capacity; ++i) {
+  for (std::uint32_t i = 0; i < s.geo.capacity; ++i) {
     s.var(i).notify.fetch_add(1, std::memory_order_seq_cst);
     futex_wake(s.var(i).notify);
   }
@@ -66,6 +66,7 @@ void wake_everyone(Shared &s) {
 void announce_gone(Shared &s, std::uint32_t why) {
   std::uint32_t expect = 0;
   s.hdr->shutdown.compare_exchange_strong(expect, why, std::memory_order_seq_cst);
+  futex_wake(s.hdr->shutdown); // Blackboard::wait_gone sleeps on it
   wake_everyone(s);
 }
 

@@ -8,7 +8,7 @@ Reclaimed reclaim(Shared &s, int slot) {
   const std::uint64_t owner = std::uint64_t(slot) + 1;
   // Write locks: mark dirty (unlocked, "a write was in progress") so no reader that started on
   // the half-written buffer can validate, and the next writer simply overwrites it.
-  std::uint32_t n = std::min(s.hdr->var_cursor.load(), s.hdr->capacity);
+  std::uint32_t n = std::min(s.hdr->var_cursor.load(), s.geo.capacity);
   for (std::uint32_t i = 0; i < n; ++i) {
     VarSlot &v = s.var(i);
     std::uint64_t c = v.ctrl.load();
@@ -21,7 +21,7 @@ Reclaimed reclaim(Shared &s, int slot) {
   }
   // Views (holder bits) and loans.
   const std::uint64_t bit = 1ull << (slot % 64);
-  for (std::uint32_t ci = 0; ci < s.hdr->total_chunks; ++ci) {
+  for (std::uint32_t ci = 0; ci < s.geo.total_chunks; ++ci) {
     ChunkSlot &c = s.chunk(ci);
     if (c.holders[slot / 64].fetch_and(~bit) & bit)
       ++r.views;
@@ -47,7 +47,7 @@ Reclaimed reclaim(Shared &s, int slot) {
 
 int sweep(Shared &s) {
   int freed = 0;
-  for (std::uint32_t ci = 0; ci < s.hdr->total_chunks; ++ci) {
+  for (std::uint32_t ci = 0; ci < s.geo.total_chunks; ++ci) {
     ChunkSlot &c = s.chunk(ci);
     std::uint64_t before = c.meta.load();
     if (meta_state(before) == kChunkFree)

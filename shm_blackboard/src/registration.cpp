@@ -100,6 +100,7 @@ Status install_actuator(Registry &r, const ActuatorSpec &a, const std::vector<Ha
   for (std::size_t i = 0; i < want.size(); ++i) {
     as.cmd[i] = want[i];
     r.s.var(want[i].var).actuator.store(std::uint32_t(k + 1));
+    take_ownership(r.s, r.s.var(want[i].var));
   }
   as.n_cmd = std::uint32_t(want.size());
   return {};
@@ -235,6 +236,7 @@ void guard_range(Shared &s, Handle h, RangeKind kind, double lo, double hi) {
   v.range_lo_bits.store(std::bit_cast<std::uint64_t>(lo));
   v.range_hi_bits.store(std::bit_cast<std::uint64_t>(hi));
   v.ranged.store(kind);
+  take_ownership(s, v); // the component's now, whoever declared it first
 }
 
 void fill_slot(Registry &r, CompSlot &c, const Registration &reg, const ComponentVars &v) {

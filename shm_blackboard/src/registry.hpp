@@ -27,8 +27,8 @@ template <std::size_t N> inline void put(char (&dst)[N], std::string_view s) {
 struct Registry {
   Shared &s;
   Blackboard &bb;
-  CompSlot *comps() { return reinterpret_cast<CompSlot *>(s.base + s.hdr->comps_off); }
-  ActSlot *acts() { return reinterpret_cast<ActSlot *>(s.base + s.hdr->acts_off); }
+  CompSlot *comps() { return s.comps(); }
+  ActSlot *acts() { return s.acts(); }
   int find(std::string_view name) {
     for (int i = 0; i < kMaxComponents; ++i)
       if (comps()[i].used && str(comps()[i].name, sizeof comps()[i].name) == name)

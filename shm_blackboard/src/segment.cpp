@@ -158,11 +158,28 @@ Shared::~Shared() {
   munmap(base, size);
 }
 
-static Status register_process(Shared &s) {
+void Shared::set_geometry() {
+  geo = {hdr->procs_off, hdr->subs_off,   hdr->links_off,   hdr->hash_off,
+         hdr->vars_off,  hdr->chunks_off, hdr->comps_off,   hdr->acts_off,
+         hdr->capacity,  hdr->hash_cap,   hdr->total_chunks};
+}
+
+// A slot for this process: free, else the longest dead. An operator tool may also take the
+// reserved last kOperatorSlots; no process holds more than the header's per-process limit.
+static Status register_process(Shared &s, AttachRole role) {
   LockGuard g(s.hdr->meta_lock);
+  std::int32_t me = getpid();
+  std::uint32_t mine = 0, limit = s.hdr->max_attach_per_process;
+  for (int i = 0; i < kMaxProcesses; ++i)
+    mine += s.proc(i).state.load() == kProcAlive && s.proc(i).pid.load() == me;
+  if (limit && mine >= limit)
+    return {Errc::full, "blackboard '" + s.bb_name + "': this process (pid " + std::to_string(me) +
+                            ") already holds " + std::to_string(mine) +
+                            " attachments, its limit (fbd --max-attach-per-process)"};
+  int usable = role == AttachRole::operator_tool ? kMaxProcesses : kMaxProcesses - kOperatorSlots;
   int pick = -1;
   std::uint64_t oldest = UINT64_MAX;
-  for (int i = 0; i < kMaxProcesses; ++i) {
+  for (int i = 0; i < usable; ++i) {
     ProcSlot &p = s.proc(i);
     std::uint32_t st = p.state.load();
     if (st == kProcFree) {
@@ -175,8 +192,12 @@ static Status register_process(Shared &s) {
     }
   }
   if (pick < 0)
-    return {Errc::full, "blackboard '" + s.bb_name + "': all " + std::to_string(kMaxProcesses) +
-                            " process slots are in use"};
+    return {Errc::full,
+            "blackboard '" + s.bb_name + "': all " + std::to_string(usable) +
+                " process slots are in use" +
+                (role == AttachRole::operator_tool
+                     ? ""
+                     : " (the last " + std::to_string(kOperatorSlots) + " are kept for fbctl)")};
   ProcSlot &p = s.proc(pick);
   std::int32_t pid = getpid();
   p.pid.store(pid);
@@ -249,8 +270,10 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   h->chunks_off = o.chunks;
   h->comps_off = o.comps;
   h->acts_off = o.acts;
+  s->set_geometry();
   h->meta_lock.init();
   h->clock_external = cfg.external_clock ? 1 : 0;
+  h->max_attach_per_process = cfg.max_attach_per_process;
   h->epoch_mono_ns = mono_ns();
   // External clock: no lockstep step before the driver's first step_clock_to.
   h->release_order.store(cfg.external_clock ? INT32_MIN : INT32_MAX);
@@ -270,7 +293,7 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
       data += align_up(pd.chunk_size, 64);
     }
   }
-  for (std::uint32_t i = 0; i < h->capacity; ++i)
+  for (std::uint32_t i = 0; i < s->geo.capacity; ++i)
     new (&s->var(i)) VarSlot{};
   s->view_counts.assign(o.total_chunks, 0);
   h->magic.store(kMagic, std::memory_order_release);
@@ -279,7 +302,7 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
     unlink(tmp.c_str());
     return Error{Errc::system, "cannot publish " + path + ": " + std::strerror(e)};
   }
-  if (auto st = register_process(*s); !st)
+  if (auto st = register_process(*s, AttachRole::process); !st)
     return st.error();
   return s;
 }
@@ -298,8 +321,10 @@ static bool trusted_owner(uid_t owner) {
   return end && !*end && uid_t(v) == owner;
 }
 
-// Every offset, count and size of the header against the file's size, before any is used: a
-// crafted file must give an error, never a wild pointer.
+// Every offset, count and size of the header against the layout fbd makes for the header's own
+// capacity and pools (compute()), before any is used: a crafted file must give an error, never a
+// wild pointer. In range of the file is not enough: a hash table placed on the variable table is
+// in the file and still lets a crafted name steer reads anywhere.
 Status validate_layout(const std::string &name, const Header &h, std::uint64_t size) {
   auto bad = [&](const char *field) {
     return Status{Errc::version_mismatch,
@@ -307,46 +332,47 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
   };
   if (h.total_size != size)
     return bad("total_size");
-  if (h.capacity == 0 || h.capacity > (1u << 21) || h.user_capacity > h.capacity)
+  if (h.user_capacity == 0 || h.user_capacity > (1u << 21) ||
+      h.capacity != h.user_capacity + kSysReserve)
     return bad("capacity");
-  if (h.hash_cap < h.capacity || (h.hash_cap & (h.hash_cap - 1)) != 0 || h.hash_cap > (1u << 23))
-    return bad("hash_cap");
   if (h.pool_count > std::uint32_t(kMaxPools))
     return bad("pool_count");
-  if (h.total_chunks > 65536u * kMaxPools)
-    return bad("total_chunks");
-  struct Range {
-    const char *field;
-    std::uint64_t off, bytes;
-  } ranges[] = {
-      {"procs_off", h.procs_off, sizeof(ProcSlot) * std::uint64_t(kMaxProcesses)},
-      {"subs_off", h.subs_off, sizeof(SubSlot) * std::uint64_t(kMaxSubs)},
-      {"links_off", h.links_off, sizeof(LinkSlot) * std::uint64_t(kMaxLinks)},
-      {"comps_off", h.comps_off, sizeof(CompSlot) * 64ull},
-      {"acts_off", h.acts_off, sizeof(ActSlot) * std::uint64_t(kMaxActuators)},
-      {"hash_off", h.hash_off, 4ull * h.hash_cap},
-      {"vars_off", h.vars_off, sizeof(VarSlot) * std::uint64_t(h.capacity)},
-      {"chunks_off", h.chunks_off, sizeof(ChunkSlot) * std::uint64_t(h.total_chunks)},
-  };
-  for (auto &r : ranges)
-    if (r.off < sizeof(Header) || r.off % 8 || r.off > size || r.bytes > size - r.off)
-      return bad(r.field);
+  SegmentConfig cfg;
+  cfg.capacity = h.user_capacity;
   std::uint64_t chunks = 0;
   for (std::uint32_t p = 0; p < h.pool_count; ++p) {
     const PoolDesc &pd = h.pools[p];
-    if (pd.first_chunk != chunks || pd.count > h.total_chunks - chunks || pd.chunk_size == 0 ||
-        pd.chunk_size > size)
+    if (pd.first_chunk != chunks || pd.count > 65536u || pd.chunk_size == 0 || pd.chunk_size > size)
       return bad("pools");
+    cfg.pools.emplace_back(pd.chunk_size, pd.count);
     chunks += pd.count;
   }
-  if (chunks != h.total_chunks)
-    return bad("pools");
+  Offsets o = compute(cfg);
+  if (h.hash_cap != o.hash_cap)
+    return bad("hash_cap");
+  if (h.total_chunks != chunks || h.total_chunks != o.total_chunks)
+    return bad("total_chunks");
+  if (o.total != size)
+    return bad("total_size");
+  struct Field {
+    const char *field;
+    std::uint64_t got, want;
+  } fields[] = {{"procs_off", h.procs_off, o.procs}, {"subs_off", h.subs_off, o.subs},
+                {"links_off", h.links_off, o.links}, {"comps_off", h.comps_off, o.comps},
+                {"acts_off", h.acts_off, o.acts},    {"hash_off", h.hash_off, o.hash},
+                {"vars_off", h.vars_off, o.vars},    {"chunks_off", h.chunks_off, o.chunks}};
+  for (auto &f : fields)
+    if (f.got != f.want)
+      return bad(f.field);
   const auto *cs =
       reinterpret_cast<const ChunkSlot *>(reinterpret_cast<const std::byte *>(&h) + h.chunks_off);
-  for (std::uint32_t c = 0; c < h.total_chunks; ++c)
-    if (cs[c].pool >= h.pool_count || cs[c].capacity != h.pools[cs[c].pool].chunk_size ||
-        cs[c].data_offset > size || cs[c].capacity > size - cs[c].data_offset)
-      return bad("chunk data_offset");
+  std::uint64_t data = o.data;
+  for (std::uint32_t p = 0, c = 0; p < h.pool_count; ++p)
+    for (std::uint32_t k = 0; k < h.pools[p].count; ++k, ++c) {
+      if (cs[c].pool != p || cs[c].capacity != h.pools[p].chunk_size || cs[c].data_offset != data)
+        return bad("chunk data_offset");
+      data += align_up(h.pools[p].chunk_size, 64);
+    }
   return {};
 }
 
@@ -419,7 +445,8 @@ Result<std::shared_ptr<Shared>> open_segment(const std::string &name) {
                                       std::to_string(h->daemon_pid) + ") is dead; start fbd again"};
   if (h->shutdown.load())
     return Error{Errc::no_daemon, "blackboard '" + name + "' is shutting down"};
-  s->view_counts.assign(h->total_chunks, 0);
+  s->set_geometry();
+  s->view_counts.assign(s->geo.total_chunks, 0);
   return s;
 }
 
@@ -432,7 +459,8 @@ std::string Blackboard::default_name() {
   return (e && *e) ? e : "default";
 }
 
-Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view process_name) {
+Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view process_name,
+                                      AttachRole role) {
   std::string n = name.empty() ? default_name() : std::string(name);
   auto s = detail::open_segment(n);
   if (!s)
@@ -443,7 +471,7 @@ Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view pr
     std::getline(f, pn);
   }
   (*s)->proc_name = pn;
-  if (auto st = detail::register_process(**s); !st)
+  if (auto st = detail::register_process(**s, role); !st)
     return st.error();
   detail::start_watch(**s);
   return Blackboard(std::move(*s));

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -14,12 +15,24 @@ namespace fb::detail {
 
 struct DaemonWatch;
 
+// Where each table is and how long, copied from the header once it is validated: every access
+// goes through this private copy, so a process that rewrites the shared header afterwards moves
+// nothing, and an index read from shared memory (a hash entry, a link's ends, a chunk's variable)
+// that is out of its table's range lands on a private zeroed slot (free, empty) instead of
+// outside the table.
+struct Geometry {
+  std::uint64_t procs_off = 0, subs_off = 0, links_off = 0, hash_off = 0, vars_off = 0,
+                chunks_off = 0, comps_off = 0, acts_off = 0;
+  std::uint32_t capacity = 0, hash_cap = 0, total_chunks = 0;
+};
+
 struct Shared {
   std::string bb_name;
   std::string proc_name;
   std::byte *base = nullptr;
   std::size_t size = 0;
   Header *hdr = nullptr;
+  Geometry geo;
   int slot = -1;        // registry slot, -1 = not registered (fbd while creating)
   std::int32_t pid = 0; // cached: getpid() is a syscall on current glibc
   bool owner = false;
@@ -28,24 +41,43 @@ struct Shared {
   DaemonWatch *watch = nullptr; // the thread that sees fbd die (liveness.cpp)
 
   ~Shared();
-  ProcSlot &proc(int i) const { return reinterpret_cast<ProcSlot *>(base + hdr->procs_off)[i]; }
+  void set_geometry(); // from *hdr, validated
+  ProcSlot &proc(int i) const {
+    return unsigned(i) < unsigned(kMaxProcesses) ? at<ProcSlot>(geo.procs_off, i) : junk_->proc;
+  }
   SubSlot &sub(std::uint32_t i) const {
-    return reinterpret_cast<SubSlot *>(base + hdr->subs_off)[i];
+    return i < kMaxSubs ? at<SubSlot>(geo.subs_off, i) : junk_->sub;
   }
   LinkSlot &link(std::uint32_t i) const {
-    return reinterpret_cast<LinkSlot *>(base + hdr->links_off)[i];
+    return i < kMaxLinks ? at<LinkSlot>(geo.links_off, i) : junk_->link;
   }
   std::atomic<std::uint32_t> &hash(std::uint32_t i) const {
-    return reinterpret_cast<std::atomic<std::uint32_t> *>(base + hdr->hash_off)[i];
+    return i < geo.hash_cap ? at<std::atomic<std::uint32_t>>(geo.hash_off, i) : junk_->hash;
   }
   VarSlot &var(std::uint32_t i) const {
-    return reinterpret_cast<VarSlot *>(base + hdr->vars_off)[i];
+    return i < geo.capacity ? at<VarSlot>(geo.vars_off, i) : junk_->var;
   }
   ChunkSlot &chunk(std::uint32_t i) const {
-    return reinterpret_cast<ChunkSlot *>(base + hdr->chunks_off)[i];
+    return i < geo.total_chunks ? at<ChunkSlot>(geo.chunks_off, i) : junk_->chunk;
   }
+  CompSlot *comps() const { return &at<CompSlot>(geo.comps_off, 0); }
+  ActSlot *acts() const { return &at<ActSlot>(geo.acts_off, 0); }
   std::byte *chunk_data(std::uint32_t i) const { return base + chunk(i).data_offset; }
   std::uint64_t now() const;
+
+private:
+  template <class T> T &at(std::uint64_t off, std::uint32_t i) const {
+    return reinterpret_cast<T *>(base + off)[i];
+  }
+  struct Junk {
+    ProcSlot proc{};
+    SubSlot sub{};
+    LinkSlot link{};
+    std::atomic<std::uint32_t> hash{0};
+    VarSlot var{};
+    ChunkSlot chunk{};
+  };
+  std::unique_ptr<Junk> junk_ = std::make_unique<Junk>();
 };
 
 struct SegmentConfig {
@@ -53,6 +85,7 @@ struct SegmentConfig {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pools; // chunk size, count
   unsigned mode = 0660;
   bool external_clock = false;
+  std::uint32_t max_attach_per_process = 0; // 0: no limit
 };
 
 std::string segment_path(const std::string &name); // /dev/shm/fb.NAME
@@ -80,6 +113,8 @@ Reclaimed reclaim(Shared &s, int slot);
 int sweep(Shared &s);
 void try_free_chunk(Shared &s, std::uint32_t c);
 bool slot_dead(const Shared &s, int slot);
+// v's owner becomes this attachment's process (declare, a parameter's or command's registration).
+void take_ownership(const Shared &s, VarSlot &v);
 
 // fbd, on a process death: its components are crashed, their actuators and subtrees released.
 int release_components_of(Blackboard &bb, int proc_slot, std::int32_t pid);

@@ -137,7 +137,7 @@ Result<Subscription> Blackboard::subscribe_periodic(Periodic policy) {
   out.periodic_ = true;
   out.periodic_cfg_ = policy;
   if (policy.interrupt.valid()) {
-    if (policy.interrupt.index >= s_->hdr->capacity) {
+    if (policy.interrupt.index >= s_->geo.capacity) {
       out.release();
       return Error{Errc::invalid_argument, "subscribe_periodic: bad interrupt handle"};
     }
@@ -376,7 +376,7 @@ static bool pending(const Shared &s, std::uint64_t t, std::int32_t max_order,
   if (min_order)
     *min_order = INT32_MAX;
   // Components activated but not yet subscribed: wait for them, they are due now.
-  const CompSlot *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
+  const CompSlot *comps = s.comps();
   for (int i = 0; i < 64; ++i) {
     const CompSlot &c = comps[i];
     if (!std::atomic_ref<std::uint32_t>(const_cast<std::uint32_t &>(c.used))

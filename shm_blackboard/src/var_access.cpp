@@ -41,13 +41,13 @@ Status check_range(const VarSlot &v, Type t, std::uint64_t w) {
 Status check_actuator(const Shared &s, std::uint32_t act, std::uint32_t var) {
   if (act >= std::uint32_t(kMaxActuators) || s.owner || g_force_write)
     return {};
-  const auto *acts = reinterpret_cast<const ActSlot *>(s.base + s.hdr->acts_off);
+  const auto *acts = s.acts();
   const ActSlot &a = acts[act];
   std::int32_t holder = std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(a.holder))
                             .load(std::memory_order_acquire);
   if (holder <= 0 || holder > 64)
     return {}; // kMaxComponents
-  const auto *comps = reinterpret_cast<const CompSlot *>(s.base + s.hdr->comps_off);
+  const auto *comps = s.comps();
   const CompSlot &c = comps[holder - 1];
   auto ld32 = [](const std::int32_t &x) {
     return std::atomic_ref<std::int32_t>(const_cast<std::int32_t &>(x))

@@ -63,7 +63,7 @@ inline void notify_var(Shared &s, std::uint32_t idx, VarSlot &v) {
 }
 
 inline Status check_handle(const Shared &s, Handle h) {
-  if (!h.valid() || h.index >= s.hdr->capacity)
+  if (!h.valid() || h.index >= s.geo.capacity)
     return {Errc::invalid_argument, "invalid variable handle"};
   // A dead attachment never succeeds silently: its fbd is gone, its writes would reach no one.
   if (gone(s)) [[unlikely]]

@@ -17,7 +17,7 @@ using namespace detail;
 WaitSet::WaitSet(const Blackboard &bb) : s_(Access::ptr(bb)) {}
 
 Status WaitSet::attach(Handle h) {
-  if (!h.valid() || h.index >= s_->hdr->capacity)
+  if (!h.valid() || h.index >= s_->geo.capacity)
     return {Errc::invalid_argument, "WaitSet: invalid handle"};
   for (auto &e : entries_)
     if (e.h == h)

@@ -2,6 +2,7 @@
 import os
 import signal
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -140,6 +141,38 @@ def test_subscribe_wait_and_watch(fbd):
     bb.set("W/y", 3)
     assert next(got).value == 3
     assert list(bb.watch("W/y", timeout=0.1)) == []  # 0.1 s without a write ends it
+
+
+# Published is immutable: the array of a published loan refuses writes, so another process's
+# view of the chunk keeps the value it was published with.
+HOLDER = """
+import sys, followball
+bb = followball.Blackboard.attach(sys.argv[1], "holder")
+with bb.view("Held/b") as v:
+    print(int(v[0]), flush=True)
+    sys.stdin.readline()
+    print(int(v[0]), flush=True)
+"""
+
+
+def test_a_published_loan_is_read_only_and_a_held_view_never_changes(fbd):
+    bb = fbd.bb
+    bb.declare("Held/b", "blob")
+    loan = bb.loan("Held/b", (16,))
+    arr = loan.array
+    arr[:] = 10
+    loan.publish()
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, fbd.name], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env=py_env())
+    assert holder.stdout.readline().strip() == "10"
+    with pytest.raises(ValueError, match="read-only"):
+        arr[0] = 99
+    with pytest.raises(ValueError):
+        arr.setflags(write=True)  # and it cannot be made writable again
+    with pytest.raises(followball.InvalidArgument):
+        loan.publish()
+    out, _ = holder.communicate("go\n", timeout=30)
+    assert out.strip() == "10" and holder.returncode == 0
 
 
 def test_a_blob_that_is_no_image_is_its_bytes(fbd):

@@ -48,10 +48,9 @@ void Hub::start(std::function<void()> changed) {
   changed_ = std::move(changed);
   scan();
   main_ = std::thread([this] {
-    while (!stop_ && bb_.alive()) {
-      std::this_thread::sleep_for(kScanEvery); // the period of looking for new variables
+    // The period of looking for new variables, cut short by fbd's death.
+    while (!stop_ && bb_.wait_gone(after(kScanEvery)))
       scan();
-    }
     notify(); // the server sees the blackboard gone
   });
   camera_ = std::thread([this] { camera_loop(); });

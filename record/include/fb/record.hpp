@@ -45,8 +45,10 @@ struct Report {
   std::uint64_t messages = 0, dropped = 0, bytes = 0;
   double seconds = 0;
   std::vector<ChannelReport> channels;
-  std::string ended; // why the recording ended: "stopped", "duration", "blackboard gone"
+  std::string ended; // why the recording ended: "stopped", "duration", kEndedGone
 };
+// Report::ended when fbd went away (fb-record then exits 4, as every client does, file complete).
+inline constexpr const char *kEndedGone = "blackboard gone";
 
 // The include/exclude rule: a name is recorded when it matches an include (or, with none, is not
 // under sys/) and no exclude.

@@ -79,10 +79,16 @@ struct DaemonInfo {
   std::uint32_t subscriptions = 0, links = 0, processes = 0;
 };
 
+// operator_tool: fbctl and the like, which may also take the slots kept for the operator
+// (kOperatorSlots), so that no slot hog locks the operator out.
+enum class AttachRole : std::uint8_t { process, operator_tool };
+
 class Blackboard {
 public:
-  // "" -> default_name(). process_name shows up as the writer of this process's writes.
-  static Result<Blackboard> attach(std::string_view name = {}, std::string_view process_name = {});
+  // "" -> default_name(). process_name shows up as the writer of this process's writes. One
+  // process holds at most fbd's --max-attach-per-process attachments (Errc::full past it).
+  static Result<Blackboard> attach(std::string_view name = {}, std::string_view process_name = {},
+                                   AttachRole role = AttachRole::process);
   // $FB_BLACKBOARD, else "default".
   static std::string default_name();
 
@@ -94,7 +100,12 @@ public:
   // Declaring an existing variable of the same type returns its handle; another type is an error.
   Result<Handle> declare(std::string_view name, Type type);
   Result<Handle> find(std::string_view name) const;
+  // Only the variable's owner may remove it while the owner lives: its declarer, or the
+  // component whose parameter or frequency it is; an actuator's command stays while the actuator
+  // does. Others get Errc::refused naming the owner. remove_forced is the operator's override
+  // (fbctl rm --force): allowed, and the tool says so.
   Status remove(std::string_view name);
+  Status remove_forced(std::string_view name);
   Result<Type> type(Handle h) const;
   std::string name(Handle h) const;
 
@@ -170,6 +181,9 @@ public:
   // every attached process), the error every other call now returns: `blackboard 'X' is gone:
   // fbd (pid N) died`. Blocking waits of every kind end with it too.
   Status alive() const;
+  // Sleeps until the deadline (ok) or until the blackboard is gone (alive()'s error), whichever
+  // comes first: a tool's idle pause that still ends within milliseconds of fbd's death.
+  Status wait_gone(Deadline deadline) const;
   // Tells fbd this process is alive; with a timeout set, missing it marks the process hung.
   void heartbeat(std::uint32_t timeout_ms = 0);
   int slot() const;
@@ -178,6 +192,7 @@ public:
   const std::string &process_name() const;
 
 private:
+  Status remove_var(std::string_view name, bool force);
   friend struct detail::Access;
   explicit Blackboard(std::shared_ptr<detail::Shared> s);
   std::shared_ptr<detail::Shared> s_;

@@ -16,6 +16,8 @@ struct DaemonOptions {
   std::vector<std::string> pools; // "SIZE:COUNT", SIZE in bytes or with K/M; empty: 4K:64 1M:16
   std::string mode = "0660";      // the segment's permissions, octal
   bool external_clock = false;    // the clock is stepped by a simulator (fb-sim --lockstep)
+  // Attachments one process may hold at once (fbd --max-attach-per-process; 0: no limit).
+  std::uint32_t max_attach_per_process = 16;
 };
 
 // Runs an fbd until SIGINT or SIGTERM. The caller blocks both signals first (before anything

@@ -23,6 +23,9 @@ inline constexpr std::size_t kMaxNameLen = 63;    // Part/part, bytes
 inline constexpr std::size_t kMaxStringLen = 255; // bytes
 inline constexpr std::size_t kMaxVectorLen = 64;  // doubles
 inline constexpr int kMaxProcesses = 128;         // attached at once (registry slots)
+// Of those, the last ones only operator tools (fbctl) may take: a process that fills every other
+// slot cannot lock the operator out of deactivate, set --force or get.
+inline constexpr int kOperatorSlots = 8;
 
 // 1-63 chars of [A-Za-z0-9_.-] and '/', no empty part: "BallPerception/x", "Motion/Synchro".
 // s with every byte outside printable ASCII as \xHH: for bytes that came from someone else
