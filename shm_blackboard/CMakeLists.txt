@@ -1,7 +1,7 @@
 add_library(fb_blackboard
   src/futex.cpp src/segment.cpp src/types.cpp src/blackboard.cpp src/var_access.cpp
   src/blob.cpp src/subscription.cpp src/reclaim.cpp src/activation.cpp src/registration.cpp src/waitset.cpp src/liveness.cpp src/kernel.cpp
-  src/daemon.cpp)
+  src/daemon.cpp src/encoded_image.cpp)
 add_library(fb::blackboard ALIAS fb_blackboard)
 target_include_directories(fb_blackboard PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

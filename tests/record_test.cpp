@@ -7,10 +7,12 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <sys/resource.h>
 
 #include "fb/activation.hpp"
 #include "fb/mcap.hpp"
 #include "fb/record.hpp"
+#include "fb/record/messages.hpp"
 #include "fb_test_util.hpp"
 
 using namespace fbtest;
@@ -583,6 +585,41 @@ TEST(FbReplay, BadInputIsOneLineAndAnExitCode) {
   EXPECT_EQ(bb.get("Cam/image")->seq, 0u) << "nothing of the damaged file was published";
   for (auto *p : {&f, &text, &hostile})
     unlink(p->c_str());
+}
+
+// A PNG of a few hundred bytes that declares 30000 x 30000 pixels (2.7 GB decoded) is refused from
+// its header, before any decoder allocates: fb-replay stays small and says what it refused.
+TEST(FbReplay, AnImageBombIsRefusedFromItsHeaderBeforeDecoding) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  std::string png = {'\x89', 'P', 'N', 'G', '\r', '\n', '\x1a', '\n',
+                     0,      0,   0,   13,  'I',  'H',  'D',    'R'};
+  for (std::uint32_t v : {30000u, 30000u})
+    for (int i = 3; i >= 0; --i)
+      png += char((v >> (8 * i)) & 0xff);
+  png += std::string("\x08\x02\x00\x00\x00", 5) + std::string(4, '\0'); // RGB 8-bit, a CRC
+  png += std::string("\0\0\0\x0cIDAT\x78\x9c\xed\xc1\x01\x0d\0\0\0\xc2\xa0\xf7\x4f", 24);
+  png += std::string(400, '\0');
+  std::string f = tmp_file("bomb");
+  {
+    auto w = mcap::Writer::create(f, {});
+    ASSERT_TRUE(w.ok());
+    ASSERT_TRUE(w->add_schema({8, "foxglove.CompressedImage", "jsonschema", "{}"}));
+    ASSERT_TRUE(w->add_channel({1, 8, "Cam/image", "json", {{"fb.type", "blob"}}}));
+    std::string data =
+        record::msg::base64(reinterpret_cast<const unsigned char *>(png.data()), png.size());
+    ASSERT_TRUE(w->write(1, 1, 10, 10, R"({"format":"png","data":")" + data + R"("})"));
+    ASSERT_TRUE(w->close());
+  }
+  EXPECT_LT(slurp_file(f).size(), 2000u);
+  auto r = run_capture({bin("fb-replay"), f, "-b", fbd.name(), "--rate", "100"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("its png is 30000x30000"), std::string::npos) << r.err;
+  rusage ru{};
+  getrusage(RUSAGE_CHILDREN, &ru);
+  EXPECT_LT(ru.ru_maxrss, 300 * 1024) << "kB: nothing was decoded";
+  EXPECT_EQ(fbd.attach().get("Cam/image")->seq, 0u);
+  unlink(f.c_str());
 }
 
 // ros2 bag's verbs under fbctl: fbctl -b BB record|replay ARGS runs fb-record|fb-replay on BB.

@@ -16,28 +16,12 @@ Status check_jpeg(const std::uint8_t *p, std::size_t n, const BlobSample &b,
   if (f != PixelFormat::bgr8 && f != PixelFormat::rgb8 && f != PixelFormat::hsv8 &&
       f != PixelFormat::gray8)
     return bad(std::string("labelled ") + pixel_format_name(f) + ": a JPEG carries bgr8 or gray8");
-  std::uint32_t w = 0, hgt = 0, comps = 0;
   if (n < 4 || p[0] != 0xFF || p[1] != 0xD8)
     return bad("without a start-of-image marker");
-  for (std::size_t i = 2; i + 4 <= n && !w;) {
-    if (p[i] != 0xFF)
-      return bad("with a broken marker");
-    std::uint8_t m = p[i + 1];
-    std::size_t len = std::size_t(p[i + 2]) << 8 | p[i + 3];
-    if (len < 2 || i + 2 + len > n)
-      return bad("with a truncated segment");
-    bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
-    if (sof) {
-      if (len < 8)
-        return bad("with a short frame header");
-      hgt = std::uint32_t(p[i + 5]) << 8 | p[i + 6];
-      w = std::uint32_t(p[i + 7]) << 8 | p[i + 8];
-      comps = p[i + 9];
-    }
-    i += 2 + len;
-  }
-  if (!w || !hgt)
-    return bad("without a frame header");
+  auto e = encoded_image_header(p, n);
+  if (!e)
+    return e.status();
+  std::uint32_t w = e->width, hgt = e->height, comps = e->channels;
   if (w != b.width || hgt != b.height)
     return bad("is " + std::to_string(w) + "x" + std::to_string(hgt) + ", its header says " +
                std::to_string(b.width) + "x" + std::to_string(b.height));

@@ -1,6 +1,7 @@
 // fb-replay's replayer. One pass finds the recording's first and last stamps; the next reads the
 // messages in file order into a small heap that lets them out in log-time order (the recorder's
 // threads queue them out of order by at most a batch), and each is written when due.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -77,7 +78,11 @@ PixelFormat format_of(const std::string &encoding) {
 
 class Replayer {
 public:
-  Replayer(const ReplayOptions &o, Blackboard bb) : o_(o), bb_(std::move(bb)) {}
+  Replayer(const ReplayOptions &o, Blackboard bb) : o_(o), bb_(std::move(bb)) {
+    for (auto &p : bb_.daemon_info().pools)
+      largest_chunk_ = std::max<std::uint64_t>(largest_chunk_, p.chunk_size);
+    largest_chunk_ = std::min<std::uint64_t>(largest_chunk_, 64u << 20);
+  }
   Result<ReplayReport> run(const std::atomic<bool> &stop);
 
 private:
@@ -94,6 +99,7 @@ private:
 
   ReplayOptions o_;
   Blackboard bb_;
+  std::uint64_t largest_chunk_ = 0; // what a decoded image may take: it is loaned one chunk
   ReplayReport r_;
   std::uint64_t first_ = 0, last_ = 0; // the recording's stamps
   std::uint64_t from_ = 0, to_ = 0;    // what --start/--end select
@@ -176,6 +182,18 @@ Status Replayer::write_blob(Target &tg, const json &j) {
   BlobHeader h;
   cv::Mat img;
   if (tg.schema == "foxglove.CompressedImage") {
+    // Sized from its own header before decoding: a few hundred bytes of PNG can declare
+    // gigabytes of pixels. It must fit the largest chunk it could be replayed into.
+    auto e =
+        encoded_image_header(reinterpret_cast<const std::uint8_t *>(bytes.data()), bytes.size());
+    if (!e)
+      return {Errc::invalid_argument, "its image: " + e.message()};
+    std::uint64_t want = std::max<std::uint64_t>(e->decoded_bytes(), 3ull * e->width * e->height);
+    if (want > largest_chunk_)
+      return {Errc::too_large, "its " + std::string(e->codec) + " is " + std::to_string(e->width) +
+                                   "x" + std::to_string(e->height) + ": " + std::to_string(want) +
+                                   " bytes decoded, more than the largest pool chunk (" +
+                                   std::to_string(largest_chunk_) + ")"};
     img = cv::imdecode(cv::Mat(1, int(bytes.size()), CV_8UC1, bytes.data()), cv::IMREAD_COLOR);
     if (img.empty())
       return {Errc::invalid_argument, "its image does not decode"};

@@ -37,6 +37,16 @@ std::uint32_t bytes_per_pixel(PixelFormat f);
 // read past the blob. The message names the field and what was expected.
 Status validate_image(const BlobHeader &h, std::size_t bytes);
 
+// What an encoded image (PNG or JPEG) says of itself in its header, read without decoding it:
+// a decoder allocates width x height x channels first, so every decode of bytes from outside (a
+// recording, a DDS peer) is bounded by this before it runs. The message names what is wrong.
+struct EncodedImage {
+  const char *codec = ""; // "png" or "jpeg"
+  std::uint32_t width = 0, height = 0, channels = 0;
+  std::uint64_t decoded_bytes() const { return std::uint64_t(width) * height * channels; }
+};
+Result<EncodedImage> encoded_image_header(const std::uint8_t *p, std::size_t n);
+
 namespace detail {
 struct Shared;
 }
