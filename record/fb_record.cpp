@@ -34,7 +34,7 @@ int main(int argc, char **argv) {
   if (a.info->parsed())
     return record::cli::run_info(a.file);
   if (a.recover->parsed())
-    return record::cli::run_recover(a.file, a.recover_out.empty() ? a.file : a.recover_out);
+    return record::cli::run_recover(a.file, a.recover_out, a.force);
   // Chunks and frames are megabytes: malloc would mmap and munmap each one, and every munmap
   // stalls the other threads' page faults (readers that must not miss a write). Keep them.
   mallopt(M_MMAP_THRESHOLD, 256 << 20);

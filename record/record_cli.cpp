@@ -30,9 +30,13 @@ void add_options(CLI::App &app, Args &a) {
   a.info = app.add_subcommand("info", "what a recording holds (also one never finished)");
   a.info->add_option("file", a.file, "the MCAP file")->required();
   a.recover = app.add_subcommand(
-      "recover", "make a recording whose recorder was killed whole, up to its last full chunk");
+      "recover", "a complete copy of a recording that was cut short or damaged: every intact "
+                 "chunk, and a line for each part dropped");
   a.recover->add_option("file", a.file, "the MCAP file")->required();
-  a.recover->add_option("-o,--output", a.recover_out, "write here instead (default: in place)");
+  a.recover->add_option(
+      "-o,--output", a.recover_out,
+      "write here (default: FILE.recovered.mcap beside it; FILE itself: in place)");
+  a.recover->add_flag("-f,--force", a.force, "overwrite the output file if it exists");
   app.require_subcommand(0, 1);
 }
 
@@ -79,12 +83,29 @@ int run_info(const std::string &file) {
   return 0;
 }
 
-int run_recover(const std::string &in, const std::string &out) {
+// FILE.mcap -> FILE.recovered.mcap: a recovery never overwrites what it reads unless told (-o
+// FILE), so a damaged original is kept for another try.
+static std::string recovered_name(const std::string &in) {
+  std::string stem =
+      in.size() > 5 && in.substr(in.size() - 5) == ".mcap" ? in.substr(0, in.size() - 5) : in;
+  return stem + ".recovered.mcap";
+}
+
+int run_recover(const std::string &in, const std::string &out_opt, bool force) {
+  std::string out = out_opt.empty() ? recovered_name(in) : out_opt;
+  struct stat st {};
+  if (!force && out != in && ::stat(out.c_str(), &st) == 0) {
+    std::fprintf(stderr, "fb-record: recover: %s exists (-f overwrites it, -o names another)\n",
+                 printable(out).c_str());
+    return 1;
+  }
   auto end = mcap::recover(in, out, {});
   if (!end) {
     std::fprintf(stderr, "fb-record: %s\n", end.message().c_str());
     return end.code() == Errc::not_found ? 2 : 1;
   }
+  for (auto &d : end->damaged)
+    std::fprintf(stderr, "fb-record: dropped %s\n", printable(d).c_str());
   std::fprintf(stderr, "fb-record: recovered %llu of %llu bytes of %s into %s%s%s\n",
                (unsigned long long)end->valid, (unsigned long long)end->size, printable(in).c_str(),
                printable(out).c_str(),

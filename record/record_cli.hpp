@@ -20,6 +20,6 @@ struct Args {
 void add_options(CLI::App &app, Args &a);
 int run_record(Args &a, const std::atomic<bool> &stop);
 int run_info(const std::string &file);
-int run_recover(const std::string &in, const std::string &out);
+int run_recover(const std::string &in, const std::string &out, bool force);
 
 } // namespace fb::record::cli

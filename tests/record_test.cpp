@@ -123,7 +123,8 @@ TEST(Mcap, ACutFileIsReadUpToItsLastWholeChunkAndRecovered) {
   unlink(whole.c_str());
 }
 
-TEST(Mcap, ACorruptChunkOrAHostileSizeEndsTheScanThere) {
+// A damaged chunk is skipped by its length and the scan reads on: every intact chunk is read.
+TEST(Mcap, ACorruptChunkOrAHostileSizeIsSkippedAndTheRestRead) {
   std::string f = tmp_file("bad");
   auto sent = write_file(f, mcap::Compression::none, 3, 50);
   std::string bytes = slurp_file(f);
@@ -133,20 +134,31 @@ TEST(Mcap, ACorruptChunkOrAHostileSizeEndsTheScanThere) {
   bytes[second + 2] ^= 0x20;
   std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
   Scanned s = scan_file(f);
-  EXPECT_FALSE(s.end.complete);
-  EXPECT_NE(s.end.stopped.find("CRC mismatch"), std::string::npos) << s.end.stopped;
-  EXPECT_EQ(s.chunks, 1);
-  EXPECT_EQ(s.data.size(), 50u);
-  // A chunk that claims 2^40 bytes uncompressed is refused, not allocated.
-  bytes = slurp_file(f);
+  EXPECT_TRUE(s.end.complete) << "the file is finished, one chunk of it is damaged";
+  ASSERT_EQ(s.end.damaged.size(), 1u);
+  EXPECT_NE(s.end.damaged[0].find("CRC mismatch"), std::string::npos) << s.end.damaged[0];
+  EXPECT_EQ(s.chunks, 2);
+  std::vector<std::string> want(sent.begin(), sent.begin() + 50);
+  want.insert(want.end(), sent.begin() + 100, sent.end());
+  EXPECT_EQ(s.data, want) << "chunks 1 and 3, whole";
+  // A chunk that claims 2^40 bytes uncompressed is refused, not allocated, and skipped too.
   const std::size_t chunk = 8 + 9 + 4 + 4 + std::string("followball fb-record").size();
   ASSERT_EQ(bytes[chunk], '\x06') << "the first chunk follows the magic and the header";
   std::uint64_t huge = 1ull << 40;
   std::memcpy(&bytes[chunk + 9 + 16], &huge, 8);
   std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
   s = scan_file(f);
-  EXPECT_NE(s.end.stopped.find("at most 1 GiB"), std::string::npos) << s.end.stopped;
-  EXPECT_EQ(s.data.size(), 0u);
+  ASSERT_EQ(s.end.damaged.size(), 2u);
+  EXPECT_NE(s.end.damaged[0].find("at most 1 GiB"), std::string::npos) << s.end.damaged[0];
+  EXPECT_EQ(s.data, std::vector<std::string>(sent.begin() + 100, sent.end()));
+  // A chunk whose own length is wrong: the summary's chunk index says where the next one is.
+  bytes = slurp_file(f);
+  std::uint64_t wrong = 17;
+  std::memcpy(&bytes[chunk + 1], &wrong, 8);
+  std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
+  s = scan_file(f);
+  EXPECT_TRUE(s.end.complete) << s.end.stopped;
+  EXPECT_EQ(s.data, std::vector<std::string>(sent.begin() + 100, sent.end()));
   std::ofstream(f, std::ios::trunc) << "not an mcap file at all";
   auto r = mcap::scan(f, {});
   EXPECT_EQ(r.code(), Errc::invalid_argument);
@@ -256,6 +268,49 @@ TEST(FbRecord, ALiveSimSessionReadsInTheReferenceReader) {
   EXPECT_EQ(std::to_string(frame.cols) + "x" + std::to_string(frame.rows), res);
   for (auto *f : {&out, &err_file, &image})
     unlink(f->c_str());
+}
+
+// The case: one flipped bit in chunk 2 of a complete 13-chunk file. info says damaged
+// (not unfinished), recover writes every intact chunk to FILE.recovered.mcap, names what it
+// dropped, and leaves the original as it was.
+TEST(FbRecord, RecoverOfADamagedFileKeepsEveryIntactChunkInANewFile) {
+  std::string f = tmp_file("flipped"), out = f.substr(0, f.size() - 5) + ".recovered.mcap";
+  auto sent = write_file(f, mcap::Compression::zstd, 13, 100);
+  std::string bytes = slurp_file(f);
+  Scanned before = scan_file(f);
+  ASSERT_EQ(before.chunks, 13);
+  // The second chunk record: after the first (magic, header, schema, channels are outside).
+  std::size_t at = 8, chunks = 0;
+  while (chunks < 2) {
+    std::uint64_t len;
+    std::memcpy(&len, &bytes[at + 1], 8);
+    if (bytes[at] == '\x06' && ++chunks == 2)
+      break;
+    at += 9 + len;
+  }
+  bytes[at + 9 + 40] ^= 0x04; // inside its compressed records
+  std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
+  std::string text;
+  info_counts(f, &text);
+  EXPECT_NE(text.find("damaged: 1 record(s) unreadable"), std::string::npos) << text;
+  EXPECT_EQ(text.find("not finished"), std::string::npos) << text;
+  auto r = run_capture({bin("fb-record"), "recover", f});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("fb-record: dropped the record at byte " + std::to_string(at)),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("into " + out), std::string::npos) << r.err;
+  Scanned got = scan_file(out);
+  EXPECT_TRUE(got.end.complete && got.end.damaged.empty());
+  std::vector<std::string> want(sent.begin(), sent.begin() + 100);
+  want.insert(want.end(), sent.begin() + 200, sent.end());
+  EXPECT_EQ(got.data, want) << "12 of 13 chunks, every message of them";
+  EXPECT_EQ(slurp_file(f), bytes) << "the original is untouched";
+  r = run_capture({bin("fb-record"), "recover", f});
+  EXPECT_EQ(r.rc, 1) << "the output exists: " << r.err;
+  EXPECT_NE(r.err.find("exists (-f overwrites it"), std::string::npos) << r.err;
+  unlink(f.c_str());
+  unlink(out.c_str());
 }
 
 TEST(FbRecord, KilledWithSigkillItsFileIsReadableUpToItsLastChunkAndRecovers) {

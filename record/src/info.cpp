@@ -81,6 +81,7 @@ Result<Info> info(const std::string &path) {
     return end.error();
   i.complete = end->complete;
   i.stopped = end->stopped;
+  i.damaged = end->damaged;
   i.file_bytes = end->size;
   for (auto &[id, c] : chans) {
     auto d = i.metadata.find("dropped/" + c.topic);
@@ -102,10 +103,15 @@ std::string format_info(const std::string &path, const Info &i) {
   double dur = double(i.end_ns - i.start_ns) / 1e9;
   add("file:        %s (%s)\n", printable(path).c_str(), human_bytes(i.file_bytes).c_str());
   add("library:     %s\n", printable(i.library).c_str());
-  add("state:       %s\n",
-      i.complete
-          ? "complete"
-          : ("not finished: " + i.stopped + "; fb-record recover FILE makes it whole").c_str());
+  std::string state = !i.complete         ? "not finished: " + i.stopped
+                      : i.damaged.empty() ? "complete"
+                                          : "damaged: " + std::to_string(i.damaged.size()) +
+                                                " record(s) unreadable, the rest intact";
+  if (!i.complete || !i.damaged.empty())
+    state += "; fb-record recover FILE writes every intact chunk to FILE.recovered.mcap";
+  add("state:       %s\n", state.c_str());
+  for (auto &d : i.damaged)
+    add("             %s\n", printable(d).c_str());
   add("duration:    %.3f s (from %.3f s to %.3f s on the blackboard clock)\n", dur,
       double(i.start_ns) / 1e9, double(i.end_ns) / 1e9);
   std::string comps;

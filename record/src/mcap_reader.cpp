@@ -1,6 +1,7 @@
 // The MCAP reader: the data section in file order, every length checked against the bytes there
 // and every chunk's CRC and size checked after decompression; the first bad or missing byte ends
 // the scan with what was read before it (a recording cut short by kill -9 ends at a whole chunk).
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstdio>
@@ -157,6 +158,32 @@ bool footer_ok(std::string_view file, std::uint64_t summary_from) {
 
 } // namespace
 
+// The chunk start offsets the summary's chunk indexes give, sorted (empty without an intact
+// footer): where to pick up again after a record whose own length cannot be trusted.
+std::vector<std::uint64_t> indexed_chunks(std::string_view file, std::uint64_t from) {
+  std::vector<std::uint64_t> out;
+  if (!footer_ok(file, from))
+    return out;
+  In f(file.substr(file.size() - 8 - detail::kFooterBytes, detail::kFooterBytes));
+  f.u8(), f.u64();
+  In in(file.substr(0, file.size() - 8 - detail::kFooterBytes));
+  in.at = std::size_t(f.u64());
+  while (in.at < in.n) {
+    std::uint8_t op = in.u8();
+    In rec(in.take(in.u64()));
+    if (!in.ok)
+      break;
+    if (op != detail::kChunkIndex)
+      continue;
+    rec.u64(), rec.u64(); // message start and end time
+    std::uint64_t start = rec.u64();
+    if (rec.ok && start >= from && start < file.size())
+      out.push_back(start);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v) {
   ScanEnd end;
   end.size = file.size();
@@ -164,6 +191,24 @@ Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v) {
     return {Errc::invalid_argument, "not an MCAP file (no MCAP magic at its start)"};
   In in(file);
   in.at = end.valid = 8;
+  std::vector<std::uint64_t> chunks = indexed_chunks(file, 8);
+  std::uint64_t more = 0; // a file of garbage must not make a list as long as itself
+  auto note = [&](std::string what) {
+    if (end.damaged.size() < 100)
+      end.damaged.push_back(std::move(what));
+    else
+      end.damaged.back() = "... and " + std::to_string(++more) + " more damaged records";
+  };
+  // Past a record that is damaged inside but whose length is sound, the next record follows it;
+  // past one whose length is not (it runs past the file, or a chunk whose length the index
+  // contradicts), the next indexed chunk is the next place known to be a record.
+  auto resync = [&](std::uint64_t rec_at, const std::string &why) {
+    auto next = std::upper_bound(chunks.begin(), chunks.end(), rec_at);
+    std::uint64_t to = next == chunks.end() ? file.size() : *next;
+    note("bytes " + std::to_string(rec_at) + ".." + std::to_string(to) + " skipped: " + why);
+    in.at = std::size_t(to), in.ok = true;
+    return next != chunks.end();
+  };
   while (true) {
     if (in.at == in.n) {
       end.stopped = "the file ends " + at(in.at) + " without a data end (not finished)";
@@ -172,8 +217,13 @@ Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v) {
     std::uint64_t rec_at = in.at;
     std::uint8_t op = in.u8();
     std::string_view body = in.take(in.u64());
-    if (!in.ok) {
-      end.stopped = "the record " + at(rec_at) + " runs past the end of the file (cut short)";
+    bool indexed = std::binary_search(chunks.begin(), chunks.end(), rec_at);
+    if (!in.ok || (!chunks.empty() && (op == detail::kChunk) != indexed)) {
+      std::string why = !in.ok ? "the record " + at(rec_at) + " runs past the end of the file"
+                               : "the record " + at(rec_at) + " disagrees with the chunk index";
+      if (!chunks.empty() && resync(rec_at, why))
+        continue;
+      end.stopped = why + (in.ok ? "" : " (cut short)");
       break;
     }
     if (op == detail::kDataEnd) {
@@ -186,10 +236,9 @@ Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v) {
     std::string why = op == detail::kChunk        ? visit_chunk(body, v)
                       : visit_record(op, body, v) ? ""
                                                   : "its fields do not fit its length";
-    if (!why.empty()) {
-      end.stopped = "the record " + at(rec_at) + " (opcode " + std::to_string(op) + "): " + why;
-      break;
-    }
+    if (!why.empty()) // its length held: what follows it is read as usual
+      note("the record " + at(rec_at) + " (opcode " + std::to_string(op) + ", " +
+           std::to_string(body.size()) + " bytes) skipped: " + why);
     end.valid = in.at;
   }
   return end;

@@ -107,16 +107,20 @@ struct ScanEnd {
   std::uint64_t valid = 0; // bytes of the file up to the end of the last whole record
   std::uint64_t size = 0;  // bytes of the file
   std::string stopped;     // why the scan stopped before the data end ("" if it did not)
+  // Records that were skipped and the scan went on past (a chunk whose CRC fails, a record whose
+  // length the chunk index contradicts): what was lost, each with its bytes and why.
+  std::vector<std::string> damaged;
 };
 // Reads path's data section, checking the magic, every record's length and every chunk's CRC and
-// size. A truncated or corrupt tail ends the scan there (ScanEnd::stopped says what was wrong):
-// what came before was visited. Error: not an MCAP file, or unreadable.
+// size. A damaged record is skipped by its length, or (its length wrong) up to the next chunk the
+// summary's chunk index names, and listed in ScanEnd::damaged; every intact chunk is visited. A
+// truncated tail ends the scan there (ScanEnd::stopped). Error: not an MCAP file, or unreadable.
 Result<ScanEnd> scan(const std::string &path, const Visitor &v);
 // The same on a file's bytes in memory (what the fuzzer drives).
 Result<ScanEnd> scan_bytes(std::string_view file, const Visitor &v);
 // Writes to out a complete file of every schema, channel, metadata and message scan() can read in
-// in (a recording whose writer was killed): out is written beside and renamed into place only
-// when complete, so in == out is safe. Returns what the scan found.
+// in (a recording whose writer was killed, or one damaged on disk): out is written beside and
+// renamed into place only when complete. Returns what the scan found (what was dropped in it).
 Result<ScanEnd> recover(const std::string &in, const std::string &out, const WriterOptions &o);
 
 // CRC-32 (ISO-HDLC, as zlib and MCAP), continued from crc (0 to start).

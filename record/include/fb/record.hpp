@@ -77,7 +77,8 @@ struct Info {
   std::vector<std::string> components; // "Name (state)" from the last fb/registry message
   mcap::StringMap metadata;            // the "fb-record" metadata record
   bool complete = false;
-  std::string stopped; // when incomplete: where and why the readable part ends
+  std::string stopped;              // when incomplete: where and why the readable part ends
+  std::vector<std::string> damaged; // parts skipped as unreadable (the rest was read)
 };
 Result<Info> info(const std::string &path);
 std::string format_info(const std::string &path, const Info &i);
