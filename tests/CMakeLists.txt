@@ -117,7 +117,7 @@ target_link_libraries(web_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_
 target_compile_definitions(web_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                             FB_BUILD_DIR="${CMAKE_BINARY_DIR}" FB_NODE="${NODE}"
                                             FB_NPM_DIR="${CMAKE_BINARY_DIR}/npm")
-add_dependencies(web_test fbd fbctl fb-web fb-sim fb-launch fb-ballperception fb-head fb-turn
+add_dependencies(web_test fbd fbctl fb-web fb-stub-component fb-sim fb-launch fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
 gtest_discover_tests(web_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS integration
                      FIXTURES_REQUIRED npm)

@@ -9,9 +9,11 @@
 #include <poll.h>
 #include <sys/socket.h>
 
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "fb/activation.hpp"
 #include "fb_test_util.hpp"
 
 using namespace fbtest;
@@ -481,4 +483,125 @@ TEST(FbWeb, VariablesThatComeAndGoLeaveNoThreadsBehind) {
   EXPECT_LE(proc_status(web.c.pid, "Threads:"), most)
       << "1800 variables came and went, 300 at a time";
   EXPECT_LE(most, 12) << "its own 5 or so and 3 readers of 128 for 300 variables";
+}
+
+namespace {
+
+// fbd with one registered stub component, Stub (its parameter gain in [0, 10], default 1).
+struct StubSession {
+  Fbd fbd;
+  Child stub;
+  StubSession() {
+    EXPECT_TRUE(fbd.ready());
+    stub = Child({bin("fb-stub-component"), "-b", fbd.name(), "--name", "Stub"});
+    auto bb = fbd.attach("probe");
+    EXPECT_TRUE(eventually([&] { return component(bb, "Stub").ok(); }));
+  }
+  double gain() {
+    auto bb = fbd.attach("probe");
+    auto s = bb.get("Stub/param/gain");
+    return s && s->seq ? std::get<double>(s->value) : 1.0;
+  }
+};
+
+} // namespace
+
+// [guard] 1: a page of another origin, open in the operator's browser, reaches neither of fb-web's
+// sockets (the Foxglove one accepted any Origin): both are refused and nothing is steered.
+TEST(FbWeb, APageOfAnotherOriginReachesNeitherSocket) {
+  StubSession s;
+  Web web(s.fbd.name(), {"--foxglove-port", "0", "--allow-write", "*"});
+  ASSERT_GT(web.fox, 0);
+  std::string err;
+  json r = node("web_attack.mjs", {"cross-origin", web.url(), std::to_string(web.fox)}, &err);
+  ASSERT_TRUE(r.is_object()) << err;
+  EXPECT_EQ(r["page"], "refused") << r.dump();
+  EXPECT_EQ(r["fox"], "refused") << r.dump();
+  EXPECT_EQ(s.gain(), 1.0) << "nothing was steered";
+  EXPECT_NE(web.err().find("origin '" + r["attacker"].get<std::string>().substr(0, 21)),
+            std::string::npos)
+      << web.err();
+  // The page's own origin, and one named by --allow-origin, may open the Foxglove socket.
+  Web named(s.fbd.name(), {"--foxglove-port", "0", "--allow-origin", "https://app.foxglove.dev"});
+  for (std::string origin : {"http://127.0.0.1:" + std::to_string(named.port),
+                             std::string("https://app.foxglove.dev")}) {
+    RawWs fox(named.fox);
+    std::string head = fox.handshake(named.fox, "/",
+                                     "Origin: " + origin +
+                                         "\r\nSec-WebSocket-Protocol: foxglove.websocket.v1\r\n");
+    EXPECT_EQ(head.rfind("HTTP/1.1 101", 0), 0u) << origin << ": " << head;
+  }
+}
+
+// [guard] 2: a process that holds nothing rewrites a component's contract with markup; the page
+// shows it as text, and no script it carries runs (text nodes, and the CSP allows no inline one).
+TEST(FbWeb, AHostileContractIsShownAsTextAndRunsNothing) {
+  StubSession s;
+  Web web(s.fbd.name(), {"--allow-write", "*"});
+  const std::string evil = "<img src=x onerror=\"window.__pwned=1\">";
+  json contract = {{"doc", evil},
+                   {"inputs", {{{"name", evil}, {"type", evil}, {"doc", evil}, {"min", evil}}}},
+                   {"outputs", json::array()}};
+  std::string text = contract.dump();
+  {
+    auto bb = s.fbd.attach("intruder");
+    auto h = bb.find("Stub/contract");
+    ASSERT_TRUE(h);
+    auto loan = bb.loan(*h, text.size());
+    ASSERT_TRUE(loan);
+    std::memcpy(loan->data().data(), text.data(), text.size());
+    loan->header().size = std::uint32_t(text.size());
+    ASSERT_TRUE(bb.publish(std::move(*loan)));
+  }
+  std::string err;
+  json r = node("web_attack.mjs", {"xss", web.url(), "Stub"}, &err);
+  ASSERT_TRUE(r.is_object()) << err;
+  EXPECT_EQ(r["pwned"], 0) << r.dump();
+  EXPECT_EQ(r["images"], 0) << "no element was made of the contract's text";
+  EXPECT_NE(r["contract_text"].get<std::string>().find(evil), std::string::npos) << r.dump();
+  std::string page = http_get(web.port, "GET /");
+  EXPECT_NE(page.find("Content-Security-Policy: default-src 'none'; script-src 'self'"),
+            std::string::npos)
+      << page.substr(0, 600);
+  EXPECT_EQ(page.find("<script>"), std::string::npos) << "no inline script";
+}
+
+// Bound beyond loopback, steering needs the token fb-web prints; without it a client reads only.
+TEST(FbWeb, BeyondLoopbackSteeringNeedsThePrintedToken) {
+  StubSession s;
+  std::string err_file = "/tmp/" + unique_name("webtok") + ".err";
+  int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child c({bin("fb-web"), "-b", s.fbd.name(), "--port", "0", "--bind", "0.0.0.0", "--allow-write",
+           "modulate:Stub"},
+          fd);
+  ::close(fd);
+  std::string token;
+  int port = 0;
+  ASSERT_TRUE(eventually([&] {
+    std::string e = slurp_file(err_file);
+    auto at = e.find("http://0.0.0.0:"), t = e.find("/?token=");
+    if (at == std::string::npos || t == std::string::npos)
+      return false;
+    port = std::atoi(e.c_str() + at + 15);
+    token = e.substr(t + 8, 32);
+    return true;
+  })) << slurp_file(err_file);
+  EXPECT_EQ(token.find_first_not_of("0123456789abcdef"), std::string::npos) << token;
+  const std::string cmd =
+      R"({"type":"command","id":5,"verb":"modulate","component":"Stub","params":{"gain":3}})";
+  for (std::string path : {std::string("/ws"), "/ws?token=" + std::string(32, '0')}) {
+    RawWs ws(port);
+    ASSERT_EQ(ws.handshake(port, path, "").rfind("HTTP/1.1 101", 0), 0u);
+    ASSERT_TRUE(ws.send_text(cmd));
+    EXPECT_TRUE(ws.read_until(R"("id":5)", std::chrono::milliseconds(5000)));
+    EXPECT_NE(ws.got.find(R"("ok":false)"), std::string::npos) << path << ": " << ws.got;
+  }
+  EXPECT_EQ(s.gain(), 1.0);
+  RawWs ws(port);
+  ASSERT_EQ(ws.handshake(port, "/ws?token=" + token, "").rfind("HTTP/1.1 101", 0), 0u);
+  ASSERT_TRUE(ws.send_text(cmd));
+  EXPECT_TRUE(ws.read_until(R"("id":5)", std::chrono::milliseconds(5000)));
+  EXPECT_NE(ws.got.find(R"("ok":true)"), std::string::npos) << ws.got;
+  EXPECT_TRUE(eventually([&] { return s.gain() == 3.0; }));
+  unlink(err_file.c_str());
 }

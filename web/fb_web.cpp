@@ -32,6 +32,12 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(0.1, 60.0));
   app.add_option("--jpeg-quality", c.quality, "JPEG quality of the camera, 1..100")
       ->check(CLI::Range(1, 100));
+  app.add_option("--allow-origin", c.allow_origins,
+                 "a browser origin besides the page's own that may connect, e.g. "
+                 "https://app.foxglove.dev (exact match)");
+  app.add_option("--token", c.token,
+                 "steering needs ?token=T on the URL (default: none on loopback, a random one "
+                 "printed at start when bound beyond it)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

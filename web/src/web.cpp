@@ -6,6 +6,7 @@
 #include "fb/web.hpp"
 
 #include <arpa/inet.h>
+#include <sys/random.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -15,6 +16,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <thread>
 
 #include "components.hpp"
@@ -26,6 +28,7 @@
 namespace fb::web {
 
 extern const char kIndexHtml[];
+extern const char kAppJs[];
 
 namespace {
 
@@ -36,6 +39,7 @@ struct Job {
   ConnId conn;
   std::uint32_t id;
   std::string command;
+  bool steers; // the client gave the token (or none is needed): --allow-write applies
 };
 
 // A browser's Host must name this machine: an address, localhost or its host name. A site that
@@ -77,10 +81,11 @@ private:
     std::unique_ptr<fox::Session> fox;
     double last_ms = -1e18;
     bool timer = false;
+    bool steers = false;
     void text(std::string m) override { s->ws_.send(id, false, m); }
     void binary(std::string m) override { s->ws_.send(id, true, m); }
     void steer(std::uint32_t call, std::string command) override {
-      s->enqueue({id, call, std::move(command)});
+      s->enqueue({id, call, std::move(command), steers});
     }
   };
 
@@ -88,7 +93,7 @@ private:
   HttpReply http(const std::string &path, const std::string &host);
   bool accept(Endpoint e, const std::string &path, const std::string &origin,
               const std::string &host, std::string &why) const;
-  void open(Endpoint e, ConnId id);
+  void open(Endpoint e, ConnId id, const std::string &path);
   void message(ConnId id, bool binary, const std::string &payload);
   void flush_all();
   void flush(ConnId id);
@@ -112,7 +117,7 @@ Handlers Server::handlers() {
   h.http = [this](const std::string &p, const std::string &host) { return http(p, host); };
   h.accept = [this](Endpoint e, const std::string &p, const std::string &o, const std::string &ho,
                     std::string &why) { return accept(e, p, o, ho, why); };
-  h.open = [this](Endpoint e, ConnId id) { open(e, id); };
+  h.open = [this](Endpoint e, ConnId id, const std::string &p) { open(e, id, p); };
   h.message = [this](ConnId id, bool b, const std::string &p) { message(id, b, p); };
   h.close = [this](ConnId id) { clients_.erase(id); };
   return h;
@@ -125,39 +130,79 @@ HttpReply Server::http(const std::string &path, const std::string &host) {
   std::string p = path.substr(0, path.find('?'));
   if (p == "/" || p == "/index.html")
     return {200, "text/html; charset=utf-8", kIndexHtml};
+  if (p == "/app.js")
+    return {200, "text/javascript; charset=utf-8", kAppJs};
   if (p == "/api/components")
     return {200, "application/json", hub_.components().first};
   return {404, "text/plain; charset=utf-8",
           "fb-web: no page '" + p + "' (the monitor is at /, its live feed at /ws)\n"};
 }
 
-// The page's socket steers the robot when --allow-write says so: a page of another site that the
-// user's browser opens must not reach it (cross-site WebSocket hijacking), so a browser's Origin
-// must be this server. Clients that are no browser send no Origin.
+// Both sockets reach the robot (the page's steers what --allow-write names, Foxglove's reads
+// every topic and calls fb/steer), so a page of another site that the user's browser opens must
+// reach neither (cross-site WebSocket hijacking): a browser's Origin must be the page's own or
+// one named by --allow-origin, and its Host this machine (DNS rebinding). Clients that are no
+// browser send no Origin; off loopback, the token guards their steering (open()).
 bool Server::accept(Endpoint e, const std::string &path, const std::string &origin,
                     const std::string &host, std::string &why) const {
-  if (e == Endpoint::foxglove)
-    return true;
-  if (path.substr(0, path.find('?')) != "/ws") {
+  if (e == Endpoint::page && path.substr(0, path.find('?')) != "/ws") {
     why = "no WebSocket at '" + path + "' (the page's is /ws)";
     return false;
   }
-  if (!origin.empty() && origin != "http://" + host) {
-    why = "origin '" + origin + "' is not this server (http://" + host + ")";
+  if (origin.empty())
+    return true;
+  if (!host_ok(host, why))
     return false;
-  }
-  return origin.empty() || host_ok(host, why);
+  std::string name = host.substr(0, host[0] == '[' ? host.find(']') + 1 : host.rfind(':'));
+  std::string page = "http://" + name + ":" + std::to_string(ws_.port(Endpoint::page));
+  if (origin == page || (e == Endpoint::page && origin == "http://" + host))
+    return true;
+  for (auto &o : cfg_.allow_origins)
+    if (origin == o)
+      return true;
+  why = "origin '" + origin + "' is not this server's page (" + page +
+        "; fb-web --allow-origin ORIGIN admits another)";
+  return false;
 }
 
-void Server::open(Endpoint e, ConnId id) {
+// 128 bits from the kernel, as hex.
+std::string random_token() {
+  unsigned char b[16] = {};
+  if (getrandom(b, sizeof b, 0) != ssize_t(sizeof b))
+    throw std::runtime_error("fb-web: no random bytes for a token");
+  std::string t;
+  for (unsigned char x : b) {
+    t += "0123456789abcdef"[x >> 4];
+    t += "0123456789abcdef"[x & 15];
+  }
+  return t;
+}
+
+// The value of key in a request path's query string ("" if absent).
+std::string query_value(const std::string &path, const std::string &key) {
+  auto q = path.find('?');
+  for (std::size_t at = q; at != std::string::npos && at + 1 < path.size();) {
+    std::size_t from = at + 1, next = path.find('&', from);
+    std::string kv = path.substr(from, next == std::string::npos ? std::string::npos : next - from);
+    if (kv.rfind(key + "=", 0) == 0)
+      return kv.substr(key.size() + 1);
+    at = next;
+  }
+  return {};
+}
+
+void Server::open(Endpoint e, ConnId id, const std::string &path) {
   auto c = std::make_unique<Client>();
   c->s = this, c->id = id;
+  // Without the token a client watches and steers nothing: its allow list is empty.
+  const std::vector<std::string> none;
+  c->steers = cfg_.token.empty() || query_value(path, "token") == cfg_.token;
+  const auto &allow = c->steers ? cfg_.allow : none;
   if (e == Endpoint::page) {
-    c->page = std::make_unique<PageSession>(hub_, cfg_.allow, cfg_.bb_name, cfg_.var_hz);
+    c->page = std::make_unique<PageSession>(hub_, allow, cfg_.bb_name, cfg_.var_hz);
     c->page->open(*c);
   } else {
-    c->fox =
-        std::make_unique<fox::Session>(hub_, channels_, cfg_.allow, cfg_.bb_name, "Camera/image");
+    c->fox = std::make_unique<fox::Session>(hub_, channels_, allow, cfg_.bb_name, "Camera/image");
     c->fox->open(*c);
   }
   clients_[id] = std::move(c);
@@ -247,7 +292,8 @@ void Server::steer_loop() {
       j = std::move(jobs_.front());
       jobs_.pop_front();
     }
-    Reply r = steer(hub_.bb(), cfg_.allow, cfg_.bb_name, j.command);
+    const std::vector<std::string> none;
+    Reply r = steer(hub_.bb(), j.steers ? cfg_.allow : none, cfg_.bb_name, j.command);
     if (!r.ok)
       std::fprintf(stderr, "fb-web: refused %s: %s\n", j.command.substr(0, 200).c_str(),
                    r.message.c_str());
@@ -286,9 +332,17 @@ int Server::run(const std::atomic<bool> &stop) {
   std::string allow;
   for (auto &a : cfg_.allow)
     allow += " " + a;
-  std::fprintf(stderr, "fb-web: http://%s:%d/ on blackboard '%s'%s; allow-write%s\n",
-               cfg_.bind.c_str(), ws_.port(Endpoint::page), cfg_.bb_name.c_str(), fox.c_str(),
-               allow.empty() ? " (none: read-only)" : allow.c_str());
+  // Beyond loopback anyone on the network can connect: steering then needs a secret the start
+  // line hands to the operator (as Jupyter does).
+  bool loopback = cfg_.bind.rfind("127.", 0) == 0 || cfg_.bind == "::1" || cfg_.bind == "localhost";
+  if (cfg_.token.empty() && !loopback && !cfg_.allow.empty())
+    cfg_.token = random_token();
+  std::string query = cfg_.token.empty() ? "" : "?token=" + cfg_.token;
+  if (!fox.empty() && !query.empty())
+    fox += "/" + query;
+  std::fprintf(stderr, "fb-web: http://%s:%d/%s on blackboard '%s'%s; allow-write%s\n",
+               cfg_.bind.c_str(), ws_.port(Endpoint::page), query.c_str(), cfg_.bb_name.c_str(),
+               fox.c_str(), allow.empty() ? " (none: read-only)" : allow.c_str());
   hub_.start([this] {
     if (!hub_.alive())
       gone_ = true;

@@ -40,7 +40,7 @@ struct WsServer::Impl {
     s.set_open_handler([this, &s, e](const Hdl &hdl) {
       ConnId id = next++;
       conns[id] = hdl, ids[hdl] = id, of[id] = &s;
-      guard([&] { h.open(e, id); });
+      guard([&] { h.open(e, id, s.get_con_from_hdl(hdl)->get_resource()); });
     });
     auto gone = [this](const Hdl &hdl) {
       auto it = ids.find(hdl);
@@ -102,6 +102,12 @@ struct WsServer::Impl {
       c->append_header("Content-Type", r.content_type);
       c->append_header("Cache-Control", "no-store");
       c->append_header("X-Content-Type-Options", "nosniff");
+      // The page's script is its own file: no inline script runs, so a value that reaches the
+      // page as markup (a hostile contract) cannot run as code in the page's origin.
+      c->append_header("Content-Security-Policy",
+                       "default-src 'none'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+                       "img-src 'self' blob: data:; connect-src 'self'; base-uri 'none'; "
+                       "form-action 'none'; frame-ancestors 'none'");
       c->set_body(r.body);
     });
   }

@@ -27,7 +27,8 @@ struct Handlers {
   std::function<bool(Endpoint, const std::string &path, const std::string &origin,
                      const std::string &host, std::string &why)>
       accept;
-  std::function<void(Endpoint, ConnId)> open;
+  // A connection taken: path is its request's (query string included).
+  std::function<void(Endpoint, ConnId, const std::string &path)> open;
   std::function<void(ConnId, bool binary, const std::string &payload)> message;
   std::function<void(ConnId)> close;
 };
