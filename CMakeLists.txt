@@ -12,7 +12,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(FB_SANITIZE "address,undefined | thread | empty" "")
 if(FB_SANITIZE)
-  add_compile_options(-fsanitize=${FB_SANITIZE} -fno-omit-frame-pointer -g)
+  # No -g here: the build type's flags say how much debug information (scripts/test: line tables).
+  add_compile_options(-fsanitize=${FB_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${FB_SANITIZE})
 endif()
 # -Wno-restrict: GCC 12 false positive in std::string (GCC bug 105329).

@@ -81,6 +81,9 @@ TEST(Guard, OnlyTheOwnerRemovesAVariableWhileItLives) {
   ASSERT_EQ(reap(gone), 0);
   r = run_capture({bin("fbctl"), "-b", fbd.name(), "rm", "Dead/x"});
   EXPECT_EQ(r.rc, 0) << r.err;
+  // fbd's own health variables are fbd's.
+  r = run_capture({bin("fbctl"), "-b", fbd.name(), "rm", "sys/vars/capacity"});
+  EXPECT_NE(r.err.find("'sys/vars/capacity' belongs to fbd"), std::string::npos) << r.err;
 }
 
 // Item 3 on a real component: the actuator's command, a ranged parameter and the frequency stay;

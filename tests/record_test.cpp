@@ -653,7 +653,10 @@ TEST(FbReplay, AnImageBombIsRefusedFromItsHeaderBeforeDecoding) {
     for (int i = 3; i >= 0; --i)
       png += char((v >> (8 * i)) & 0xff);
   png += std::string("\x08\x02\x00\x00\x00", 5) + std::string(4, '\0'); // RGB 8-bit, a CRC
-  png += std::string("\0\0\0\x0cIDAT\x78\x9c\xed\xc1\x01\x0d\0\0\0\xc2\xa0\xf7\x4f", 24);
+  static const char idat[] = "\0\0\0\x0c"
+                             "IDAT"
+                             "\x78\x9c\xed\xc1\x01\x0d\0\0\0\xc2\xa0\xf7\x4f";
+  png += std::string(idat, sizeof idat - 1); // a deflate stream's start: no decoder gets this far
   png += std::string(400, '\0');
   std::string f = tmp_file("bomb");
   {

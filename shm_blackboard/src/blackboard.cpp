@@ -183,6 +183,8 @@ void detail::take_ownership(const Shared &s, VarSlot &v) {
 // safe value, the owner's own writes. The owner's death frees the name.
 static std::string remove_refusal(const Shared &s, const VarSlot &v, std::string_view name) {
   std::string n(name);
+  if (v.reserved.load() && !s.owner)
+    return "'" + n + "' belongs to fbd";
   if (std::uint32_t a = v.actuator.load(); a != 0 && a <= std::uint32_t(kMaxActuators)) {
     const ActSlot &as = s.acts()[a - 1];
     return "'" + n + "' is the command of actuator '" +
