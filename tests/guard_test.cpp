@@ -177,7 +177,10 @@ TEST(Guard, ASlotHogCannotLockTheOperatorOut) {
   EXPECT_EQ(r.rc, 0) << r.err;
   r = run_capture({bin("fbctl"), "-b", fbd.name(), "deactivate", "Stub"});
   EXPECT_EQ(r.rc, 0) << r.err;
-  EXPECT_EQ(component(bb, "Stub")->state, ComponentState::inactive);
+  EXPECT_TRUE(eventually([&] { // deactivate returns once asked; the component then stops
+    auto c = component(bb, "Stub");
+    return c && c->state == ComponentState::inactive;
+  }));
   hold.release();
   for (pid_t p : hogs)
     EXPECT_EQ(reap(p), 0);
