@@ -208,8 +208,14 @@ void WsServer::stop() {
         d_->ep(Endpoint(e)).stop_listening(ec);
     for (auto &[id, hdl] : std::map<ConnId, Hdl>(d_->conns))
       d_->of[id]->close(hdl, websocketpp::close::status::going_away, "fb-web stops", ec);
-    after(200, [this] { d_->io.stop(); }); // the close frames go out first
+    stop_when_closed(40); // the close frames go out first: 200 ms at most, none if no client
   });
+}
+
+void WsServer::stop_when_closed(int tries) {
+  if (d_->conns.empty() || tries <= 0)
+    return d_->io.stop();
+  after(5, [this, tries] { stop_when_closed(tries - 1); });
 }
 
 } // namespace fb::web

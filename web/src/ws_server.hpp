@@ -57,6 +57,7 @@ public:
   void stop();
 
 private:
+  void stop_when_closed(int tries);
   struct Impl;
   std::unique_ptr<Impl> d_;
 };
