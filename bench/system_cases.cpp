@@ -191,33 +191,67 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
 
 // --- fb-sim real-time factor: lockstep, as fast as the machine allows ---------------------------
 
+namespace {
+
+// One lockstep fb-sim run: its real-time factor as it reports it (0 if it did not).
+double one_sim_rtf(const std::string &bin_dir, double secs, bool camera, bool nao) {
+  FbdProc fbd(bin_dir, {"--clock", "external"});
+  std::optional<Proc> posture;
+  if (nao) { // the joint loop closed through the blackboard: fb-posture at LoLA's 83 Hz
+    posture.emplace(std::vector<std::string>{bin_dir + "/fb-posture", "-b", fbd.name});
+    const std::string act =
+        "'" + bin_dir + "/fbctl' -b " + fbd.name + " activate Posture >/dev/null 2>&1";
+    for (int i = 0; i < 200 && std::system(act.c_str()) != 0; ++i) // until it has registered
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::string cmd = "'" + bin_dir + "/fb-sim' -b " + fbd.name + " --lockstep --duration " +
+                    std::to_string(secs) + (camera ? "" : " --no-camera") +
+                    (nao ? " --model nao" : "") + " 2>&1";
+  FILE *f = popen(cmd.c_str(), "r");
+  char line[512];
+  double rtf = 0, wall = 0, sim = 0;
+  while (f && std::fgets(line, sizeof line, f))
+    if (std::sscanf(line, "fb-sim: %lf s simulated in %lf s (real-time factor %lf", &sim, &wall,
+                    &rtf) == 3)
+      break;
+  if (f)
+    pclose(f);
+  return rtf;
+}
+
+} // namespace
+
+// The planar model and the articulated Nao, with and without the camera, in one run on one
+// machine (Simbody's speed differs ~3x between machines of this kind: compare rows, not runs).
 std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
   std::vector<Stats> out;
-  for (bool camera : {true, false}) {
-    FbdProc fbd(bin_dir, {"--clock", "external"});
-    std::string cmd = "'" + bin_dir + "/fb-sim' -b " + fbd.name + " --lockstep --duration " +
-                      std::to_string(secs) + (camera ? "" : " --no-camera") + " 2>&1";
-    FILE *f = popen(cmd.c_str(), "r");
-    char line[512];
-    double rtf = 0, wall = 0, sim = 0;
-    while (f && std::fgets(line, sizeof line, f))
-      if (std::sscanf(line, "fb-sim: %lf s simulated in %lf s (real-time factor %lf", &sim, &wall,
-                      &rtf) == 3)
-        break;
-    if (f)
-      pclose(f);
-    Stats s;
-    s.case_name = "sim_rtf";
-    s.system = camera ? "fb-sim-640x480@30" : "fb-sim-physics";
-    s.unit = "x";
-    s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
-    s.n = 1;
-    s.method = std::to_string(secs) +
-               " s of sim time in lockstep (fbd --clock external, no component), " +
-               (camera ? "640x480 BGR frames rendered at 30 fps into Camera/image" : "no camera") +
-               "; figure = sim time / wall time of the fb-sim process";
-    out.push_back(s);
-  }
+  double planar[2] = {0, 0};
+  for (bool nao : {false, true})
+    for (bool camera : {true, false}) {
+      const double rtf = one_sim_rtf(bin_dir, secs, camera, nao);
+      Stats s;
+      s.case_name = "sim_rtf";
+      s.system = std::string(nao ? "fb-sim-nao" : "fb-sim") + (camera ? "-640x480@30" : "-physics");
+      s.unit = "x";
+      s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
+      s.n = 1;
+      s.method =
+          std::to_string(secs) + " s of sim time in lockstep (fbd --clock external), " +
+          (camera ? "640x480 BGR frames rendered at 30 fps into Camera/image" : "no camera") +
+          "; figure = sim time / wall time of the fb-sim process";
+      if (!nao) {
+        planar[camera ? 0 : 1] = rtf;
+        s.method += "; the planar model (a rigid body on a prescribed walk), no component";
+      } else {
+        char r[160];
+        std::snprintf(r, sizeof r,
+                      "; the articulated Nao (--model nao), fb-posture holding it at 83 Hz "
+                      "through the blackboard; %.3f of the planar model's figure; aim >= 5x",
+                      planar[camera ? 0 : 1] > 0 ? rtf / planar[camera ? 0 : 1] : 0.0);
+        s.method += r;
+      }
+      out.push_back(s);
+    }
   return out;
 }
 

@@ -30,6 +30,9 @@ foreach(c ball_perception head turn go_straight follow_ball)
   target_link_libraries(fb-${exe} PRIVATE fb_followball)
 endforeach()
 target_link_libraries(fb-ballperception PRIVATE ${OpenCV_LIBS})
+# The body's joints (fb/nao/joints.hpp): the standing posture, held at LoLA's cycle.
+add_executable(fb-posture motion/posture.cpp)
+target_link_libraries(fb-posture PRIVATE fb_component fb_nao_io)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 # The referee fb-eval adds to each run (a component: it steps in lockstep after the behaviour).
 add_executable(fb-judge eval/judge.cpp)

@@ -6,7 +6,7 @@ pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 # Simbody 3.7's headers do not compile as C++20 with g++ 12, and Debian built it without NDEBUG
 # (some inline classes change layout under NDEBUG: Release builds would segfault in
 # realizeTopology()). So the one file that includes Simbody is C++17 with -UNDEBUG.
-add_library(fb_sim_world STATIC world.cpp)
+add_library(fb_sim_world STATIC world.cpp nao_world.cpp nao_parts.cpp)
 set_target_properties(fb_sim_world PROPERTIES CXX_STANDARD 17 POSITION_INDEPENDENT_CODE ON)
 target_compile_options(fb_sim_world PRIVATE -UNDEBUG -Wno-array-bounds)
 target_include_directories(fb_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -2,8 +2,9 @@
 // world, renders the active camera into Camera/image (zero-copy, at Camera/fps), publishes joint
 // positions, odometry, Motion/Synchro and ground truth under sim/, and writes a CSV trajectory
 // and a top-down PNG of the run (the session: session.cpp).
-//   fb-sim [-b NAME] [--scenario FILE] [--realtime | --lockstep] [--duration S] [--csv F] [--png F]
-//          [--no-camera] [--command-timeout S] [--until VAR=VALUE [--hold S]]
+//   fb-sim [-b NAME] [--scenario FILE] [--model planar|nao] [--realtime | --lockstep]
+//          [--duration S] [--csv F] [--png F] [--no-camera] [--command-timeout S]
+//          [--until VAR=VALUE [--hold S]]
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
@@ -26,6 +27,10 @@ int main(int argc, char **argv) {
   o.bb_name = fb::Blackboard::default_name();
   app.add_option("-b,--blackboard", o.bb_name, "blackboard name");
   app.add_option("--scenario", o.scenario, "scenario file (TOML)");
+  app.add_option("--model", o.model,
+                 "planar (a rigid body on a prescribed walk: fast) or nao (the articulated Nao: "
+                 "25 joints, motors, contact); overrides the scenario's")
+      ->check(CLI::IsMember({"planar", "nao"}));
   app.add_flag("--realtime", o.realtime, "pace to the wall clock");
   app.add_flag("--lockstep", o.lockstep,
                "drive the blackboard clock with sim time (fbd --clock external)");

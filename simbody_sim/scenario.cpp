@@ -36,8 +36,8 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
     throw BadScenario{file + ": " + e.what()};
   }
   for (auto &[k, v] : t) {
-    static const char *known[] = {"robot", "head", "ball",     "camera",   "field",
-                                  "noise", "blur", "lighting", "duration", "seed"};
+    static const char *known[] = {"robot", "head",     "ball",     "camera", "field", "noise",
+                                  "blur",  "lighting", "duration", "seed",   "model"};
     bool ok = false;
     for (auto *n : known)
       ok |= k.str() == n;
@@ -45,7 +45,8 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
       throw BadScenario{
           file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" +
           std::string(k.str()) +
-          "' (expected robot, head, ball, camera, field, noise, blur, lighting, duration, seed)"};
+          "' (expected robot, head, ball, camera, field, noise, blur, lighting, duration, seed, "
+          "model)"};
   }
   auto tab = [&](const char *k) -> const toml::table * {
     const toml::node *n = t.get(k);
@@ -92,11 +93,30 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
   if (s.lighting < 0.1 || s.lighting > 3)
     throw BadScenario{file + ": key 'lighting': expected a brightness factor in 0.1..3 (1 = as "
                              "rendered)"};
+  if (auto *m = t.get("model"))
+    if (!m->is_string() || !parse_model(m->as_string()->get(), s.world.model))
+      throw BadScenario{file + ":" + std::to_string(m->source().begin.line) +
+                        ": key 'model': expected \"planar\" (the fast rigid body) or \"nao\" (the "
+                        "articulated Nao)"};
   double seed = num(t, "seed", 1, "", file);
   if (seed < 0 || seed != std::floor(seed))
     throw BadScenario{file + ": key 'seed': expected an integer >= 0"};
   s.seed = std::uint64_t(seed);
   return s;
+}
+
+bool parse_model(const std::string &s, Model &m) {
+  if (s == "planar")
+    m = Model::planar;
+  else if (s == "nao")
+    m = Model::nao;
+  else
+    return false;
+  return true;
+}
+
+const char *model_name(Model m) {
+  return m == Model::nao ? "nao" : "planar";
 }
 
 Scenario load_scenario(const std::string &file) {

@@ -11,6 +11,8 @@
 #include "fb/nao/camera.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
+#include "fb/nao/joints.hpp"
+#include "nao_world.hpp"
 #include "render.hpp"
 #include "scenario.hpp"
 #include "trajectory.hpp"
@@ -21,7 +23,7 @@ namespace fb::sim {
 namespace {
 
 using namespace std::chrono_literals;
-constexpr double kDt = 0.01;         // the physics and publishing step, s
+constexpr double kPlanarDt = 0.01;   // the planar model's physics and publishing step, s
 constexpr int kPictureEvery = 10;    // steps between points of the PNG's paths
 constexpr auto kStepClockWait = 30s; // a lockstep tick that takes longer is an error
 
@@ -38,8 +40,16 @@ struct Failed {
 class Session {
 public:
   Session(const SessionOptions &o, Blackboard &bb, Scenario sc)
-      : o_(o), bb_(bb), sc_(std::move(sc)), world_(sc_.world), traj_(o.csv),
+      : o_(o), bb_(bb), sc_(std::move(sc)), traj_(o.csv),
         stale_ns_(std::uint64_t(std::llround(o.command_timeout * 1e9))) {
+    if (sc_.world.model == Model::nao) {
+      auto n = std::make_unique<NaoWorld>(sc_.world);
+      nao_ = n.get();
+      plant_ = std::move(n);
+      dt_ = nao::kCycle; // LoLA's cycle: sensors out and commands in, every 12 ms
+    } else {
+      plant_ = std::make_unique<World>(sc_.world);
+    }
     if (sc_.field == "2009")
       field_.length = 6, field_.width = 4;
     look_.noise_sigma = sc_.noise;
@@ -63,8 +73,11 @@ private:
     return *h;
   }
   void declare();
+  void declare_joints();
   void publish(double t);
-  void render_frame(const Pose2 &r, const std::array<double, 3> &b);
+  void publish_joints();
+  void take_joint_commands(bool head_commanded);
+  void render_frame(const std::array<double, 3> &b);
   bool until_holds();
   bool until_done(double t);
   bool stale(Handle h);
@@ -75,13 +88,18 @@ private:
   const SessionOptions &o_;
   Blackboard &bb_;
   Scenario sc_;
-  World world_;
+  std::unique_ptr<Plant> plant_;
+  NaoWorld *nao_ = nullptr; // plant_, when it is the articulated Nao
+  double dt_ = kPlanarDt;
   Field field_;
   Look look_;
   Trajectory traj_;
   const std::uint64_t stale_ns_;
   Handle image_, yaw_pos_, pitch_pos_, odo_, synchro_, active_cam_, resolution_, fps_, colorspace_;
-  In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_;
+  In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_, joint_cmd_, joint_stiff_;
+  Handle joint_pos_, joint_current_, gyro_, accel_, angles_, fsr_l_, fsr_r_, cycle_;
+  std::array<Handle, nao::v6::kJoints> joint_each_{};
+  bool joints_stopped_ = true;
   Handle yaw_s_, pitch_s_;
   Handle gt_robot_, gt_ball_, gt_dist_, gt_bearing_, gt_time_, clamped_, done_h_, stale_h_,
       model_h_, until_at_;
@@ -93,7 +111,7 @@ private:
   double last_dist_ = 0, last_bearing_ = 0; // the ball as publish() last saw it
   std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
-  std::uint64_t frame_ = 0;
+  std::uint64_t frame_ = 0, cycle_count_ = 0;
   double next_frame_ = 0, render_s_ = 0, physics_s_ = 0, lockstep_s_ = 0, publish_s_ = 0,
          last_t_ = 0;
 };
@@ -122,6 +140,7 @@ void Session::declare() {
   gt_time_ = decl("sim/time_s", Type::float64);
   clamped_ = decl("sim/clamped", Type::int64);
   done_h_ = decl("sim/done", Type::boolean);
+  (void)bb_.write(decl("sim/model", Type::string), std::string(model_name(sc_.world.model)));
   model_h_ = decl(nao::kCameraModel, Type::string);
   (void)bb_.write(model_h_, sc_.camera == "v4" ? std::string("v4") : std::string("v3"));
   stale_h_ = decl("sim/stale_stops", Type::int64);
@@ -136,17 +155,52 @@ void Session::declare() {
   preset(resolution_, std::string("640x480"));
   preset(fps_, std::int64_t(30));
   preset(colorspace_, std::string("BGR"));
+  if (nao_)
+    declare_joints();
+}
+
+// The joint-level contract (fb/nao/joints.hpp): sensors written every cycle, commands read.
+void Session::declare_joints() {
+  for (std::size_t j = 0; j < nao::v6::kJoints; ++j)
+    joint_each_[j] = decl(nao::joint_variable(j), Type::float64);
+  joint_pos_ = decl(nao::kJointPosition, Type::vector);
+  joint_current_ = decl(nao::kJointCurrent, Type::vector);
+  gyro_ = decl(nao::kImuGyroscope, Type::vector);
+  accel_ = decl(nao::kImuAccelerometer, Type::vector);
+  angles_ = decl(nao::kImuAngles, Type::vector);
+  fsr_l_ = decl(nao::kFsrLeft, Type::vector);
+  fsr_r_ = decl(nao::kFsrRight, Type::vector);
+  cycle_ = decl(nao::kJointCycle, Type::int64);
+  joint_cmd_ = {decl(nao::kJointCommand, Type::vector)};
+  joint_stiff_ = {decl(nao::kJointStiffness, Type::vector)};
+}
+
+void Session::publish_joints() {
+  auto vec = [](const auto &a) { return std::vector<double>(a.begin(), a.end()); };
+  const auto q = nao_->joint_positions();
+  (void)bb_.write(joint_pos_, vec(q));
+  for (std::size_t j = 0; j < q.size(); ++j)
+    (void)bb_.write(joint_each_[j], q[j]);
+  (void)bb_.write(joint_current_, std::vector<double>(nao::v6::kJoints, 0.0));
+  const NaoImu m = nao_->imu();
+  (void)bb_.write(gyro_, vec(m.gyroscope));
+  (void)bb_.write(accel_, vec(m.accelerometer));
+  (void)bb_.write(angles_, vec(m.angles));
+  const auto f = nao_->fsr();
+  (void)bb_.write(fsr_l_, std::vector<double>(f.begin(), f.begin() + 4));
+  (void)bb_.write(fsr_r_, std::vector<double>(f.begin() + 4, f.end()));
+  (void)bb_.write(cycle_, std::int64_t(cycle_count_++));
 }
 
 // The world as it is at t.
 void Session::publish(double t) {
-  auto r = world_.robot();
-  auto b = world_.ball();
+  auto r = plant_->robot();
+  auto b = plant_->ball();
   double dx = b[0] - r.x, dy = b[1] - r.y;
   double dist = std::hypot(dx, dy),
          bearing = std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI);
-  (void)bb_.write(yaw_pos_, world_.head_yaw());
-  (void)bb_.write(pitch_pos_, world_.head_pitch());
+  (void)bb_.write(yaw_pos_, plant_->head_yaw());
+  (void)bb_.write(pitch_pos_, plant_->head_pitch());
   (void)bb_.write(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
                                             r.theta - sc_.world.robot.theta});
   (void)bb_.write(synchro_, std::int64_t(std::llround(t * 1000)));
@@ -156,14 +210,16 @@ void Session::publish(double t) {
   (void)bb_.write(gt_dist_, dist);
   (void)bb_.write(gt_bearing_, bearing);
   (void)bb_.write(gt_time_, t);
-  (void)bb_.write(clamped_, std::int64_t(world_.clamped()));
+  (void)bb_.write(clamped_, std::int64_t(plant_->clamped()));
+  if (nao_)
+    publish_joints();
   if (!o_.no_camera && t + 1e-9 >= next_frame_)
-    render_frame(r, b);
-  traj_.row(t, r.x, r.y, r.theta, world_.head_yaw(), world_.head_pitch(), b[0], b[1], dist,
+    render_frame(b);
+  traj_.row(t, r.x, r.y, r.theta, plant_->head_yaw(), plant_->head_pitch(), b[0], b[1], dist,
             bearing);
 }
 
-void Session::render_frame(const Pose2 &r, const std::array<double, 3> &b) {
+void Session::render_frame(const std::array<double, 3> &b) {
   std::int64_t fps = std::clamp<std::int64_t>(bb_.read_as<std::int64_t>(fps_)->value, 1, 30);
   next_frame_ += 1.0 / double(fps);
   int w = 640, h = 480;
@@ -172,7 +228,12 @@ void Session::render_frame(const Pose2 &r, const std::array<double, 3> &b) {
   bool bottom = to_string(bb_.read(active_cam_)->value) == "bottom";
   nao::CameraModel cam =
       sc_.camera == "v4" ? nao::CameraModel::v4(w, h) : nao::CameraModel::v3(w, h);
-  auto T = nao::camera_pose(r.x, r.y, r.theta, world_.head_yaw(), world_.head_pitch(), bottom);
+  const Frame3 hf = plant_->head(); // the head link as the body carries it: sway sways the image
+  Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
+  head.linear() =
+      Eigen::Matrix3d(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(hf.R.data()));
+  head.translation() = Eigen::Vector3d(hf.p[0], hf.p[1], hf.p[2]);
+  auto T = head * nao::camera_on_head(bottom);
   std::string cs = to_string(bb_.read(colorspace_)->value);
   auto loan = bb_.loan(image_, std::size_t(w) * std::size_t(h) * 3);
   if (!loan)
@@ -235,19 +296,22 @@ void Session::take_commands() {
   bool walk_new = fresh(walk_);
   if (stale(walk_.h)) {
     if (!walk_stopped_) {
-      world_.set_walk(0, 0, 0);
+      plant_->set_walk(0, 0, 0);
       walk_stopped_ = true;
       (void)bb_.write(stale_h_, ++stale_stops_);
     }
   } else if (walk_new || walk_stopped_) {
     auto v = std::get<std::vector<double>>(bb_.read(walk_.h)->value);
     v.resize(3, 0.0);
-    world_.set_walk(v[0], v[1], v[2]);
+    plant_->set_walk(v[0], v[1], v[2]);
     walk_stopped_ = false;
   }
+  if (nao_) // the head is the Head's while it commands it (fb/nao/joints.hpp)
+    take_joint_commands(!stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) ||
+                        !stale(pitch_t_.h));
   bool yv = fresh(yaw_v_), pv = fresh(pitch_v_), yt = fresh(yaw_t_), pt = fresh(pitch_t_);
   if (head_by_velocity_ && stale(yaw_v_.h) && stale(pitch_v_.h)) {
-    world_.set_head_velocity(0, 0);
+    plant_->set_head_velocity(0, 0);
     head_by_velocity_ = yv = pv = false;
     (void)bb_.write(stale_h_, ++stale_stops_);
   }
@@ -256,14 +320,52 @@ void Session::take_commands() {
       auto s = bb_.read_as<double>(h);
       return s && s->seq ? s->value : 1.0;
     };
-    world_.set_head_target(bb_.read_as<double>(yaw_t_.h)->value, sp(yaw_s_),
-                           bb_.read_as<double>(pitch_t_.h)->value, sp(pitch_s_));
+    plant_->set_head_target(bb_.read_as<double>(yaw_t_.h)->value, sp(yaw_s_),
+                            bb_.read_as<double>(pitch_t_.h)->value, sp(pitch_s_));
     head_by_velocity_ = false;
   } else if (yv || pv) {
     auto vel = [&](Handle h) { return stale(h) ? 0.0 : bb_.read_as<double>(h)->value; };
-    world_.set_head_velocity(vel(yaw_v_.h), vel(pitch_v_.h));
+    plant_->set_head_velocity(vel(yaw_v_.h), vel(pitch_v_.h));
     head_by_velocity_ = true;
   }
+}
+
+// The joints' commands; stale ones (or none) hold the standing posture at full stiffness.
+void Session::take_joint_commands(bool head_commanded) {
+  bool is_new = fresh(joint_cmd_) | fresh(joint_stiff_);
+  if (stale(joint_cmd_.h) && stale(joint_stiff_.h)) {
+    if (!joints_stopped_) {
+      nao::JointVector one;
+      one.fill(1.0);
+      nao_->set_joints(nao::kStandPosture, one, !head_commanded);
+      joints_stopped_ = true;
+      (void)bb_.write(stale_h_, ++stale_stops_);
+    }
+    return;
+  }
+  if (!is_new && !joints_stopped_)
+    return;
+  joints_stopped_ = false;
+  auto vec = [&](Handle h) {
+    auto s = bb_.read(h);
+    auto *v = s ? std::get_if<std::vector<double>>(&s->value) : nullptr;
+    return v ? *v : std::vector<double>{};
+  };
+  // A position command alone runs at full stiffness; a stiffness command alone holds the posture
+  // the servos have.
+  auto pos = stale(joint_cmd_.h)
+                 ? std::vector<double>(nao_->joint_commands().begin(), nao_->joint_commands().end())
+                 : vec(joint_cmd_.h);
+  auto stiff =
+      stale(joint_stiff_.h) ? std::vector<double>(nao::v6::kJoints, 1.0) : vec(joint_stiff_.h);
+  if (pos.size() != nao::v6::kJoints || stiff.size() != nao::v6::kJoints) {
+    nao_->count_refused(); // one vector of the wrong length: the whole command is refused
+    return;
+  }
+  nao::JointVector p{}, s{};
+  std::copy(pos.begin(), pos.end(), p.begin());
+  std::copy(stiff.begin(), stiff.end(), s.begin());
+  nao_->set_joints(p, s, !head_commanded);
 }
 
 int Session::run(const std::atomic<bool> &stop) {
@@ -277,14 +379,14 @@ int Session::run(const std::atomic<bool> &stop) {
     return st;
   };
   for (int k = 0;; ++k) {
-    const double t = k * kDt;
+    const double t = k * dt_;
     last_t_ = t;
     auto q0 = std::chrono::steady_clock::now();
     publish(t);
     publish_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - q0).count();
     if (k % kPictureEvery == 0) {
-      auto r = world_.robot();
-      auto b = world_.ball();
+      auto r = plant_->robot();
+      auto b = plant_->ball();
       traj_.sample(r.x, r.y, r.theta, b[0], b[1]);
     }
     if (until_done(t) || t + 1e-9 >= sc_.duration)
@@ -299,14 +401,14 @@ int Session::run(const std::atomic<bool> &stop) {
       break;
     if (o_.realtime)
       std::this_thread::sleep_until(wall0 +
-                                    std::chrono::microseconds(std::int64_t((t + kDt) * 1e6)));
+                                    std::chrono::microseconds(std::int64_t((t + dt_) * 1e6)));
     if (auto st = bb_.alive(); !st) { // fbd gone: nobody commands this robot any more
       std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
       return 4;
     }
     take_commands();
     auto p0 = std::chrono::steady_clock::now();
-    world_.advance_to(t + kDt);
+    plant_->advance_to(t + dt_);
     physics_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - p0).count();
   }
   if (o_.lockstep)
@@ -322,7 +424,7 @@ void Session::report(double wall) const {
   std::fprintf(stderr,
                "fb-sim: %.2f s simulated in %.2f s (real-time factor %.1f), %llu frames, %ld "
                "steps\n",
-               last_t_, wall, last_t_ / wall, (unsigned long long)frame_, world_.steps());
+               last_t_, wall, last_t_ / wall, (unsigned long long)frame_, plant_->steps());
   std::fprintf(stderr,
                "fb-sim: physics %.3f s, rendering %.3f s (%.2f ms/frame), publishing %.3f s (the "
                "rendering included), waiting for the components' steps %.3f s\n",
@@ -343,6 +445,13 @@ int run_session(const SessionOptions &opts, const std::atomic<bool> &stop) {
   }
   if (o.duration > 0)
     sc.duration = o.duration;
+  if (!o.model.empty() && !parse_model(o.model, sc.world.model)) {
+    std::fprintf(stderr,
+                 "fb-sim: bad --model '%s': expected planar (the fast rigid body) or nao (the "
+                 "articulated Nao)\n",
+                 o.model.c_str());
+    return 1;
+  }
   if (!o.until.empty()) {
     auto eq = o.until.find('=');
     if (eq == std::string::npos || eq == 0) {
@@ -362,8 +471,9 @@ int run_session(const SessionOptions &opts, const std::atomic<bool> &stop) {
     return 1;
   }
   if (bb->clock_mode() == ClockMode::external)
-    o.lockstep = true;                              // someone must drive it
-  if (auto st = nao::declare_actuators(*bb); !st) { // commands guarded before any component runs
+    o.lockstep = true; // someone must drive it
+  if (auto st = nao::declare_actuators(*bb, sc.world.model == Model::nao);
+      !st) { // commands guarded before any component runs
     std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());
     return st.code() == Errc::no_daemon ? 4 : 1;
   }

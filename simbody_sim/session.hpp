@@ -1,7 +1,9 @@
-// One fb-sim session: the simulated Nao (World, render) on a blackboard. Each 10 ms step it
-// publishes the world (joints, odometry, Motion/Synchro, ground truth under sim/, a camera frame
-// at Camera/fps), lets every component due step (lockstep), takes the motion commands (a stale
-// one counts as a stop), and moves the world on. At the end it writes the trajectory (CSV, PNG).
+// One fb-sim session: the simulated Nao (World or NaoWorld, render) on a blackboard. Each step
+// (10 ms planar; 12 ms, LoLA's cycle, articulated) it publishes the world (joints, odometry,
+// Motion/Synchro, ground truth under sim/, a camera frame at Camera/fps; the articulated Nao's
+// joint-level sensors too), lets every component due step (lockstep), takes the motion commands
+// (a stale one counts as a stop), and moves the world on. At the end it writes the trajectory (CSV,
+// PNG).
 #pragma once
 
 #include <atomic>
@@ -11,6 +13,7 @@ namespace fb::sim {
 
 struct SessionOptions {
   std::string bb_name, scenario, csv, png;
+  std::string model;     // "planar" or "nao": overrides the scenario's
   std::string until;     // "VAR=VALUE": stop once that string variable holds it
   double hold = 0;       // ... and has held it this many seconds without a break
   bool realtime = false; // pace to the wall clock

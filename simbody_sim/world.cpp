@@ -1,7 +1,8 @@
 // Simbody 3.7 (Debian): C++17 and -UNDEBUG, see ../shared/notes/simbody-3.7.md.
 #include "world.hpp"
 
-#include <Simbody.h>
+#include "field.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -29,33 +30,6 @@ double clampc(double v, double lo, double hi, long &count) {
 double approach(double cur, double target, double max_step) {
   return cur + std::clamp(target - cur, -max_step, max_step);
 }
-
-// BallRolling (world.hpp) while the ball touches the ground, and a little spin damping.
-class RollingResistance : public Force::Custom::Implementation {
-public:
-  RollingResistance(const MobilizedBody &ball, double radius, double mass, const BallRolling &k)
-      : ball_(ball), r_(radius), m_(mass), k_(k) {}
-  void calcForce(const State &s, Vector_<SpatialVec> &body_forces, Vector_<Vec3> &,
-                 Vector &) const override {
-    Vec3 p = ball_.getBodyOriginLocation(s);
-    if (p[2] > r_ + 2e-3)
-      return;
-    Vec3 v = ball_.getBodyOriginVelocity(s);
-    Vec3 vh(v[0], v[1], 0);
-    Real speed = vh.norm();
-    Vec3 f(0);
-    if (speed > 1e-9)
-      f = -m_ * (k_.decel * std::tanh(speed / k_.smooth) * vh / speed + k_.drag * vh);
-    Vec3 w = ball_.getBodyAngularVelocity(s);
-    ball_.applyBodyForce(s, SpatialVec(-2e-5 * w, f), body_forces);
-  }
-  Real calcPotentialEnergy(const State &) const override { return 0; }
-
-private:
-  MobilizedBody ball_;
-  double r_, m_;
-  BallRolling k_;
-};
 
 } // namespace
 
@@ -131,19 +105,10 @@ World::World(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   w.cfg = c;
   w.yaw = std::clamp(c.head_yaw, nao::kHeadYawMin, nao::kHeadYawMax);
   w.pitch = std::clamp(c.head_pitch, nao::kHeadPitchMin, nao::kHeadPitchMax);
-  Force::Gravity(w.forces, w.matter, -ZAxis, 9.81);
   w.contact.setTransitionVelocity(0.05); // 0.01-0.05: smaller makes friction stiff and slow
-  const ContactMaterial mat(1e6, 0.5, 0.8, 0.6, 0);
+  const ContactMaterial mat = field_material();
   ContactCliqueId robot_clique = ContactSurface::createNewContactClique();
-  w.matter.Ground().updBody().addContactSurface(
-      Transform(Rotation(Pi / 2, YAxis)),
-      ContactSurface(ContactGeometry::HalfSpace(), mat).joinClique(robot_clique));
-  const double R = c.ball_radius;
-  Body::Rigid ball_body(MassProperties(c.ball_mass, Vec3(0), UnitInertia(2.0 / 3.0 * R * R)));
-  ball_body.addContactSurface(Transform(), ContactSurface(ContactGeometry::Sphere(R), mat));
-  w.ball = MobilizedBody::Free(w.matter.Ground(), Transform(), ball_body, Transform());
-  Force::Custom(w.forces,
-                new RollingResistance(w.ball, R, c.ball_mass, c.rolling)); // forces owns it
+  w.ball = add_field_and_ball(w.matter, w.forces, robot_clique, c);
   // Unit inertia about the body origin (the ground point), so it includes the 0.3 m to the COM.
   Body::Rigid torso_body(MassProperties(4.5, Vec3(0, 0, 0.3), UnitInertia(0.15, 0.15, 0.05)));
   // Shins: two spheres in front of the torso that push the ball (they never touch the ground).
@@ -159,10 +124,7 @@ World::World(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   w.torso.setOneQ(s, MobilizerQIndex(0), c.robot.theta);
   w.torso.setOneQ(s, MobilizerQIndex(1), c.robot.x);
   w.torso.setOneQ(s, MobilizerQIndex(2), c.robot.y);
-  w.ball.setQToFitTranslation(s, Vec3(c.ball[0], c.ball[1], R - 1e-4));
-  Vec3 v(c.ball_velocity[0], c.ball_velocity[1], 0);
-  w.ball.setUToFitLinearVelocity(s, v);
-  w.ball.setUToFitAngularVelocity(s, cross(Vec3(0, 0, 1), v) / R); // rolling, not sliding
+  place_ball(s, w.ball, c);
   w.integ = std::make_unique<RungeKuttaMersonIntegrator>(w.system);
   w.integ->setAccuracy(1e-3);
   w.ts = std::make_unique<TimeStepper>(w.system, *w.integ);
@@ -217,6 +179,17 @@ double World::head_yaw() const {
 }
 double World::head_pitch() const {
   return impl_->pitch;
+}
+
+Frame3 World::head() const {
+  const Pose2 r = robot();
+  const Rotation R = Rotation(r.theta + impl_->yaw, ZAxis) * Rotation(impl_->pitch, YAxis);
+  Frame3 f;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      f.R[std::size_t(3 * i + j)] = R[i][j];
+  f.p = {r.x, r.y, nao::kNeckHeight};
+  return f;
 }
 
 std::array<double, 3> World::ball() const {

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <memory>
 
+#include "plant.hpp"
+
 namespace fb::sim {
 
 // Nao-like walk (documented defaults; configurable). Fractions in [-1,1] scale the maxima.
@@ -30,10 +32,6 @@ struct BallRolling {
   double slowdown(double speed) const { return decel * std::tanh(speed / smooth) + drag * speed; }
 };
 
-struct Pose2 {
-  double x = 0, y = 0, theta = 0;
-};
-
 struct WorldConfig {
   Pose2 robot;
   double head_yaw = 0, head_pitch = 0.3;
@@ -42,32 +40,30 @@ struct WorldConfig {
   WalkLimits walk;
   BallRolling rolling;
   double control_dt = 0.01; // the walk model and head servo update period, s
+  Model model = Model::planar;
 };
 
-class World {
+class World final : public Plant {
 public:
   explicit World(const WorldConfig &c);
   ~World();
   World(const World &) = delete;
   World &operator=(const World &) = delete;
 
-  // Commands, picked up at the next control tick. Out-of-range inputs are clamped and counted.
-  void set_walk(double fx, double fy, double fw);
-  void set_head_velocity(double yaw_rate, double pitch_rate);
-  void set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed);
-
-  // Integrates to time t (s); never goes back.
-  void advance_to(double t);
-
-  double time() const;
-  Pose2 robot() const;
-  std::array<double, 3> robot_velocity() const; // body frame: vx, vy, wz
-  double head_yaw() const;
-  double head_pitch() const;
-  std::array<double, 3> ball() const;
-  std::array<double, 3> ball_velocity() const;
-  long clamped() const;
-  long steps() const; // integrator steps taken
+  void set_walk(double fx, double fy, double fw) override;
+  void set_head_velocity(double yaw_rate, double pitch_rate) override;
+  void set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed) override;
+  void advance_to(double t) override;
+  double time() const override;
+  Pose2 robot() const override;
+  std::array<double, 3> robot_velocity() const override;
+  double head_yaw() const override;
+  double head_pitch() const override;
+  Frame3 head() const override; // the neck 0.43 m over the torso's ground point
+  std::array<double, 3> ball() const override;
+  std::array<double, 3> ball_velocity() const override;
+  long clamped() const override;
+  long steps() const override;
 
   struct Impl;
 

@@ -52,9 +52,12 @@ add_dependencies(fbctl_test fbctl)
 add_executable(sim_test sim_test.cpp)
 target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
 gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+add_executable(nao_body_test nao_body_test.cpp)
+target_link_libraries(nao_body_test PRIVATE fb_sim_world GTest::gtest_main)
+gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS sim)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
-fb_test(fbsim_test ${OpenCV_LIBS}) # imgcodecs: the reference reader of fb-sim's PNG
-add_dependencies(fbsim_test fb-sim)
+fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
+add_dependencies(fbsim_test fb-sim fbctl)
 fb_test(followball_test fb_followball nlohmann_json::nlohmann_json)
 add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
                  fb-judge)

@@ -6,11 +6,14 @@
 #include <fstream>
 
 #include "fb/activation.hpp"
+#include "fb/nao/joints.hpp"
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 using namespace fb;
 using namespace fbtest;
+using json = nlohmann::json;
 
 namespace {
 
@@ -140,6 +143,7 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
                {"duration = -1\n", "key 'duration': expected seconds > 0"},
                {"robot = 3\n", ":1: key 'robot': expected a table"},
                {"lighting = 9\n", "key 'lighting': expected a brightness factor in 0.1..3"},
+               {"model = \"humanoid\"\n", ":1: key 'model': expected \"planar\""},
                {"[[[\n", ":1:"}};
   for (auto &c : cases) {
     std::string f = scenario(c.body), err;
@@ -153,6 +157,66 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
   EXPECT_EQ(run_sim(wall.name(), {"--lockstep", "--duration", "1"}, &err), 1);
   EXPECT_NE(err.find("--clock external"), std::string::npos) << err;
   EXPECT_EQ(run_sim(unique_name("none"), {"--duration", "1"}, &err), 4);
+  EXPECT_NE(run_sim(wall.name(), {"--model", "box", "--duration", "1"}, &err), 0);
+  EXPECT_NE(err.find("--model"), std::string::npos) << err;
+}
+
+// The articulated Nao's joint-level contract (fb/nao/joints.hpp) as an operator meets it: fbctl
+// lists it, every sensor comes at LoLA's 83 Hz, a joint is driven by writing its command, and a
+// command left to go stale gives the standing posture back.
+TEST(FbSim, TheArticulatedNaoPublishesTheJointContractAt83Hz) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("tester");
+  pid_t sim =
+      spawn({bin("fb-sim"), "-b", fbd.name(), "--model", "nao", "--realtime", "--scenario",
+             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--duration", "30"});
+  ASSERT_TRUE(eventually([&] {
+    auto c = bb.get("Joints/cycle");
+    return c && std::get<std::int64_t>(c->value) > 20;
+  }));
+  auto ctl = [&](std::vector<std::string> a) {
+    std::vector<std::string> argv{bin("fbctl"), "-b", fbd.name()};
+    argv.insert(argv.end(), a.begin(), a.end());
+    return run_capture(argv);
+  };
+  auto ls = ctl({"ls", "Joints/*"});
+  for (const char *v :
+       {"Joints/position", "Joints/current", "Joints/command", "Joints/stiffness", "Joints/cycle"})
+    EXPECT_NE(ls.out.find(v), std::string::npos) << v << " in\n" << ls.out;
+  for (std::size_t j = 0; j < fb::nao::v6::kJoints; ++j) // all 25, one by one
+    EXPECT_NE(ls.out.find(fb::nao::joint_variable(j) + " "), std::string::npos)
+        << fb::nao::joint_variable(j) << " in\n"
+        << ls.out;
+  auto knee = ctl({"get", "Joints/LKneePitch"});
+  EXPECT_NEAR(std::stod(knee.out), fb::nao::kStandPosture[10], 0.05) << "rad, standing";
+  for (const char *v :
+       {"Joints/position", "Joints/current", "Joints/RAnkleRoll", "IMU/gyroscope",
+        "IMU/accelerometer", "IMU/angles", "FSR/left", "FSR/right", "Joints/cycle"}) {
+    auto hz = ctl({"hz", v, "--duration", "0.5", "--json"});
+    ASSERT_EQ(hz.rc, 0) << v << ": " << hz.err;
+    double rate = json::parse(hz.out)["rate_hz"].get<double>();
+    EXPECT_GT(rate, 75.0) << v;
+    EXPECT_LT(rate, 92.0) << v << " (one sample every 12 ms: 83.3 Hz)";
+  }
+  auto fsr = std::get<std::vector<double>>(bb.get("FSR/left")->value);
+  ASSERT_EQ(fsr.size(), 4u);
+  EXPECT_GT(fsr[0] + fsr[1] + fsr[2] + fsr[3], 1.5) << "kg: the left foot carries half the robot";
+  // Joint by joint: the left arm forward, at full stiffness.
+  std::vector<double> cmd(fb::nao::kStandPosture.begin(), fb::nao::kStandPosture.end());
+  cmd[2] = 0.2; // LShoulderPitch
+  auto arm = [&] { return std::get<std::vector<double>>(bb.get("Joints/position")->value)[2]; };
+  ASSERT_TRUE(eventually([&] {
+    (void)bb.set("Joints/command", cmd); // kept fresh (a command older than 0.5 s is stale)
+    return std::abs(arm() - 0.2) < 0.03;
+  })) << arm();
+  // Left alone, the command goes stale: the arm goes back down to the standing posture.
+  ASSERT_TRUE(eventually([&] { return std::abs(arm() - fb::nao::kStandPosture[2]) < 0.03; }))
+      << arm();
+  EXPECT_GE(std::get<std::int64_t>(bb.get("sim/stale_stops")->value), 1);
+  EXPECT_GT(std::get<std::vector<double>>(bb.get("sim/robot")->value).size(), 0u);
+  kill(sim, SIGTERM);
+  EXPECT_EQ(wait_exit(sim), 0);
 }
 
 // --until with --hold: the session ends once the condition has held that long (not at once), and

@@ -20,7 +20,7 @@
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 10;
+inline constexpr std::uint32_t kLayoutVersion = 11;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -175,7 +175,8 @@ inline constexpr int kMaxActuators = 32;
 inline constexpr std::size_t kComponentNameBytes = 32; // 31 chars and the NUL
 inline constexpr std::size_t kActuatorNameBytes = 24;  // 23 chars and the NUL
 inline constexpr std::size_t kParamNameBytes = 24;
-inline constexpr std::size_t kMaxSafeVectorLen = 8; // doubles in a vector command's safe value
+inline constexpr std::size_t kMaxSafeVectorLen =
+    32; // doubles in a vector command's safe value (25 joints)
 // Who holds a component active: another component (its parent) or an operator (fbctl,
 // fb-launch, a remote command).
 enum HolderKind : std::uint32_t { kHolderNone = 0, kHolderComponent = 1, kHolderOperator = 2 };

@@ -8,6 +8,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/nao/io.hpp"
+#include "fb/nao/joints.hpp"
 
 namespace fb::nao {
 
@@ -21,15 +22,24 @@ inline ActuatorSpec head() {
       "head",
       {{std::string(kHeadYawVelocity), Value{0.0}}, {std::string(kHeadPitchVelocity), Value{0.0}}}};
 }
+// The body's joints (fb/nao/joints.hpp): the standing posture at full stiffness holds it up.
+inline ActuatorSpec body() {
+  std::vector<double> stand(kStandPosture.begin(), kStandPosture.end());
+  return {"body",
+          {{std::string(kJointCommand), Value{stand}},
+           {std::string(kJointStiffness), Value{std::vector<double>(v6::kJoints, 1.0)}}}};
+}
 inline std::vector<ActuatorSpec> actuators() {
-  return {legs(), head()};
+  return {legs(), head(), body()};
 }
 
-// Backends call it at start, so the commands are guarded before any component registers.
-inline Status declare_actuators(Blackboard &bb) {
+// Backends call it at start, so the commands are guarded before any component registers; a
+// backend with joints (the articulated simulator, LoLA) guards the body's too.
+inline Status declare_actuators(Blackboard &bb, bool with_body = false) {
   for (auto &a : actuators())
-    if (auto st = declare_actuator(bb, a); !st)
-      return st;
+    if (a.name != "body" || with_body)
+      if (auto st = declare_actuator(bb, a); !st)
+        return st;
   return {};
 }
 

@@ -7,6 +7,8 @@
 #include <optional>
 #include <string>
 
+#include "fb/nao/io.hpp"
+
 namespace fb::nao {
 
 struct CameraModel {
@@ -46,15 +48,23 @@ struct CameraModel {
 
 // Nao head geometry: neck on the torso, cameras on the head (pitch) link.
 struct HeadGeometry {
-  double neck_height = 0.43;                         // torso origin on the ground plane
+  double neck_height = kNeckHeight;                  // torso origin on the ground plane
   Eigen::Vector3d top_camera{0.05871, 0.0, 0.06364}; // in the head frame (V4 figures)
   double top_pitch = 1.2 * M_PI / 180;
   Eigen::Vector3d bottom_camera{0.05071, 0.0, 0.01774};
   double bottom_pitch = 39.7 * M_PI / 180;
 };
 
+// A camera's pose on the head (HeadPitch) link: where a V6 head carries it, pitched down.
+inline Eigen::Isometry3d camera_on_head(bool bottom, const HeadGeometry &g = {}) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(bottom ? g.bottom_camera : g.top_camera);
+  T.rotate(Eigen::AngleAxisd(bottom ? g.bottom_pitch : g.top_pitch, Eigen::Vector3d::UnitY()));
+  return T;
+}
+
 // World pose of a camera: robot at (x, y, theta) on the ground, head at (yaw, pitch), positive
-// pitch looks down as on the Nao.
+// pitch looks down as on the Nao (the planar model's head: the neck at a fixed height).
 inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double yaw, double pitch,
                                      bool bottom, const HeadGeometry &g = {}) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -62,9 +72,7 @@ inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double ya
   T.translate(Eigen::Vector3d(0, 0, g.neck_height))
       .rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   T.rotate(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
-  T.translate(bottom ? g.bottom_camera : g.top_camera);
-  T.rotate(Eigen::AngleAxisd(bottom ? g.bottom_pitch : g.top_pitch, Eigen::Vector3d::UnitY()));
-  return T;
+  return T * camera_on_head(bottom, g);
 }
 
 // Where on the ground (robot frame: x forward, y left, origin under the torso) the centre of a

@@ -52,5 +52,8 @@ inline constexpr std::string_view kMotionSynchro = "Motion/Synchro";
 // Joint limits and speeds (Aldebaran documentation; URDF velocity limits).
 inline constexpr double kHeadYawMin = -2.0857, kHeadYawMax = 2.0857, kHeadYawMaxSpeed = 8.27;
 inline constexpr double kHeadPitchMin = -0.672, kHeadPitchMax = 0.515, kHeadPitchMaxSpeed = 7.19;
+// The head joints' height over the ground when the Nao stands (the planar model's fixed neck; the
+// behaviours' camera geometry).
+inline constexpr double kNeckHeight = 0.43;
 
 } // namespace fb::nao
