@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include "fb/nao/camera.hpp"
+#include "plant.hpp"
 
 namespace fb::sim {
 
@@ -23,6 +24,14 @@ struct Look {
   double blur = 0;                 // Gaussian blur sigma, px
   double brightness = 1.0;         // lighting change
 };
+
+// A camera's world pose from the head link's, as the body carries it (Plant::head()).
+inline Eigen::Isometry3d camera_pose(const Frame3 &head, bool bottom) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(head.R.data());
+  T.translation() = Eigen::Vector3d(head.p[0], head.p[1], head.p[2]);
+  return T * nao::camera_on_head(bottom);
+}
 
 // Renders into `out` (CV_8UC3 BGR, camera.width x camera.height; may wrap a blob in place).
 void render(const nao::CameraModel &camera, const Eigen::Isometry3d &T_world_camera,

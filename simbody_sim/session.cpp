@@ -228,12 +228,8 @@ void Session::render_frame(const std::array<double, 3> &b) {
   bool bottom = to_string(bb_.read(active_cam_)->value) == "bottom";
   nao::CameraModel cam =
       sc_.camera == "v4" ? nao::CameraModel::v4(w, h) : nao::CameraModel::v3(w, h);
-  const Frame3 hf = plant_->head(); // the head link as the body carries it: sway sways the image
-  Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
-  head.linear() =
-      Eigen::Matrix3d(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(hf.R.data()));
-  head.translation() = Eigen::Vector3d(hf.p[0], hf.p[1], hf.p[2]);
-  auto T = head * nao::camera_on_head(bottom);
+  // The head link as the body carries it: when the body sways, the image sways.
+  const auto T = camera_pose(plant_->head(), bottom);
   std::string cs = to_string(bb_.read(colorspace_)->value);
   auto loan = bb_.loan(image_, std::size_t(w) * std::size_t(h) * 3);
   if (!loan)

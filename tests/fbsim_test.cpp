@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 
 #include "fb/activation.hpp"
 #include "fb/nao/joints.hpp"
@@ -243,5 +244,55 @@ TEST(FbSim, UntilWithHoldEndsOnceTheConditionHeldThatLong) {
                                  "Flag/state=STOP"}),
             0);
   EXPECT_EQ(std::get<double>(bb.get("sim/time_s")->value), 0.0) << "no hold: at once";
+  unlink(f.c_str());
+}
+
+// launch/nao_stand.toml as the README runs it: fb-posture holds the articulated Nao up at the
+// joints, through the blackboard, in real time.
+TEST(FbSim, TheNaoStandLaunchFileHoldsTheArticulatedNaoUp) {
+  const std::string name = unique_name("stand");
+  char here[4096];
+  ASSERT_NE(getcwd(here, sizeof here), nullptr);
+  ASSERT_EQ(chdir(FB_SOURCE_DIR), 0); // the file names its scenario relative to the checkout
+  pid_t launch = spawn({bin("fb-launch"), "launch/nao_stand.toml", "-n", name, "--duration", "6"});
+  ASSERT_EQ(chdir(here), 0);
+  std::optional<Blackboard> bb;
+  ASSERT_TRUE(eventually([&] {
+    if (auto b = Blackboard::attach(name, "tester"))
+      bb.emplace(std::move(*b));
+    return bb.has_value();
+  }));
+  ASSERT_TRUE(eventually([&] {
+    auto c = bb->get("Joints/command");
+    auto p = component(*bb, "Posture");
+    return c && c->seq > 150 && p && p->state == ComponentState::active;
+  })) << "Posture writes the joints' commands at 83 Hz";
+  auto angles = std::get<std::vector<double>>(bb->get("IMU/angles")->value);
+  EXPECT_LT(std::abs(angles[0]), 0.1) << "upright";
+  EXPECT_LT(std::abs(angles[1]), 0.25) << "upright (StandInit leans a little forward)";
+  EXPECT_NEAR(std::get<double>(bb->get("Joints/LKneePitch")->value),
+              fb::nao::kStandPosture[fb::nao::v6::index(fb::nao::v6::J::LKneePitch)], 0.05);
+  bb.reset();
+  EXPECT_EQ(wait_exit(launch), 0);
+}
+
+// The README's scenario example, as written there, is a scenario fb-sim runs (both models).
+TEST(FbSim, TheReadmesScenarioExampleRuns) {
+  const std::string readme = slurp(std::string(FB_SOURCE_DIR) + "/README.md");
+  const std::string open = "A scenario is a small TOML file:\n\n```toml\n";
+  auto at = readme.find(open);
+  ASSERT_NE(at, std::string::npos);
+  at += open.size();
+  const std::string body = readme.substr(at, readme.find("```", at) - at);
+  EXPECT_NE(body.find("model = "), std::string::npos);
+  const std::string f = scenario(body);
+  for (const char *model : {"planar", "nao"}) {
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    std::string err;
+    EXPECT_EQ(run_sim(fbd.name(), {"--scenario", f, "--model", model, "--duration", "0.5"}, &err),
+              0)
+        << model << ": " << err;
+  }
   unlink(f.c_str());
 }

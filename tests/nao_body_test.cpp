@@ -6,8 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/imgproc.hpp>
+
 #include "fb/nao/joints.hpp"
 #include "nao_world.hpp"
+#include "render.hpp"
 
 using namespace fb::sim;
 namespace v6 = fb::nao::v6;
@@ -21,6 +24,23 @@ fb::nao::JointVector ones() {
   fb::nao::JointVector s;
   s.fill(1.0);
   return s;
+}
+
+// Where the ball is in the top camera's frame as the body holds the head: the centroid of the
+// orange pixels of a rendered 640x480 image (NaN if none).
+cv::Point2d ball_in_image(const NaoWorld &w) {
+  const auto cam = fb::nao::CameraModel::v3();
+  cv::Mat img(cam.height, cam.width, CV_8UC3);
+  const auto b = w.ball();
+  render(cam, camera_pose(w.head(), false), Field{}, Eigen::Vector3d(b[0], b[1], b[2]), Look{}, 1,
+         img);
+  cv::Mat hsv, mask;
+  cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
+  cv::inRange(hsv, cv::Scalar(5, 120, 80), cv::Scalar(25, 255, 255), mask);
+  auto m = cv::moments(mask, true);
+  if (m.m00 < 5)
+    return {NAN, NAN};
+  return {m.m10 / m.m00, m.m01 / m.m00};
 }
 
 } // namespace
@@ -101,27 +121,34 @@ TEST(NaoBody, LimpLegsCollapseAndTheImuReportsTheFall) {
               w.torso_height() < 0.15);
 }
 
-TEST(NaoBody, TheHeadJointsMoveTheCameraAndSoDoesATiltingTorso) {
+TEST(NaoBody, TheImageMovesWhenTheHeadTurnsAndWhenTheTorsoTilts) {
   WorldConfig c;
-  c.ball = {3.0, 0.0};
+  c.ball = {1.2, 0.0}; // on the ground ahead, in the top camera's view at pitch 0.3
+  c.head_pitch = 0.3;
   NaoWorld w(c);
   w.advance_to(0.5);
-  const Frame3 a = w.head();
-  w.set_head_target(0.5, 1.0, 0.2, 1.0);
+  const cv::Point2d a = ball_in_image(w);
+  ASSERT_FALSE(std::isnan(a.x)) << "the ball is in view";
+  w.set_head_target(0.15, 1.0, 0.3, 1.0); // the head turns left: the ball goes right
   w.advance_to(1.0);
-  const Frame3 b = w.head();
-  // The head's forward axis (its rotation's first column) turned left by about the yaw.
-  const double ya = std::atan2(a.R[3], a.R[0]), yb = std::atan2(b.R[3], b.R[0]);
-  EXPECT_NEAR(yb - ya, 0.5, 0.05);
-  // Ankles pitched forward: the whole body leans, and the head with it.
-  auto cmd = fb::nao::kStandPosture;
-  cmd[v6::index(J::LAnklePitch)] += 0.15;
-  cmd[v6::index(J::RAnklePitch)] += 0.15;
-  w.set_joints(cmd, ones(), false);
+  const cv::Point2d b = ball_in_image(w);
+  ASSERT_FALSE(std::isnan(b.x));
+  EXPECT_GT(b.x - a.x, 40) << "px";
+  // The ankles lean the whole body forward (slowly: a jerk at the ankles' top speed would throw
+  // it on its face), the head's joints unchanged: the ball goes up in the image (the camera looks
+  // further down).
+  for (int k = 1; k <= 50; ++k) {
+    auto cmd = fb::nao::kStandPosture;
+    cmd[v6::index(J::LAnklePitch)] -= 0.08 * k / 50;
+    cmd[v6::index(J::RAnklePitch)] -= 0.08 * k / 50;
+    w.set_joints(cmd, ones(), false);
+    w.advance_to(1.0 + k * kCycle);
+  }
   w.advance_to(2.0);
-  const Frame3 d = w.head();
-  EXPECT_GT(std::abs(d.p[0] - b.p[0]) + std::abs(d.R[6] - b.R[6]), 0.01)
-      << "the head moved with the torso";
+  const cv::Point2d d = ball_in_image(w);
+  ASSERT_FALSE(std::isnan(d.x));
+  EXPECT_LT(d.y - b.y, -20) << "px: the torso's tilt moved the image";
+  EXPECT_NEAR(w.head_yaw(), 0.15, 0.02) << "not the head joints";
 }
 
 TEST(NaoBody, AFootDeflectsAPassingBall) {

@@ -55,6 +55,7 @@ struct RunOptions {
   std::string trace_dir; // "": no trace; else NAME.csv and NAME.png from fb-sim
   double limit_s = 60;   // the STOP must begin by then
   double hold_s = 2;     // ... and hold this long
+  std::string model;     // fb-sim --model: "" the scenario's (planar unless it says), or "nao"
 };
 // One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
 // FollowBall/state=STOP --hold) and the verdict.

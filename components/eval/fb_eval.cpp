@@ -2,7 +2,7 @@
 // every component as its own process; a run succeeds when within 60 s of sim time FollowBall is
 // in STOP with the ball <= 0.25 m away and within ±10°, and all of it still holds 2 s later.
 //   fb-eval [--profile paper|hard] --random K [--seed S] | --scenario FILE...
-//           [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
+//           [--model planar|nao] [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -31,6 +31,11 @@ int main(int argc, char **argv) {
   app.add_option("--json", json_out, "write the results here");
   app.add_option("--png", png_out, "write a time-to-ball histogram here");
   app.add_option("--trace", trace, "write each run's trajectory here: NAME.csv and NAME.png");
+  std::string model;
+  app.add_option("--model", model,
+                 "fb-sim's model of the Nao: planar (fast; the default unless a scenario says) or "
+                 "nao (articulated: it stands, and walks once a walking engine drives its joints)")
+      ->check(CLI::IsMember({"planar", "nao"}));
   int jobs = 1;
   app.add_option("--jobs,-j", jobs, "runs at a time (each run is 7 processes in lockstep)")
       ->check(CLI::Range(1, 64));
@@ -53,7 +58,7 @@ int main(int argc, char **argv) {
       return rmdir(dir.c_str()), 1;
     runs.push_back(*r);
   }
-  run_all(runs, dir, RunOptions{.trace_dir = trace}, jobs);
+  run_all(runs, dir, RunOptions{.trace_dir = trace, .model = model}, jobs);
   std::string js = results_json(runs, seed, p, !files.empty());
   if (!json_out.empty())
     std::ofstream(json_out) << js;

@@ -81,6 +81,8 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   f << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \"" << r.scenario
     << "\", \"--duration\", \"" << o.limit_s + o.hold_s
     << "\", \"--until\", \"FollowBall/state=STOP\", \"--hold\", \"" << o.hold_s << "\"";
+  if (!o.model.empty())
+    f << ", \"--model\", \"" << o.model << "\"";
   if (!o.trace_dir.empty()) {
     std::string stem = o.trace_dir + "/" + trace_stem(r);
     f << ", \"--csv\", \"" << stem << ".csv\", \"--png\", \"" << stem << ".png\"";
