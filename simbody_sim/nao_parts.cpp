@@ -101,9 +101,15 @@ void Servos::calcForce(const State &s, Vector_<SpatialVec> &, Vector_<Vec3> &,
     b.applyOneMobilityForce(s, MobilizerUIndex(0), tau, mobility_forces);
   }
   const auto &lh = v6::kJointSpecs[v6::index(J::LHipYawPitch)];
+  const MobilizedBody &l = mobod_[std::size_t(link_of_[v6::index(J::LHipYawPitch)])];
   const MobilizedBody &r = mobod_[std::size_t(coupled_)];
   const double u = r.getOneU(s, MobilizerUIndex(0));
-  r.applyOneMobilityForce(s, MobilizerUIndex(0), friction(u, lh.max_torque), mobility_forces);
+  const double couple =
+      -kCoupling * (r.getOneQ(s, MobilizerQIndex(0)) - l.getOneQ(s, MobilizerQIndex(0))) -
+      kCouplingDamping * (u - l.getOneU(s, MobilizerUIndex(0)));
+  r.applyOneMobilityForce(s, MobilizerUIndex(0), friction(u, lh.max_torque) + couple,
+                          mobility_forces);
+  l.applyOneMobilityForce(s, MobilizerUIndex(0), -couple, mobility_forces);
 }
 
 Vec3 GroundContact::force(const State &s, const Sphere &c, Vec3 &point) const {
@@ -161,10 +167,13 @@ void NaoBody::build(SimbodyMatterSubsystem &matter, GeneralForceSubsystem &force
     const Inertia about_com(Vec3(l.inertia[0], l.inertia[1], l.inertia[2]),
                             Vec3(l.inertia[3], l.inertia[4], l.inertia[5]));
     Inertia about_joint = about_com.shiftFromMassCenter(vec(l.com), l.mass);
-    if (l.joint != J::none && l.joint != J::RHipYawPitch) {
+    if (l.joint != J::none) {
       // The motor's rotor, geared up, as a disc on the joint's axis in the solid it drives: its
-      // inertia about that axis (reduction squared) is what the joint's servo mostly moves.
-      const double arm = v6::armature(v6::kJointSpecs[v6::index(l.joint)]);
+      // inertia about that axis (reduction squared) is what the joint's servo mostly moves. The
+      // hips' shared motor: half on each side.
+      const bool hip = l.joint == J::RHipYawPitch || l.joint == J::LHipYawPitch;
+      const J m = l.joint == J::RHipYawPitch ? J::LHipYawPitch : l.joint;
+      const double arm = v6::armature(v6::kJointSpecs[v6::index(m)]) / (hip ? 2 : 1);
       const Vec3 a = vec(l.axis) / vec(l.axis).norm();
       about_joint += Inertia(arm / 2 * (Mat33(1) + a * ~a));
     }
@@ -195,13 +204,11 @@ void NaoBody::build(SimbodyMatterSubsystem &matter, GeneralForceSubsystem &force
     Force::MobilityLinearStop(forces, mobod[i], MobilizerQIndex(0), 50, 1, spec.min - 0.01,
                               spec.max + 0.01);
   }
-  // One motor, two joints: the right hip's yaw-pitch angle is the left one's.
-  const std::size_t lp = std::size_t(link_of[v6::index(J::LHipYawPitch)]);
-  Constraint::CoordinateCoupler(
-      matter, new Function::Linear(Vector(Vec3(1, -1, 0))),
-      std::vector<MobilizedBodyIndex>{mobod[lp].getMobilizedBodyIndex(),
-                                      mobod[std::size_t(coupled)].getMobilizedBodyIndex()},
-      std::vector<MobilizerQIndex>{MobilizerQIndex(0), MobilizerQIndex(0)});
+  // One motor, two joints: the right hip's yaw-pitch joint follows the left one's through the
+  // gear train, modelled as a stiff torsional spring between them (Servos), not a constraint: a
+  // constraint's projection cost a third of the speed (measured), and the spring keeps them within
+  // 0.1 degree under a leg's load.
+  this->coupled = std::size_t(coupled);
   servo = new Servos(mobod, link_of, coupled);
   Force::Custom(forces, servo); // the force subsystem owns it
   ground = new GroundContact(mobod, ground_spheres());

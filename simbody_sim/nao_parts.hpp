@@ -39,6 +39,8 @@ public:
   static constexpr double kSaturation = 0.05;
   static constexpr double kFriction = 0.01; // Coulomb friction, fraction of the max torque
   static constexpr double kViscous = 0.002; // N m s/rad
+  // The hips' shared gear train: N m/rad and N m s/rad between LHipYawPitch and the right one.
+  static constexpr double kCoupling = 300, kCouplingDamping = 0.3;
 
 private:
   std::array<SimTK::MobilizedBody, 25> &mobod_;
@@ -82,6 +84,7 @@ private:
 struct NaoBody {
   std::array<SimTK::MobilizedBody, 25> mobod; // one per nao::v6::kLinks entry
   std::array<int, nao::v6::kJoints> link_of{};
+  std::size_t coupled = 0;          // the right pelvis (RHipYawPitch)
   Servos *servo = nullptr;          // owned by the force subsystem
   GroundContact *ground = nullptr;  // owned by the force subsystem
   std::array<double, 2> hand{0, 0}; // the hands are not solids: their opening moves kinematically

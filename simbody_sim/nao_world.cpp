@@ -45,6 +45,7 @@ struct NaoWorld::Impl {
   double yaw_rate = 0, pitch_rate = 0;
   double yaw_target = 0, yaw_speed = 0, pitch_target = 0, pitch_speed = 0;
   long clamped = 0, walk_ignored = 0;
+  long last_cycle = -1; // the cycle whose commands the servos run
 
   // One LoLA cycle: the head's setpoints move as its commands say (within its speed and range),
   // every other joint's becomes its pending command.
@@ -74,20 +75,6 @@ struct NaoWorld::Impl {
   enum class HeadMode { velocity, target, joints } head_mode = HeadMode::velocity;
 };
 
-namespace {
-class Cycle : public PeriodicEventHandler {
-public:
-  explicit Cycle(NaoWorld::Impl &w) : PeriodicEventHandler(nao::kCycle), w_(w) {}
-  void handleEvent(State &s, Real, bool &) const override {
-    w_.cycle();
-    s.invalidateAllCacheAtOrAbove(Stage::Dynamics); // the servos' torques change now
-  }
-
-private:
-  NaoWorld::Impl &w_;
-};
-} // namespace
-
 NaoWorld::NaoWorld(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   Impl &w = *impl_;
   w.cfg = c;
@@ -101,7 +88,6 @@ NaoWorld::NaoWorld(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   w.pending_pos[nao::v6::index(J::HeadPitch)] =
       std::clamp(c.head_pitch, nao::kHeadPitchMin, nao::kHeadPitchMax);
   w.pending_stiff.fill(1.0);
-  w.system.addEventHandler(new Cycle(w)); // the system owns it
   w.system.realizeTopology();
   State s = w.system.getDefaultState();
   w.body.stand(s, w.system, w.pending_pos, c.robot.x, c.robot.y, c.robot.theta);
@@ -111,6 +97,7 @@ NaoWorld::NaoWorld(const WorldConfig &c) : impl_(std::make_unique<Impl>()) {
   // accuracy here (README, "The articulated Nao": the measured choices).
   w.integ = std::make_unique<SemiExplicitEuler2Integrator>(w.system);
   w.integ->setAccuracy(1e-3);
+  w.integ->setAllowInterpolation(false); // it stops at each cycle: the commands change there
   w.ts = std::make_unique<TimeStepper>(w.system, *w.integ);
   w.ts->initialize(s);
 }
@@ -157,6 +144,11 @@ std::array<double, 8> NaoWorld::fsr() const {
   return impl_->body.ground->fsr(s);
 }
 
+double NaoWorld::right_hip_yaw_pitch() const {
+  return impl_->body.mobod[impl_->body.coupled].getOneQ(impl_->integ->getState(),
+                                                        MobilizerQIndex(0));
+}
+
 double NaoWorld::torso_height() const {
   const State &s = impl_->integ->getState();
   impl_->system.realize(s, Stage::Position);
@@ -200,9 +192,22 @@ void NaoWorld::set_head_target(double yaw, double yaw_speed, double pitch, doubl
   w.pitch_speed = clampc(num(pitch_speed, 0), 0, 1, w.clamped);
 }
 
+// Cycle by cycle: at each 12 ms boundary the servos take their commands (a LoLA robot's take
+// one packet per cycle), then the integrator runs to the next. The commands reach the physics by
+// invalidating the state's forces, not as an event: an event would restart the integrator's
+// step size every cycle (measured: it then takes a third more steps).
 void NaoWorld::advance_to(double t) {
-  if (t > time())
-    impl_->ts->stepTo(t);
+  Impl &w = *impl_;
+  while (time() < t - 1e-12) {
+    const double now = time();
+    const long k = std::lround(std::floor(now / nao::kCycle + 1e-6));
+    if (k != w.last_cycle && now >= k * nao::kCycle - 1e-9) {
+      w.cycle();
+      w.last_cycle = k;
+      w.integ->updAdvancedState().invalidateAllCacheAtOrAbove(Stage::Dynamics);
+    }
+    w.ts->stepTo(std::min(t, double(k + 1) * nao::kCycle));
+  }
 }
 
 double NaoWorld::time() const {

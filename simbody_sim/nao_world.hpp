@@ -36,10 +36,11 @@ public:
   nao::JointVector joint_positions() const; // measured: encoder steps (fb/nao/nao_v6.hpp)
   nao::JointVector joint_commands() const;  // as the servos take them (the head's included)
   NaoImu imu() const;
-  std::array<double, 8> fsr() const; // kg, LoLA's order (left foot's four, then the right's)
-  double torso_height() const;       // the torso frame's origin over the ground, m
-  double total_mass() const;         // kg, as the multibody system has it
-  std::array<double, 3> com() const; // the whole robot's centre of mass in the world, m
+  std::array<double, 8> fsr() const;  // kg, LoLA's order (left foot's four, then the right's)
+  double torso_height() const;        // the torso frame's origin over the ground, m
+  double right_hip_yaw_pitch() const; // rad: the joint LHipYawPitch's motor drives too
+  double total_mass() const;          // kg, as the multibody system has it
+  std::array<double, 3> com() const;  // the whole robot's centre of mass in the world, m
 
   // Plant. set_walk only counts: nothing walks until a walking engine drives the joints.
   void set_walk(double fx, double fy, double fw) override;

@@ -80,6 +80,32 @@ TEST(FbSim, TheSameScenarioGivesTheSameTrajectory) {
   unlink(scen.c_str());
 }
 
+// The articulated Nao in lockstep is as deterministic as the planar body: the same scenario
+// gives the same trajectory, its joints' commands included.
+TEST(FbSim, TheArticulatedNaoGivesTheSameTrajectoryTwice) {
+  std::string scen = scenario("ball = { x = 0.4, y = 0.05, vx = -0.6 }\nduration = 2\nmodel = "
+                              "\"nao\"\n");
+  std::string csv[2];
+  std::vector<double> knee[2];
+  for (int i = 0; i < 2; ++i) {
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    auto bb = fbd.attach("tester");
+    ASSERT_TRUE(bb.set("HeadYaw/velocity", 1.0));
+    csv[i] = "/tmp/" + unique_name("traj") + ".csv";
+    std::string err;
+    ASSERT_EQ(run_sim(fbd.name(), {"--scenario", scen, "--csv", csv[i]}, &err), 0) << err;
+    knee[i] = std::get<std::vector<double>>(bb.get("Joints/position")->value);
+  }
+  std::string a = slurp(csv[0]), b = slurp(csv[1]);
+  EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 150);
+  EXPECT_EQ(a, b) << "identical CSV";
+  EXPECT_EQ(knee[0], knee[1]);
+  for (auto &c : csv)
+    unlink(c.c_str());
+  unlink(scen.c_str());
+}
+
 TEST(FbSim, ExecutesMotionCommandsAndPublishesCameraFrames) {
   Fbd fbd({"--clock", "external"});
   ASSERT_TRUE(fbd.ready());

@@ -64,6 +64,8 @@ TEST(NaoBody, TheStandingNaoStaysUpForAMinute) {
     hi = std::max(hi, w.torso_height());
   }
   EXPECT_LT(hi - lo, 0.01) << "torso height from " << lo << " to " << hi;
+  EXPECT_NEAR(w.right_hip_yaw_pitch(), w.joint_positions()[v6::index(J::LHipYawPitch)], 0.005)
+      << "one motor, both hips";
   const auto f = w.fsr();
   double kg = 0;
   for (double x : f)
@@ -96,6 +98,24 @@ TEST(NaoBody, AJointFollowsAStepWithinItsSpeedLimitAndSettles) {
   EXPECT_LE(fastest, vmax * 1.02 + v6::kEncoderStep / kCycle) << "rad/s";
   EXPECT_GT(fastest, 0.3 * vmax) << "it moved at a servo's pace";
   EXPECT_LT(std::abs(w.joint_positions()[j] - to), 2 * M_PI / 180) << "settled within 2 degrees";
+}
+
+TEST(NaoBody, BothHipsYawPitchTogetherOnTheirOneMotor) {
+  WorldConfig c;
+  c.ball = {3.0, 0.0};
+  NaoWorld w(c);
+  w.advance_to(0.5);
+  auto cmd = fb::nao::kStandPosture;
+  cmd[v6::index(J::LHipYawPitch)] = -0.3;
+  w.set_joints(cmd, ones(), true);
+  double worst = 0;
+  for (double t = 0.5; t < 2.0; t += kCycle) {
+    w.advance_to(t);
+    worst = std::max(
+        worst, std::abs(w.right_hip_yaw_pitch() - w.joint_positions()[v6::index(J::LHipYawPitch)]));
+  }
+  EXPECT_NEAR(w.joint_positions()[v6::index(J::LHipYawPitch)], -0.3, 2 * M_PI / 180);
+  EXPECT_LT(worst, 1.5 * M_PI / 180) << "rad apart at worst, while moving under the legs' load";
 }
 
 TEST(NaoBody, LimpLegsCollapseAndTheImuReportsTheFall) {
