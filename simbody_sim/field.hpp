@@ -50,7 +50,7 @@ inline SimTK::MobilizedBody::Free add_field_and_ball(SimTK::SimbodyMatterSubsyst
                                                      SimTK::ContactCliqueId robot_clique,
                                                      const WorldConfig &c) {
   using namespace SimTK;
-  Force::Gravity(forces, matter, -ZAxis, 9.81);
+  const Force::Gravity gravity(forces, matter, -ZAxis, 9.81); // a handle: the subsystem owns it
   matter.Ground().updBody().addContactSurface(
       Transform(Rotation(Pi / 2, YAxis)),
       ContactSurface(ContactGeometry::HalfSpace(), field_material()).joinClique(robot_clique));
@@ -59,7 +59,7 @@ inline SimTK::MobilizedBody::Free add_field_and_ball(SimTK::SimbodyMatterSubsyst
   ball_body.addContactSurface(Transform(),
                               ContactSurface(ContactGeometry::Sphere(R), field_material()));
   MobilizedBody::Free ball(matter.Ground(), Transform(), ball_body, Transform());
-  Force::Custom(forces, new RollingResistance(ball, R, c.ball_mass, c.rolling)); // forces owns it
+  const Force::Custom rolling(forces, new RollingResistance(ball, R, c.ball_mass, c.rolling));
   return ball;
 }
 

@@ -62,7 +62,7 @@ std::vector<GroundContact::Sphere> ground_spheres() {
 // The surfaces that push the ball (Simbody's sphere-sphere contact): toes and shins.
 void add_ball_surfaces(Body &b, std::string_view name, ContactCliqueId clique) {
   const ContactMaterial m = field_material();
-  auto sphere = [&](Vec3 at, double r) {
+  auto sphere = [&](const Vec3 &at, double r) {
     b.addContactSurface(Transform(at),
                         ContactSurface(ContactGeometry::Sphere(r), m).joinClique(clique));
   };
@@ -201,8 +201,8 @@ void NaoBody::build(SimbodyMatterSubsystem &matter, GeneralForceSubsystem &force
     const J j = l.joint == J::RHipYawPitch ? J::LHipYawPitch : l.joint;
     const auto &spec = v6::kJointSpecs[v6::index(j)];
     // The mechanical end stops, just beyond the joint's documented range.
-    Force::MobilityLinearStop(forces, mobod[i], MobilizerQIndex(0), 50, 1, spec.min - 0.01,
-                              spec.max + 0.01);
+    const Force::MobilityLinearStop stop(forces, mobod[i], MobilizerQIndex(0), 50, 1,
+                                         spec.min - 0.01, spec.max + 0.01);
   }
   // One motor, two joints: the right hip's yaw-pitch joint follows the left one's through the
   // gear train, modelled as a stiff torsional spring between them (Servos), not a constraint: a
@@ -210,9 +210,10 @@ void NaoBody::build(SimbodyMatterSubsystem &matter, GeneralForceSubsystem &force
   // 0.1 degree under a leg's load.
   this->coupled = std::size_t(coupled);
   servo = new Servos(mobod, link_of, coupled);
-  Force::Custom(forces, servo); // the force subsystem owns it
+  // Handles: the force subsystem owns the forces and their implementations.
+  const Force::Custom servos(forces, servo);
   ground = new GroundContact(mobod, ground_spheres());
-  Force::Custom(forces, ground);
+  const Force::Custom contact(forces, ground);
 }
 
 void NaoBody::stand(State &s, const MultibodySystem &system, const nao::JointVector &posture,

@@ -245,7 +245,7 @@ Frame3 NaoWorld::head() const {
   Frame3 f;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j)
-      f.R[std::size_t(3 * i + j)] = X.R()[i][j];
+      f.R[std::size_t(3) * std::size_t(i) + std::size_t(j)] = X.R()[i][j];
     f.p[std::size_t(i)] = X.p()[i];
   }
   return f;

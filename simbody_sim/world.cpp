@@ -187,7 +187,7 @@ Frame3 World::head() const {
   Frame3 f;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)
-      f.R[std::size_t(3 * i + j)] = R[i][j];
+      f.R[std::size_t(3) * std::size_t(i) + std::size_t(j)] = R[i][j];
   f.p = {r.x, r.y, nao::kNeckHeight};
   return f;
 }

@@ -54,7 +54,8 @@ target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_m
 gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
 add_executable(nao_body_test nao_body_test.cpp)
 target_link_libraries(nao_body_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
-gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS sim)
+# Label unit (not sim): it runs under ASan too, but for its minute of standing (scripts/test).
+gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
 add_dependencies(fbsim_test fb-sim fbctl)
