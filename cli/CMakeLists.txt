@@ -10,7 +10,7 @@ else()
   target_sources(fbctl PRIVATE remote_unavailable.cpp) # --remote says it was not built
 endif()
 add_executable(fb-imgdump imgdump.cpp)
-target_link_libraries(fb-imgdump PRIVATE fb_blackboard ${OpenCV_LIBS})
+target_link_libraries(fb-imgdump PRIVATE fb_blackboard fb_nao_frame ${OpenCV_LIBS})
 add_dependencies(fbctl fb-imgdump)
 # Bash completion, next to the binaries: source build/bin/fbctl-completion.bash
 configure_file(fbctl-completion.bash ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/fbctl-completion.bash COPYONLY)

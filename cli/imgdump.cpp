@@ -6,9 +6,9 @@
 #include <string>
 
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "fb/blackboard.hpp"
+#include "fb/nao/frame.hpp"
 
 using namespace fb;
 
@@ -41,20 +41,8 @@ int main(int argc, char **argv) {
     return fail(1, "blob '" + name + "' has no image header (pixel format none): cannot write PNG");
   if (auto st = validate_image(bh, v->data().size()); !st)
     return fail(1, "blob '" + name + "': " + st.message());
-  int type = bh.format == PixelFormat::gray8    ? CV_8UC1
-             : bh.format == PixelFormat::yuv422 ? CV_8UC2
-                                                : CV_8UC3;
-  std::size_t stride = bh.stride;
-  cv::Mat m(int(bh.height), int(bh.width), type, const_cast<std::byte *>(v->data().data()), stride);
-  cv::Mat bgr;
-  if (bh.format == PixelFormat::rgb8)
-    cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
-  else if (bh.format == PixelFormat::hsv8)
-    cv::cvtColor(m, bgr, cv::COLOR_HSV2BGR_FULL);
-  else if (bh.format == PixelFormat::yuv422)
-    cv::cvtColor(m, bgr, cv::COLOR_YUV2BGR_YUYV);
-  else
-    bgr = m;
+  cv::Mat scratch;
+  const cv::Mat bgr = nao::to_bgr(bh, v->data().data(), scratch);
   try {
     if (!cv::imwrite(file, bgr))
       return fail(1, "cannot write '" + file + "'");

@@ -29,7 +29,7 @@ foreach(c ball_perception head turn go_straight follow_ball)
   add_executable(fb-${exe} followball/${c}.cpp)
   target_link_libraries(fb-${exe} PRIVATE fb_followball)
 endforeach()
-target_link_libraries(fb-ballperception PRIVATE ${OpenCV_LIBS})
+target_link_libraries(fb-ballperception PRIVATE fb_nao_frame ${OpenCV_LIBS})
 # The body's joints (fb/nao/joints.hpp): the standing posture, held at LoLA's cycle.
 add_executable(fb-posture motion/posture.cpp)
 target_link_libraries(fb-posture PRIVATE fb_component fb_nao_io)

@@ -26,7 +26,7 @@ target_link_libraries(fb_blob_in PUBLIC fb_blackboard ${OpenCV_LIBS})
 add_library(fb_bridge STATIC bridge/bridge.cpp bridge/outbound.cpp bridge/images.cpp
                              bridge/inbound.cpp bridge/commands.cpp bridge/peers.cpp)
 target_include_directories(fb_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
-target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard ${OpenCV_LIBS})
+target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard PRIVATE fb_nao_frame ${OpenCV_LIBS})
 # The real transport: Cyclone DDS.
 add_library(fb_bridge_cyclone STATIC bridge/cyclone_transport.cpp)
 target_link_libraries(fb_bridge_cyclone PUBLIC fb_bridge fb_dds)

@@ -52,6 +52,9 @@ add_dependencies(fbctl_test fbctl)
 add_executable(sim_test sim_test.cpp)
 target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
 gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+add_executable(frame_test frame_test.cpp)
+target_link_libraries(frame_test PRIVATE fb_nao_frame GTest::gtest_main)
+gtest_discover_tests(frame_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
 add_executable(nao_body_test nao_body_test.cpp)
 target_link_libraries(nao_body_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
 # Label unit (not sim): it runs under ASan too, but for its minute of standing (scripts/test).
@@ -83,7 +86,7 @@ idlc_generate(TARGET fb_bad_sample_idl FILES helpers/bad_sample.idl NO_TYPE_INFO
 add_executable(fb-bad-sample helpers/bad_sample.cpp)
 target_link_libraries(fb-bad-sample PRIVATE fb_bad_sample_idl CycloneDDS::ddsc)
 # The bridge's logic on an in-memory transport: no Cyclone linked.
-fb_test(bridge_unit_test fb_bridge)
+fb_test(bridge_unit_test fb_bridge fb_nao_frame)
 fb_test(faults_test)
 add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
 add_executable(determinism_test determinism_test.cpp)

@@ -248,6 +248,14 @@ TEST_F(BlackboardTest, PoolExhaustionAndOversizeAreErrorsNotCrashes) {
   EXPECT_TRUE(small) << "small blobs use the small pool";
   { BlobLoan drop = std::move(a); }
   EXPECT_TRUE(bb.loan(img, 100000)) << "a dropped loan goes back to the pool";
+  // Move-assigned over, a loan gives its own chunk back (and takes the other's): the pool's two
+  // big chunks are b's and e's, then only one is loaned, so one can be loaned again.
+  auto e = bb.loan(img, 100000).value();
+  auto *e_data = e.data().data();
+  b = std::move(e);
+  EXPECT_EQ(b.data().data(), e_data);
+  EXPECT_FALSE(e.valid()); // NOLINT(bugprone-use-after-move): moved-from is empty, by contract
+  EXPECT_TRUE(bb.loan(img, 100000)) << "b's first chunk went back when e was assigned over it";
   auto d = bb.declare("T/d", Type::float64).value();
   EXPECT_EQ(bb.loan(d, 10).code(), Errc::type_mismatch);
 }

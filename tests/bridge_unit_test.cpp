@@ -7,7 +7,11 @@
 #include <cstring>
 #include <deque>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "bridge.hpp"
+#include "fb/nao/frame.hpp"
 #include "fb_test_util.hpp"
 
 using namespace fb;
@@ -221,6 +225,33 @@ TEST(BridgeLogic, ImagesGoOutAsJpegWithTheirHeaderAndLyingHeadersNever) {
   r.br.scan();
   EXPECT_TRUE(r.net.sent("Cam/bad").empty()) << "never encoded past its bytes, nor sent";
   EXPECT_GE(counter(r.bb, "Bridge/rejected"), 1);
+}
+
+// A JPEG is BGR: an HSV (or RGB, YUYV) frame is converted before it is encoded, and labelled for
+// what it then is, so the far side sees the colours the camera saw.
+TEST(BridgeLogic, AnHsvFrameGoesOutAsABgrJpegOfItsColours) {
+  Rig r;
+  ASSERT_TRUE(r.fbd.ready());
+  auto h = r.bb.declare("Cam/hsv", Type::blob).value();
+  auto loan = r.bb.loan(h, 64 * 48 * 3).value();
+  cv::Mat m(48, 64, CV_8UC3, loan.data().data());
+  m.setTo(cv::Scalar(0, 110, 255)); // the orange ball, BGR
+  const auto lay = nao::to_colorspace(m, "HSV");
+  loan.header() = BlobHeader{lay.size, 64, 48, lay.stride, lay.format, 0, 1, 1};
+  ASSERT_TRUE(r.bb.publish(std::move(loan)));
+  r.br.scan();
+  ASSERT_EQ(r.net.sent("Cam/hsv").size(), 1u);
+  auto s = r.net.sent("Cam/hsv")[0];
+  ASSERT_TRUE(s.s.blob.has_value());
+  EXPECT_EQ(s.s.blob->format, std::uint32_t(PixelFormat::bgr8));
+  EXPECT_EQ(s.s.blob->stride, 64u * 3);
+  cv::Mat jpeg(1, int(s.bytes.size()), CV_8UC1, s.bytes.data());
+  cv::Mat back = cv::imdecode(jpeg, cv::IMREAD_COLOR);
+  ASSERT_FALSE(back.empty());
+  const cv::Vec3b px = back.at<cv::Vec3b>(24, 32);
+  EXPECT_LE(std::abs(int(px[0]) - 0), 12);
+  EXPECT_LE(std::abs(int(px[1]) - 110), 12);
+  EXPECT_LE(std::abs(int(px[2]) - 255), 12) << "orange, not HSV bytes shown as BGR";
 }
 
 TEST(BridgeLogic, WhatComesInIsCheckedAndWhatWeTookInNeverGoesBack) {

@@ -12,6 +12,7 @@
 
 #include "ball_detector.hpp"
 #include "fb/component.hpp"
+#include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
 
 using namespace fb;
@@ -67,9 +68,7 @@ public:
       b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t);
     } else if (h.format == PixelFormat::yuv422) {
       // The real Nao's native format (YUYV): one conversion to BGR first.
-      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride), bgr_,
-                   cv::COLOR_YUV2BGR_YUYV);
-      b = det_.detect_bgr(bgr_, t);
+      b = det_.detect_bgr(nao::to_bgr(h, px, bgr_), t);
     } else {
       return publish({}, v->seq(), t0);
     }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "fb/nao/io.hpp"
 #include "pid.hpp"
 
 namespace fb::followball {
@@ -31,7 +32,7 @@ struct FsmParams {
   std::int64_t memory_steps = 20;      // a sighting this recent decides the turn's side
   std::int64_t explore_steps = 12;     // SEARCH turned a full circle in vain: walk this long
   double half_fov = 0.417;             // rad, from the camera model
-  double max_pan = 2.0857;             // the paper's MAX_PANANGLE (HeadYaw's limit)
+  double max_pan = nao::kHeadYawMax;   // the paper's MAX_PANANGLE (HeadYaw's limit)
 };
 
 struct FsmInputs {

@@ -35,8 +35,10 @@ public:
                    {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
                    {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
                    {std::string(nao::kCameraActive), Type::string, "top / bottom"}},
-        .outputs = {{std::string(nao::kHeadYawVelocity), Type::float64, "rad/s", -8.27, 8.27},
-                    {std::string(nao::kHeadPitchVelocity), Type::float64, "rad/s", -7.19, 7.19},
+        .outputs = {{std::string(nao::kHeadYawVelocity), Type::float64, "rad/s",
+                     -nao::kHeadYawMaxSpeed, nao::kHeadYawMaxSpeed},
+                    {std::string(nao::kHeadPitchVelocity), Type::float64, "rad/s",
+                     -nao::kHeadPitchMaxSpeed, nao::kHeadPitchMaxSpeed},
                     {std::string(nao::kHeadYawTarget), Type::float64, "rad (camera switch)"},
                     {std::string(nao::kHeadPitchTarget), Type::float64, "rad (camera switch)"},
                     {std::string(nao::kHeadYawSpeed), Type::float64, "fraction"},
@@ -50,7 +52,7 @@ public:
             {"scan_speed", Type::float64, 3.5, 0, 8, "rad/s while scanning"},
             {"scan_speed_far", Type::float64, 2.0, 0, 8,
              "rad/s while scanning the far ring (a far ball is small: more frames see it)"},
-            {"scan_pitch", Type::float64, 0.5, -0.6, 0.515,
+            {"scan_pitch", Type::float64, 0.5, -0.6, nao::kHeadPitchMax,
              "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
             {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"},
             {"predict_s", Type::float64, 1.0, 0, 10,
@@ -81,7 +83,8 @@ public:
       // The other camera looks 38.5 deg lower: move the neck by as much so the ball stays where
       // it was in the image, in one jump at full speed (ALMotion setAngles).
       bottom_ = bottom;
-      constexpr double kOffset = 0.672;
+      const nao::HeadGeometry g;
+      const double kOffset = g.bottom_pitch - g.top_pitch;
       double to =
           std::clamp(pitch + (bottom ? -kOffset : kOffset), nao::kHeadPitchMin, nao::kHeadPitchMax);
       yaw_speed_.write(1.0);
@@ -109,7 +112,9 @@ public:
     } else if (scanning) {
       // Sweep left and right, alternately looking near (scan_pitch) and far (scan_pitch_far):
       // one pitch alone cannot see both 0.5 m and 5 m away.
-      if ((yaw > 1.8 && dir_ > 0) || (yaw < -1.8 && dir_ < 0)) {
+      // Back short of the yaw's limit (2.0857 rad): the neck is slowing there anyway.
+      constexpr double kSweepEdge = 1.8;
+      if ((yaw > kSweepEdge && dir_ > 0) || (yaw < -kSweepEdge && dir_ < 0)) {
         dir_ = -dir_, far_ = !far_;
         sweeps_out_.write(++sweeps_);
       }

@@ -2,9 +2,9 @@
 // about its bytes is never encoded (that would read past the chunk) nor sent on for others to
 // trust. (Blobs in: blob_in.cpp.)
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "bridge.hpp"
+#include "fb/nao/frame.hpp"
 
 namespace fb::bridge {
 
@@ -28,17 +28,13 @@ bool Bridge::encode_blob(const BlobView &v, VariableSample &s, std::vector<unsig
     }
   }
   if (image && cfg_.jpeg) {
-    auto *px = const_cast<std::byte *>(bytes.data());
-    cv::Mat m;
-    if (h.format == PixelFormat::gray8)
-      m = cv::Mat(int(h.height), int(h.width), CV_8UC1, px, h.stride);
-    else if (h.format == PixelFormat::yuv422) {
-      cv::cvtColor(cv::Mat(int(h.height), int(h.width), CV_8UC2, px, h.stride), m,
-                   cv::COLOR_YUV2BGR_YUYV);
-      b.format = std::uint32_t(PixelFormat::bgr8); // JPEG carries 3 channels
+    // A JPEG carries BGR or gray: every other format is converted (and so labelled) first.
+    cv::Mat scratch;
+    const cv::Mat m = nao::to_bgr(h, bytes.data(), scratch);
+    if (h.format != PixelFormat::gray8 && h.format != PixelFormat::bgr8) {
+      b.format = std::uint32_t(PixelFormat::bgr8);
       b.stride = h.width * 3;
-    } else
-      m = cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride);
+    }
     try {
       if (!cv::imencode(".jpg", m, jpeg, {cv::IMWRITE_JPEG_QUALITY, cfg_.quality}))
         return false;

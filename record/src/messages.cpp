@@ -7,7 +7,8 @@
 #include <fnmatch.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+
+#include "fb/nao/frame.hpp"
 
 namespace fb::record::msg {
 
@@ -72,30 +73,6 @@ std::string pose_schema() {
 
 std::string dump(const json &j) {
   return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-
-// The image as 8-bit BGR or gray, for the JPEG encoder.
-cv::Mat to_bgr(const BlobHeader &h, const std::byte *px) {
-  auto *p = const_cast<std::byte *>(px); // read only: cv::Mat has no const view
-  int w = int(h.width), hh = int(h.height);
-  cv::Mat m, out;
-  switch (h.format) {
-  case PixelFormat::gray8:
-    return cv::Mat(hh, w, CV_8UC1, p, h.stride);
-  case PixelFormat::bgr8:
-    return cv::Mat(hh, w, CV_8UC3, p, h.stride);
-  case PixelFormat::rgb8:
-    cv::cvtColor(cv::Mat(hh, w, CV_8UC3, p, h.stride), out, cv::COLOR_RGB2BGR);
-    return out;
-  case PixelFormat::hsv8:
-    cv::cvtColor(cv::Mat(hh, w, CV_8UC3, p, h.stride), out, cv::COLOR_HSV2BGR);
-    return out;
-  case PixelFormat::yuv422:
-    cv::cvtColor(cv::Mat(hh, w, CV_8UC2, p, h.stride), out, cv::COLOR_YUV2BGR_YUYV);
-    return out;
-  default:
-    return m;
-  }
 }
 
 const char *raw_encoding(PixelFormat f) {
@@ -265,7 +242,7 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
     return jpeg_json(v, writer, out);
   }
   if (h.format == PixelFormat::hsv8) { // Foxglove has no HSV: stored as BGR
-    cv::Mat m = to_bgr(h, bytes.data());
+    cv::Mat scratch, m = nao::to_bgr(h, bytes.data(), scratch);
     j["encoding"] = "bgr8", j["width"] = h.width, j["height"] = h.height, j["step"] = m.step[0];
     j["data"] = base64(m.data, m.step[0] * m.rows);
     return dump(j);
@@ -280,7 +257,7 @@ bool encode_jpeg(const BlobView &v, int quality, std::vector<unsigned char> &out
   const BlobHeader &h = v.header();
   if (h.format == PixelFormat::none || !validate_image(h, v.data().size()))
     return false;
-  cv::Mat m = to_bgr(h, v.data().data());
+  cv::Mat scratch, m = nao::to_bgr(h, v.data().data(), scratch);
   return !m.empty() && cv::imencode(".jpg", m, out, {cv::IMWRITE_JPEG_QUALITY, quality});
 }
 

@@ -63,7 +63,7 @@ BlobLoan::BlobLoan(BlobLoan &&o) noexcept {
 }
 BlobLoan &BlobLoan::operator=(BlobLoan &&o) noexcept {
   if (this != &o) {
-    this->~BlobLoan();
+    release(); // our own chunk back first (not this->~BlobLoan(): a live object's destructor is UB)
     shared_ = std::move(o.shared_);
     var_ = o.var_;
     var_gen_ = o.var_gen_;
@@ -77,6 +77,10 @@ BlobLoan &BlobLoan::operator=(BlobLoan &&o) noexcept {
   return *this;
 }
 BlobLoan::~BlobLoan() {
+  release();
+}
+// An unpublished loan's chunk goes back to its pool.
+void BlobLoan::release() noexcept {
   if (!shared_)
     return;
   ChunkSlot &c = shared_->chunk(chunk_);

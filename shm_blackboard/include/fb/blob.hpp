@@ -69,6 +69,7 @@ public:
 
 private:
   friend class Blackboard;
+  void release() noexcept;
   std::shared_ptr<detail::Shared> shared_;
   std::uint32_t var_ = 0, var_gen_ = 0, chunk_ = 0, chunk_gen_ = 0;
   std::byte *data_ = nullptr;
