@@ -23,8 +23,10 @@ target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals tomlplusp
 # fb-web's sessions and steering, over the hub (its threads included: they run as in fb-web).
 add_library(fuzz_web_sessions STATIC ${src}/web/src/hub.cpp ${src}/web/src/components.cpp
                                      ${src}/web/src/steer.cpp ${src}/web/src/page.cpp
-                                     ${src}/web/src/foxglove.cpp ${src}/record/src/messages.cpp)
-target_include_directories(fuzz_web_sessions PUBLIC ${src}/web/src ${src}/web/include)
+                                     ${src}/web/src/foxglove.cpp ${src}/record/src/messages.cpp
+                                     ${src}/nao_io/src/frame.cpp)
+target_include_directories(fuzz_web_sessions PUBLIC ${src}/web/src ${src}/web/include
+                                                    ${src}/nao_io/include)
 target_link_libraries(fuzz_web_sessions PUBLIC fuzz_parsers Threads::Threads)
 
 foreach(name launch scenario segment load blob mcap web)
