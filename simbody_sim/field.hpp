@@ -74,4 +74,31 @@ inline void place_ball(SimTK::State &s, const SimTK::MobilizedBody::Free &ball,
   ball.setUToFitAngularVelocity(s, cross(Vec3(0, 0, 1), v) / R);
 }
 
+// The ball as both worlds report it (their Plant::ball and ball_velocity).
+inline std::array<double, 3> ball_position(const SimTK::MultibodySystem &system,
+                                           const SimTK::State &s,
+                                           const SimTK::MobilizedBody &ball) {
+  system.realize(s, SimTK::Stage::Position);
+  const SimTK::Vec3 &p = ball.getBodyOriginLocation(s);
+  return {p[0], p[1], p[2]};
+}
+inline std::array<double, 3> ball_velocity(const SimTK::MultibodySystem &system,
+                                           const SimTK::State &s,
+                                           const SimTK::MobilizedBody &ball) {
+  system.realize(s, SimTK::Stage::Velocity);
+  const SimTK::Vec3 &v = ball.getBodyOriginVelocity(s);
+  return {v[0], v[1], v[2]};
+}
+
+// A Simbody rotation and origin as the Plant's Frame3 (no Simbody beyond this folder).
+inline Frame3 to_frame(const SimTK::Rotation &R, const SimTK::Vec3 &p) {
+  Frame3 f;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j)
+      f.R[std::size_t(3) * std::size_t(i) + std::size_t(j)] = R[i][j];
+    f.p[std::size_t(i)] = p[i];
+  }
+  return f;
+}
+
 } // namespace fb::sim

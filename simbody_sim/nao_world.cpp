@@ -44,7 +44,7 @@ struct NaoWorld::Impl {
   nao::JointVector pending_pos{}, pending_stiff{};
   double yaw_rate = 0, pitch_rate = 0;
   double yaw_target = 0, yaw_speed = 0, pitch_target = 0, pitch_speed = 0;
-  long clamped = 0, walk_ignored = 0;
+  long clamped = 0;
   long last_cycle = -1; // the cycle whose commands the servos run
 
   // One LoLA cycle: the head's setpoints move as its commands say (within its speed and range),
@@ -168,10 +168,7 @@ std::array<double, 3> NaoWorld::com() const {
   return {c[0], c[1], c[2]};
 }
 
-void NaoWorld::set_walk(double fx, double fy, double fw) {
-  if (fx != 0 || fy != 0 || fw != 0)
-    ++impl_->walk_ignored;
-}
+void NaoWorld::set_walk(double, double, double) {} // no walking engine drives the legs yet
 
 void NaoWorld::set_head_velocity(double yaw_rate, double pitch_rate) {
   Impl &w = *impl_;
@@ -242,27 +239,15 @@ Frame3 NaoWorld::head() const {
   const State &s = impl_->integ->getState();
   impl_->system.realize(s, Stage::Position);
   const Transform &X = impl_->body.mobod[nao::v6::kHead].getBodyTransform(s);
-  Frame3 f;
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      f.R[std::size_t(3) * std::size_t(i) + std::size_t(j)] = X.R()[i][j];
-    f.p[std::size_t(i)] = X.p()[i];
-  }
-  return f;
+  return to_frame(X.R(), X.p());
 }
 
 std::array<double, 3> NaoWorld::ball() const {
-  const State &s = impl_->integ->getState();
-  impl_->system.realize(s, Stage::Position);
-  Vec3 p = impl_->ball.getBodyOriginLocation(s);
-  return {p[0], p[1], p[2]};
+  return ball_position(impl_->system, impl_->integ->getState(), impl_->ball);
 }
 
 std::array<double, 3> NaoWorld::ball_velocity() const {
-  const State &s = impl_->integ->getState();
-  impl_->system.realize(s, Stage::Velocity);
-  Vec3 v = impl_->ball.getBodyOriginVelocity(s);
-  return {v[0], v[1], v[2]};
+  return sim::ball_velocity(impl_->system, impl_->integ->getState(), impl_->ball);
 }
 
 long NaoWorld::clamped() const {

@@ -42,7 +42,7 @@ public:
   double total_mass() const;          // kg, as the multibody system has it
   std::array<double, 3> com() const;  // the whole robot's centre of mass in the world, m
 
-  // Plant. set_walk only counts: nothing walks until a walking engine drives the joints.
+  // Plant. set_walk does nothing: nothing walks until a walking engine drives the joints.
   void set_walk(double fx, double fy, double fw) override;
   void set_head_velocity(double yaw_rate, double pitch_rate) override;
   void set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed) override;

@@ -184,26 +184,15 @@ double World::head_pitch() const {
 Frame3 World::head() const {
   const Pose2 r = robot();
   const Rotation R = Rotation(r.theta + impl_->yaw, ZAxis) * Rotation(impl_->pitch, YAxis);
-  Frame3 f;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      f.R[std::size_t(3) * std::size_t(i) + std::size_t(j)] = R[i][j];
-  f.p = {r.x, r.y, nao::kNeckHeight};
-  return f;
+  return to_frame(R, Vec3(r.x, r.y, nao::kNeckHeight));
 }
 
 std::array<double, 3> World::ball() const {
-  const State &s = impl_->integ->getState();
-  impl_->system.realize(s, Stage::Position);
-  Vec3 p = impl_->ball.getBodyOriginLocation(s);
-  return {p[0], p[1], p[2]};
+  return ball_position(impl_->system, impl_->integ->getState(), impl_->ball);
 }
 
 std::array<double, 3> World::ball_velocity() const {
-  const State &s = impl_->integ->getState();
-  impl_->system.realize(s, Stage::Velocity);
-  Vec3 v = impl_->ball.getBodyOriginVelocity(s);
-  return {v[0], v[1], v[2]};
+  return sim::ball_velocity(impl_->system, impl_->integ->getState(), impl_->ball);
 }
 
 long World::clamped() const {
