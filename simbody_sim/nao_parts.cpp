@@ -281,11 +281,4 @@ double NaoBody::mass(const State &s) const {
   return m;
 }
 
-Vec3 NaoBody::com(const State &s) const {
-  Vec3 c(0);
-  for (const MobilizedBody &b : mobod)
-    c += b.getBodyMass(s) * b.findStationLocationInGround(s, b.getBodyMassCenterStation(s));
-  return c / mass(s);
-}
-
 } // namespace fb::sim

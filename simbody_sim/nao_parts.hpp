@@ -98,7 +98,6 @@ struct NaoBody {
   nao::JointVector positions(const SimTK::State &s, bool encoder_steps) const;
   NaoImu imu(const SimTK::State &s) const; // Acceleration stage
   double mass(const SimTK::State &s) const;
-  SimTK::Vec3 com(const SimTK::State &s) const;
 
 private:
   const SimTK::SimbodyMatterSubsystem *matter_ = nullptr;

@@ -161,13 +161,6 @@ double NaoWorld::total_mass() const {
   return impl_->body.mass(s);
 }
 
-std::array<double, 3> NaoWorld::com() const {
-  const State &s = impl_->integ->getState();
-  impl_->system.realize(s, Stage::Position);
-  Vec3 c = impl_->body.com(s);
-  return {c[0], c[1], c[2]};
-}
-
 void NaoWorld::set_walk(double, double, double) {} // no walking engine drives the legs yet
 
 void NaoWorld::set_head_velocity(double yaw_rate, double pitch_rate) {

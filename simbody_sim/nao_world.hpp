@@ -40,7 +40,6 @@ public:
   double torso_height() const;        // the torso frame's origin over the ground, m
   double right_hip_yaw_pitch() const; // rad: the joint LHipYawPitch's motor drives too
   double total_mass() const;          // kg, as the multibody system has it
-  std::array<double, 3> com() const;  // the whole robot's centre of mass in the world, m
 
   // Plant. set_walk does nothing: nothing walks until a walking engine drives the joints.
   void set_walk(double fx, double fy, double fw) override;

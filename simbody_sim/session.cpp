@@ -328,7 +328,7 @@ void Session::take_commands() {
 
 // The joints' commands; stale ones (or none) hold the standing posture at full stiffness.
 void Session::take_joint_commands(bool head_commanded) {
-  bool is_new = fresh(joint_cmd_) | fresh(joint_stiff_);
+  bool is_new = fresh(joint_cmd_) | fresh(joint_stiff_); // not ||: each notes its seq
   if (stale(joint_cmd_.h) && stale(joint_stiff_.h)) {
     if (!joints_stopped_) {
       nao::JointVector one;

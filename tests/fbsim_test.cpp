@@ -241,7 +241,8 @@ TEST(FbSim, TheArticulatedNaoPublishesTheJointContractAt83Hz) {
   ASSERT_TRUE(eventually([&] { return std::abs(arm() - fb::nao::kStandPosture[2]) < 0.03; }))
       << arm();
   EXPECT_GE(std::get<std::int64_t>(bb.get("sim/stale_stops")->value), 1);
-  EXPECT_GT(std::get<std::vector<double>>(bb.get("sim/robot")->value).size(), 0u);
+  auto angles = std::get<std::vector<double>>(bb.get("IMU/angles")->value);
+  EXPECT_LT(std::abs(angles[0]), 0.1) << "the arm's swing did not throw it over";
   kill(sim, SIGTERM);
   EXPECT_EQ(wait_exit(sim), 0);
 }
