@@ -28,6 +28,7 @@
 
 #include "bench.hpp"
 #include "fb/nao/camera.hpp"
+#include "launch_file.hpp"
 #include "pingpong.hpp"
 #include "render.hpp"
 
@@ -56,17 +57,13 @@ std::string run_out(const std::string &cmd) {
 
 std::string followball_launch_file(const std::string &tag, bool external_clock, bool activate) {
   std::string toml = "/tmp/fb_bench_" + tag + "_" + std::to_string(getpid()) + ".toml";
-  std::ofstream f(toml);
+  fb::launch::Config c;
   if (activate)
-    f << "activate = [\"FollowBall\"]\n";
+    c.roots = {"FollowBall"};
   if (external_clock)
-    f << "[blackboard]\nclock = \"external\"\n";
-  for (auto [n, b] : {std::pair{"BallPerception", "fb-ballperception"},
-                      {"Head", "fb-head"},
-                      {"Turn", "fb-turn"},
-                      {"GoStraight", "fb-gostraight"},
-                      {"FollowBall", "fb-followball"}})
-    f << "[[component]]\nname = \"" << n << "\"\nbinary = \"" << b << "\"\n";
+    c.clock = "external";
+  c.procs = fb::launch::followball_components();
+  std::ofstream(toml) << fb::launch::write_launch(c);
   return toml;
 }
 

@@ -183,10 +183,7 @@ int exec_sibling(const std::string &verb, std::vector<std::string> rest) {
                  verb.c_str());
     return 1;
   }
-  char self[4096];
-  ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
-  std::string dir = n > 0 ? std::string(self, std::size_t(n)) : std::string("./fbctl");
-  std::string exe = dir.substr(0, dir.rfind('/') + 1) + "fb-" + verb;
+  std::string exe = self_dir() + "/fb-" + verb;
   std::vector<std::string> argv{exe, "-b", ctx().bb};
   argv.insert(argv.end(), rest.begin(), rest.end());
   std::vector<char *> av;

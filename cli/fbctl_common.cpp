@@ -105,27 +105,6 @@ Type infer(const std::string &s) {
   return Type::string;
 }
 
-json to_json(const Value &v) {
-  switch (v.index()) {
-  case 1:
-    return std::get<bool>(v);
-  case 2:
-    return std::get<std::int64_t>(v);
-  case 3: {
-    double d = std::get<double>(v);
-    return std::isfinite(d) ? json(d) : json(nullptr);
-  }
-  case 4:
-    return std::get<std::string>(v);
-  case 5:
-    return std::get<std::vector<double>>(v);
-  case 6:
-    return json{{"blob_bytes", std::get<BlobRef>(v).size}};
-  default:
-    return nullptr;
-  }
-}
-
 std::string abridged(const Value &v, std::size_t n) {
   std::string s = v.index() == 0 ? "(unset)" : to_string(v);
   s = printable(s);
@@ -143,7 +122,7 @@ json sample_json(const Sample &s) {
 }
 
 void out_json(const json &j) {
-  std::cout << j.dump(2) << "\n";
+  std::cout << codec::dump(j, 2) << "\n";
 }
 
 // get's output, local or remote: bare values, --long with metadata, --json (one object for one
@@ -167,24 +146,8 @@ void print_samples(const std::vector<Sample> &ss, bool lng) {
   }
 }
 
-// A hung component is still active in the registry; what an operator must see is that it hangs.
-const char *shown_state(const ComponentInfo &c) {
-  return c.hung ? "hung" : state_name(c.state);
-}
-
 json comp_json(const ComponentInfo &c, const std::function<json(const char *)> &stat_of) {
-  json h = json::array(), p = json::array();
-  for (auto &x : c.holders)
-    h.push_back({{"name", x.name}, {"component", x.component}});
-  json j = {{"name", c.name},
-            {"state", state_name(c.state)},
-            {"pid", c.pid},
-            {"alive", c.alive},
-            {"hung", c.hung},
-            {"freq_hz", c.freq_hz},
-            {"actuators", c.actuators},
-            {"holders", h},
-            {"activations", c.activations}};
+  json j = codec::to_json(c);
   // Remote, stats are variables: `fbctl --remote get Name/stats/...`.
   auto stat = [&](const char *k) { return stat_of ? stat_of(k) : json(nullptr); };
   j["stats"] = {{"rate_hz", stat("rate_hz")},
@@ -252,7 +215,7 @@ void show_tree(const std::vector<ComponentInfo> &cs) {
 
 void print_watch_line(const Sample &s) {
   if (ctx().json)
-    std::cout << sample_json(s).dump() << "\n";
+    std::cout << codec::dump(sample_json(s)) << "\n";
   else
     std::printf("%s = %s  (seq %llu, %s)\n", s.name.c_str(), to_string(s.value).c_str(),
                 (unsigned long long)s.seq, s.writer.c_str());

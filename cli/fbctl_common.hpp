@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "fb/activation.hpp"
+#include "fb/codec/json.hpp"
+#include "fb/os.hpp"
 #include "fb/types.hpp"
 
 namespace fb::cli {
@@ -42,7 +44,7 @@ Value parse_as(const std::string &what, const std::string &s, Type t);
 // The type a new variable gets from its first value: bool, int, double, vector ('[...]'), string.
 Type infer(const std::string &s);
 
-nlohmann::json to_json(const Value &v);
+using codec::to_json;
 std::string abridged(const Value &v, std::size_t n = 40);
 nlohmann::json sample_json(const Sample &s);
 void out_json(const nlohmann::json &j);
@@ -51,8 +53,7 @@ void print_samples(const std::vector<Sample> &ss, bool lng);
 // One line of watch (or one JSON object with --json), flushed.
 void print_watch_line(const Sample &s);
 
-// A hung component is still active in the registry; what an operator must see is that it hangs.
-const char *shown_state(const ComponentInfo &c);
+using codec::shown_state;
 // stat(k): the component's Name/stats/k as JSON, or null where stats are not at hand (remote).
 nlohmann::json comp_json(const ComponentInfo &c,
                          const std::function<nlohmann::json(const char *)> &stat = {});

@@ -97,21 +97,14 @@ void cmd_info(const std::string &name) {
       contract = json::parse(js, nullptr, false);
     }
   }
-  json params = json::array();
-  for (auto &p : c->params) {
-    auto cur = bb().get(name + "/param/" + p.name);
-    std::string doc;
+  json params = codec::to_json(*c)["params"];
+  for (auto &p : params) {
+    auto cur = bb().get(name + "/param/" + p["name"].get<std::string>());
     if (contract.is_object())
       for (auto &cp : contract["params"])
-        if (cp["name"] == p.name)
-          doc = cp.value("doc", "");
-    params.push_back({{"name", p.name},
-                      {"type", type_name(p.type)},
-                      {"default", p.def},
-                      {"min", p.min},
-                      {"max", p.max},
-                      {"doc", doc},
-                      {"value", cur ? to_json(cur->value) : json(nullptr)}});
+        if (cp["name"] == p["name"])
+          p["doc"] = cp.value("doc", "");
+    p["value"] = cur ? to_json(cur->value) : json(nullptr);
   }
   if (ctx().json) {
     json j = local_comp_json(*c);

@@ -91,10 +91,7 @@ void cmd_ls(const std::string &glob, bool lng) {
 
 // PNG writing lives in fb-imgdump (OpenCV): linking OpenCV here would triple fbctl's start-up time.
 static void write_png(const std::string &name, const std::string &file) {
-  char buf[4096];
-  ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  buf[n > 0 ? n : 0] = 0;
-  std::string helper = std::string(buf).substr(0, std::string(buf).rfind('/')) + "/fb-imgdump";
+  std::string helper = self_dir() + "/fb-imgdump";
   std::string bbn = ctx().bb;
   execl(helper.c_str(), helper.c_str(), "-b", bbn.c_str(), name.c_str(), file.c_str(), nullptr);
   fail(1, "cannot run " + helper + ": " + std::strerror(errno));

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "fb/activation.hpp"
+#include "fb/codec/json.hpp"
 
 namespace fb::cli {
 
@@ -23,58 +24,6 @@ Error err(Errc c, std::string m) {
 
 bool numeric(Type t) {
   return t == Type::boolean || t == Type::int64 || t == Type::float64;
-}
-
-// A value of the file, as the type says. Numbers may also come as strings (older dumps).
-Result<Value> value_of(const json &v, Type t, const std::string &where) {
-  auto bad = [&](const char *expected) {
-    return err(Errc::invalid_argument,
-               where + ": expected " + expected + ", got " + v.dump().substr(0, 60));
-  };
-  auto number = [&](double &d) {
-    if (v.is_number())
-      return d = v.get<double>(), true;
-    if (v.is_null())
-      return d = NAN, true; // dump writes non-finite doubles as null
-    if (!v.is_string())
-      return false;
-    const std::string s = v.get<std::string>();
-    char *end = nullptr;
-    d = std::strtod(s.c_str(), &end);
-    return !s.empty() && end && !*end;
-  };
-  double d = 0;
-  switch (t) {
-  case Type::boolean:
-    if (!v.is_boolean())
-      return bad("true or false");
-    return Value{v.get<bool>()};
-  case Type::int64:
-    if (!number(d) || d != std::floor(d) || std::abs(d) > 9.2e18)
-      return bad("an integer");
-    return Value{std::int64_t(d)};
-  case Type::float64:
-    if (!number(d))
-      return bad("a number");
-    return Value{d};
-  case Type::string:
-    if (!v.is_string() || v.get<std::string>().size() > kMaxString)
-      return bad("a string of at most 255 bytes");
-    return Value{v.get<std::string>()};
-  case Type::vector: {
-    if (!v.is_array() || v.size() > kMaxVector)
-      return bad("an array of at most 64 numbers");
-    std::vector<double> out;
-    for (auto &e : v) {
-      if (!e.is_number())
-        return bad("an array of numbers");
-      out.push_back(e.get<double>());
-    }
-    return Value{out};
-  }
-  default:
-    return bad("a bool, int, double, string or vector value (blobs are not loaded)");
-  }
 }
 
 // Component parameters and frequencies get the range modulate enforces, before anything is written.
@@ -199,7 +148,7 @@ Result<LoadPlan> plan_load(const Blackboard &bb, const json &j, const std::strin
       auto t = parse_type(e["type"].get<std::string>());
       if (!t)
         return t.error();
-      auto v = value_of(e["value"], *t, "'" + name + "' in " + file);
+      auto v = codec::from_json(e["value"], *t, "'" + name + "' in " + file);
       if (!v)
         return v.error();
       auto have = types.find(name);

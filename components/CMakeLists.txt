@@ -4,15 +4,19 @@
 add_library(fb_component STATIC runtime/src/component.cpp runtime/src/step_order.cpp)
 target_include_directories(fb_component PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime/include>
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# CLI11 is header-only and used by component.cpp alone: a component author never needs it.
-target_link_libraries(fb_component PUBLIC fb_blackboard PRIVATE $<BUILD_INTERFACE:CLI11::CLI11>)
+# CLI11 and nlohmann_json are header-only and used inside the runtime alone (the command line; the
+# contract's JSON): a component author never needs them.
+find_package(nlohmann_json REQUIRED)
+# The codec's header-only part (a parameter's JSON), from the build tree: not installed.
+target_include_directories(fb_component PRIVATE ${CMAKE_SOURCE_DIR}/shm_blackboard/codec/include)
+target_link_libraries(fb_component PUBLIC fb_blackboard PRIVATE $<BUILD_INTERFACE:CLI11::CLI11>
+                                                          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 set_target_properties(fb_component PROPERTIES EXPORT_NAME component POSITION_INDEPENDENT_CODE ON)
 
 find_package(tomlplusplus REQUIRED)
-add_library(fb_launch_file STATIC launch/launch_file.cpp)
+add_library(fb_launch_file STATIC launch/launch_file.cpp launch/launch_writer.cpp)
 target_include_directories(fb_launch_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/launch)
 target_link_libraries(fb_launch_file PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
-find_package(nlohmann_json REQUIRED)
 add_library(fb_launcher STATIC launch/launcher.cpp launch/reaper.cpp)
 target_link_libraries(fb_launcher PUBLIC fb_launch_file fb_blackboard PRIVATE nlohmann_json::nlohmann_json)
 add_executable(fb-launch launch/fb_launch.cpp)
@@ -40,7 +44,7 @@ target_link_libraries(fb-judge PRIVATE fb_component fb_nao_io)
 if(FB_BUILD_SIM) # fb-eval runs fb-sim, and reads its scenario files for the oracle
   add_library(fb_eval STATIC eval/scenarios.cpp eval/runner.cpp eval/report.cpp)
   target_include_directories(fb_eval PUBLIC eval)
-  target_link_libraries(fb_eval PUBLIC fb_blackboard fb_sim_scenario fb_nao_io ${OpenCV_LIBS})
+  target_link_libraries(fb_eval PUBLIC fb_blackboard fb_sim_scenario fb_nao_io fb_launch_file ${OpenCV_LIBS})
   add_executable(fb-eval eval/fb_eval.cpp)
   target_link_libraries(fb-eval PRIVATE fb_eval CLI11::CLI11)
   add_dependencies(fb-eval fb-judge fb-launch)

@@ -17,7 +17,7 @@ add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/
 target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
                                                ${src}/daemon/bridge ${src}/record/include
                                                ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals fb_json tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
                                           ${OpenCV_LIBS} PkgConfig::ZSTD PkgConfig::LZ4 PkgConfig::ZLIB)
 
 # fb-web's sessions and steering, over the hub (its threads included: they run as in fb-web).

@@ -11,7 +11,7 @@ target_link_libraries(fb_mcap PUBLIC fb_blackboard PRIVATE PkgConfig::ZSTD PkgCo
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json REQUIRED)
 add_library(fb_record STATIC src/recorder.cpp src/messages.cpp src/info.cpp src/replay.cpp)
-target_link_libraries(fb_record PUBLIC fb_mcap fb_blackboard PRIVATE fb_nao_frame ${OpenCV_LIBS}
+target_link_libraries(fb_record PUBLIC fb_mcap fb_blackboard PRIVATE fb_json fb_nao_frame ${OpenCV_LIBS}
                                                                    nlohmann_json::nlohmann_json)
 add_executable(fb-record fb_record.cpp record_cli.cpp)
 target_link_libraries(fb-record PRIVATE fb_record CLI11::CLI11)

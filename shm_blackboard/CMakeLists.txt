@@ -1,7 +1,7 @@
 add_library(fb_blackboard
   src/futex.cpp src/segment.cpp src/types.cpp src/blackboard.cpp src/var_access.cpp
   src/blob.cpp src/subscription.cpp src/reclaim.cpp src/activation.cpp src/registration.cpp src/waitset.cpp src/liveness.cpp src/kernel.cpp
-  src/daemon.cpp src/encoded_image.cpp)
+  src/daemon.cpp src/encoded_image.cpp src/follower.cpp src/os.cpp)
 add_library(fb::blackboard ALIAS fb_blackboard)
 target_include_directories(fb_blackboard PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -21,3 +21,10 @@ add_executable(fb-hello examples/hello_blackboard.cpp)
 target_link_libraries(fb-hello PRIVATE fb_blackboard)
 add_executable(fb-bbdemo examples/bbdemo.cpp)
 target_link_libraries(fb-bbdemo PRIVATE fb_blackboard)
+
+# fb_json (codec/): the tools' one JSON codec (values, components, a dump that never throws).
+# Not part of the core's data path, nor of the SDK: the core stays plain C++.
+find_package(nlohmann_json REQUIRED)
+add_library(fb_json STATIC codec/json.cpp)
+target_include_directories(fb_json PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/codec/include)
+target_link_libraries(fb_json PUBLIC fb_blackboard nlohmann_json::nlohmann_json)

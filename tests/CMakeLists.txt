@@ -6,6 +6,9 @@ add_executable(unit_test unit_test.cpp)
 target_link_libraries(unit_test PRIVATE fb_blackboard fb_launch_file fb_sim_scenario fb_followball
                                         fb_bridge GTest::gtest_main)
 gtest_discover_tests(unit_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
+add_executable(codec_test codec_test.cpp)
+target_link_libraries(codec_test PRIVATE fb_json GTest::gtest_main)
+gtest_discover_tests(codec_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
 
 # Helper binaries the tests run (tests/helpers/: none of them is a test).
 add_executable(fb-stub-component helpers/stub_component.cpp)
@@ -21,7 +24,7 @@ function(fb_test name)
   # integration tests of in-process concurrency, run again under ThreadSanitizer. (One label per
   # test: gtest_discover_tests cannot pass a list of labels.)
   set(label integration)
-  if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test")
+  if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test" OR name STREQUAL "follower_test")
     set(label tsan)
   elseif(name MATCHES "^(fbsim|followball)_test$")
     set(label sim)
@@ -35,6 +38,8 @@ fb_test(subscription_test)
 fb_test(crash_test)
 fb_test(daemon_test)
 fb_test(concurrency_test)
+fb_test(follower_test)
+fb_test(os_test)
 # The kernel fallbacks (fb/kernel.hpp), forced: the same suites again as on a Nao's 4.4 kernel
 # (no futex_waitv, no pidfd_open); fbd and every child they start inherit the variable.
 foreach(t blackboard_test subscription_test crash_test daemon_test)
@@ -43,7 +48,7 @@ foreach(t blackboard_test subscription_test crash_test daemon_test)
                        LABELS integration TIMEOUT 300)
 endforeach()
 fb_test(readme_test)
-fb_test(component_test)
+fb_test(component_test nlohmann_json::nlohmann_json)
 fb_test(component_api_test nlohmann_json::nlohmann_json)
 add_dependencies(component_api_test fbctl fb-head)
 find_package(nlohmann_json REQUIRED)
@@ -76,7 +81,7 @@ target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GT
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
-fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
+fb_test(bridge_test fb_dds fb_nao_frame fb_launch_file nlohmann_json::nlohmann_json)
 add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample fb-sim fb-ballperception fb-turn
                              fb-gostraight fb-followball)
 # A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
@@ -107,7 +112,7 @@ set_tests_properties(Npm.InstallReferenceClients PROPERTIES FIXTURES_SETUP npm L
                      TIMEOUT 300)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 add_executable(record_test record_test.cpp)
-target_link_libraries(record_test PRIVATE fb_record GTest::gtest_main nlohmann_json::nlohmann_json
+target_link_libraries(record_test PRIVATE fb_record fb_launch_file GTest::gtest_main nlohmann_json::nlohmann_json
                                           ${OpenCV_LIBS})
 target_compile_definitions(record_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                                FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -120,7 +125,7 @@ gtest_discover_tests(record_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LAB
 # through @foxglove/ws-protocol, both from the npm fixture.
 find_program(NODE node REQUIRED)
 add_executable(web_test web_test.cpp)
-target_link_libraries(web_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(web_test PRIVATE fb_blackboard fb_launch_file GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(web_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                             FB_BUILD_DIR="${CMAKE_BINARY_DIR}" FB_NODE="${NODE}"
                                             FB_NPM_DIR="${CMAKE_BINARY_DIR}/npm")

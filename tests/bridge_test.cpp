@@ -9,7 +9,7 @@
 
 #include "dds_link.hpp"
 #include "fb/activation.hpp"
-#include "fb_test_util.hpp"
+#include "launch_util.hpp"
 
 using namespace fb;
 using namespace fbtest;

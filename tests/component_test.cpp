@@ -3,6 +3,7 @@
 #include "fb_test_util.hpp"
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sched.h>
 
 #include "fb/activation.hpp"
@@ -277,12 +278,14 @@ TEST_F(Components, TheContractIsPublishedOnTheBlackboard) {
   auto h = bb.find("A/contract").value();
   auto v = bb.view(h).value();
   std::string js(reinterpret_cast<const char *>(v.data().data()), v.data().size());
-  EXPECT_NE(js.find("\"name\":\"A\""), std::string::npos) << js;
-  EXPECT_NE(js.find("\"actuators\":[\"legs\"]"), std::string::npos) << js;
-  EXPECT_NE(js.find("\"name\":\"gain\",\"type\":\"double\",\"default\":1,\"min\":0,\"max\":10"),
-            std::string::npos)
+  auto c = nlohmann::json::parse(js, nullptr, false);
+  ASSERT_TRUE(c.is_object()) << js;
+  EXPECT_EQ(js.rfind("{\"name\":\"A\",", 0), 0u) << "the name first, for a person reading it";
+  EXPECT_EQ(c["actuators"], nlohmann::json::parse("[\"legs\"]")) << js;
+  EXPECT_EQ(c["params"][0], nlohmann::json::parse(R"({"name":"gain","type":"double","default":1,
+                                                  "min":0,"max":10,"doc":"a gain"})"))
       << js;
-  EXPECT_NE(js.find("\"A/out/steps\""), std::string::npos) << js;
+  EXPECT_EQ(c["outputs"][0]["name"], "A/out/steps") << js;
   EXPECT_EQ(component(bb, "A")->params.size(), 3u);
 }
 

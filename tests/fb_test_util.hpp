@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
-#include <spawn.h>
 #include <string>
 #include <sys/wait.h>
 #include <thread>
@@ -19,6 +18,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/os.hpp"
 
 extern char **environ;
 
@@ -53,19 +53,10 @@ inline bool eventually(const std::function<bool()> &cond,
   return cond();
 }
 
-inline pid_t spawn(const std::vector<std::string> &argv, int stderr_fd = -1) {
-  std::vector<char *> a;
-  for (auto &s : argv)
-    a.push_back(const_cast<char *>(s.c_str()));
-  a.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  if (stderr_fd >= 0)
-    posix_spawn_file_actions_adddup2(&fa, stderr_fd, 2);
-  pid_t pid = -1;
-  int r = posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  return r == 0 ? pid : -1;
+using fb::spawn;
+// The tests' shorthand: the child's stderr to stderr_fd (a capture file).
+inline pid_t spawn(const std::vector<std::string> &argv, int stderr_fd) {
+  return fb::spawn(argv, {.stderr_fd = stderr_fd});
 }
 
 // Waits for pid to exit; returns its wait status, or -1 if still running at the deadline.
@@ -97,17 +88,8 @@ inline Captured run_capture(const std::vector<std::string> &argv,
                             std::chrono::milliseconds limit = std::chrono::milliseconds(20000)) {
   char o[] = "/tmp/fbtest_out_XXXXXX", e[] = "/tmp/fbtest_err_XXXXXX";
   int fo = mkstemp(o), fe = mkstemp(e);
-  std::vector<char *> a;
-  for (auto &x : argv)
-    a.push_back(const_cast<char *>(x.c_str()));
-  a.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, fo, 1);
-  posix_spawn_file_actions_adddup2(&fa, fe, 2);
-  pid_t pid;
   Captured r;
-  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) == 0) {
+  if (pid_t pid = fb::spawn(argv, {.stdout_fd = fo, .stderr_fd = fe}); pid > 0) {
     int st = wait_exit(pid, limit);
     if (st == -1) {
       kill(pid, SIGKILL);
@@ -116,7 +98,6 @@ inline Captured run_capture(const std::vector<std::string> &argv,
       r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     }
   }
-  posix_spawn_file_actions_destroy(&fa);
   close(fo);
   close(fe);
   r.out = slurp_file(o);
@@ -221,33 +202,6 @@ struct Child {
 
 inline int exit_code(int status) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-// The five FollowBall components, FollowBall activated, on an existing lockstep blackboard
-// (fb-launch --attach; the simulator is the test's to start). On a wall-clock blackboard with
-// lockstep = false; with activate = false they only register (the test activates).
-inline Child launch_followball(const Fbd &fbd, bool lockstep = true, bool activate = true) {
-  std::string file = "/tmp/" + unique_name("components") + ".toml";
-  std::ofstream f(file);
-  if (activate)
-    f << "activate = [\"FollowBall\"]\n";
-  if (lockstep)
-    f << "[blackboard]\nclock = \"external\"\n";
-  for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
-                              {"Head", "fb-head"},
-                              {"Turn", "fb-turn"},
-                              {"GoStraight", "fb-gostraight"},
-                              {"FollowBall", "fb-followball"}})
-    f << "[[component]]\nname = \"" << name << "\"\nbinary = \"" << binary << "\"\n";
-  f.close();
-  Child c({bin("fb-launch"), file, "--name", fbd.name(), "--attach"});
-  auto bb = fbd.attach("probe");
-  EXPECT_TRUE(eventually([&] {
-    auto fb = fb::component(bb, "FollowBall");
-    return fb && (!activate || fb->state == fb::ComponentState::active);
-  }));
-  unlink(file.c_str());
-  return c;
 }
 
 } // namespace fbtest

@@ -84,6 +84,18 @@ TEST_F(Fbctl, SetGetAndTypesRoundTrip) {
   EXPECT_NE(l.out.find("double seq=1"), std::string::npos) << l.out;
   EXPECT_EQ(ctl({"set", "BallPerception/x", "0.5"}).rc, 0);
   EXPECT_EQ(std::get<double>(bb.get("BallPerception/x")->value), 0.5);
+  // A blackboard string is any bytes; JSON's are UTF-8. --json shows U+FFFD where they are not
+  // (a plain nlohmann dump throws there, and fbctl ended on it).
+  ASSERT_TRUE(bb.set("Name/raw", std::string("a\xff"
+                                             "b")));
+  for (auto verb : {"get", "ls"}) {
+    auto r = ctl({verb, "Name/raw", "--json"});
+    EXPECT_EQ(r.rc, 0) << verb << ": " << r.err;
+    EXPECT_NE(r.out.find("a\xEF\xBF\xBD"
+                         "b"),
+              std::string::npos)
+        << verb << ": " << r.out;
+  }
 }
 
 TEST_F(Fbctl, BadInputGetsOneLineTheExitCodeAndChangesNothing) {

@@ -13,7 +13,7 @@
 #include "fb/mcap.hpp"
 #include "fb/record.hpp"
 #include "fb/record/messages.hpp"
-#include "fb_test_util.hpp"
+#include "launch_util.hpp"
 
 using namespace fbtest;
 using namespace fb;

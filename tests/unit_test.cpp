@@ -2,6 +2,7 @@
 // parsers, the bridge's patterns and topic choice, the PID. (ctest label unit.)
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <string>
 #include <vector>
@@ -73,6 +74,54 @@ TEST(LaunchFile, ParsesAndNamesFileLineAndKeyOnError) {
 }
 
 // NaN compares false with every bound, so a range written as two refusals let it through.
+// The writer beside the parser: what it writes reads back as it was, whatever the strings hold.
+TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
+  launch::Config c;
+  c.name = "robot", c.capacity = 2048, c.pools = {"4K:64", "1M:8"}, c.clock = "external";
+  c.roots = {"FollowBall"};
+  c.procs = launch::followball_components();
+  c.procs[1].freq = 30,
+  c.procs[1].params = {{"gain", Value{0.5}}, {"mode", Value{std::int64_t(2)}}, {"on", Value{true}}};
+  c.procs[2].restart = "on-crash", c.procs[2].max_restarts = 3, c.procs[2].restart_window_s = 9.5;
+  c.procs[3].cpus = {0, 1}, c.procs[3].priority = 20;
+  launch::Spec sim;
+  sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
+  // A scenario path as a user may have it: quotes, a backslash, a newline, a non-ASCII name.
+  sim.args = {"--scenario", "/tmp/my \"odd\" dir\\x\n/ballé.toml", "--duration", "62"};
+  c.procs.push_back(sim);
+  std::string text = launch::write_launch(c);
+  launch::Config back;
+  ASSERT_NO_THROW(back = launch::parse_launch(text, "w.toml")) << text;
+  EXPECT_EQ(back.name, c.name);
+  EXPECT_EQ(back.capacity, c.capacity);
+  EXPECT_EQ(back.pools, c.pools);
+  EXPECT_EQ(back.clock, c.clock);
+  EXPECT_EQ(back.roots, c.roots);
+  ASSERT_EQ(back.procs.size(), c.procs.size()) << text;
+  for (std::size_t i = 0; i < c.procs.size(); ++i) {
+    auto &a = c.procs[i], &b = back.procs[i];
+    EXPECT_EQ(b.name, a.name);
+    EXPECT_EQ(b.binary, a.binary);
+    EXPECT_EQ(b.args, a.args) << text;
+    EXPECT_EQ(b.freq, a.freq);
+    EXPECT_EQ(b.component, a.component);
+    EXPECT_EQ(b.restart, a.restart);
+    EXPECT_EQ(b.max_restarts, a.max_restarts);
+    EXPECT_EQ(b.restart_window_s, a.restart_window_s);
+    EXPECT_EQ(b.cpus, a.cpus);
+    EXPECT_EQ(b.priority, a.priority);
+    ASSERT_EQ(b.params.size(), a.params.size()) << a.name;
+    for (auto &[k, v] : a.params) {
+      auto it =
+          std::find_if(b.params.begin(), b.params.end(), [&](auto &p) { return p.first == k; });
+      ASSERT_NE(it, b.params.end()) << k;
+      EXPECT_EQ(to_string(it->second), to_string(v)) << k;
+      EXPECT_EQ(it->second.index(), v.index()) << k;
+    }
+  }
+  EXPECT_EQ(launch::parse_launch(launch::write_launch({}), "empty.toml").procs.size(), 0u);
+}
+
 TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {
   const std::string head = "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n";
   for (const char *line : {"freq = nan", "freq = inf", "freq = -nan", "params = { kp = nan }",
@@ -320,6 +369,9 @@ TEST(StepOrder, ParsesThePublishedContract) {
   c.inputs = {{"./pan", fb::Type::float64, "a \"quoted\" doc, with ] and }", -1, 1},
               {"Head2/sweeps", fb::Type::int64, "feedback: \"feedback\":true}", 0, 0, true}};
   c.outputs = {{"HeadYaw/velocity", fb::Type::float64, "rad/s"}};
+  // A doc with a tab and a control character: the old hand-written escaper let them through raw,
+  // which no JSON reader takes.
+  c.doc = "line\tone\x01\nline two";
   auto d = fb::parse_dataflow(fb::contract_json(c));
   ASSERT_TRUE(d);
   EXPECT_EQ(d->name, "Head");

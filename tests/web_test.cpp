@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
-#include "fb_test_util.hpp"
+#include "launch_util.hpp"
 
 using namespace fbtest;
 using namespace fb;

@@ -17,6 +17,8 @@
 
 #include "eval.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/os.hpp"
+#include "launch_file.hpp"
 
 extern char **environ;
 using namespace std::chrono_literals;
@@ -25,31 +27,11 @@ namespace fb::eval {
 
 namespace {
 
-std::string bin_dir() {
-  char buf[4096];
-  ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  buf[n > 0 ? n : 0] = 0;
-  return std::string(buf).substr(0, std::string(buf).rfind('/'));
-}
-
 // $FB_EVAL_LOG names a file the runs' logs (fbd, fb-launch, the components) are appended to;
 // by default they are dropped.
 pid_t spawn(const std::vector<std::string> &argv) {
-  std::vector<char *> a;
-  a.reserve(argv.size() + 1);
-  for (auto &s : argv)
-    a.push_back(const_cast<char *>(s.c_str()));
-  a.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
   const char *log = std::getenv("FB_EVAL_LOG");
-  posix_spawn_file_actions_addopen(&fa, 2, log && *log ? log : "/dev/null",
-                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0)
-    pid = -1;
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
+  return fb::spawn(argv, {.stderr_to = log && *log ? log : "/dev/null"});
 }
 
 double num(Blackboard &bb, const char *n) {
@@ -69,25 +51,31 @@ std::string trace_stem(const Run &r) {
   return n.substr(0, n.find('.'));
 }
 
+// The run's launch file: the referee and the FollowBall tree in lockstep, and fb-sim on the
+// scenario until FollowBall's STOP has held hold_s.
 void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
-  std::ofstream f(file);
-  f << "activate = [\"Judge\", \"FollowBall\"]\n[blackboard]\nclock = \"external\"\n";
-  for (const char *c : {"Judge", "BallPerception", "Head", "Turn", "GoStraight", "FollowBall"}) {
-    std::string bin = c;
-    for (auto &ch : bin)
-      ch = char(std::tolower(ch));
-    f << "[[component]]\nname = \"" << c << "\"\nbinary = \"fb-" << bin << "\"\n";
-  }
-  f << "[[process]]\nname = \"sim\"\nbinary = \"fb-sim\"\nargs = [\"--scenario\", \"" << r.scenario
-    << "\", \"--duration\", \"" << o.limit_s + o.hold_s
-    << "\", \"--until\", \"FollowBall/state=STOP\", \"--hold\", \"" << o.hold_s << "\"";
+  launch::Config c;
+  c.clock = "external";
+  c.roots = {"Judge", "FollowBall"};
+  launch::Spec judge;
+  judge.name = "Judge", judge.binary = "fb-judge";
+  c.procs.push_back(judge);
+  for (auto &s : launch::followball_components())
+    c.procs.push_back(s);
+  launch::Spec sim;
+  sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
+  sim.args = {"--scenario", r.scenario,
+              "--duration", std::to_string(o.limit_s + o.hold_s),
+              "--until",    "FollowBall/state=STOP",
+              "--hold",     std::to_string(o.hold_s)};
   if (!o.model.empty())
-    f << ", \"--model\", \"" << o.model << "\"";
+    sim.args.insert(sim.args.end(), {"--model", o.model});
   if (!o.trace_dir.empty()) {
     std::string stem = o.trace_dir + "/" + trace_stem(r);
-    f << ", \"--csv\", \"" << stem << ".csv\", \"--png\", \"" << stem << ".png\"";
+    sim.args.insert(sim.args.end(), {"--csv", stem + ".csv", "--png", stem + ".png"});
   }
-  f << "]\n";
+  c.procs.push_back(sim);
+  std::ofstream(file) << launch::write_launch(c);
 }
 
 // The verdict: the STOP began by the limit with the ball <= 0.25 m away and within ±10°, and it
@@ -130,7 +118,7 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
     std::ofstream(o.trace_dir + "/" + trace_stem(r) + ".scen.toml") << in.rdbuf();
   }
   auto wall0 = std::chrono::steady_clock::now();
-  pid_t l = spawn({bin_dir() + "/fb-launch", launch, "--name", name});
+  pid_t l = spawn({self_dir() + "/fb-launch", launch, "--name", name});
   std::optional<Blackboard> bb;
   auto end = wall0 + 300s;
   bool done = false;

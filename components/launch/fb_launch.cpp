@@ -38,6 +38,7 @@
 #include <csignal>
 #include <unistd.h>
 
+#include "fb/os.hpp"
 #include "fb/usage.hpp"
 #include "launcher.hpp"
 
@@ -57,10 +58,7 @@ int main(int argc, char **argv) {
   } catch (const CLI::ParseError &e) {
     return fb::usage_error(app, e, "fb-launch");
   }
-  char buf[4096];
-  ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  buf[n > 0 ? n : 0] = 0;
-  o.bin_dir = std::string(buf).substr(0, std::string(buf).rfind('/'));
+  o.bin_dir = fb::self_dir();
   sigset_t mask;
   sigemptyset(&mask);
   for (int sg : {SIGINT, SIGTERM, SIGCHLD})

@@ -59,4 +59,12 @@ Config parse_launch(std::string_view text, const std::string &file);
 // A file that cannot be read (a directory, say) is a BadFile too.
 Config load_launch(const std::string &file);
 
+// launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
+// pools and clock, the roots, and each entry's name, binary, args, freq, params, restart,
+// max_restarts, restart_window, cpus and priority), every string quoted by TOML's rules.
+std::string write_launch(const Config &c);
+// The FollowBall tree's five components, in the seed paper's order (BallPerception, Head, Turn,
+// GoStraight, FollowBall), each its fb-<name> binary.
+std::vector<Spec> followball_components();
+
 } // namespace fb::launch

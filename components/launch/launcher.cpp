@@ -20,6 +20,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/os.hpp"
 #include "launch_file.hpp"
 
 extern char **environ;
@@ -37,43 +38,13 @@ std::string resolve(const std::string &b) {
   return g_bin_dir + "/" + b;
 }
 
-// fork + exec rather than posix_spawn: the child must die with us (PR_SET_PDEATHSIG), which
-// posix_spawn cannot ask for. Only async-signal-safe calls between fork and exec.
-// own_group: the child leads a process group of its own (set on both sides of the fork, so it
-// holds before either runs on), which stop() and the Reaper signal as a whole.
+// The child dies with us (deathsig) and, with own_group, leads a process group of its own, which
+// stop() and the Reaper signal as a whole.
 pid_t start(const std::string &bin, const std::vector<std::string> &args, int deathsig,
             bool own_group = false) {
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
-  std::vector<char *> a;
-  a.reserve(argv.size() + 1);
-  for (auto &s : argv)
-    a.push_back(s.data());
-  a.push_back(nullptr);
-  const pid_t parent = getpid();
-  pid_t pid = fork();
-  if (pid == 0) {
-    prctl(PR_SET_PDEATHSIG, deathsig);
-    if (getppid() != parent)
-      _exit(127); // we died before the prctl: follow at once
-    if (own_group)
-      setpgid(0, 0);
-    std::signal(SIGPIPE, SIG_DFL); // fb-launch ignores it (the Reaper's pipe); children must not
-    sigset_t none;
-    sigemptyset(&none);
-    sigprocmask(SIG_SETMASK, &none, nullptr); // children get the signals we block for sigwait
-    execv(a[0], a.data());
-    _exit(127);
-  }
-  if (pid > 0 && own_group)
-    setpgid(pid, pid);
-  return pid;
-}
-
-std::int64_t mono_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return fb::spawn(argv, {.death_signal = deathsig, .own_group = own_group});
 }
 
 void log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -87,23 +58,13 @@ void log(const char *fmt, ...) {
 }
 
 // What `BINARY --contract --name NAME` prints (every fb::run_component binary can), or "" if it
-// prints nothing within 5 s. fork + exec with a pipe: the path comes from the file, no shell.
+// prints nothing within 5 s. Spawned with a pipe: the path comes from the file, no shell.
 std::string contract_of(const std::string &bin, const std::string &name) {
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0)
     return {};
-  pid_t pid = fork();
-  if (pid == 0) {
-    dup2(fds[1], 1);
-    int null = open("/dev/null", O_WRONLY);
-    if (null >= 0)
-      dup2(null, 2);
-    sigset_t none;
-    sigemptyset(&none);
-    sigprocmask(SIG_SETMASK, &none, nullptr);
-    execl(bin.c_str(), bin.c_str(), "--contract", "--name", name.c_str(), (char *)nullptr);
-    _exit(127);
-  }
+  pid_t pid = fb::spawn({bin, "--contract", "--name", name},
+                        {.stdout_fd = fds[1], .stderr_to = "/dev/null"});
   close(fds[1]);
   std::string out;
   auto end = std::chrono::steady_clock::now() + 5s;

@@ -14,7 +14,8 @@ constexpr std::int64_t kInfoPeriodNs = 1'000'000'000;        // fb_bridge, at le
 } // namespace
 
 Bridge::Bridge(Config c, Blackboard bb, Transport &t, std::string origin)
-    : cfg_(std::move(c)), bb_(std::move(bb)), net_(t), origin_(std::move(origin)) {
+    : cfg_(std::move(c)), bb_(std::move(bb)), net_(t), origin_(std::move(origin)),
+      follower_(bb_, out_hooks()) {
   auto decl = [&](const char *n, Type ty) { return bb_.declare(n, ty).value(); };
   h_published_ = decl("Bridge/published", Type::int64);
   h_received_ = decl("Bridge/received", Type::int64);
@@ -49,9 +50,7 @@ Bridge::Bridge(Config c, Blackboard bb, Transport &t, std::string origin)
 
 Bridge::~Bridge() {
   stop_ = true;
-  for (auto &w : workers_)
-    if (w->t.joinable())
-      w->t.join();
+  follower_.stop();
 }
 
 int Bridge::run(const std::atomic<bool> &stop) {
@@ -73,12 +72,11 @@ int Bridge::run(const std::atomic<bool> &stop) {
       std::fprintf(stderr, "fb-bridge: %s\n", st.message().c_str());
       dead_ = true;
     }
+    dead_ = dead_ || follower_.blackboard_gone();
     std::this_thread::sleep_for(kScanPeriod);
   }
   stop_ = true;
-  for (auto &w : workers_)
-    w->t.join();
-  workers_.clear();
+  follower_.stop();
   in.join();
   net_.withdraw_bridge(info_);
   return dead_ ? 4 : 0;

@@ -26,7 +26,8 @@
 #include <vector>
 
 #include "fb/blackboard.hpp"
-#include "fb/waitset.hpp"
+#include "fb/follower.hpp"
+#include "fb/os.hpp"
 #include "transport.hpp"
 
 namespace fb::bridge {
@@ -46,13 +47,6 @@ struct Config {
   int quality = 80;
   double image_hz = 15; // rate cap of images without their own @HZ
 };
-
-// CLOCK_MONOTONIC in ns: the bridge's rate caps, resends and log throttle.
-inline std::int64_t mono_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
 bool glob_match(const std::string &pattern, const std::string &s);
@@ -92,17 +86,12 @@ private:
     std::int64_t resend_at_ns = 0; // a stream's last value goes out once more when it went quiet
     bool pending = false, gone = false;
   };
-  struct Worker {
-    std::thread t;
-    std::mutex m;
-    std::vector<std::size_t> incoming; // indices into outs_ to attach
-    std::size_t count = 0;
-  };
+  class OutWorker; // outbound.cpp: a Follower worker publishing what it follows
 
   // outbound.cpp
   const Pattern *publish_match(const std::string &name) const;
-  void add_out(const VarInfo &v, const Pattern &p);
-  void work(Worker &w);
+  Follower::Hooks out_hooks();
+  Follower::Lane add_out(const VarInfo &v, Handle h);
   void publish_locked(Out &o, bool force);
   void publish_blob(Out &o, bool force, VariableSample &s);
   bool rate_ok(Out &o, bool force);
@@ -130,10 +119,11 @@ private:
   Handle h_published_, h_received_, h_rejected_, h_peers_, h_peers_alive_;
   std::atomic<bool> stop_{false}, dead_{false};
   // outbound
-  std::mutex mu_; // outs_ and by_name_
+  std::mutex mu_; // outs_, by_name_, by_handle_
   std::vector<Out> outs_;
   std::map<std::string, std::size_t> by_name_;
-  std::vector<std::unique_ptr<Worker>> workers_;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::size_t> by_handle_; // index, gen
+  Follower follower_; // after bb_ and the maps: its workers use them
   // counters
   std::atomic<std::uint64_t> published_{0}, received_{0}, rejected_{0};
   std::uint32_t components_ = 0;

@@ -57,107 +57,81 @@ const Pattern *Bridge::publish_match(const std::string &name) const {
 }
 
 void Bridge::scan() {
-  if (cfg_.publish.empty())
-    return;
-  for (auto &v : bb_.list("*")) {
-    if (v.name.rfind("Bridge/", 0) == 0)
-      continue;
-    const Pattern *p = publish_match(v.name);
-    if (!p)
-      continue;
-    std::lock_guard lk(mu_);
-    if (by_name_.count(v.name) && !outs_[by_name_[v.name]].gone)
-      continue;
-    add_out(v, *p);
-  }
+  if (!cfg_.publish.empty())
+    follower_.scan();
 }
 
-// With mu_ held.
-void Bridge::add_out(const VarInfo &v, const Pattern &p) {
-  auto h = bb_.find(v.name);
-  if (!h)
-    return;
+// A Follower worker: what it follows goes out at once, or when a rate cap lets it; a stream that
+// went quiet is sent once more.
+class Bridge::OutWorker : public Follower::Worker {
+public:
+  explicit OutWorker(Bridge &b) : b_(b) {}
+  bool changed(Handle h) override {
+    std::lock_guard lk(b_.mu_);
+    Out &o = b_.outs_[b_.by_handle_.at({h.index, h.gen})];
+    b_.publish_locked(o, false);
+    return !o.gone;
+  }
+  Deadline woke(const std::vector<Handle> &mine) override {
+    std::int64_t due = mono_ns() + kWorkerWakeNs; // or when a rate-capped change falls due
+    std::lock_guard lk(b_.mu_);
+    const std::int64_t now = mono_ns();
+    for (Handle h : mine) {
+      Out &o = b_.outs_[b_.by_handle_.at({h.index, h.gen})];
+      if (o.gone)
+        continue;
+      if (o.pending)
+        b_.publish_locked(o, false);
+      else if (o.resend_at_ns && now >= o.resend_at_ns) {
+        b_.publish_locked(o, true);
+        o.resend_at_ns = 0;
+      }
+      if (o.pending)
+        due = std::min(due, o.last_pub_ns + o.min_interval_ns);
+      if (o.resend_at_ns)
+        due = std::min(due, o.resend_at_ns);
+    }
+    return std::chrono::steady_clock::time_point(std::chrono::nanoseconds(due));
+  }
+
+private:
+  Bridge &b_;
+};
+
+Follower::Hooks Bridge::out_hooks() {
+  return {.select =
+              [this](const VarInfo &v) {
+                return v.name.rfind("Bridge/", 0) != 0 && publish_match(v.name);
+              },
+          .added = [this](const VarInfo &v, Handle h) { return add_out(v, h); },
+          .make_worker = [this](Follower::Lane) { return std::make_unique<OutWorker>(*this); }};
+}
+
+// On the scanning thread: a variable to publish (new, or declared again), its value sent now.
+Follower::Lane Bridge::add_out(const VarInfo &v, Handle h) {
+  const Pattern &p = *publish_match(v.name);
   Out o;
-  o.h = *h;
+  o.h = h;
   o.name = v.name;
   o.type = v.type;
   o.state = is_state(v.name, v.type);
   double hz = p.max_hz > 0 ? p.max_hz : (v.type == Type::blob && !o.state ? cfg_.image_hz : 0);
   o.min_interval_ns = hz > 0 ? std::int64_t(1e9 / hz) : 0;
+  std::lock_guard lk(mu_);
   std::size_t idx = outs_.size();
-  if (by_name_.count(v.name))
-    idx = by_name_[v.name], outs_[idx] = o;
-  else
+  if (by_name_.count(v.name)) {
+    idx = by_name_[v.name];
+    Out old = outs_[idx]; // the old handle keeps a retired entry of its own, which its worker
+    old.gone = true;      // drops (if it has not read the removal yet)
+    by_handle_[{old.h.index, old.h.gen}] = outs_.size();
+    outs_.push_back(std::move(old));
+    outs_[idx] = o;
+  } else {
     outs_.push_back(o), by_name_[v.name] = idx;
+  }
+  by_handle_[{h.index, h.gen}] = idx;
   publish_locked(outs_[idx], true);
-  Worker *w = nullptr;
-  for (auto &x : workers_)
-    if (x->count < WaitSet::kCapacity)
-      w = x.get();
-  if (!w) {
-    workers_.push_back(std::make_unique<Worker>());
-    w = workers_.back().get();
-    w->t = std::thread([this, w] { work(*w); });
-  }
-  std::lock_guard wl(w->m); // mu_ then w->m here; work() never holds w->m while taking mu_
-  w->incoming.push_back(idx);
-  ++w->count;
-}
-
-void Bridge::work(Worker &w) {
-  WaitSet ws(bb_);
-  std::map<std::uint32_t, std::size_t> idx_of; // handle index -> outs_ index
-  std::vector<std::size_t> mine;
-  while (!stop_) {
-    std::vector<std::size_t> fresh;
-    {
-      std::lock_guard wl(w.m);
-      fresh.swap(w.incoming);
-    }
-    std::int64_t due = mono_ns() + kWorkerWakeNs; // or when a rate-capped change falls due
-    {
-      std::lock_guard lk(mu_);
-      for (auto i : fresh) {
-        (void)ws.attach(outs_[i].h);
-        idx_of[outs_[i].h.index] = i;
-        mine.push_back(i);
-        // The WaitSet counts writes from here on; one made since add_out() sent the value (this
-        // worker may have been busy for seconds, in a write to a slow reliable reader) would be
-        // lost until the next: a camera switch never reached the robot that way.
-        publish_locked(outs_[i], false);
-      }
-      for (auto i : mine) {
-        if (outs_[i].pending)
-          due = std::min(due, outs_[i].last_pub_ns + outs_[i].min_interval_ns);
-        if (outs_[i].resend_at_ns)
-          due = std::min(due, outs_[i].resend_at_ns);
-      }
-    }
-    auto got = ws.wait(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(due)));
-    if (!got) {
-      dead_ = true; // the blackboard shut down
-      return;
-    }
-    std::lock_guard lk(mu_);
-    for (Handle h : *got) {
-      Out &o = outs_[idx_of[h.index]];
-      publish_locked(o, false);
-      if (o.gone)
-        ws.detach(h);
-    }
-    const std::int64_t now = mono_ns();
-    for (auto i : mine) {
-      Out &o = outs_[i];
-      if (o.gone)
-        continue;
-      if (o.pending)
-        publish_locked(o, false);
-      else if (o.resend_at_ns && now >= o.resend_at_ns) {
-        publish_locked(o, true);
-        o.resend_at_ns = 0;
-      }
-    }
-  }
+  return Follower::Lane::shared;
 }
 
 // Written by this bridge's own attachment (what it took in from the network): by pid and name, so

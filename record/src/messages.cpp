@@ -8,10 +8,12 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "fb/codec/json.hpp"
 #include "fb/nao/frame.hpp"
 
 namespace fb::record::msg {
 
+using codec::dump;
 using nlohmann::json;
 
 namespace {
@@ -71,10 +73,6 @@ std::string pose_schema() {
       .dump();
 }
 
-std::string dump(const json &j) {
-  return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-
 const char *raw_encoding(PixelFormat f) {
   switch (f) {
   case PixelFormat::gray8:
@@ -89,31 +87,6 @@ const char *raw_encoding(PixelFormat f) {
 }
 
 } // namespace
-
-namespace {
-json number_or_null(double d) {
-  return std::isfinite(d) ? json(d) : json(nullptr);
-}
-
-} // namespace
-
-json value_json(const Value &v) {
-  if (auto *b = std::get_if<bool>(&v))
-    return *b;
-  if (auto *i = std::get_if<std::int64_t>(&v))
-    return *i;
-  if (auto *d = std::get_if<double>(&v))
-    return number_or_null(*d);
-  if (auto *s = std::get_if<std::string>(&v))
-    return json(*s); // JSON strings are UTF-8: a string that is none is dumped with replacements
-  if (auto *vec = std::get_if<std::vector<double>>(&v)) {
-    json a = json::array();
-    for (double d : *vec)
-      a.push_back(number_or_null(d));
-    return a;
-  }
-  return nullptr;
-}
 
 bool any_glob(const std::vector<std::string> &globs, const std::string &name) {
   for (auto &g : globs)
@@ -164,7 +137,7 @@ std::uint16_t schema_for(Type t, bool image, bool jpeg) {
 }
 
 std::string sample_json(const Sample &s) {
-  return dump({{"value", value_json(s.value)},
+  return dump({{"value", codec::to_json(s.value)},
                {"seq", s.seq},
                {"stamp_ns", s.stamp_ns},
                {"writer", s.writer}});
@@ -289,27 +262,8 @@ std::string pose_json(const Sample &s, bool yaw) {
 
 std::string registry_json(const std::vector<ComponentInfo> &cs) {
   json a = json::array();
-  for (auto &c : cs) {
-    json holders = json::array(), params = json::array();
-    for (auto &h : c.holders)
-      holders.push_back({{"name", h.name}, {"component", h.component}});
-    for (auto &p : c.params)
-      params.push_back({{"name", p.name},
-                        {"type", type_name(p.type)},
-                        {"default", p.def},
-                        {"min", p.min},
-                        {"max", p.max}});
-    a.push_back({{"name", c.name},
-                 {"state", state_name(c.state)},
-                 {"pid", c.pid},
-                 {"alive", c.alive},
-                 {"hung", c.hung},
-                 {"freq_hz", c.freq_hz},
-                 {"actuators", c.actuators},
-                 {"holders", holders},
-                 {"params", params},
-                 {"activations", c.activations}});
-  }
+  for (auto &c : cs)
+    a.push_back(codec::to_json(c));
   return dump({{"components", a}});
 }
 

@@ -14,9 +14,9 @@
 #include <thread>
 #include <unistd.h>
 
+#include "fb/follower.hpp"
 #include "fb/record.hpp"
 #include "fb/record/messages.hpp"
-#include "fb/waitset.hpp"
 
 namespace fb::record {
 
@@ -61,18 +61,10 @@ struct Item {
   Var *var = nullptr;
 };
 
-struct Worker {
-  std::thread t;
-  std::mutex m;
-  std::vector<Var *> incoming;
-  std::size_t count = 0;
-  bool blob = false;
-};
-
 class Recorder {
 public:
   Recorder(const Options &o, Blackboard bb, mcap::Writer w)
-      : o_(o), bb_(std::move(bb)), w_(std::move(w)) {}
+      : o_(o), bb_(std::move(bb)), w_(std::move(w)), follower_(bb_, hooks()) {}
   Result<Report> run(const std::atomic<bool> &stop, const std::function<void()> &started);
 
 private:
@@ -80,9 +72,10 @@ private:
   Result<std::string> loop_lockstep(const std::atomic<bool> &stop,
                                     const std::function<void()> &started);
   bool duration_over() const;
-  void scan();
-  void add(const VarInfo &v);
-  void work(Worker &w);
+  class Reader; // a Follower worker: reads each write as it comes
+  Follower::Hooks hooks();
+  Follower::Lane add(const VarInfo &v, Handle h);
+  Var &var_of(Handle h);
   void take(Var &v, std::vector<Item> &out);
   void push(Item &&it);
   void hand_over(std::vector<Item> &items, bool block);
@@ -96,13 +89,12 @@ private:
   Blackboard bb_;
   mcap::Writer w_;
   std::deque<Var> vars_; // stable addresses; grown by the main thread only
-  std::map<std::string, Var *> by_name_;
-  std::vector<std::unique_ptr<Worker>> workers_;
+  std::mutex vm_;        // by_handle_: the main thread adds, the workers look up
+  std::map<std::pair<std::uint32_t, std::uint32_t>, Var *> by_handle_; // index, gen
   std::uint16_t next_channel_ = 1, registry_channel_ = 0;
   std::string last_registry_;
   Clock::time_point start_ = Clock::now();
   std::uint64_t tick_ns_ = 0; // lockstep: the tick being recorded (every message's log time)
-  std::atomic<bool> stop_workers_{false};
   std::mutex qm_;
   std::condition_variable qcv_;
   std::deque<Item> q_;
@@ -111,6 +103,7 @@ private:
   Status write_error_;
   std::uint64_t warned_dropped_ = 0;
   std::uint64_t registry_messages_ = 0; // the writer thread's (read once it is joined)
+  Follower follower_;                   // last: its workers use all of the above
 };
 
 void Recorder::push(Item &&it) {
@@ -203,16 +196,17 @@ void Recorder::write_item(Item &it) {
   }
 }
 
-void Recorder::add(const VarInfo &v) {
-  auto h = bb_.find(v.name);
-  if (!h)
-    return;
+// On the main thread: a variable to record (new, or declared again: a new channel of its name).
+Follower::Lane Recorder::add(const VarInfo &v, Handle h) {
   Var &var = vars_.emplace_back();
-  var.h = *h, var.name = v.name, var.type = v.type, var.channel = next_channel_++;
-  by_name_[v.name] = &var;
+  var.h = h, var.name = v.name, var.type = v.type, var.channel = next_channel_++;
+  {
+    std::lock_guard lk(vm_);
+    by_handle_[{h.index, h.gen}] = &var;
+  }
   bool image = v.type == Type::blob; // decided per frame; the channel says what it carries
   if (image) {
-    auto view = bb_.view(*h);
+    auto view = bb_.view(h);
     image = !view || view->header().format != PixelFormat::none;
   }
   Item it;
@@ -232,65 +226,53 @@ void Recorder::add(const VarInfo &v) {
     push(std::move(pose));
   }
   if (o_.lockstep_hz > 0)
-    return; // the lockstep loop reads every variable itself, each tick
-  Worker *w = nullptr;
-  for (auto &x : workers_)
-    if (!x->blob && v.type != Type::blob && x->count < WaitSet::kCapacity)
-      w = x.get();
-  if (!w) {
-    workers_.push_back(std::make_unique<Worker>());
-    w = workers_.back().get();
-    w->blob = v.type == Type::blob;
-    w->t = std::thread([this, w] { work(*w); });
-  }
-  std::lock_guard lk(w->m);
-  w->incoming.push_back(&var);
-  ++w->count;
+    return Follower::Lane::none; // the lockstep loop reads every variable itself, each tick
+  // A blob's encoding takes milliseconds: each has a worker of its own, below the others.
+  return v.type == Type::blob ? Follower::Lane::alone : Follower::Lane::shared;
 }
 
-void Recorder::scan() {
-  for (auto &v : bb_.list("*")) {
-    if (!selected(o_, v.name) || v.type == Type::none)
-      continue;
-    auto it = by_name_.find(v.name);
-    if (it != by_name_.end() && !it->second->gone)
-      continue; // known; a variable removed and declared again gets a new channel of its name
-    add(v);
-  }
+Var &Recorder::var_of(Handle h) {
+  std::lock_guard lk(vm_);
+  return *by_handle_.at({h.index, h.gen});
 }
 
-void Recorder::work(Worker &w) {
-  if (w.blob)
-    lower_priority();
-  WaitSet ws(bb_);
-  std::map<std::uint32_t, Var *> of; // handle index -> variable
-  std::vector<Item> out;
-  while (!stop_workers_) {
-    std::vector<Var *> fresh;
-    {
-      std::lock_guard lk(w.m);
-      fresh.swap(w.incoming);
-    }
-    for (Var *v : fresh) {
-      (void)ws.attach(v->h);
-      of[v->h.index] = v;
-      take(*v, out); // its value when recording began
-    }
-    auto got = ws.wait(after(kScanEvery));
-    if (!got)
-      return; // the blackboard is gone: the main loop sees it too
-    for (Handle h : *got) {
-      Var &v = *of[h.index];
-      take(v, out);
-      if (v.gone)
-        ws.detach(h);
-    }
-    hand_over(out, false);
+class Recorder::Reader : public Follower::Worker {
+public:
+  Reader(Recorder &r, bool blob) : r_(r), blob_(blob) {}
+  void started() override {
+    if (blob_)
+      lower_priority();
   }
-  for (auto &[index, v] : of) // the last value of each, however the recording ends
-    if (!v->gone)
-      take(*v, out);
-  hand_over(out, true);
+  bool changed(Handle h) override {
+    Var &v = r_.var_of(h);
+    r_.take(v, out_);
+    return !v.gone;
+  }
+  Deadline woke(const std::vector<Handle> &) override {
+    r_.hand_over(out_, false);
+    return after(kScanEvery);
+  }
+  void ended(const std::vector<Handle> &mine) override {
+    for (Handle h : mine) // the last value of each, however the recording ends
+      if (Var &v = r_.var_of(h); !v.gone)
+        r_.take(v, out_);
+    r_.hand_over(out_, true);
+  }
+
+private:
+  Recorder &r_;
+  bool blob_;
+  std::vector<Item> out_;
+};
+
+Follower::Hooks Recorder::hooks() {
+  return {
+      .select = [this](const VarInfo &v) { return selected(o_, v.name) && v.type != Type::none; },
+      .added = [this](const VarInfo &v, Handle h) { return add(v, h); },
+      .make_worker =
+          [this](Follower::Lane lane) {
+            return std::make_unique<Reader>(*this, lane == Follower::Lane::alone);
+          }};
 }
 
 void Recorder::take(Var &v, std::vector<Item> &out) {
@@ -364,7 +346,7 @@ Result<std::string> Recorder::loop_wall(const std::atomic<bool> &stop) {
   while (!stop) {
     if (!bb_.alive())
       return std::string(kEndedGone);
-    scan();
+    follower_.scan();
     registry();
     if (Clock::now() - last_warn >= 1s)
       warn_drops(), last_warn = Clock::now();
@@ -400,7 +382,7 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
     }
     if (*tick) { // between ticks nothing is read: a write then belongs to the next tick
       tick_ns_ = sub->tick_ns();
-      scan();
+      follower_.scan();
       for (auto &v : vars_)
         if (!v.gone)
           take(v, pending);
@@ -438,9 +420,7 @@ Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<
       started();
     ended = loop_wall(stop);
   }
-  stop_workers_ = true;
-  for (auto &w : workers_)
-    w->t.join();
+  follower_.stop();
   {
     std::lock_guard lk(qm_);
     q_done_ = true;

@@ -3,6 +3,7 @@
 // in different processes (libstdc++'s std::atomic::wait is process-private, hence not used).
 #pragma once
 
+#include "fb/os.hpp"
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -10,12 +11,6 @@
 #include <pthread.h>
 
 namespace fb::detail {
-
-inline std::int64_t mono_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 inline std::int64_t to_mono_ns(std::chrono::steady_clock::time_point t) {
   // steady_clock is CLOCK_MONOTONIC in libstdc++.

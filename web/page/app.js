@@ -100,7 +100,7 @@ function onComponents(m) {
     const num = (x) => h("td", { class: "num" }, x);
     tr.replaceChildren(
       h("td", {}, h("a", { href: "#", class: "cname", onclick: open }, c.name)),
-      h("td", {}, h("span", { class: "state st-" + String(c.state).replace(/[^a-z_]/g, "") }, c.state)),
+      h("td", {}, h("span", { class: "state st-" + String(c.shown_state).replace(/[^a-z_]/g, "") }, c.shown_state)),
       num(c.pid), num(fmt(c.freq_hz, 1) + " Hz"), num(s.rate_hz == null ? "–" : fmt(s.rate_hz, 1)),
       num(s.step_us_mean == null ? "–" : fmt(s.step_us_mean, 0) + " µs"),
       num(s.jitter_us_p99 == null ? "–" : fmt(s.jitter_us_p99, 0) + " µs"),
@@ -124,19 +124,19 @@ function treeText(cs) {
   const seen = new Set();
   const walk = (parent, pre) => {
     for (const c of cs) if (c.holders.some((h) => h.component && h.name === parent)) {
-      out += `${pre}└─ ${c.name} [${c.state}, ${c.freq_hz.toFixed(1)} Hz]\n`;
+      out += `${pre}└─ ${c.name} [${c.shown_state}, ${c.freq_hz.toFixed(1)} Hz]\n`;
       if (!seen.has(c.name)) { seen.add(c.name); walk(c.name, pre + "   "); }
     }
   };
   for (const op of ops) {
     out += op + " (operator)\n";
     for (const c of cs) if (c.holders.some((h) => !h.component && h.name === op)) {
-      out += `└─ ${c.name} [${c.state}, ${c.freq_hz.toFixed(1)} Hz]\n`;
+      out += `└─ ${c.name} [${c.shown_state}, ${c.freq_hz.toFixed(1)} Hz]\n`;
       seen.add(c.name);
       walk(c.name, "   ");
     }
   }
-  const idle = cs.filter((c) => !c.holders.length).map((c) => c.name + " [" + c.state + "]");
+  const idle = cs.filter((c) => !c.holders.length).map((c) => c.name + " [" + c.shown_state + "]");
   return out + (idle.length ? "not held: " + idle.join(", ") : "");
 }
 function contractView(c) {

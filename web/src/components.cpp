@@ -5,12 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
-#include "fb/record/messages.hpp"
+#include "fb/codec/json.hpp"
 
 namespace fb::web {
 
 using json = nlohmann::json;
-using fb::record::msg::value_json;
 
 namespace {
 
@@ -27,9 +26,7 @@ json contract_of(const Blackboard &bb, const std::string &name) {
 }
 
 json component_json(const Blackboard &bb, const ComponentInfo &c) {
-  json holders = json::array();
-  for (auto &x : c.holders)
-    holders.push_back({{"name", x.name}, {"component", x.component}});
+  json j = codec::to_json(c);
   // Only a component that is stepping has figures: a hung, inactive or crashed one shows none
   // instead of the last it published (as fbctl ps).
   bool stepping = c.state == ComponentState::active && c.alive && !c.hung;
@@ -37,38 +34,21 @@ json component_json(const Blackboard &bb, const ComponentInfo &c) {
   for (const char *k : {"rate_hz", "jitter_us_p99", "step_us_mean", "cpu_pct", "overruns", "steps",
                         "write_errors"}) {
     auto s = bb.get(c.name + "/stats/" + k);
-    stats[k] = stepping && s && s->seq ? value_json(s->value) : json(nullptr);
+    stats[k] = stepping && s && s->seq ? codec::to_json(s->value) : json(nullptr);
   }
   json contract = contract_of(bb, c.name);
-  json params = json::array();
-  for (auto &p : c.params) {
-    auto cur = bb.get(c.name + "/param/" + p.name);
-    std::string doc = p.doc;
-    if (doc.empty() && contract.is_object() && contract["params"].is_array())
+  for (auto &p : j["params"]) {
+    auto cur = bb.get(c.name + "/param/" + p["name"].get<std::string>());
+    if (p["doc"] == "" && contract.is_object() && contract["params"].is_array())
       for (auto &cp : contract["params"])
-        if (cp.is_object() && cp.contains("name") && cp["name"] == p.name && cp.contains("doc") &&
-            cp["doc"].is_string())
-          doc = cp["doc"].get<std::string>();
-    params.push_back({{"name", p.name},
-                      {"type", type_name(p.type)},
-                      {"default", p.def},
-                      {"min", p.min},
-                      {"max", p.max},
-                      {"doc", doc},
-                      {"value", cur && cur->seq ? value_json(cur->value) : json(nullptr)}});
+        if (cp.is_object() && cp.contains("name") && cp["name"] == p["name"] &&
+            cp.contains("doc") && cp["doc"].is_string())
+          p["doc"] = cp["doc"];
+    p["value"] = cur && cur->seq ? codec::to_json(cur->value) : json(nullptr);
   }
-  return {{"name", c.name},
-          {"state", c.hung ? "hung" : state_name(c.state)},
-          {"pid", c.pid},
-          {"alive", c.alive},
-          {"hung", c.hung},
-          {"freq_hz", c.freq_hz},
-          {"actuators", c.actuators},
-          {"holders", holders},
-          {"activations", c.activations},
-          {"stats", stats},
-          {"contract", contract},
-          {"params", params}};
+  j["stats"] = stats;
+  j["contract"] = contract;
+  return j;
 }
 
 } // namespace
@@ -79,11 +59,10 @@ std::string components_json(const Blackboard &bb) {
     cs.push_back(component_json(bb, c));
   for (auto &l : bb.links())
     links.push_back({{"src", l.src}, {"dst", l.dst}, {"gain", l.gain}, {"offset", l.offset}});
-  return json{{"clock", bb.clock_mode() == ClockMode::wall ? "wall" : "external"},
-              {"now_ns", bb.now_ns()},
-              {"components", cs},
-              {"links", links}}
-      .dump(-1, ' ', false, json::error_handler_t::replace);
+  return codec::dump(json{{"clock", bb.clock_mode() == ClockMode::wall ? "wall" : "external"},
+                          {"now_ns", bb.now_ns()},
+                          {"components", cs},
+                          {"links", links}});
 }
 
 } // namespace fb::web

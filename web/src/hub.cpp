@@ -12,7 +12,8 @@
 
 #include "components.hpp"
 #include "fb/record/messages.hpp"
-#include "fb/waitset.hpp"
+#include <set>
+#include <utility>
 
 namespace fb::web {
 
@@ -32,13 +33,31 @@ double wall_ms() {
   return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
 }
 
-std::int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
+// A Follower worker: each write of the variables it follows into the table, then one notice.
+class Hub::Reader : public Follower::Worker {
+public:
+  explicit Reader(Hub &h) : hub_(h) {}
+  bool changed(Handle h) override {
+    any_ = true;
+    return hub_.take(h);
+  }
+  Deadline woke(const std::vector<Handle> &) override {
+    if (any_)
+      hub_.notify();
+    any_ = false;
+    return after(kScanEvery);
+  }
 
-Hub::Hub(Blackboard bb, HubConfig c) : bb_(std::move(bb)), cfg_(std::move(c)) {}
+private:
+  Hub &hub_;
+  bool any_ = false;
+};
+
+Hub::Hub(Blackboard bb, HubConfig c)
+    : bb_(std::move(bb)), cfg_(std::move(c)),
+      follower_(bb_, {.added = [this](const VarInfo &v, Handle h) { return add(v, h); },
+                      .make_worker =
+                          [this](Follower::Lane) { return std::make_unique<Reader>(*this); }}) {}
 
 Hub::~Hub() {
   stop();
@@ -61,10 +80,7 @@ void Hub::stop() {
   for (std::thread *t : {&main_, &camera_})
     if (t->joinable())
       t->join();
-  for (auto &w : workers_)
-    if (w->t.joinable())
-      w->t.join();
-  workers_.clear();
+  follower_.stop();
 }
 
 void Hub::notify() {
@@ -97,32 +113,35 @@ std::pair<std::string, std::uint64_t> Hub::components() const {
   return {comps_, comps_version_};
 }
 
+// On the scanning thread (under scan_mu_): a variable new to the table, or declared again.
+Follower::Lane Hub::add(const VarInfo &info, Handle h) {
+  std::lock_guard lk(mu_);
+  Var &v = vars_[info.name];
+  v = Var{};
+  v.h = h, v.name = info.name, v.type = info.type, v.version = ++version_;
+  by_handle_[{h.index, h.gen}] = info.name;
+  added_ = true;
+  if (info.type != Type::blob)
+    return Follower::Lane::shared;
+  if (info.name == cfg_.camera)
+    camera_h_ = h, have_camera_ = true; // the camera loop reads it at its own rate
+  return Follower::Lane::none;          // a blob's summary comes from the listing
+}
+
 void Hub::scan() {
+  std::lock_guard sl(scan_mu_);
+  auto list = follower_.scan();
   bool any = false;
-  auto list = bb_.list("*");
-  std::vector<Handle> fresh;
   {
     std::lock_guard lk(mu_);
-    std::map<std::string, const VarInfo *> seen;
+    any = std::exchange(added_, false);
+    std::set<std::string> seen;
     for (auto &info : list) {
-      seen[info.name] = &info;
-      auto [it, added] = vars_.try_emplace(info.name);
+      seen.insert(info.name);
+      auto it = vars_.find(info.name);
+      if (it == vars_.end())
+        continue; // declared since the follower's listing: the next scan adds it
       Var &v = it->second;
-      if (added || v.gone) {
-        auto h = bb_.find(info.name);
-        if (!h)
-          continue;
-        v = Var{};
-        v.h = *h, v.name = info.name, v.type = info.type, v.version = ++version_;
-        by_index_[h->index] = info.name;
-        any = true;
-        if (info.type == Type::blob && info.name == cfg_.camera) {
-          camera_h_ = *h;
-          have_camera_ = true;
-        } else if (info.type != Type::blob) {
-          fresh.push_back(*h);
-        }
-      }
       if (v.link_src != info.link_src)
         v.link_src = info.link_src, v.version = ++version_, any = true;
       if (info.type == Type::blob && info.seq != v.seq) {
@@ -136,23 +155,6 @@ void Hub::scan() {
         if (name == cfg_.camera)
           have_camera_ = false;
       }
-  }
-  // New variables go to the first worker with room (a removed variable leaves room), or a new
-  // one (128 each: a WaitSet's capacity).
-  for (Handle h : fresh) {
-    Worker *room = nullptr;
-    for (auto &w : workers_)
-      if (!room && w->count < WaitSet::kCapacity)
-        room = w.get();
-    if (!room) {
-      workers_.push_back(std::make_unique<Worker>());
-      room = workers_.back().get();
-      room->t = std::thread([this, room] { work(*room); });
-    }
-    Worker &w = *room;
-    ++w.count;
-    std::lock_guard lk(w.m);
-    w.incoming.push_back(h);
   }
   if (mono_ns() >= next_components_ns_) {
     next_components_ns_ = mono_ns() + kComponentsEveryNs;
@@ -194,36 +196,6 @@ void Hub::take_blob_summary(Var &v, const VarInfo &info) {
   v.summary = b;
 }
 
-void Hub::work(Worker &w) {
-  WaitSet ws(bb_);
-  while (!stop_) {
-    std::vector<Handle> fresh;
-    {
-      std::lock_guard lk(w.m);
-      fresh.swap(w.incoming);
-    }
-    for (Handle h : fresh) {
-      (void)ws.attach(h);
-      if (!take(h)) {
-        ws.detach(h);
-        --w.count;
-      }
-    }
-    if (!fresh.empty())
-      notify();
-    auto got = ws.wait(after(kScanEvery));
-    if (!got)
-      return; // the blackboard is gone: the main loop tells the server
-    for (Handle h : *got)
-      if (!take(h)) {
-        ws.detach(h);
-        --w.count;
-      }
-    if (!got->empty())
-      notify();
-  }
-}
-
 // One variable's latest value into the table (a write that came and went in between is simply
 // not shown: the page shows the latest, the rate counts seqs).
 bool Hub::take(Handle h) {
@@ -234,8 +206,8 @@ bool Hub::take(Handle h) {
   double now_ms = wall_ms();
   std::int64_t now = mono_ns();
   std::lock_guard lk(mu_);
-  auto n = by_index_.find(h.index);
-  if (n == by_index_.end())
+  auto n = by_handle_.find({h.index, h.gen});
+  if (n == by_handle_.end())
     return true;
   Var &v = vars_[n->second];
   if (v.gone || !(v.h == h) || (s->seq == v.seq && !v.json.empty()))

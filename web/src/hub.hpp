@@ -16,12 +16,13 @@
 #include <vector>
 
 #include "fb/blackboard.hpp"
+#include "fb/follower.hpp"
+#include "fb/os.hpp"
 
 namespace fb::web {
 
-// CLOCK_REALTIME in ms (what a browser's Date.now() reads) and CLOCK_MONOTONIC in ns.
+// CLOCK_REALTIME in ms (what a browser's Date.now() reads); CLOCK_MONOTONIC is fb::mono_ns().
 double wall_ms();
-std::int64_t mono_ns();
 
 struct Var {
   Handle h;
@@ -87,13 +88,8 @@ public:
   void scan();
 
 private:
-  struct Worker {
-    std::thread t;
-    std::mutex m;
-    std::vector<Handle> incoming;
-    std::atomic<std::size_t> count{0}; // attached, or about to be: a removed variable leaves
-  };
-  void work(Worker &w);
+  class Reader; // a Follower worker: each write into the table as it comes
+  Follower::Lane add(const VarInfo &info, Handle h);
   void camera_loop();
   // false once the variable is gone (its worker lets it go)
   bool take(Handle h);
@@ -107,12 +103,14 @@ private:
   std::function<void()> changed_;
   mutable std::mutex mu_; // vars_, version_'s increments, frame_, comps_
   std::map<std::string, Var> vars_;
-  std::map<std::uint32_t, std::string> by_index_; // handle index -> name
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> by_handle_; // index, gen -> name
+  bool added_ = false;                                                       // since the last scan
   std::atomic<std::uint64_t> version_{0};
   std::shared_ptr<const Frame> frame_;
   std::string comps_;
   std::uint64_t comps_version_ = 0;
-  std::vector<std::unique_ptr<Worker>> workers_;
+  std::mutex scan_mu_; // one scan at a time (start()'s thread, or a test)
+  Follower follower_;  // after vars_ and the maps: its workers use them
   std::thread main_, camera_;
   std::atomic<bool> stop_{false};
   Handle camera_h_{};

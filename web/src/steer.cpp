@@ -8,6 +8,7 @@
 
 #include "components.hpp"
 #include "fb/activation.hpp"
+#include "fb/codec/json.hpp"
 
 namespace fb::web {
 
@@ -23,50 +24,6 @@ Reply reply(const Status &st) {
 
 Reply bad(const std::string &m) {
   return {false, 1, m};
-}
-
-// A JSON value as the type t (a parameter's or a variable's); false with err if it is not one.
-bool typed(const json &j, Type t, const std::string &what, Value &out, std::string &err) {
-  auto expected = [&](const char *e) {
-    err = "bad value " + j.dump() + " for " + what + ": expected " + e;
-    return false;
-  };
-  switch (t) {
-  case Type::boolean:
-    if (j.is_boolean())
-      return out = j.get<bool>(), true;
-    if (j.is_number())
-      return out = j.get<double>() != 0, true;
-    return expected("true or false");
-  case Type::int64:
-    if (j.is_number_integer())
-      return out = j.get<std::int64_t>(), true;
-    if (j.is_number_float() && std::nearbyint(j.get<double>()) == j.get<double>() &&
-        std::fabs(j.get<double>()) < 9e18)
-      return out = std::int64_t(j.get<double>()), true;
-    return expected("an integer");
-  case Type::float64:
-    if (j.is_number())
-      return out = j.get<double>(), true;
-    return expected("a number");
-  case Type::string:
-    if (j.is_string())
-      return out = j.get<std::string>(), true;
-    return expected("a string");
-  case Type::vector: {
-    if (!j.is_array())
-      return expected("an array of numbers");
-    std::vector<double> v;
-    for (auto &e : j) {
-      if (!e.is_number())
-        return expected("an array of numbers");
-      v.push_back(e.get<double>());
-    }
-    return out = std::move(v), true;
-  }
-  default:
-    return expected("a value of a type that can be set");
-  }
 }
 
 Reply settings(Blackboard &bb, const std::string &comp, const json &params, Settings &s) {
@@ -95,12 +52,11 @@ Reply settings(Blackboard &bb, const std::string &comp, const json &params, Sett
       return {false, 2,
               "component '" + comp + "' has no parameter '" + k + "'" +
                   (known.empty() ? "" : " (it has: " + known + ", freq)")};
-    Value val;
-    std::string err;
-    if (!typed(v, spec->type, "parameter " + comp + "/" + k + " (" + type_name(spec->type) + ")",
-               val, err))
-      return bad(err);
-    s.params.emplace_back(k, std::move(val));
+    auto val = codec::from_json(v, spec->type,
+                                "parameter " + comp + "/" + k + " (" + type_name(spec->type) + ")");
+    if (!val)
+      return bad(val.message());
+    s.params.emplace_back(k, std::move(*val));
   }
   return {true, 0, "ok"};
 }
@@ -114,11 +70,10 @@ Reply set_var(Blackboard &bb, const std::string &name, const json &value) {
   auto t = bb.type(*h);
   if (!t)
     return reply(t.status());
-  Value v;
-  std::string err;
-  if (!typed(value, *t, "variable " + name + " (" + type_name(*t) + ")", v, err))
-    return bad(err);
-  return reply(bb.write(*h, v));
+  auto v = codec::from_json(value, *t, "variable " + name + " (" + type_name(*t) + ")");
+  if (!v)
+    return bad(v.message());
+  return reply(bb.write(*h, *v));
 }
 
 std::string str(const json &j, const char *k) {

@@ -1,6 +1,10 @@
 #include "fb/component.hpp"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "fb/codec/json.hpp"
+#include "fb/os.hpp"
 
 #include "fb/step_order.hpp"
 #include "fb/usage.hpp"
@@ -21,20 +25,6 @@ namespace fb {
 
 namespace {
 
-std::string esc(const std::string &s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      o += '\\';
-    if (c == '\n') {
-      o += "\\n";
-      continue;
-    }
-    o += c;
-  }
-  return o;
-}
-
 std::string num(double d) {
   return to_string(Value{d});
 }
@@ -42,12 +32,6 @@ std::string num(double d) {
 // "./x" names a variable under the component's own name (so --name instances do not collide).
 std::string full(const std::string &comp, const std::string &var) {
   return var.rfind("./", 0) == 0 ? comp + "/" + var.substr(2) : var;
-}
-
-std::int64_t mono_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 double cpu_s() {
@@ -58,36 +42,36 @@ double cpu_s() {
 
 } // namespace
 
+// Ordered: a person reading --contract sees the name first and the children last.
 std::string contract_json(const Contract &c) {
+  using json = nlohmann::ordered_json;
   auto ports = [&](const std::vector<Port> &ps) {
-    std::string o = "[";
-    for (std::size_t i = 0; i < ps.size(); ++i) {
-      o += (i ? "," : "");
-      o += "{\"name\":\"" + esc(full(c.name, ps[i].name)) + "\",\"type\":\"" +
-           type_name(ps[i].type) + "\",\"doc\":\"" + esc(ps[i].doc) + "\"";
-      if (ps[i].min != 0 || ps[i].max != 0)
-        o += ",\"min\":" + num(ps[i].min) + ",\"max\":" + num(ps[i].max);
-      o += ps[i].feedback ? ",\"feedback\":true}" : "}"; // last: step_order.cpp looks for it
+    json a = json::array();
+    for (auto &p : ps) {
+      json o = {{"name", full(c.name, p.name)}, {"type", type_name(p.type)}, {"doc", p.doc}};
+      if (p.min != 0 || p.max != 0)
+        o["min"] = p.min, o["max"] = p.max;
+      if (p.feedback)
+        o["feedback"] = true;
+      a.push_back(std::move(o));
     }
-    return o + "]";
+    return a;
   };
-  std::string o = "{\"name\":\"" + esc(c.name) + "\",\"doc\":\"" + esc(c.doc) +
-                  "\",\"freq_hz\":" + num(c.freq_hz) + ",\"order\":" + std::to_string(c.order) +
-                  ",\"actuators\":[";
-  for (std::size_t i = 0; i < c.actuators.size(); ++i)
-    o += (i ? ",\"" : "\"") + esc(c.actuators[i].name) + "\"";
-  o += "],\"inputs\":" + ports(c.inputs) + ",\"outputs\":" + ports(c.outputs) + ",\"params\":[";
-  for (std::size_t i = 0; i < c.params.size(); ++i) {
-    auto &p = c.params[i];
-    o += (i ? "," : "");
-    o += "{\"name\":\"" + esc(p.name) + "\",\"type\":\"" + type_name(p.type) +
-         "\",\"default\":" + num(p.def) + ",\"min\":" + num(p.min) + ",\"max\":" + num(p.max) +
-         ",\"doc\":\"" + esc(p.doc) + "\"}";
-  }
-  o += "],\"children\":[";
-  for (std::size_t i = 0; i < c.children.size(); ++i)
-    o += (i ? ",\"" : "\"") + esc(c.children[i]) + "\"";
-  return o + "]}";
+  json actuators = json::array(), params = json::array();
+  for (auto &a : c.actuators)
+    actuators.push_back(a.name);
+  for (auto &p : c.params)
+    params.push_back(codec::to_json<json>(p));
+  json o = {{"name", c.name},
+            {"doc", c.doc},
+            {"freq_hz", c.freq_hz},
+            {"order", c.order},
+            {"actuators", actuators},
+            {"inputs", ports(c.inputs)},
+            {"outputs", ports(c.outputs)},
+            {"params", params},
+            {"children", c.children}};
+  return o.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 double Component::param(std::string_view p) const {

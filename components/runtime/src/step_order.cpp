@@ -1,6 +1,7 @@
 #include "fb/step_order.hpp"
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "fb/component.hpp"
@@ -14,62 +15,18 @@ std::string full_name(const std::string &comp, const std::string &var) {
   return var.rfind("./", 0) == 0 ? comp + "/" + var.substr(2) : var;
 }
 
-// The value of the JSON string starting at s[i] == '"'; i ends past its closing quote.
-std::optional<std::string> json_string(std::string_view s, std::size_t &i) {
-  if (i >= s.size() || s[i] != '"')
-    return std::nullopt;
-  std::string o;
-  for (++i; i < s.size(); ++i) {
-    char c = s[i];
-    if (c == '"') {
-      ++i;
-      return o;
-    }
-    if (c == '\\') {
-      if (++i >= s.size())
-        return std::nullopt;
-      c = s[i] == 'n' ? '\n' : s[i];
-    }
-    o += c;
-  }
-  return std::nullopt;
-}
-
-// The "name"s of the objects in the array under key (contract_json writes "name" first).
-std::optional<std::vector<std::string>> names_in(std::string_view js, std::string_view key) {
-  std::string pat = "\"" + std::string(key) + "\":[";
-  std::size_t i = js.find(pat);
-  if (i == std::string_view::npos)
+// The full names in a contract's array of ports, but its feedback inputs (they order nothing).
+std::optional<std::vector<std::string>> names_in(const nlohmann::json &ports, bool inputs) {
+  if (!ports.is_array())
     return std::nullopt;
   std::vector<std::string> out;
-  for (i += pat.size(); i < js.size();) {
-    if (js[i] == ']')
-      return out;
-    if (js.compare(i, 9, "{\"name\":\"") != 0)
+  for (auto &p : ports) {
+    if (!p.is_object() || !p.contains("name") || !p["name"].is_string())
       return std::nullopt;
-    i += 8;
-    auto n = json_string(js, i);
-    if (!n)
-      return std::nullopt;
-    std::size_t start = i;
-    // Skip the rest of the object: strings may hold braces, so step over them whole.
-    while (i < js.size() && js[i] != '}') {
-      if (js[i] == '"') {
-        if (!json_string(js, i))
-          return std::nullopt;
-      } else {
-        ++i;
-      }
-    }
-    // A feedback input (contract_json writes the flag last) orders nothing.
-    static constexpr std::string_view kFeedback = ",\"feedback\":true";
-    if (i < kFeedback.size() || js.substr(i - kFeedback.size(), kFeedback.size()) != kFeedback ||
-        i - kFeedback.size() < start)
-      out.push_back(*n);
-    if (++i < js.size() && js[i] == ',')
-      ++i;
+    if (!(inputs && p.value("feedback", false) == true))
+      out.push_back(p["name"].get<std::string>());
   }
-  return std::nullopt;
+  return out;
 }
 
 } // namespace
@@ -85,21 +42,16 @@ Dataflow dataflow_of(const Contract &c) {
 }
 
 std::optional<Dataflow> parse_dataflow(std::string_view js) {
-  Dataflow d;
-  std::size_t i = js.find("{\"name\":\"");
-  if (i != 0)
+  auto j = nlohmann::json::parse(js, nullptr, false);
+  if (!j.is_object() || !j.contains("name") || !j["name"].is_string() || !j.contains("order") ||
+      !j["order"].is_number_integer() || !j.contains("inputs") || !j.contains("outputs"))
     return std::nullopt;
-  i = 8;
-  auto n = json_string(js, i);
-  std::size_t o = js.find(",\"order\":");
-  auto in = names_in(js, "inputs"), out = names_in(js, "outputs");
-  if (!n || o == std::string_view::npos || !in || !out)
+  auto in = names_in(j["inputs"], true), out = names_in(j["outputs"], false);
+  if (!in || !out)
     return std::nullopt;
-  d.name = *n;
-  d.floor = std::atoi(std::string(js.substr(o + 9, 12)).c_str());
-  d.reads = std::move(*in); // contract_json writes full names
-  d.writes = std::move(*out);
-  return d;
+  // contract_json writes full names
+  return Dataflow{j["name"].get<std::string>(), j["order"].get<int>(), std::move(*in),
+                  std::move(*out)};
 }
 
 StepOrders step_orders(const std::vector<Dataflow> &cs) {

@@ -30,8 +30,6 @@ std::vector<mcap::Schema> schemas();
 // The schema a variable of type t is recorded with (images: by the recorder's image choice).
 std::uint16_t schema_for(Type t, bool image, bool jpeg);
 
-// A value as JSON: bool, integer, number (NaN and infinities as null), string, array.
-nlohmann::json value_json(const Value &v);
 // {"value":V,"seq":N,"stamp_ns":T,"writer":"W"} (NaN and infinities as null).
 std::string sample_json(const Sample &s);
 // An image as foxglove.CompressedImage (jpeg) or foxglove.RawImage, with the blackboard's seq,
@@ -44,8 +42,7 @@ std::string blob_json(const BlobView &v, const std::string &writer, bool jpeg, i
 bool encode_jpeg(const BlobView &v, int quality, std::vector<unsigned char> &out);
 std::string jpeg_json(const BlobView &v, const std::string &writer,
                       const std::vector<unsigned char> &jpeg);
-// The registry as {"components":[{name, state, pid, alive, hung, freq_hz, actuators, holders,
-// params, activations}]}.
+// The registry as {"components":[...]}, each as fb::codec::to_json(ComponentInfo) writes it.
 std::string registry_json(const std::vector<ComponentInfo> &cs);
 // A simulator's ground truth ([x, y, theta] of the robot, or [x, y, z] of the ball) as
 // foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel; empty if too short.

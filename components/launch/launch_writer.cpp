@@ -1,0 +1,100 @@
+// The launch file's writer, beside its parser: what fb-eval, the benchmark and the tests launch
+// is written here, each string quoted by TOML's rules (a scenario path with a quote in it once
+// broke fb-eval's hand-made file).
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "launch_file.hpp"
+
+namespace fb::launch {
+
+namespace {
+
+toml::array strings(const std::vector<std::string> &v) {
+  toml::array a;
+  for (auto &s : v)
+    a.push_back(s);
+  return a;
+}
+
+toml::table entry(const Spec &s) {
+  const Spec defaults;
+  toml::table t{{"name", s.name}, {"binary", s.binary}};
+  if (!s.args.empty())
+    t.insert("args", strings(s.args));
+  if (s.freq > 0)
+    t.insert("freq", s.freq);
+  if (!s.params.empty()) {
+    toml::table p;
+    for (auto &[k, v] : s.params) {
+      if (auto *b = std::get_if<bool>(&v))
+        p.insert(k, *b);
+      else if (auto *i = std::get_if<std::int64_t>(&v))
+        p.insert(k, *i);
+      else if (auto *d = std::get_if<double>(&v))
+        p.insert(k, *d);
+    }
+    p.is_inline(true);
+    t.insert("params", std::move(p));
+  }
+  if (s.restart != defaults.restart)
+    t.insert("restart", s.restart);
+  if (s.max_restarts != defaults.max_restarts)
+    t.insert("max_restarts", s.max_restarts);
+  if (s.restart_window_s != defaults.restart_window_s)
+    t.insert("restart_window", s.restart_window_s);
+  if (!s.cpus.empty()) {
+    toml::array a;
+    for (int c : s.cpus)
+      a.push_back(c);
+    t.insert("cpus", std::move(a));
+  }
+  if (s.priority)
+    t.insert("priority", s.priority);
+  return t;
+}
+
+} // namespace
+
+std::string write_launch(const Config &c) {
+  toml::table root;
+  if (!c.roots.empty())
+    root.insert("activate", strings(c.roots));
+  toml::table bb;
+  if (!c.name.empty())
+    bb.insert("name", c.name);
+  if (c.capacity)
+    bb.insert("capacity", *c.capacity);
+  if (!c.pools.empty())
+    bb.insert("pools", strings(c.pools));
+  if (c.clock != "wall")
+    bb.insert("clock", c.clock);
+  if (!bb.empty())
+    root.insert("blackboard", std::move(bb));
+  toml::array comps, procs;
+  for (auto &s : c.procs)
+    (s.component ? comps : procs).push_back(entry(s));
+  if (!comps.empty())
+    root.insert("component", std::move(comps));
+  if (!procs.empty())
+    root.insert("process", std::move(procs));
+  std::ostringstream o;
+  o << toml::toml_formatter(root) << "\n";
+  return o.str();
+}
+
+std::vector<Spec> followball_components() {
+  std::vector<Spec> out;
+  for (auto [name, binary] : {std::pair{"BallPerception", "fb-ballperception"},
+                              {"Head", "fb-head"},
+                              {"Turn", "fb-turn"},
+                              {"GoStraight", "fb-gostraight"},
+                              {"FollowBall", "fb-followball"}}) {
+    Spec s;
+    s.name = name, s.binary = binary;
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+} // namespace fb::launch
