@@ -41,6 +41,9 @@ TEST(Results, ValueOfAnErrorIsACheckedContractViolation) {
   EXPECT_EQ(fb::Result<int>(3).value_or(7), 3);
   EXPECT_DEATH((void)bad.value(), "followball: contract violation: Result::value\\(\\) of an "
                                   "error: no variable 'Head/pann'");
+  // And error() of a value (it read another alternative of the variant, or threw).
+  EXPECT_DEATH((void)fb::Result<int>(3).error(),
+               "followball: contract violation: Result::error\\(\\) of a value");
 }
 
 TEST(Images, AHeaderMustAgreeWithItsBytes) {
@@ -180,11 +183,11 @@ TEST(FollowBallDecisions, SearchTurnWalkStopAndBackToSearch) {
   using namespace fb::followball;
   FsmParams p;
   FsmMemory m;
-  m.state = "SEARCH";
+  m.state = FsmState::search;
   FsmInputs none;
   // The feet first (bottom camera), then near and far with the top one, a head sweep each.
   auto c = decide(m, none, p);
-  EXPECT_EQ(c.state, "SEARCH");
+  EXPECT_EQ(c.state, FsmState::search);
   EXPECT_EQ(c.scan_ring, std::optional<std::int64_t>(0));
   EXPECT_EQ(c.camera_bottom, std::optional<bool>(true));
   EXPECT_FALSE(c.search_turn);
@@ -204,15 +207,15 @@ TEST(FollowBallDecisions, SearchTurnWalkStopAndBackToSearch) {
   // Seen far to the left (yaw 1 rad > yaw_turn): TURN left (negative rotation, the paper's sign).
   FsmInputs left{.seen = true, .x = 0, .y = 0, .yaw = 1.0, .pitch = 0.1, .bottom = false};
   c = decide(m, left, p);
-  EXPECT_EQ(c.state, "TURN");
+  EXPECT_EQ(c.state, FsmState::turn);
   EXPECT_LT(*c.rotation, -0.5);
   // Hysteresis: 0.6 rad is inside yaw_turn but not yet below yaw_walk: still TURN.
   left.yaw = 0.6;
-  EXPECT_EQ(decide(m, left, p).state, "TURN");
+  EXPECT_EQ(decide(m, left, p).state, FsmState::turn);
   // Facing it: WALK at full speed, steering by the bearing (x corrects the neck's yaw).
   FsmInputs ahead{.seen = true, .x = 0.1, .y = 0, .yaw = 0.0, .pitch = 0.1, .bottom = false};
   c = decide(m, ahead, p);
-  EXPECT_EQ(c.state, "WALK");
+  EXPECT_EQ(c.state, FsmState::walk);
   EXPECT_DOUBLE_EQ(*c.translation, 1.0);
   EXPECT_NEAR(*c.heading, p.steer_gain * 0.1 * p.half_fov, 1e-12) << "ball right: steer right";
   // Looking down hard, the ball low in the image: switch to the bottom camera.
@@ -223,27 +226,27 @@ TEST(FollowBallDecisions, SearchTurnWalkStopAndBackToSearch) {
   FsmInputs feet{.seen = true, .x = 0, .y = 0, .yaw = 0.02, .pitch = 0.45, .bottom = true};
   feet.body_rate = 0.3;
   c = decide(m, feet, p);
-  EXPECT_EQ(c.state, "TURN");
+  EXPECT_EQ(c.state, FsmState::turn);
   EXPECT_LE(std::abs(*c.rotation), p.turn_near_max);
   feet.body_rate = 0.0; // stopped turning: STOP
-  EXPECT_EQ(decide(m, feet, p).state, "STOP");
+  EXPECT_EQ(decide(m, feet, p).state, FsmState::stop);
   feet.yaw = 0.12; // slightly off: the STOP holds (yaw_hold)
-  EXPECT_EQ(decide(m, feet, p).state, "STOP");
+  EXPECT_EQ(decide(m, feet, p).state, FsmState::stop);
   feet.yaw = 0.3; // the ball moved: no longer
-  EXPECT_EQ(decide(m, feet, p).state, "TURN");
+  EXPECT_EQ(decide(m, feet, p).state, FsmState::turn);
   feet.yaw = 0.02;
-  ASSERT_EQ(decide(m, feet, p).state, "STOP");
+  ASSERT_EQ(decide(m, feet, p).state, FsmState::stop);
   // Lost for more than lost_steps: SEARCH again.
   for (int i = 0; i < 2; ++i)
-    EXPECT_EQ(decide(m, none, p).state, "STOP");
-  EXPECT_EQ(decide(m, none, p).state, "SEARCH");
+    EXPECT_EQ(decide(m, none, p).state, FsmState::stop);
+  EXPECT_EQ(decide(m, none, p).state, FsmState::search);
 }
 
 TEST(FollowBallDecisions, SearchTurnsTowardTheLastSightingElseAlternates) {
   using namespace fb::followball;
   FsmParams p;
   FsmMemory m;
-  m.state = "WALK";
+  m.state = FsmState::walk;
   // Seen on the right, then lost: SEARCH turns right (positive rotation).
   FsmInputs right{.seen = true, .x = 0.5, .y = 0, .yaw = -0.3, .pitch = 0.1, .bottom = false};
   decide(m, right, p);
@@ -251,18 +254,18 @@ TEST(FollowBallDecisions, SearchTurnsTowardTheLastSightingElseAlternates) {
   FsmCommands c;
   for (int i = 0; i < 3; ++i)
     c = decide(m, none, p);
-  ASSERT_EQ(c.state, "SEARCH");
+  ASSERT_EQ(c.state, FsmState::search);
   none.head_sweeps = 2;
   c = decide(m, none, p);
   ASSERT_TRUE(c.search_turn);
   EXPECT_DOUBLE_EQ(*c.rotation, 0.8);
   // Long forgotten: the default side, and the other one the next time.
   FsmMemory old;
-  old.state = "SEARCH";
+  old.state = FsmState::search;
   FsmInputs later;
   later.head_sweeps = 2;
   double first = *decide(old, later, p).rotation;
-  old.state = "WALK";
+  old.state = FsmState::walk;
   old.lost = 10;
   decide(old, none, p); // back into SEARCH
   later.head_sweeps = 4;
@@ -276,7 +279,7 @@ TEST(FollowBallDecisions, SearchTurnsTowardTheLastSightingElseAlternates) {
 TEST(FollowBallDecisions, SpeedFollowsTheDistanceAndTheStopHolds) {
   using namespace fb::followball;
   FsmParams p;
-  FsmMemory m{"WALK"};
+  FsmMemory m{FsmState::walk};
   FsmInputs in{.seen = true, .yaw = 0, .pitch = 0.3};
   in.ground_bearing = 0.0;
   in.ground_dist = 2.0;
@@ -286,18 +289,18 @@ TEST(FollowBallDecisions, SpeedFollowsTheDistanceAndTheStopHolds) {
   EXPECT_LT(near, 1.0);
   EXPECT_GE(near, p.walk_min);
   in.ground_dist = 0.2;
-  EXPECT_EQ(decide(m, in, p).state, "STOP");
+  EXPECT_EQ(decide(m, in, p).state, FsmState::stop);
   in.ground_dist = 0.24;
-  EXPECT_EQ(decide(m, in, p).state, "STOP") << "held within hold_dist";
+  EXPECT_EQ(decide(m, in, p).state, FsmState::stop) << "held within hold_dist";
   in.ground_dist = 0.4;
-  EXPECT_EQ(decide(m, in, p).state, "WALK") << "the ball rolled off";
+  EXPECT_EQ(decide(m, in, p).state, FsmState::walk) << "the ball rolled off";
 }
 
 // TURN is a PD on the bearing: the same bearing closing fast asks for less turn than a still one.
 TEST(FollowBallDecisions, TurnIsDampedAsTheBearingCloses) {
   using namespace fb::followball;
   FsmParams p;
-  FsmMemory still{"TURN"}, closing{"TURN"};
+  FsmMemory still{FsmState::turn}, closing{FsmState::turn};
   FsmInputs in{.seen = true, .yaw = 0.8, .pitch = 0.1};
   decide(still, in, p);
   double a = *decide(still, in, p).rotation;
@@ -313,7 +316,7 @@ TEST(FollowBallDecisions, TurnIsDampedAsTheBearingCloses) {
 TEST(FollowBallDecisions, AFullCircleInVainWalksOnThenTurnsAgain) {
   using namespace fb::followball;
   FsmParams p;
-  FsmMemory m{"SEARCH"};
+  FsmMemory m{FsmState::search};
   FsmInputs none;
   none.head_sweeps = 2;
   ASSERT_TRUE(decide(m, none, p).search_turn);
@@ -336,7 +339,7 @@ TEST(FollowBallDecisions, TheBearingUsesTheCameraModelsFieldOfView) {
   FsmParams v3, v4;
   v3.half_fov = 0.417;
   v4.half_fov = 0.531;
-  FsmMemory a{"WALK", 0, 0}, b{"WALK", 0, 0};
+  FsmMemory a{FsmState::walk, 0, 0}, b{FsmState::walk, 0, 0};
   FsmInputs edge{.seen = true, .x = 0.3, .y = 0, .yaw = 0, .pitch = 0.1, .bottom = false};
   EXPECT_LT(*decide(a, edge, v3).heading, *decide(b, edge, v4).heading)
       << "the wider V4 view puts the same image column further right";
@@ -416,7 +419,7 @@ TEST(CameraModel, TheCameraSwitchFollowsTheModelsNearestGround) {
   using namespace fb::followball;
   FsmParams p;
   p.to_bottom_dist = v3 + 0.15, p.to_top_dist = p.to_bottom_dist + 0.3;
-  FsmMemory m{"WALK"};
+  FsmMemory m{FsmState::walk};
   FsmInputs in{.seen = true, .pitch = 0.4};
   in.ground_bearing = 0.0;
   in.ground_dist = p.to_bottom_dist + 0.05;

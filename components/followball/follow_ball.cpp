@@ -106,9 +106,9 @@ public:
       return st;
     // It starts searching, its rings counted from the head sweeps so far (Head keeps counting
     // across activations).
-    mem_.state = "SEARCH";
+    mem_.state = followball::FsmState::search;
     mem_.sweeps_at_search = head_sweeps_.value_or(0);
-    enter("SEARCH");
+    enter(mem_.state);
     return {};
   }
 
@@ -136,7 +136,7 @@ public:
     in.dt = last_t_ > 0 ? std::max(1e-3, t - last_t_) : 0.5; // 0.5: the contract's 2 Hz
     in.body_rate = last_t_ > 0 ? (in.body_theta - last_theta_) / in.dt : 0.0;
     last_t_ = t, last_theta_ = in.body_theta;
-    std::string was = mem_.state;
+    followball::FsmState was = mem_.state;
     followball::FsmCommands c = followball::decide(mem_, in, params(cam));
     if (c.camera_bottom)
       set_camera(*c.camera_bottom);
@@ -166,7 +166,7 @@ public:
     (void)bb().disconnect("Head/pan");
     (void)bb().disconnect("Head/tilt");
     (void)bb().disconnect("Head/seen");
-    state_out_.write("STOP");
+    state_out_.write(state_name(followball::FsmState::stop));
   }
 
 private:
@@ -188,20 +188,21 @@ private:
   }
   // The side effects of a change of state (decide() has changed mem_.state): who is active, and
   // what the head does.
-  void enter(const std::string &s) {
+  void enter(followball::FsmState s) {
+    using S = followball::FsmState;
     // Never two walk components: let the old one go before the new one is asked for.
-    if (s != "TURN" && s != "SEARCH")
+    if (s != S::turn && s != S::search)
       report(deactivate_if("Turn"));
-    if (s != "WALK")
+    if (s != S::walk)
       report(deactivate_if("GoStraight"));
-    scan_.write(s == "SEARCH");
-    if (s == "TURN")
+    scan_.write(s == S::search);
+    if (s == S::turn)
       report(activate("Turn", {.freq_hz = walk_hz_}));
-    if (s == "WALK")
+    if (s == S::walk)
       report(activate("GoStraight", {.freq_hz = walk_hz_}));
-    if (s == "SEARCH") // decide() picks each sweep's camera, and when to turn again
+    if (s == S::search) // decide() picks each sweep's camera, and when to turn again
       report(deactivate_if("Turn"));
-    state_out_.write(s);
+    state_out_.write(state_name(s));
     transitions_.write(++transitions_n_);
   }
   Status deactivate_if(const char *c) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <optional>
+#include <ostream>
 #include <string>
 
 #include "fb/nao/io.hpp"
@@ -50,11 +51,35 @@ struct FsmInputs {
   double dt = 0.5;       // s since the last decision
 };
 
+// The paper's states plus SEARCH; none before the first step. Published as FollowBall/state by
+// name (state_name): "SEARCH", "TURN", "WALK", "STOP".
+enum class FsmState : std::uint8_t { none, search, turn, walk, stop };
+
+inline const char *state_name(FsmState s) {
+  switch (s) {
+  case FsmState::search:
+    return "SEARCH";
+  case FsmState::turn:
+    return "TURN";
+  case FsmState::walk:
+    return "WALK";
+  case FsmState::stop:
+    return "STOP";
+  default:
+    return "";
+  }
+}
+
+// For test failures' messages.
+inline std::ostream &operator<<(std::ostream &o, FsmState s) {
+  return o << (s == FsmState::none ? "none" : state_name(s));
+}
+
 enum class SearchPhase { sweep, turn, walk };
 
 // What persists from one step to the next.
 struct FsmMemory {
-  std::string state;                 // "" before the first step
+  FsmState state = FsmState::none;
   int lost = 0;                      // steps without the ball
   std::int64_t sweeps_at_search = 0; // Head/sweeps when SEARCH began
   SearchPhase phase = SearchPhase::sweep;
@@ -68,7 +93,7 @@ struct FsmMemory {
 };
 
 struct FsmCommands {
-  std::string state;                     // after this step
+  FsmState state = FsmState::none;       // after this step
   std::optional<bool> camera_bottom;     // switch the camera
   std::optional<double> rotation;        // Turn/rotation
   std::optional<double> translation;     // GoStraight/translation
@@ -84,27 +109,27 @@ inline bool within(const FsmInputs &in, double d, const FsmParams &p) {
 }
 
 // The state a step moves to, from the current one and what is seen.
-inline std::string next_state(const FsmMemory &m, const FsmInputs &in, double bearing,
+inline FsmState next_state(const FsmMemory &m, const FsmInputs &in, double bearing,
                               const FsmParams &p) {
   if (!in.seen)
-    return m.lost > p.lost_steps && m.state != "SEARCH" ? "SEARCH" : m.state;
+    return m.lost > p.lost_steps && m.state != FsmState::search ? FsmState::search : m.state;
   double ay = std::abs(bearing);
-  if (m.state == "STOP" && within(in, p.hold_dist, p) && ay <= p.yaw_hold)
-    return "STOP"; // held while the ball stays where it was
+  if (m.state == FsmState::stop && within(in, p.hold_dist, p) && ay <= p.yaw_hold)
+    return FsmState::stop; // held while the ball stays where it was
   bool close = within(in, p.stop_dist, p);
   // STOP only once the body has stopped turning: it would drift on past the tolerance.
   if (close && ay <= p.yaw_stop && std::abs(in.body_rate) <= p.still_rate)
-    return "STOP";
+    return FsmState::stop;
   // Far off, walking an arc (at the walk's top turn rate) beats turning in place first; near the
   // ball the arc's radius would circle it.
   bool arc = in.ground_dist && *in.ground_dist > p.arc_dist;
   double turn_at = arc ? p.yaw_arc : p.yaw_turn;
   double walk_at = arc ? p.yaw_arc - (p.yaw_turn - p.yaw_walk) : p.yaw_walk;
-  if (ay > turn_at || (m.state == "TURN" && ay > walk_at))
-    return "TURN";
+  if (ay > turn_at || (m.state == FsmState::turn && ay > walk_at))
+    return FsmState::turn;
   if (close)
-    return "TURN"; // at the ball but not facing it, or still turning: TURN settles it
-  return "WALK";
+    return FsmState::turn; // at the ball but not facing it, or still turning: TURN settles it
+  return FsmState::walk;
 }
 
 // SEARCH covers the ground nearest first, one head sweep per ring: the feet (bottom camera),
@@ -183,21 +208,21 @@ inline FsmCommands decide(FsmMemory &m, const FsmInputs &in, const FsmParams &p)
   } else if (m.since_seen < (1 << 20)) {
     ++m.since_seen;
   }
-  if (c.state != m.state && c.state == "SEARCH") {
+  if (c.state != m.state && c.state == FsmState::search) {
     m.sweeps_at_search = in.head_sweeps;
     m.phase = SearchPhase::sweep;
   }
-  if (c.state != m.state && c.state == "TURN")
+  if (c.state != m.state && c.state == FsmState::turn)
     m.turn_pid.reset();
   m.state = c.state;
   // Modulate the active child every step (the paper: pan/MAX_PANANGLE into Turn/rotation).
-  if (c.state == "TURN")
+  if (c.state == FsmState::turn)
     c.rotation = turn_command(m, in, bearing, p);
-  if (c.state == "WALK") {
+  if (c.state == FsmState::walk) {
     c.translation = walk_speed(in, p);
     c.heading = std::clamp(-p.steer_gain * bearing, -1.0, 1.0);
   }
-  if (c.state == "SEARCH")
+  if (c.state == FsmState::search)
     search(m, in, p, c);
   return c;
 }

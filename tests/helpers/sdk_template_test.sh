@@ -23,6 +23,17 @@ for f in bin/fbd bin/fbctl bin/fb-launch include/fb/component.hpp include/fb/bla
          include/fb/nao/io.hpp lib/cmake/followball/followballConfig.cmake lib/pkgconfig/followball.pc; do
   [ -e "$T/fb/$f" ] || fail "the install has no $f"
 done
+# The headers are the user SDK and nothing else (cmake/CMakeLists.txt's list): no fbd internals,
+# no tool-only header, each one compiling on its own against the install (and Eigen, which the
+# package's followball::nao_io asks for).
+want="fb/activation.hpp fb/blackboard.hpp fb/blob.hpp fb/component.hpp fb/follower.hpp fb/nao/actuators.hpp fb/nao/camera.hpp fb/nao/io.hpp fb/nao/joints.hpp fb/nao/nao_v6.hpp fb/os.hpp fb/result.hpp fb/subscription.hpp fb/types.hpp fb/waitset.hpp"
+got="$(cd "$T/fb/include" && find . -type f | sed 's|^\./||' | LC_ALL=C sort | tr '\n' ' ' | sed 's/ $//')"
+[ "$got" = "$want" ] || fail "installed headers: '$got', expected '$want'"
+EIGEN="$(pkg-config --cflags eigen3)"
+for h in $want; do
+  echo "#include \"$h\"" | c++ -std=c++20 -fsyntax-only -I"$T/fb/include" $EIGEN -x c++ - \
+    || fail "$h does not compile on its own against the install"
+done
 cp -r "$SRC/examples/component_template" "$T/template"
 cd "$T/template"
 cmake -S . -B build -G Ninja -DCMAKE_PREFIX_PATH="$T/fb" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON \

@@ -2,9 +2,11 @@
 //
 //   auto bb = fb::Blackboard::attach("default", "BallPerception").value();
 //   auto x = bb.declare("BallPerception/x", fb::Type::float64).value();
-//   bb.write(x, 0.25);                       // any process may write it (an actuator's commands:
-//   only its holder) double v = bb.read_as<double>(x)->value; // never blocks, never torn, O(1) by
-//   handle
+//   // Any process may write it (an actuator's commands: only its holder).
+//   if (auto st = bb.write(x, 0.25); !st)
+//     std::fprintf(stderr, "%s\n", st.message().c_str());
+//   // Never blocks, never torn, O(1) by handle.
+//   double v = bb.read_as<double>(x).value().value;
 //
 // Thread-safe: one Blackboard may be used from many threads. Do not use it across fork().
 #pragma once

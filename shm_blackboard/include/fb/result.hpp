@@ -1,7 +1,7 @@
 // Errors as values: every blackboard call that can fail returns Status or Result<T>, and the
-// message names the input and what was expected, so tools can print it as is. Nothing throws:
-// value() on an error is a contract violation (as iceoryx's expected: one line naming the error,
-// then abort), so check ok() first or use value_or().
+// message names the input and what was expected, so tools can print it as is. Nothing here
+// throws: value() of an error, or error() of a value, is a contract violation (as iceoryx's
+// expected: one line naming it, then abort), so check ok() first or use value_or().
 #pragma once
 
 #include <cstdint>
@@ -113,7 +113,12 @@ public:
     static const std::string empty;
     return ok() ? empty : std::get<1>(v_).message;
   }
-  const Error &error() const { return std::get<1>(v_); }
+  // The error; error() of a value is a contract violation as value() of an error is.
+  const Error &error() const {
+    if (ok())
+      contract_violation("Result::error() of a value");
+    return std::get<1>(v_);
+  }
   Status status() const { return ok() ? Status{} : Status{std::get<1>(v_)}; }
 
 private:
