@@ -1,7 +1,8 @@
 # fb_component: the component runtime (a component = one process; see fb/component.hpp).
 # components/: the runtime (runtime/), the launcher (launch/), the FollowBall behaviour
 # (followball/) and its evaluation harness (eval/).
-add_library(fb_component STATIC runtime/src/component.cpp runtime/src/step_order.cpp)
+add_library(fb_component STATIC runtime/src/component.cpp runtime/src/contract.cpp
+                                runtime/src/runtime.cpp runtime/src/loop.cpp runtime/src/step_order.cpp)
 target_include_directories(fb_component PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime/include>
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # CLI11 and nlohmann_json are header-only and used inside the runtime alone (the command line; the

@@ -68,8 +68,17 @@ TEST(Os, AChildCanLeadItsOwnGroup) {
 
 TEST(Os, AChildDiesWithTheThreadThatSpawnedIt) {
   pid_t pid = -1;
-  // The spawning thread ends at once; the child would sleep a minute.
-  std::thread([&] { pid = fb::spawn({"/bin/sleep", "60"}, {.death_signal = SIGKILL}); }).join();
+  // The spawning thread ends once the child has exec'd (so it asked for the signal before: a
+  // thread that ends before the child's prctl() leaves it nothing to follow); the child would
+  // sleep a minute.
+  std::thread([&] {
+    pid = fb::spawn({"/bin/sleep", "60"}, {.death_signal = SIGKILL});
+    EXPECT_TRUE(eventually([&] {
+      std::ifstream comm("/proc/" + std::to_string(pid) + "/comm");
+      std::string c;
+      return std::getline(comm, c) && c == "sleep";
+    }));
+  }).join();
   ASSERT_GT(pid, 0);
   int st = wait_exit(pid, std::chrono::milliseconds(5000));
   ASSERT_NE(st, -1) << "still running after 5 s: no death signal";

@@ -110,7 +110,7 @@ inline bool within(const FsmInputs &in, double d, const FsmParams &p) {
 
 // The state a step moves to, from the current one and what is seen.
 inline FsmState next_state(const FsmMemory &m, const FsmInputs &in, double bearing,
-                              const FsmParams &p) {
+                           const FsmParams &p) {
   if (!in.seen)
     return m.lost > p.lost_steps && m.state != FsmState::search ? FsmState::search : m.state;
   double ay = std::abs(bearing);

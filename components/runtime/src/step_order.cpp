@@ -4,16 +4,11 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "fb/component.hpp"
+#include "runtime.hpp"
 
 namespace fb {
 
 namespace {
-
-// "./x" names a variable under the component's own name.
-std::string full_name(const std::string &comp, const std::string &var) {
-  return var.rfind("./", 0) == 0 ? comp + "/" + var.substr(2) : var;
-}
 
 // The full names in a contract's array of ports, but its feedback inputs (they order nothing).
 std::optional<std::vector<std::string>> names_in(const nlohmann::json &ports, bool inputs) {
@@ -35,9 +30,9 @@ Dataflow dataflow_of(const Contract &c) {
   Dataflow d{c.name, c.order, {}, {}};
   for (auto &p : c.inputs)
     if (!p.feedback)
-      d.reads.push_back(full_name(c.name, p.name));
+      d.reads.push_back(full(c.name, p.name));
   for (auto &p : c.outputs)
-    d.writes.push_back(full_name(c.name, p.name));
+    d.writes.push_back(full(c.name, p.name));
   return d;
 }
 

@@ -25,7 +25,8 @@ std::string self_dir();
 
 struct SpawnOptions {
   // Sent to the child when the thread that spawned it ends (PR_SET_PDEATHSIG follows the thread,
-  // not the process: spawn from one that lives as long as the child should); 0: none.
+  // not the process: spawn from one that lives as long as the child should, and at least until
+  // the child has exec'd); 0: none.
   int death_signal = 0;
   // The child leads a process group of its own (set on both sides of the fork, so it holds
   // before either runs on): stopping it signals the group, its own children too.
