@@ -1,4 +1,5 @@
-// libFuzzer: the launch-file parser takes any bytes and either returns a Config or throws BadFile.
+// libFuzzer: the launch-file parser takes any bytes and returns a Config or an error value; an
+// exception escaping it ends the run (libFuzzer reports it).
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
@@ -6,10 +7,9 @@
 #include "launch_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
-  try {
-    (void)fb::launch::parse_launch(std::string_view(reinterpret_cast<const char *>(data), size),
-                                   "fuzz.toml");
-  } catch (const fb::launch::BadFile &) {
-  }
+  auto c = fb::launch::parse_launch(std::string_view(reinterpret_cast<const char *>(data), size),
+                                    "fuzz.toml");
+  if (!c && c.message().rfind("fuzz.toml", 0) != 0)
+    __builtin_trap(); // every error names the file
   return 0;
 }

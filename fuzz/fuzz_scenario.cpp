@@ -1,5 +1,5 @@
-// libFuzzer: the scenario parser takes any bytes and either returns a Scenario with finite
-// numbers or throws BadScenario.
+// libFuzzer: the scenario parser takes any bytes and returns a Scenario with finite numbers or an
+// error value naming the file; an exception escaping it ends the run (libFuzzer reports it).
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -9,12 +9,14 @@
 #include "scenario.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
-  try {
-    auto s = fb::sim::parse_scenario(std::string_view(reinterpret_cast<const char *>(data), size),
-                                     "fuzz.toml");
-    if (!std::isfinite(s.duration) || !(s.duration > 0) || !std::isfinite(s.world.ball[0]))
+  auto r = fb::sim::parse_scenario(std::string_view(reinterpret_cast<const char *>(data), size),
+                                   "fuzz.toml");
+  if (!r) {
+    if (r.message().rfind("fuzz.toml", 0) != 0)
       std::abort();
-  } catch (const fb::sim::BadScenario &) {
+    return 0;
   }
+  if (!std::isfinite(r->duration) || !(r->duration > 0) || !std::isfinite(r->world.ball[0]))
+    std::abort();
   return 0;
 }

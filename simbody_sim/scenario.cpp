@@ -10,6 +10,11 @@ namespace fb::sim {
 
 namespace {
 
+// Raised inside the parse (toml++ itself throws), caught at parse_scenario: nothing beyond it.
+struct BadScenario {
+  std::string msg; // FILE:LINE: key 'ball.x': expected a number
+};
+
 double num(const toml::table &t, const char *k, double def, const std::string &ctx,
            const std::string &file) {
   const toml::node *n = t.get(k);
@@ -22,9 +27,7 @@ double num(const toml::table &t, const char *k, double def, const std::string &c
   return v;
 }
 
-} // namespace
-
-Scenario parse_scenario(std::string_view text, const std::string &file) {
+Scenario parse_or_throw(std::string_view text, const std::string &file) {
   Scenario s;
   toml::table t;
   try {
@@ -105,6 +108,16 @@ Scenario parse_scenario(std::string_view text, const std::string &file) {
   return s;
 }
 
+} // namespace
+
+Result<Scenario> parse_scenario(std::string_view text, const std::string &file) {
+  try {
+    return parse_or_throw(text, file);
+  } catch (const BadScenario &b) { // the parse unwinds to here, and no further
+    return Error{Errc::invalid_argument, b.msg};
+  }
+}
+
 bool parse_model(const std::string &s, Model &m) {
   if (s == "planar")
     m = Model::planar;
@@ -119,17 +132,17 @@ const char *model_name(Model m) {
   return m == Model::nao ? "nao" : "planar";
 }
 
-Scenario load_scenario(const std::string &file) {
+Result<Scenario> load_scenario(const std::string &file) {
   if (file.empty())
-    return {};
+    return Scenario{};
   struct stat sb {};
   if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
-    throw BadScenario{file + ": cannot read it (not a regular file)"};
+    return Error{Errc::invalid_argument, file + ": cannot read it (not a regular file)"};
   std::ifstream f(file);
   std::stringstream ss;
   ss << f.rdbuf();
   if (!f)
-    throw BadScenario{file + ": cannot read it"};
+    return Error{Errc::invalid_argument, file + ": cannot read it"};
   return parse_scenario(ss.str(), file);
 }
 

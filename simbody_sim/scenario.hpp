@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "fb/result.hpp"
 #include "world.hpp"
 
 namespace fb::sim {
@@ -19,13 +20,10 @@ struct Scenario {
   std::uint64_t seed = 1;
 };
 
-struct BadScenario {
-  std::string msg; // FILE:LINE: key 'ball.x': expected a number
-};
-
-// Throws BadScenario, nothing else (a fuzzer holds it to that).
-Scenario parse_scenario(std::string_view text, const std::string &file);
-// "" gives the defaults; an unreadable file is a BadScenario too.
-Scenario load_scenario(const std::string &file);
+// The file parsed whole, or one line "FILE:LINE: key 'ball.x': expected a number"
+// (Errc::invalid_argument). Never throws (a fuzzer holds it to that).
+Result<Scenario> parse_scenario(std::string_view text, const std::string &file);
+// "" gives the defaults; an unreadable file is such an error too.
+Result<Scenario> load_scenario(const std::string &file);
 
 } // namespace fb::sim

@@ -432,13 +432,12 @@ void Session::report(double wall) const {
 
 int run_session(const SessionOptions &opts, const std::atomic<bool> &stop) {
   SessionOptions o = opts;
-  Scenario sc;
-  try {
-    sc = load_scenario(o.scenario);
-  } catch (const BadScenario &b) {
-    std::fprintf(stderr, "fb-sim: %s\n", b.msg.c_str());
+  auto loaded = load_scenario(o.scenario);
+  if (!loaded) {
+    std::fprintf(stderr, "fb-sim: %s\n", loaded.message().c_str());
     return 1;
   }
+  Scenario sc = std::move(*loaded);
   if (o.duration > 0)
     sc.duration = o.duration;
   if (!o.model.empty() && !parse_model(o.model, sc.world.model)) {

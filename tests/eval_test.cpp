@@ -47,7 +47,9 @@ TEST_F(Profiles, HardCoversWhatTheIssueAsksAndFbSimReadsEveryScenario) {
   std::set<std::string> cams, fields;
   double fastest = 0;
   for (auto &r : runs_) {
-    auto sc = fb::sim::load_scenario(r.scenario); // throws (fails the test) if fb-sim would not
+    auto loaded = fb::sim::load_scenario(r.scenario); // as fb-sim reads it
+    ASSERT_TRUE(loaded) << loaded.message();
+    const auto &sc = *loaded;
     const auto &w = sc.world;
     double hx = sc.field == "spl" ? 4.5 : 3.0;
     double hy = sc.field == "spl" ? 3.0 : 2.0;
@@ -95,7 +97,9 @@ TEST_F(Profiles, HardCoversWhatTheIssueAsksAndFbSimReadsEveryScenario) {
 TEST_F(Profiles, PaperIsTheTunedDistribution) {
   runs_ = random_runs(Profile::paper, 50, 1, dir_);
   for (auto &r : runs_) {
-    auto sc = fb::sim::load_scenario(r.scenario);
+    auto loaded = fb::sim::load_scenario(r.scenario);
+    ASSERT_TRUE(loaded) << loaded.message();
+    const auto &sc = *loaded;
     EXPECT_EQ(sc.camera, "v3");
     EXPECT_EQ(sc.field, "spl");
     EXPECT_GE(r.setup.dist0, 0.5);

@@ -58,22 +58,25 @@ TEST(Images, AHeaderMustAgreeWithItsBytes) {
 }
 
 TEST(LaunchFile, ParsesAndNamesFileLineAndKeyOnError) {
-  auto c = launch::parse_launch("[blackboard]\nname = \"robot\"\n\n[[component]]\nname = \"Head\"\n"
-                                "binary = \"fb-head\"\nfreq = 30\nparams = { kp = 2.0 }\n",
-                                "t.toml");
+  auto parsed =
+      launch::parse_launch("[blackboard]\nname = \"robot\"\n\n[[component]]\nname = \"Head\"\n"
+                           "binary = \"fb-head\"\nfreq = 30\nparams = { kp = 2.0 }\n",
+                           "t.toml");
+  ASSERT_TRUE(parsed) << parsed.message();
+  auto &c = *parsed;
   EXPECT_EQ(c.name, "robot");
   ASSERT_EQ(c.procs.size(), 1u);
   EXPECT_EQ(c.procs[0].name, "Head");
   EXPECT_EQ(c.procs[0].freq, 30);
-  try {
-    launch::parse_launch("[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\nfreq = -1\n",
-                         "t.toml");
-    FAIL() << "freq -1 accepted";
-  } catch (const launch::BadFile &b) {
-    EXPECT_EQ(b.msg.rfind("t.toml:4:", 0), 0u) << b.msg;
-    EXPECT_NE(b.msg.find("freq"), std::string::npos) << b.msg;
-  }
-  EXPECT_THROW(launch::parse_launch("[[component\n", "t.toml"), launch::BadFile);
+  auto b = launch::parse_launch("[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\nfreq = -1\n",
+                                "t.toml");
+  ASSERT_FALSE(b) << "freq -1 accepted";
+  EXPECT_EQ(b.code(), Errc::invalid_argument);
+  EXPECT_EQ(b.message().rfind("t.toml:4:", 0), 0u) << b.message();
+  EXPECT_NE(b.message().find("freq"), std::string::npos) << b.message();
+  auto syntax = launch::parse_launch("[[component\n", "t.toml");
+  ASSERT_FALSE(syntax) << "a TOML syntax error is an error value, not an exception";
+  EXPECT_EQ(syntax.message().rfind("t.toml:", 0), 0u) << syntax.message();
 }
 
 // NaN compares false with every bound, so a range written as two refusals let it through.
@@ -93,8 +96,9 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   sim.args = {"--scenario", "/tmp/my \"odd\" dir\\x\n/ballé.toml", "--duration", "62"};
   c.procs.push_back(sim);
   std::string text = launch::write_launch(c);
-  launch::Config back;
-  ASSERT_NO_THROW(back = launch::parse_launch(text, "w.toml")) << text;
+  auto parsed = launch::parse_launch(text, "w.toml");
+  ASSERT_TRUE(parsed) << parsed.message() << "\n" << text;
+  const launch::Config &back = *parsed;
   EXPECT_EQ(back.name, c.name);
   EXPECT_EQ(back.capacity, c.capacity);
   EXPECT_EQ(back.pools, c.pools);
@@ -102,7 +106,7 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   EXPECT_EQ(back.roots, c.roots);
   ASSERT_EQ(back.procs.size(), c.procs.size()) << text;
   for (std::size_t i = 0; i < c.procs.size(); ++i) {
-    auto &a = c.procs[i], &b = back.procs[i];
+    const auto &a = c.procs[i], &b = back.procs[i];
     EXPECT_EQ(b.name, a.name);
     EXPECT_EQ(b.binary, a.binary);
     EXPECT_EQ(b.args, a.args) << text;
@@ -122,34 +126,31 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
       EXPECT_EQ(it->second.index(), v.index()) << k;
     }
   }
-  EXPECT_EQ(launch::parse_launch(launch::write_launch({}), "empty.toml").procs.size(), 0u);
+  EXPECT_EQ(launch::parse_launch(launch::write_launch({}), "empty.toml")->procs.size(), 0u);
 }
 
 TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {
   const std::string head = "[[component]]\nname = \"Head\"\nbinary = \"fb-head\"\n";
   for (const char *line : {"freq = nan", "freq = inf", "freq = -nan", "params = { kp = nan }",
                            "params = { kp = inf }", "restart = \"always\"\nrestart_window = inf"}) {
-    try {
-      launch::parse_launch(head + line + "\n", "t.toml");
-      ADD_FAILURE() << line << " accepted";
-    } catch (const launch::BadFile &b) {
-      EXPECT_EQ(b.msg.rfind("t.toml:", 0), 0u) << b.msg;
-    }
+    auto b = launch::parse_launch(head + line + "\n", "t.toml");
+    EXPECT_FALSE(b) << line << " accepted";
+    EXPECT_EQ(b.message().rfind("t.toml:", 0), 0u) << b.message();
   }
 }
 
 TEST(Scenario, ParsesAndNamesFileLineAndKeyOnError) {
-  auto s = sim::parse_scenario("ball = { x = 2.0, y = 0.5 }\nduration = 10\nseed = 7\n", "s.toml");
+  auto parsed =
+      sim::parse_scenario("ball = { x = 2.0, y = 0.5 }\nduration = 10\nseed = 7\n", "s.toml");
+  ASSERT_TRUE(parsed) << parsed.message();
+  auto &s = *parsed;
   EXPECT_EQ(s.world.ball[0], 2.0);
   EXPECT_EQ(s.duration, 10);
   EXPECT_EQ(s.seed, 7u);
-  try {
-    sim::parse_scenario("ball = { x = \"far\" }\n", "s.toml");
-    FAIL() << "a string accepted as a coordinate";
-  } catch (const sim::BadScenario &b) {
-    EXPECT_EQ(b.msg.rfind("s.toml:1:", 0), 0u) << b.msg;
-    EXPECT_NE(b.msg.find("ball.x"), std::string::npos) << b.msg;
-  }
+  auto b = sim::parse_scenario("ball = { x = \"far\" }\n", "s.toml");
+  ASSERT_FALSE(b) << "a string accepted as a coordinate";
+  EXPECT_EQ(b.message().rfind("s.toml:1:", 0), 0u) << b.message();
+  EXPECT_NE(b.message().find("ball.x"), std::string::npos) << b.message();
 }
 
 TEST(BridgeRules, PatternsRatesAndWhichTopicAVariableTakes) {

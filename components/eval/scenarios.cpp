@@ -119,8 +119,13 @@ std::vector<Run> random_runs(Profile p, int k, std::uint64_t seed, const std::st
 
 std::optional<Run> file_run(const std::string &file) {
   Run r{.name = file, .scenario = file};
-  try {
-    fb::sim::Scenario sc = fb::sim::load_scenario(file);
+  auto loaded = fb::sim::load_scenario(file);
+  if (!loaded) {
+    std::fprintf(stderr, "fb-eval: %s\n", loaded.message().c_str());
+    return std::nullopt;
+  }
+  {
+    const fb::sim::Scenario &sc = *loaded;
     const auto &w = sc.world;
     double dx = w.ball[0] - w.robot.x, dy = w.ball[1] - w.robot.y, th = w.robot.theta;
     RunSetup &s = r.setup;
@@ -129,9 +134,6 @@ std::optional<Run> file_run(const std::string &file) {
     set_velocity(s, th, w.ball_velocity[0], w.ball_velocity[1]);
     s.noisy = sc.noise > 0;
     s.camera = sc.camera, s.field = sc.field;
-  } catch (const fb::sim::BadScenario &e) {
-    std::fprintf(stderr, "fb-eval: %s\n", e.msg.c_str());
-    return std::nullopt;
   }
   r.oracle = oracle_s(r.setup);
   return r;

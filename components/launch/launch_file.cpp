@@ -14,6 +14,11 @@ namespace fb::launch {
 
 namespace {
 
+// Raised inside the parse (toml++ itself throws), caught at parse_launch: nothing beyond it.
+struct BadFile {
+  std::string msg;
+};
+
 bool plain_name(const std::string &n, std::size_t max) {
   if (n.empty() || n.size() > max)
     return false;
@@ -146,9 +151,7 @@ void placement(const std::string &file, const toml::table &t, const std::string 
   }
 }
 
-} // namespace
-
-Config parse_launch(std::string_view text, const std::string &file) {
+Config parse_or_throw(std::string_view text, const std::string &file) {
   toml::table root;
   try {
     root = toml::parse(text, file);
@@ -248,16 +251,27 @@ Config parse_launch(std::string_view text, const std::string &file) {
   return c;
 }
 
-Config load_launch(const std::string &file) {
+} // namespace
+
+Result<Config> parse_launch(std::string_view text, const std::string &file) {
+  try {
+    return parse_or_throw(text, file);
+  } catch (const BadFile &b) { // the parse unwinds to here, and no further
+    return Error{Errc::invalid_argument, b.msg};
+  }
+}
+
+Result<Config> load_launch(const std::string &file) {
   struct stat sb {};
   if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
-    throw BadFile{file + ": cannot read it (" +
-                  (access(file.c_str(), F_OK) ? "no such file" : "not a regular file") + ")"};
+    return Error{Errc::invalid_argument,
+                 file + ": cannot read it (" +
+                     (access(file.c_str(), F_OK) ? "no such file" : "not a regular file") + ")"};
   std::ifstream f(file);
   std::stringstream ss;
   ss << f.rdbuf();
   if (!f)
-    throw BadFile{file + ": cannot read it"};
+    return Error{Errc::invalid_argument, file + ": cannot read it"};
   return parse_launch(ss.str(), file);
 }
 

@@ -50,14 +50,11 @@ struct Config {
   std::vector<std::string> roots;
 };
 
-struct BadFile {
-  std::string msg;
-};
-
-// Throws BadFile, nothing else (a fuzzer holds it to that).
-Config parse_launch(std::string_view text, const std::string &file);
-// A file that cannot be read (a directory, say) is a BadFile too.
-Config load_launch(const std::string &file);
+// The file parsed whole, or one line naming FILE:LINE and the key and what was expected
+// (Errc::invalid_argument). Never throws (a fuzzer holds it to that).
+Result<Config> parse_launch(std::string_view text, const std::string &file);
+// A file that cannot be read (a directory, say) is such an error too.
+Result<Config> load_launch(const std::string &file);
 
 // launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
 // pools and clock, the roots, and each entry's name, binary, args, freq, params, restart,

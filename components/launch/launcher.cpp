@@ -469,13 +469,12 @@ private:
 
 int run_launch(const LaunchOptions &o) {
   g_bin_dir = o.bin_dir;
-  Config cfg;
-  try {
-    cfg = load_launch(o.file);
-  } catch (const BadFile &e) {
-    std::fprintf(stderr, "fb-launch: %s\n", e.msg.c_str());
+  auto loaded = load_launch(o.file);
+  if (!loaded) {
+    std::fprintf(stderr, "fb-launch: %s\n", loaded.message().c_str());
     return 1;
   }
+  Config cfg = std::move(*loaded);
   if (!o.name.empty())
     cfg.name = o.name;
   if (cfg.name.empty())

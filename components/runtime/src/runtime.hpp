@@ -7,12 +7,12 @@
 #include <atomic>
 #include <cerrno>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <thread>
-#include <cstdint>
 #include <mutex>
 #include <string>
+#include <thread>
 
 #include "fb/component.hpp"
 
