@@ -22,6 +22,7 @@
 
 #include <fb/activation.hpp>
 #include <fb/blackboard.hpp>
+#include <fb/os.hpp>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -98,19 +99,9 @@ std::string json_escape(const std::string &s) {
 FbdProc::FbdProc(const std::string &bin_dir, std::vector<std::string> extra,
                  const std::string &tag) {
   name = "bench_" + std::to_string(getpid()) + tag;
-  pid = fork();
-  if (pid == 0) {
-    std::vector<std::string> argv{bin_dir + "/fbd", "--name", name};
-    argv.insert(argv.end(), extra.begin(), extra.end());
-    std::vector<char *> a;
-    for (auto &s : argv)
-      a.push_back(s.data());
-    a.push_back(nullptr);
-    int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, 2);
-    execv(a[0], a.data());
-    _exit(127);
-  }
+  std::vector<std::string> argv{bin_dir + "/fbd", "--name", name};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  pid = fb::spawn(argv, {.stderr_to = "/dev/null"});
   for (int i = 0; i < 5000; ++i) { // polls fbd's start-up; the case starts after it
     if (fb::Blackboard::attach(name, "probe"))
       return;
@@ -125,19 +116,8 @@ FbdProc::~FbdProc() {
   waitpid(pid, nullptr, 0);
 }
 
-Proc::Proc(const std::vector<std::string> &argv) {
-  pid = fork();
-  if (pid == 0) {
-    std::vector<char *> a;
-    for (auto &x : argv)
-      a.push_back(const_cast<char *>(x.c_str()));
-    a.push_back(nullptr);
-    int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, 2);
-    execv(a[0], a.data());
-    _exit(127);
-  }
-}
+Proc::Proc(const std::vector<std::string> &argv)
+    : pid(fb::spawn(argv, {.stderr_to = "/dev/null"})) {}
 
 Proc::~Proc() {
   kill(pid, SIGTERM);

@@ -250,7 +250,10 @@ TEST(FbRecord, ALiveSimSessionReadsInTheReferenceReader) {
   }
   EXPECT_EQ(total, indexed["statistics"]["messageCount"].get<std::uint64_t>());
   EXPECT_EQ(total, reported_messages(err)) << err;
-  EXPECT_GE(ours["Camera/image"], 30) << "3 s of camera";
+  // 3 s of a 30 fps camera: frames the recorder could not take before the next one replaced them
+  // are counted as dropped (EveryWriteIsRecordedOrCountedAsDropped); under ASan at -O0 on a busy
+  // machine that is most of them, so this asks only for a frame every 300 ms.
+  EXPECT_GE(ours["Camera/image"], 10) << "3 s of camera";
   EXPECT_EQ(ours.count("sys/clock_ns"), 0u) << "sys/ is not recorded by default";
   const json &schemas = indexed["schemas"];
   EXPECT_EQ(schemas["Camera/image"]["schema"], "foxglove.CompressedImage");

@@ -46,6 +46,21 @@ TEST(Results, ValueOfAnErrorIsACheckedContractViolation) {
                "followball: contract violation: Result::error\\(\\) of a value");
 }
 
+// A component's look-ups by name are values too (they threw std::invalid_argument once).
+TEST(Results, AComponentsLookUpsByNameAreValues) {
+  struct Idle : fb::Component {
+    void step() override {}
+  } c;
+  auto p = c.param("gian");
+  ASSERT_FALSE(p);
+  EXPECT_EQ(p.code(), fb::Errc::not_found);
+  EXPECT_NE(p.message().find("'gian' is not a parameter"), std::string::npos) << p.message();
+  auto h = c.port("./pann");
+  ASSERT_FALSE(h);
+  EXPECT_EQ(h.code(), fb::Errc::not_found);
+  EXPECT_NE(h.message().find("'./pann' is not a port"), std::string::npos) << h.message();
+}
+
 TEST(Images, AHeaderMustAgreeWithItsBytes) {
   BlobHeader h{640 * 480 * 3, 640, 480, 640 * 3, PixelFormat::bgr8, 0, 0, 0};
   EXPECT_TRUE(validate_image(h, 640 * 480 * 3));

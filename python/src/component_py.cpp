@@ -2,6 +2,7 @@
 // Python components: followball.run(cls) runs one as its own process through the C++ runtime
 // (fb::run_component), so it registers, steps (lockstep under fb-sim) and shows in fbctl like any.
 #include <cerrno>
+#include <cstdio>
 #include <pybind11/stl.h>
 #include <stdexcept>
 
@@ -57,9 +58,15 @@ template <class F> auto call_python(F &&f) {
 class PyComponent : public Component {
 public:
   explicit PyComponent(pyb::object self) : self_(std::move(self)) {}
+  // Dropping the Python object needs the GIL, whose taking can fail (an interpreter shutting
+  // down): that must not leave a destructor, so it is one line on stderr.
   ~PyComponent() override {
-    pyb::gil_scoped_acquire gil;
-    self_ = pyb::object();
+    try {
+      pyb::gil_scoped_acquire gil;
+      self_ = pyb::object();
+    } catch (...) {
+      std::fprintf(stderr, "followball: a component's Python object failed to drop\n");
+    }
   }
   Status on_activate() override {
     try {
@@ -142,11 +149,10 @@ struct Core {
     return *c;
   }
   Handle port(const std::string &p) {
-    try {
-      return comp().port(p);
-    } catch (const std::invalid_argument &e) {
-      raise({Errc::not_found, e.what()});
-    }
+    auto h = comp().port(p);
+    if (!h)
+      raise(h.error());
+    return *h;
   }
 };
 
@@ -175,11 +181,10 @@ void bind_core(pyb::module_ &m) {
            })
       .def("param",
            [](Core &k, const std::string &p) {
-             try {
-               return k.comp().param(p);
-             } catch (const std::invalid_argument &e) {
-               raise({Errc::not_found, e.what()});
-             }
+             auto v = k.comp().param(p);
+             if (!v)
+               raise(v.error());
+             return *v;
            })
       .def("port_name", [](Core &k, const std::string &p) { return k.comp().bb().name(k.port(p)); })
       .def("name", [](Core &k) { return k.comp().name(); })
@@ -187,7 +192,8 @@ void bind_core(pyb::module_ &m) {
       .def("steps", [](Core &k) { return k.comp().steps(); })
       .def("bb", [](Core &k) { return std::make_shared<Board>(&k.comp().bb()); })
       .def("activate",
-           [](Core &k, const std::string &child, pyb::object freq, pyb::object params) {
+           [](Core &k, const std::string &child, const pyb::object &freq,
+              const pyb::object &params) {
              Settings s = settings_of(freq, params);
              Status st;
              {
@@ -199,7 +205,8 @@ void bind_core(pyb::module_ &m) {
       .def("deactivate",
            [](Core &k, const std::string &child) { check(k.comp().deactivate(child)); })
       .def("modulate",
-           [](Core &k, const std::string &child, pyb::object freq, pyb::object params) {
+           [](Core &k, const std::string &child, const pyb::object &freq,
+              const pyb::object &params) {
              check(k.comp().modulate(child, settings_of(freq, params)));
            })
       .def("connect", [](Core &k, const std::string &src, const std::string &dst, double gain,
@@ -218,8 +225,8 @@ void bind_components(pyb::module_ &m) {
       .value("blob", Type::blob);
   m.def(
       "activate",
-      [](Board &b, const std::string &child, pyb::object freq, pyb::object params,
-         pyb::object requester) {
+      [](Board &b, const std::string &child, const pyb::object &freq, const pyb::object &params,
+         const pyb::object &requester) {
         Settings s = settings_of(freq, params);
         std::string who =
             requester.is_none() ? b.bb().process_name() : pyb::cast<std::string>(requester);
@@ -235,7 +242,7 @@ void bind_components(pyb::module_ &m) {
       "Activates a component as an operator (as fbctl activate): its hold lasts until deactivate.");
   m.def(
       "deactivate",
-      [](Board &b, const std::string &child, pyb::object requester) {
+      [](Board &b, const std::string &child, const pyb::object &requester) {
         std::string who =
             requester.is_none() ? b.bb().process_name() : pyb::cast<std::string>(requester);
         check(deactivate(b.bb(), child, who, true));
@@ -243,7 +250,7 @@ void bind_components(pyb::module_ &m) {
       pyb::arg("bb"), pyb::arg("child"), pyb::arg("requester") = pyb::none());
   m.def(
       "modulate",
-      [](Board &b, const std::string &child, pyb::object freq, pyb::object params) {
+      [](Board &b, const std::string &child, const pyb::object &freq, const pyb::object &params) {
         check(modulate(b.bb(), child, settings_of(freq, params)));
       },
       pyb::arg("bb"), pyb::arg("child"), pyb::arg("freq_hz") = pyb::none(),
@@ -262,12 +269,13 @@ void bind_components(pyb::module_ &m) {
   bind_core(m);
   m.def(
       "_run",
-      [](pyb::object self, const pyb::dict &contract, std::vector<std::string> argv) {
+      [](const pyb::object &self, const pyb::dict &contract, std::vector<std::string> argv) {
         auto core = std::make_shared<Core>();
         auto comp = std::make_unique<PyComponent>(self);
         core->c = comp.get();
         self.attr("_core") = core;
         std::vector<char *> args;
+        args.reserve(argv.size() + 1);
         for (auto &a : argv)
           args.push_back(a.data());
         args.push_back(nullptr);

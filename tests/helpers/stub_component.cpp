@@ -27,7 +27,7 @@ public:
   Status on_activate() override {
     spawned = false;
     bump("X/out/activations");
-    (void)bb().write(port(n("out/stopped")), false);
+    (void)bb().write(port(n("out/stopped")).value(), false);
     if (!refuse.empty())
       return {Errc::refused, refuse};
     return {};
@@ -45,11 +45,11 @@ public:
         (void)bb().set(name() + "/out/last_error", st.ok() ? std::string("") : st.message());
       }
     }
-    (void)bb().write(port(n("out/gain_seen")), param("gain"));
+    (void)bb().write(port(n("out/gain_seen")).value(), param("gain").value());
   }
   void on_deactivate() override {
     bump("X/out/deactivations");
-    (void)bb().write(port(n("out/stopped")), true);
+    (void)bb().write(port(n("out/stopped")).value(), true);
   }
 
 private:
@@ -57,7 +57,7 @@ private:
   std::string n(const std::string &suffix) const { return name() + "/" + suffix; }
   void bump(const std::string &tmpl) {
     std::string v = name() + tmpl.substr(1);
-    auto h = port(v);
+    auto h = port(v).value();               // its own contract names v: an error here is a bug
     auto r = bb().read_as<std::int64_t>(h); // fails once fbd is gone: the runtime then exits 4
     (void)bb().write(h, r.value_or({}).value + 1);
   }

@@ -1,7 +1,5 @@
 // The Component base class: its parameters and ports by name, the typed members' bindings, and
 // the verbs on its children.
-#include <stdexcept>
-
 #include "runtime.hpp"
 
 namespace fb {
@@ -14,23 +12,25 @@ std::string num(double d) {
 
 } // namespace
 
-double Component::param(std::string_view p) const {
+Result<double> Component::param(std::string_view p) const {
   for (auto &[n, h] : params_)
     if (n == p) {
       auto r = bb_->read_as<double>(h);
-      return r ? r->value : 0.0;
+      if (!r)
+        return r.error();
+      return r->value;
     }
-  throw std::invalid_argument("'" + std::string(p) + "' is not a parameter of " + name() +
-                              " (see its contract)");
+  return Error{Errc::not_found,
+               "'" + std::string(p) + "' is not a parameter of " + name() + " (see its contract)"};
 }
 
-Handle Component::port(std::string_view var) const {
+Result<Handle> Component::port(std::string_view var) const {
   std::string f = full(name(), std::string(var));
   for (auto &[n, h] : ports_)
     if (n == f)
       return h;
-  throw std::invalid_argument("'" + std::string(var) + "' is not a port of " + name() +
-                              " (see its contract)");
+  return Error{Errc::not_found,
+               "'" + std::string(var) + "' is not a port of " + name() + " (see its contract)"};
 }
 
 namespace detail {

@@ -180,9 +180,9 @@ public:
   const Contract &contract() const { return contract_; }
   const std::string &name() const { return contract_.name; }
   // By name, for components that choose their ports at run time. A name that is not in the
-  // contract throws (the runtime catches it: the component goes to state error, naming it).
-  double param(std::string_view p) const;
-  Handle port(std::string_view var) const; // "./x" or the full name
+  // contract is Errc::not_found, its message naming it and where to look.
+  Result<double> param(std::string_view p) const;
+  Result<Handle> port(std::string_view var) const; // "./x" or the full name
   double now_s() const { return double(bb_->now_ns()) / 1e9; }
   std::uint64_t steps() const { return steps_; }
 
