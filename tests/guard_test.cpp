@@ -130,10 +130,15 @@ TEST(Guard, ASlotHogCannotLockTheOperatorOut) {
   ASSERT_TRUE(activate(bb, "Stub", "test", true));
   Hold hold;
   std::vector<pid_t> hogs;
-  // Each hog attaches until refused and reports how many it got (its exit code, at the end).
+  // Each hog attaches until refused and reports how many it got and why it stopped, then holds
+  // them. One after another (the next starts once the last has reported): racing, none of them
+  // might reach its limit before the slots run out. 112 ordinary slots: 7 hogs of 16, then two
+  // that find every ordinary slot taken.
   int pipe_fd[2];
   ASSERT_EQ(pipe(pipe_fd), 0);
-  for (int i = 0; i < 9; ++i)
+  std::string reports;
+  char buf[4096];
+  for (int i = 0; i < 9; ++i) {
     hogs.push_back(fork_child([&] {
       std::vector<Blackboard> mine;
       std::string last;
@@ -150,17 +155,14 @@ TEST(Guard, ASlotHogCannotLockTheOperatorOut) {
       hold.in_child();
       return 0;
     }));
-  ::close(pipe_fd[1]);
-  std::string reports;
-  int lines = 0;
-  char buf[4096];
-  while (lines < 9) {
-    ssize_t n = ::read(pipe_fd[0], buf, sizeof buf);
-    if (n <= 0)
-      break;
-    reports.append(buf, std::size_t(n));
-    lines = int(std::count(reports.begin(), reports.end(), '\n'));
+    std::size_t lines = std::count(reports.begin(), reports.end(), '\n');
+    while (std::size_t(std::count(reports.begin(), reports.end(), '\n')) == lines) {
+      ssize_t n = ::read(pipe_fd[0], buf, sizeof buf);
+      ASSERT_GT(n, 0) << "hog " << i << " did not report";
+      reports.append(buf, std::size_t(n));
+    }
   }
+  ::close(pipe_fd[1]);
   ::close(pipe_fd[0]);
   EXPECT_NE(reports.find("already holds 16 attachments, its limit (fbd --max-attach-per-process)"),
             std::string::npos)
