@@ -58,13 +58,8 @@ std::string run_out(const std::string &cmd) {
 
 std::string followball_launch_file(const std::string &tag, bool external_clock, bool activate) {
   std::string toml = "/tmp/fb_bench_" + tag + "_" + std::to_string(getpid()) + ".toml";
-  fb::launch::Config c;
-  if (activate)
-    c.roots = {"FollowBall"};
-  if (external_clock)
-    c.clock = "external";
-  c.procs = fb::launch::followball_components();
-  std::ofstream(toml) << fb::launch::write_launch(c);
+  std::ofstream(toml) << fb::launch::write_launch(
+      fb::launch::followball_tree(external_clock, activate));
   return toml;
 }
 

@@ -11,13 +11,7 @@ namespace fbtest {
 // lockstep = false; with activate = false they only register (the test activates).
 inline Child launch_followball(const Fbd &fbd, bool lockstep = true, bool activate = true) {
   std::string file = "/tmp/" + unique_name("components") + ".toml";
-  fb::launch::Config cfg;
-  if (activate)
-    cfg.roots = {"FollowBall"};
-  if (lockstep)
-    cfg.clock = "external";
-  cfg.procs = fb::launch::followball_components();
-  std::ofstream(file) << fb::launch::write_launch(cfg);
+  std::ofstream(file) << fb::launch::write_launch(fb::launch::followball_tree(lockstep, activate));
   Child c({bin("fb-launch"), file, "--name", fbd.name(), "--attach"});
   auto bb = fbd.attach("probe");
   EXPECT_TRUE(eventually([&] {

@@ -63,5 +63,8 @@ std::string write_launch(const Config &c);
 // The FollowBall tree's five components, in the seed paper's order (BallPerception, Head, Turn,
 // GoStraight, FollowBall), each its fb-<name> binary.
 std::vector<Spec> followball_components();
+// Those five as a launch file's Config: on an external (lockstep) clock or the wall clock,
+// FollowBall activated or only registered.
+Config followball_tree(bool external_clock, bool activate);
 
 } // namespace fb::launch

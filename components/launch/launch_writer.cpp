@@ -97,4 +97,14 @@ std::vector<Spec> followball_components() {
   return out;
 }
 
+Config followball_tree(bool external_clock, bool activate) {
+  Config c;
+  if (activate)
+    c.roots = {"FollowBall"};
+  if (external_clock)
+    c.clock = "external";
+  c.procs = followball_components();
+  return c;
+}
+
 } // namespace fb::launch
