@@ -3,7 +3,7 @@ _fbctl() {
   local cur prev verbs bb=()
   cur="${COMP_WORDS[COMP_CWORD]}"
   prev="${COMP_WORDS[COMP_CWORD-1]}"
-  verbs="ls get set rm watch hz wait ps tree info activate deactivate modulate connect disconnect links dump load daemon record replay web"
+  verbs="ls get set rm watch hz wait ps tree order info activate deactivate modulate connect disconnect links dump load daemon record replay web"
   local i verb=""
   for ((i = 1; i < COMP_CWORD; i++)); do
     case "${COMP_WORDS[i]}" in

@@ -62,6 +62,8 @@ void add_component_commands(CLI::App &app, Args &a) {
   auto *tree = app.add_subcommand("tree", "the activation tree: who activated whom");
   tree->add_flag("--watch", a.watch, "redraw twice a second");
   json_flag(tree);
+  json_flag(
+      app.add_subcommand("order", "the step order within a lockstep tick: who steps after whom"));
   auto *info = app.add_subcommand("info", "a component's contract and current parameters");
   info->add_option("COMPONENT", a.comp)->required();
   json_flag(info);
@@ -122,6 +124,7 @@ void dispatch(Target &t, const std::string &verb, const Args &a) {
       {"wait", [](Target &t, const Args &a) { t.wait(a.one, a.until, a.timeout); }},
       {"ps", [](Target &t, const Args &) { t.ps(); }},
       {"tree", [](Target &t, const Args &a) { t.tree(a.watch); }},
+      {"order", [](Target &t, const Args &) { t.order(); }},
       {"info", [](Target &t, const Args &a) { t.info(a.comp); }},
       {"activate", [](Target &t, const Args &a) { t.activate(a.comp, a.kvs, rate_of(a)); }},
       {"deactivate", [](Target &t, const Args &a) { t.deactivate(a.comp); }},

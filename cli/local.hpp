@@ -25,6 +25,7 @@ void cmd_load(const std::string &file);
 
 void cmd_ps();
 void cmd_tree(bool watch);
+void cmd_order();
 void cmd_info(const std::string &name);
 // PARAM=VALUE settings typed by the component's contract; freq 0 keeps the frequency.
 Settings parse_settings(const std::string &comp, const std::vector<std::string> &kvs, double freq);

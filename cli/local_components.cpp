@@ -1,8 +1,10 @@
 // fbctl's component verbs on shared memory: ps tree info (activate, deactivate and modulate are
 // in local_target.cpp), and daemon.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
+#include "fb/step_order.hpp"
 #include "fbctl_common.hpp"
 #include "local.hpp"
 
@@ -84,6 +86,42 @@ void cmd_tree(bool watch) {
       fail(w.error());
     tick->ack();
   }
+}
+
+// The step order as the contracts and links give it now, beside what each component published
+// when it was activated (Name/step_order): a "*" marks one that would take another order now.
+void cmd_order() {
+  StepTable t = step_table(bb());
+  json rows = json::array();
+  for (auto &d : t.components) {
+    auto pub = bb().get(d.name + "/step_order");
+    json published = pub && pub->seq ? to_json(pub->value) : json(nullptr);
+    rows.push_back({{"name", d.name},
+                    {"order", t.orders.order[d.name]},
+                    {"floor", d.floor},
+                    {"published", published},
+                    {"after", t.orders.after[d.name]}});
+  }
+  std::sort(rows.begin(), rows.end(), [](const json &a, const json &b) {
+    return std::pair(a["order"].get<int>(), a["name"].get<std::string>()) <
+           std::pair(b["order"].get<int>(), b["name"].get<std::string>());
+  });
+  if (ctx().json)
+    return out_json({{"components", rows}, {"cycle", t.orders.cycle}});
+  std::printf("%-20s %5s %9s  %s\n", "COMPONENT", "ORDER", "PUBLISHED",
+              "AFTER (writes what it reads)");
+  for (auto &r : rows) {
+    std::string after;
+    for (auto &a : r["after"])
+      after += (after.empty() ? "" : ", ") + a.get<std::string>();
+    std::string pub = r["published"].is_null() ? "-" : r["published"].dump();
+    bool stale = !r["published"].is_null() && r["published"] != r["order"];
+    std::printf("%-20s %5d %8s%s  %s\n", r["name"].get<std::string>().c_str(),
+                r["order"].get<int>(), pub.c_str(), stale ? "*" : " ",
+                after.empty() ? "-" : after.c_str());
+  }
+  if (!t.orders.cycle.empty())
+    std::printf("cycle (declared orders used): %s\n", json(t.orders.cycle).dump().c_str());
 }
 
 void cmd_info(const std::string &name) {

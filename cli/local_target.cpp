@@ -38,6 +38,7 @@ public:
   }
   void ps() override { cmd_ps(); }
   void tree(bool watch) override { cmd_tree(watch); }
+  void order() override { cmd_order(); }
   void info(const std::string &comp) override { cmd_info(comp); }
   void activate(const std::string &comp, const std::vector<std::string> &kvs,
                 double freq_hz) override {

@@ -13,6 +13,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "fb/privileged.hpp"
 #include "fbctl_common.hpp"
 #include "local.hpp"
 #include "snapshot.hpp"
@@ -149,7 +150,7 @@ void cmd_set(const std::string &name, const std::string &value, const std::strin
   if (!force)
     return check(bb().write(*h, v));
   // An operator override of an actuator's holder: allowed, said here and logged by fbd.
-  check(bb().write_forced(*h, v));
+  check(Privileged::write_forced(bb(), *h, v));
   std::fprintf(stderr, "fbctl: forced write of '%s' (logged by fbd if an actuator held it)\n",
                name.c_str());
 }

@@ -16,7 +16,7 @@ Sample to_sample(const fb_dds_Variable &v) {
   if (v.value._d == fb_dds_KIND_BLOB)
     s.value = BlobRef{v.value._u.blob.data._length, 0};
   else
-    (void)dds::from_dds(v.value, s.value);
+    (void)dds::from_dds(v.value, s.value); // a kind it does not know: no value
   s.seq = v.seq;
   s.stamp_ns = v.stamp_ns;
   s.writer = dds::get(v.writer);

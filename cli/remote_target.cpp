@@ -199,6 +199,7 @@ public:
   }
   void disconnect(const std::string &dst) override { check(rc().disconnect(dst)); }
   void links() override { unavailable("links"); }
+  void order() override { unavailable("order"); }
   void dump(const std::string &) override { unavailable("dump"); }
   void load(const std::string &) override { unavailable("load"); }
   void daemon() override { unavailable("daemon"); }

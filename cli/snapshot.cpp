@@ -189,12 +189,13 @@ Status apply_load(Blackboard &bb, const LoadPlan &plan) {
   auto undo = [&](Status why) {
     for (auto it = linked.rbegin(); it != linked.rend(); ++it) {
       if (it->second)
+        // Best effort.
         (void)bb.connect(it->second->src, it->second->dst, it->second->gain, it->second->offset);
       else
-        (void)bb.disconnect(it->first.dst);
+        (void)bb.disconnect(it->first.dst); // the undo of a failed load: best effort, said by why
     }
     for (auto &n : made)
-      (void)bb.remove(n);
+      (void)bb.remove(n); // the undo of a failed load: best effort, said by why
     return why;
   };
   for (std::size_t i = 0; i < plan.declare.size(); ++i) {

@@ -24,6 +24,8 @@ public:
   // Components; freq_hz 0 keeps the frequency.
   virtual void ps() = 0;
   virtual void tree(bool watch) = 0;
+  // The step order within a lockstep tick (fb/step_order.hpp): computed now, and as published.
+  virtual void order() = 0;
   virtual void info(const std::string &comp) = 0;
   virtual void activate(const std::string &comp, const std::vector<std::string> &kvs,
                         double freq_hz) = 0;

@@ -19,15 +19,17 @@ install(TARGETS fb_blackboard fb_component fb_nao_io EXPORT followballTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The user SDK's headers, named one by one (as Cyclone lists its public headers): what a component
 # or a tool needs. fbd's (daemon.hpp), the kernel probe's (kernel.hpp), the tools' usage line
-# (usage.hpp), the runtime's step order (step_order.hpp) and the frame conversions (frame.hpp,
-# whose OpenCV library is not installed) stay in the tree. tests/helpers/sdk_template_test.sh
-# checks the installed list is exactly this one.
+# (usage.hpp), the runtime's step order (step_order.hpp) and registry protocol
+# (runtime_protocol.hpp), the privileged operations (privileged.hpp: the clock's driver, replica
+# and forced writes) and the frame conversions (frame.hpp, whose OpenCV library is not installed)
+# stay in the tree. tests/helpers/sdk_template_test.sh checks the installed list is exactly this one.
 set(fb_sdk_core activation.hpp blackboard.hpp blob.hpp follower.hpp os.hpp result.hpp
                 subscription.hpp types.hpp waitset.hpp)
 set(fb_sdk_nao actuators.hpp camera.hpp io.hpp joints.hpp nao_v6.hpp)
 list(TRANSFORM fb_sdk_core PREPEND ${CMAKE_SOURCE_DIR}/shm_blackboard/include/fb/)
 list(TRANSFORM fb_sdk_nao PREPEND ${CMAKE_SOURCE_DIR}/nao_io/include/fb/nao/)
 install(FILES ${fb_sdk_core} ${CMAKE_SOURCE_DIR}/components/runtime/include/fb/component.hpp
+              ${CMAKE_SOURCE_DIR}/components/runtime/include/fb/typed_record.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fb)
 install(FILES ${fb_sdk_nao} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fb/nao)
 install(EXPORT followballTargets NAMESPACE followball::

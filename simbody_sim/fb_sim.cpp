@@ -4,7 +4,7 @@
 // and a top-down PNG of the run (the session: session.cpp).
 //   fb-sim [-b NAME] [--scenario FILE] [--model planar|nao] [--realtime | --lockstep]
 //          [--duration S] [--csv F] [--png F] [--no-camera] [--command-timeout S]
-//          [--until VAR=VALUE [--hold S]]
+//          [--until VAR=VALUE]... [--hold S] [--robot NS=SCENARIO]...
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
@@ -37,13 +37,17 @@ int main(int argc, char **argv) {
   app.add_option("--duration", o.duration, "seconds of sim time (overrides the scenario)");
   app.add_option("--csv", o.csv, "write the trajectory here");
   app.add_option("--png", o.png, "write a top-down picture of the run here");
+  app.add_option("--robot", o.robots,
+                 "NS=SCENARIO: one more robot, its variables under NS/ (nao2/HeadYaw/position), "
+                 "in a world of its own that SCENARIO starts; repeatable");
   app.add_flag("--no-camera", o.no_camera, "physics only: publish no frames (for measuring)");
   app.add_option("--command-timeout", o.command_timeout,
                  "treat a walk or head velocity command older than this many seconds of blackboard "
                  "time as a stop (the robot must not walk on when its commander is gone)")
       ->check(CLI::Range(0.01, 3600.0));
   app.add_option("--until", o.until,
-                 "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP)");
+                 "stop once VAR=VALUE holds (a string variable, e.g. FollowBall/state=STOP); "
+                 "repeated: once all hold at once");
   app.add_option("--hold", o.hold,
                  "with --until: stop once VAR=VALUE has held this many seconds without a break "
                  "(sim/until_at: [time, ball distance, bearing] when it began)")

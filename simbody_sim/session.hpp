@@ -8,19 +8,23 @@
 
 #include <atomic>
 #include <string>
+#include <vector>
 
 namespace fb::sim {
 
 struct SessionOptions {
   std::string bb_name, scenario, csv, png;
-  std::string model;     // "planar" or "nao": overrides the scenario's
-  std::string until;     // "VAR=VALUE": stop once that string variable holds it
-  double hold = 0;       // ... and has held it this many seconds without a break
+  std::string model; // "planar" or "nao": overrides the scenario's
+  // "VAR=VALUE" each: stop once every one of those string variables holds its value ...
+  std::vector<std::string> until;
+  double hold = 0;       // ... and they have held them this many seconds without a break
   bool realtime = false; // pace to the wall clock
   bool lockstep = false; // drive the blackboard clock (fbd --clock external); implied by it
   bool no_camera = false;
   double duration = 0; // > 0: overrides the scenario's
   double command_timeout = 0.5;
+  // More robots, "NS=SCENARIO" each: under NS/ on the same clock, each in a world of its own.
+  std::vector<std::string> robots;
 };
 
 // The session until its duration, --until, or stop. Exit status: 0, 1 bad input (one line on

@@ -67,8 +67,8 @@ gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 L
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
 add_dependencies(fbsim_test fb-sim fbctl)
-fb_test(followball_test fb_followball nlohmann_json::nlohmann_json)
-add_dependencies(followball_test fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
+fb_test(followball_test fb_followball fb_launch_file nlohmann_json::nlohmann_json)
+add_dependencies(followball_test fbctl fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
                  fb-judge)
 # fb-eval's library alone: oracle, profiles, report.
 if(FB_BUILD_SIM)
@@ -159,6 +159,34 @@ if(FB_FASTDDS_CLIENT AND fastrtps_FOUND AND FASTDDSGEN)
   target_link_libraries(fb-fastdds-client PRIVATE fastrtps fastcdr)
   add_dependencies(bridge_test fb-fastdds-client)
   target_compile_definitions(bridge_test PRIVATE FB_HAVE_FASTDDS=1)
+endif()
+
+# A component's declarations checked by the compiler (GCC: clang 14 does not evaluate consteval
+# constructors in member initialisers, and leaves these to the registration's check): the probe
+# compiles as it is, and each broken variant fails with the rule it breaks in the message.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_library(contract_probe OBJECT helpers/contract_probe.cpp)
+  target_link_libraries(contract_probe PRIVATE fb_component)
+  foreach(v BAD_NAME BAD_DEFAULT BAD_RANGE)
+    string(TOLOWER ${v} lv)
+    add_library(contract_probe_${lv} OBJECT EXCLUDE_FROM_ALL helpers/contract_probe.cpp)
+    target_link_libraries(contract_probe_${lv} PRIVATE fb_component)
+    target_compile_definitions(contract_probe_${lv} PRIVATE FB_PROBE_${v})
+  endforeach()
+  add_test(NAME Contract.AMisspeltNameFailsTheBuild
+           COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target contract_probe_bad_name)
+  add_test(NAME Contract.ADefaultOutsideItsRangeFailsTheBuild
+           COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target contract_probe_bad_default)
+  add_test(NAME Contract.ARangeUpsideDownFailsTheBuild
+           COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target contract_probe_bad_range)
+  set_tests_properties(Contract.AMisspeltNameFailsTheBuild PROPERTIES
+                       PASS_REGULAR_EXPRESSION "a_name_is_1_to_63_chars_of_letters_digits")
+  set_tests_properties(Contract.ADefaultOutsideItsRangeFailsTheBuild
+                       Contract.ARangeUpsideDownFailsTheBuild PROPERTIES
+                       PASS_REGULAR_EXPRESSION "a_default_lies_within_its_range")
+  set_tests_properties(Contract.AMisspeltNameFailsTheBuild Contract.ADefaultOutsideItsRangeFailsTheBuild
+                       Contract.ARangeUpsideDownFailsTheBuild PROPERTIES
+                       RESOURCE_LOCK build TIMEOUT 300)
 endif()
 
 # The SDK: install this build into a temporary prefix, build examples/component_template against

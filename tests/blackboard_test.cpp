@@ -1,5 +1,6 @@
 // The blackboard API in one process against a real fbd: types, errors, links, batch, blobs.
 #include "fb/kernel.hpp"
+#include "fb/privileged.hpp"
 #include "fb/waitset.hpp"
 #include "fb_test_util.hpp"
 
@@ -300,22 +301,24 @@ TEST_F(BlackboardTest, DaemonInfoDescribesTheSegment) {
 TEST_F(BlackboardTest, ReplicaWritesKeepTheOriginsSeqAndStamp) {
   auto d = bb.declare("R/double", Type::float64).value();
   auto s = bb.declare("R/string", Type::string).value();
-  ASSERT_TRUE(bb.write_replica(d, Value{1.5}, 7, 12345));
+  ASSERT_TRUE(Privileged::write_replica(bb, d, Value{1.5}, 7, 12345));
   auto r = bb.read(d).value();
   EXPECT_EQ(r.seq, 7u) << "an odd jump (0 -> 7)";
   EXPECT_EQ(r.stamp_ns, 12345u);
   EXPECT_EQ(std::get<double>(r.value), 1.5);
-  ASSERT_TRUE(bb.write_replica(d, Value{2.5}, 9, 222)); // an even jump: two buffer writes
+  ASSERT_TRUE(
+      Privileged::write_replica(bb, d, Value{2.5}, 9, 222)); // an even jump: two buffer writes
   r = bb.read(d).value();
   EXPECT_EQ(r.seq, 9u);
   EXPECT_EQ(std::get<double>(r.value), 2.5);
-  ASSERT_TRUE(bb.write_replica(d, Value{3.5}, 4, 333)); // behind: seqs only move forward
+  ASSERT_TRUE(
+      Privileged::write_replica(bb, d, Value{3.5}, 4, 333)); // behind: seqs only move forward
   EXPECT_EQ(bb.read(d)->seq, 10u);
   ASSERT_TRUE(bb.write(d, 4.5)); // local writes go on from there
   EXPECT_EQ(bb.read(d)->seq, 11u);
-  ASSERT_TRUE(bb.write_replica(s, Value{std::string("orange")}, 2, 5));
+  ASSERT_TRUE(Privileged::write_replica(bb, s, Value{std::string("orange")}, 2, 5));
   EXPECT_EQ(std::get<std::string>(bb.read(s)->value), "orange");
-  EXPECT_FALSE(bb.write_replica(s, Value{1.0}, 3, 6)) << "type mismatch";
+  EXPECT_FALSE(Privileged::write_replica(bb, s, Value{1.0}, 3, 6)) << "type mismatch";
   EXPECT_EQ(bb.read(s)->seq, 2u);
 }
 

@@ -71,7 +71,17 @@ TEST_F(ComponentApi, AMisspeltPortOrParameterFailsRegistrationNamingIt) {
   EXPECT_NE(type.err.find("R: parameter 'mode' is read as double, the contract declares int"),
             std::string::npos)
       << type.err;
-  for (const char *n : {"P", "Q", "R"})
+  // A name chosen at run time is checked when it registers: declared twice, or not a name.
+  auto twice = run_capture(stub("S", {"--extra-output", "./out/steps"}));
+  EXPECT_EQ(twice.rc, 1);
+  EXPECT_NE(twice.err.find("S: output './out/steps' is declared twice"), std::string::npos)
+      << twice.err;
+  auto bad = run_capture(stub("T", {"--extra-output", "./out/a b"}));
+  EXPECT_EQ(bad.rc, 1);
+  EXPECT_NE(bad.err.find("T: output './out/a b': bad variable name 'T/out/a b': character ' '"),
+            std::string::npos)
+      << bad.err;
+  for (const char *n : {"P", "Q", "R", "S", "T"})
     EXPECT_FALSE(component(bb, n)) << n << " must not have registered";
 }
 

@@ -7,6 +7,7 @@
 #include <sched.h>
 
 #include "fb/activation.hpp"
+#include "fb/privileged.hpp"
 #include "shared.hpp"
 
 using namespace fb;
@@ -312,7 +313,8 @@ TEST(ComponentsLockstep, ComponentsStepOnSimulatedTime) {
   ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX; }));
   ASSERT_TRUE(eventually([&] { return bb.daemon_info().subscriptions >= 2; }));
   for (int step = 0; step <= 20; ++step)
-    ASSERT_TRUE(bb.step_clock_to(std::uint64_t(step) * 50'000'000, after(20s))) << step;
+    ASSERT_TRUE(Privileged::step_clock_to(bb, std::uint64_t(step) * 50'000'000, after(20s)))
+        << step;
   // 0..1 s of sim time: A at 10 Hz steps at 0, 0.1, ..., 1.0; B at 5 Hz at 0, 0.2, ..., 1.0.
   EXPECT_EQ(std::get<std::int64_t>(bb.get("A/out/steps")->value), 11);
   EXPECT_EQ(std::get<std::int64_t>(bb.get("B/out/steps")->value), 6);

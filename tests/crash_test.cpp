@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <thread>
 
+#include "fb/privileged.hpp"
 #include "layout.hpp"
 #include "shared.hpp"
 
@@ -230,12 +231,12 @@ TEST(CrashLockstep, SubscriberKilledOwingAnAckDoesNotWedgeTheClock) {
   });
   ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX; }));
   Status stepped;
-  std::thread sim([&] { stepped = bb.step_clock_to(0, after(30s)); });
+  std::thread sim([&] { stepped = Privileged::step_clock_to(bb, 0, after(30s)); });
   ASSERT_TRUE(bb.wait_for_change("K/ticked", 0, after(20s)));
   kill(child, SIGKILL);
   sim.join();
   EXPECT_TRUE(stepped) << stepped.message();
-  EXPECT_TRUE(bb.step_clock_to(1'000'000'000, after(5s)));
+  EXPECT_TRUE(Privileged::step_clock_to(bb, 1'000'000'000, after(5s)));
   wait_exit(child);
 }
 
@@ -254,7 +255,7 @@ TEST(CrashLockstep, AStuckSubscriberTimesOutNamingIt) {
     return 0;
   });
   ASSERT_TRUE(eventually([&] { return bb.next_due_ns() != UINT64_MAX; }));
-  auto st = bb.step_clock_to(0, after(300ms));
+  auto st = Privileged::step_clock_to(bb, 0, after(300ms));
   EXPECT_EQ(st.code(), Errc::timeout);
   EXPECT_NE(st.message().find("slowpoke"), std::string::npos) << st.message();
   kill(child, SIGKILL);

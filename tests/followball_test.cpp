@@ -3,12 +3,17 @@
 // Turn and GoStraight are never active together in any 10 ms tick. Plus the PID on its own.
 #include "fb_test_util.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
+#include "fb/nao/io.hpp"
 #include "fb/step_order.hpp"
+#include "launch_file.hpp"
+#include "launch_util.hpp"
 #include "pid.hpp"
 
 using namespace fb;
@@ -82,6 +87,93 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("kicked", "ball = { x = 2.0, y = -1.0, vx = 0.0, vy = 0.8 }\n"),
         std::make_pair("v4_camera", "camera = \"v4\"\nball = { x = 1.5, y = -0.8 }\n")),
     [](auto &i) { return std::string(i.param.first); });
+
+// Two FollowBall trees on one blackboard, no code changed: the first as always, the second
+// launched from launch/followball_second_robot.toml as shipped (its components renamed, its
+// robot's names under nao2/ through remap), one fb-sim with two robots in lockstep, each in a
+// world of its own with its own ball. Each robot reaches its ball, commanded by its own tree only.
+TEST(TwoRobots, TwoFollowBallTreesThroughRemapEachReachTheirOwnBall) {
+  const std::string second = std::string(FB_SOURCE_DIR) + "/launch/followball_second_robot.toml";
+  auto cfg = fb::launch::load_launch(second);
+  ASSERT_TRUE(cfg) << cfg.message();
+  for (auto root : fb::nao::kRobotRoots) { // every name of the robot's is renamed, none missed
+    bool found = false;
+    for (auto &[from, to] : cfg->procs[0].remap)
+      found |= from == root && to == "nao2/" + std::string(root);
+    EXPECT_TRUE(found) << root << " is not remapped to nao2/ in " << second;
+  }
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  Child first = launch_followball(fbd);
+  Child two({bin("fb-launch"), second, "--name", fbd.name(), "--attach"});
+  auto bb = fbd.attach("probe");
+  ASSERT_TRUE(eventually([&] {
+    auto c = component(bb, "FollowBall2");
+    return c && c->state == ComponentState::active;
+  }));
+  std::string s1 = "/tmp/" + unique_name("one") + ".toml",
+              s2 = "/tmp/" + unique_name("two") + ".toml";
+  std::ofstream(s1) << "ball = { x = 1.2, y = 0.5 }\n";
+  std::ofstream(s2) << "robot = { theta = 0.5 }\nball = { x = 1.0, y = -0.9 }\n";
+  auto sim = run_capture({bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--scenario", s1,
+                          "--robot", "nao2=" + s2, "--duration", "60", "--until",
+                          "FollowBall/state=STOP", "--until", "FollowBall2/state=STOP"},
+                         std::chrono::milliseconds(240000));
+  ASSERT_EQ(sim.rc, 0) << sim.err;
+  auto num = [&](const std::string &n) {
+    auto v = bb.get(n);
+    return v && v->seq ? std::get<double>(v->value) : 1e9;
+  };
+  for (const char *ns : {"", "nao2/"}) {
+    std::string p = ns;
+    EXPECT_LE(num(p + "sim/ball_distance"), 0.25) << p << "sim/ball_distance";
+    EXPECT_LE(std::abs(num(p + "sim/ball_bearing")), 10 * M_PI / 180) << p << "sim/ball_bearing";
+  }
+  std::printf("[ two robots ] %.3f m and %.3f m from their balls at t = %.1f s\n",
+              num("sim/ball_distance"), num("nao2/sim/ball_distance"), num("sim/time_s"));
+  // Each robot's commands came from its own tree: the legs' and the neck's writers.
+  auto writer = [&](const std::string &n) {
+    auto v = bb.get(n);
+    return v ? v->writer : std::string("?");
+  };
+  EXPECT_EQ(writer("HeadYaw/velocity"), "Head");
+  EXPECT_EQ(writer("nao2/HeadYaw/velocity"), "Head2");
+  EXPECT_TRUE(writer("Walk/target") == "Turn" || writer("Walk/target") == "GoStraight")
+      << writer("Walk/target");
+  EXPECT_TRUE(writer("nao2/Walk/target") == "Turn2" || writer("nao2/Walk/target") == "GoStraight2")
+      << writer("nao2/Walk/target");
+  EXPECT_EQ(writer("BallPerception2/ball"), "BallPerception2");
+  unlink(s1.c_str());
+  unlink(s2.c_str());
+}
+
+// fbctl order: the FollowBall tree as its contracts and links order it, and as each component
+// published its order when it was activated (the same, nothing stale). Head reads nothing
+// BallPerception writes but through FollowBall's links (Head/pan <- BallPerception/x).
+TEST(StepOrder, FbctlOrderShowsTheTreeAsItsContractsAndLinksOrderIt) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  Child comps = launch_followball(fbd);
+  auto r = run_capture({bin("fbctl"), "-b", fbd.name(), "order", "--json"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << r.out;
+  std::map<std::string, nlohmann::json> row;
+  for (auto &c : j["components"])
+    row[c["name"].get<std::string>()] = c;
+  ASSERT_EQ(row.size(), 5u) << r.out;
+  EXPECT_EQ(row["BallPerception"]["order"], 0);
+  EXPECT_EQ(row["FollowBall"]["order"], 1);
+  EXPECT_EQ(row["Head"]["order"], 2);
+  EXPECT_EQ(row["Turn"]["order"], 2);
+  auto after = row["Head"]["after"].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(after.begin(), after.end(), "BallPerception"), after.end()) << r.out;
+  for (const char *active : {"BallPerception", "Head", "FollowBall"})
+    EXPECT_EQ(row[active]["published"], row[active]["order"]) << active << ": " << r.out;
+  EXPECT_TRUE(row["Turn"]["published"].is_null()) << "never activated yet: " << r.out;
+  auto text = run_capture({bin("fbctl"), "-b", fbd.name(), "order"});
+  EXPECT_NE(text.out.find("COMPONENT"), std::string::npos) << text.out;
+}
 
 TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
   Pid p({2.0, 0, 0, -1, 1});

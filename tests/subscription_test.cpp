@@ -2,6 +2,7 @@
 // the wall clock, and lockstep on an external clock (deterministic order, acknowledgement).
 #include <sys/prctl.h>
 
+#include "fb/privileged.hpp"
 #include "fb/waitset.hpp"
 #include "fb_test_util.hpp"
 
@@ -152,13 +153,14 @@ TEST(Subscription, LockstepWaitsForEveryAckAndStepsInOrder) {
   // Both subscribed; their first tick is due at t=0.
   for (int step = 0; step <= 20; ++step) {
     std::uint64_t t = std::uint64_t(step) * 100'000'000;
-    ASSERT_TRUE(bb.step_clock_to(t, after(20s))) << step;
+    ASSERT_TRUE(Privileged::step_clock_to(bb, t, after(20s))) << step;
     std::int64_t va = bb.read_as<std::int64_t>(a)->value, vb = bb.read_as<std::int64_t>(b)->value;
     EXPECT_EQ(va, step + 1) << "one step per 100 ms tick of sim time";
     EXPECT_EQ(vb, va) << "B stepped after A within the tick";
   }
   EXPECT_EQ(bb.now_ns(), 2'000'000'000u);
-  EXPECT_EQ(bb.step_clock_to(0).code(), Errc::invalid_argument) << "time never goes back";
+  EXPECT_EQ(Privileged::step_clock_to(bb, 0).code(), Errc::invalid_argument)
+      << "time never goes back";
   fbd.stop();
   EXPECT_EQ(exit_code(wait_exit(pa)), 0);
   EXPECT_EQ(exit_code(wait_exit(pb)), 0);
@@ -168,7 +170,7 @@ TEST(Subscription, StepClockOnAWallClockBlackboardIsRefused) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
-  auto st = bb.step_clock_to(1000);
+  auto st = Privileged::step_clock_to(bb, 1000);
   EXPECT_EQ(st.code(), Errc::invalid_argument);
   EXPECT_NE(st.message().find("--clock external"), std::string::npos);
   EXPECT_EQ(bb.subscribe_periodic({0.0}).code(), Errc::invalid_argument);

@@ -105,6 +105,7 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   c.procs[1].params = {{"gain", Value{0.5}}, {"mode", Value{std::int64_t(2)}}, {"on", Value{true}}};
   c.procs[2].restart = "on-crash", c.procs[2].max_restarts = 3, c.procs[2].restart_window_s = 9.5;
   c.procs[3].cpus = {0, 1}, c.procs[3].priority = 20;
+  c.procs[4].remap = {{"HeadYaw", "nao2/HeadYaw"}, {"Turn", "Turn2"}}; // in key order, as TOML's
   launch::Spec sim;
   sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
   // A scenario path as a user may have it: quotes, a backslash, a newline, a non-ASCII name.
@@ -132,6 +133,7 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
     EXPECT_EQ(b.restart_window_s, a.restart_window_s);
     EXPECT_EQ(b.cpus, a.cpus);
     EXPECT_EQ(b.priority, a.priority);
+    EXPECT_EQ(b.remap, a.remap) << text;
     ASSERT_EQ(b.params.size(), a.params.size()) << a.name;
     for (auto &[k, v] : a.params) {
       auto it =
@@ -142,6 +144,47 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
     }
   }
   EXPECT_EQ(launch::parse_launch(launch::write_launch({}), "empty.toml")->procs.size(), 0u);
+}
+
+// A name's first parts renamed: FROM itself or FROM/..., never a name that only starts alike; the
+// longest FROM wins; a rule that is not two names is one line naming it.
+TEST(Remap, RenamesFirstPartsTheLongestRuleWinning) {
+  std::vector<Remap> rules{{"Head", "Head2"},
+                           {"HeadYaw", "nao2/HeadYaw"},
+                           {"Camera", "nao2/Camera"},
+                           {"Camera/active", "Cam/active"}};
+  EXPECT_EQ(remapped("Head", rules), "Head2");
+  EXPECT_EQ(remapped("Head/pan", rules), "Head2/pan");
+  EXPECT_EQ(remapped("HeadYaw/position", rules), "nao2/HeadYaw/position");
+  EXPECT_EQ(remapped("HeadPitch/position", rules), "HeadPitch/position") << "only starts alike";
+  EXPECT_EQ(remapped("Camera/image", rules), "nao2/Camera/image");
+  EXPECT_EQ(remapped("Camera/active", rules), "Cam/active") << "the longer rule";
+  EXPECT_EQ(remapped("Turn/rotation", {}), "Turn/rotation");
+  auto r = parse_remap("Walk=nao2/Walk");
+  ASSERT_TRUE(r) << r.message();
+  EXPECT_EQ(r->from, "Walk");
+  EXPECT_EQ(r->to, "nao2/Walk");
+  for (const char *bad : {"Walk", "=x", "Walk=", "a b=c", "Walk=nao2//Walk"}) {
+    auto e = parse_remap(bad);
+    ASSERT_FALSE(e) << bad;
+    EXPECT_NE(e.message().find("expected FROM=TO"), std::string::npos) << e.message();
+  }
+  // In a launch file: the file's table for every component, an entry's own rule winning.
+  auto c = launch::parse_launch("[remap]\nHead = \"H2\"\nWalk = \"nao2/Walk\"\n"
+                                "[[component]]\nname = \"A\"\nbinary = \"fb-head\"\n"
+                                "remap = { Head = \"H3\" }\n"
+                                "[[component]]\nname = \"B\"\nbinary = \"fb-turn\"\n",
+                                "r.toml");
+  ASSERT_TRUE(c) << c.message();
+  using Rules = std::vector<std::pair<std::string, std::string>>;
+  EXPECT_EQ(c->procs[0].remap, (Rules{{"Walk", "nao2/Walk"}, {"Head", "H3"}}));
+  EXPECT_EQ(c->procs[1].remap, (Rules{{"Head", "H2"}, {"Walk", "nao2/Walk"}}));
+  auto bad = launch::parse_launch("[[component]]\nname = \"A\"\nbinary = \"fb-head\"\n"
+                                  "remap = { Head = \"a b\" }\n",
+                                  "r.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.message().rfind("r.toml:4:", 0), 0u) << bad.message();
+  EXPECT_NE(bad.message().find("component[0].remap.Head"), std::string::npos) << bad.message();
 }
 
 TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {
@@ -381,6 +424,17 @@ TEST(StepOrder, WritersStepBeforeReadersAndFloorsHold) {
   so = fb::step_orders(df);
   EXPECT_FALSE(so.cycle.empty());
   EXPECT_EQ(so.order["Turn"], 0);
+}
+
+// A link is a read of its source: Head reads Head/pan, which nobody writes, until it is linked to
+// BallPerception/x; then Head steps after BallPerception, in the same tick as its percept.
+TEST(StepOrder, ALinkOrdersItsReaderAfterTheSourcesWriter) {
+  std::vector<fb::Dataflow> df{{"Head", 0, {"Head/pan"}, {"HeadYaw/velocity"}},
+                               {"BallPerception", 0, {"Camera/image"}, {"BallPerception/x"}}};
+  EXPECT_EQ(fb::step_orders(df).order["Head"], 0);
+  auto so = fb::step_orders(df, {{"Head/pan", "BallPerception/x"}});
+  EXPECT_EQ(so.order["Head"], 1);
+  EXPECT_EQ(so.after["Head"], std::vector<std::string>{"BallPerception"});
 }
 
 TEST(StepOrder, ParsesThePublishedContract) {

@@ -12,17 +12,10 @@ using namespace fb;
 class Judge : public Component {
 public:
   static Contract contract() {
-    return {
-        .name = "Judge",
-        .doc = "counts Turn/GoStraight overlaps and head limit violations, per tick",
-        .freq_hz = 100,
-        .order = 9,
-        .inputs = {{"Turn/state", Type::string, "Turn's state"},
-                   {"GoStraight/state", Type::string, "GoStraight's state"},
-                   {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
-                   {std::string(nao::kHeadPitchPosition), Type::float64, "rad"}},
-        .outputs = {{"./overlap_cycles", Type::int64, "ticks with Turn and GoStraight active"},
-                    {"./head_limit_violations", Type::int64, "ticks with the neck out of range"}}};
+    return {.name = "Judge",
+            .doc = "counts Turn/GoStraight overlaps and head limit violations, per tick",
+            .freq_hz = 100,
+            .order = 9};
   }
   Status on_activate() override {
     overlap_out_.write(overlap_);
@@ -43,11 +36,14 @@ public:
 
 private:
   static bool active(const Input<std::string> &state) { return state.value_or("") == "active"; }
-  Input<std::string> turn_{this, "Turn/state"}, go_{this, "GoStraight/state"};
-  Input<double> yaw_{this, std::string(nao::kHeadYawPosition)};
-  Input<double> pitch_{this, std::string(nao::kHeadPitchPosition)};
-  Output<std::int64_t> overlap_out_{this, "./overlap_cycles"};
-  Output<std::int64_t> violations_out_{this, "./head_limit_violations"};
+  Input<std::string> turn_{this, "Turn/state", "Turn's state"};
+  Input<std::string> go_{this, "GoStraight/state", "GoStraight's state"};
+  Input<double> yaw_{this, nao::kHeadYawPosition, "rad"};
+  Input<double> pitch_{this, nao::kHeadPitchPosition, "rad"};
+  Output<std::int64_t> overlap_out_{this, "./overlap_cycles",
+                                    "ticks with Turn and GoStraight active"};
+  Output<std::int64_t> violations_out_{this, "./head_limit_violations",
+                                       "ticks with the neck out of range"};
   std::int64_t overlap_ = 0, violations_ = 0;
 };
 

@@ -142,7 +142,7 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
       std::this_thread::sleep_for(5ms);
       continue;
     }
-    (void)bb->wait_for_change("sim/done", cur->seq, after(2s));
+    (void)bb->wait_for_change("sim/done", cur->seq, after(2s)); // timeout: looks again
     auto v = bb->get("sim/done");
     done = v && v->seq && std::get<bool>(v->value);
   }

@@ -4,9 +4,10 @@
 // whose centroid is written normalised to [-1,1]: x to the right, y down, (0,0) the image centre
 // (the paper's fig. 5). n is the blob's pixel count; seen needs min_pixels, or, failing any such
 // blob in a BGR frame, a faint warm smudge of faint_contrast (a far ball through heavy blur). The
-// percept is one record, BallPerception/ball = [x, y, n, seen, frame seq], written in one write so
-// a reader sees all of it from the same frame; x, y, n and seen are also written alone, after it
-// (for links such as x -> Head/pan, and for people), and may be a frame apart from each other.
+// percept is one record, BallPerception/ball (followball::BallPercept: x, y, n, seen, frame),
+// written in one write so a reader sees all of it from the same frame; x, y, n and seen are also
+// written alone, after it (for links such as x -> Head/pan, and for people), and may be a frame
+// apart from each other.
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
@@ -14,6 +15,7 @@
 #include "fb/component.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
+#include "percepts.hpp"
 
 using namespace fb;
 
@@ -22,27 +24,7 @@ public:
   static Contract contract() {
     return {.name = "BallPerception",
             .doc = "finds the orange ball in the camera image",
-            .freq_hz = 10,
-            .order = 0,
-            .actuators = {},
-            .inputs = {{std::string(nao::kCameraImage), Type::blob,
-                        "camera frame (BGR, HSV or YUV422)"}},
-            .outputs = {{"./ball", Type::vector,
-                         "the percept, one record: [x, y, n, seen (1/0), Camera/image seq]"},
-                        {"./x", Type::float64, "ball centroid, -1 left .. 1 right", -1, 1},
-                        {"./y", Type::float64, "ball centroid, -1 top .. 1 bottom", -1, 1},
-                        {"./n", Type::int64, "pixels of the ball blob"},
-                        {"./seen", Type::boolean, "n >= min_pixels, or a faint smudge"},
-                        {"./ms", Type::float64, "processing time of the last frame, ms"}},
-            .params = {
-                {"h_min", Type::int64, 5, 0, 179, "hue lower bound (OpenCV 0..179)"},
-                {"h_max", Type::int64, 25, 0, 179, "hue upper bound"},
-                {"s_min", Type::int64, 80, 0, 255, "saturation lower bound"},
-                {"v_min", Type::int64, 70, 0, 255, "value lower bound"},
-                {"min_pixels", Type::int64, 8, 1, 100000, "smallest blob that counts as the ball"},
-                {"faint_contrast", Type::int64, 10, 0, 255,
-                 "no blob: a warm smudge this much warmer (R - B) than all around it is the "
-                 "ball (far, blurred); 0 off"}}};
+            .freq_hz = 10};
   }
   void step() override {
     auto t0 = std::chrono::steady_clock::now();
@@ -79,7 +61,7 @@ private:
   void publish(BallSeen b, std::uint64_t frame, std::chrono::steady_clock::time_point t0) {
     if (!b.seen)
       b.x = b.y = 0;
-    ball_.write({b.x, b.y, double(b.n), b.seen ? 1.0 : 0.0, double(frame)});
+    ball_.write({b.x, b.y, std::int64_t(b.n), b.seen, std::int64_t(frame)});
     x_.write(b.x);
     y_.write(b.y);
     n_.write(std::int64_t(b.n));
@@ -87,14 +69,24 @@ private:
     ms_.write(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  Input<BlobRef> image_{this, std::string(nao::kCameraImage)};
-  Output<std::vector<double>> ball_{this, "./ball"};
-  Output<double> x_{this, "./x"}, y_{this, "./y"}, ms_{this, "./ms"};
-  Output<std::int64_t> n_{this, "./n"};
-  Output<bool> seen_{this, "./seen"};
-  Param<std::int64_t> h_min_{this, "h_min"}, h_max_{this, "h_max"}, s_min_{this, "s_min"};
-  Param<std::int64_t> v_min_{this, "v_min"}, min_pixels_{this, "min_pixels"};
-  Param<std::int64_t> faint_contrast_{this, "faint_contrast"};
+  Input<BlobRef> image_{this, nao::kCameraImage, "camera frame (BGR, HSV or YUV422)"};
+  Output<followball::BallPercept> ball_{this, "./ball", "the percept, one record"};
+  Output<double> x_{this, "./x", "ball centroid, -1 left .. 1 right", {-1, 1}};
+  Output<double> y_{this, "./y", "ball centroid, -1 top .. 1 bottom", {-1, 1}};
+  Output<std::int64_t> n_{this, "./n", "pixels of the ball blob"};
+  Output<bool> seen_{this, "./seen", "n >= min_pixels, or a faint smudge"};
+  Output<double> ms_{this, "./ms", "processing time of the last frame, ms"};
+  Param<std::int64_t> h_min_{this, "h_min", {5, 0, 179}, "hue lower bound (OpenCV 0..179)"};
+  Param<std::int64_t> h_max_{this, "h_max", {25, 0, 179}, "hue upper bound"};
+  Param<std::int64_t> s_min_{this, "s_min", {80, 0, 255}, "saturation lower bound"};
+  Param<std::int64_t> v_min_{this, "v_min", {70, 0, 255}, "value lower bound"};
+  Param<std::int64_t> min_pixels_{
+      this, "min_pixels", {8, 1, 100000}, "smallest blob that counts as the ball"};
+  Param<std::int64_t> faint_contrast_{this,
+                                      "faint_contrast",
+                                      {10, 0, 255},
+                                      "no blob: a warm smudge this much warmer (R - B) than all "
+                                      "around it is the ball (far, blurred); 0 off"};
   bool warned_ = false; // one line for a bad header, not one per frame
   cv::Mat bgr_;
   BallDetector det_;

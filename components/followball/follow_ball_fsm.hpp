@@ -15,25 +15,48 @@
 
 namespace fb::followball {
 
+// FollowBall's parameters, each once: X(type, name, default, min, max, doc). FsmParams gets a
+// field with its default; the component a parameter with its range and doc (follow_ball.cpp).
+// Adding a gain is one line here.
+#define FB_FOLLOWBALL_PARAMS(X)                                                                    \
+  X(double, yaw_turn, 0.9, 0, 2, "|yaw| above: TURN, rad")                                         \
+  X(double, yaw_walk, 0.5, 0, 2, "|yaw| below: WALK again, rad")                                   \
+  X(double, yaw_stop, 0.06, 0, 2, "|bearing| within: may STOP, rad")                               \
+  X(double, yaw_hold, 0.15, 0, 2, "|bearing| within: STOP holds, rad")                             \
+  X(double, yaw_arc, 1.6, 0, 3.2,                                                                  \
+    "|bearing| above: TURN in place even when the ball is beyond arc_dist, rad")                   \
+  X(double, arc_dist, 0.8, 0, 10, "ball beyond: WALK arcs toward it up to yaw_arc, m")             \
+  X(double, stop_dist, 0.22, 0, 2, "ball within: may STOP, m")                                     \
+  X(double, hold_dist, 0.25, 0, 2, "ball within: STOP holds, m")                                   \
+  X(double, still_rate, 0.1, 0, 5, "STOP once the body turns slower than this, rad/s")             \
+  X(double, turn_gain, 3.0, 0, 10, "Turn/rotation = -gain * yaw / MAX_PAN")                        \
+  X(double, turn_kd, 0.3, 0, 10, "TURN's derivative gain (damps the turn as the bearing closes)")  \
+  X(double, turn_near_max, 0.5, 0, 1, "largest Turn/rotation within 2 hold_dist of the ball")      \
+  X(double, walk_min, 0.6, 0, 1, "translation at stop_dist (the speed follows the tilt)")          \
+  X(double, slow_dist, 0.45, 0, 5, "full speed beyond this distance, m")                           \
+  X(std::int64_t, explore_steps, 12, 0, 1000,                                                      \
+    "SEARCH turned a full circle in vain: walk on this many steps")                                \
+  X(double, steer_gain, 3.0, 0, 20, "GoStraight/heading = -gain * yaw (rad)")                      \
+  X(double, walk_near, 0.85, 0, 1,                                                                 \
+    "translation with the bottom camera when the ground distance is unknown")                      \
+  X(std::int64_t, lost_steps, 2, 0, 100, "steps without the ball before SEARCH")                   \
+  X(std::int64_t, sweeps_before_turn, 2, 0, 100,                                                   \
+    "SEARCH: head sweeps (the feet, then near) before turning in place too")                       \
+  X(std::int64_t, memory_steps, 20, 0, 1000,                                                       \
+    "a sighting this many steps old still decides which way SEARCH turns")
+
 struct FsmParams {
-  double yaw_turn = 0.9, yaw_walk = 0.5, yaw_stop = 0.06; // rad
-  double yaw_hold = 0.15;                                 // rad: STOP holds within this
-  double yaw_arc = 1.6, arc_dist = 0.8; // a ball further than arc_dist: WALK arcs up to yaw_arc
+#define FB_FSM_FIELD(type, name, def, min, max, doc) type name = def;
+  FB_FOLLOWBALL_PARAMS(FB_FSM_FIELD)
+#undef FB_FSM_FIELD
+  // Not parameters: from the camera model and the joints (the component computes them).
   double pitch_bottom = 0.45, pitch_top = -0.25, pitch_stop = 0.42; // without a ground distance
   // Cameras by the ground distance: the top one hands a ball nearer than to_bottom_dist to the
-  // bottom one, which hands it back beyond to_top_dist (the component computes both from the
-  // camera model: the top camera's nearest ground at full pitch, plus margins).
+  // bottom one, which hands it back beyond to_top_dist (the top camera's nearest ground at full
+  // pitch, plus the component's switch_margin and switch_back).
   double to_bottom_dist = 0.58, to_top_dist = 0.88;
-  double stop_dist = 0.22, hold_dist = 0.25; // m: STOP within, and held within
-  double still_rate = 0.1;                   // rad/s: the body has stopped turning below this
-  double turn_gain = 3.0, turn_kd = 0.3, turn_near_max = 0.5, steer_gain = 3.0;
-  double walk_near = 0.85, walk_min = 0.6, slow_dist = 0.45; // speed from the tilt
-  std::int64_t lost_steps = 2;
-  std::int64_t sweeps_before_turn = 2; // SEARCH: head sweeps (feet, near) before turning too
-  std::int64_t memory_steps = 20;      // a sighting this recent decides the turn's side
-  std::int64_t explore_steps = 12;     // SEARCH turned a full circle in vain: walk this long
-  double half_fov = 0.417;             // rad, from the camera model
-  double max_pan = nao::kHeadYawMax;   // the paper's MAX_PANANGLE (HeadYaw's limit)
+  double half_fov = 0.417;           // rad, from the camera model
+  double max_pan = nao::kHeadYawMax; // the paper's MAX_PANANGLE (HeadYaw's limit)
 };
 
 struct FsmInputs {

@@ -9,19 +9,22 @@ class GoStraight : public WalkAxis {
 public:
   GoStraight() : WalkAxis(0, 1.0) {}
   static Contract contract() {
-    return {
-        .name = "GoStraight",
-        .doc = "walks straight ahead or back",
-        .freq_hz = 5,
-        .actuators = {fb::nao::legs()},
-        .inputs = {{"./translation", Type::float64, "-1 back .. 1 ahead", -1, 1},
-                   {"./heading", Type::float64, "steer while walking: -1 left .. 1 right", -1, 1}},
-        .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[vx, 0, wtheta] fractions"}},
-        .params = {{"kp", Type::float64, 1.0, 0, 20, "proportional gain"},
-                   {"ki", Type::float64, 0.0, 0, 10, "integral gain"},
-                   {"max", Type::float64, 1.0, 0, 1, "largest speed fraction"},
-                   {"steer_max", Type::float64, 1.0, 0, 1, "turn-rate fraction at heading = ±1"}}};
+    return {.name = "GoStraight",
+            .doc = "walks straight ahead or back",
+            .freq_hz = 5,
+            .actuators = {fb::nao::legs()}};
   }
+
+private:
+  Gains gains() const override { return {kp_, ki_, max_}; }
+  double error() const override { return unit(translation_); }
+  std::optional<double> turn_rate() const override { return -unit(heading_) * steer_max_; }
+  Input<double> translation_{this, "./translation", "-1 back .. 1 ahead", {-1, 1}};
+  Input<double> heading_{this, "./heading", "steer while walking: -1 left .. 1 right", {-1, 1}};
+  Param<double> kp_{this, "kp", {1.0, 0, 20}, "proportional gain"};
+  Param<double> ki_{this, "ki", {0.0, 0, 10}, "integral gain"};
+  Param<double> max_{this, "max", {1.0, 0, 1}, "largest speed fraction"};
+  Param<double> steer_max_{this, "steer_max", {1.0, 0, 1}, "turn-rate fraction at heading = ±1"};
 };
 
 int main(int argc, char **argv) {

@@ -15,49 +15,10 @@ using namespace fb;
 class Head : public Component {
 public:
   static Contract contract() {
-    return {
-        .name = "Head",
-        .doc = "centres the ball in the image with the neck",
-        .freq_hz = 10,
-        .actuators = {fb::nao::head()},
-        .inputs = {{"./pan", Type::float64, "horizontal error, + = ball right of centre", -1, 1},
-                   {"./tilt", Type::float64, "vertical error, + = ball below centre", -1, 1},
-                   {"./scan", Type::boolean, "sweep while the target is not seen"},
-                   {"./seen", Type::float64,
-                    "> 0.5: the target is in the image (FollowBall links BallPerception/seen): "
-                    "track it, never sweep"},
-                   {std::string(nao::kWalkOdometry), Type::vector,
-                    "[x, y, theta]: the body's turn, to keep pointing at a lost target"},
-                   {std::string(nao::kCameraModel), Type::string, "v3 / v4 (field of view)"},
-                   {"./scan_ring", Type::int64,
-                    "the ground a sweep looks at: 0 the feet (bottom camera, scan_pitch), 1 near "
-                    "(scan_pitch), 2 far (scan_pitch_far); never written: near and far in turn"},
-                   {std::string(nao::kHeadYawPosition), Type::float64, "rad"},
-                   {std::string(nao::kHeadPitchPosition), Type::float64, "rad"},
-                   {std::string(nao::kCameraActive), Type::string, "top / bottom"}},
-        .outputs = {{std::string(nao::kHeadYawVelocity), Type::float64, "rad/s",
-                     -nao::kHeadYawMaxSpeed, nao::kHeadYawMaxSpeed},
-                    {std::string(nao::kHeadPitchVelocity), Type::float64, "rad/s",
-                     -nao::kHeadPitchMaxSpeed, nao::kHeadPitchMaxSpeed},
-                    {std::string(nao::kHeadYawTarget), Type::float64, "rad (camera switch)"},
-                    {std::string(nao::kHeadPitchTarget), Type::float64, "rad (camera switch)"},
-                    {std::string(nao::kHeadYawSpeed), Type::float64, "fraction"},
-                    {std::string(nao::kHeadPitchSpeed), Type::float64, "fraction"},
-                    {"./sweeps", Type::int64, "sweeps finished (edge to edge) while scanning"}},
-        .params = {
-            {"kp_pan", Type::float64, 2.0, 0, 20, "rad/s per unit of pan error"},
-            {"kd_pan", Type::float64, 0.0, 0, 5, "derivative gain"},
-            {"kp_tilt", Type::float64, 1.5, 0, 20, "rad/s per unit of tilt error"},
-            {"max_speed", Type::float64, 0.4, 0, 1, "fraction of the joints' top speed"},
-            {"scan_speed", Type::float64, 3.5, 0, 8, "rad/s while scanning"},
-            {"scan_speed_far", Type::float64, 2.0, 0, 8,
-             "rad/s while scanning the far ring (a far ball is small: more frames see it)"},
-            {"scan_pitch", Type::float64, 0.5, -0.6, nao::kHeadPitchMax,
-             "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"},
-            {"scan_pitch_far", Type::float64, 0.0, -0.6, 0.5, "far pitch while scanning, rad"},
-            {"predict_s", Type::float64, 1.0, 0, 10,
-             "after the target left the image, point where it should be (its last bearing and "
-             "the body's turn) for this long, s"}}};
+    return {.name = "Head",
+            .doc = "centres the ball in the image with the neck",
+            .freq_hz = 10,
+            .actuators = {fb::nao::head()}};
   }
   Status on_activate() override {
     pan_.reset();
@@ -148,30 +109,58 @@ private:
     double v = in.value_or(0.0);
     return std::isfinite(v) ? std::clamp(v, -1.0, 1.0) : 0.0;
   }
-  Input<double> pan_in_{this, "./pan"}, tilt_in_{this, "./tilt"};
-  Input<bool> scan_{this, "./scan"};
-  Input<double> yaw_pos_{this, std::string(nao::kHeadYawPosition)};
-  Input<double> pitch_pos_{this, std::string(nao::kHeadPitchPosition)};
-  Input<std::string> camera_{this, std::string(nao::kCameraActive)};
-  Input<double> seen_in_{this, "./seen"};
-  Input<std::vector<double>> odometry_{this, std::string(nao::kWalkOdometry)};
-  Input<std::string> model_{this, std::string(nao::kCameraModel)};
-  Param<double> predict_s_{this, "predict_s"};
-  Input<std::int64_t> ring_{this, "./scan_ring"};
-  Output<std::int64_t> sweeps_out_{this, "./sweeps"};
+  Input<double> pan_in_{this, "./pan", "horizontal error, + = ball right of centre", {-1, 1}};
+  Input<double> tilt_in_{this, "./tilt", "vertical error, + = ball below centre", {-1, 1}};
+  Input<bool> scan_{this, "./scan", "sweep while the target is not seen"};
+  Input<double> seen_in_{this, "./seen",
+                         "> 0.5: the target is in the image (FollowBall links "
+                         "BallPerception/seen): track it, never sweep"};
+  Input<std::vector<double>> odometry_{
+      this, nao::kWalkOdometry,
+      "[x, y, theta]: the body's turn, to keep pointing at a lost target"};
+  Input<std::string> model_{this, nao::kCameraModel, "v3 / v4 (field of view)"};
+  Input<std::int64_t> ring_{this, "./scan_ring",
+                            "the ground a sweep looks at: 0 the feet (bottom camera, scan_pitch), "
+                            "1 near (scan_pitch), 2 far (scan_pitch_far); never written: near and "
+                            "far in turn"};
+  Input<double> yaw_pos_{this, nao::kHeadYawPosition, "rad"};
+  Input<double> pitch_pos_{this, nao::kHeadPitchPosition, "rad"};
+  Input<std::string> camera_{this, nao::kCameraActive, "top / bottom"};
+  Output<double> yaw_vel_{
+      this, nao::kHeadYawVelocity, "rad/s", {-nao::kHeadYawMaxSpeed, nao::kHeadYawMaxSpeed}};
+  Output<double> pitch_vel_{
+      this, nao::kHeadPitchVelocity, "rad/s", {-nao::kHeadPitchMaxSpeed, nao::kHeadPitchMaxSpeed}};
+  Output<double> yaw_target_{this, nao::kHeadYawTarget, "rad (camera switch)"};
+  Output<double> pitch_target_{this, nao::kHeadPitchTarget, "rad (camera switch)"};
+  Output<double> yaw_speed_{this, nao::kHeadYawSpeed, "fraction"};
+  Output<double> pitch_speed_{this, nao::kHeadPitchSpeed, "fraction"};
+  Output<std::int64_t> sweeps_out_{this, "./sweeps",
+                                   "sweeps finished (edge to edge) while scanning"};
+  Param<double> kp_pan_{this, "kp_pan", {2.0, 0, 20}, "rad/s per unit of pan error"};
+  Param<double> kd_pan_{this, "kd_pan", {0.0, 0, 5}, "derivative gain"};
+  Param<double> kp_tilt_{this, "kp_tilt", {1.5, 0, 20}, "rad/s per unit of tilt error"};
+  Param<double> max_speed_{this, "max_speed", {0.4, 0, 1}, "fraction of the joints' top speed"};
+  Param<double> scan_speed_{this, "scan_speed", {3.5, 0, 8}, "rad/s while scanning"};
+  Param<double> scan_speed_far_{
+      this,
+      "scan_speed_far",
+      {2.0, 0, 8},
+      "rad/s while scanning the far ring (a far ball is small: more frames see it)"};
+  Param<double> scan_pitch_{
+      this,
+      "scan_pitch",
+      {0.5, -0.6, nao::kHeadPitchMax},
+      "near pitch while scanning, rad (the top camera then sees ~0.49-3.5 m)"};
+  Param<double> scan_pitch_far_{
+      this, "scan_pitch_far", {0.0, -0.6, 0.5}, "far pitch while scanning, rad"};
+  Param<double> predict_s_{this,
+                           "predict_s",
+                           {1.0, 0, 10},
+                           "after the target left the image, point where it should be (its last "
+                           "bearing and the body's turn) for this long, s"};
   std::int64_t sweeps_ = 0;
   double target_world_ = 0, seen_at_ = 0;
   bool had_target_ = false;
-  Output<double> yaw_vel_{this, std::string(nao::kHeadYawVelocity)};
-  Output<double> pitch_vel_{this, std::string(nao::kHeadPitchVelocity)};
-  Output<double> yaw_target_{this, std::string(nao::kHeadYawTarget)};
-  Output<double> pitch_target_{this, std::string(nao::kHeadPitchTarget)};
-  Output<double> yaw_speed_{this, std::string(nao::kHeadYawSpeed)};
-  Output<double> pitch_speed_{this, std::string(nao::kHeadPitchSpeed)};
-  Param<double> kp_pan_{this, "kp_pan"}, kd_pan_{this, "kd_pan"}, kp_tilt_{this, "kp_tilt"};
-  Param<double> max_speed_{this, "max_speed"}, scan_speed_{this, "scan_speed"};
-  Param<double> scan_speed_far_{this, "scan_speed_far"};
-  Param<double> scan_pitch_{this, "scan_pitch"}, scan_pitch_far_{this, "scan_pitch_far"};
   Pid pan_, tilt_;
   double last_ = 0;
   bool bottom_ = false, far_ = false;

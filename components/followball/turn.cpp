@@ -12,13 +12,16 @@ public:
     return {.name = "Turn",
             .doc = "turns the robot in place",
             .freq_hz = 5,
-            .actuators = {fb::nao::legs()},
-            .inputs = {{"./rotation", Type::float64, "turn error: -1 left .. 1 right", -1, 1}},
-            .outputs = {{std::string(nao::kWalkTarget), Type::vector, "[0, 0, wtheta] fractions"}},
-            .params = {{"kp", Type::float64, 2.0, 0, 20, "proportional gain"},
-                       {"ki", Type::float64, 0.0, 0, 10, "integral gain"},
-                       {"max", Type::float64, 1.0, 0, 1, "largest turn-rate fraction"}}};
+            .actuators = {fb::nao::legs()}};
   }
+
+private:
+  Gains gains() const override { return {kp_, ki_, max_}; }
+  double error() const override { return unit(rotation_); }
+  Input<double> rotation_{this, "./rotation", "turn error: -1 left .. 1 right", {-1, 1}};
+  Param<double> kp_{this, "kp", {2.0, 0, 20}, "proportional gain"};
+  Param<double> ki_{this, "ki", {0.0, 0, 10}, "integral gain"};
+  Param<double> max_{this, "max", {1.0, 0, 1}, "largest turn-rate fraction"};
 };
 
 int main(int argc, char **argv) {

@@ -13,6 +13,8 @@
 //   name = "Head"                # registered name
 //   binary = "fb-head"           # next to fb-launch, or a path
 //   args = []
+//   remap = { Turn = "Turn2" }   # --remap FROM=TO each (fb/component.hpp); a top-level remap
+//                                #   table applies to every component of the file
 //   freq = 10                    # Hz, else the contract's default
 //   params = { kp = 2.0 }
 //   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling

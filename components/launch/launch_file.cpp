@@ -106,6 +106,22 @@ std::vector<std::string> get_strings(const std::string &file, const toml::table 
 }
 
 // The [blackboard] table: the fbd settings, checked as fbd would check them.
+
+// remap = { FROM = "TO", ... }: each FROM and TO a variable name (fb/types.hpp's rule).
+std::vector<std::pair<std::string, std::string>>
+get_remap(const std::string &file, const toml::node &n, const std::string &key) {
+  if (!n.is_table())
+    bad(file, n, key, "a table { FROM = \"TO\" } of names");
+  std::vector<std::pair<std::string, std::string>> out;
+  for (auto &[k, v] : *n.as_table()) {
+    std::string from(k.str());
+    if (!v.is_string() || !validate_name(from) || !validate_name(v.as_string()->get()))
+      bad(file, v, key + "." + from,
+          "a name for a name, both of [A-Za-z0-9_.-] parts joined by '/' (Turn = \"Turn2\")");
+    out.emplace_back(from, v.as_string()->get());
+  }
+  return out;
+}
 void parse_blackboard(const std::string &file, const toml::node &bbn_ref, Config &c) {
   const toml::node *bbn = &bbn_ref;
   if (!bbn->is_table())
@@ -151,6 +167,28 @@ void placement(const std::string &file, const toml::table &t, const std::string 
   }
 }
 
+// params = { name = value }: numbers and booleans, each key's line kept for later errors.
+void get_params(const std::string &file, const toml::table &t, const std::string &ctx, Spec &s) {
+  if (auto *p = t.get("params")) {
+    if (!p->is_table())
+      bad(file, *p, ctx + "params", "an inline table { name = value }");
+    for (auto &[k, v] : *p->as_table()) {
+      std::string key = ctx + "params." + std::string(k.str());
+      s.param_lines.push_back(int(v.source().begin.line));
+      if (v.is_boolean())
+        s.params.emplace_back(std::string(k.str()), fb::Value{v.as_boolean()->get()});
+      else if (v.is_integer())
+        s.params.emplace_back(std::string(k.str()), fb::Value{std::int64_t(v.as_integer()->get())});
+      else if (v.is_floating_point() && !std::isfinite(v.as_floating_point()->get()))
+        bad(file, v, key, "a finite number (nan and inf are no parameter value)");
+      else if (v.is_floating_point())
+        s.params.emplace_back(std::string(k.str()), fb::Value{v.as_floating_point()->get()});
+      else
+        bad(file, v, key, "a number or a boolean");
+    }
+  }
+}
+
 Config parse_or_throw(std::string_view text, const std::string &file) {
   toml::table root;
   try {
@@ -160,7 +198,10 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
                   std::string(e.description())};
   }
   Config c;
-  only_keys(file, root, "", {"blackboard", "component", "process", "activate"});
+  only_keys(file, root, "", {"blackboard", "component", "process", "activate", "remap"});
+  std::vector<std::pair<std::string, std::string>> file_remap;
+  if (auto *r = root.get("remap"))
+    file_remap = get_remap(file, *r, "remap");
   if (auto *bbn = root.get("blackboard"))
     parse_blackboard(file, *bbn, c);
   for (const char *kind : {"component", "process"}) {
@@ -176,7 +217,7 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
       bool comp = std::string(kind) == "component";
       if (comp)
         only_keys(file, t, ctx,
-                  {"name", "binary", "args", "freq", "params", "restart", "max_restarts",
+                  {"name", "binary", "args", "remap", "freq", "params", "restart", "max_restarts",
                    "restart_window", "cpus", "priority"});
       else
         only_keys(file, t, ctx,
@@ -193,6 +234,14 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
                 "' is not)");
       s.binary = get_string(file, t, "binary", ctx, true);
       s.args = get_strings(file, t, "args", ctx);
+      if (comp) {
+        s.remap = file_remap;
+        if (auto *r = t.get("remap"))
+          for (auto &[from, to] : get_remap(file, *r, ctx + "remap")) {
+            std::erase_if(s.remap, [&](auto &e) { return e.first == from; }); // its own wins
+            s.remap.emplace_back(from, to);
+          }
+      }
       s.restart = get_string(file, t, "restart", ctx, false, "never");
       if (s.restart != "never" && s.restart != "on-crash" && s.restart != "always")
         bad(file, *t.get("restart"), ctx + "restart", "\"never\", \"on-crash\" or \"always\"");
@@ -214,25 +263,7 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
           bad(file, *f, ctx + "freq", "a number of Hz in (0, 1000]");
         s.freq = f->value<double>().value();
       }
-      if (auto *p = t.get("params")) {
-        if (!p->is_table())
-          bad(file, *p, ctx + "params", "an inline table { name = value }");
-        for (auto &[k, v] : *p->as_table()) {
-          std::string key = ctx + "params." + std::string(k.str());
-          s.param_lines.push_back(int(v.source().begin.line));
-          if (v.is_boolean())
-            s.params.emplace_back(std::string(k.str()), fb::Value{v.as_boolean()->get()});
-          else if (v.is_integer())
-            s.params.emplace_back(std::string(k.str()),
-                                  fb::Value{std::int64_t(v.as_integer()->get())});
-          else if (v.is_floating_point() && !std::isfinite(v.as_floating_point()->get()))
-            bad(file, v, key, "a finite number (nan and inf are no parameter value)");
-          else if (v.is_floating_point())
-            s.params.emplace_back(std::string(k.str()), fb::Value{v.as_floating_point()->get()});
-          else
-            bad(file, v, key, "a number or a boolean");
-        }
-      }
+      get_params(file, t, ctx, s);
       for (auto &o : c.procs)
         if (o.name == s.name)
           bad(file, e, ctx + "name", "a name not used twice ('" + s.name + "' is)");

@@ -18,6 +18,8 @@ namespace fb::launch {
 struct Spec {
   std::string name, binary;
   std::vector<std::string> args;
+  // Renames it runs with (--remap FROM=TO each): the file's top-level remap, then its own.
+  std::vector<std::pair<std::string, std::string>> remap;
   double freq = 0;
   std::vector<std::pair<std::string, fb::Value>> params;
   std::vector<int> param_lines; // of each params key, for errors found against the contract
@@ -57,7 +59,7 @@ Result<Config> parse_launch(std::string_view text, const std::string &file);
 Result<Config> load_launch(const std::string &file);
 
 // launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
-// pools and clock, the roots, and each entry's name, binary, args, freq, params, restart,
+// pools and clock, the roots, and each entry's name, binary, args, remap, freq, params, restart,
 // max_restarts, restart_window, cpus and priority), every string quoted by TOML's rules.
 std::string write_launch(const Config &c);
 // The FollowBall tree's five components, in the seed paper's order (BallPerception, Head, Turn,

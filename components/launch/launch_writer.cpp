@@ -22,6 +22,13 @@ toml::table entry(const Spec &s) {
   toml::table t{{"name", s.name}, {"binary", s.binary}};
   if (!s.args.empty())
     t.insert("args", strings(s.args));
+  if (!s.remap.empty()) {
+    toml::table r;
+    for (auto &[from, to] : s.remap)
+      r.insert(from, to);
+    r.is_inline(true);
+    t.insert("remap", std::move(r));
+  }
   if (s.freq > 0)
     t.insert("freq", s.freq);
   if (!s.params.empty()) {

@@ -263,6 +263,8 @@ private:
     std::vector<std::string> args{"--blackboard", cfg_.name};
     if (s.component)
       args.insert(args.end(), {"--name", s.name});
+    for (auto &[from, to] : s.remap)
+      args.insert(args.end(), {"--remap", from + "=" + to});
     args.insert(args.end(), s.args.begin(), s.args.end());
     s.pid = start(resolve(s.binary), args, SIGKILL, true);
     s.started_at = mono_ns();
@@ -412,7 +414,7 @@ private:
   int stop(int rc) {
     if (bb_ && bb_->alive()) {
       for (auto it = activated_.rbegin(); it != activated_.rend(); ++it)
-        (void)fb::release_hold(*bb_, *it, "fb-launch");
+        (void)fb::release_hold(*bb_, *it, "fb-launch"); // not held any more: fine
       for (auto &s : cfg_.procs)
         if (s.component && s.pid > 0) {
           auto deadline = std::chrono::steady_clock::now() + 2s;

@@ -29,7 +29,7 @@ namespace {
     if (n <= 0)
       break;
     for (ssize_t i = 0; i < n / ssize_t(sizeof msg[0]); ++i)
-      msg[i] > 0 ? (void)groups.insert(msg[i]) : (void)groups.erase(-msg[i]);
+      msg[i] > 0 ? (void)groups.insert(msg[i]) : (void)groups.erase(-msg[i]); // set ops
   }
   for (pid_t g : groups)
     ::kill(-g, SIGKILL);

@@ -17,13 +17,7 @@ public:
     return {.name = "Posture",
             .doc = "holds the standing posture at the joints (LoLA's 83 Hz)",
             .freq_hz = 1 / nao::kCycle,
-            .actuators = {nao::body()},
-            .inputs = {{std::string(nao::kJointPosition), Type::vector, "25 rad, LoLA's order"}},
-            .outputs = {{std::string(nao::kJointCommand), Type::vector, "25 rad"},
-                        {std::string(nao::kJointStiffness), Type::vector, "25, 0..1"}},
-            .params = {{"stiffness", Type::float64, 1.0, 0, 1, "every joint's, 0..1"},
-                       {"blend_s", Type::float64, 1.0, 0, 10,
-                        "seconds from the joints' positions to the posture"}}};
+            .actuators = {nao::body()}};
   }
   Status on_activate() override {
     auto q = position_.value_or({});
@@ -44,10 +38,12 @@ public:
   }
 
 private:
-  Input<std::vector<double>> position_{this, std::string(nao::kJointPosition)};
-  Output<std::vector<double>> command_{this, std::string(nao::kJointCommand)};
-  Output<std::vector<double>> stiffness_{this, std::string(nao::kJointStiffness)};
-  Param<double> stiff_{this, "stiffness"}, blend_s_{this, "blend_s"};
+  Input<std::vector<double>> position_{this, nao::kJointPosition, "25 rad, LoLA's order"};
+  Output<std::vector<double>> command_{this, nao::kJointCommand, "25 rad"};
+  Output<std::vector<double>> stiffness_{this, nao::kJointStiffness, "25, 0..1"};
+  Param<double> stiff_{this, "stiffness", {1.0, 0, 1}, "every joint's, 0..1"};
+  Param<double> blend_s_{
+      this, "blend_s", {1.0, 0, 10}, "seconds from the joints' positions to the posture"};
   nao::JointVector from_{};
   double start_ = 0;
 };

@@ -23,8 +23,8 @@ Bridge::Bridge(Config c, Blackboard bb, Transport &t, std::string origin)
   h_peers_ = decl("Bridge/peers", Type::string);
   h_peers_alive_ = decl("Bridge/peers_alive", Type::int64);
   for (Handle h : {h_published_, h_received_, h_rejected_, h_peers_alive_})
-    (void)bb_.write(h, std::int64_t(0));
-  (void)bb_.write(h_peers_, "");
+    (void)bb_.write(h, std::int64_t(0)); // counters for people; fbd gone: the loop ends
+  (void)bb_.write(h_peers_, "");         // counters for people; fbd gone: the loop ends
   info_.started_ns = std::uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::system_clock::now().time_since_epoch())
                                        .count());

@@ -21,7 +21,7 @@ void to_wire(const VariableSample &s, fb_dds_Variable &out) {
   out.seq = s.seq;
   out.stamp_ns = s.stamp_ns;
   if (!s.blob) {
-    (void)dds::to_dds(s.value, out.value);
+    (void)dds::to_dds(s.value, out.value); // none (never written) goes as an empty value
     return;
   }
   const BlobSample &b = *s.blob;
@@ -167,7 +167,7 @@ bool CycloneTransport::publish(const VariableSample &s, bool state) {
 void CycloneTransport::retire(const VariableSample &key, bool state) {
   fb_dds_Variable v;
   to_wire(key, v);
-  (void)dds_dispose(state ? w_state_ : w_stream_, &v);
+  (void)dds_dispose(state ? w_state_ : w_stream_, &v); // lost: a peer also ages it out
 }
 
 void CycloneTransport::publish_component(const ComponentSample &c) {
@@ -195,7 +195,7 @@ void CycloneTransport::publish_component(const ComponentSample &c) {
   s.actuators = {std::uint32_t(na), std::uint32_t(na), acts, false};
   s.holders = {std::uint32_t(nh), std::uint32_t(nh), hold, false};
   dds::put(s.contract, c.contract);
-  (void)dds_write(w_comp_, &s);
+  (void)dds_write(w_comp_, &s); // lost: the next change sends it again
 }
 
 void CycloneTransport::retire_component(const std::string &blackboard, const std::string &name) {
@@ -203,7 +203,7 @@ void CycloneTransport::retire_component(const std::string &blackboard, const std
   std::memset(&key, 0, sizeof key);
   dds::put(key.blackboard, blackboard);
   dds::put(key.name, name);
-  (void)dds_dispose(w_comp_, &key);
+  (void)dds_dispose(w_comp_, &key); // lost: a peer also ages it out
 }
 
 namespace {
@@ -229,14 +229,14 @@ void CycloneTransport::publish_bridge(const BridgeSample &b) {
   fb_dds_Bridge s;
   fb_dds_NameT allow[kMaxListed];
   bridge_to_wire(b, s, allow);
-  (void)dds_write(w_bridge_, &s);
+  (void)dds_write(w_bridge_, &s); // lost: sent again every second
 }
 
 void CycloneTransport::withdraw_bridge(const BridgeSample &b) {
   fb_dds_Bridge s;
   fb_dds_NameT allow[kMaxListed];
   bridge_to_wire(b, s, allow);
-  (void)dds_unregister_instance(w_bridge_, &s);
+  (void)dds_unregister_instance(w_bridge_, &s); // lost: the peers see it go silent
 }
 
 void CycloneTransport::reply(const ReplySample &r) {
@@ -251,7 +251,7 @@ void CycloneTransport::reply(const ReplySample &r) {
   for (std::size_t i = 0; i < vars.size(); ++i)
     to_wire(r.variables[i], vars[i]); // vectors point into r, alive for the write
   rep.variables = {std::uint32_t(vars.size()), std::uint32_t(vars.size()), vars.data(), false};
-  (void)dds_write(w_reply_, &rep);
+  (void)dds_write(w_reply_, &rep); // lost: the client times out and asks again
 }
 
 std::vector<CommandSample> CycloneTransport::take_commands(std::chrono::milliseconds wait) {

@@ -6,6 +6,7 @@
 
 #include "blob_in.hpp"
 #include "bridge.hpp"
+#include "fb/privileged.hpp"
 
 namespace fb::bridge {
 
@@ -23,7 +24,7 @@ bool Bridge::allowed(const std::string &what) const {
 
 void Bridge::reject(const std::string &what, const std::string &why) {
   ++rejected_;
-  (void)bb_.write(h_rejected_, std::int64_t(rejected_));
+  (void)bb_.write(h_rejected_, std::int64_t(rejected_)); // a counter; fbd gone: the loop ends
   std::lock_guard lk(log_mu_);
   if (logged_.size() < kMaxLoggedReasons && logged_.insert(what + why).second)
     std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(), what.c_str(),
@@ -70,12 +71,12 @@ void Bridge::variable(const VariableSample &s) {
   if (s.blob) {
     st = take_in_blob(bb_, *h, *s.blob);
   } else {
-    st = bb_.write_replica(*h, s.value, s.seq, s.stamp_ns);
+    st = Privileged::write_replica(bb_, *h, s.value, s.seq, s.stamp_ns);
   }
   if (!st)
     return reject(what, st.message());
   ++received_;
-  (void)bb_.write(h_received_, std::int64_t(received_));
+  (void)bb_.write(h_received_, std::int64_t(received_)); // a counter; fbd gone: the loop ends
 }
 
 } // namespace fb::bridge

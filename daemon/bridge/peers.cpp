@@ -70,7 +70,7 @@ void Bridge::publish_info() {
   info_.rejected = rejected_;
   info_.components = components_;
   net_.publish_bridge(info_);
-  (void)bb_.write(h_published_, std::int64_t(published_));
+  (void)bb_.write(h_published_, std::int64_t(published_)); // a counter; fbd gone: the loop ends
   last_counters_ = std::make_tuple(info_.published, info_.received, info_.rejected, components_);
 }
 
@@ -98,8 +98,8 @@ void Bridge::watch_peers() {
   if (peers.size() > kMaxStringLen)
     peers = peers.substr(0, kMaxStringLen);
   if (peers != last_peers_) {
-    (void)bb_.write(h_peers_, peers);
-    (void)bb_.write(h_peers_alive_, up);
+    (void)bb_.write(h_peers_, peers);    // for people; fbd gone: the loop ends
+    (void)bb_.write(h_peers_alive_, up); // for people; fbd gone: the loop ends
     last_peers_ = peers;
   }
   // A peer that (re)joined has missed the streams' last values: send them once.
@@ -118,7 +118,7 @@ void Bridge::count_undecodable() {
   if (n > bad_counted_) {
     rejected_ += n - bad_counted_;
     bad_counted_ = n;
-    (void)bb_.write(h_rejected_, std::int64_t(rejected_));
+    (void)bb_.write(h_rejected_, std::int64_t(rejected_)); // a counter; fbd gone: the loop ends
   }
   if (n > bad_logged_ && mono_ns() >= next_bad_log_ns_) {
     std::fprintf(stderr,

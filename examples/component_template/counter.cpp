@@ -5,12 +5,7 @@
 class Counter : public fb::Component {
 public:
   static fb::Contract contract() {
-    return {.name = "Counter",
-            .doc = "counts while active",
-            .freq_hz = 20,
-            .inputs = {{"./hold", fb::Type::boolean, "while true, the count stays"}},
-            .outputs = {{"./count", fb::Type::int64, "steps so far, times step"}},
-            .params = {{"step", fb::Type::int64, 1, 1, 100, "added each step"}}};
+    return {.name = "Counter", .doc = "counts while active", .freq_hz = 20};
   }
   fb::Status on_activate() override {
     count_ = 0;
@@ -24,11 +19,12 @@ public:
   }
 
 private:
-  // Typed, and bound to the contract by name when it registers: a misspelt name stops it there.
-  // "./" names are the instance's: `fb-counter --name C2` reads C2/hold, writes C2/count.
-  fb::Input<bool> hold_{this, "./hold"};
-  fb::Output<std::int64_t> out_{this, "./count"};
-  fb::Param<std::int64_t> step_{this, "step"};
+  // Each port and parameter declared once, here: its name, doc, range, default (a default
+  // outside its range does not compile). "./" names are the instance's: `fb-counter --name C2`
+  // reads C2/hold, writes C2/count.
+  fb::Input<bool> hold_{this, "./hold", "while true, the count stays"};
+  fb::Output<std::int64_t> out_{this, "./count", "steps so far, times step"};
+  fb::Param<std::int64_t> step_{this, "step", {1, 1, 100}, "added each step"};
   std::int64_t count_ = 0;
 };
 

@@ -13,6 +13,7 @@
 #include "fb/blackboard.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
+#include "fb/privileged.hpp"
 
 namespace fb::nao {
 
@@ -35,7 +36,7 @@ public:
       out_ << "t_ms,variable,value,seq,writer,missed\n";
     }
     count_ = bb.declare("Video/commands", Type::int64).value();
-    (void)bb.write(count_, std::int64_t(0));
+    (void)bb.write(count_, std::int64_t(0)); // a counter; fbd gone: the run ends (4)
   }
   bool ok() const { return !out_.fail(); }
   void watch(Handle h) {
@@ -72,7 +73,7 @@ private:
   void record(const Sample &v, std::uint64_t missed) {
     std::lock_guard lk(mu_);
     ++n_;
-    (void)bb_.write(count_, n_);
+    (void)bb_.write(count_, n_); // a counter; fbd gone: the run ends (4)
     if (out_.is_open())
       out_ << double(v.stamp_ns) / 1e6 << "," << v.name << ",\"" << to_string(v.value) << "\","
            << v.seq << "," << v.writer << "," << missed << "\n"
@@ -109,6 +110,9 @@ public:
   int run(const std::atomic<bool> &stop);
 
 private:
+  // A value out. fbd gone is the only way it fails (the types are ours): the run's alive() check
+  // ends it with 4.
+  template <class T> void put(Handle h, const T &v) { (void)bb_.write(h, v); }
   Handle decl(std::string_view n, Type t) {
     auto h = bb_.declare(n, t);
     if (!h) {
@@ -140,14 +144,14 @@ void VideoSession::declare() {
   synchro_ = decl(nao::kMotionSynchro, Type::int64);
   frames_h_ = decl("Video/frames", Type::int64);
   done_h_ = decl("Video/done", Type::boolean);
-  (void)bb_.write(decl("Video/source", Type::string), o_.source);
-  (void)bb_.write(decl(nao::kHeadYawPosition, Type::float64), o_.head_yaw);
-  (void)bb_.write(decl(nao::kHeadPitchPosition, Type::float64), o_.head_pitch);
-  (void)bb_.write(decl(nao::kWalkOdometry, Type::vector), std::vector<double>{0, 0, 0});
-  (void)bb_.write(done_h_, false);
+  put(decl("Video/source", Type::string), o_.source);
+  put(decl(nao::kHeadYawPosition, Type::float64), o_.head_yaw);
+  put(decl(nao::kHeadPitchPosition, Type::float64), o_.head_pitch);
+  put(decl(nao::kWalkOdometry, Type::vector), std::vector<double>{0, 0, 0});
+  put(done_h_, false);
   auto preset = [&](Handle h, const Value &v) {
     if (bb_.read(h)->seq == 0)
-      (void)bb_.write(h, v);
+      put(h, v);
   };
   preset(resolution_, std::string("640x480"));
   preset(colorspace_, std::string("BGR"));
@@ -174,7 +178,7 @@ int VideoSession::publish(const cv::Mat &raw_in, std::uint64_t clock0,
                : double(std::clamp<std::int64_t>(bb_.read_as<std::int64_t>(fps_h_)->value, 1, 30));
   const double t = double(frame_) / rate;
   int w = 640, h = 480;
-  (void)nao::parse_resolution(to_string(bb_.read(resolution_)->value), w, h);
+  (void)nao::parse_resolution(to_string(bb_.read(resolution_)->value), w, h); // not one: 640x480
   auto loan = bb_.loan(image_, std::size_t(w) * std::size_t(h) * 3);
   if (!loan) {
     std::fprintf(stderr, "fb-video: %s\n", loan.message().c_str());
@@ -194,11 +198,11 @@ int VideoSession::publish(const cv::Mat &raw_in, std::uint64_t clock0,
   // it.
   loan->header() = {lay.size, std::uint32_t(w),     std::uint32_t(h), lay.stride, lay.format, 0,
                     now,      std::uint64_t(frame_)};
-  (void)bb_.publish(std::move(*loan));
-  (void)bb_.write(synchro_, std::int64_t(std::llround(t * 1000)));
-  (void)bb_.write(frames_h_, ++frame_);
+  (void)bb_.publish(std::move(*loan)); // fbd gone: the alive() check ends the run
+  put(synchro_, std::int64_t(std::llround(t * 1000)));
+  put(frames_h_, ++frame_);
   if (lockstep_) {
-    if (auto st = bb_.step_clock_to(now, after(kStepClockWait)); !st) {
+    if (auto st = Privileged::step_clock_to(bb_, now, after(kStepClockWait)); !st) {
       std::fprintf(stderr, "fb-video: %s\n", st.message().c_str());
       return st.code() == Errc::no_daemon ? 4 : 1;
     }
@@ -239,7 +243,7 @@ int VideoSession::run(const std::atomic<bool> &stop) {
     }
   }
   rec.stop();
-  (void)bb_.write(done_h_, true);
+  put(done_h_, true);
   double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::fprintf(stderr, "fb-video: %lld frames from %s in %.2f s\n", (long long)frame_,
                o_.source.c_str(), wall);

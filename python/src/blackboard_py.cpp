@@ -355,7 +355,7 @@ message; nothing is changed by a call that raised.)doc");
       .def(
           "declare",
           [](Board &b, const std::string &n, const pyb::object &t) {
-            (void)take(b.bb().declare(n, type_from(t)));
+            (void)take(b.bb().declare(n, type_from(t))); // take() raises on an error
           },
           pyb::arg("name"), pyb::arg("type"),
           "type: bool, int, float, str, list (the Python types or their names) or 'blob'.")

@@ -57,7 +57,10 @@ std::string inflate(const std::string &comp, std::string_view body, std::uint64_
   }
   if (comp == "lz4") {
     LZ4F_dctx *ctx = nullptr;
-    (void)LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION);
+    if (std::size_t e = LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION); LZ4F_isError(e)) {
+      why = std::string("lz4: ") + LZ4F_getErrorName(e);
+      return {};
+    }
     std::size_t dst = out.size(), src = body.size();
     std::size_t r = LZ4F_decompress(ctx, out.data(), &dst, body.data(), &src, nullptr);
     LZ4F_freeDecompressionContext(ctx);

@@ -161,7 +161,7 @@ Writer::Writer(Writer &&) noexcept = default;
 Writer &Writer::operator=(Writer &&) noexcept = default;
 Writer::~Writer() {
   if (p_ && !p_->closed)
-    (void)close();
+    (void)close(); // a destructor cannot report: close() first to know
 }
 
 const Stats &Writer::stats() const {

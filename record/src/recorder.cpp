@@ -142,7 +142,7 @@ void Recorder::hand_over(std::vector<Item> &items, bool block) {
 // and the file writer can wait a little. A nicer calling thread lets the readers preempt it (the
 // blackboard keeps only the last value: a reader that waits a period loses a write).
 void lower_priority() {
-  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10); // refused: same priority, fine
 }
 
 void Recorder::write_loop() {

@@ -9,6 +9,7 @@
 #include <queue>
 #include <thread>
 
+#include "fb/privileged.hpp"
 #include "fb/record.hpp"
 #include "fb/record/messages.hpp"
 
@@ -140,7 +141,7 @@ void Replayer::pace(std::uint64_t t, const std::atomic<bool> &stop) {
 
 Status Replayer::step(std::uint64_t t) {
   stepped_ = true, stepped_t_ = t;
-  return bb_.step_clock_to(t + offset_, after(kStepWait));
+  return Privileged::step_clock_to(bb_, t + offset_, after(kStepWait));
 }
 
 Status Replayer::before(const Pending &p, bool tick) {

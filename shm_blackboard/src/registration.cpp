@@ -2,6 +2,7 @@
 // and parameters, refuse or finish an activation, and, for fbd, release what a dead process
 // held and suspend or resume what a hung one holds.
 #include "fb/activation.hpp"
+#include "fb/runtime_protocol.hpp"
 
 #include <algorithm>
 #include <bit>

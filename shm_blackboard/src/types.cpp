@@ -165,28 +165,19 @@ std::string printable(std::string_view s) {
 }
 
 Status validate_name(std::string_view name) {
-  auto bad = [&](const std::string &why) {
-    return Status{Errc::invalid_argument,
-                  "bad variable name '" + printable(name) + "': " + why +
-                      " (expected 1-63 chars of [A-Za-z0-9_.-] in parts joined by '/')"};
-  };
-  if (name.empty())
-    return bad("empty");
-  if (name.size() > kMaxNameLen)
-    return bad("longer than 63 chars");
-  if (name.front() == '/' || name.back() == '/')
-    return bad("empty part");
-  char prev = 0;
-  for (char c : name) {
-    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-              c == '_' || c == '.' || c == '-' || c == '/';
-    if (!ok)
-      return bad(std::string("character '") + printable(std::string_view(&c, 1)) + "'");
-    if (c == '/' && prev == '/')
-      return bad("empty part");
-    prev = c;
-  }
-  return {};
+  const char *why = name_problem(name);
+  if (!why)
+    return {};
+  std::string what = why;
+  if (what == "character") // name the first one
+    for (char c : name)
+      if (!name_char(c)) {
+        what = std::string("character '") + printable(std::string_view(&c, 1)) + "'";
+        break;
+      }
+  return Status{Errc::invalid_argument,
+                "bad variable name '" + printable(name) + "': " + what +
+                    " (expected 1-63 chars of [A-Za-z0-9_.-] in parts joined by '/')"};
 }
 
 Type type_of(const Value &v) {

@@ -1,11 +1,13 @@
 // fb-stub-component: a configurable component for the runtime's tests.
 //   fb-stub-component --name X [--actuators a,b] [--children A,B] [--hz 10] [--order 0]
-//     [--extra-input NAME] [--extra-param NAME] [--refuse MSG] [--throw-at-step N]
+//     [--extra-input NAME] [--extra-param NAME] [--extra-output NAME] [--refuse MSG]
+//     [--throw-at-step N]
 //     [--oversize-writes]
 // Counts its steps, activations and deactivations in X/out/*; activates its children on its first
 // step after each activation; on deactivation writes X/out/stopped = true (like Turn stopping the
-// walk). For the runtime's error paths: a typed member the contract lacks (--extra-input,
-// --extra-param), an on_activate() that refuses, a step() that throws, writes that fail.
+// walk). For the runtime's error paths: a typed member referring to what the contract lacks
+// (--extra-input, --extra-param), one declaring a name at run time (--extra-output), an
+// on_activate() that refuses, a step() that throws, writes that fail.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -24,6 +26,7 @@ public:
   bool oversize = false, thrown = false; // --throw-at-step throws once
   std::unique_ptr<Input<double>> extra_in;
   std::unique_ptr<Param<double>> extra_param;
+  std::unique_ptr<Output<double>> extra_out;
   Status on_activate() override {
     spawned = false;
     bump("X/out/activations");
@@ -79,11 +82,12 @@ int main(int argc, char **argv) {
   bool print = false;
   app.add_flag("--contract", print);
   app.add_option("--heartbeat-ms", o.heartbeat_ms);
-  std::string extra_input, extra_param, refuse;
+  std::string extra_input, extra_param, extra_output, refuse;
   int throw_at = 0;
   bool oversize = false;
   app.add_option("--extra-input", extra_input);
   app.add_option("--extra-param", extra_param);
+  app.add_option("--extra-output", extra_output);
   app.add_option("--refuse", refuse);
   app.add_option("--throw-at-step", throw_at);
   app.add_flag("--oversize-writes", oversize);
@@ -114,8 +118,11 @@ int main(int argc, char **argv) {
   comp->throw_at = throw_at;
   comp->oversize = oversize;
   if (!extra_input.empty())
-    comp->extra_in = std::make_unique<Input<double>>(comp.get(), extra_input);
+    comp->extra_in = std::make_unique<Input<double>>(comp.get(), RuntimeName{extra_input});
   if (!extra_param.empty())
-    comp->extra_param = std::make_unique<Param<double>>(comp.get(), extra_param);
+    comp->extra_param = std::make_unique<Param<double>>(comp.get(), RuntimeName{extra_param});
+  if (!extra_output.empty())
+    comp->extra_out = std::make_unique<Output<double>>(comp.get(), RuntimeName{extra_output},
+                                                       "declared at run time");
   return run_component(o, std::move(c), std::move(comp));
 }

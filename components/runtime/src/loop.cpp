@@ -32,6 +32,7 @@ int Runtime::loop(Blackboard &bb, Component &c, const Contract &k, const RunOpti
       if (!refusal) { // the component said no: the activation fails with its message
         std::fprintf(stderr, "%s: %s refused the activation: %s\n", prog(), n.c_str(),
                      refusal.message().c_str());
+        // fbd gone: the next wait says so (exit 4)
         (void)refuse_activation(bb, n, refusal.message());
         continue;
       }
@@ -39,7 +40,7 @@ int Runtime::loop(Blackboard &bb, Component &c, const Contract &k, const RunOpti
       int rc = active(bb, c, k, o, *state_h, *freq_h, stats, stop);
       bb.heartbeat(0); // not stepping: not watched
       int rd = guarded(bb, k, "on_deactivate", [&] { c.on_deactivate(); });
-      (void)finish_deactivation(bb, n);
+      (void)finish_deactivation(bb, n); // fbd gone: the next wait says so (exit 4)
       if (rc)
         return rc;
       if (rd > 0)
@@ -47,7 +48,7 @@ int Runtime::loop(Blackboard &bb, Component &c, const Contract &k, const RunOpti
       continue;
     }
     if (info->state == ComponentState::deactivating) { // activated and dropped before we ran
-      (void)finish_deactivation(bb, n);
+      (void)finish_deactivation(bb, n);                // fbd gone: the next wait says so (exit 4)
       continue;
     }
     if (info->state != ComponentState::inactive && info->state != ComponentState::error)
@@ -80,9 +81,9 @@ int Runtime::guarded(Blackboard &bb, const Contract &k, const char *what, F &&fn
   std::fprintf(stderr, "%s: %s: %s() threw: %s\n", prog(), k.name.c_str(), what, why.c_str());
   std::string msg = std::string(what) + "() threw: " + why;
   if (std::string_view(what) == "step")
-    (void)fail_component(bb, k.name, msg);
+    (void)fail_component(bb, k.name, msg); // fbd gone: the loop exits 4 next
   else
-    (void)refuse_activation(bb, k.name, msg);
+    (void)refuse_activation(bb, k.name, msg); // fbd gone: the loop exits 4 next
   return kOk;
 }
 
@@ -106,14 +107,14 @@ int Runtime::active(Blackboard &bb, Component &c, const Contract &k, const RunOp
     if (sub.code() == Errc::no_daemon)
       return kGone;
     std::fprintf(stderr, "%s: cannot step: %s\n", prog(), sub.message().c_str());
-    (void)refuse_activation(bb, k.name, sub.message());
+    (void)refuse_activation(bb, k.name, sub.message()); // fbd gone: the loop exits 4 next
     return kOk;
   }
-  (void)set_ticking(bb, k.name, true);
-  struct Untick { // however active() ends, it is not ticking any more
+  (void)set_ticking(bb, k.name, true); // fbd gone: the first wait says so
+  struct Untick {                      // however active() ends, it is not ticking any more
     Blackboard &bb;
     const std::string &n;
-    ~Untick() { (void)set_ticking(bb, n, false); }
+    ~Untick() { (void)set_ticking(bb, n, false); } // fbd gone: nothing to tell
   } untick{bb, k.name};
   bb.heartbeat(heartbeat_ms(o, hz));
   // The registry (under the segment lock) is asked only when Name/state moved: every change of

@@ -22,6 +22,9 @@ int Runtime::run(int argc, char **argv, Contract contract, std::unique_ptr<Compo
   app.add_option("-b,--blackboard", o.blackboard,
                  "blackboard name (default $FB_BLACKBOARD or 'default')");
   app.add_option("--name", o.name, "register under another name (several instances)");
+  std::vector<std::string> remaps;
+  app.add_option("--remap", remaps,
+                 "FROM=TO: read every name under FROM as under TO (ports, children, actuators)");
   app.add_flag("--reattach", o.reattach,
                "when fbd goes away, wait for a new one and register again (inactive)");
   app.add_option("--heartbeat-ms", o.heartbeat_ms,
@@ -35,19 +38,47 @@ int Runtime::run(int argc, char **argv, Contract contract, std::unique_ptr<Compo
   } catch (const CLI::ParseError &e) {
     return usage_error(app, e, prog());
   }
-  if (!o.name.empty())
-    contract.name = o.name;
-  if (print) {
-    std::printf("%s\n", contract_json(contract).c_str());
-    return 0;
+  for (auto &r : remaps) {
+    auto rule = parse_remap(r);
+    if (!rule) {
+      std::fprintf(stderr, "%s: %s\n", prog(), rule.message().c_str());
+      return kBadInput;
+    }
+    o.remap.push_back(*rule);
   }
-  return run(o, std::move(contract), std::move(comp));
+  if (!print)
+    return run(o, std::move(contract), std::move(comp));
+  if (auto st = instantiate(o, contract, *comp); !st) {
+    std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
+    return kBadInput;
+  }
+  std::printf("%s\n", contract_json(contract).c_str());
+  return 0;
+}
+
+// The instance's contract: its name (--name, else the contract's as remapped), the members'
+// declarations added, and every name resolved where it runs (./ expanded, --remap applied).
+Status Runtime::instantiate(const RunOptions &o, Contract &k, Component &comp) {
+  k.name = o.name.empty() ? remapped(k.name, o.remap) : o.name;
+  comp.contract_.name = k.name;
+  comp.remap_ = o.remap;
+  if (auto st = complete_contract(comp.bindings_, k); !st)
+    return st;
+  for (auto *ports : {&k.inputs, &k.outputs})
+    for (auto &p : *ports)
+      p.name = comp.resolve(p.name);
+  for (auto &c : k.children)
+    c = comp.resolve(c);
+  for (auto &a : k.actuators) {
+    a.name = comp.resolve(a.name);
+    for (auto &cmd : a.commands)
+      cmd.var = comp.resolve(cmd.var);
+  }
+  return {};
 }
 
 int Runtime::run(const RunOptions &o, Contract contract, std::unique_ptr<Component> comp) {
-  if (!o.name.empty())
-    contract.name = o.name;
-  if (auto st = check_members(comp->bindings_, contract); !st) {
+  if (auto st = instantiate(o, contract, *comp); !st) {
     std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
     return kBadInput;
   }
@@ -139,35 +170,22 @@ int Runtime::session(Blackboard &bb, Component &comp, const Contract &contract, 
   return rc;
 }
 
-// The typed members get their handles (check_members() has matched every one already).
+// The typed members get their handles (complete_contract() has matched every one already).
 void Runtime::bind(Component &comp) {
-  const std::string &n = comp.name();
   for (auto *b : comp.bindings_) {
     auto &list = b->kind() == detail::Binding::param ? comp.params_ : comp.ports_;
-    std::string key = b->kind() == detail::Binding::param ? b->declared() : full(n, b->declared());
+    std::string key =
+        b->kind() == detail::Binding::param ? b->declared() : comp.resolve(b->declared());
     for (auto &[name, h] : list)
       if (name == key)
         b->h_ = h;
   }
 }
 
-// This tick's place among the components registered now (fb/step_order.hpp): after every
-// writer of what it reads. Published as Name/step_order.
+// This tick's place among the components registered now and the links (fb/step_order.hpp): after
+// every writer of what it reads. Published as Name/step_order.
 int Runtime::step_order(Blackboard &bb, const Contract &k) {
-  std::vector<Dataflow> df{dataflow_of(k)};
-  for (auto &c : components(bb)) {
-    if (c.name == k.name || c.state == ComponentState::not_running ||
-        c.state == ComponentState::crashed)
-      continue;
-    auto h = bb.find(c.name + "/contract");
-    auto v = h ? bb.view(*h) : Result<BlobView>(h.error());
-    if (!v)
-      continue;
-    auto bytes = v->data();
-    if (auto d = parse_dataflow({reinterpret_cast<const char *>(bytes.data()), bytes.size()}))
-      df.push_back(std::move(*d));
-  }
-  StepOrders so = step_orders(df);
+  StepOrders so = step_table(bb, &k).orders;
   if (!so.cycle.empty()) {
     std::string names;
     for (auto &c : so.cycle)
@@ -179,7 +197,7 @@ int Runtime::step_order(Blackboard &bb, const Contract &k) {
   }
   int o = so.order[k.name];
   if (auto h = bb.find(k.name + "/step_order"))
-    (void)bb.write(*h, std::int64_t(o));
+    (void)bb.write(*h, std::int64_t(o)); // for people and fbctl order; fbd gone: exit 4 next
   return o;
 }
 
@@ -198,7 +216,7 @@ void Runtime::publish_contract(Blackboard &bb, const Contract &c) {
     return;
   std::memcpy(l->data().data(), js.data(), js.size());
   l->header().size = std::uint32_t(js.size());
-  (void)bb.publish(std::move(*l));
+  (void)bb.publish(std::move(*l)); // no chunk: fbctl info shows none, the rest runs
 }
 
 int run_component(int argc, char **argv, Contract contract, std::unique_ptr<Component> c) {

@@ -1,7 +1,7 @@
 // The component runtime's inside (run_component's process): private to components/runtime/src/.
 // runtime.cpp: the command line, signals, attaching and registering (a session); loop.cpp: the
-// state loop and the stepping; contract.cpp: the contract's JSON and its check against the typed
-// members; stats.hpp: the step statistics.
+// state loop and the stepping; contract.cpp: the contract assembled from the typed members, and its
+// JSON; stats.hpp: the step statistics.
 #pragma once
 
 #include <atomic>
@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "fb/component.hpp"
+#include "fb/runtime_protocol.hpp"
 
 namespace fb {
 
@@ -30,8 +31,9 @@ inline std::string full(const std::string &comp, const std::string &var) {
   return var.rfind("./", 0) == 0 ? comp + "/" + var.substr(2) : var;
 }
 
-// Every typed member against the contract (contract.cpp).
-Status check_members(const std::vector<detail::Binding *> &bs, const Contract &k);
+// The typed members' declarations added to the contract, their references checked against it
+// (contract.cpp). Before the process attaches: one line and exit 1 for what is wrong.
+Status complete_contract(const std::vector<detail::Binding *> &bs, Contract &k);
 
 class Stats;
 
@@ -57,7 +59,7 @@ private:
         std::lock_guard<std::mutex> g(mu);
         stop = true;
         if (bb && !unregistered)
-          (void)unregister_component(*bb, name);
+          (void)unregister_component(*bb, name); // fbd gone: nothing to undo
         unregistered = true;
       }
       // A step that never returns must not keep the process alive: the launcher waits on us.
@@ -74,13 +76,14 @@ private:
     void detach(Blackboard &b) {
       std::lock_guard<std::mutex> g(mu);
       if (bb == &b && !unregistered)
-        (void)unregister_component(b, name);
+        (void)unregister_component(b, name); // fbd gone: nothing to undo
       bb = nullptr;
     }
     void finish() { std::lock_guard<std::mutex> g(mu); } // the thread is out of any segment
   };
 
   // runtime.cpp
+  static Status instantiate(const RunOptions &o, Contract &k, Component &comp);
   static Result<Blackboard> attach(const RunOptions &o, const std::string &n, bool first,
                                    Shutdown &sd);
   static int session(Blackboard &bb, Component &comp, const Contract &contract, const RunOptions &o,

@@ -109,11 +109,13 @@ public:
                      cpu_s(),
                      wall_jitter_p99(period_s),
                      cpu_pct_};
+    // fbd gone is the only way these fail: the loop exits 4 next.
+    auto put = [&](Handle h, auto v) { (void)bb_->write(h, v); };
     for (std::size_t i = 0; i < d_.size(); ++i)
-      (void)bb_->write(d_[i], vals[i]);
-    (void)bb_->write(overruns_, std::int64_t(overruns_n_));
-    (void)bb_->write(steps_, std::int64_t(steps));
-    (void)bb_->write(write_errors_, std::int64_t(write_errors));
+      put(d_[i], vals[i]);
+    put(overruns_, std::int64_t(overruns_n_));
+    put(steps_, std::int64_t(steps));
+    put(write_errors_, std::int64_t(write_errors));
   }
 
 private:

@@ -49,9 +49,18 @@ std::optional<Dataflow> parse_dataflow(std::string_view js) {
                   std::move(*out)};
 }
 
-StepOrders step_orders(const std::vector<Dataflow> &cs) {
+StepOrders step_orders(const std::vector<Dataflow> &cs, const std::vector<Link> &links) {
   StepOrders r;
   const std::size_t n = cs.size();
+  // What each reads, links followed: a reader of a link's dst reads its src too.
+  std::vector<std::set<std::string>> reads(n);
+  for (std::size_t b = 0; b < n; ++b)
+    for (auto &v : cs[b].reads) {
+      reads[b].insert(v);
+      for (auto &l : links)
+        if (l.dst == v)
+          reads[b].insert(l.src);
+    }
   // before[b]: the components that write something b reads.
   std::vector<std::vector<std::size_t>> before(n);
   for (std::size_t a = 0; a < n; ++a)
@@ -60,9 +69,11 @@ StepOrders step_orders(const std::vector<Dataflow> &cs) {
         continue;
       bool feeds = false;
       for (auto &w : cs[a].writes)
-        feeds |= std::find(cs[b].reads.begin(), cs[b].reads.end(), w) != cs[b].reads.end();
-      if (feeds)
+        feeds |= reads[b].count(w) > 0;
+      if (feeds) {
         before[b].push_back(a);
+        r.after[cs[b].name].push_back(cs[a].name);
+      }
     }
   std::vector<int> ord(n);
   for (std::size_t i = 0; i < n; ++i)
@@ -90,6 +101,28 @@ StepOrders step_orders(const std::vector<Dataflow> &cs) {
   for (std::size_t i = 0; i < n; ++i)
     r.order[cs[i].name] = ord[i];
   return r;
+}
+
+StepTable step_table(const Blackboard &bb, const Contract *self) {
+  StepTable t;
+  if (self)
+    t.components.push_back(dataflow_of(*self));
+  for (auto &c : components(bb)) {
+    if ((self && c.name == self->name) || c.state == ComponentState::not_running ||
+        c.state == ComponentState::crashed)
+      continue;
+    auto h = bb.find(c.name + "/contract");
+    auto v = h ? bb.view(*h) : Result<BlobView>(h.error());
+    if (!v)
+      continue;
+    auto bytes = v->data();
+    if (auto d = parse_dataflow({reinterpret_cast<const char *>(bytes.data()), bytes.size()}))
+      t.components.push_back(std::move(*d));
+  }
+  for (auto &l : bb.links())
+    t.links.push_back({l.dst, l.src});
+  t.orders = step_orders(t.components, t.links);
+  return t;
 }
 
 } // namespace fb

@@ -62,15 +62,6 @@ struct ParamSpec {
   std::string doc;
 };
 
-// What a component's process registers (the runtime fills it from the component's Contract).
-struct Registration {
-  std::string name;
-  double default_hz = 10;
-  int order = 0; // step order within a lockstep tick
-  std::vector<ActuatorSpec> actuators;
-  std::vector<ParamSpec> params;
-};
-
 struct Holder {
   std::string name;      // a component's name, or the operator's ("fbctl")
   bool component = true; // false: an operator hold
@@ -96,26 +87,9 @@ struct Settings {
   std::vector<std::pair<std::string, Value>> params;
 };
 
-// The component side (normally through fb::run_component).
-Status register_component(Blackboard &bb, const Registration &r);
-// After on_deactivate: state inactive, actuators released.
-Status finish_deactivation(Blackboard &bb, std::string_view name);
-// A clean exit: state exited, holds and actuators released.
-Status unregister_component(Blackboard &bb, std::string_view name);
-// The runtime has (true) or has dropped (false) its periodic subscription while active.
-Status set_ticking(Blackboard &bb, std::string_view name, bool ticking);
-
 // Declares an actuator's commands and safe values (backends do it at start; registering a
 // component that names the actuator does it too). The same spec again is fine; another is refused.
 Status declare_actuator(Blackboard &bb, const ActuatorSpec &a);
-// The component side: an activation this process cannot honour (e.g. no subscription left). The
-// message goes to Name/error, the holds and actuators are released, the state is inactive, and
-// the activate() that waits for the component to start returns it.
-Status refuse_activation(Blackboard &bb, std::string_view name, std::string_view why);
-// The component side: step() failed while active. As refuse_activation, but the state is
-// error (shown by fbctl ps) until the next activation.
-Status fail_component(Blackboard &bb, std::string_view name, std::string_view why);
-
 // Anyone. requester: the activating component's name, or an operator name with operator=true.
 // Returns once the component's process has started stepping (or refused: its Name/error), so a
 // component that cannot run never reads as activated.

@@ -123,18 +123,11 @@ public:
     return write(h, std::span<const double>(v));
   }
   Status write(Handle h, const Value &v);
-  // For bridges: writes a value that was first written on another blackboard, keeping its
-  // stamp and, if the origin's seq is ahead of this variable's, its seq (seqs never go back).
-  Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq,
-                       std::uint64_t origin_stamp_ns);
   // By name: declares on first write with the value's type.
   Status set(std::string_view name, const Value &v);
   // Would write(h, v) be accepted now (type, a component parameter's range, an actuator's
   // holder)? Writes nothing: for tools that must check a whole batch before changing anything.
   Status check_write(Handle h, const Value &v) const;
-  // An operator's write past an actuator's holder (fbctl set --force): allowed, counted in the
-  // actuator and logged by fbd. Everything else is as write().
-  Status write_forced(Handle h, const Value &v);
 
   Result<Sample> read(Handle h) const;
   Result<Sample> get(std::string_view name) const;
@@ -170,9 +163,6 @@ public:
   // --- the blackboard clock ----------------------------------------------------------------
   std::uint64_t now_ns() const;
   ClockMode clock_mode() const;
-  // External clock only (the simulator): sets the time to t_ns, releases every periodic
-  // subscriber due by then and, for lockstep ones, returns once all of them have ack()ed.
-  Status step_clock_to(std::uint64_t t_ns, Deadline deadline = kForever);
   // Earliest due time of any lockstep subscriber (UINT64_MAX if none).
   std::uint64_t next_due_ns() const;
 
@@ -194,6 +184,14 @@ public:
   const std::string &process_name() const;
 
 private:
+  // The privileged operations (fb/privileged.hpp, not installed with the SDK): only the processes
+  // that need them include it — the clock's driver, the bridge, the operator's tool.
+  friend struct Privileged;
+  Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq,
+                       std::uint64_t origin_stamp_ns);
+  Status write_forced(Handle h, const Value &v);
+  Status step_clock_to(std::uint64_t t_ns, Deadline deadline);
+
   Status remove_var(std::string_view name, bool force);
   friend struct detail::Access;
   explicit Blackboard(std::shared_ptr<detail::Shared> s);

@@ -32,6 +32,29 @@ inline constexpr int kOperatorSlots = 8;
 // (a file, a network peer) before they reach a terminal or a log.
 std::string printable(std::string_view s);
 
+constexpr bool name_char(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '.' || c == '-' || c == '/';
+}
+
+// What is wrong with a name (nullptr: nothing), usable at compile time: fb::Name checks the
+// names a component's typed members are given with it, validate_name() every name at run time.
+constexpr const char *name_problem(std::string_view name) {
+  if (name.empty())
+    return "empty";
+  if (name.size() > kMaxNameLen)
+    return "longer than 63 chars";
+  char prev = '/'; // a leading '/' is an empty first part
+  for (char c : name) {
+    if (!name_char(c))
+      return "character";
+    if (c == '/' && prev == '/')
+      return "empty part";
+    prev = c;
+  }
+  return prev == '/' ? "empty part" : nullptr;
+}
+
 Status validate_name(std::string_view name);
 
 // Refers to one declared variable; a removed (even if re-declared) variable invalidates it.

@@ -34,12 +34,20 @@ inline std::vector<ActuatorSpec> actuators() {
 }
 
 // Backends call it at start, so the commands are guarded before any component registers; a
-// backend with joints (the articulated simulator, LoLA) guards the body's too.
-inline Status declare_actuators(Blackboard &bb, bool with_body = false) {
-  for (auto &a : actuators())
-    if (a.name != "body" || with_body)
-      if (auto st = declare_actuator(bb, a); !st)
-        return st;
+// backend with joints (the articulated simulator, LoLA) guards the body's too. A second robot's
+// (ns "nao2"): nao2/legs commanded by nao2/Walk/target, and so on (its tree runs with --remap).
+inline Status declare_actuators(Blackboard &bb, bool with_body = false,
+                                const std::string &ns = "") {
+  auto under = [&](const std::string &n) { return ns.empty() ? n : ns + "/" + n; };
+  for (auto a : actuators()) {
+    if (a.name == "body" && !with_body)
+      continue;
+    a.name = under(a.name);
+    for (auto &c : a.commands)
+      c.var = under(c.var);
+    if (auto st = declare_actuator(bb, a); !st)
+      return st;
+  }
   return {};
 }
 

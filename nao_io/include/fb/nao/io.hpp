@@ -25,6 +25,7 @@
 // clamped and counted (sim/clamped).
 #pragma once
 
+#include <array>
 #include <string_view>
 
 namespace fb::nao {
@@ -55,5 +56,13 @@ inline constexpr double kHeadPitchMin = -0.672, kHeadPitchMax = 0.515, kHeadPitc
 // The head joints' height over the ground when the Nao stands (the planar model's fixed neck; the
 // behaviours' camera geometry).
 inline constexpr double kNeckHeight = 0.43;
+
+// The first part of every name a robot's backend owns: the variables above, the joints'
+// (joints.hpp), its ground truth (sim/ in the simulator) and its actuators (actuators.hpp). A
+// second robot has all of them under its namespace (fb-sim --robot nao2=FILE: nao2/HeadYaw/...),
+// and its tree runs with ROOT = "nao2/ROOT" for each (launch/followball_second_robot.toml).
+inline constexpr std::array<std::string_view, 12> kRobotRoots = {
+    "Camera", "HeadYaw", "HeadPitch", "Walk", "Motion", "Joints",
+    "IMU",    "FSR",     "sim",       "legs", "head",   "body"};
 
 } // namespace fb::nao

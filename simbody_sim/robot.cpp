@@ -1,0 +1,283 @@
+#include "robot.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "fb/nao/camera.hpp"
+#include "fb/nao/frame.hpp"
+#include "fb/nao/io.hpp"
+#include "nao_world.hpp"
+#include "trajectory.hpp"
+#include "world.hpp"
+
+namespace fb::sim {
+
+namespace {
+constexpr double kPlanarDt = 0.01; // the planar model's physics and publishing step, s
+} // namespace
+
+Robot::Robot(const RobotOptions &o, Blackboard &bb, const Scenario &sc, Trajectory *traj)
+    : o_(o), bb_(bb), sc_(sc), traj_(traj), dt_(kPlanarDt),
+      stale_ns_(std::uint64_t(std::llround(o.command_timeout * 1e9))) {
+  if (sc_.world.model == Model::nao) {
+    auto n = std::make_unique<NaoWorld>(sc_.world);
+    nao_ = n.get();
+    plant_ = std::move(n);
+    dt_ = nao::kCycle; // LoLA's cycle: sensors out and commands in, every 12 ms
+  } else {
+    plant_ = std::make_unique<World>(sc_.world);
+  }
+  if (sc_.field == "2009")
+    field_.length = 6, field_.width = 4;
+  look_.noise_sigma = sc_.noise;
+  look_.blur = sc_.blur;
+  look_.brightness = sc_.lighting;
+  declare();
+}
+
+Robot::~Robot() = default;
+
+Handle Robot::decl(std::string_view n, Type t) {
+  auto h = bb_.declare(var(n), t);
+  if (!h) {
+    std::fprintf(stderr, "fb-sim: %s\n", h.message().c_str());
+    throw Failed{1};
+  }
+  return *h;
+}
+
+void Robot::advance_to(double t) {
+  auto p0 = std::chrono::steady_clock::now();
+  plant_->advance_to(t);
+  physics_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - p0).count();
+}
+
+void Robot::finish() {
+  put(done_h_, true);
+}
+
+void Robot::declare() {
+  image_ = decl(nao::kCameraImage, Type::blob);
+  yaw_pos_ = decl(nao::kHeadYawPosition, Type::float64);
+  pitch_pos_ = decl(nao::kHeadPitchPosition, Type::float64);
+  odo_ = decl(nao::kWalkOdometry, Type::vector);
+  synchro_ = decl(nao::kMotionSynchro, Type::int64);
+  active_cam_ = decl(nao::kCameraActive, Type::string);
+  resolution_ = decl(nao::kCameraResolution, Type::string);
+  fps_ = decl(nao::kCameraFps, Type::int64);
+  colorspace_ = decl(nao::kCameraColorspace, Type::string);
+  walk_ = {decl(nao::kWalkTarget, Type::vector)};
+  yaw_v_ = {decl(nao::kHeadYawVelocity, Type::float64)};
+  pitch_v_ = {decl(nao::kHeadPitchVelocity, Type::float64)};
+  yaw_t_ = {decl(nao::kHeadYawTarget, Type::float64)};
+  pitch_t_ = {decl(nao::kHeadPitchTarget, Type::float64)};
+  yaw_s_ = decl(nao::kHeadYawSpeed, Type::float64);
+  pitch_s_ = decl(nao::kHeadPitchSpeed, Type::float64);
+  gt_robot_ = decl("sim/robot", Type::vector);
+  gt_ball_ = decl("sim/ball", Type::vector);
+  gt_dist_ = decl("sim/ball_distance", Type::float64);
+  gt_bearing_ = decl("sim/ball_bearing", Type::float64);
+  gt_time_ = decl("sim/time_s", Type::float64);
+  clamped_ = decl("sim/clamped", Type::int64);
+  done_h_ = decl("sim/done", Type::boolean);
+  put(decl("sim/model", Type::string), std::string(model_name(sc_.world.model)));
+  model_h_ = decl(nao::kCameraModel, Type::string);
+  put(model_h_, sc_.camera == "v4" ? std::string("v4") : std::string("v3"));
+  stale_h_ = decl("sim/stale_stops", Type::int64);
+  put(done_h_, false);
+  // The camera's settings, unless someone set them first.
+  auto preset = [&](Handle h, const Value &v) {
+    if (bb_.read(h)->seq == 0)
+      put(h, v);
+  };
+  preset(active_cam_, std::string("top"));
+  preset(resolution_, std::string("640x480"));
+  preset(fps_, std::int64_t(30));
+  preset(colorspace_, std::string("BGR"));
+  if (nao_)
+    declare_joints();
+}
+
+// The joint-level contract (fb/nao/joints.hpp): sensors written every cycle, commands read.
+void Robot::declare_joints() {
+  for (std::size_t j = 0; j < nao::v6::kJoints; ++j)
+    joint_each_[j] = decl(nao::joint_variable(j), Type::float64);
+  joint_pos_ = decl(nao::kJointPosition, Type::vector);
+  joint_current_ = decl(nao::kJointCurrent, Type::vector);
+  gyro_ = decl(nao::kImuGyroscope, Type::vector);
+  accel_ = decl(nao::kImuAccelerometer, Type::vector);
+  angles_ = decl(nao::kImuAngles, Type::vector);
+  fsr_l_ = decl(nao::kFsrLeft, Type::vector);
+  fsr_r_ = decl(nao::kFsrRight, Type::vector);
+  cycle_ = decl(nao::kJointCycle, Type::int64);
+  joint_cmd_ = {decl(nao::kJointCommand, Type::vector)};
+  joint_stiff_ = {decl(nao::kJointStiffness, Type::vector)};
+}
+
+void Robot::publish_joints() {
+  auto vec = [](const auto &a) { return std::vector<double>(a.begin(), a.end()); };
+  const auto q = nao_->joint_positions();
+  put(joint_pos_, vec(q));
+  for (std::size_t j = 0; j < q.size(); ++j)
+    put(joint_each_[j], q[j]);
+  put(joint_current_, std::vector<double>(nao::v6::kJoints, 0.0));
+  const NaoImu m = nao_->imu();
+  put(gyro_, vec(m.gyroscope));
+  put(accel_, vec(m.accelerometer));
+  put(angles_, vec(m.angles));
+  const auto f = nao_->fsr();
+  put(fsr_l_, std::vector<double>(f.begin(), f.begin() + 4));
+  put(fsr_r_, std::vector<double>(f.begin() + 4, f.end()));
+  put(cycle_, std::int64_t(cycle_count_++));
+}
+
+// The world as it is at t.
+void Robot::publish(double t) {
+  auto r = plant_->robot();
+  auto b = plant_->ball();
+  double dx = b[0] - r.x, dy = b[1] - r.y;
+  double dist = std::hypot(dx, dy),
+         bearing = std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI);
+  put(yaw_pos_, plant_->head_yaw());
+  put(pitch_pos_, plant_->head_pitch());
+  put(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
+                                            r.theta - sc_.world.robot.theta});
+  put(synchro_, std::int64_t(std::llround(t * 1000)));
+  put(gt_robot_, std::vector<double>{r.x, r.y, r.theta});
+  put(gt_ball_, std::vector<double>{b[0], b[1], b[2]});
+  last_dist_ = dist, last_bearing_ = bearing;
+  put(gt_dist_, dist);
+  put(gt_bearing_, bearing);
+  put(gt_time_, t);
+  put(clamped_, std::int64_t(plant_->clamped()));
+  if (nao_)
+    publish_joints();
+  if (!o_.no_camera && t + 1e-9 >= next_frame_) {
+    auto r0 = std::chrono::steady_clock::now();
+    render_frame(b);
+    render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+  }
+  if (traj_)
+    traj_->row(t, r.x, r.y, r.theta, plant_->head_yaw(), plant_->head_pitch(), b[0], b[1], dist,
+               bearing);
+}
+
+void Robot::render_frame(const std::array<double, 3> &b) {
+  std::int64_t fps = std::clamp<std::int64_t>(bb_.read_as<std::int64_t>(fps_)->value, 1, 30);
+  next_frame_ += 1.0 / double(fps);
+  int w = 640, h = 480;
+  if (auto rs = bb_.read(resolution_))
+    (void)nao::parse_resolution(to_string(rs->value), w, h); // not one: 640x480 stays
+  bool bottom = to_string(bb_.read(active_cam_)->value) == "bottom";
+  nao::CameraModel cam =
+      sc_.camera == "v4" ? nao::CameraModel::v4(w, h) : nao::CameraModel::v3(w, h);
+  // The head link as the body carries it: when the body sways, the image sways.
+  const auto T = camera_pose(plant_->head(), bottom);
+  std::string cs = to_string(bb_.read(colorspace_)->value);
+  auto loan = bb_.loan(image_, std::size_t(w) * std::size_t(h) * 3);
+  if (!loan)
+    return;
+  // Rendered straight into the chunk readers will view: no copy of the frame.
+  cv::Mat m(h, w, CV_8UC3, loan->data().data());
+  sim::render(cam, T, field_, Eigen::Vector3d(b[0], b[1], b[2]), look_, sc_.seed * 1000003 + frames,
+              m);
+  auto lay = nao::to_colorspace(m, cs);
+  loan->header() = {lay.size, std::uint32_t(w), std::uint32_t(h), lay.stride, lay.format,
+                    0,        bb_.now_ns(),     frames++};
+  if (!bb_.publish(std::move(*loan)))
+    ++write_errors;
+}
+
+// A command older than the timeout (or never written) counts as its safe value.
+bool Robot::stale(Handle h) {
+  auto s = bb_.read(h);
+  std::uint64_t now = bb_.now_ns();
+  return !s || s->seq == 0 || now - std::min(now, s->stamp_ns) > stale_ns_;
+}
+
+bool Robot::fresh(In &in) {
+  auto s = bb_.read(in.h);
+  if (!s || s->seq == in.seq || s->seq == 0)
+    return false;
+  in.seq = s->seq;
+  return true;
+}
+
+void Robot::take_commands() {
+  bool walk_new = fresh(walk_);
+  if (stale(walk_.h)) {
+    if (!walk_stopped_) {
+      plant_->set_walk(0, 0, 0);
+      walk_stopped_ = true;
+      put(stale_h_, ++stale_stops_);
+    }
+  } else if (walk_new || walk_stopped_) {
+    auto v = std::get<std::vector<double>>(bb_.read(walk_.h)->value);
+    v.resize(3, 0.0);
+    plant_->set_walk(v[0], v[1], v[2]);
+    walk_stopped_ = false;
+  }
+  if (nao_) // the head is the Head's while it commands it (fb/nao/joints.hpp)
+    take_joint_commands(!stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) ||
+                        !stale(pitch_t_.h));
+  bool yv = fresh(yaw_v_), pv = fresh(pitch_v_), yt = fresh(yaw_t_), pt = fresh(pitch_t_);
+  if (head_by_velocity_ && stale(yaw_v_.h) && stale(pitch_v_.h)) {
+    plant_->set_head_velocity(0, 0);
+    head_by_velocity_ = yv = pv = false;
+    put(stale_h_, ++stale_stops_);
+  }
+  if (yt || pt) {
+    auto sp = [&](Handle h) {
+      auto s = bb_.read_as<double>(h);
+      return s && s->seq ? s->value : 1.0;
+    };
+    plant_->set_head_target(bb_.read_as<double>(yaw_t_.h)->value, sp(yaw_s_),
+                            bb_.read_as<double>(pitch_t_.h)->value, sp(pitch_s_));
+    head_by_velocity_ = false;
+  } else if (yv || pv) {
+    auto vel = [&](Handle h) { return stale(h) ? 0.0 : bb_.read_as<double>(h)->value; };
+    plant_->set_head_velocity(vel(yaw_v_.h), vel(pitch_v_.h));
+    head_by_velocity_ = true;
+  }
+}
+
+// The joints' commands; stale ones (or none) hold the standing posture at full stiffness.
+void Robot::take_joint_commands(bool head_commanded) {
+  bool is_new = fresh(joint_cmd_) | fresh(joint_stiff_); // not ||: each notes its seq
+  if (stale(joint_cmd_.h) && stale(joint_stiff_.h)) {
+    if (!joints_stopped_) {
+      nao::JointVector one;
+      one.fill(1.0);
+      nao_->set_joints(nao::kStandPosture, one, !head_commanded);
+      joints_stopped_ = true;
+      put(stale_h_, ++stale_stops_);
+    }
+    return;
+  }
+  if (!is_new && !joints_stopped_)
+    return;
+  joints_stopped_ = false;
+  auto vec = [&](Handle h) {
+    auto s = bb_.read(h);
+    auto *v = s ? std::get_if<std::vector<double>>(&s->value) : nullptr;
+    return v ? *v : std::vector<double>{};
+  };
+  // A position command alone runs at full stiffness; a stiffness command alone holds the posture
+  // the servos have.
+  auto pos = stale(joint_cmd_.h)
+                 ? std::vector<double>(nao_->joint_commands().begin(), nao_->joint_commands().end())
+                 : vec(joint_cmd_.h);
+  auto stiff =
+      stale(joint_stiff_.h) ? std::vector<double>(nao::v6::kJoints, 1.0) : vec(joint_stiff_.h);
+  if (pos.size() != nao::v6::kJoints || stiff.size() != nao::v6::kJoints) {
+    nao_->count_refused(); // one vector of the wrong length: the whole command is refused
+    return;
+  }
+  nao::JointVector p{}, s{};
+  std::copy(pos.begin(), pos.end(), p.begin());
+  std::copy(stiff.begin(), stiff.end(), s.begin());
+  nao_->set_joints(p, s, !head_commanded);
+}
+
+} // namespace fb::sim
