@@ -237,9 +237,9 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
       if (comp) {
         s.remap = file_remap;
         if (auto *r = t.get("remap"))
-          for (auto &[from, to] : get_remap(file, *r, ctx + "remap")) {
-            std::erase_if(s.remap, [&](auto &e) { return e.first == from; }); // its own wins
-            s.remap.emplace_back(from, to);
+          for (auto &rule : get_remap(file, *r, ctx + "remap")) {
+            std::erase_if(s.remap, [&](auto &e) { return e.first == rule.first; }); // its own wins
+            s.remap.push_back(rule);
           }
       }
       s.restart = get_string(file, t, "restart", ctx, false, "never");

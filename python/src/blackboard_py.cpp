@@ -174,7 +174,7 @@ void bind_blobs(pyb::module_ &m) {
       .def_property_readonly("stamp_ns", [](View &v) { return v.v->stamp_ns(); })
       .def("release", [](View &v) { v.v.reset(); })
       .def("__enter__", &View::array)
-      .def("__exit__", [](View &v, pyb::args) { v.v.reset(); });
+      .def("__exit__", [](View &v, const pyb::args &) { v.v.reset(); });
 
   pyb::class_<Loan, std::shared_ptr<Loan>>(
       m, "Loan",
@@ -192,12 +192,13 @@ void bind_blobs(pyb::module_ &m) {
           [](Loan &l, std::uint64_t t) { l.l->header().capture_ns = t; })
       .def("publish", &Loan::publish)
       .def("__enter__", [](Loan &l) { return l.arr; })
-      .def("__exit__", [](Loan &l, pyb::object type, pyb::object, pyb::object) {
-        if (type.is_none())
-          l.publish();
-        else
-          l.l.reset(); // the chunk goes back unpublished
-      });
+      .def("__exit__",
+           [](Loan &l, const pyb::object &type, const pyb::object &, const pyb::object &) {
+             if (type.is_none())
+               l.publish();
+             else
+               l.l.reset(); // the chunk goes back unpublished
+           });
 }
 
 void bind_subscription(pyb::module_ &m) {
@@ -207,7 +208,7 @@ void bind_subscription(pyb::module_ &m) {
       "(bb.subscribe_periodic; lockstep under fb-sim).")
       .def(
           "wait",
-          [](Subscription &s, pyb::object timeout) {
+          [](Subscription &s, const pyb::object &timeout) {
             Deadline end = deadline_of(timeout);
             for (;;) { // in slices, so that Ctrl-C (KeyboardInterrupt) is heard while waiting
               Deadline slice = std::min(end, Deadline(steady_clock::now() + milliseconds(100)));
@@ -251,7 +252,7 @@ void bind_board_blobs(pyb::class_<Board, std::shared_ptr<Board>> &cls) {
          "A zero-copy, read-only view of the blob's latest chunk (followball.View).")
       .def(
           "loan",
-          [](std::shared_ptr<Board> b, const std::string &n, std::vector<ssize_t> shape,
+          [](const std::shared_ptr<Board> &b, const std::string &n, std::vector<ssize_t> shape,
              const std::string &dtype, const pyb::object &format) {
             auto h = take(b->bb().find(n));
             pyb::dtype dt(dtype);
