@@ -142,7 +142,7 @@ void Robot::publish(double t) {
   put(yaw_pos_, plant_->head_yaw());
   put(pitch_pos_, plant_->head_pitch());
   put(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
-                                            r.theta - sc_.world.robot.theta});
+                                r.theta - sc_.world.robot.theta});
   put(synchro_, std::int64_t(std::llround(t * 1000)));
   put(gt_robot_, std::vector<double>{r.x, r.y, r.theta});
   put(gt_ball_, std::vector<double>{b[0], b[1], b[2]});
