@@ -7,7 +7,7 @@
 # install beside it), and the library makes no ABI promise yet.
 
 set(fb_programs fbd fbctl fb-imgdump fb-launch fb-video fb-ballperception fb-head fb-turn
-                fb-gostraight fb-followball fb-posture fb-eval fb-judge fb-bridge fb-sim fb-record
+                fb-gostraight fb-followball fb-posture fb-walk fb-eval fb-judge fb-bridge fb-sim fb-record
                 fb-replay fb-web)
 foreach(p ${fb_programs})
   if(TARGET ${p})

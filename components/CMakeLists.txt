@@ -35,6 +35,13 @@ foreach(c ball_perception head turn go_straight follow_ball)
   target_link_libraries(fb-${exe} PRIVATE fb_followball)
 endforeach()
 target_link_libraries(fb-ballperception PRIVATE fb_nao_frame ${OpenCV_LIBS})
+# The walking engine: the legs' kinematics and the step generator (pure, tested alone), and the
+# Walk component that drives the body's joints with them (fb/nao/joints.hpp).
+add_library(fb_walk STATIC motion/walk/kinematics.cpp motion/walk/gait.cpp)
+target_include_directories(fb_walk PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/motion)
+target_link_libraries(fb_walk PUBLIC fb_nao_io)
+add_executable(fb-walk motion/walk.cpp)
+target_link_libraries(fb-walk PRIVATE fb_component fb_walk fb_nao_io)
 # The body's joints (fb/nao/joints.hpp): the standing posture, held at LoLA's cycle.
 add_executable(fb-posture motion/posture.cpp)
 target_link_libraries(fb-posture PRIVATE fb_component fb_nao_io)

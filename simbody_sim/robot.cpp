@@ -141,8 +141,9 @@ void Robot::publish(double t) {
          bearing = std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI);
   put(yaw_pos_, plant_->head_yaw());
   put(pitch_pos_, plant_->head_pitch());
-  put(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
-                                r.theta - sc_.world.robot.theta});
+  if (!nao_) // the articulated Nao's odometry is its walking engine's, from what its legs did
+    put(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
+                                  r.theta - sc_.world.robot.theta});
   put(synchro_, std::int64_t(std::llround(t * 1000)));
   put(gt_robot_, std::vector<double>{r.x, r.y, r.theta});
   put(gt_ball_, std::vector<double>{b[0], b[1], b[2]});

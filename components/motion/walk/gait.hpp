@@ -1,0 +1,59 @@
+// The walk's step generator, as a pure function of time and command (tested without processes):
+// Walk/target [vx, vy, wtheta] (fractions of the maxima, ALMotion's setWalkTargetVelocity) becomes,
+// every joint cycle, where each sole should be in the torso frame. One foot swings while the other
+// carries the body; the torso sways over the supporting foot; a step's size is the velocity times
+// the step's period, its change from one step to the next limited. A zero target ends the step
+// under way and stands, both feet down, in the standing posture (fb/nao/joints.hpp's).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+
+#include "kinematics.hpp"
+
+namespace fb::walk {
+
+struct GaitParams {
+  double period = 0.35;                // s, one step
+  double lift = 0.018;                 // m, the swinging sole's highest
+  double sway = 0.022;                 // m, the torso over the supporting foot
+  double max_vx = 0.25, max_vy = 0.08; // m/s at a target of 1
+  double max_w = 1.0;                  // rad/s at a target of 1
+  double max_dv = 0.1, max_dw = 0.5;   // change of a step's speed from the last, m/s, rad/s
+  double lean = 0.0;                   // m: the torso ahead of the feet's middle
+};
+
+// The soles' poses in the torso frame, and which foot carries the body (none: both, standing).
+struct Stance {
+  Eigen::Isometry3d left, right;
+  enum class Support { both, left, right } support = Support::both;
+  double phase = 0; // 0..1 through the step
+};
+
+class Gait {
+public:
+  explicit Gait(GaitParams p = {});
+  // dt s later, with the target [vx, vy, wtheta] in [-1, 1] each (clamped).
+  Stance step(double dt, const std::array<double, 3> &target);
+  bool standing() const { return standing_; }
+  const GaitParams &params() const { return p_; }
+  // Where a sole stands in the standing posture (the torso frame): the height the walk keeps.
+  static Eigen::Isometry3d stand_sole(Side s);
+
+private:
+  struct Foot {
+    double x = 0, y = 0, yaw = 0; // on the ground, relative to the standing position
+  };
+  Stance pose() const;
+  void start_step(const std::array<double, 3> &speed);
+
+  GaitParams p_;
+  bool standing_ = true;
+  Stance::Support support_ = Stance::Support::both;
+  double phase_ = 0;
+  std::array<double, 3> speed_{}; // of the step under way, m/s and rad/s
+  Foot swing_from_, swing_to_, support_from_, support_to_;
+  Foot left_, right_; // now
+};
+
+} // namespace fb::walk

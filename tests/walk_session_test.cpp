@@ -1,0 +1,91 @@
+// The Walk component on the articulated Nao (fb-sim --model nao, lockstep), every part its own
+// process: it walks where Walk/target says without a fall, stands still at zero, and a killed
+// Walk leaves the body standing in its safe posture (fbd writes it), never walking on.
+#include "fb_test_util.hpp"
+
+#include <cmath>
+#include <csignal>
+
+#include "fb/activation.hpp"
+
+using namespace fb;
+using namespace fbtest;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct WalkSession {
+  Fbd fbd{{"--clock", "external"}};
+  Blackboard bb = fbd.attach("tester");
+  Child walk{{bin("fb-walk"), "-b", fbd.name()}};
+  explicit WalkSession(std::vector<double> target) {
+    EXPECT_TRUE(eventually([&] { return component(bb, "Walk").ok(); }));
+    EXPECT_TRUE(bb.set("Walk/target", Value{std::move(target)}));
+    EXPECT_TRUE(activate(bb, "Walk", "tester", true));
+  }
+  std::vector<double> vec(const char *n) {
+    auto v = bb.get(n);
+    return v && v->seq ? std::get<std::vector<double>>(v->value) : std::vector<double>{};
+  }
+  bool fallen() {
+    auto v = bb.get("Motion/fallen");
+    return v && v->seq && std::get<bool>(v->value);
+  }
+  std::vector<std::string> sim(double seconds) {
+    return {bin("fb-sim"),       "-b",         fbd.name(),
+            "--model",           "nao",        "--lockstep",
+            "--no-camera",       "--duration", std::to_string(seconds),
+            "--command-timeout", "3600"};
+  }
+};
+
+} // namespace
+
+TEST(Walk, WalksForwardWithoutAFallAndCountsItWithTheLegs) {
+  WalkSession s({0.5, 0, 0});
+  auto r = run_capture(s.sim(6), 120s);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto robot = s.vec("sim/robot"), odo = s.vec("Walk/odometry"), imu = s.vec("IMU/angles");
+  ASSERT_EQ(robot.size(), 3u);
+  EXPECT_FALSE(s.fallen());
+  EXPECT_GT(robot[0], 0.15) << "walked ahead (ground truth)";
+  ASSERT_EQ(odo.size(), 3u) << "Walk/odometry written";
+  EXPECT_GT(odo[0], 0.15) << "the legs' odometry saw it";
+  ASSERT_EQ(imu.size(), 2u);
+  EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
+  EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+}
+
+TEST(Walk, AtZeroItStandsStill) {
+  WalkSession s({0, 0, 0});
+  auto r = run_capture(s.sim(3), 120s);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto robot = s.vec("sim/robot");
+  ASSERT_EQ(robot.size(), 3u);
+  EXPECT_FALSE(s.fallen());
+  EXPECT_LT(std::hypot(robot[0], robot[1]), 0.01) << "stood where it was";
+}
+
+// kill -9 of Walk mid-walk: fbd writes the body's safe values (the standing posture at full
+// stiffness, fb/nao/actuators.hpp) at once; the torso stays up and goes nowhere.
+TEST(Walk, AKilledWalkLeavesTheBodyStandingWhereItWas) {
+  WalkSession s({0.5, 0, 0});
+  Child sim(s.sim(8));
+  auto time = [&] {
+    auto v = s.bb.get("sim/time_s");
+    return v && v->seq ? std::get<double>(v->value) : 0.0;
+  };
+  ASSERT_TRUE(eventually([&] { return time() > 3; }, 60s));
+  s.walk.stop(SIGKILL);
+  auto at_kill = s.vec("sim/robot");
+  ASSERT_TRUE(eventually([&] { return time() > 7.5; }, 60s)) << "the clock goes on without it";
+  auto later = s.vec("sim/robot"), imu = s.vec("IMU/angles");
+  ASSERT_EQ(at_kill.size(), 3u);
+  EXPECT_LT(std::hypot(later[0] - at_kill[0], later[1] - at_kill[1]), 0.05) << "never walks on";
+  EXPECT_LT(std::abs(imu[0]), 0.3) << "still up";
+  EXPECT_LT(std::abs(imu[1]), 0.4) << "still up";
+  auto cmd = s.bb.get("Joints/command");
+  ASSERT_TRUE(cmd && cmd->seq);
+  EXPECT_NE(cmd->writer, "Walk") << "the safe posture came after it (fbd's)";
+  EXPECT_EQ(exit_code(sim.wait(120s)), 0);
+}
