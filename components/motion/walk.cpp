@@ -35,6 +35,7 @@ public:
     last_t_ = now_s();
     odo_ = {0, 0, 0};
     have_support_ = false;
+    heading_error_ = 0;
     fallen_out_.write(false);
     return {};
   }
@@ -51,6 +52,15 @@ public:
       return protect();
     std::vector<double> target = target_.value_or({});
     target.resize(3, 0.0);
+    // Heading hold: the heading the gyroscope measures against the one the turn asked for (their
+    // difference integrated, at most 0.5 rad) steers the steps: the soles slip in yaw, and a
+    // straight walk would otherwise curve, a turn fall short.
+    auto gyro = gyro_.value_or({});
+    const double want = std::clamp(target[2], -1.0, 1.0) * max_w_;
+    if (gyro.size() >= 3 && std::isfinite(gyro[2]))
+      heading_error_ = std::clamp(heading_error_ + (want - gyro[2]) * dt, -0.5, 0.5);
+    if (max_w_ > 0)
+      target[2] += heading_gain_ * heading_error_ / max_w_;
     walk::Stance st = gait_.step(dt, {target[0], target[1], target[2]});
     auto ql = walk::solve_leg(Side::left, st.left, seed_l_);
     auto qr =
@@ -163,13 +173,15 @@ private:
   Param<double> max_w_{this, "max_w", {kGait.max_w, 0, 2}, "rad/s turning at Walk/target 1"};
   Param<double> gyro_pitch_{this, "gyro_pitch", {0.05, -1, 1}, "ankle pitch per rad/s of pitch"};
   Param<double> gyro_roll_{this, "gyro_roll", {0.05, -1, 1}, "ankle roll per rad/s of roll"};
+  Param<double> heading_gain_{
+      this, "heading_gain", {1.0, 0, 5}, "rad/s of turn per rad the heading is off (gyroscope)"};
   Param<double> stiffness_p_{this, "stiffness", {1.0, 0, 1}, "every joint's while walking"};
   Param<double> fall_angle_{this, "fall_angle", {0.5, 0.1, 1.5}, "tilt that is a fall, rad"};
   Param<double> fallen_stiffness_{this, "fallen_stiffness", {0.1, 0, 1}, "while falling"};
   walk::Gait gait_;
   LegAngles seed_l_ = stand_leg(), seed_r_ = stand_leg();
   bool fallen_ = false, have_support_ = false;
-  double last_t_ = 0;
+  double last_t_ = 0, heading_error_ = 0; // rad: asked for minus measured, integrated
   std::vector<double> odo_{0, 0, 0};
   Eigen::Isometry3d last_sole_ = Eigen::Isometry3d::Identity();
   Side support_side_ = Side::left;
