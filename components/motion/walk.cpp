@@ -57,9 +57,12 @@ public:
     // straight walk would otherwise curve, a turn fall short.
     auto gyro = gyro_.value_or({});
     const double want = std::clamp(target[2], -1.0, 1.0) * max_w_;
-    if (gyro.size() >= 3 && std::isfinite(gyro[2]))
+    const bool asked = target[0] != 0 || target[1] != 0 || target[2] != 0;
+    if (!asked) // standing is standing: no turn to hold
+      heading_error_ = 0;
+    else if (gyro.size() >= 3 && std::isfinite(gyro[2]))
       heading_error_ = std::clamp(heading_error_ + (want - gyro[2]) * dt, -0.5, 0.5);
-    if (max_w_ > 0)
+    if (asked && max_w_ > 0)
       target[2] += heading_gain_ * heading_error_ / max_w_;
     walk::Stance st = gait_.step(dt, {target[0], target[1], target[2]});
     auto ql = walk::solve_leg(Side::left, st.left, seed_l_);
