@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 
 #include "fb/activation.hpp"
 
@@ -41,16 +42,31 @@ struct WalkSession {
 
 } // namespace
 
-TEST(Walk, WalksForwardWithoutAFallAndCountsItWithTheLegs) {
-  WalkSession s({0.5, 0, 0});
-  auto r = run_capture(s.sim(6), 120s);
-  ASSERT_EQ(r.rc, 0) << r.err;
+// At the full forward target (0.25 m/s asked): after the start, at least 0.15 m/s over ground
+// (the planar model's top speed, which the behaviour was tuned to), no fall, upright, and the
+// legs' odometry within 25% of the ground truth (the soles slip a little).
+TEST(Walk, WalksAheadAtFullTargetWithoutAFallAndCountsItWithTheLegs) {
+  WalkSession s({1, 0, 0});
+  Child sim(s.sim(10));
+  auto time = [&] {
+    auto v = s.bb.get("sim/time_s");
+    return v && v->seq ? std::get<double>(v->value) : 0.0;
+  };
+  ASSERT_TRUE(eventually([&] { return time() >= 2; }, 60s));
+  auto robot0 = s.vec("sim/robot"), odo0 = s.vec("Walk/odometry");
+  double t0 = time();
+  ASSERT_EQ(exit_code(sim.wait(120s)), 0);
   auto robot = s.vec("sim/robot"), odo = s.vec("Walk/odometry"), imu = s.vec("IMU/angles");
   ASSERT_EQ(robot.size(), 3u);
-  EXPECT_FALSE(s.fallen());
-  EXPECT_GT(robot[0], 0.15) << "walked ahead (ground truth)";
   ASSERT_EQ(odo.size(), 3u) << "Walk/odometry written";
-  EXPECT_GT(odo[0], 0.15) << "the legs' odometry saw it";
+  EXPECT_FALSE(s.fallen());
+  const double ground = std::hypot(robot[0] - robot0[0], robot[1] - robot0[1]),
+               legs = std::hypot(odo[0] - odo0[0], odo[1] - odo0[1]), dt = time() - t0;
+  std::printf("[ walk ] %.3f m/s over ground, %.3f m/s by the legs, heading %.3f rad\n",
+              ground / dt, legs / dt, robot[2]);
+  EXPECT_GE(ground / dt, 0.15);
+  EXPECT_NEAR(legs / ground, 1.0, 0.25);
+  EXPECT_LT(std::abs(robot[2]), 0.3) << "held its heading";
   ASSERT_EQ(imu.size(), 2u);
   EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
   EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
