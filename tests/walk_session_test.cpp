@@ -6,6 +6,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <random>
 
 #include "fb/activation.hpp"
 
@@ -67,6 +68,38 @@ TEST(Walk, WalksAheadAtFullTargetWithoutAFallAndCountsItWithTheLegs) {
   EXPECT_GE(ground / dt, 0.15);
   EXPECT_NEAR(legs / ground, 1.0, 0.25);
   EXPECT_LT(std::abs(robot[2]), 0.3) << "held its heading";
+  ASSERT_EQ(imu.size(), 2u);
+  EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
+  EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+}
+
+// The stress test's short version: a new random target every 0.5-3 s of sim time for 30 s,
+// seeded, each axis within +-0.6 of its maximum: no fall. (Over the whole range the walk falls
+// within about 20 s still: [walk] goes on.)
+TEST(Walk, RandomTargetsForThirtySecondsWithoutAFall) {
+  WalkSession s({0, 0, 0});
+  Child sim(s.sim(30));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> axis(-0.6, 0.6), hold(0.5, 3);
+  double next = 0;
+  std::uint64_t seq = 0;
+  ASSERT_TRUE(eventually([&] { return s.bb.find("sim/time_s").ok(); }, 60s));
+  for (;;) { // each change of sim time, until the session ends
+    auto r = s.bb.wait_for_change("sim/time_s", seq, fb::after(30s));
+    ASSERT_TRUE(r) << "the clock stopped: " << r.message();
+    seq = *r;
+    const double t = std::get<double>(s.bb.get("sim/time_s")->value);
+    if (t >= 29.9)
+      break;
+    if (t >= next) {
+      std::vector<double> target{axis(rng), axis(rng), axis(rng)};
+      ASSERT_TRUE(s.bb.set("Walk/target", Value{target}));
+      next = t + hold(rng);
+    }
+  }
+  ASSERT_EQ(exit_code(sim.wait(120s)), 0);
+  EXPECT_FALSE(s.fallen());
+  auto imu = s.vec("IMU/angles");
   ASSERT_EQ(imu.size(), 2u);
   EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
   EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";

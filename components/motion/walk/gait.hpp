@@ -17,9 +17,9 @@ struct GaitParams {
   double period = 0.35; // s, one step
   double lift = 0.03;   // m, the swinging sole's highest (1.8 cm dragged it: half the speed)
   double sway = 0.022;  // m, the torso over the supporting foot
-  double max_vx = 0.25, max_vy = 0.08; // m/s at a target of 1
+  double max_vx = 0.25, max_vy = 0.06; // m/s at a target of 1
   double max_w = 1.0;                  // rad/s at a target of 1
-  double max_dv = 0.1, max_dw = 0.5;   // change of a step's speed from the last, m/s, rad/s
+  double max_dv = 0.05, max_dw = 0.3;   // change of a step's speed from the last, m/s, rad/s
   double lean = 0.0;                   // m: the torso ahead of the feet's middle
 };
 
