@@ -2,7 +2,7 @@ find_package(nlohmann_json REQUIRED)
 add_executable(fb-bench fb_bench.cpp common.cpp blackboard_cases.cpp system_cases.cpp bridge_cases.cpp
                         peers.cpp kernel_cases.cpp record_cases.cpp web_cases.cpp
                         latency_cases.cpp)
-target_link_libraries(fb-bench PRIVATE fb_blackboard fb_followball fb_sim_render fb_record fb_launch_file CLI11::CLI11
+target_link_libraries(fb-bench PRIVATE fb_blackboard fb_followball fb_walk fb_sim_render fb_record fb_launch_file CLI11::CLI11
                                        nlohmann_json::nlohmann_json)
 target_compile_definitions(fb-bench PRIVATE FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 if(TARGET _followball) # the Python rows (bench/python_cases.cpp)

@@ -71,6 +71,7 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
 std::vector<Stats> sim_rtf(const std::string &bin_dir, double seconds);
 Stats followball_rtf(const std::string &bin_dir, int runs);
 std::vector<Stats> ballperception_frame(int frames);
+std::vector<Stats> walk_cycle(int cycles);
 // bridge_cases.cpp
 std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool quick);
 // peers.cpp

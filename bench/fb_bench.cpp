@@ -57,6 +57,9 @@ void system_cases(Bench &b) {
   if (b.want("ballperception"))
     for (auto &s : ballperception_frame(b.quick ? 20 : 300))
       b.add(s);
+  if (b.want("walk"))
+    for (auto &s : walk_cycle(b.quick ? 200 : 5000))
+      b.add(s);
   if (b.want("sim") && exists(dir + "/fb-sim"))
     for (auto &s : sim_rtf(dir, b.quick ? 1.0 : 20.0))
       b.add(s);

@@ -33,6 +33,7 @@
 #include "fb/nao/camera.hpp"
 #include "pingpong.hpp"
 #include "render.hpp"
+#include "walk/gait.hpp"
 
 namespace fbbench {
 using namespace std::chrono_literals;
@@ -329,6 +330,34 @@ std::vector<Stats> ballperception_frame(int frames) {
             how + "; " + std::to_string(frames) + " frames after 10 warm-up"));
   }
   return out;
+}
+
+// The walking engine's own work per LoLA cycle (the step generator and both legs' inverse
+// kinematics), one core, walking at the full forward target with a turn: beside the 12 ms cycle
+// it must fit.
+std::vector<Stats> walk_cycle(int cycles) {
+  fb::walk::Gait gait;
+  fb::walk::LegAngles l{0, 0, -0.45, 0.7, -0.35, 0}, r = l;
+  std::vector<double> us;
+  for (int i = 0; i < cycles + 100; ++i) {
+    std::int64_t t0 = now_ns();
+    fb::walk::Stance st = gait.step(0.012, {1, 0, 0.3});
+    auto ql = fb::walk::solve_leg(fb::walk::Side::left, st.left, l);
+    auto qr = ql ? fb::walk::solve_leg(fb::walk::Side::right, st.right, r, ql->q.hip_yaw_pitch)
+                 : std::nullopt;
+    std::int64_t t1 = now_ns();
+    if (!ql || !qr)
+      std::exit(6);
+    l = ql->q, r = qr->q;
+    if (i >= 100)
+      us.push_back(double(t1 - t0) / 1e3);
+  }
+  Stats s =
+      summarize(us, "walk_cycle", "fb-walk", "us",
+                "the walk's work per 12 ms LoLA cycle (steps, both legs' inverse kinematics), "
+                "one core; " +
+                    std::to_string(cycles) + " cycles after 100 warm-up; the limit: 12000 us");
+  return {s};
 }
 
 } // namespace fbbench
