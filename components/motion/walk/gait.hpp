@@ -19,7 +19,7 @@ struct GaitParams {
   double sway = 0.022;  // m, the torso over the supporting foot
   double max_vx = 0.25, max_vy = 0.06; // m/s at a target of 1
   double max_w = 1.0;                  // rad/s at a target of 1
-  double max_dv = 0.05, max_dw = 0.3;   // change of a step's speed from the last, m/s, rad/s
+  double max_dv = 0.05, max_dw = 0.3;  // change of a step's speed from the last, m/s, rad/s
   double lean = 0.0;                   // m: the torso ahead of the feet's middle
 };
 
