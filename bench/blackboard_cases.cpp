@@ -510,6 +510,7 @@ std::vector<Stats> fb_vars(const std::string &bin_dir, int n) {
   FbdProc fbd(bin_dir, {"--capacity", std::to_string(n + 64)});
   auto bb = fb::Blackboard::attach(fbd.name, "vars").value();
   std::vector<fb::Handle> hs;
+  hs.reserve(std::size_t(n));
   for (int i = 0; i < n; ++i)
     hs.push_back(bb.declare("V/v" + std::to_string(i), fb::Type::float64).value());
   std::vector<double> look, wr;

@@ -112,6 +112,7 @@ void write_json(const Bench &b, const std::string &file) {
 
 } // namespace
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-bench: followball benchmarks beside the physical limits"};
   Bench b;

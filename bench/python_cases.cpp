@@ -94,7 +94,7 @@ void publish_frame(const std::string &bb_name) {
   auto bb = fb::Blackboard::attach(bb_name, "camera").value();
   auto h = bb.declare("Camera/image", fb::Type::blob).value();
   fb::nao::CameraModel cam = fb::nao::CameraModel::v3();
-  auto loan = bb.loan(h, std::size_t(cam.width * cam.height * 3)).value();
+  auto loan = bb.loan(h, std::size_t(cam.width) * std::size_t(cam.height) * 3).value();
   cv::Mat img(cam.height, cam.width, CV_8UC3, loan.data().data());
   fb::sim::render(cam, fb::nao::camera_pose(0, 0, 0, 0, 0.3, false), fb::sim::Field{},
                   Eigen::Vector3d(1.5, 0.2, 0.0325), fb::sim::Look{}, 1, img);

@@ -27,6 +27,7 @@ void load(const std::string &bb_name, const std::atomic<bool> &stop) {
   auto bb = fb::Blackboard::attach(bb_name, "bench-load").value();
   auto img = bb.declare("Camera/image", fb::Type::blob).value();
   std::vector<fb::Handle> vars;
+  vars.reserve(200);
   for (int i = 0; i < 200; ++i)
     vars.push_back(bb.declare("Load/v" + std::to_string(i), fb::Type::float64).value());
   std::vector<unsigned char> frame(640 * 480 * 3);

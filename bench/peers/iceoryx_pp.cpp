@@ -78,7 +78,7 @@ int run(bool waitset, bool is_ping, int rounds, int warmup, std::uint32_t bytes,
     if (write(ready_fd, &c, 1) != 1)
       return 1;
   }
-  const std::uint64_t total = std::uint64_t(rounds + warmup);
+  const std::uint64_t total = std::uint64_t(rounds) + std::uint64_t(warmup);
   for (std::uint64_t k = 1; k <= total; ++k) {
     if (is_ping) {
       std::int64_t t0 = now_ns();

@@ -9,6 +9,7 @@
 #include <fb/blackboard.hpp>
 #include <fb/waitset.hpp>
 
+// NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   if (argc != 3) {
     std::fprintf(stderr, "usage: fb-bench-waitset-echo BLACKBOARD ROUNDS\n");

@@ -133,7 +133,8 @@ std::string contract_json(const Contract &c);
 // name whose first parts are FROM (FROM itself, or FROM/...) is TO/... instead — its ports, its
 // children, its actuators and their commands, and the names its verbs are given; the longest FROM
 // that matches wins. Code never changes: a second FollowBall tree on one blackboard is the same
-// binaries with their components and their robot's variables renamed (launch/followball2.toml).
+// binaries with their components and their robot's variables renamed
+// (launch/followball_second_robot.toml).
 struct Remap {
   std::string from, to;
 };
