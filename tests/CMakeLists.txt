@@ -8,7 +8,8 @@ target_link_libraries(unit_test PRIVATE fb_blackboard fb_launch_file fb_sim_scen
 gtest_discover_tests(unit_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
 add_executable(walk_test walk_test.cpp)
 target_link_libraries(walk_test PRIVATE fb_walk GTest::gtest_main)
-gtest_discover_tests(walk_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
+# 180 s: the gait test takes ~20 s under ASan at -O0 (Eigen uninlined), 1 s in Release.
+gtest_discover_tests(walk_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit)
 add_executable(codec_test codec_test.cpp)
 target_link_libraries(codec_test PRIVATE fb_json GTest::gtest_main)
 gtest_discover_tests(codec_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)

@@ -31,7 +31,9 @@ double smooth(double phase) { // 0 -> 1 with zero speed at both ends
 Gait::Gait(GaitParams p) : p_(p) {}
 
 Eigen::Isometry3d Gait::stand_sole(Side s) {
-  return sole_pose(s, stand_angles(s));
+  static const Eigen::Isometry3d left = sole_pose(Side::left, stand_angles(Side::left)),
+                                 right = sole_pose(Side::right, stand_angles(Side::right));
+  return s == Side::left ? left : right; // computed once: every cycle places both soles from it
 }
 
 void Gait::start_step(const std::array<double, 3> &cmd) {
