@@ -29,6 +29,10 @@ struct WalkSession {
     auto v = bb.get(n);
     return v && v->seq ? std::get<std::vector<double>>(v->value) : std::vector<double>{};
   }
+  double time() { // sim time, s (0 before the simulator's first step)
+    auto v = bb.get("sim/time_s");
+    return v && v->seq ? std::get<double>(v->value) : 0.0;
+  }
   bool fallen() {
     auto v = bb.get("Motion/fallen");
     return v && v->seq && std::get<bool>(v->value);
@@ -49,20 +53,16 @@ struct WalkSession {
 TEST(Walk, WalksAheadAtFullTargetWithoutAFallAndCountsItWithTheLegs) {
   WalkSession s({1, 0, 0});
   Child sim(s.sim(10));
-  auto time = [&] {
-    auto v = s.bb.get("sim/time_s");
-    return v && v->seq ? std::get<double>(v->value) : 0.0;
-  };
-  ASSERT_TRUE(eventually([&] { return time() >= 2; }, 60s));
+  ASSERT_TRUE(eventually([&] { return s.time() >= 2; }, 60s));
   auto robot0 = s.vec("sim/robot"), odo0 = s.vec("Walk/odometry");
-  double t0 = time();
+  double t0 = s.time();
   ASSERT_EQ(exit_code(sim.wait(120s)), 0);
   auto robot = s.vec("sim/robot"), odo = s.vec("Walk/odometry"), imu = s.vec("IMU/angles");
   ASSERT_EQ(robot.size(), 3u);
   ASSERT_EQ(odo.size(), 3u) << "Walk/odometry written";
   EXPECT_FALSE(s.fallen());
   const double ground = std::hypot(robot[0] - robot0[0], robot[1] - robot0[1]),
-               legs = std::hypot(odo[0] - odo0[0], odo[1] - odo0[1]), dt = time() - t0;
+               legs = std::hypot(odo[0] - odo0[0], odo[1] - odo0[1]), dt = s.time() - t0;
   std::printf("[ walk ] %.3f m/s over ground, %.3f m/s by the legs, heading %.3f rad\n",
               ground / dt, legs / dt, robot[2]);
   EXPECT_GE(ground / dt, 0.15);
@@ -120,14 +120,10 @@ TEST(Walk, AtZeroItStandsStill) {
 TEST(Walk, AKilledWalkLeavesTheBodyStandingWhereItWas) {
   WalkSession s({0.5, 0, 0});
   Child sim(s.sim(8));
-  auto time = [&] {
-    auto v = s.bb.get("sim/time_s");
-    return v && v->seq ? std::get<double>(v->value) : 0.0;
-  };
-  ASSERT_TRUE(eventually([&] { return time() > 3; }, 60s));
+  ASSERT_TRUE(eventually([&] { return s.time() > 3; }, 60s));
   s.walk.stop(SIGKILL);
   auto at_kill = s.vec("sim/robot");
-  ASSERT_TRUE(eventually([&] { return time() > 7.5; }, 60s)) << "the clock goes on without it";
+  ASSERT_TRUE(eventually([&] { return s.time() > 7.5; }, 60s)) << "the clock goes on without it";
   auto later = s.vec("sim/robot"), imu = s.vec("IMU/angles");
   ASSERT_EQ(at_kill.size(), 3u);
   EXPECT_LT(std::hypot(later[0] - at_kill[0], later[1] - at_kill[1]), 0.05) << "never walks on";
