@@ -73,7 +73,7 @@ public:
     nao::JointVector cmd = nao::kStandPosture;
     put(cmd, Side::left, seed_l_);
     put(cmd, Side::right, seed_r_);
-    balance(cmd, st);
+    balance(cmd, st, gyro);
     command_.write(std::vector<double>(cmd.begin(), cmd.end()));
     stiffness_.write(std::vector<double>(nao::v6::kJoints, stiffness_p_));
     odometry(st);
@@ -101,8 +101,8 @@ private:
     set(l ? J::LAnkleRoll : J::RAnkleRoll, q.ankle_roll);
   }
   // The gyroscope damps the body's rocking at the ankles (the supporting leg's, or both).
-  void balance(nao::JointVector &cmd, const walk::Stance &st) const {
-    auto gyro = gyro_.value_or({});
+  void balance(nao::JointVector &cmd, const walk::Stance &st,
+               const std::vector<double> &gyro) const {
     if (gyro.size() < 3)
       return;
     using S = walk::Stance::Support;
