@@ -37,6 +37,9 @@ int main(int argc, char **argv) {
   app.add_option("--duration", o.duration, "seconds of sim time (overrides the scenario)");
   app.add_option("--csv", o.csv, "write the trajectory here");
   app.add_option("--png", o.png, "write a top-down picture of the run here");
+  app.add_option(
+      "--joints-csv", o.joints_csv,
+      "--model nao: write the joints (measured, commanded), IMU and FSRs every cycle here");
   app.add_option("--robot", o.robots,
                  "NS=SCENARIO: one more robot, its variables under NS/ (nao2/HeadYaw/position), "
                  "in a world of its own that SCENARIO starts; repeatable");

@@ -157,6 +157,14 @@ double GroundContact::lowest(const State &s) const {
   return z;
 }
 
+bool GroundContact::touches(const State &s, int link) const {
+  for (const Sphere &c : spheres_)
+    if (c.link == link &&
+        mobod_[std::size_t(c.link)].findStationLocationInGround(s, c.centre)[2] < c.radius)
+      return true;
+  return false;
+}
+
 void NaoBody::build(SimbodyMatterSubsystem &matter, GeneralForceSubsystem &forces,
                     ContactCliqueId robot_clique) {
   matter_ = &matter;

@@ -67,6 +67,7 @@ public:
   SimTK::Real calcPotentialEnergy(const SimTK::State &) const override { return 0; }
   std::array<double, 8> fsr(const SimTK::State &s) const; // kg
   double lowest(const SimTK::State &s) const; // the lowest sphere's bottom, m (Position stage)
+  bool touches(const SimTK::State &s, int link) const; // a sphere of that link is in the ground
 
   static constexpr double kStiffness = 2e5; // N / m^1.5: ~1 mm under a standing robot's corner
   static constexpr double kDissipation = 1; // s/m

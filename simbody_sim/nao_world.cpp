@@ -35,6 +35,8 @@ struct NaoWorld::Impl {
   GeneralForceSubsystem forces{system};
   ContactTrackerSubsystem tracker{system};
   CompliantContactSubsystem contact{system, tracker};
+  Force::DiscreteForces pushes{forces, matter};
+  double push_forward = 0, push_left = 0, push_until = -1; // s of sim time
   MobilizedBody::Free ball;
   NaoBody body;
   std::unique_ptr<Integrator> integ;
@@ -70,6 +72,21 @@ struct NaoWorld::Impl {
       sc.stiffness[i] = pending_stiff[i];
     }
     body.hands_cycle(dt);
+  }
+  // A push runs from cycle to cycle, in the torso's heading frame as it is at each cycle.
+  void push_cycle(State &s) {
+    const MobilizedBody &torso = body.mobod[nao::v6::kTorso];
+    if (s.getTime() >= push_until) {
+      if (push_until >= 0)
+        pushes.clearAllBodyForces(s), push_until = -1;
+      return;
+    }
+    system.realize(s, Stage::Position);
+    const Vec3 x = torso.getBodyRotation(s).x();
+    const double h = std::atan2(x[1], x[0]);
+    const Vec3 f(push_forward * std::cos(h) - push_left * std::sin(h),
+                 push_forward * std::sin(h) + push_left * std::cos(h), 0);
+    pushes.setOneBodyForce(s, torso, SpatialVec(Vec3(0), f));
   }
 
   enum class HeadMode { velocity, target, joints } head_mode = HeadMode::velocity;
@@ -161,6 +178,23 @@ double NaoWorld::total_mass() const {
   return impl_->body.mass(s);
 }
 
+void NaoWorld::push(double forward, double left, double duration) {
+  Impl &w = *impl_;
+  if (!std::isfinite(forward) || !std::isfinite(left) || !std::isfinite(duration)) {
+    ++w.clamped;
+    return;
+  }
+  w.push_forward = forward, w.push_left = left;
+  w.push_until = time() + clampc(duration, 0, 1, w.clamped);
+}
+
+bool NaoWorld::torso_on_ground() const {
+  const State &s = impl_->integ->getState();
+  impl_->system.realize(s, Stage::Position);
+  const GroundContact &g = *impl_->body.ground;
+  return g.touches(s, int(nao::v6::kTorso)) || g.touches(s, int(nao::v6::kHead));
+}
+
 void NaoWorld::set_walk(double, double, double) {} // no walking engine drives the legs yet
 
 void NaoWorld::set_head_velocity(double yaw_rate, double pitch_rate) {
@@ -194,6 +228,7 @@ void NaoWorld::advance_to(double t) {
     if (k != w.last_cycle && now >= k * nao::kCycle - 1e-9) {
       w.cycle();
       w.last_cycle = k;
+      w.push_cycle(w.integ->updAdvancedState());
       w.integ->updAdvancedState().invalidateAllCacheAtOrAbove(Stage::Dynamics);
     }
     w.ts->stepTo(std::min(t, double(k + 1) * nao::kCycle));

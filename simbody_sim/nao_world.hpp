@@ -40,6 +40,10 @@ public:
   double torso_height() const;        // the torso frame's origin over the ground, m
   double right_hip_yaw_pitch() const; // rad: the joint LHipYawPitch's motor drives too
   double total_mass() const;          // kg, as the multibody system has it
+  // A push: force (N) on the torso's origin for duration s from the next cycle on, horizontal, in
+  // the torso's heading frame (forward, left). Its impulse is force times duration.
+  void push(double forward, double left, double duration);
+  bool torso_on_ground() const; // the torso or the head touches the ground: the fall's impact
 
   // Plant. set_walk does nothing: nothing walks until a walking engine drives the joints.
   void set_walk(double fx, double fy, double fw) override;

@@ -113,6 +113,10 @@ void Robot::declare_joints() {
   cycle_ = decl(nao::kJointCycle, Type::int64);
   joint_cmd_ = {decl(nao::kJointCommand, Type::vector)};
   joint_stiff_ = {decl(nao::kJointStiffness, Type::vector)};
+  // Ground truth and a hand for tests: sim/push [forward N, left N, duration s] pushes the torso
+  // (each write once); sim/torso_down is the sim time the torso or head first touched the ground.
+  push_ = {decl("sim/push", Type::vector)};
+  torso_down_ = decl("sim/torso_down", Type::float64);
 }
 
 void Robot::publish_joints() {
@@ -130,6 +134,21 @@ void Robot::publish_joints() {
   put(fsr_l_, std::vector<double>(f.begin(), f.begin() + 4));
   put(fsr_r_, std::vector<double>(f.begin() + 4, f.end()));
   put(cycle_, std::int64_t(cycle_count_++));
+  if (traj_ && traj_->wants_joints()) {
+    std::vector<double> row = vec(q);
+    const auto c = nao_->joint_commands();
+    row.insert(row.end(), c.begin(), c.end());
+    row.insert(row.end(), m.angles.begin(), m.angles.end());
+    row.insert(row.end(), m.gyroscope.begin(), m.gyroscope.end());
+    row.insert(row.end(), m.accelerometer.begin(), m.accelerometer.end());
+    row.insert(row.end(), f.begin(), f.end());
+    row.push_back(nao_->torso_height());
+    traj_->joints_row(nao_->time(), row);
+  }
+  if (!torso_down_seen_ && nao_->torso_on_ground()) {
+    torso_down_seen_ = true;
+    put(torso_down_, nao_->time());
+  }
 }
 
 // The world as it is at t.
@@ -219,9 +238,17 @@ void Robot::take_commands() {
     plant_->set_walk(v[0], v[1], v[2]);
     walk_stopped_ = false;
   }
-  if (nao_) // the head is the Head's while it commands it (fb/nao/joints.hpp)
+  if (nao_) { // the head is the Head's while it commands it (fb/nao/joints.hpp)
     take_joint_commands(!stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) ||
                         !stale(pitch_t_.h));
+    if (fresh(push_)) {
+      auto v = std::get<std::vector<double>>(bb_.read(push_.h)->value);
+      if (v.size() == 3)
+        nao_->push(v[0], v[1], v[2]);
+      else
+        nao_->count_refused();
+    }
+  }
   bool yv = fresh(yaw_v_), pv = fresh(pitch_v_), yt = fresh(yaw_t_), pt = fresh(pitch_t_);
   if (head_by_velocity_ && stale(yaw_v_.h) && stale(pitch_v_.h)) {
     plant_->set_head_velocity(0, 0);

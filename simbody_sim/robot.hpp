@@ -88,7 +88,9 @@ private:
   Look look_;
   const std::uint64_t stale_ns_;
   Handle image_, yaw_pos_, pitch_pos_, odo_, synchro_, active_cam_, resolution_, fps_, colorspace_;
-  In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_, joint_cmd_, joint_stiff_;
+  In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_, joint_cmd_, joint_stiff_, push_;
+  Handle torso_down_; // sim/torso_down: when the torso first touched the ground, s
+  bool torso_down_seen_ = false;
   Handle joint_pos_, joint_current_, gyro_, accel_, angles_, fsr_l_, fsr_r_, cycle_;
   std::array<Handle, nao::v6::kJoints> joint_each_{};
   bool joints_stopped_ = true;

@@ -27,7 +27,12 @@ class Session {
 public:
   Session(const SessionOptions &o, Blackboard &bb, const Scenario &sc,
           const std::vector<std::pair<std::string, Scenario>> &others)
-      : o_(o), bb_(bb), duration_(sc.duration), traj_(o.csv) {
+      : o_(o), bb_(bb), duration_(sc.duration), traj_(o.csv, o.joints_csv) {
+    if (!traj_.failed().empty()) {
+      std::fprintf(stderr, "fb-sim: %s: cannot write there (expected a writable file path)\n",
+                   traj_.failed().c_str());
+      throw Failed{1};
+    }
     RobotOptions ro{"", o.no_camera, o.command_timeout};
     robots_.push_back(std::make_unique<Robot>(ro, bb, sc, &traj_));
     for (auto &[ns, osc] : others) {

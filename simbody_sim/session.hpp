@@ -14,7 +14,8 @@ namespace fb::sim {
 
 struct SessionOptions {
   std::string bb_name, scenario, csv, png;
-  std::string model; // "planar" or "nao": overrides the scenario's
+  std::string joints_csv; // the articulated Nao's joints, IMU and FSRs every cycle ("": none)
+  std::string model;      // "planar" or "nao": overrides the scenario's
   // "VAR=VALUE" each: stop once every one of those string variables holds its value ...
   std::vector<std::string> until;
   double hold = 0;       // ... and they have held them this many seconds without a break

@@ -2,17 +2,41 @@
 
 #include "png.hpp"
 
+#include "fb/nao/nao_v6.hpp"
+
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
 namespace fb::sim {
 
-Trajectory::Trajectory(const std::string &csv) {
+Trajectory::Trajectory(const std::string &csv, const std::string &joints_csv) {
+  if (!joints_csv.empty()) {
+    joints_.open(joints_csv);
+    if (!joints_)
+      failed_ = joints_csv;
+    joints_ << "t";
+    for (const char *what : {"q_", "cmd_"})
+      for (const auto &j : nao::v6::kJointSpecs)
+        joints_ << "," << what << j.name;
+    joints_ << ",imu_roll,imu_pitch,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z";
+    for (const char *f : {"l_fl", "l_fr", "l_rl", "l_rr", "r_fl", "r_fr", "r_rl", "r_rr"})
+      joints_ << ",fsr_" << f;
+    joints_ << ",torso_height\n";
+  }
   if (csv.empty())
     return;
   csv_.open(csv);
+  if (!csv_)
+    failed_ = csv;
   csv_ << "t,robot_x,robot_y,robot_theta,head_yaw,head_pitch,ball_x,ball_y,ball_distance,ball_"
           "bearing\n";
+}
+
+void Trajectory::joints_row(double t, const std::vector<double> &values) {
+  joints_ << t;
+  for (double v : values)
+    joints_ << "," << v;
+  joints_ << "\n";
 }
 
 void Trajectory::row(double t, double rx, double ry, double rtheta, double yaw, double pitch,

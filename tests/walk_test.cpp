@@ -93,7 +93,8 @@ TEST(Gait, AtZeroItStandsInTheStandingPosture) {
 }
 
 // The body's speed from the feet: the supporting sole moves back under the torso as fast as the
-// torso goes forward over it.
+// torso goes forward over it; the legs are asked the speed times the stride's calibration (what
+// the soles' slip takes back, in fb-sim).
 TEST(Gait, WalksAtTheCommandedSpeedStopsWithinTwoSecondsAndNeverCrossesItsFeet) {
   for (auto target : std::vector<std::array<double, 3>>{
            {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0.6, -0.5, 0.4}, {-0.5, 0, 0}}) {
@@ -127,9 +128,10 @@ TEST(Gait, WalksAtTheCommandedSpeedStopsWithinTwoSecondsAndNeverCrossesItsFeet) 
     const GaitParams p;
     const double t = (n - n / 2 - 1) * dt;
     // The sway moves the feet sideways and back within each step: over whole seconds it cancels.
-    EXPECT_NEAR(x / t, target[0] * p.max_vx, 0.15 * p.max_vx + 0.01) << target[0];
-    EXPECT_NEAR(y / t, target[1] * p.max_vy, 0.15 * p.max_vy + 0.01) << target[1];
-    EXPECT_NEAR(yaw / t, target[2] * p.max_w, 0.15 * p.max_w + 0.02) << target[2];
+    const double sx = target[0] > 0 ? p.stride_forward : p.stride_backward;
+    EXPECT_NEAR(x / t, target[0] * p.max_vx * sx, 0.15 * p.max_vx + 0.01) << target[0];
+    EXPECT_NEAR(y / t, target[1] * p.max_vy * p.stride_side, 0.15 * p.max_vy + 0.01) << target[1];
+    EXPECT_NEAR(yaw / t, target[2] * p.max_w * p.stride_turn, 0.15 * p.max_w + 0.02) << target[2];
     int k = 0;
     while (!g.standing() && k < int(2 / dt))
       g.step(dt, {0, 0, 0}), ++k;

@@ -16,6 +16,7 @@ struct RunSetup {
   double vx = 0, vy = 0;          // the ball's initial velocity in the robot's frame, m/s
   bool noisy = false;
   std::string camera = "v3", field = "spl";
+  std::string model = "planar"; // the scenario's own (fb-eval --model overrides it)
   bool rolling() const { return vx != 0 || vy != 0; }
 };
 
@@ -30,6 +31,8 @@ struct Run {
   double distance = 0, bearing = 0; // at the end, m / rad
   double wall = 0;                  // s: fb-launch to the end
   std::int64_t overlap = 0, violations = 0;
+  bool fell = false;      // the articulated Nao's walk saw a fall (Motion/fallen): never a success
+  std::int64_t steps = 0; // the articulated Nao's steps (Walk/steps)
   std::string error;
 };
 
@@ -55,7 +58,8 @@ struct RunOptions {
   std::string trace_dir; // "": no trace; else NAME.csv and NAME.png from fb-sim
   double limit_s = 60;   // the STOP must begin by then
   double hold_s = 2;     // ... and hold this long
-  std::string model;     // fb-sim --model: "" the scenario's (planar unless it says), or "nao"
+  std::string model;     // fb-sim --model: "" the scenario's (planar unless it says), or "nao" (and
+                         // then the walking engine fb-walk joins the tree, a root of its own)
 };
 // One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
 // FollowBall/state=STOP --hold) and the verdict.

@@ -30,8 +30,8 @@ const char *jbool(bool b) {
 }
 
 struct Summary {
-  int ok = 0;
-  std::int64_t overlap = 0, violations = 0;
+  int ok = 0, falls = 0;
+  std::int64_t overlap = 0, violations = 0, steps = 0;
   std::vector<double> times, ratios, rtfs;
 };
 
@@ -39,6 +39,8 @@ Summary summarise(const std::vector<const Run *> &runs) {
   Summary m;
   for (const Run *r : runs) {
     m.ok += r->success;
+    m.falls += r->fell;
+    m.steps += r->steps;
     m.overlap += r->overlap;
     m.violations += r->violations;
     if (r->wall > 0)
@@ -111,8 +113,9 @@ std::string run_json(const Run &r) {
          ", \"rolling\": " + jbool(s.rolling()) +
          ", \"ball_speed_mps\": " + jnum(std::hypot(s.vx, s.vy)) +
          ", \"noise\": " + jbool(s.noisy) + ", \"camera\": \"" + s.camera + "\", \"field\": \"" +
-         s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) + ", \"error\": \"" +
-         r.error + "\"}";
+         s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) +
+         ", \"fell\": " + jbool(r.fell) + ", \"steps\": " + std::to_string(r.steps) +
+         ", \"error\": \"" + r.error + "\"}";
 }
 
 } // namespace
@@ -135,6 +138,8 @@ std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profi
                    ",\n  \"rtf_p50\": " + jnum(pct(m.rtfs, 0.5)) +
                    ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(m.overlap) +
                    ",\n  \"head_limit_violations\": " + std::to_string(m.violations) +
+                   ",\n  \"falls\": " + std::to_string(m.falls) +
+                   ",\n  \"steps\": " + std::to_string(m.steps) +
                    ",\n  \"seed\": " + std::to_string(seed) + ",\n  \"categories\": [\n" +
                    categories_json(runs) + "\n  ],\n  \"per_run\": [\n";
   for (std::size_t i = 0; i < runs.size(); ++i)
@@ -172,11 +177,11 @@ std::string progress_line(const Run &r, std::size_t i, std::size_t n) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "fb-eval: [%zu/%zu] %-12s %s t=%5.1fs (oracle %5.1fs) d=%.3fm bearing=%+5.1fdeg "
-                "| from %.2fm %+4.0fdeg%s %s %s%s",
+                "| from %.2fm %+4.0fdeg%s %s %s%s%s",
                 i + 1, n, r.name.c_str(), r.success ? "ok  " : "FAIL", r.time, r.oracle, r.distance,
                 r.bearing * 180 / M_PI, s.dist0, s.bearing0 * 180 / M_PI,
                 s.rolling() ? " rolling" : "", s.camera.c_str(), s.field.c_str(),
-                r.error.empty() ? "" : (" (" + r.error + ")").c_str());
+                r.fell ? " FELL" : "", r.error.empty() ? "" : (" (" + r.error + ")").c_str());
   return buf;
 }
 

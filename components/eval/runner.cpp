@@ -62,6 +62,13 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   c.procs.push_back(judge);
   for (auto &s : launch::followball_components())
     c.procs.push_back(s);
+  const std::string model = o.model.empty() ? r.setup.model : o.model;
+  if (model == "nao") { // the legs' walking engine: Walk/target to joints
+    launch::Spec walk;
+    walk.name = "Walk", walk.binary = "fb-walk";
+    c.procs.push_back(walk);
+    c.roots.push_back("Walk");
+  }
   launch::Spec sim;
   sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
   sim.args = {"--scenario", r.scenario,
@@ -73,6 +80,8 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   if (!o.trace_dir.empty()) {
     std::string stem = o.trace_dir + "/" + trace_stem(r);
     sim.args.insert(sim.args.end(), {"--csv", stem + ".csv", "--png", stem + ".png"});
+    if (model == "nao")
+      sim.args.insert(sim.args.end(), {"--joints-csv", stem + ".joints.csv"});
   }
   c.procs.push_back(sim);
   std::ofstream(file) << launch::write_launch(c);
@@ -87,6 +96,9 @@ void judge(Run &r, Blackboard &bb, const RunOptions &o) {
   r.bearing = num(bb, "sim/ball_bearing");
   r.overlap = std::int64_t(num(bb, "Judge/overlap_cycles"));
   r.violations = std::int64_t(num(bb, "Judge/head_limit_violations"));
+  auto fell = bb.get("Motion/fallen");
+  r.fell = fell && fell->seq && std::get_if<bool>(&fell->value) && std::get<bool>(fell->value);
+  r.steps = std::max<std::int64_t>(0, std::int64_t(num(bb, "Walk/steps")));
   auto st = bb.get("FollowBall/state");
   r.stopped = st && st->seq && fb::to_string(st->value) == "STOP";
   auto at = bb.get("sim/until_at");
@@ -96,7 +108,7 @@ void judge(Run &r, Blackboard &bb, const RunOptions &o) {
   constexpr double kDist = 0.25, kBearing = 10 * M_PI / 180;
   auto there = [&](double d, double b) { return d <= kDist && std::abs(b) <= kBearing; };
   bool held = r.time - (*v)[0] + 1e-6 >= o.hold_s;
-  r.success = held && (*v)[0] <= o.limit_s + 1e-9 && there((*v)[1], (*v)[2]) &&
+  r.success = !r.fell && held && (*v)[0] <= o.limit_s + 1e-9 && there((*v)[1], (*v)[2]) &&
               there(r.distance, r.bearing);
   if (r.success)
     r.time = (*v)[0];

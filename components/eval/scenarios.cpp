@@ -134,6 +134,7 @@ std::optional<Run> file_run(const std::string &file) {
     set_velocity(s, th, w.ball_velocity[0], w.ball_velocity[1]);
     s.noisy = sc.noise > 0;
     s.camera = sc.camera, s.field = sc.field;
+    s.model = fb::sim::model_name(w.model);
   }
   r.oracle = oracle_s(r.setup);
   return r;

@@ -36,6 +36,8 @@ public:
     odo_ = {0, 0, 0};
     have_support_ = false;
     heading_error_ = 0;
+    steps_written_ = 0;
+    steps_out_.write(std::int64_t(0));
     fallen_out_.write(false);
     return {};
   }
@@ -77,6 +79,8 @@ public:
     command_.write(std::vector<double>(cmd.begin(), cmd.end()));
     stiffness_.write(std::vector<double>(nao::v6::kJoints, stiffness_p_));
     odometry(st);
+    if (gait_.steps() != steps_written_)
+      steps_out_.write(std::int64_t(steps_written_ = gait_.steps()));
   }
   void on_deactivate() override {
     command_.write(std::vector<double>(nao::kStandPosture.begin(), nao::kStandPosture.end()));
@@ -87,6 +91,8 @@ private:
     walk::GaitParams p;
     p.period = period_, p.lift = lift_, p.sway = sway_;
     p.max_vx = max_vx_, p.max_vy = max_vy_, p.max_w = max_w_;
+    p.stride_forward = stride_forward_, p.stride_backward = stride_backward_;
+    p.stride_side = stride_side_, p.stride_turn = stride_turn_;
     return p;
   }
   static LegAngles stand_leg() { return {0, 0, -0.45, 0.7, -0.35, 0}; }
@@ -147,6 +153,8 @@ private:
     Eigen::Isometry3d sole = walk::sole_pose(s, m);
     if (have_support_ && s == support_side_) {
       Eigen::Vector3d d = sole.translation() - last_sole_.translation();
+      if (d.x() < 0) // the torso went ahead: the soles slip that way (measured in fb-sim)
+        d.x() *= odometry_forward_;
       double dyaw = std::atan2(sole.linear()(1, 0), sole.linear()(0, 0)) -
                     std::atan2(last_sole_.linear()(1, 0), last_sole_.linear()(0, 0));
       double c = std::cos(odo_[2]), sn = std::sin(odo_[2]);
@@ -167,13 +175,24 @@ private:
   Output<std::vector<double>> stiffness_{this, nao::kJointStiffness, "25, 0..1"};
   Output<std::vector<double>> odometry_out_{this, nao::kWalkOdometry,
                                             "[x m, y m, theta rad] since activation, the legs'"};
-  Output<bool> fallen_out_{this, "Motion/fallen", "the body fell: soft, and walks no more"};
+  Output<std::int64_t> steps_out_{this, "Walk/steps", "steps made since activation"};
+  Output<bool> fallen_out_{this, nao::kMotionFallen, "the body fell: soft, and walks no more"};
   Param<double> period_{this, "period", {kGait.period, 0.2, 1.0}, "s, one step"};
   Param<double> lift_{this, "lift", {kGait.lift, 0, 0.05}, "m, the swinging sole's highest"};
   Param<double> sway_{this, "sway", {kGait.sway, 0, 0.05}, "m, the torso over the supporting foot"};
   Param<double> max_vx_{this, "max_vx", {kGait.max_vx, 0, 0.4}, "m/s forward at Walk/target 1"};
   Param<double> max_vy_{this, "max_vy", {kGait.max_vy, 0, 0.2}, "m/s sideways at Walk/target 1"};
   Param<double> max_w_{this, "max_w", {kGait.max_w, 0, 2}, "rad/s turning at Walk/target 1"};
+  Param<double> stride_forward_{
+      this, "stride_forward", {kGait.stride_forward, 0.5, 2}, "step length over v T, ahead"};
+  Param<double> stride_backward_{
+      this, "stride_backward", {kGait.stride_backward, 0.5, 2}, "step length over v T, back"};
+  Param<double> stride_side_{
+      this, "stride_side", {kGait.stride_side, 0.5, 2}, "step length over v T, sideways"};
+  Param<double> stride_turn_{
+      this, "stride_turn", {kGait.stride_turn, 0.5, 2}, "step's turn over w T"};
+  Param<double> odometry_forward_{
+      this, "odometry_forward", {0.87, 0.5, 1.5}, "ground over legs' motion, ahead (slip)"};
   Param<double> gyro_pitch_{this, "gyro_pitch", {0.05, -1, 1}, "ankle pitch per rad/s of pitch"};
   Param<double> gyro_roll_{this, "gyro_roll", {0.05, -1, 1}, "ankle roll per rad/s of roll"};
   Param<double> heading_gain_{
@@ -184,6 +203,7 @@ private:
   walk::Gait gait_;
   LegAngles seed_l_ = stand_leg(), seed_r_ = stand_leg();
   bool fallen_ = false, have_support_ = false;
+  long steps_written_ = 0;
   double last_t_ = 0, heading_error_ = 0; // rad: asked for minus measured, integrated
   std::vector<double> odo_{0, 0, 0};
   Eigen::Isometry3d last_sole_ = Eigen::Isometry3d::Identity();

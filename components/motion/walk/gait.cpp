@@ -38,15 +38,21 @@ Eigen::Isometry3d Gait::stand_sole(Side s) {
 
 void Gait::start_step(const std::array<double, 3> &cmd) {
   const double lim[3] = {p_.max_dv, p_.max_dv, p_.max_dw};
-  for (int i = 0; i < 3; ++i)
-    speed_[i] += std::clamp(cmd[i] - speed_[i], -lim[i], lim[i]);
+  for (int i = 0; i < 3; ++i) {
+    // Slowing down (towards zero, not past it) may go twice as fast: a stop ends in time.
+    const bool slower = std::abs(cmd[i]) < std::abs(speed_[i]) && cmd[i] * speed_[i] >= 0;
+    const double l = slower ? 2 * lim[i] : lim[i];
+    speed_[i] += std::clamp(cmd[i] - speed_[i], -l, l);
+  }
   const bool left_swings = support_ == Stance::Support::right;
   Foot &swing = left_swings ? left_ : right_, &support = left_swings ? right_ : left_;
-  const double T = p_.period, dx = speed_[0] * T, dw = speed_[2] * T;
+  const double T = p_.period,
+               dx = speed_[0] * T * (speed_[0] > 0 ? p_.stride_forward : p_.stride_backward),
+               dw = speed_[2] * T * p_.stride_turn;
   // Sideways, only the foot on the side of the motion steps out (the feet never cross): the
   // torso moves 2 vy T in those steps and nothing in the others.
   const bool outward = (speed_[1] > 0) == left_swings && speed_[1] != 0;
-  const double dy = outward ? 2 * speed_[1] * T : 0;
+  const double dy = outward ? 2 * speed_[1] * T * p_.stride_side : 0;
   swing_from_ = swing, support_from_ = support;
   // Ahead and turning, the feet end each step symmetric about the torso (a first step from
   // standing is a half step, and so is the last): their yaws are opposite at every instant, as
@@ -58,8 +64,15 @@ void Gait::start_step(const std::array<double, 3> &cmd) {
 Stance Gait::step(double dt, const std::array<double, 3> &target) {
   std::array<double, 3> cmd{};
   const double max[3] = {p_.max_vx, p_.max_vy, p_.max_w};
+  // A mix asks at most what one axis may alone: the fractions' vector is cut to length 1 (the
+  // step's ellipsoid, as B-Human and rUNSWift bound it), so full ahead, aside and turning at once
+  // is a step the legs can make.
+  double f[3], norm = 0;
   for (int i = 0; i < 3; ++i)
-    cmd[i] = std::clamp(std::isfinite(target[i]) ? target[i] : 0.0, -1.0, 1.0) * max[i];
+    f[i] = std::clamp(std::isfinite(target[i]) ? target[i] : 0.0, -1.0, 1.0), norm += f[i] * f[i];
+  norm = std::max(1.0, std::sqrt(norm));
+  for (int i = 0; i < 3; ++i)
+    cmd[i] = f[i] / norm * max[i];
   const bool still = cmd[0] == 0 && cmd[1] == 0 && cmd[2] == 0;
   if (standing_) {
     if (still)
@@ -72,6 +85,7 @@ Stance Gait::step(double dt, const std::array<double, 3> &target) {
   }
   phase_ += dt / p_.period;
   if (phase_ >= 1) {
+    ++steps_;
     (support_ == Stance::Support::right ? left_ : right_) = swing_to_;
     (support_ == Stance::Support::right ? right_ : left_) = support_to_;
     auto aligned = [](const Foot &f) {

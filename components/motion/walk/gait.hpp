@@ -17,10 +17,13 @@ struct GaitParams {
   double period = 0.35; // s, one step
   double lift = 0.03;   // m, the swinging sole's highest (1.8 cm dragged it: half the speed)
   double sway = 0.022;  // m, the torso over the supporting foot
-  double max_vx = 0.25, max_vy = 0.06; // m/s at a target of 1
+  double max_vx = 0.18, max_vy = 0.06; // m/s at a target of 1 (measured in fb-sim: 0.177, 0.058)
   double max_w = 1.0;                  // rad/s at a target of 1
   double max_dv = 0.05, max_dw = 0.3;  // change of a step's speed from the last, m/s, rad/s
   double lean = 0.0;                   // m: the torso ahead of the feet's middle
+  // The steps' lengths over what the speed asks (v T): the soles slip and the servos lag, so the
+  // body makes less than its legs are asked; measured in fb-sim against ground truth.
+  double stride_forward = 1.4, stride_backward = 1.0, stride_side = 1.15, stride_turn = 1.3;
 };
 
 // The soles' poses in the torso frame, and which foot carries the body (none: both, standing).
@@ -36,6 +39,7 @@ public:
   // dt s later, with the target [vx, vy, wtheta] in [-1, 1] each (clamped).
   Stance step(double dt, const std::array<double, 3> &target);
   bool standing() const { return standing_; }
+  long steps() const { return steps_; } // steps completed since construction
   const GaitParams &params() const { return p_; }
   // Where a sole stands in the standing posture (the torso frame): the height the walk keeps.
   static Eigen::Isometry3d stand_sole(Side s);
@@ -49,6 +53,7 @@ private:
 
   GaitParams p_;
   bool standing_ = true;
+  long steps_ = 0;
   Stance::Support support_ = Stance::Support::both;
   double phase_ = 0;
   std::array<double, 3> speed_{}; // of the step under way, m/s and rad/s

@@ -46,6 +46,8 @@ inline constexpr std::string_view kImuAngles = "IMU/angles";
 inline constexpr std::string_view kFsrLeft = "FSR/left";
 inline constexpr std::string_view kFsrRight = "FSR/right";
 inline constexpr std::string_view kJointCycle = "Joints/cycle";
+// The walk's state the behaviour sees: true from a fall on (soft, protective, walks no more).
+inline constexpr std::string_view kMotionFallen = "Motion/fallen";
 
 // LoLA's cycle: one sensor packet and one command packet every 12 ms.
 inline constexpr double kCycle = 0.012;
