@@ -54,17 +54,17 @@ public:
       return protect();
     std::vector<double> target = target_.value_or({});
     target.resize(3, 0.0);
-    // Heading hold: the heading the gyroscope measures against the one the turn asked for (their
-    // difference integrated, at most 0.5 rad) steers the steps: the soles slip in yaw, and a
-    // straight walk would otherwise curve, a turn fall short.
+    // Heading hold, walking straight: the heading the gyroscope measures (its rate integrated, at
+    // most 0.5 rad) steers the steps back, or the soles' slip in yaw would curve the path. Not
+    // while a turn is asked: that loop is the commander's (Turn's P-loop over the ball's
+    // bearing), and an integrator inside it would add lag and overshoot to it.
     auto gyro = gyro_.value_or({});
-    const double want = std::clamp(target[2], -1.0, 1.0) * max_w_;
-    const bool asked = target[0] != 0 || target[1] != 0 || target[2] != 0;
-    if (!asked) // standing is standing: no turn to hold
+    const bool straight = (target[0] != 0 || target[1] != 0) && target[2] == 0;
+    if (!straight)
       heading_error_ = 0;
     else if (gyro.size() >= 3 && std::isfinite(gyro[2]))
-      heading_error_ = std::clamp(heading_error_ + (want - gyro[2]) * dt, -0.5, 0.5);
-    if (asked && max_w_ > 0)
+      heading_error_ = std::clamp(heading_error_ - gyro[2] * dt, -0.5, 0.5);
+    if (straight && max_w_ > 0)
       target[2] += heading_gain_ * heading_error_ / max_w_;
     walk::Stance st = gait_.step(dt, {target[0], target[1], target[2]});
     auto ql = walk::solve_leg(Side::left, st.left, seed_l_);

@@ -36,29 +36,44 @@ Eigen::Isometry3d Gait::stand_sole(Side s) {
   return s == Side::left ? left : right; // computed once: every cycle places both soles from it
 }
 
+namespace {
+// One axis's speed towards its command by at most lim; slowing down (towards zero, not past it)
+// twice as fast: a stop ends in time.
+void approach(double &speed, double cmd, double lim) {
+  const bool slower = std::abs(cmd) < std::abs(speed) && cmd * speed >= 0;
+  const double l = slower ? 2 * lim : lim;
+  speed += std::clamp(cmd - speed, -l, l);
+}
+} // namespace
+
 void Gait::start_step(const std::array<double, 3> &cmd) {
-  const double lim[3] = {p_.max_dv, p_.max_dv, p_.max_dw};
-  for (int i = 0; i < 3; ++i) {
-    // Slowing down (towards zero, not past it) may go twice as fast: a stop ends in time.
-    const bool slower = std::abs(cmd[i]) < std::abs(speed_[i]) && cmd[i] * speed_[i] >= 0;
-    const double l = slower ? 2 * lim[i] : lim[i];
-    speed_[i] += std::clamp(cmd[i] - speed_[i], -l, l);
-  }
+  for (int i = 0; i < 2; ++i) // the turn changes every cycle (step())
+    approach(speed_[i], cmd[i], p_.max_dv);
   const bool left_swings = support_ == Stance::Support::right;
   Foot &swing = left_swings ? left_ : right_, &support = left_swings ? right_ : left_;
   const double T = p_.period,
-               dx = speed_[0] * T * (speed_[0] > 0 ? p_.stride_forward : p_.stride_backward),
-               dw = speed_[2] * T * p_.stride_turn;
+               dx = speed_[0] * T * (speed_[0] > 0 ? p_.stride_forward : p_.stride_backward);
   // Sideways, only the foot on the side of the motion steps out (the feet never cross): the
   // torso moves 2 vy T in those steps and nothing in the others.
   const bool outward = (speed_[1] > 0) == left_swings && speed_[1] != 0;
   const double dy = outward ? 2 * speed_[1] * T * p_.stride_side : 0;
   swing_from_ = swing, support_from_ = support;
-  // Ahead and turning, the feet end each step symmetric about the torso (a first step from
-  // standing is a half step, and so is the last): their yaws are opposite at every instant, as
-  // the one motor of both hips' yaw-pitch joints can only make them.
-  support_to_ = {-dx / 2, support.y - dy, -dw / 2};
-  swing_to_ = {dx / 2, 0, dw / 2};
+  // Ahead, the feet end each step symmetric about the torso (a first step from standing is a
+  // half step, and so is the last).
+  support_to_ = {-dx / 2, support.y - dy, 0};
+  swing_to_ = {dx / 2, 0, 0};
+}
+
+// Turning, the feet's yaws are opposite at every instant (the one motor of both hips' yaw-pitch
+// joints can only make them so), and the supporting foot's heads for -w T / 2 by the step's end,
+// from where it is, at the turn asked now: a new turn takes effect within the cycle, not at the
+// next step (the commander's loop, Turn's, would oscillate on a step's delay), and each step
+// still ends symmetric, so no offset is carried from step to step.
+void Gait::turn(double dt, double cmd) {
+  approach(speed_[2], cmd, p_.max_dw * dt / p_.period);
+  const double end = -speed_[2] * p_.period * p_.stride_turn / 2,
+               left_s = std::max(dt, (1 - phase_) * p_.period);
+  yaw_ += (end - yaw_) * std::min(1.0, dt / left_s);
 }
 
 Stance Gait::step(double dt, const std::array<double, 3> &target) {
@@ -84,20 +99,20 @@ Stance Gait::step(double dt, const std::array<double, 3> &target) {
     start_step(cmd);
   }
   phase_ += dt / p_.period;
+  turn(dt, cmd[2]);
   if (phase_ >= 1) {
     ++steps_;
     (support_ == Stance::Support::right ? left_ : right_) = swing_to_;
     (support_ == Stance::Support::right ? right_ : left_) = support_to_;
-    auto aligned = [](const Foot &f) {
-      return std::abs(f.x) < 1e-4 && std::abs(f.y) < 1e-4 && std::abs(f.yaw) < 1e-4;
-    };
-    if (still && aligned(left_) && aligned(right_)) {
-      standing_ = true, support_ = Stance::Support::both, phase_ = 0, speed_ = {};
+    auto aligned = [](const Foot &f) { return std::abs(f.x) < 1e-4 && std::abs(f.y) < 1e-4; };
+    if (still && aligned(left_) && aligned(right_) && std::abs(yaw_) < 1e-4) {
+      standing_ = true, support_ = Stance::Support::both, phase_ = 0, speed_ = {}, yaw_ = 0;
       left_ = right_ = {};
       return pose();
     }
     phase_ = std::min(phase_ - 1, 0.99);
     support_ = support_ == Stance::Support::right ? Stance::Support::left : Stance::Support::right;
+    yaw_ = -yaw_; // the swinging foot's yaw: it carries the body now
     start_step(cmd);
   }
   const double s = smooth(phase_);
@@ -107,8 +122,8 @@ Stance Gait::step(double dt, const std::array<double, 3> &target) {
   Foot &swing = support_ == Stance::Support::right ? left_ : right_;
   Foot &support = support_ == Stance::Support::right ? right_ : left_;
   swing = lerp(swing_from_, swing_to_, s);
-  swing.yaw = -lerp(support_from_, support_to_, phase_).yaw; // one motor turns both hips
   support = lerp(support_from_, support_to_, phase_); // under a torso moving at a steady speed
+  support.yaw = yaw_, swing.yaw = -yaw_;
   return pose();
 }
 

@@ -19,11 +19,11 @@ struct GaitParams {
   double sway = 0.022;  // m, the torso over the supporting foot
   double max_vx = 0.18, max_vy = 0.06; // m/s at a target of 1 (measured in fb-sim: 0.177, 0.058)
   double max_w = 1.0;                  // rad/s at a target of 1
-  double max_dv = 0.05, max_dw = 0.3;  // change of a step's speed from the last, m/s, rad/s
+  double max_dv = 0.05, max_dw = 0.6;  // change of a step's speed from the last, m/s, rad/s
   double lean = 0.0;                   // m: the torso ahead of the feet's middle
   // The steps' lengths over what the speed asks (v T): the soles slip and the servos lag, so the
   // body makes less than its legs are asked; measured in fb-sim against ground truth.
-  double stride_forward = 1.4, stride_backward = 1.0, stride_side = 1.15, stride_turn = 1.3;
+  double stride_forward = 1.4, stride_backward = 1.0, stride_side = 1.15, stride_turn = 1.2;
 };
 
 // The soles' poses in the torso frame, and which foot carries the body (none: both, standing).
@@ -50,6 +50,7 @@ private:
   };
   Stance pose() const;
   void start_step(const std::array<double, 3> &speed);
+  void turn(double dt, double cmd);
 
   GaitParams p_;
   bool standing_ = true;
@@ -57,6 +58,7 @@ private:
   Stance::Support support_ = Stance::Support::both;
   double phase_ = 0;
   std::array<double, 3> speed_{}; // of the step under way, m/s and rad/s
+  double yaw_ = 0;                // the supporting foot's (the swinging one's is -yaw_)
   Foot swing_from_, swing_to_, support_from_, support_to_;
   Foot left_, right_; // now
 };
