@@ -166,8 +166,15 @@ private:
     last_sole_ = sole, support_side_ = s, have_support_ = true;
   }
 
-  Input<std::vector<double>> target_{this, nao::kWalkTarget,
-                                     "[vx, vy, wtheta], fractions of the maxima in [-1, 1]"};
+  // The behaviour's command as its last step left it: the motion layer steps first in a tick, on
+  // the body's sensors, and the behaviour after it reads this tick's odometry (B-Human's motion
+  // thread takes the cognition's request the same way). Ordered, it would close a cycle: Walk
+  // after Turn after FollowBall after Walk (its odometry), and a cycle orders no one.
+  Input<std::vector<double>> target_{this,
+                                     nao::kWalkTarget,
+                                     "[vx, vy, wtheta], fractions of the maxima in [-1, 1]",
+                                     {},
+                                     Flow::feedback};
   Input<std::vector<double>> position_{this, nao::kJointPosition, "25 rad, LoLA's order"};
   Input<std::vector<double>> gyro_{this, nao::kImuGyroscope, "rad/s, x y z"};
   Input<std::vector<double>> angles_{this, nao::kImuAngles, "roll, pitch, rad"};
