@@ -194,20 +194,27 @@ Stats activation_latency(const std::string &bin_dir, const std::string &bb_name,
 
 namespace {
 
+enum class Body { planar, nao_standing, nao_walking };
+
 // One lockstep fb-sim run: its real-time factor as it reports it (0 if it did not).
-double one_sim_rtf(const std::string &bin_dir, double secs, bool camera, bool nao) {
+double one_sim_rtf(const std::string &bin_dir, double secs, bool camera, Body body) {
   FbdProc fbd(bin_dir, {"--clock", "external"});
-  std::optional<Proc> posture;
-  if (nao) { // the joint loop closed through the blackboard: fb-posture at LoLA's 83 Hz
-    posture.emplace(std::vector<std::string>{bin_dir + "/fb-posture", "-b", fbd.name});
-    const std::string act =
-        "'" + bin_dir + "/fbctl' -b " + fbd.name + " activate Posture >/dev/null 2>&1";
+  std::optional<Proc> motion;
+  const bool nao = body != Body::planar;
+  if (nao) { // the joint loop closed through the blackboard at LoLA's 83 Hz
+    const bool walk = body == Body::nao_walking;
+    motion.emplace(
+        std::vector<std::string>{bin_dir + (walk ? "/fb-walk" : "/fb-posture"), "-b", fbd.name});
+    const std::string ctl = "'" + bin_dir + "/fbctl' -b " + fbd.name;
+    if (walk) // ahead and turning: every joint of the legs busy
+      (void)std::system((ctl + " set Walk/target '[1, 0, 0.3]' >/dev/null 2>&1").c_str());
+    const std::string act = ctl + " activate " + (walk ? "Walk" : "Posture") + " >/dev/null 2>&1";
     for (int i = 0; i < 200 && std::system(act.c_str()) != 0; ++i) // until it has registered
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   std::string cmd = "'" + bin_dir + "/fb-sim' -b " + fbd.name + " --lockstep --duration " +
                     std::to_string(secs) + (camera ? "" : " --no-camera") +
-                    (nao ? " --model nao" : "") + " 2>&1";
+                    (nao ? " --model nao --command-timeout 3600" : "") + " 2>&1";
   FILE *f = popen(cmd.c_str(), "r");
   char line[512];
   double rtf = 0, wall = 0, sim = 0;
@@ -227,12 +234,16 @@ double one_sim_rtf(const std::string &bin_dir, double secs, bool camera, bool na
 std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
   std::vector<Stats> out;
   double planar[2] = {0, 0};
-  for (bool nao : {false, true})
+  for (Body body : {Body::planar, Body::nao_standing, Body::nao_walking})
     for (bool camera : {true, false}) {
-      const double rtf = one_sim_rtf(bin_dir, secs, camera, nao);
+      const bool nao = body != Body::planar, walking = body == Body::nao_walking;
+      const double rtf = one_sim_rtf(bin_dir, secs, camera, body);
       Stats s;
       s.case_name = "sim_rtf";
-      s.system = std::string(nao ? "fb-sim-nao" : "fb-sim") + (camera ? "-640x480@30" : "-physics");
+      s.system = std::string(walking ? "fb-sim-nao-walking"
+                             : nao   ? "fb-sim-nao"
+                                     : "fb-sim") +
+                 (camera ? "-640x480@30" : "-physics");
       s.unit = "x";
       s.p50 = s.p90 = s.p99 = s.max = s.mean = rtf;
       s.n = 1;
@@ -246,9 +257,12 @@ std::vector<Stats> sim_rtf(const std::string &bin_dir, double secs) {
       } else {
         char r[160];
         std::snprintf(r, sizeof r,
-                      "; the articulated Nao (--model nao), fb-posture holding it at 83 Hz "
-                      "through the blackboard; %.3f of the planar model's figure; aim >= 5x",
-                      planar[camera ? 0 : 1] > 0 ? rtf / planar[camera ? 0 : 1] : 0.0);
+                      "; the articulated Nao (--model nao), %s at 83 Hz through the blackboard; "
+                      "%.3f of the planar model's figure; aim >= %s",
+                      walking ? "fb-walk walking it (Walk/target [1, 0, 0.3])"
+                              : "fb-posture holding it",
+                      planar[camera ? 0 : 1] > 0 ? rtf / planar[camera ? 0 : 1] : 0.0,
+                      walking ? "1x (real time)" : "5x");
         s.method += r;
       }
       out.push_back(s);

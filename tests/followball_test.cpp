@@ -85,7 +85,10 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("feet_right", "ball = { x = 0.0, y = -0.3 }\n"),
         std::make_pair("seven_m", "robot = { x = -3.5, y = -2.0 }\nball = { x = 3.0, y = 0.5 }\n"),
         std::make_pair("kicked", "ball = { x = 2.0, y = -1.0, vx = 0.0, vy = 0.8 }\n"),
-        std::make_pair("v4_camera", "camera = \"v4\"\nball = { x = 1.5, y = -0.8 }\n")),
+        std::make_pair("v4_camera", "camera = \"v4\"\nball = { x = 1.5, y = -0.8 }\n"),
+        // The articulated Nao (the scenario says so: fb-eval adds the walking engine fb-walk),
+        // the same tree unchanged: off to the left, so it turns, walks and stops on its legs.
+        std::make_pair("nao_model", "model = \"nao\"\nball = { x = 1.2, y = 0.5 }\n")),
     [](auto &i) { return std::string(i.param.first); });
 
 // Two FollowBall trees on one blackboard, no code changed: the first as always, the second

@@ -109,14 +109,13 @@ TEST(Walk, FollowsTheCommandedVelocityWithinFifteenPercentAndCountsItWithTheLegs
   }
 }
 
-// The stress test's short version: a new random target every 0.5-3 s of sim time for 30 s,
-// seeded, each axis within +-0.6 of its maximum: no fall. (Over the whole range the walk falls
-// within about 20 s still: [walk] goes on.)
+// The stress test's short version (scripts/walk-stress runs 30 minutes): a new random target
+// every 0.5-3 s of sim time for 30 s, seeded, each axis over its whole range: no fall.
 TEST(Walk, RandomTargetsForThirtySecondsWithoutAFall) {
   WalkSession s({0, 0, 0});
   Child sim(s.sim(30));
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> axis(-0.6, 0.6), hold(0.5, 3);
+  std::uniform_real_distribution<double> axis(-1, 1), hold(0.5, 3);
   double next = 0;
   std::uint64_t seq = 0;
   ASSERT_TRUE(eventually([&] { return s.bb.find("sim/time_s").ok(); }, 60s));

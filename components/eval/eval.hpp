@@ -33,6 +33,7 @@ struct Run {
   std::int64_t overlap = 0, violations = 0;
   bool fell = false;      // the articulated Nao's walk saw a fall (Motion/fallen): never a success
   std::int64_t steps = 0; // the articulated Nao's steps (Walk/steps)
+  std::string miss;       // why a judged run is no success ("": it is, or it was not judged)
   std::string error;
 };
 

@@ -25,9 +25,9 @@ public:
   void step() override {
     if (active(turn_) && active(go_))
       overlap_out_.write(++overlap_);
-    // rad: the articulated Nao's encoders read a servo's droop under the head's weight at an end
-    // of the range (measured: 0.006 rad past HeadPitch's 0.515 when Head holds it there).
-    constexpr double kSlack = 0.01;
+    // rad: the articulated Nao's head, sweeping at full speed, presses into its compliant end
+    // stops (measured: 0.013 rad past HeadPitch's 0.515, 0.010 past HeadYaw's -2.0857).
+    constexpr double kSlack = 0.02;
     auto y = yaw_.read(), p = pitch_.read(); // never written: not a violation
     bool out =
         (y && (y->value < nao::kHeadYawMin - kSlack || y->value > nao::kHeadYawMax + kSlack)) ||

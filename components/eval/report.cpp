@@ -115,7 +115,7 @@ std::string run_json(const Run &r) {
          ", \"noise\": " + jbool(s.noisy) + ", \"camera\": \"" + s.camera + "\", \"field\": \"" +
          s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) +
          ", \"fell\": " + jbool(r.fell) + ", \"steps\": " + std::to_string(r.steps) +
-         ", \"error\": \"" + r.error + "\"}";
+         ", \"miss\": \"" + r.miss + "\"" + ", \"error\": \"" + r.error + "\"}";
 }
 
 } // namespace
@@ -181,7 +181,8 @@ std::string progress_line(const Run &r, std::size_t i, std::size_t n) {
                 i + 1, n, r.name.c_str(), r.success ? "ok  " : "FAIL", r.time, r.oracle, r.distance,
                 r.bearing * 180 / M_PI, s.dist0, s.bearing0 * 180 / M_PI,
                 s.rolling() ? " rolling" : "", s.camera.c_str(), s.field.c_str(),
-                r.fell ? " FELL" : "", r.error.empty() ? "" : (" (" + r.error + ")").c_str());
+                r.miss.empty() ? "" : (" (" + r.miss + ")").c_str(),
+                r.error.empty() ? "" : (" (" + r.error + ")").c_str());
   return buf;
 }
 

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fcntl.h>
 #include <fstream>
 #include <mutex>
@@ -103,13 +104,25 @@ void judge(Run &r, Blackboard &bb, const RunOptions &o) {
   r.stopped = st && st->seq && fb::to_string(st->value) == "STOP";
   auto at = bb.get("sim/until_at");
   const auto *v = at && at->seq ? std::get_if<std::vector<double>>(&at->value) : nullptr;
-  if (!r.stopped || !v || v->size() < 3)
+  if (!r.stopped || !v || v->size() < 3) {
+    r.miss = r.fell ? "fell" : "no STOP by the end";
     return;
+  }
   constexpr double kDist = 0.25, kBearing = 10 * M_PI / 180;
   auto there = [&](double d, double b) { return d <= kDist && std::abs(b) <= kBearing; };
+  auto off = [](const char *when, double d, double b) {
+    char m[96];
+    std::snprintf(m, sizeof m, "%s %.3f m from the ball, %+.1f deg", when, d, b * 180 / M_PI);
+    return std::string(m);
+  };
   bool held = r.time - (*v)[0] + 1e-6 >= o.hold_s;
-  r.success = !r.fell && held && (*v)[0] <= o.limit_s + 1e-9 && there((*v)[1], (*v)[2]) &&
-              there(r.distance, r.bearing);
+  r.miss = r.fell                          ? "fell"
+           : !held                         ? "STOP did not hold"
+           : (*v)[0] > o.limit_s + 1e-9    ? "STOP after the limit"
+           : !there((*v)[1], (*v)[2])      ? off("STOP began", (*v)[1], (*v)[2])
+           : !there(r.distance, r.bearing) ? off("STOP ended", r.distance, r.bearing)
+                                           : "";
+  r.success = r.miss.empty();
   if (r.success)
     r.time = (*v)[0];
 }

@@ -41,7 +41,7 @@ namespace {
 // twice as fast: a stop ends in time.
 void approach(double &speed, double cmd, double lim) {
   const bool slower = std::abs(cmd) < std::abs(speed) && cmd * speed >= 0;
-  const double l = slower ? 2 * lim : lim;
+  const double l = slower ? 4 * lim : lim;
   speed += std::clamp(cmd - speed, -l, l);
 }
 } // namespace
