@@ -137,3 +137,20 @@ TEST(EvalReport, CategoriesCountTheirRuns) {
   EXPECT_EQ(got["field=2009"], P(1, 1));
   EXPECT_EQ(got.size(), 14u) << j["categories"].dump();
 }
+
+// The articulated Nao's counts: a run that fell is counted in falls (and is no success), the
+// steps summed, and each run says why it missed.
+TEST(EvalReport, FallsStepsAndWhyARunMissed) {
+  std::vector<fb::eval::Run> runs(2);
+  runs[0].name = "a", runs[0].success = true, runs[0].steps = 40, runs[0].time = 3;
+  runs[1].name = "b", runs[1].fell = true, runs[1].steps = 12, runs[1].miss = "fell";
+  auto j = nlohmann::json::parse(results_json(runs, 1, Profile::paper, false));
+  EXPECT_EQ(j["falls"], 1);
+  EXPECT_EQ(j["steps"], 52);
+  EXPECT_EQ(j["successes"], 1);
+  EXPECT_EQ(j["per_run"][0]["miss"], "");
+  EXPECT_EQ(j["per_run"][1]["miss"], "fell");
+  EXPECT_EQ(j["per_run"][1]["fell"], true);
+  EXPECT_EQ(j["per_run"][1]["steps"], 12);
+  EXPECT_NE(fb::eval::progress_line(runs[1], 1, 2).find("(fell)"), std::string::npos);
+}

@@ -186,6 +186,39 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
   EXPECT_EQ(run_sim(unique_name("none"), {"--duration", "1"}, &err), 4);
   EXPECT_NE(run_sim(wall.name(), {"--model", "box", "--duration", "1"}, &err), 0);
   EXPECT_NE(err.find("--model"), std::string::npos) << err;
+  // An output file that cannot be written: one line naming it, exit 1, before anything runs.
+  for (const char *opt : {"--csv", "--joints-csv"}) {
+    EXPECT_EQ(run_sim(fbd.name(), {"--duration", "1", opt, "/nonexistent/dir/out.csv"}, &err), 1)
+        << opt;
+    EXPECT_NE(err.find("/nonexistent/dir/out.csv: cannot write there"), std::string::npos) << err;
+  }
+}
+
+// --joints-csv: a row every 12 ms cycle, the measured and commanded angles of the 25 joints by
+// name, IMU, FSRs and torso height; standing, the torso is about 0.32 m up and both feet carry.
+TEST(FbSim, TheJointsTraceHasEveryCycleByName) {
+  Fbd fbd({"--clock", "external"});
+  ASSERT_TRUE(fbd.ready());
+  std::string out = "/tmp/" + unique_name("joints") + ".csv", err;
+  ASSERT_EQ(run_sim(fbd.name(), {"--model", "nao", "--duration", "1", "--joints-csv", out}, &err),
+            0)
+      << err;
+  std::ifstream in(out);
+  std::string header, line, last;
+  std::getline(in, header);
+  int rows = 0;
+  while (std::getline(in, line))
+    ++rows, last = line;
+  unlink(out.c_str());
+  EXPECT_EQ(header.rfind("t,q_HeadYaw,q_HeadPitch,", 0), 0u) << header;
+  EXPECT_NE(header.find(",cmd_RAnkleRoll,"), std::string::npos) << header;
+  EXPECT_NE(header.find(",fsr_r_rr,torso_height"), std::string::npos) << header;
+  EXPECT_NEAR(rows, 1 / 0.012, 2);
+  const auto cols = std::count(header.begin(), header.end(), ',');
+  EXPECT_EQ(cols, 1 + 2 * 25 + 8 + 8) << header;
+  EXPECT_EQ(std::count(last.begin(), last.end(), ','), cols) << last;
+  const double h = std::stod(last.substr(last.rfind(',') + 1));
+  EXPECT_NEAR(h, 0.32, 0.03) << "torso height";
 }
 
 // The articulated Nao's joint-level contract (fb/nao/joints.hpp) as an operator meets it: fbctl
