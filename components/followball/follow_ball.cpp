@@ -11,6 +11,7 @@
 #include "fb/component.hpp"
 #include "fb/nao/camera.hpp"
 #include "fb/nao/io.hpp"
+#include "fb/nao/joints.hpp"
 #include "follow_ball_fsm.hpp"
 #include "percepts.hpp"
 
@@ -61,8 +62,14 @@ public:
     in.bottom = camera_in_.value_or("top") == "bottom";
     in.head_sweeps = head_sweeps_.value_or(0);
     auto cam = nao::CameraModel::named(model_.value_or("v3"));
-    if (in.seen) { // where on the ground, by the camera model: right at the feet too
-      if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y)) {
+    if (in.seen) {           // where on the ground, by the camera model: right at the feet too
+      nao::HeadGeometry geo; // the torso's tilt, where the body reports one (the articulated Nao)
+      if (auto imu = imu_angles_.value_or({}); imu.size() == 2 && std::isfinite(imu[0]) &&
+                                               std::isfinite(imu[1]) && std::abs(imu[0]) < 0.5 &&
+                                               std::abs(imu[1]) < 0.5)
+        geo.torso_roll = imu[0], geo.torso_pitch = imu[1];
+      if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y, nao::kBallRadius,
+                                     geo)) {
         in.ground_bearing = std::atan2(g->y(), g->x());
         in.ground_dist = g->norm();
       }
@@ -168,6 +175,8 @@ private:
                                    Flow::feedback}; // a child's: read as the last tick left it
   Input<std::string> model_{this, nao::kCameraModel,
                             "v3 / v4: the field of view the bearing is computed with"};
+  Input<std::vector<double>> imu_angles_{this, nao::kImuAngles,
+                                         "the torso's roll, pitch (rad): the cameras tilt with it"};
   Input<std::vector<double>> odometry_{
       this, nao::kWalkOdometry,
       "[x, y, theta]: is the body still turning; has SEARCH turned a full circle"};

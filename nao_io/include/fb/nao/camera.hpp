@@ -46,9 +46,16 @@ struct CameraModel {
   }
 };
 
+inline constexpr double kBallRadius = 0.0325; // m: the SPL ball, 65 mm
+
 // Nao head geometry: neck on the torso, cameras on the head (pitch) link.
 struct HeadGeometry {
-  double neck_height = kNeckHeight;                  // torso origin on the ground plane
+  double neck_height = kNeckHeight; // torso origin on the ground plane
+  // The torso's tilt (IMU/angles: roll, pitch, + forward), about its origin neck_offset below
+  // the neck: a walking Nao leans (0.1 rad standing), and its cameras look down that much more
+  // than the head's pitch says (a ball then seems 3-5 cm further than it is, at the feet).
+  double torso_roll = 0, torso_pitch = 0;
+  double neck_offset = 0.1265; // m: HeadYaw's axis over the torso origin (fb/nao/nao_v6.hpp)
   Eigen::Vector3d top_camera{0.05871, 0.0, 0.06364}; // in the head frame (V4 figures)
   double top_pitch = 1.2 * M_PI / 180;
   Eigen::Vector3d bottom_camera{0.05071, 0.0, 0.01774};
@@ -69,7 +76,10 @@ inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double ya
                                      bool bottom, const HeadGeometry &g = {}) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translate(Eigen::Vector3d(x, y, 0)).rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
-  T.translate(Eigen::Vector3d(0, 0, g.neck_height))
+  T.translate(Eigen::Vector3d(0, 0, g.neck_height - g.neck_offset))
+      .rotate(Eigen::AngleAxisd(g.torso_pitch, Eigen::Vector3d::UnitY()))
+      .rotate(Eigen::AngleAxisd(g.torso_roll, Eigen::Vector3d::UnitX()))
+      .translate(Eigen::Vector3d(0, 0, g.neck_offset))
       .rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   T.rotate(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
   return T * camera_on_head(bottom, g);
@@ -81,7 +91,8 @@ inline Eigen::Isometry3d camera_pose(double x, double y, double theta, double ya
 // feet this differs much from "yaw + image column": the bottom camera looks steeply down.
 inline std::optional<Eigen::Vector2d> ground_point(const CameraModel &cam, double yaw, double pitch,
                                                    bool bottom, double nx, double ny,
-                                                   double r = 0.0325, const HeadGeometry &g = {}) {
+                                                   double r = kBallRadius,
+                                                   const HeadGeometry &g = {}) {
   Eigen::Isometry3d T = camera_pose(0, 0, 0, yaw, pitch, bottom, g);
   double u = cam.cx() + nx * cam.width / 2.0, v = cam.cy() + ny * cam.height / 2.0;
   Eigen::Vector3d d = T.linear() * cam.bearing(u, v), o = T.translation();
@@ -93,8 +104,8 @@ inline std::optional<Eigen::Vector2d> ground_point(const CameraModel &cam, doubl
 
 // The nearest ground a camera sees straight ahead at a pitch (its image's bottom edge, for a ball
 // of radius r): where the top camera loses a ball at the feet, so where to switch cameras.
-inline double nearest_ground(const CameraModel &cam, double pitch, bool bottom, double r = 0.0325,
-                             const HeadGeometry &g = {}) {
+inline double nearest_ground(const CameraModel &cam, double pitch, bool bottom,
+                             double r = kBallRadius, const HeadGeometry &g = {}) {
   auto p = ground_point(cam, 0, pitch, bottom, 0, 1, r, g);
   return p ? p->norm() : 0.0;
 }
