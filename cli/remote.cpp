@@ -90,27 +90,19 @@ Client::~Client() {
 
 std::vector<BridgeInfo> Client::bridges() {
   std::vector<BridgeInfo> out;
-  void *samples[64] = {};
-  dds_sample_info_t info[64];
-  int n = dds_read(r_bridge_, samples, info, 64, 64);
-  for (int i = 0; i < n; ++i) {
-    if (!info[i].valid_data)
-      continue;
-    auto *b = static_cast<fb_dds_Bridge *>(samples[i]);
+  dds::read_all<fb_dds_Bridge>(r_bridge_, [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
     BridgeInfo x;
-    x.origin = dds::get(b->origin);
-    x.blackboard = dds::get(b->blackboard);
-    x.host = dds::get(b->host);
-    x.pid = b->pid;
-    x.alive = info[i].instance_state == DDS_IST_ALIVE;
-    x.published = b->published, x.received = b->received, x.rejected = b->rejected;
-    x.components = b->components;
-    for (std::uint32_t k = 0; k < b->allow_write._length; ++k)
-      x.allow_write.push_back(dds::get(b->allow_write._buffer[k]));
+    x.origin = dds::get(b.origin);
+    x.blackboard = dds::get(b.blackboard);
+    x.host = dds::get(b.host);
+    x.pid = b.pid;
+    x.alive = i.instance_state == DDS_IST_ALIVE;
+    x.published = b.published, x.received = b.received, x.rejected = b.rejected;
+    x.components = b.components;
+    for (std::uint32_t k = 0; k < b.allow_write._length; ++k)
+      x.allow_write.push_back(dds::get(b.allow_write._buffer[k]));
     out.push_back(x);
-  }
-  if (n > 0)
-    dds_return_loan(r_bridge_, samples, n);
+  });
   return out;
 }
 
@@ -217,30 +209,24 @@ Result<std::vector<ComponentInfo>> Client::components() {
   auto end = std::chrono::steady_clock::now() + 2s;
   for (;;) {
     out.clear();
-    void *samples[64] = {};
-    dds_sample_info_t info[64];
-    int n = dds_read(r_comp_, samples, info, 64, 64);
-    for (int i = 0; i < n; ++i) {
-      auto *c = static_cast<fb_dds_Component *>(samples[i]);
-      if (!info[i].valid_data || info[i].instance_state != DDS_IST_ALIVE ||
-          dds::get(c->blackboard) != bb_)
-        continue;
-      ComponentInfo x;
-      x.name = dds::get(c->name);
-      x.state = state_of(c->state);
-      x.pid = c->pid;
-      x.alive = c->alive;
-      x.freq_hz = c->freq_hz;
-      x.activations = c->activations;
-      for (std::uint32_t k = 0; k < c->actuators._length; ++k)
-        x.actuators.push_back(dds::get(c->actuators._buffer[k]));
-      for (std::uint32_t k = 0; k < c->holders._length; ++k)
-        x.holders.push_back(
-            {dds::get(c->holders._buffer[k].name), c->holders._buffer[k].is_component});
-      out.push_back(x);
-    }
-    if (n > 0)
-      dds_return_loan(r_comp_, samples, n);
+    dds::read_all<fb_dds_Component>(
+        r_comp_, [&](const fb_dds_Component &c, const dds_sample_info_t &i) {
+          if (i.instance_state != DDS_IST_ALIVE || dds::get(c.blackboard) != bb_)
+            return;
+          ComponentInfo x;
+          x.name = dds::get(c.name);
+          x.state = state_of(c.state);
+          x.pid = c.pid;
+          x.alive = c.alive;
+          x.freq_hz = c.freq_hz;
+          x.activations = c.activations;
+          for (std::uint32_t k = 0; k < c.actuators._length; ++k)
+            x.actuators.push_back(dds::get(c.actuators._buffer[k]));
+          for (std::uint32_t k = 0; k < c.holders._length; ++k)
+            x.holders.push_back(
+                {dds::get(c.holders._buffer[k].name), c.holders._buffer[k].is_component});
+          out.push_back(x);
+        });
     // Transient-local history arrives right after matching; wait for as many as announced.
     if (out.size() >= announced || std::chrono::steady_clock::now() >= end)
       break;

@@ -394,7 +394,8 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
 
 // [hardening] Under the README's PC setup (--subscribe '*' --allow-write '*'), no sample kills the
 // bridge or lands as a lie: empty and oversized JPEGs, raw images whose stride does not match
-// their bytes, a colour JPEG labelled gray8 or yuv422, a seq beyond the 56 bits a variable keeps.
+// their bytes, a colour JPEG labelled gray8 or yuv422, a seq beyond 2^55 (half the 56 bits a
+// variable keeps: the rest is the local writes' headroom).
 TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
   Fbd b;
   ASSERT_TRUE(b.ready());
@@ -455,7 +456,7 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
   ASSERT_TRUE(image("Cam/gray", "jpeg", 64, 48, 0, PixelFormat::gray8, jpeg));
   ASSERT_TRUE(image("Cam/yuv", "jpeg", 64, 48, 0, PixelFormat::yuv422, jpeg));
   fb_dds_Variable big = sample("Seq/x");
-  big.seq = 1ull << 56;
+  big.seq = 1ull << 55;
   (void)dds::to_dds(Value{5.0}, big.value);
   ASSERT_EQ(dds_write(w, &big), DDS_RETCODE_OK);
   ASSERT_TRUE(image("Cam/good", "jpeg", 64, 48, 0, PixelFormat::bgr8, jpeg));
@@ -468,14 +469,14 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
     auto s = bb.get(n);
     EXPECT_TRUE(!s || s->seq == 0) << n << " was stored";
   }
-  EXPECT_TRUE(!bb.get("Seq/x") || bb.get("Seq/x")->seq == 0) << "the 2^56 seq was refused";
+  EXPECT_TRUE(!bb.get("Seq/x") || bb.get("Seq/x")->seq == 0) << "the 2^55 seq was refused";
   auto v = bb.view(bb.find("Cam/good").value()).value();
   EXPECT_TRUE(validate_image(v.header(), v.data().size())) << "what was stored is consistent";
   EXPECT_EQ(v.header().format, PixelFormat::bgr8);
   std::string log = pb.log();
   for (const char *why :
        {"without a start-of-image marker", "more than the largest pool chunk",
-        "stride 0 < width x 3", "stride 1 < width x 3", "labelled yuv422", "beyond the 56 bits"})
+        "stride 0 < width x 3", "stride 1 < width x 3", "labelled yuv422", "beyond the 2^55"})
     EXPECT_NE(log.find(why), std::string::npos) << why << " in\n" << log;
   EXPECT_TRUE(bb.set("Seq/x", 1.0)) << "and a local write still lands";
   EXPECT_EQ(bb.get("Seq/x")->seq, 1u);

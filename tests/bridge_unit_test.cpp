@@ -266,13 +266,13 @@ TEST(BridgeLogic, WhatComesInIsCheckedAndWhatWeTookInNeverGoesBack) {
   EXPECT_EQ(std::get<double>(r.bb.get("Remote/goal")->value), 3.0) << "a resend applies once";
   r.net.deliver(remote("Other/x", Value{1.0}, 1));
   r.net.deliver(remote("Bridge/rejected", Value{std::int64_t(0)}, 1));
-  r.net.deliver(remote("Remote/big", Value{1.0}, 1ull << 56));
+  r.net.deliver(remote("Remote/big", Value{1.0}, 1ull << 55));
   auto bad = remote("Remote/vec", Value{}, 2);
   bad.malformed = true;
   r.net.deliver(bad);
   r.net.deliver(remote("Remote/none", Value{}, 3));
   EXPECT_FALSE(r.bb.find("Other/x").ok()) << "not in --allow-write";
-  EXPECT_FALSE(r.bb.get("Remote/big").ok() && r.bb.get("Remote/big")->seq) << "seq beyond 56 bits";
+  EXPECT_FALSE(r.bb.get("Remote/big").ok() && r.bb.get("Remote/big")->seq) << "seq beyond 2^55";
   EXPECT_EQ(counter(r.bb, "Bridge/rejected"), 5);
   EXPECT_EQ(counter(r.bb, "Bridge/received"), 1);
   auto mine = remote("Head/pan", Value{0.25}, 4); // allowed in, and published out
@@ -283,6 +283,43 @@ TEST(BridgeLogic, WhatComesInIsCheckedAndWhatWeTookInNeverGoesBack) {
   own.origin = "robot-host:robot:7";
   r.net.deliver(own);
   EXPECT_FALSE(r.bb.find("Remote/echo").ok()) << "our own sample, looped back, is ignored";
+}
+
+// [link] 2: a peer's new names cost nothing until they are taken in, and at most
+// --max-remote-vars of them are created; a seq past 2^55 is refused (the local writes after the
+// highest one allowed keep 2^55 seqs of headroom before the 56 bits wrap).
+TEST(BridgeLogic, APeerCannotExhaustTheBridgeWithNamesOrWrapASeq) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  Blackboard bb = fbd.attach("test");
+  MemoryTransport net;
+  Config c = config(fbd.name());
+  c.max_remote_vars = 8;
+  Bridge br{c, fbd.attach("fb-bridge"), net, "robot-host:robot:7"};
+  const auto before = bb.list("*").size();
+  for (int i = 0; i < 5000; ++i) // not allowed: rejected, nothing declared
+    net.deliver(remote("Flood/n" + std::to_string(i), Value{1.0}, 1));
+  EXPECT_EQ(bb.list("*").size(), before) << "no variable declared for a rejected sample";
+  EXPECT_EQ(counter(bb, "Bridge/rejected"), 5000);
+  for (int i = 0; i < 20; ++i) // allowed: the first 8 are created, then the cap
+    net.deliver(remote("Remote/n" + std::to_string(i), Value{1.0}, 1));
+  int created = 0;
+  for (int i = 0; i < 20; ++i)
+    created += bb.find("Remote/n" + std::to_string(i)).ok();
+  EXPECT_EQ(created, 8);
+  EXPECT_EQ(counter(bb, "Bridge/rejected"), 5012);
+  net.deliver(remote("Remote/n3", Value{2.0}, 2)); // one it created: still taken in
+  EXPECT_EQ(std::get<double>(bb.get("Remote/n3")->value), 2.0);
+  ASSERT_TRUE(bb.set("Remote/local", Value{0.0})); // created here, not by the network: no cap
+  net.deliver(remote("Remote/local", Value{5.0}, 3));
+  EXPECT_EQ(std::get<double>(bb.get("Remote/local")->value), 5.0);
+  net.deliver(remote("Remote/n0", Value{3.0}, 1ull << 55));
+  EXPECT_EQ(bb.get("Remote/n0")->seq, 1u) << "a seq past 2^55 is refused";
+  net.deliver(remote("Remote/n0", Value{4.0}, (1ull << 55) - 1));
+  ASSERT_EQ(bb.get("Remote/n0")->seq, (1ull << 55) - 1);
+  ASSERT_TRUE(bb.set("Remote/n0", Value{5.0})); // the local writes after it go on
+  EXPECT_EQ(bb.get("Remote/n0")->seq, 1ull << 55);
+  EXPECT_EQ(std::get<double>(bb.get("Remote/n0")->value), 5.0);
 }
 
 TEST(BridgeLogic, CommandsAreAnsweredRefusedOrUnknownAndRetriesActOnce) {

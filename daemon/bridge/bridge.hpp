@@ -46,6 +46,10 @@ struct Config {
   bool jpeg = true;               // images as JPEG, else raw
   int quality = 80;
   double image_hz = 15; // rate cap of images without their own @HZ
+  // Variables the network may create here (--max-remote-vars): a peer that sends ever new names
+  // fills a cap, not the blackboard nor the bridge's memory; once hit, every new name is a
+  // rejection (counted, logged once).
+  std::size_t max_remote_vars = 256;
 };
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
@@ -132,7 +136,10 @@ private:
   std::int64_t next_bad_log_ns_ = 0;
   // inbound
   std::mutex applied_mu_; // the transport may call variable() on several threads
-  std::map<std::string, std::pair<std::string, std::uint64_t>> applied_; // name -> origin, seq
+  // name -> origin, seq: only names taken in (validated, allowed, within the cap), so bounded by
+  // the cap and the blackboard's capacity; created_ the names the network created here.
+  std::map<std::string, std::pair<std::string, std::uint64_t>> applied_;
+  std::set<std::string> created_;
   std::mutex log_mu_;
   std::set<std::string> logged_;
   std::deque<std::pair<std::string, ReplySample>> recent_; // retried commands get the same reply

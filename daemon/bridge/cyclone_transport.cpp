@@ -8,7 +8,6 @@ namespace {
 
 constexpr std::size_t kMaxListed = 16; // sequence<NameT, 16> of actuators, holders, allow_write
 constexpr int kTakeBatch = 16;
-constexpr int kPeerBatch = 64;
 
 // The sample's strings and value; a blob and a vector point into s (keep it alive while out is).
 void to_wire(const VariableSample &s, fb_dds_Variable &out) {
@@ -279,18 +278,9 @@ std::vector<CommandSample> CycloneTransport::take_commands(std::chrono::millisec
 
 std::vector<Peer> CycloneTransport::peers() {
   std::vector<Peer> out;
-  void *samples[kPeerBatch] = {};
-  dds_sample_info_t info[kPeerBatch];
-  int n = dds_read(r_bridge_, samples, info, kPeerBatch, kPeerBatch);
-  for (int i = 0; i < n; ++i) {
-    if (!info[i].valid_data)
-      continue;
-    auto *b = static_cast<fb_dds_Bridge *>(samples[i]);
-    out.push_back(
-        {dds::get(b->origin), dds::get(b->blackboard), info[i].instance_state == DDS_IST_ALIVE});
-  }
-  if (n > 0)
-    dds_return_loan(r_bridge_, samples, n);
+  dds::read_all<fb_dds_Bridge>(r_bridge_, [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
+    out.push_back({dds::get(b.origin), dds::get(b.blackboard), i.instance_state == DDS_IST_ALIVE});
+  });
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fb/result.hpp"
 #include "fb/types.hpp"
@@ -62,6 +63,30 @@ std::string origin_id(std::string_view blackboard);
 // Cyclone's receive thread: keep it short) and every other line to stderr as before. nullptr
 // restores Cyclone's own sink.
 void on_undeserialisable(void (*f)(void *arg, std::string_view line), void *arg);
+
+// Every sample a reader holds, read (not taken: the reader keeps them), each given to
+// f(const T &sample, const dds_sample_info_t &) with valid data only. A fixed batch would leave
+// the rest unseen: 200 fake peer announcements blinded a bridge that read 64. The batch doubles
+// until it holds them all; the reader's resource limits bound how many that can be.
+template <class T, class F> int read_all(dds_entity_t reader, F &&f) {
+  for (std::size_t batch = 64;; batch *= 2) {
+    std::vector<void *> samples(batch, nullptr);
+    std::vector<dds_sample_info_t> info(batch);
+    const int n = dds_read(reader, samples.data(), info.data(), batch, std::uint32_t(batch));
+    if (n < 0)
+      return n;
+    if (std::size_t(n) == batch && batch < (1u << 20)) { // maybe more: read them all again
+      dds_return_loan(reader, samples.data(), n);
+      continue;
+    }
+    for (int i = 0; i < n; ++i)
+      if (info[std::size_t(i)].valid_data)
+        f(*static_cast<const T *>(samples[std::size_t(i)]), info[std::size_t(i)]);
+    if (n > 0)
+      dds_return_loan(reader, samples.data(), n);
+    return n;
+  }
+}
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.
 bool glob(std::string_view pattern, std::string_view s);

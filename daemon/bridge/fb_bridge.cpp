@@ -37,6 +37,9 @@ void add_options(CLI::App &app, Options &o) {
   app.add_option("--mirror", o.mir, "both --publish and --subscribe");
   app.add_option("--allow-write", o.cfg.allow,
                  "names (and VERB:TARGET commands) the network may write here");
+  app.add_option("--max-remote-vars", o.cfg.max_remote_vars,
+                 "at most this many variables created here from the network (256)")
+      ->check(CLI::Range(0, 1 << 20));
   app.add_option("--image", o.image, "how images travel: jpeg or raw")
       ->check(CLI::IsMember({"jpeg", "raw"}));
   app.add_option("--jpeg-quality", o.cfg.quality, "JPEG quality, 1..100")

@@ -12,7 +12,10 @@ namespace fb::bridge {
 
 namespace {
 constexpr std::size_t kMaxLoggedReasons = 1000; // a flood of rejections does not flood the log
-constexpr std::uint64_t kSeqLimit = 1ull << 56; // a variable keeps 56 bits of seq
+// A variable keeps 56 bits of seq; a peer's may use half of them, so the local writes after the
+// highest it may send have 2^55 seqs to go before a wrap (a seq of 2^56 - 3 from the network
+// made the third local write after it vanish).
+constexpr std::uint64_t kSeqLimit = 1ull << 55;
 } // namespace
 
 bool Bridge::allowed(const std::string &what) const {
@@ -26,9 +29,10 @@ void Bridge::reject(const std::string &what, const std::string &why) {
   ++rejected_;
   (void)bb_.write(h_rejected_, std::int64_t(rejected_)); // a counter; fbd gone: the loop ends
   std::lock_guard lk(log_mu_);
+  // Network text is escaped: a name with a newline would forge a log line, ESC reach a terminal.
   if (logged_.size() < kMaxLoggedReasons && logged_.insert(what + why).second)
-    std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(), what.c_str(),
-                 why.c_str());
+    std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(),
+                 printable(what).c_str(), printable(why).c_str());
 }
 
 // The quiet resend, or a peer's resend on (re)joining: applied once.
@@ -47,8 +51,9 @@ void Bridge::variable(const VariableSample &s) {
   bool wanted = false;
   for (auto &p : cfg_.subscribe)
     wanted |= glob_match(p.glob, s.name);
-  if (!wanted || !first_time(s))
+  if (!wanted)
     return;
+  // Validated before any bookkeeping: what a peer sends is remembered only once it is taken in.
   std::string what = "'" + s.name + "' from " + s.blackboard;
   if (auto st = validate_name(s.name); !st)
     return reject(what, st.message());
@@ -62,8 +67,23 @@ void Bridge::variable(const VariableSample &s) {
   if (t == Type::none)
     return reject(what, "no value");
   if (s.seq >= kSeqLimit)
-    return reject(what,
-                  "seq " + std::to_string(s.seq) + " is beyond the 56 bits a blackboard keeps");
+    return reject(what, "seq " + std::to_string(s.seq) +
+                            " is beyond the 2^55 a peer may use (the rest is the local writes')");
+  if (!first_time(s))
+    return;
+  const bool exists = bb_.find(s.name).ok();
+  if (!exists) {
+    std::lock_guard lk(applied_mu_);
+    if (!created_.count(s.name)) {
+      if (created_.size() >= cfg_.max_remote_vars) {
+        applied_.erase(s.name); // not taken in: a later sample of it is judged again
+        return reject("'(new names)' from " + s.blackboard,
+                      "--max-remote-vars " + std::to_string(cfg_.max_remote_vars) +
+                          " variables from the network reached");
+      }
+      created_.insert(s.name);
+    }
+  }
   auto h = bb_.declare(s.name, t);
   if (!h)
     return reject(what, h.message());

@@ -100,8 +100,10 @@ private:
 
 Follower::Hooks Bridge::out_hooks() {
   return {.select =
-              [this](const VarInfo &v) {
-                return v.name.rfind("Bridge/", 0) != 0 && publish_match(v.name);
+              [this](const VarInfo &v) { // Bridge/ and sys/ are each blackboard's own:
+                // every peer refuses them, so sending them only filled its Bridge/rejected
+                return v.name.rfind("Bridge/", 0) != 0 && v.name.rfind("sys/", 0) != 0 &&
+                       publish_match(v.name);
               },
           .added = [this](const VarInfo &v, Handle h) { return add_out(v, h); },
           .make_worker = [this](Follower::Lane) { return std::make_unique<OutWorker>(*this); }};
