@@ -90,19 +90,20 @@ Client::~Client() {
 
 std::vector<BridgeInfo> Client::bridges() {
   std::vector<BridgeInfo> out;
-  dds::read_all<fb_dds_Bridge>(r_bridge_, [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
-    BridgeInfo x;
-    x.origin = dds::get(b.origin);
-    x.blackboard = dds::get(b.blackboard);
-    x.host = dds::get(b.host);
-    x.pid = b.pid;
-    x.alive = i.instance_state == DDS_IST_ALIVE;
-    x.published = b.published, x.received = b.received, x.rejected = b.rejected;
-    x.components = b.components;
-    for (std::uint32_t k = 0; k < b.allow_write._length; ++k)
-      x.allow_write.push_back(dds::get(b.allow_write._buffer[k]));
-    out.push_back(x);
-  });
+  dds::read_all<fb_dds_Bridge>(
+      r_bridge_, fb_dds_Bridge_desc, [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
+        BridgeInfo x;
+        x.origin = dds::get(b.origin);
+        x.blackboard = dds::get(b.blackboard);
+        x.host = dds::get(b.host);
+        x.pid = b.pid;
+        x.alive = i.instance_state == DDS_IST_ALIVE;
+        x.published = b.published, x.received = b.received, x.rejected = b.rejected;
+        x.components = b.components;
+        for (std::uint32_t k = 0; k < b.allow_write._length; ++k)
+          x.allow_write.push_back(dds::get(b.allow_write._buffer[k]));
+        out.push_back(x);
+      });
   return out;
 }
 
@@ -210,7 +211,7 @@ Result<std::vector<ComponentInfo>> Client::components() {
   for (;;) {
     out.clear();
     dds::read_all<fb_dds_Component>(
-        r_comp_, [&](const fb_dds_Component &c, const dds_sample_info_t &i) {
+        r_comp_, fb_dds_Component_desc, [&](const fb_dds_Component &c, const dds_sample_info_t &i) {
           if (i.instance_state != DDS_IST_ALIVE || dds::get(c.blackboard) != bb_)
             return;
           ComponentInfo x;

@@ -392,6 +392,42 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
   dds_delete(link->participant);
 }
 
+// [link] 3: 200 fake bridge announcements (a peer can make them: the topic is open) do not blind
+// a bridge: a real robot bridge that joins after them is seen at once and gets the PC's stream
+// values (a bridge that read 64 announcements a pass showed it lost for 90 s and sent nothing).
+TEST(Bridge, TwoHundredFakePeersDoNotHideARealOne) {
+  Fbd a, b;
+  ASSERT_TRUE(a.ready() && b.ready());
+  auto ba = a.attach("pc"), bb = b.attach("robot");
+  BridgeProc pa(a.name(), {"--publish", "Pc/*"});
+  dds::Options o;
+  o.loopback = true;
+  o.domain = std::uint32_t(std::stoi(domain()));
+  auto link = dds::open(o);
+  ASSERT_TRUE(link) << link.message();
+  dds_qos_t *qb = dds::qos_bridge();
+  dds_entity_t w = dds_create_writer(link->participant, link->bridge, qb, nullptr);
+  dds_delete_qos(qb);
+  const int fakes = 200;
+  for (int i = 0; i < fakes; ++i) {
+    fb_dds_Bridge f;
+    std::memset(&f, 0, sizeof f);
+    dds::put(f.origin, "fake:" + std::to_string(i));
+    dds::put(f.blackboard, "fake" + std::to_string(i));
+    dds::put(f.host, "fake");
+    ASSERT_EQ(dds_write(w, &f), DDS_RETCODE_OK);
+  }
+  ASSERT_TRUE(eventually([&] { return num(ba, "Bridge/peers_alive") >= fakes; }, 15s)) << pa.log();
+  auto x = ba.declare("Pc/goal", Type::float64).value();
+  ASSERT_TRUE(ba.write(x, 0.5));
+  BridgeProc pb(b.name(), {"--subscribe", "Pc/*", "--allow-write", "Pc/*"});
+  EXPECT_TRUE(eventually([&] { return num(bb, "Pc/goal") == 0.5; }, 10s))
+      << "the joiner got the stream's last value: " << pa.log();
+  EXPECT_TRUE(eventually([&] { return num(ba, "Bridge/peers_alive") >= fakes + 1; }, 10s))
+      << "every peer seen: " << num(ba, "Bridge/peers_alive");
+  dds_delete(link->participant);
+}
+
 // [hardening] Under the README's PC setup (--subscribe '*' --allow-write '*'), no sample kills the
 // bridge or lands as a lie: empty and oversized JPEGs, raw images whose stride does not match
 // their bytes, a colour JPEG labelled gray8 or yuv422, a seq beyond 2^55 (half the 56 bits a

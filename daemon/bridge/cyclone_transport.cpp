@@ -278,9 +278,11 @@ std::vector<CommandSample> CycloneTransport::take_commands(std::chrono::millisec
 
 std::vector<Peer> CycloneTransport::peers() {
   std::vector<Peer> out;
-  dds::read_all<fb_dds_Bridge>(r_bridge_, [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
-    out.push_back({dds::get(b.origin), dds::get(b.blackboard), i.instance_state == DDS_IST_ALIVE});
-  });
+  dds::read_all<fb_dds_Bridge>(r_bridge_, fb_dds_Bridge_desc,
+                               [&](const fb_dds_Bridge &b, const dds_sample_info_t &i) {
+                                 out.push_back({dds::get(b.origin), dds::get(b.blackboard),
+                                                i.instance_state == DDS_IST_ALIVE});
+                               });
   return out;
 }
 

@@ -67,24 +67,26 @@ void on_undeserialisable(void (*f)(void *arg, std::string_view line), void *arg)
 // Every sample a reader holds, read (not taken: the reader keeps them), each given to
 // f(const T &sample, const dds_sample_info_t &) with valid data only. A fixed batch would leave
 // the rest unseen: 200 fake peer announcements blinded a bridge that read 64. The batch doubles
-// until it holds them all; the reader's resource limits bound how many that can be.
-template <class T, class F> int read_all(dds_entity_t reader, F &&f) {
+// until it holds them all, in buffers of our own (Cyclone's loan of a reader is one cached
+// buffer, and growing it between reads corrupted the heap).
+template <class T, class F>
+int read_all(dds_entity_t reader, const dds_topic_descriptor_t &desc, F &&f) {
   for (std::size_t batch = 64;; batch *= 2) {
-    std::vector<void *> samples(batch, nullptr);
+    std::vector<T> store(batch);
+    std::memset(static_cast<void *>(store.data()), 0, batch * sizeof(T));
+    std::vector<void *> ptrs(batch);
+    for (std::size_t i = 0; i < batch; ++i)
+      ptrs[i] = &store[i];
     std::vector<dds_sample_info_t> info(batch);
-    const int n = dds_read(reader, samples.data(), info.data(), batch, std::uint32_t(batch));
-    if (n < 0)
-      return n;
-    if (std::size_t(n) == batch && batch < (1u << 20)) { // maybe more: read them all again
-      dds_return_loan(reader, samples.data(), n);
-      continue;
-    }
-    for (int i = 0; i < n; ++i)
+    const int n = dds_read(reader, ptrs.data(), info.data(), batch, std::uint32_t(batch));
+    const bool more = n == int(batch) && batch < (1u << 16);
+    for (int i = 0; i < n && !more; ++i)
       if (info[std::size_t(i)].valid_data)
-        f(*static_cast<const T *>(samples[std::size_t(i)]), info[std::size_t(i)]);
-    if (n > 0)
-      dds_return_loan(reader, samples.data(), n);
-    return n;
+        f(store[std::size_t(i)], info[std::size_t(i)]);
+    for (auto &x : store)
+      dds_sample_free(&x, &desc, DDS_FREE_CONTENTS);
+    if (!more)
+      return n;
   }
 }
 

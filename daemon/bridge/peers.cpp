@@ -85,7 +85,8 @@ void Bridge::watch_peers() {
     if (it == peer_alive_.end() || it->second != p.alive) {
       newcomer |= p.alive;
       std::fprintf(stderr, "fb-bridge[%s]: peer %s (blackboard %s) %s\n", cfg_.bb_name.c_str(),
-                   p.origin.c_str(), p.blackboard.c_str(), p.alive ? "joined" : "lost");
+                   printable(p.origin).c_str(), printable(p.blackboard).c_str(),
+                   p.alive ? "joined" : "lost"); // the network's names, escaped
       peer_alive_[p.origin] = p.alive;
     }
   }
