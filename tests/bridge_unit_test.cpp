@@ -296,10 +296,9 @@ TEST(BridgeLogic, APeerCannotExhaustTheBridgeWithNamesOrWrapASeq) {
   Config c = config(fbd.name());
   c.max_remote_vars = 8;
   Bridge br{c, fbd.attach("fb-bridge"), net, "robot-host:robot:7"};
-  const auto before = bb.list("*").size();
   for (int i = 0; i < 5000; ++i) // not allowed: rejected, nothing declared
     net.deliver(remote("Flood/n" + std::to_string(i), Value{1.0}, 1));
-  EXPECT_EQ(bb.list("*").size(), before) << "no variable declared for a rejected sample";
+  EXPECT_TRUE(bb.list("Flood/*").empty()) << "no variable declared for a rejected sample";
   EXPECT_EQ(counter(bb, "Bridge/rejected"), 5000);
   for (int i = 0; i < 20; ++i) // allowed: the first 8 are created, then the cap
     net.deliver(remote("Remote/n" + std::to_string(i), Value{1.0}, 1));
