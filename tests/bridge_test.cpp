@@ -69,6 +69,14 @@ std::string str(Blackboard &bb, const std::string &n) {
   return s && s->seq ? to_string(s->value) : "";
 }
 
+// A DDS participant of the test's own on the bridges' domain (loopback): a raw peer.
+Result<dds::Link> raw_link() {
+  dds::Options o;
+  o.loopback = true;
+  o.domain = std::uint32_t(std::stoi(domain()));
+  return dds::open(o);
+}
+
 Captured fbctl_remote(const std::string &bb, std::vector<std::string> args) {
   std::vector<std::string> argv{bin("fbctl"), "--remote", "--loopback", "--domain", domain(),
                                 "-b",         bb};
@@ -271,10 +279,7 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
   BridgeProc pa(a.name(), {"--publish", "Flood/*@20", "--publish", "Camera/*", "--image", "jpeg"});
   BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
   // A raw DDS participant plays a broken peer.
-  dds::Options o;
-  o.loopback = true;
-  o.domain = std::uint32_t(std::stoi(domain()));
-  auto link = dds::open(o);
+  auto link = raw_link();
   ASSERT_TRUE(link) << link.message();
   dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream();
   dds_entity_t w = dds_create_writer(link->participant, link->state, qs, nullptr);
@@ -400,10 +405,7 @@ TEST(Bridge, TwoHundredFakePeersDoNotHideARealOne) {
   ASSERT_TRUE(a.ready() && b.ready());
   auto ba = a.attach("pc"), bb = b.attach("robot");
   BridgeProc pa(a.name(), {"--publish", "Pc/*"});
-  dds::Options o;
-  o.loopback = true;
-  o.domain = std::uint32_t(std::stoi(domain()));
-  auto link = dds::open(o);
+  auto link = raw_link();
   ASSERT_TRUE(link) << link.message();
   dds_qos_t *qb = dds::qos_bridge();
   dds_entity_t w = dds_create_writer(link->participant, link->bridge, qb, nullptr);
@@ -437,10 +439,7 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
   ASSERT_TRUE(b.ready());
   auto bb = b.attach("pc");
   BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "*"});
-  dds::Options o;
-  o.loopback = true;
-  o.domain = std::uint32_t(std::stoi(domain()));
-  auto link = dds::open(o);
+  auto link = raw_link();
   ASSERT_TRUE(link) << link.message();
   dds_qos_t *qs = dds::qos_state();
   dds_entity_t w = dds_create_writer(link->participant, link->state, qs, nullptr);

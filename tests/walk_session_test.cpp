@@ -39,6 +39,13 @@ struct WalkSession {
     auto v = bb.get("Motion/fallen");
     return v && v->seq && std::get<bool>(v->value);
   }
+  // The torso upright (IMU/angles: roll within 0.3 rad, pitch within 0.4).
+  void expect_upright() {
+    auto imu = vec("IMU/angles");
+    ASSERT_EQ(imu.size(), 2u);
+    EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
+    EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+  }
   // Blocks until sim time reaches t (the lockstep clock goes on without the test).
   bool until(double t) {
     return eventually([&] { return time() >= t; }, 60s);
@@ -102,10 +109,7 @@ TEST(Walk, FollowsTheCommandedVelocityWithinFifteenPercentAndCountsItWithTheLegs
     EXPECT_NEAR(g, max[axis], 0.15 * max[axis]) << "axis " << axis;
     EXPECT_NEAR(l, g, 0.15 * std::abs(g)) << "axis " << axis;
     EXPECT_FALSE(s.fallen());
-    auto imu = s.vec("IMU/angles");
-    ASSERT_EQ(imu.size(), 2u);
-    EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
-    EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+    s.expect_upright();
   }
 }
 
@@ -134,10 +138,7 @@ TEST(Walk, RandomTargetsForThirtySecondsWithoutAFall) {
   }
   ASSERT_EQ(exit_code(sim.wait(120s)), 0);
   EXPECT_FALSE(s.fallen());
-  auto imu = s.vec("IMU/angles");
-  ASSERT_EQ(imu.size(), 2u);
-  EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
-  EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+  s.expect_upright();
 }
 
 TEST(Walk, AtZeroItStandsStill) {
@@ -159,11 +160,10 @@ TEST(Walk, AKilledWalkLeavesTheBodyStandingWhereItWas) {
   s.walk.stop(SIGKILL);
   auto at_kill = s.vec("sim/robot");
   ASSERT_TRUE(eventually([&] { return s.time() > 7.5; }, 60s)) << "the clock goes on without it";
-  auto later = s.vec("sim/robot"), imu = s.vec("IMU/angles");
+  auto later = s.vec("sim/robot");
   ASSERT_EQ(at_kill.size(), 3u);
   EXPECT_LT(std::hypot(later[0] - at_kill[0], later[1] - at_kill[1]), 0.05) << "never walks on";
-  EXPECT_LT(std::abs(imu[0]), 0.3) << "still up";
-  EXPECT_LT(std::abs(imu[1]), 0.4) << "still up";
+  s.expect_upright();
   auto cmd = s.bb.get("Joints/command");
   ASSERT_TRUE(cmd && cmd->seq);
   EXPECT_NE(cmd->writer, "Walk") << "the safe posture came after it (fbd's)";
@@ -200,9 +200,7 @@ TEST(Walk, APushOfOneNewtonSecondMidStepIsSurvived) {
     ASSERT_TRUE(s.bb.set("sim/push", Value{push}));
     EXPECT_EQ(exit_code(sim.wait(120s)), 0);
     EXPECT_FALSE(s.fallen()) << "push " << push[0] << ", " << push[1];
-    auto imu = s.vec("IMU/angles");
-    EXPECT_LT(std::abs(imu[0]), 0.3) << "upright";
-    EXPECT_LT(std::abs(imu[1]), 0.4) << "upright";
+    s.expect_upright();
   }
 }
 
