@@ -38,7 +38,7 @@ Eigen::Isometry3d Gait::stand_sole(Side s) {
 
 namespace {
 // One axis's speed towards its command by at most lim; slowing down (towards zero, not past it)
-// twice as fast: a stop ends in time.
+// four times as fast: a stop ends within a step, near where the behaviour asked.
 void approach(double &speed, double cmd, double lim) {
   const bool slower = std::abs(cmd) < std::abs(speed) && cmd * speed >= 0;
   const double l = slower ? 4 * lim : lim;
