@@ -77,9 +77,11 @@ void Bridge::publish_info() {
 void Bridge::watch_peers() {
   std::map<std::string, bool> alive; // blackboard -> any of its bridges alive
   bool newcomer = false;
+  std::set<std::string> seen;
   for (auto &p : net_.peers()) {
     if (p.origin == origin_)
       continue;
+    seen.insert(p.origin);
     alive[p.blackboard] |= p.alive;
     auto it = peer_alive_.find(p.origin);
     if (it == peer_alive_.end() || it->second != p.alive) {
@@ -90,6 +92,10 @@ void Bridge::watch_peers() {
       peer_alive_[p.origin] = p.alive;
     }
   }
+  // What the reader forgot (30 s after a peer's writers went) is forgotten here too: the table is
+  // never larger than the reader's.
+  for (auto it = peer_alive_.begin(); it != peer_alive_.end();)
+    it = seen.count(it->first) ? std::next(it) : peer_alive_.erase(it);
   std::string peers;
   std::int64_t up = 0;
   for (auto &[bbn, a] : alive) {
