@@ -71,8 +71,10 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
         dds_subscription_matched_status_t sm;
         dds_get_publication_matched_status(c->w_cmd_, &pm);
         dds_get_subscription_matched_status(c->r_reply_, &sm);
-        if (pm.current_count > 0 && sm.current_count > 0)
+        if (pm.current_count > 0 && sm.current_count > 0) {
+          c->bridge_ = b.origin;
           return c;
+        }
       }
     if (std::chrono::steady_clock::now() >= end)
       break;
@@ -249,11 +251,12 @@ Status Client::watch(const std::vector<std::string> &names,
   dds_waitset_attach(ws, dds_create_readcondition(rx, DDS_ANY_STATE), 0);
   for (;;) {
     dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(500));
-    // The bridge's liveliness (lease 2 s) is what says it is still there: a killed bridge, or
-    // its fbd gone, ends the watch instead of leaving it silent forever.
+    // The liveliness (lease 2 s) of the bridge that answered is what says it is still there: a
+    // killed bridge, or its fbd gone, ends the watch instead of leaving it silent forever, and
+    // another peer claiming the blackboard (an impostor) neither keeps it going nor feeds it.
     bool alive = false;
     for (auto &b : bridges())
-      alive |= b.blackboard == bb_ && b.alive;
+      alive |= b.origin == bridge_ && b.alive;
     if (!alive) {
       dds_delete(ws);
       dds_delete(rs);
@@ -268,7 +271,7 @@ Status Client::watch(const std::vector<std::string> &names,
       bool go_on = true;
       for (int i = 0; i < n && go_on; ++i) {
         auto *v = static_cast<fb_dds_Variable *>(samples[i]);
-        if (!info[i].valid_data || dds::get(v->blackboard) != bb_)
+        if (!info[i].valid_data || dds::get(v->blackboard) != bb_ || dds::get(v->origin) != bridge_)
           continue;
         std::string nm = dds::get(v->name);
         bool want = false;

@@ -55,6 +55,7 @@ private:
                  double offset, std::vector<Sample> *vars);
   dds::Link link_;
   std::string bb_, me_;
+  std::string bridge_; // the origin of the bridge that answered: the one a watch follows
   std::uint64_t next_id_ = 1;
   dds_entity_t w_cmd_ = 0, r_reply_ = 0, r_comp_ = 0, r_bridge_ = 0, ws_reply_ = 0;
 };

@@ -594,6 +594,53 @@ TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
   EXPECT_NE(err.find("is gone (its DDS liveliness was lost)"), std::string::npos) << err;
 }
 
+// [link] 4: another peer announcing a bridge for the same blackboard (an impostor) neither keeps
+// a watch going after the real bridge died nor feeds it values: the watch follows the bridge that
+// answered (it ended 4 with the real one gone; a lone impostor kept it running before).
+TEST(Bridge, RemoteWatchFollowsTheBridgeThatAnsweredNotAnImpostor) {
+  Fbd a;
+  ASSERT_TRUE(a.ready());
+  auto ba = a.attach("robot");
+  ASSERT_TRUE(ba.set("W/x", 1.0));
+  auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+  char path[] = "/tmp/fbtest_watch_XXXXXX";
+  close(mkstemp(path));
+  pid_t w = spawn({"/bin/sh", "-c",
+                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
+                       a.name() + " watch W/x > " + path + " 2>&1"});
+  ASSERT_TRUE(
+      eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
+      << slurp_file(path);
+  auto link = raw_link();
+  ASSERT_TRUE(link) << link.message();
+  dds_qos_t *qb = dds::qos_bridge(), *qs = dds::qos_state();
+  dds_entity_t wb = dds_create_writer(link->participant, link->bridge, qb, nullptr);
+  dds_entity_t wv = dds_create_writer(link->participant, link->state, qs, nullptr);
+  dds_delete_qos(qb);
+  dds_delete_qos(qs);
+  fb_dds_Bridge f;
+  std::memset(&f, 0, sizeof f);
+  dds::put(f.origin, "impostor:1");
+  dds::put(f.blackboard, a.name());
+  ASSERT_EQ(dds_write(wb, &f), DDS_RETCODE_OK);
+  fb_dds_Variable v;
+  std::memset(&v, 0, sizeof v);
+  dds::put(v.blackboard, a.name());
+  dds::put(v.name, "W/x");
+  dds::put(v.origin, "impostor:1");
+  v.seq = 99;
+  (void)dds::to_dds(Value{std::string("forged")}, v.value);
+  ASSERT_EQ(dds_write(wv, &v), DDS_RETCODE_OK);
+  pa->stop(SIGKILL);
+  int st = wait_exit(w, 10s);
+  std::string out = slurp_file(path);
+  unlink(path);
+  dds_delete(link->participant);
+  ASSERT_NE(st, -1) << "an impostor kept the watch going: " << out;
+  EXPECT_EQ(exit_code(st), 4) << out;
+  EXPECT_EQ(out.find("forged"), std::string::npos) << "the impostor's value was shown: " << out;
+}
+
 // The remote-broker case whole: the simulated robot (fb-sim in real time) on blackboard A, the
 // five FollowBall components on the PC's blackboard B, two bridges on loopback. The robot takes
 // in only the neck and walk commands and the camera switch; the tree on the PC must walk it to
