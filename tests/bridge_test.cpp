@@ -569,26 +569,40 @@ TEST(Bridge, AFastDdsClientReadsAndSetsThroughTheBridge) {
 #endif
 }
 
-// [hardening] fbctl --remote watch ends (exit 4, one line) when the bridge's liveliness is lost.
-TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
+// A robot blackboard with W/x = 1 published by its bridge, and `fbctl --remote watch W/x` on it,
+// its output in a file: the watch tests' start.
+class RemoteWatch : public ::testing::Test {
+protected:
+  void SetUp() override {
+    ASSERT_TRUE(a.ready());
+    ASSERT_TRUE(ba.set("W/x", 1.0));
+    pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+    close(mkstemp(path));
+    w = spawn({"/bin/sh", "-c",
+               "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
+                   a.name() + " watch W/x > " + path + " 2>&1"});
+    // Watching once it printed the value the bridge published.
+    ASSERT_TRUE(
+        eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
+        << slurp_file(path);
+  }
+  void TearDown() override { unlink(path); }
+  // Kills the bridge; the watch's exit status (-1: still running 10 s later) and its output.
+  std::pair<int, std::string> kill_bridge() {
+    pa->stop(SIGKILL);
+    int st = wait_exit(w, 10s);
+    return {st, slurp_file(path)};
+  }
   Fbd a;
-  ASSERT_TRUE(a.ready());
-  auto ba = a.attach("robot");
-  ASSERT_TRUE(ba.set("W/x", 1.0));
-  auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
-  char path[] = "/tmp/fbtest_watch_XXXXXX";
-  close(mkstemp(path));
-  pid_t w = spawn({"/bin/sh", "-c",
-                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
-                       a.name() + " watch W/x > " + path + " 2>&1"});
-  // Watching once it printed the value the bridge published.
-  ASSERT_TRUE(
-      eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
-      << slurp_file(path);
-  pa->stop(SIGKILL);
-  int st = wait_exit(w, 10s);
-  std::string err = slurp_file(path);
-  unlink(path);
+  Blackboard ba = a.attach("robot");
+  std::unique_ptr<BridgeProc> pa;
+  char path[32] = "/tmp/fbtest_watch_XXXXXX";
+  pid_t w = -1;
+};
+
+// [hardening] fbctl --remote watch ends (exit 4, one line) when the bridge's liveliness is lost.
+TEST_F(RemoteWatch, EndsWhenTheBridgeIsLost) {
+  auto [st, err] = kill_bridge();
   ASSERT_NE(st, -1) << "still watching a lost bridge";
   EXPECT_EQ(exit_code(st), 4) << err;
   EXPECT_NE(err.find("is gone (its DDS liveliness was lost)"), std::string::npos) << err;
@@ -597,20 +611,7 @@ TEST(Bridge, RemoteWatchEndsWhenTheBridgeIsLost) {
 // [link] 4: another peer announcing a bridge for the same blackboard (an impostor) neither keeps
 // a watch going after the real bridge died nor feeds it values: the watch follows the bridge that
 // answered (it ended 4 with the real one gone; a lone impostor kept it running before).
-TEST(Bridge, RemoteWatchFollowsTheBridgeThatAnsweredNotAnImpostor) {
-  Fbd a;
-  ASSERT_TRUE(a.ready());
-  auto ba = a.attach("robot");
-  ASSERT_TRUE(ba.set("W/x", 1.0));
-  auto pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
-  char path[] = "/tmp/fbtest_watch_XXXXXX";
-  close(mkstemp(path));
-  pid_t w = spawn({"/bin/sh", "-c",
-                   "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
-                       a.name() + " watch W/x > " + path + " 2>&1"});
-  ASSERT_TRUE(
-      eventually([&] { return slurp_file(path).find("W/x = 1") != std::string::npos; }, 15s))
-      << slurp_file(path);
+TEST_F(RemoteWatch, FollowsTheBridgeThatAnsweredNotAnImpostor) {
   auto link = raw_link();
   ASSERT_TRUE(link) << link.message();
   dds_qos_t *qb = dds::qos_bridge(), *qs = dds::qos_state();
@@ -631,10 +632,7 @@ TEST(Bridge, RemoteWatchFollowsTheBridgeThatAnsweredNotAnImpostor) {
   v.seq = 99;
   (void)dds::to_dds(Value{std::string("forged")}, v.value);
   ASSERT_EQ(dds_write(wv, &v), DDS_RETCODE_OK);
-  pa->stop(SIGKILL);
-  int st = wait_exit(w, 10s);
-  std::string out = slurp_file(path);
-  unlink(path);
+  auto [st, out] = kill_bridge();
   dds_delete(link->participant);
   ASSERT_NE(st, -1) << "an impostor kept the watch going: " << out;
   EXPECT_EQ(exit_code(st), 4) << out;
