@@ -17,6 +17,11 @@ gtest_discover_tests(codec_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABEL
 # Helper binaries the tests run (tests/helpers/: none of them is a test).
 add_executable(fb-stub-component helpers/stub_component.cpp)
 target_link_libraries(fb-stub-component PRIVATE fb_component CLI11::CLI11)
+# The link emulator (helpers/netem.cpp): NFQUEUE from libnetfilter_queue (scripts/lib.sh installs it).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NFQ REQUIRED IMPORTED_TARGET libnetfilter_queue)
+add_executable(fb-netem helpers/netem.cpp)
+target_link_libraries(fb-netem PRIVATE PkgConfig::NFQ CLI11::CLI11)
 
 function(fb_test name)
   add_executable(${name} ${name}.cpp)
@@ -30,7 +35,7 @@ function(fb_test name)
   set(label integration)
   if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test" OR name STREQUAL "follower_test")
     set(label tsan)
-  elseif(name MATCHES "^(fbsim|followball|walk_session)_test$")
+  elseif(name MATCHES "^(fbsim|followball|walk_session|link)_test$")
     set(label sim)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS ${label})
@@ -87,9 +92,12 @@ target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GT
 gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
-fb_test(bridge_test fb_dds fb_nao_frame fb_launch_file nlohmann_json::nlohmann_json)
-add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample fb-sim fb-ballperception fb-turn
-                             fb-gostraight fb-followball)
+fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
+add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
+# The remote-broker case, over a clean and an impaired link (fb-netem).
+fb_test(link_test)
+add_dependencies(link_test fb-bridge fb-netem fb-sim fb-ballperception fb-head fb-turn fb-gostraight
+                           fb-followball)
 # A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
 # information so Cyclone matches it by name and the bridge's reader cannot deserialise it.
 find_package(CycloneDDS REQUIRED)

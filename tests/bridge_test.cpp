@@ -7,67 +7,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "bridge_util.hpp"
 #include "dds_link.hpp"
 #include "fb/activation.hpp"
-#include "launch_util.hpp"
 
 using namespace fb;
 using namespace fbtest;
 using json = nlohmann::json;
 
 namespace {
-
-std::string domain() {
-  return std::to_string(10 + getpid() % 200);
-}
-
-// An fb-bridge process; its stderr goes to a log shown when a test fails.
-class BridgeProc {
-public:
-  BridgeProc(const std::string &bb, std::vector<std::string> args)
-      : log_("/tmp/" + unique_name("bridgelog") + ".txt") {
-    std::vector<std::string> argv{bin("fb-bridge"), "-b", bb, "--loopback", "--domain", domain()};
-    argv.insert(argv.end(), args.begin(), args.end());
-    int fd = open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_ = spawn(argv, fd);
-    close(fd);
-  }
-  ~BridgeProc() {
-    stop();
-    unlink(log_.c_str());
-  }
-  void stop(int sig = SIGTERM) {
-    if (pid_ <= 0)
-      return;
-    kill(pid_, sig);
-    if (wait_exit(pid_) == -1) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    pid_ = -1;
-  }
-  std::string log() const { return slurp_file(log_); }
-
-private:
-  std::string log_;
-  pid_t pid_ = -1;
-};
-
-double num(Blackboard &bb, const std::string &n) {
-  auto s = bb.get(n);
-  if (!s || !s->seq)
-    return NAN;
-  if (auto *d = std::get_if<double>(&s->value))
-    return *d;
-  if (auto *i = std::get_if<std::int64_t>(&s->value))
-    return double(*i);
-  return NAN;
-}
-
-std::string str(Blackboard &bb, const std::string &n) {
-  auto s = bb.get(n);
-  return s && s->seq ? to_string(s->value) : "";
-}
 
 // A DDS participant of the test's own on the bridges' domain (loopback): a raw peer.
 Result<dds::Link> raw_link() {
@@ -637,38 +585,4 @@ TEST_F(RemoteWatch, FollowsTheBridgeThatAnsweredNotAnImpostor) {
   ASSERT_NE(st, -1) << "an impostor kept the watch going: " << out;
   EXPECT_EQ(exit_code(st), 4) << out;
   EXPECT_EQ(out.find("forged"), std::string::npos) << "the impostor's value was shown: " << out;
-}
-
-// The remote-broker case whole: the simulated robot (fb-sim in real time) on blackboard A, the
-// five FollowBall components on the PC's blackboard B, two bridges on loopback. The robot takes
-// in only the neck and walk commands and the camera switch; the tree on the PC must walk it to
-// the ball.
-TEST(Bridge, TheFollowBallTreeOnAPcWalksTheRobotToTheBall) {
-  Fbd robot, pc;
-  ASSERT_TRUE(robot.ready() && pc.ready());
-  auto br = robot.attach("judge"), bp = pc.attach("judge");
-  Child sim({bin("fb-sim"), "-b", robot.name(), "--scenario",
-             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
-             "300"});
-  BridgeProc pr(robot.name(), {"--mirror", "*", "--allow-write", "Walk/target", "--allow-write",
-                               "Head*/velocity", "--allow-write", "Head*/target", "--allow-write",
-                               "Head*/speed", "--allow-write", "Camera/active"});
-  BridgeProc pp(pc.name(), {"--mirror", "*", "--allow-write", "*"});
-  Child comps = launch_followball(pc, /*lockstep=*/false, /*activate=*/false);
-  // The robot's camera and joints are seen on the PC before the tree starts.
-  ASSERT_TRUE(eventually([&] { return bp.find("Camera/image").ok(); }, 20s)) << pp.log();
-  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bp, "HeadYaw/position")); }, 20s));
-  auto t0 = std::chrono::steady_clock::now();
-  ASSERT_TRUE(activate(bp, "FollowBall", "test", true));
-  EXPECT_TRUE(eventually([&] { return str(bp, "FollowBall/state") == "STOP"; }, 90s))
-      << "robot: " << pr.log() << "\npc: " << pp.log();
-  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RecordProperty("time_to_ball_s", std::to_string(s));
-  // At the ball, as fb-eval judges it: within 0.25 m and 10 degrees, with the camera the tree
-  // chose (a switch to the bottom camera that never reached the robot once stopped it short).
-  EXPECT_TRUE(eventually([&] { return str(br, "Camera/active") == str(bp, "Camera/active"); }, 5s));
-  EXPECT_LE(num(br, "sim/ball_distance"), 0.25) << "robot: " << pr.log() << "\npc: " << pp.log();
-  EXPECT_LE(std::abs(num(br, "sim/ball_bearing")), 10 * M_PI / 180);
-  EXPECT_EQ(br.get("Walk/target")->writer, "fb-bridge") << "the walk came from the PC";
-  EXPECT_GE(num(br, "Bridge/rejected"), 1) << "what the robot does not allow is refused";
 }
