@@ -15,6 +15,9 @@ add_executable(fb-bench-waitset-echo peers/waitset_echo.cpp)
 target_link_libraries(fb-bench-waitset-echo PRIVATE fb_blackboard)
 add_dependencies(fb-bench fbd fb-stub-component fb-sim fb-bridge fb-eval fb-bench-waitset-echo fb-record
                  fb-web fb-launch fb-ballperception fb-head fb-turn fb-gostraight fb-followball)
+if(TARGET fb-netem) # the impaired-link rows (tests/helpers/netem.cpp)
+  add_dependencies(fb-bench fb-netem)
+endif()
 # Keeps the benchmark building and running; its figures are never a pass condition.
 add_test(NAME bench_quick COMMAND fb-bench --quick)
 set_tests_properties(bench_quick PROPERTIES TIMEOUT 300 LABELS bench)

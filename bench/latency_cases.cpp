@@ -14,7 +14,12 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <sched.h>
+#include <sys/wait.h>
 #include <thread>
+#include <tuple>
+#include <unistd.h>
+#include <variant>
 
 #include "bench.hpp"
 #include "fb/activation.hpp"
@@ -114,7 +119,9 @@ Outcome followball_run(const std::string &bin_dir, bool remote, std::chrono::sec
              log.head.push_back(rb.now_ns());
            });
   });
-  std::string toml = followball_launch_file("lat", false, /*activate=*/false);
+  // Remote: the PC's tree as the README runs it (launch/followball_pc.toml, tuned for a link).
+  std::string toml = remote ? std::string(FB_SOURCE_DIR) + "/launch/followball_pc.toml"
+                            : followball_launch_file("lat", false, /*activate=*/false);
   Proc comps({bin_dir + "/fb-launch", toml, "--name", pc, "--attach"});
   Proc sim({bin_dir + "/fb-sim", "-b", robot.name, "--scenario",
             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
@@ -143,7 +150,8 @@ Outcome followball_run(const std::string &bin_dir, bool remote, std::chrono::sec
   }
   stop = true;
   cam.join(), per.join(), head.join();
-  std::remove(toml.c_str());
+  if (!remote)
+    std::remove(toml.c_str());
   for (auto [t, frame] : log.percepts) {
     auto c = log.capture.find(frame);
     auto next = std::upper_bound(log.head.begin(), log.head.end(), t);
@@ -154,6 +162,41 @@ Outcome followball_run(const std::string &bin_dir, bool remote, std::chrono::sec
     }
   }
   return out;
+}
+
+// The remote-broker run over an impaired link: in a child process with a network namespace of its
+// own, where fb-netem delays and drops every loopback datagram (tests/helpers/netem.cpp). The time
+// to the ball, or why there is none (not root; not reached in the limit).
+std::variant<double, std::string> impaired_run(const std::string &bin_dir, double delay_ms,
+                                               double loss, std::chrono::seconds limit) {
+  int fds[2];
+  if (pipe(fds) != 0)
+    return std::string("no pipe");
+  pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    double t = -1;
+    std::string ready = "/tmp/fb_bench_netem_" + std::to_string(getpid());
+    if (unshare(CLONE_NEWNET) == 0) {
+      Proc netem({bin_dir + "/fb-netem", "--in-place", "--delay-ms", std::to_string(delay_ms),
+                  "--loss", std::to_string(loss), "--ready-file", ready});
+      if (ready_within([&] { return access(ready.c_str(), F_OK) == 0; }, 10s))
+        t = followball_run(bin_dir, true, limit).time_to_ball_s.value_or(-2);
+      std::remove(ready.c_str());
+    }
+    (void)!write(fds[1], &t, sizeof t);
+    _exit(0);
+  }
+  close(fds[1]);
+  double t = -1;
+  bool got = read(fds[0], &t, sizeof t) == sizeof t;
+  close(fds[0]);
+  waitpid(pid, nullptr, 0);
+  if (!got || t == -1)
+    return std::string("no private network namespace with fb-netem here (root is needed)");
+  if (t < 0)
+    return std::string("not at the ball within ") + std::to_string(limit.count()) + " s";
+  return t;
 }
 
 } // namespace
@@ -187,6 +230,22 @@ std::vector<Stats> latency_cases(const std::string &bin_dir, bool quick) {
       rows.push_back(summarize({*o.time_to_ball_s}, "followball_time_to_ball", sys, "s",
                                how + (remote ? bridges : "") +
                                    ": activate(FollowBall) to its STOP at the ball, one run"));
+  }
+  // The same remote-broker run over Wi-Fi-grade links (not in a quick run: a minute each).
+  for (auto [delay, loss, sys] :
+       {std::tuple{50.0, 0.05, "fb-remote-wifi50"}, std::tuple{100.0, 0.10, "fb-remote-wifi100"}}) {
+    if (quick)
+      break;
+    auto r = impaired_run(bin_dir, delay, loss, 90s);
+    const std::string link = "; the link between the bridges " + std::to_string(int(delay)) +
+                             " ms one way and " + std::to_string(int(loss * 100)) +
+                             "% of datagrams lost (fb-netem: NFQUEUE in a private network "
+                             "namespace)";
+    if (auto *t = std::get_if<double>(&r))
+      rows.push_back(summarize({*t}, "followball_time_to_ball", sys, "s",
+                               how + bridges + link + ": activate(FollowBall) to STOP, one run"));
+    else
+      std::fprintf(stderr, "fb-bench: %s skipped: %s\n", sys, std::get<std::string>(r).c_str());
   }
   return rows;
 }

@@ -62,6 +62,8 @@ for case, ours, peer, target in [
         ("python_wakeup_rtt", "python-echo", "c++-echo", ""),
         ("ballperception_frame", "python", "fb-bgr", ""),
         ("followball_time_to_ball", "fb-remote", "fb", "<= 1.2"),
+        ("followball_time_to_ball", "fb-remote-wifi50", "fb", "<= 1.5"),
+        ("followball_time_to_ball", "fb-remote-wifi100", "fb", ""),
         ("camera_to_head_command", "fb-remote", "fb", "")]:
     x = ratio(case, ours, peer)
     if x is not None:
