@@ -378,6 +378,63 @@ TEST(Bridge, TwoHundredFakePeersDoNotHideARealOne) {
   dds_delete(link->participant);
 }
 
+// Resident memory of a process, kB (/proc/PID/status VmRSS).
+long rss_kb(pid_t pid) {
+  std::string st = slurp_file("/proc/" + std::to_string(pid) + "/status");
+  auto at = st.find("VmRSS:");
+  return at == std::string::npos ? -1 : std::atol(st.c_str() + at + 6);
+}
+
+// [link] 2: a flood of distinct names (each an instance Cyclone would keep while its writer
+// lives) costs the bridge a bounded amount: past the readers' instance limit Cyclone refuses the
+// samples, and each refusal is counted in Bridge/rejected. (Unbounded, 200,000 names took a bridge
+// from 56 to 200 MB.)
+TEST(Bridge, AFloodOfNamesIsBoundedAndCounted) {
+  Fbd b;
+  ASSERT_TRUE(b.ready());
+  auto bb = b.attach("pc");
+  BridgeProc pb(b.name(), {"--subscribe", "*", "--allow-write", "Ok/*"});
+  ASSERT_TRUE(eventually([&] { return bb.find("Bridge/rejected").ok(); }, 15s)) << pb.log();
+  auto link = raw_link();
+  ASSERT_TRUE(link) << link.message();
+  dds_qos_t *qx = dds::qos_stream();
+  dds_entity_t w = dds_create_writer(link->participant, link->stream, qx, nullptr);
+  dds_delete_qos(qx);
+  ASSERT_TRUE(eventually(
+      [&] {
+        dds_publication_matched_status_t pm{};
+        dds_get_publication_matched_status(w, &pm);
+        return pm.current_count >= 1;
+      },
+      15s));
+  const long rss0 = rss_kb(pb.pid());
+  constexpr int kBatches = 50, kBatch = 1000; // 50,000 names, 12x the readers' instance limit
+  fb_dds_Variable v;
+  std::memset(&v, 0, sizeof v);
+  dds::put(v.blackboard, "flood");
+  dds::put(v.origin, "flood:1");
+  (void)dds::to_dds(Value{1.0}, v.value);
+  for (int k = 0; k < kBatches; ++k) {
+    for (int i = 0; i < kBatch; ++i) {
+      dds::put(v.name, "Flood/n" + std::to_string(k * kBatch + i));
+      v.seq = 1;
+      ASSERT_EQ(dds_write(w, &v), DDS_RETCODE_OK);
+    }
+    // Paced by what the bridge counted (best effort: a burst may lose a few datagrams).
+    double want = 0.9 * kBatch * (k + 1);
+    ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/rejected") >= want; }, 10s))
+        << "batch " << k << ": " << num(bb, "Bridge/rejected") << " counted\n"
+        << pb.log();
+  }
+  const long rss1 = rss_kb(pb.pid());
+  EXPECT_LT(rss1 - rss0, 10 * 1024)
+      /* measured: +3.4 MB; unlimited +31 MB */ << "the bridge grew from " << rss0 << " to " << rss1
+                                                << " kB";
+  EXPECT_FALSE(bb.find("Flood/n0").ok()) << "nothing declared";
+  EXPECT_NE(pb.log().find("resource limit on fb_variable_stream"), std::string::npos) << pb.log();
+  dds_delete(link->participant);
+}
+
 // [hardening] Under the README's PC setup (--subscribe '*' --allow-write '*'), no sample kills the
 // bridge or lands as a lie: empty and oversized JPEGs, raw images whose stride does not match
 // their bytes, a colour JPEG labelled gray8 or yuv422, a seq beyond 2^55 (half the 56 bits a

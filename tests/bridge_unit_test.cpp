@@ -3,6 +3,7 @@
 // transport is tested end to end in bridge_test.cpp); a real fbd holds the blackboard.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
@@ -282,7 +283,54 @@ TEST(BridgeLogic, WhatComesInIsCheckedAndWhatWeTookInNeverGoesBack) {
   auto own = remote("Remote/echo", Value{1.0}, 5);
   own.origin = "robot-host:robot:7";
   r.net.deliver(own);
-  EXPECT_FALSE(r.bb.find("Remote/echo").ok()) << "our own sample, looped back, is ignored";
+  EXPECT_FALSE(r.bb.find("Remote/echo").ok()) << "a sample claiming our origin is not taken in";
+  EXPECT_EQ(counter(r.bb, "Bridge/rejected"), 6) << "and counts: ours never come back";
+}
+
+// [link] 2: a JPEG decodes to BGR, but what is stored is what its label says (a peer may label
+// its JPEG rgb8 or hsv8); an image whose header lies is refused before a variable is declared.
+TEST(BridgeLogic, AJpegIsStoredInItsLabelsFormatAndALyingImageDeclaresNothing) {
+  Rig r;
+  ASSERT_TRUE(r.fbd.ready());
+  cv::Mat orange(48, 64, CV_8UC3, cv::Scalar(0, 128, 255)); // BGR
+  std::vector<unsigned char> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", orange, jpeg));
+  auto image = [&](const std::string &name, PixelFormat f, const char *enc,
+                   const std::vector<unsigned char> &bytes, std::uint32_t stride) {
+    VariableSample s = remote(name, Value{}, 1);
+    BlobSample b;
+    b.width = 64, b.height = 48, b.stride = stride, b.format = std::uint32_t(f);
+    b.encoding = enc;
+    b.data = bytes.data();
+    b.size = bytes.size();
+    s.blob = b;
+    r.net.deliver(s);
+  };
+  image("Remote/rgb", PixelFormat::rgb8, "jpeg", jpeg, 0);
+  image("Remote/hsv", PixelFormat::hsv8, "jpeg", jpeg, 0);
+  auto px = [&](const char *name) {
+    auto v = r.bb.view(r.bb.find(name).value()).value();
+    auto *p = reinterpret_cast<const std::uint8_t *>(v.data().data()) + 24 * v.header().stride;
+    return std::array<int, 3>{p[96], p[97], p[98]}; // pixel (24, 32)
+  };
+  ASSERT_TRUE(r.bb.find("Remote/rgb").ok());
+  auto rgb = px("Remote/rgb");
+  EXPECT_NEAR(rgb[0], 255, 12) << "red first";
+  EXPECT_NEAR(rgb[1], 128, 12);
+  EXPECT_NEAR(rgb[2], 0, 12);
+  cv::Mat hsv;
+  cv::cvtColor(orange, hsv, cv::COLOR_BGR2HSV);
+  auto want = hsv.at<cv::Vec3b>(0, 0);
+  auto got = px("Remote/hsv");
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(got[i], want[i], 12) << "HSV channel " << i;
+  std::vector<unsigned char> small(100, 7);
+  long before = counter(r.bb, "Bridge/rejected");
+  image("Remote/lie", PixelFormat::bgr8, "raw", small, 0); // 64x48 BGR claimed, 100 bytes
+  image("Remote/odd", PixelFormat::bgr8, "png", small, 0);
+  EXPECT_FALSE(r.bb.find("Remote/lie").ok()) << "no variable declared for a lie";
+  EXPECT_FALSE(r.bb.find("Remote/odd").ok()) << "nor for an unknown encoding";
+  EXPECT_EQ(counter(r.bb, "Bridge/rejected"), before + 2);
 }
 
 // [link] 2: a peer's new names cost nothing until they are taken in, and at most
@@ -358,6 +406,7 @@ TEST(BridgeLogic, CommandsAreAnsweredRefusedOrUnknownAndRetriesActOnce) {
   auto x = r.bb.get("Remote/x").value();
   EXPECT_EQ(std::get<double>(x.value), 2.5) << "and is not applied again";
   EXPECT_EQ(x.seq, 1u);
+  EXPECT_EQ(counter(r.bb, "Bridge/rejected"), 2) << "the refused and the malformed one count";
 }
 
 TEST(BridgeLogic, ASnapshotShowsOnlyWhatTheBridgePublishes) {

@@ -41,6 +41,7 @@ public:
     pid_ = -1;
   }
   std::string log() const { return slurp_file(log_); }
+  pid_t pid() const { return pid_; }
 
 private:
   std::string log_;

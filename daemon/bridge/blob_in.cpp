@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace fb::bridge {
 
@@ -33,22 +34,43 @@ Status check_jpeg(const std::uint8_t *p, std::size_t n, const BlobSample &b,
   return {};
 }
 
+std::uint64_t largest_chunk(Blackboard &bb) {
+  std::uint64_t largest = 0;
+  for (auto &pl : bb.daemon_info().pools)
+    largest = std::max(largest, pl.chunk_size);
+  return largest;
+}
+
+namespace {
+BlobHeader header_of(const BlobSample &b) {
+  BlobHeader hd{};
+  hd.size = std::uint32_t(std::min<std::size_t>(b.size, UINT32_MAX));
+  hd.width = b.width, hd.height = b.height, hd.stride = b.stride, hd.format = PixelFormat(b.format);
+  hd.capture_ns = b.capture_ns, hd.frame = b.frame;
+  return hd;
+}
+} // namespace
+
+Status check_blob(const BlobSample &b, std::uint64_t largest) {
+  if (b.format > std::uint32_t(PixelFormat::gray8))
+    return {Errc::invalid_argument, "unknown pixel format " + std::to_string(b.format)};
+  if (b.encoding == "jpeg")
+    return check_jpeg(b.data, b.size, b, largest);
+  if (b.encoding != "raw")
+    return {Errc::invalid_argument, "encoding '" + b.encoding + "': expected raw or jpeg"};
+  if (PixelFormat(b.format) != PixelFormat::none)
+    return validate_image(header_of(b), b.size);
+  return {};
+}
+
 Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b) {
-  const std::string &enc = b.encoding;
+  if (auto st = check_blob(b, largest_chunk(bb)); !st)
+    return st;
   cv::Mat img;
   const std::uint8_t *src = b.data;
   std::size_t size = b.size;
-  BlobHeader hd{};
-  hd.width = b.width, hd.height = b.height, hd.stride = b.stride, hd.format = PixelFormat(b.format);
-  hd.capture_ns = b.capture_ns, hd.frame = b.frame;
-  if (b.format > std::uint32_t(PixelFormat::gray8))
-    return {Errc::invalid_argument, "unknown pixel format"};
-  if (enc == "jpeg") {
-    std::uint64_t largest = 0;
-    for (auto &pl : bb.daemon_info().pools)
-      largest = std::max(largest, pl.chunk_size);
-    if (auto st = check_jpeg(src, size, b, largest); !st)
-      return st;
+  BlobHeader hd = header_of(b);
+  if (b.encoding == "jpeg") {
     try {
       img = cv::imdecode(cv::Mat(1, int(size), CV_8UC1, const_cast<std::uint8_t *>(src)),
                          cv::IMREAD_UNCHANGED);
@@ -62,11 +84,15 @@ Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b) {
                                           "x" + std::to_string(b.height) + " " +
                                           pixel_format_name(PixelFormat(b.format)) +
                                           " image its header says"};
+    // A JPEG decodes to BGR: the bytes stored are what the label says (our bridge sends BGR, a
+    // peer may label its JPEG rgb8 or hsv8).
+    if (hd.format == PixelFormat::rgb8)
+      cv::cvtColor(img, img, cv::COLOR_BGR2RGB);
+    else if (hd.format == PixelFormat::hsv8)
+      cv::cvtColor(img, img, cv::COLOR_BGR2HSV); // hue 0..179, as fb/nao/frame.hpp's
     src = img.data;
     size = img.total() * img.elemSize();
     hd.stride = std::uint32_t(img.step[0]);
-  } else if (enc != "raw") {
-    return {Errc::invalid_argument, "encoding '" + enc + "': expected raw or jpeg"};
   }
   hd.size = std::uint32_t(size);
   if (hd.format != PixelFormat::none)
@@ -76,7 +102,6 @@ Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b) {
   if (!loan)
     return loan.status();
   std::memcpy(loan->data().data(), src, size);
-  hd.size = std::uint32_t(size);
   loan->header() = hd;
   return bb.publish(std::move(*loan));
 }

@@ -17,7 +17,12 @@ namespace fb::bridge {
 // Checks a JPEG's frame header (SOF) against the sample without decoding it.
 Status check_jpeg(const std::uint8_t *p, std::size_t n, const BlobSample &b,
                   std::uint64_t largest_chunk);
-// Decodes or copies it into a loaned chunk of h and publishes it; any error leaves h as it was.
+// What can be judged without decoding: a known format and encoding, a JPEG's frame header
+// (check_jpeg), a raw image's header against its bytes. Nothing remembered, nothing allocated.
+Status check_blob(const BlobSample &b, std::uint64_t largest_chunk);
+std::uint64_t largest_chunk(Blackboard &bb); // of bb's pools
+// Checks (check_blob), decodes or copies it into a loaned chunk of h, converted to the format
+// its label says, and publishes it; any error leaves h as it was.
 Status take_in_blob(Blackboard &bb, Handle h, const BlobSample &b);
 
 } // namespace fb::bridge

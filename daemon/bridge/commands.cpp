@@ -41,6 +41,13 @@ void Bridge::command(const CommandSample &c) {
   } catch (const std::exception &e) {
     st = {Errc::invalid_argument, std::string("the command failed: ") + e.what()};
   }
+  // A refused or malformed command is a rejection (one a peer might repeat to probe us); one that
+  // names what is not there (a typo) is only answered.
+  if (!st && (st.code() == Errc::refused || st.code() == Errc::invalid_argument))
+    reject(std::string("command ") +
+               (c.verb >= 0 && c.verb < kVerbCount ? kVerbs[c.verb] : std::to_string(c.verb)) +
+               " '" + c.name + "' from " + c.from,
+           st.message());
   rep.code = exit_status(st.code());
   rep.message = st ? "ok" : st.message();
   net_.reply(rep);
@@ -61,11 +68,9 @@ Status Bridge::execute(const CommandSample &c, std::vector<VariableSample> &vars
                        : (verb == Verb::connect || verb == Verb::disconnect)
                            ? std::string(kVerbs[c.verb]) + ":" + c.name2
                            : std::string(kVerbs[c.verb]) + ":" + c.name;
-  if (!allowed(target)) {
-    reject("command " + target + " from " + c.from, "not in --allow-write");
+  if (!allowed(target))
     return {Errc::refused,
             "fb-bridge on '" + cfg_.bb_name + "' does not allow '" + target + "' (--allow-write)"};
-  }
   switch (verb) {
   case Verb::set:
     return set(c.name, c.value);

@@ -100,9 +100,11 @@ Result<std::unique_ptr<CycloneTransport>> CycloneTransport::open(const dds::Opti
   t->w_comp_ = dds_create_writer(p, link->component, qs, nullptr);
   t->w_bridge_ = dds_create_writer(p, link->bridge, qb, nullptr);
   t->w_reply_ = dds_create_writer(p, link->reply, qc, nullptr);
+  dds::limit_command_reader(qc);
   t->r_cmd_ = dds_create_reader(p, link->command, qc, nullptr);
   // Forget a peer's stale instances 30 s after its writers went.
   dds_qset_reader_data_lifecycle(qb, DDS_SECS(30), DDS_SECS(30));
+  dds::limit_peer_reader(qb);
   t->r_bridge_ = dds_create_reader(p, link->bridge, qb, nullptr);
   for (auto *q : {qs, qx, qb, qc})
     dds_delete_qos(q);
@@ -150,6 +152,8 @@ void CycloneTransport::start() {
   dds_listener_t *l = dds_create_listener(this);
   dds_lset_data_available(l, on_data);
   dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream();
+  dds::limit_variable_reader(qs);
+  dds::limit_variable_reader(qx);
   r_state_ = dds_create_reader(link_.participant, link_.state, qs, l);
   r_stream_ = dds_create_reader(link_.participant, link_.stream, qx, l);
   dds_delete_qos(qs);
@@ -288,6 +292,21 @@ std::vector<Peer> CycloneTransport::peers() {
 
 std::uint64_t CycloneTransport::undecodable(std::string &last) {
   std::lock_guard lk(bad_mu_);
+  struct R {
+    dds_entity_t r;
+    const char *what;
+  };
+  for (R r : {R{r_state_, "fb_variable_state"}, R{r_stream_, "fb_variable_stream"},
+              R{r_cmd_, "fb_command"}, R{r_bridge_, "fb_bridge"}}) {
+    dds_sample_rejected_status_t st{};
+    if (r.r > 0 && dds_get_sample_rejected_status(r.r, &st) == DDS_RETCODE_OK &&
+        st.total_count_change > 0) {
+      bad_ += st.total_count_change;
+      bad_last_ = std::string("the reader's resource limit on ") + r.what + " (" +
+                  (st.last_reason == DDS_REJECTED_BY_INSTANCES_LIMIT ? "instances" : "samples") +
+                  ")";
+    }
+  }
   last = bad_last_;
   return bad_;
 }

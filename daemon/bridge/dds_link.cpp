@@ -32,6 +32,19 @@ dds_qos_t *qos_command() {
   return base(DDS_RELIABILITY_RELIABLE, DDS_DURABILITY_VOLATILE, 64);
 }
 
+void limit_variable_reader(dds_qos_t *q) {
+  dds_qset_resource_limits(q, kMaxVariableInstances, kMaxVariableInstances, 1);
+  // Our own writes never reach our readers, so a sample claiming our origin is someone else's.
+  dds_qset_ignorelocal(q, DDS_IGNORELOCAL_PARTICIPANT);
+}
+void limit_peer_reader(dds_qos_t *q) {
+  dds_qset_resource_limits(q, kMaxPeerInstances, kMaxPeerInstances, 1);
+}
+void limit_command_reader(dds_qos_t *q) {
+  dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
+  dds_qset_resource_limits(q, kMaxCommands, 1, kMaxCommands);
+}
+
 Result<Link> open(const Options &o) {
   Link l;
   if (o.domain > 230)

@@ -39,6 +39,18 @@ dds_qos_t *qos_stream();  // best-effort, volatile, keep-last 1
 dds_qos_t *qos_bridge();  // as state, plus liveliness automatic 2 s
 dds_qos_t *qos_command(); // reliable, volatile, keep-last 64
 
+// What a bridge's readers may hold, whatever peers send (a flood of names is a flood of
+// instances, each kept while its writer lives): beyond it Cyclone rejects the sample, the reader's
+// SAMPLE_REJECTED status counts it (the bridge adds it to Bridge/rejected), and a reliable
+// writer must resend it: a flooding peer slows itself, not the bridge. Commands are kept all (none
+// is overwritten unseen under a flood) up to kMaxCommands.
+inline constexpr std::int32_t kMaxVariableInstances = 4096; // 4 peers' full blackboards
+inline constexpr std::int32_t kMaxPeerInstances = 1024;
+inline constexpr std::int32_t kMaxCommands = 256;
+void limit_variable_reader(dds_qos_t *q);
+void limit_peer_reader(dds_qos_t *q);
+void limit_command_reader(dds_qos_t *q);
+
 template <std::size_t N> void put(char (&dst)[N], std::string_view s) {
   std::size_t n = std::min(s.size(), N - 1);
   std::memcpy(dst, s.data(), n);

@@ -46,8 +46,13 @@ bool Bridge::first_time(const VariableSample &s) {
 }
 
 void Bridge::variable(const VariableSample &s) {
-  if (s.origin == origin_ || s.blackboard == cfg_.bb_name)
-    return; // ours, or our blackboard's
+  // Our own writes never come back (the readers ignore the participant's own), so a sample that
+  // claims our origin is an impostor's. Another bridge of this blackboard is a setup (two
+  // bridges of one blackboard on one domain), not an attack: ignored uncounted, as documented.
+  if (s.origin == origin_)
+    return reject("'" + s.name + "' claiming this bridge's origin", "an impostor's sample");
+  if (s.blackboard == cfg_.bb_name)
+    return;
   bool wanted = false;
   for (auto &p : cfg_.subscribe)
     wanted |= glob_match(p.glob, s.name);
@@ -69,6 +74,9 @@ void Bridge::variable(const VariableSample &s) {
   if (s.seq >= kSeqLimit)
     return reject(what, "seq " + std::to_string(s.seq) +
                             " is beyond the 2^55 a peer may use (the rest is the local writes')");
+  if (s.blob)
+    if (auto st = check_blob(*s.blob, largest_chunk(bb_)); !st)
+      return reject(what, st.message()); // before a variable is declared for it
   if (!first_time(s))
     return;
   const bool exists = bb_.find(s.name).ok();

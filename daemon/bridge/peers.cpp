@@ -128,11 +128,13 @@ void Bridge::count_undecodable() {
     (void)bb_.write(h_rejected_, std::int64_t(rejected_)); // a counter; fbd gone: the loop ends
   }
   if (n > bad_logged_ && mono_ns() >= next_bad_log_ns_) {
-    std::fprintf(stderr,
-                 "fb-bridge[%s]: rejected %llu sample(s) that did not deserialise (%llu in all; "
-                 "last: %s)\n",
-                 cfg_.bb_name.c_str(), (unsigned long long)(n - bad_logged_), (unsigned long long)n,
-                 printable(last).c_str());
+    std::fprintf(
+        stderr,
+        "fb-bridge[%s]: rejected %llu sample(s) that did not deserialise or overran a reader's "
+        "limit (%llu in all; "
+        "last: %s)\n",
+        cfg_.bb_name.c_str(), (unsigned long long)(n - bad_logged_), (unsigned long long)n,
+        printable(last).c_str());
     bad_logged_ = n;
     next_bad_log_ns_ = mono_ns() + 1'000'000'000;
   }
