@@ -153,6 +153,8 @@ void add_commands(CLI::App &app, Args &a) {
       ->check(CLI::Range(0, 230));
   app.add_flag("--loopback", ctx().loopback,
                "the shipped loopback DDS configuration (with --remote)");
+  app.add_option("--security", ctx().security,
+                 "DDS Security: this member's folder from scripts/dds-security (with --remote)");
   add_variable_commands(app, a);
   add_component_commands(app, a);
   add_board_commands(app, a);

@@ -34,6 +34,7 @@ struct Context {
   bool remote = false;
   std::uint32_t domain = 0; // --remote: DDS domain
   bool loopback = false;    // --remote: the shipped loopback configuration
+  std::string security;     // --remote: a member's folder from scripts/dds-security
 };
 Context &ctx();
 

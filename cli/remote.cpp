@@ -59,6 +59,9 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
   c->r_bridge_ = dds_create_reader(link->participant, link->bridge, qb, nullptr);
   for (auto *q : {qc, qs, qb})
     dds_delete_qos(q);
+  // A read-only member (scripts/dds-security NAME:ro) may not write commands: its security
+  // plugin refuses the writer, and it can still follow what the bridges publish.
+  c->read_only_ = !o.security.empty() && c->w_cmd_ < 0;
   c->ws_reply_ = dds_create_waitset(link->participant);
   dds_waitset_attach(c->ws_reply_, dds_create_readcondition(c->r_reply_, DDS_ANY_STATE), 0);
   // The bridge's fb_bridge sample is transient-local: it arrives as soon as we match.
@@ -71,7 +74,7 @@ Result<std::unique_ptr<Client>> Client::open(const dds::Options &o, const std::s
         dds_subscription_matched_status_t sm;
         dds_get_publication_matched_status(c->w_cmd_, &pm);
         dds_get_subscription_matched_status(c->r_reply_, &sm);
-        if (pm.current_count > 0 && sm.current_count > 0) {
+        if (c->read_only_ || (pm.current_count > 0 && sm.current_count > 0)) {
           c->bridge_ = b.origin;
           return c;
         }
@@ -112,6 +115,9 @@ std::vector<BridgeInfo> Client::bridges() {
 Status Client::command(int verb, const std::string &name, const std::string &name2, const Value *v,
                        const std::vector<std::pair<std::string, double>> &params, double gain,
                        double offset, std::vector<Sample> *vars) {
+  if (read_only_)
+    return {Errc::refused, "this member's permissions (--security) do not let it send commands: "
+                           "a read-only member can watch, ps and tree"};
   auto cmd = std::make_unique<fb_dds_Command>();
   std::memset(cmd.get(), 0, sizeof *cmd);
   dds::put(cmd->blackboard, bb_);

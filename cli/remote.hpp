@@ -55,7 +55,8 @@ private:
                  double offset, std::vector<Sample> *vars);
   dds::Link link_;
   std::string bb_, me_;
-  std::string bridge_; // the origin of the bridge that answered: the one a watch follows
+  std::string bridge_;     // the origin of the bridge that answered: the one a watch follows
+  bool read_only_ = false; // its permissions refuse the command writer (--security NAME:ro)
   std::uint64_t next_id_ = 1;
   dds_entity_t w_cmd_ = 0, r_reply_ = 0, r_comp_ = 0, r_bridge_ = 0, ws_reply_ = 0;
 };

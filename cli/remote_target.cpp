@@ -19,6 +19,7 @@ remote::Client &rc() {
     dds::Options o;
     o.domain = ctx().domain;
     o.loopback = ctx().loopback;
+    o.security = ctx().security;
     auto r = remote::Client::open(o, ctx().bb);
     if (!r)
       fail(r.error());

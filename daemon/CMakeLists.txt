@@ -16,6 +16,18 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS bridge/loopback.x
 add_library(fb_dds STATIC bridge/dds_link.cpp ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp)
 target_include_directories(fb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
 target_link_libraries(fb_dds PUBLIC fb_dds_idl CycloneDDS::ddsc fb_blackboard)
+# Cyclone's DDS Security plugins (--security): Debian keeps them beside libddsc, not on the
+# loader's path, so their folder is compiled in (empty: --security says they are missing).
+find_file(FB_DDS_SECURITY_AUTH libdds_security_auth.so
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}
+                /usr/local/lib /usr/lib NO_DEFAULT_PATH)
+set(FB_DDS_SECURITY_DIR "")
+if(FB_DDS_SECURITY_AUTH)
+  get_filename_component(FB_DDS_SECURITY_DIR ${FB_DDS_SECURITY_AUTH} DIRECTORY)
+endif()
+target_compile_definitions(fb_dds PRIVATE FB_DDS_SECURITY_DIR="${FB_DDS_SECURITY_DIR}")
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(fb_dds PRIVATE OpenSSL::Crypto)
 set_target_properties(fb_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The bridge's logic over the Transport seam (bridge/transport.hpp): no Cyclone here, so its unit

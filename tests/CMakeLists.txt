@@ -94,6 +94,9 @@ fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
 add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
+# DDS Security: a team from scripts/dds-security (openssl), the bridge and fbctl with --security.
+fb_test(security_test fb_dds)
+add_dependencies(security_test fb-bridge fbctl)
 # The remote-broker case, over a clean and an impaired link (fb-netem).
 fb_test(link_test)
 add_dependencies(link_test fb-bridge fb-netem fb-sim fb-ballperception fb-head fb-turn fb-gostraight
@@ -171,8 +174,10 @@ if(FB_FASTDDS_CLIENT AND fastrtps_FOUND AND FASTDDSGEN)
   target_compile_options(fb-fastdds-client PRIVATE -fno-sanitize=all -w)
   target_link_options(fb-fastdds-client PRIVATE -fno-sanitize=all)
   target_link_libraries(fb-fastdds-client PRIVATE fastrtps fastcdr)
-  add_dependencies(bridge_test fb-fastdds-client)
-  target_compile_definitions(bridge_test PRIVATE FB_HAVE_FASTDDS=1)
+  foreach(t bridge_test security_test)
+    add_dependencies(${t} fb-fastdds-client)
+    target_compile_definitions(${t} PRIVATE FB_HAVE_FASTDDS=1)
+  endforeach()
 endif()
 
 # A component's declarations checked by the compiler (GCC: clang 14 does not evaluate consteval

@@ -1,7 +1,9 @@
 #include "dds_link.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <fnmatch.h>
+#include <openssl/crypto.h>
 #include <unistd.h>
 
 namespace fb::dds {
@@ -13,6 +15,45 @@ dds_qos_t *base(dds_reliability_kind_t rel, dds_durability_kind_t dur, int depth
   dds_qset_durability(q, dur);
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, depth);
   // A sample's data may be up to a 4 MiB image: let Cyclone size its buffers from the sample.
+  return q;
+}
+// The participant's QoS with the security plugins and the member's files; error: what is missing.
+Result<dds_qos_t *> security_qos(const std::string &dir) {
+  const std::string plugins = FB_DDS_SECURITY_DIR;
+  if (plugins.empty())
+    return Error{Errc::not_found, "--security: Cyclone's DDS Security plugins "
+                                  "(libdds_security_auth.so) were not found at build time"};
+  std::string abs = dir;
+  if (char *r = realpath(dir.c_str(), nullptr)) {
+    abs = r;
+    std::free(r);
+  }
+  for (const char *f : kSecurityFiles)
+    if (access((abs + "/" + f).c_str(), R_OK) != 0)
+      return Error{Errc::not_found, "--security " + dir + ": no readable " + f +
+                                        " (expected a member's folder from scripts/dds-security)"};
+  dds_qos_t *q = dds_create_qos();
+  auto file = [&](const char *f) { return "file:" + abs + "/" + f; };
+  struct P {
+    const char *key;
+    std::string value;
+  };
+  for (const P &p : {P{"dds.sec.auth.library.path", plugins + "/libdds_security_auth.so"},
+                     P{"dds.sec.auth.library.init", "init_authentication"},
+                     P{"dds.sec.auth.library.finalize", "finalize_authentication"},
+                     P{"dds.sec.auth.identity_ca", file("ca.pem")},
+                     P{"dds.sec.auth.identity_certificate", file("identity.pem")},
+                     P{"dds.sec.auth.private_key", file("identity_key.pem")},
+                     P{"dds.sec.crypto.library.path", plugins + "/libdds_security_crypto.so"},
+                     P{"dds.sec.crypto.library.init", "init_crypto"},
+                     P{"dds.sec.crypto.library.finalize", "finalize_crypto"},
+                     P{"dds.sec.access.library.path", plugins + "/libdds_security_ac.so"},
+                     P{"dds.sec.access.library.init", "init_access_control"},
+                     P{"dds.sec.access.library.finalize", "finalize_access_control"},
+                     P{"dds.sec.access.permissions_ca", file("ca.pem")},
+                     P{"dds.sec.access.governance", file("governance.p7s")},
+                     P{"dds.sec.access.permissions", file("permissions.p7s")}})
+    dds_qset_prop(q, p.key, p.value.c_str());
   return q;
 }
 } // namespace
@@ -56,11 +97,27 @@ Result<Link> open(const Options &o) {
       return Error{Errc::system,
                    std::string("cannot create the loopback DDS domain: ") + dds_strretcode(d)};
   }
-  l.participant = dds_create_participant(dds_domainid_t(o.domain), nullptr, nullptr);
+  dds_qos_t *pq = nullptr;
+  if (!o.security.empty()) {
+    // The plugins use OpenSSL on Cyclone's threads, which may still run while a process exits
+    // (fbctl ends on exit()): OpenSSL's own exit-time cleanup would pull it from under them.
+    OPENSSL_init_crypto(OPENSSL_INIT_NO_ATEXIT, nullptr);
+    auto q = security_qos(o.security);
+    if (!q)
+      return q.error();
+    pq = *q;
+  }
+  l.participant = dds_create_participant(dds_domainid_t(o.domain), pq, nullptr);
+  if (pq)
+    dds_delete_qos(pq);
   if (l.participant < 0)
     return Error{Errc::system,
-                 std::string("cannot create a DDS participant (check CYCLONEDDS_URI): ") +
-                     dds_strretcode(l.participant)};
+                 o.security.empty()
+                     ? std::string("cannot create a DDS participant (check CYCLONEDDS_URI): ") +
+                           dds_strretcode(l.participant)
+                     : "--security " + o.security +
+                           ": Cyclone refused the identity or permissions (" +
+                           dds_strretcode(l.participant) + "; its log above says which)"};
   struct T {
     dds_entity_t &t;
     const dds_topic_descriptor_t *d;

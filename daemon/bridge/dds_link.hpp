@@ -20,7 +20,16 @@ struct Options {
   std::uint32_t domain = 0;
   bool loopback =
       false; // the shipped loopback.xml; otherwise $CYCLONEDDS_URI or Cyclone's defaults
+  // DDS Security: a member's folder from scripts/dds-security (identity.pem, identity_key.pem,
+  // ca.pem, governance.p7s, permissions.p7s). Empty: no security. With it, only members of the
+  // same team CA see or reach this participant, each only on the topics its permissions grant,
+  // and every sample is encrypted.
+  std::string security;
 };
+
+// The files a member's folder must hold (scripts/dds-security makes them).
+inline constexpr const char *kSecurityFiles[] = {"identity.pem", "identity_key.pem", "ca.pem",
+                                                 "governance.p7s", "permissions.p7s"};
 
 // The loopback configuration (loopback.xml, compiled in).
 extern const char *const kLoopbackConfig;

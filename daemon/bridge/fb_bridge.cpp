@@ -1,6 +1,7 @@
 // fb-bridge: a local blackboard on Cyclone DDS (followball.idl is the interface; the logic is
 // fb::bridge::Bridge, bridge.hpp, on a CycloneTransport).
-//   fb-bridge -b NAME [--domain D] [--loopback] [--publish GLOB[@HZ]]... [--subscribe GLOB]...
+//   fb-bridge -b NAME [--domain D] [--loopback] [--security DIR] [--publish GLOB[@HZ]]...
+//   [--subscribe GLOB]...
 //             [--mirror GLOB[@HZ]]... [--allow-write GLOB]... [--image jpeg|raw] [--jpeg-quality Q]
 //             [--image-hz HZ]
 #include <CLI/CLI.hpp>
@@ -31,6 +32,8 @@ void add_options(CLI::App &app, Options &o) {
   app.add_option("--domain", o.dds.domain, "DDS domain id")->check(CLI::Range(0, 230));
   app.add_flag("--loopback", o.dds.loopback,
                "use the shipped loopback configuration (127.0.0.1, no multicast)");
+  app.add_option("--security", o.dds.security,
+                 "DDS Security: this member's folder from scripts/dds-security");
   app.add_option("--publish", o.pub, "send changes of matching variables; GLOB@HZ caps the rate");
   app.add_option("--subscribe", o.sub,
                  "take in matching variables from other bridges (needs --allow-write)");

@@ -3,7 +3,7 @@
 // interface is plain DDS: it reads a variable from fb_variable_state and sends a `set` command
 // through fb_command, waiting for its fb_reply.
 //
-//   fb-fastdds-client --domain D --blackboard B --read NAME --set NAME=VALUE
+//   fb-fastdds-client --domain D --blackboard B --read NAME --set NAME=VALUE [--seconds S]
 //
 // Prints "read NAME = VALUE" and "reply CODE MESSAGE"; exit 0 when both happened, 1 otherwise.
 // What such a client must set (README, "Fast DDS clients"): max_instances above Fast DDS's
@@ -70,7 +70,7 @@ std::string value_text(const fb::dds::VarValue &v) {
 } // namespace
 
 int main(int argc, char **argv) {
-  int domain = 0;
+  int domain = 0, seconds = 20;
   std::string bb, read_name, set_kv;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
@@ -82,6 +82,8 @@ int main(int argc, char **argv) {
       read_name = v;
     else if (k == "--set")
       set_kv = v;
+    else if (k == "--seconds")
+      seconds = std::atoi(v.c_str());
   }
   auto eq = set_kv.find('=');
   if (bb.empty() || read_name.empty() || eq == std::string::npos) {
@@ -138,7 +140,7 @@ int main(int argc, char **argv) {
   cmd.value(val);
   // Matching is not to be trusted (count replies, not "matched"): resend the same id until the
   // reply comes; the bridge answers a repeat from its cache without acting twice.
-  auto end = std::chrono::steady_clock::now() + 20s;
+  auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
   auto next_send = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() < end && !(got_read && got_reply)) {
     fb::dds::Variable v;
