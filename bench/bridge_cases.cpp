@@ -38,7 +38,15 @@ using namespace std::chrono_literals;
 
 namespace {
 
-// Two blackboards, each with its fb-bridge, mirroring PP/* (and Camera/* from A to B).
+std::vector<std::string> with(std::vector<std::string> argv, const std::string &team,
+                              const char *member) {
+  if (!team.empty())
+    argv.insert(argv.end(), {"--security", team + "/" + member});
+  return argv;
+}
+
+// Two blackboards, each with its fb-bridge, mirroring PP/* (and Camera/* from A to B); with a
+// team (scripts/dds-security), both bridges authenticated, access-controlled and encrypted.
 struct Pair {
   FbdProc a, b;
   std::string dom = std::to_string(100 + getpid() % 100);
@@ -46,19 +54,23 @@ struct Pair {
   fb::Blackboard A;
   fb::Handle ping, pong;
   std::int64_t k = 1; // the next value written to PP/ping
-  explicit Pair(const std::string &bin_dir)
+  explicit Pair(const std::string &bin_dir, const std::string &team = "")
       : a(bin_dir, {}, "_a"), b(bin_dir, {}, "_b"),
-        ba({bin_dir + "/fb-bridge", "-b", a.name, "--loopback", "--domain", dom, "--mirror", "PP/*",
-            "--allow-write", "PP/pong", "--publish", "Camera/*", "--image", "jpeg"}),
-        bb({bin_dir + "/fb-bridge", "-b", b.name, "--loopback", "--domain", dom, "--mirror", "PP/*",
-            "--allow-write", "PP/ping", "--subscribe", "Camera/*", "--allow-write", "Camera/*"}),
+        ba(with({bin_dir + "/fb-bridge", "-b", a.name, "--loopback", "--domain", dom, "--mirror",
+                 "PP/*", "--allow-write", "PP/pong", "--publish", "Camera/*", "--image", "jpeg"},
+                team, "robot")),
+        bb(with({bin_dir + "/fb-bridge", "-b", b.name, "--loopback", "--domain", dom, "--mirror",
+                 "PP/*", "--allow-write", "PP/ping", "--subscribe", "Camera/*", "--allow-write",
+                 "Camera/*"},
+                team, "pc")),
         A(fb::Blackboard::attach(a.name, "bench-ping").value()),
         ping(A.declare("PP/ping", fb::Type::int64).value()),
         pong(A.declare("PP/pong", fb::Type::int64).value()) {}
 };
 
 // The round trip A -> B -> A; false if the bridges never connected.
-bool pingpong(Pair &p, int rounds, std::vector<Stats> &out) {
+bool pingpong(Pair &p, int rounds, std::vector<Stats> &out, const char *system = "fb-bridge-x2",
+              const char *how = "") {
   auto &A = p.A;
   auto &ping = p.ping, &pong = p.pong;
   auto &b = p.b;
@@ -116,11 +128,11 @@ bool pingpong(Pair &p, int rounds, std::vector<Stats> &out) {
       rtt.push_back(double(now_ns() - t0) / 1000.0);
   }
   out.push_back(summarize(
-      rtt, "pingpong_8B", "fb-bridge-x2", "us",
+      rtt, "pingpong_8B", system, "us",
       "round trip A -> bridge -> DDS -> bridge -> B -> bridge -> DDS -> bridge -> A: an int64 "
       "written on blackboard A, echoed by a process on blackboard B; fb-bridge --mirror on "
-      "both, Cyclone DDS 0.10 loopback, best-effort stream topic; " +
-          std::to_string(lost) + " rounds lost and retried"));
+      "both, Cyclone DDS 0.10 loopback, best-effort stream topic" +
+          std::string(how) + "; " + std::to_string(lost) + " rounds lost and retried"));
   kill(echo, SIGKILL);
   waitpid(echo, nullptr, 0);
   return true;
@@ -224,6 +236,17 @@ std::vector<Stats> bridge_cases(const std::string &bin_dir, int rounds, bool qui
       image(p, quick, out);
     }
   }
+  // The same round trip with DDS Security on (a team from scripts/dds-security): its cost.
+  const std::string team = "/tmp/fb_bench_team_" + std::to_string(getpid());
+  if (!quick && run_out(std::string(FB_SOURCE_DIR) + "/scripts/dds-security " + team +
+                        " robot pc > /dev/null 2>&1 && echo ok")
+                        .find("ok") != std::string::npos) {
+    Pair p(bin_dir, team);
+    pingpong(p, rounds, out, "fb-bridge-x2-secure",
+             ", DDS Security on (scripts/dds-security: authentication, access control, every "
+             "sample encrypted AES-GCM, metadata signed)");
+  }
+  (void)!std::system(("rm -rf " + team).c_str());
   cpu_set_t all;
   CPU_ZERO(&all);
   for (int c = 0; c < int(sysconf(_SC_NPROCESSORS_ONLN)); ++c)

@@ -46,6 +46,7 @@ for case, ours, peer, target in [
         ("pingpong_8B", "fb-spin", "iceoryx-spin", ""),
         ("pingpong_8B", "fb-blocking", "cyclonedds", ""),
         ("pingpong_8B", "fb-bridge-x2", "cyclonedds", "<= 1.5"),
+        ("pingpong_8B", "fb-bridge-x2-secure", "fb-bridge-x2", ""),
         ("payload_921600", "fb-blob", "memcpy", ""),
         ("payload_921600", "fb-blob", "iceoryx-loan", ""),
         ("payload_4194304", "fb-blob", "memcpy", ""),
