@@ -34,9 +34,10 @@ Captured fbctl_remote(const std::string &bb, std::vector<std::string> args) {
 
 } // namespace
 
-// A variable written on A appears on B with its seq and stamp; strings written before B's bridge
-// started arrive too (transient-local); what B is not allowed to take is rejected and counted.
-TEST(Bridge, VariablesCrossWithSeqAndStampAndLateJoinersGetTheSnapshot) {
+// A variable written on A appears on B with its seq, stamped on B's clock when it arrived (A's
+// clock is another machine's or a simulation's); strings written before B's bridge started arrive
+// too (transient-local); what B is not allowed to take is rejected and counted.
+TEST(Bridge, VariablesCrossWithTheirSeqStampedOnArrivalAndLateJoinersGetTheSnapshot) {
   Fbd a, b;
   ASSERT_TRUE(a.ready() && b.ready());
   auto ba = a.attach("writer"), bb = b.attach("reader");
@@ -50,7 +51,8 @@ TEST(Bridge, VariablesCrossWithSeqAndStampAndLateJoinersGetTheSnapshot) {
   EXPECT_TRUE(eventually([&] { return str(bb, "Robot/name") == "nao-1"; }, 15s))
       << "late joiner: " << pb.log();
   ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s)) << pb.log();
-  // Streams are volatile: the next write crosses, with A's seq and stamp.
+  // Streams are volatile: the next write crosses, with A's seq.
+  const std::uint64_t before = bb.now_ns();
   ASSERT_TRUE(eventually(
       [&] {
         (void)ba.write(x, 0.75);
@@ -60,7 +62,9 @@ TEST(Bridge, VariablesCrossWithSeqAndStampAndLateJoinersGetTheSnapshot) {
       << pb.log();
   auto sa = ba.get("Head/pan").value(), sb = bb.get("Head/pan").value();
   EXPECT_EQ(sb.seq, sa.seq);
-  EXPECT_EQ(sb.stamp_ns, sa.stamp_ns);
+  // Each fbd's clock starts with it: A's stamp means nothing on B's, the arrival does.
+  EXPECT_GE(sb.stamp_ns, before);
+  EXPECT_LE(sb.stamp_ns, bb.now_ns());
   EXPECT_EQ(sb.writer, "fb-bridge");
   // Not allowed on B: sys/ and anything outside --allow-write.
   ASSERT_TRUE(ba.set("Other/thing", std::string("x")));

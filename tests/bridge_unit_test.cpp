@@ -262,7 +262,9 @@ TEST(BridgeLogic, WhatComesInIsCheckedAndWhatWeTookInNeverGoesBack) {
   r.net.deliver(remote("Remote/goal", Value{3.0}, 9));
   auto got = r.bb.get("Remote/goal");
   ASSERT_TRUE(got && got->seq == 9) << "taken in with the origin's seq";
-  EXPECT_EQ(got->stamp_ns, 1009u);
+  EXPECT_NE(got->stamp_ns, 1009u) << "the origin's stamp is on its clock, not ours";
+  EXPECT_LE(got->stamp_ns, r.bb.now_ns()) << "stamped when it arrived, on this clock";
+  EXPECT_GT(got->stamp_ns + 5'000'000'000ull, r.bb.now_ns());
   r.net.deliver(remote("Remote/goal", Value{4.0}, 9));
   EXPECT_EQ(std::get<double>(r.bb.get("Remote/goal")->value), 3.0) << "a resend applies once";
   r.net.deliver(remote("Other/x", Value{1.0}, 1));

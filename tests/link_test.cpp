@@ -59,33 +59,44 @@ private:
   std::string ready_, log_;
 };
 
+// The README's remote-broker setup: fb-sim in real time on the robot's blackboard, the robot's
+// bridge taking in only the neck and walk commands and the camera switch, the PC's bridge, and the
+// PC's tree (launch/followball_pc.toml) registered, not yet active. ready(): the robot's camera
+// and joints seen on the PC.
+struct RemoteSession {
+  Fbd robot, pc;
+  Blackboard br = robot.attach("judge"), bp = pc.attach("judge");
+  Child sim{{bin("fb-sim"), "-b", robot.name(), "--scenario",
+             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
+             "300"}};
+  BridgeProc pr{robot.name(),
+                {"--mirror", "*", "--allow-write", "Walk/target", "--allow-write", "Head*/velocity",
+                 "--allow-write", "Head*/target", "--allow-write", "Head*/speed", "--allow-write",
+                 "Camera/active"}};
+  BridgeProc pp{pc.name(), {"--mirror", "*", "--allow-write", "*"}};
+  Child comps{{bin("fb-launch"), std::string(FB_SOURCE_DIR) + "/launch/followball_pc.toml",
+               "--name", pc.name(), "--attach"}};
+  bool ready() {
+    return eventually([&] { return fb::component(bp, "FollowBall").ok(); }, 20s) &&
+           eventually([&] { return bp.find("Camera/image").ok(); }, 20s) &&
+           eventually([&] { return !std::isnan(num(bp, "HeadYaw/position")); }, 20s) &&
+           eventually([&] { return br.find("sim/stale_stops").ok(); }, 20s);
+  }
+  std::string logs() const { return "robot: " + pr.log() + "\npc: " + pp.log(); }
+};
+
 class RemoteBroker : public ::testing::TestWithParam<LinkCase> {};
 
 } // namespace
 
-// The tree on the PC must walk the robot to the ball and hold STOP there. The robot takes in only
-// the neck and walk commands and the camera switch.
+// The tree on the PC must walk the robot to the ball and hold STOP there.
 TEST_P(RemoteBroker, TheFollowBallTreeOnAPcWalksTheRobotToTheBall) {
   ImpairedLink link;
   if (auto why = link.start(GetParam()); !why.empty())
     GTEST_SKIP() << GetParam().name << ": " << why;
-  Fbd robot, pc;
-  ASSERT_TRUE(robot.ready() && pc.ready());
-  auto br = robot.attach("judge"), bp = pc.attach("judge");
-  Child sim({bin("fb-sim"), "-b", robot.name(), "--scenario",
-             std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--realtime", "--duration",
-             "300"});
-  BridgeProc pr(robot.name(), {"--mirror", "*", "--allow-write", "Walk/target", "--allow-write",
-                               "Head*/velocity", "--allow-write", "Head*/target", "--allow-write",
-                               "Head*/speed", "--allow-write", "Camera/active"});
-  BridgeProc pp(pc.name(), {"--mirror", "*", "--allow-write", "*"});
-  // The PC's tree as the README runs it (its turn tuned for the link).
-  Child comps({bin("fb-launch"), std::string(FB_SOURCE_DIR) + "/launch/followball_pc.toml",
-               "--name", pc.name(), "--attach"});
-  ASSERT_TRUE(eventually([&] { return fb::component(bp, "FollowBall").ok(); }, 20s));
-  // The robot's camera and joints are seen on the PC before the tree starts.
-  ASSERT_TRUE(eventually([&] { return bp.find("Camera/image").ok(); }, 20s)) << pp.log();
-  ASSERT_TRUE(eventually([&] { return !std::isnan(num(bp, "HeadYaw/position")); }, 20s));
+  RemoteSession rs;
+  ASSERT_TRUE(rs.ready()) << rs.logs();
+  auto &br = rs.br, &bp = rs.bp;
   auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0);
@@ -106,8 +117,7 @@ TEST_P(RemoteBroker, TheFollowBallTreeOnAPcWalksTheRobotToTheBall) {
     (void)bp.wait_for_change("FollowBall/state", s ? s->seq : 0, after(500ms));
     note();
   }
-  ASSERT_EQ(state(), "STOP") << trace << "robot: " << pr.log() << "\npc: " << pp.log()
-                             << "\nlink: " << link.log();
+  ASSERT_EQ(state(), "STOP") << trace << rs.logs() << "\nlink: " << link.log();
   RecordProperty("time_to_ball_s", std::to_string(elapsed().count()));
   // STOP holds: the commands still in flight when it was decided do not walk the robot off.
   auto s = bp.get("FollowBall/state");
@@ -129,3 +139,27 @@ INSTANTIATE_TEST_SUITE_P(Link, RemoteBroker,
                                            LinkCase{"WiFi50msLoss5", 50, 0.05},
                                            LinkCase{"WiFi100msLoss10", 100, 0.10}),
                          [](const auto &i) { return std::string(i.param.name); });
+
+// The PC (its bridge) killed while the robot walks: the robot stops by itself within fb-sim's
+// command timeout (0.5 s), because a command from the network is stamped when it arrived (the
+// PC's stamp is on the PC's clock, which says nothing of its age here).
+TEST(RemoteBrokerFaults, KillingThePcsBridgeStopsTheRobot) {
+  RemoteSession rs;
+  ASSERT_TRUE(rs.ready()) << rs.logs();
+  auto walking = [&] {
+    auto w = rs.br.get("Walk/target");
+    auto *v = w && w->seq ? std::get_if<std::vector<double>>(&w->value) : nullptr;
+    // Commands keep coming (Turn and GoStraight write every step), and one of them moves it.
+    return v && v->size() == 3 && w->seq >= 5 && (std::abs((*v)[0]) + std::abs((*v)[2])) > 0.05;
+  };
+  ASSERT_TRUE(activate(rs.bp, "FollowBall", "test", true));
+  ASSERT_TRUE(eventually(walking, 30s)) << "the PC's tree walks the robot\n" << rs.logs();
+  auto stale_stops = [&] { // 0 until the first
+    double n = num(rs.br, "sim/stale_stops");
+    return std::isnan(n) ? 0.0 : n;
+  };
+  const double stops = stale_stops();
+  rs.pp.stop(SIGKILL);
+  EXPECT_TRUE(eventually([&] { return stale_stops() > stops; }, 3s))
+      << "the robot walked on after its commander died: " << stale_stops();
+}

@@ -99,7 +99,11 @@ void Bridge::variable(const VariableSample &s) {
   if (s.blob) {
     st = take_in_blob(bb_, *h, *s.blob);
   } else {
-    st = Privileged::write_replica(bb_, *h, s.value, s.seq, s.stamp_ns);
+    // Stamped when it arrived here, on this blackboard's clock: the origin's stamp is on another
+    // clock (another machine's boot, or a simulation's time), so its age here would mean
+    // nothing, and a robot's check "a walk command older than 0.5 s is a stop" must see a dead
+    // PC or link as such.
+    st = Privileged::write_replica(bb_, *h, s.value, s.seq, bb_.now_ns());
   }
   if (!st)
     return reject(what, st.message());

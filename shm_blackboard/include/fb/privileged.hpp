@@ -17,8 +17,8 @@ struct Privileged {
   static Status step_clock_to(Blackboard &bb, std::uint64_t t_ns, Deadline deadline = kForever) {
     return bb.step_clock_to(t_ns, deadline);
   }
-  // A value first written on another blackboard, keeping its stamp and, if the origin's seq is
-  // ahead of this variable's, its seq (seqs never go back).
+  // A value first written on another blackboard, with the stamp given (the bridge's: when it
+  // arrived) and, if the origin's seq is ahead of this variable's, its seq (seqs never go back).
   static Status write_replica(Blackboard &bb, Handle h, const Value &v, std::uint64_t origin_seq,
                               std::uint64_t origin_stamp_ns) {
     return bb.write_replica(h, v, origin_seq, origin_stamp_ns);
