@@ -47,6 +47,8 @@ for case, ours, peer, target in [
         ("pingpong_8B", "fb-blocking", "cyclonedds", ""),
         ("pingpong_8B", "fb-bridge-x2", "cyclonedds", "<= 1.5"),
         ("pingpong_8B", "fb-bridge-x2-secure", "fb-bridge-x2", ""),
+        ("pingpong_8B", "fb-bridge-x2", "cyclonedds-ddsperf", "<= 2.5"),
+        ("pingpong_8B", "cyclonedds", "cyclonedds-ddsperf", ""),
         ("payload_921600", "fb-blob", "memcpy", ""),
         ("payload_921600", "fb-blob", "iceoryx-loan", ""),
         ("payload_4194304", "fb-blob", "memcpy", ""),
