@@ -40,7 +40,22 @@ add_library(fb_bridge STATIC bridge/bridge.cpp bridge/outbound.cpp bridge/images
 target_include_directories(fb_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
 target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard PRIVATE fb_nao_frame ${OpenCV_LIBS})
 # The real transport: Cyclone DDS.
-add_library(fb_bridge_cyclone STATIC bridge/cyclone_transport.cpp)
-target_link_libraries(fb_bridge_cyclone PUBLIC fb_bridge fb_dds)
+# --ros2: ROS 2's own .msg files (bridge/ros2/interfaces/, verbatim) to the IDL rosidl makes for
+# DDS (bridge/ros2/msg2idl.py), compiled by idlc; the bridge's test reads it the same way.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+file(GLOB_RECURSE FB_ROS2_MSGS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/bridge/ros2/interfaces
+     ${CMAKE_CURRENT_SOURCE_DIR}/bridge/ros2/interfaces/*.msg)
+list(SORT FB_ROS2_MSGS)
+set(FB_ROS2_IDL ${CMAKE_CURRENT_BINARY_DIR}/ros2_interfaces.idl)
+execute_process(COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bridge/ros2/msg2idl.py
+                        ${FB_ROS2_IDL} ${CMAKE_CURRENT_SOURCE_DIR}/bridge/ros2/interfaces ${FB_ROS2_MSGS}
+                RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "msg2idl.py failed")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS bridge/ros2/msg2idl.py)
+idlc_generate(TARGET fb_ros2_idl FILES ${FB_ROS2_IDL} DEFAULT_EXTENSIBILITY final)
+add_library(fb_bridge_cyclone STATIC bridge/cyclone_transport.cpp bridge/ros2.cpp)
+target_link_libraries(fb_bridge_cyclone PUBLIC fb_bridge fb_dds fb_ros2_idl)
 add_executable(fb-bridge bridge/fb_bridge.cpp)
 target_link_libraries(fb-bridge PRIVATE fb_bridge_cyclone CLI11::CLI11)

@@ -94,6 +94,9 @@ fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
 add_dependencies(bridge_test fb-bridge fbctl fb-head fb-bad-sample)
+# fb-bridge --ros2 against the types idlc compiled from ROS 2's .msg files (daemon/CMakeLists.txt).
+fb_test(ros2_test fb_dds fb_ros2_idl ${OpenCV_LIBS})
+add_dependencies(ros2_test fb-bridge)
 # DDS Security: a team from scripts/dds-security (openssl), the bridge and fbctl with --security.
 fb_test(security_test fb_dds)
 add_dependencies(security_test fb-bridge fbctl)

@@ -35,7 +35,7 @@ Bridge::Bridge(Config c, Blackboard bb, Transport &t, std::string origin)
   info_.host = host;
   info_.pid = getpid();
   info_.allow_write = cfg_.allow;
-  if (!cfg_.subscribe.empty())
+  if (!cfg_.subscribe.empty() || cfg_.ros2)
     net_.on_variable([this](const VariableSample &s) {
       // Nothing from the network may end the process: no exception leaves the transport's thread.
       try {

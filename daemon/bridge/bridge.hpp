@@ -50,6 +50,7 @@ struct Config {
   // fills a cap, not the blackboard nor the bridge's memory; once hit, every new name is a
   // rejection (counted, logged once).
   std::size_t max_remote_vars = 256;
+  bool ros2 = false; // --ros2: ROS 2 nodes' writes come in too (the transport's ros2.hpp)
 };
 
 // fnmatch without flags: '*' matches '/' too, as Blackboard::list does.

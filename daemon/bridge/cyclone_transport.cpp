@@ -86,12 +86,16 @@ template <class F> void drain(dds_entity_t r, F &&f) {
 
 } // namespace
 
-Result<std::unique_ptr<CycloneTransport>> CycloneTransport::open(const dds::Options &o) {
+Result<std::unique_ptr<CycloneTransport>> CycloneTransport::open(const dds::Options &o,
+                                                                 const std::string &blackboard,
+                                                                 std::vector<std::string> ros2,
+                                                                 bool subscribe) {
   auto link = dds::open(o);
   if (!link)
     return link.error();
   std::unique_ptr<CycloneTransport> t(new CycloneTransport);
   t->link_ = *link;
+  t->subscribe_ = subscribe;
   dds_entity_t p = link->participant;
   dds_qos_t *qs = dds::qos_state(), *qx = dds::qos_stream(), *qb = dds::qos_bridge(),
             *qc = dds::qos_command();
@@ -116,6 +120,14 @@ Result<std::unique_ptr<CycloneTransport>> CycloneTransport::open(const dds::Opti
       return Error{Errc::system,
                    std::string("cannot create the DDS readers and writers: ") + dds_strretcode(e)};
   dds_waitset_attach(t->waitset_, cond, t->r_cmd_);
+  if (!ros2.empty()) {
+    CycloneTransport *me = t.get();
+    t->ros2_ =
+        std::make_unique<Ros2Topics>(p, blackboard, std::move(ros2), [me](const VariableSample &s) {
+          if (me->on_var_)
+            me->on_var_(s);
+        });
+  }
   dds::on_undeserialisable(
       [](void *self, std::string_view line) {
         auto *me = static_cast<CycloneTransport *>(self);
@@ -135,6 +147,7 @@ CycloneTransport::~CycloneTransport() {
   dds::on_undeserialisable(nullptr, nullptr);
   if (link_.participant > 0)
     dds_delete(link_.participant); // its readers first: no listener runs after this
+  ros2_.reset();
 }
 
 void CycloneTransport::on_variable(std::function<void(const VariableSample &)> f) {
@@ -147,7 +160,7 @@ void CycloneTransport::on_data(dds_entity_t reader, void *self) {
 }
 
 void CycloneTransport::start() {
-  if (!on_var_ || r_state_)
+  if (!on_var_ || r_state_ || !subscribe_)
     return;
   dds_listener_t *l = dds_create_listener(this);
   dds_lset_data_available(l, on_data);
@@ -162,6 +175,8 @@ void CycloneTransport::start() {
 }
 
 bool CycloneTransport::publish(const VariableSample &s, bool state) {
+  if (ros2_ && ros2_->wanted(s.name))
+    ros2_->publish(s);
   fb_dds_Variable v;
   to_wire(s, v);
   return dds_write(state ? w_state_ : w_stream_, &v) == DDS_RETCODE_OK;

@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "dds_link.hpp"
+#include "ros2.hpp"
 #include "transport.hpp"
 
 namespace fb::bridge {
@@ -17,7 +18,12 @@ class CycloneTransport : public Transport {
 public:
   // The participant, topics, writers and the command reader; readers of variables are made by
   // start() if on_variable() was given. Error: the reason, for people.
-  static Result<std::unique_ptr<CycloneTransport>> open(const dds::Options &o);
+  // ros2: the variables also published as ROS 2 topics of blackboard (ros2.hpp); none: none.
+  // subscribe false: no readers of other bridges' variables (what is not wanted never travels).
+  static Result<std::unique_ptr<CycloneTransport>> open(const dds::Options &o,
+                                                        const std::string &blackboard = "",
+                                                        std::vector<std::string> ros2 = {},
+                                                        bool subscribe = true);
   ~CycloneTransport() override;
 
   bool publish(const VariableSample &s, bool state) override;
@@ -41,6 +47,8 @@ private:
   dds_entity_t r_cmd_ = 0, r_bridge_ = 0, r_state_ = 0, r_stream_ = 0;
   dds_entity_t waitset_ = 0;
   std::function<void(const VariableSample &)> on_var_;
+  std::unique_ptr<Ros2Topics> ros2_;
+  bool subscribe_ = true;
   std::mutex bad_mu_; // written on Cyclone's threads
   std::uint64_t bad_ = 0;
   std::string bad_last_;

@@ -1,6 +1,7 @@
 // fb-bridge: a local blackboard on Cyclone DDS (followball.idl is the interface; the logic is
 // fb::bridge::Bridge, bridge.hpp, on a CycloneTransport).
-//   fb-bridge -b NAME [--domain D] [--loopback] [--security DIR] [--publish GLOB[@HZ]]...
+//   fb-bridge -b NAME [--domain D] [--loopback] [--security DIR] [--ros2 [GLOB...]] [--publish
+//   GLOB[@HZ]]...
 //   [--subscribe GLOB]...
 //             [--mirror GLOB[@HZ]]... [--allow-write GLOB]... [--image jpeg|raw] [--jpeg-quality Q]
 //             [--image-hz HZ]
@@ -23,7 +24,7 @@ std::atomic<bool> g_stop{false};
 struct Options {
   Config cfg;
   dds::Options dds;
-  std::vector<std::string> pub, sub, mir;
+  std::vector<std::string> pub, sub, mir, ros2;
   std::string image = "jpeg";
 };
 
@@ -34,6 +35,10 @@ void add_options(CLI::App &app, Options &o) {
                "use the shipped loopback configuration (127.0.0.1, no multicast)");
   app.add_option("--security", o.dds.security,
                  "DDS Security: this member's folder from scripts/dds-security");
+  app.add_option("--ros2", o.ros2,
+                 "also as ROS 2 topics rt/<blackboard>/<name>: the published variables matching "
+                 "these globs (none given: all)")
+      ->expected(0, 1 << 16);
   app.add_option("--publish", o.pub, "send changes of matching variables; GLOB@HZ caps the rate");
   app.add_option("--subscribe", o.sub,
                  "take in matching variables from other bridges (needs --allow-write)");
@@ -105,7 +110,12 @@ int main(int argc, char **argv) {
     std::fprintf(stderr, "fb-bridge: %s\n", bb.message().c_str());
     return 4;
   }
-  auto net = CycloneTransport::open(o.dds);
+  // --ros2 alone (CLI11 gives it one empty value): every published variable.
+  std::erase(o.ros2, std::string());
+  if (app.count("--ros2") && o.ros2.empty())
+    o.ros2 = {"*"};
+  o.cfg.ros2 = !o.ros2.empty();
+  auto net = CycloneTransport::open(o.dds, o.cfg.bb_name, o.ros2, !o.cfg.subscribe.empty());
   if (!net) {
     std::fprintf(stderr, "fb-bridge: %s\n", net.message().c_str());
     return 1;

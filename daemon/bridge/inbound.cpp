@@ -53,7 +53,7 @@ void Bridge::variable(const VariableSample &s) {
     return reject("'" + s.name + "' claiming this bridge's origin", "an impostor's sample");
   if (s.blackboard == cfg_.bb_name)
     return;
-  bool wanted = false;
+  bool wanted = s.from_ros2; // --ros2 chose its name
   for (auto &p : cfg_.subscribe)
     wanted |= glob_match(p.glob, s.name);
   if (!wanted)

@@ -38,6 +38,7 @@ struct VariableSample {
   Value value;                    // scalars, strings, vectors; none for a blob
   std::optional<BlobSample> blob; // a blob (for a snapshot: the header only, encoding "none")
   bool malformed = false;         // in: a value the blackboard has no type for
+  bool from_ros2 = false;         // in: a ROS 2 node's write (fb-bridge --ros2 chose its name)
 };
 
 // fb_component: one component of a blackboard.
