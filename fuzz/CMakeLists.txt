@@ -29,11 +29,22 @@ target_include_directories(fuzz_web_sessions PUBLIC ${src}/web/src ${src}/web/in
                                                     ${src}/nao_io/include)
 target_link_libraries(fuzz_web_sessions PUBLIC fuzz_parsers Threads::Threads)
 
-foreach(name launch scenario segment load blob mcap web)
+# LoLA's packets (nao_io/src/lola.cpp on msgpack-c).
+find_package(msgpack CONFIG REQUIRED PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/msgpackc-cxx
+             NO_DEFAULT_PATH)
+add_library(fuzz_lola_codec STATIC ${src}/nao_io/src/lola.cpp)
+target_include_directories(fuzz_lola_codec PUBLIC ${src}/nao_io/include)
+target_link_libraries(fuzz_lola_codec PUBLIC fb_blackboard_test_internals PRIVATE msgpackc-cxx)
+target_compile_definitions(fuzz_lola_codec PRIVATE MSGPACK_NO_BOOST)
+
+foreach(name launch scenario segment load blob mcap web lola)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE fuzz_parsers)
   if(name STREQUAL "web")
     target_link_libraries(fuzz_${name} PRIVATE fuzz_web_sessions)
+  endif()
+  if(name STREQUAL "lola")
+    target_link_libraries(fuzz_${name} PRIVATE fuzz_lola_codec)
   endif()
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   set(scratch ${CMAKE_BINARY_DIR}/fuzz-scratch/${name})

@@ -18,3 +18,10 @@ target_include_directories(fb_video_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/v
 target_link_libraries(fb_video_session PUBLIC fb_nao_frame fb_blackboard)
 add_executable(fb-video video/fb_video.cpp)
 target_link_libraries(fb-video PRIVATE fb_video_session CLI11::CLI11)
+
+# fb_lola: LoLA's packet layer (fb/nao/lola.hpp): MessagePack through msgpack-c (header-only,
+# libmsgpack-cxx-dev), no Boost.
+find_package(msgpack CONFIG REQUIRED PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/msgpackc-cxx NO_DEFAULT_PATH)
+add_library(fb_lola STATIC src/lola.cpp)
+target_link_libraries(fb_lola PUBLIC fb_nao_io fb_blackboard PRIVATE msgpackc-cxx)
+target_compile_definitions(fb_lola PRIVATE MSGPACK_NO_BOOST)

@@ -10,6 +10,11 @@ add_executable(walk_test walk_test.cpp)
 target_link_libraries(walk_test PRIVATE fb_walk GTest::gtest_main)
 # 180 s: the gait test takes ~20 s under ASan at -O0 (Eigen uninlined), 1 s in Release.
 gtest_discover_tests(walk_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit)
+# LoLA's packets against a second MessagePack implementation (Python's: tests/helpers/lola_check.py).
+add_executable(lola_test lola_test.cpp)
+target_link_libraries(lola_test PRIVATE fb_lola GTest::gtest_main)
+target_compile_definitions(lola_test PRIVATE FB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(lola_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
 add_executable(codec_test codec_test.cpp)
 target_link_libraries(codec_test PRIVATE fb_json GTest::gtest_main)
 gtest_discover_tests(codec_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)

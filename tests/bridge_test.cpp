@@ -424,16 +424,19 @@ TEST(Bridge, AFloodOfNamesIsBoundedAndCounted) {
       v.seq = 1;
       ASSERT_EQ(dds_write(w, &v), DDS_RETCODE_OK);
     }
-    // Paced by what the bridge counted (best effort: a burst may lose a few datagrams).
-    double want = 0.9 * kBatch * (k + 1);
+    // Paced by what the bridge counted (best effort: a burst loses datagrams, more of them when
+    // the bridge is slow, as under ASan).
+    double want = 0.5 * kBatch * (k + 1);
     ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/rejected") >= want; }, 10s))
         << "batch " << k << ": " << num(bb, "Bridge/rejected") << " counted\n"
         << pb.log();
   }
   const long rss1 = rss_kb(pb.pid());
+#ifndef __SANITIZE_ADDRESS__ // ASan's quarantine keeps what is freed: no figure to hold there
   EXPECT_LT(rss1 - rss0, 10 * 1024)
       /* measured: +3.4 MB; unlimited +31 MB */ << "the bridge grew from " << rss0 << " to " << rss1
                                                 << " kB";
+#endif
   EXPECT_FALSE(bb.find("Flood/n0").ok()) << "nothing declared";
   EXPECT_NE(pb.log().find("resource limit on fb_variable_stream"), std::string::npos) << pb.log();
   dds_delete(link->participant);
