@@ -127,13 +127,13 @@ void peer_cases(Bench &b) {
   // Cyclone's own ddsperf on the bridges' loopback config: the real Cyclone limit (our C peer
   // above is slower than it, so a ratio to ours alone flattered the bridge).
   if ((b.want("cyclonedds") || b.want("pingpong")) && exists("/usr/bin/ddsperf"))
-    if (auto r = run_peer({std::string(FB_SOURCE_DIR) + "/bench/peers/ddsperf_pp.sh",
-                           b.quick ? "2" : "10",
-                           std::string(FB_SOURCE_DIR) + "/daemon/bridge/loopback.xml"},
-                          "pingpong_8B", "cyclonedds-ddsperf",
-                          "Cyclone DDS 0.10's ddsperf: `ping waitset` / `pong waitset`, two "
-                          "processes, daemon/bridge/loopback.xml, 12-byte samples; the median of its "
-                          "one-second reports"))
+    if (auto r = run_peer(
+            {std::string(FB_SOURCE_DIR) + "/bench/peers/ddsperf_pp.sh", b.quick ? "2" : "10",
+             std::string(FB_SOURCE_DIR) + "/daemon/bridge/loopback.xml"},
+            "pingpong_8B", "cyclonedds-ddsperf",
+            "Cyclone DDS 0.10's ddsperf: `ping waitset` / `pong waitset`, two "
+            "processes, daemon/bridge/loopback.xml, 12-byte samples; the median of its "
+            "one-second reports"))
       b.add(*r);
 }
 

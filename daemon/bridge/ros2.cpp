@@ -76,6 +76,11 @@ bool ros_token(std::string_view t) {
   return true;
 }
 
+// A write lost (no reader, a full history) is not retried: the next change goes out anyway.
+void send(dds_entity_t writer, const void *m) {
+  (void)dds_write(writer, m);
+}
+
 dds_sequence_uint8 bytes(const BlobSample &b) {
   return {std::uint32_t(b.size), std::uint32_t(b.size), const_cast<std::uint8_t *>(b.data), false};
 }
@@ -177,22 +182,22 @@ void Ros2Topics::publish(const VariableSample &s) {
   switch (t->kind) {
   case Kind::f64: {
     std_msgs_msg_dds__Float64_ m{std::get<double>(v)};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::i64: {
     std_msgs_msg_dds__Int64_ m{std::get<std::int64_t>(v)};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::boolean: {
     std_msgs_msg_dds__Bool_ m{std::get<bool>(v)};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::text: {
     std_msgs_msg_dds__String_ m{const_cast<char *>(std::get<std::string>(v).c_str())};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::array: {
@@ -203,7 +208,7 @@ void Ros2Topics::publish(const VariableSample &s) {
     m.layout.dim = {1, 1, &dim, false};
     m.layout.data_offset = 0;
     m.data = {std::uint32_t(d.size()), std::uint32_t(d.size()), d.data(), false};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::pose: {
@@ -212,7 +217,7 @@ void Ros2Topics::publish(const VariableSample &s) {
     m.header = header(s.stamp_ns, "odom");
     m.pose.position = {d[0], d[1], 0.0};
     m.pose.orientation = {0.0, 0.0, std::sin(d[2] / 2), std::cos(d[2] / 2)};
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::image: {
@@ -222,7 +227,7 @@ void Ros2Topics::publish(const VariableSample &s) {
     m.height = b.height, m.width = b.width, m.step = b.stride, m.is_bigendian = 0;
     m.encoding = const_cast<char *>(encoding(b.format));
     m.data = bytes(b);
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   case Kind::jpeg: {
@@ -233,7 +238,7 @@ void Ros2Topics::publish(const VariableSample &s) {
                                       ? "mono8; jpeg compressed "
                                       : "bgr8; jpeg compressed bgr8");
     m.data = bytes(b);
-    (void)dds_write(t->writer, &m);
+    send(t->writer, &m);
     break;
   }
   default:
