@@ -76,9 +76,8 @@ bool ros_token(std::string_view t) {
   return true;
 }
 
-// A write lost (no reader, a full history) is not retried: the next change goes out anyway.
 void send(dds_entity_t writer, const void *m) {
-  (void)dds_write(writer, m);
+  (void)dds_write(writer, m); // lost (no reader, a full history): the next change goes out
 }
 
 dds_sequence_uint8 bytes(const BlobSample &b) {
