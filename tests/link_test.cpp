@@ -22,6 +22,9 @@ struct LinkCase {
   const char *name;
   double delay_ms, loss;
 };
+void PrintTo(const LinkCase &c, std::ostream *os) { // in gtest's lines: the link, not its bytes
+  *os << c.delay_ms << " ms one way, " << c.loss * 100 << "% lost";
+}
 
 // Puts this test process (and every child it starts from now) on an impaired loopback. Empty
 // when it is in place; else why it cannot be (the test is then skipped with that reason).

@@ -122,6 +122,10 @@ TEST(Lola, APacketThatIsNotLolasIsRefusedInOneLine) {
   refused(encode(s), "Position[3]: expected a finite number");
   refused(bytes({0x81, 0xa8, 'P', 'o', 's', 'i', 't', 'i', 'o', 'n', 0x91, 0x00}),
           "Position: expected an array of 25");
+  // Sonar: [1e300 as float64, 0.0]: beyond float32, it would have become an infinity.
+  refused(bytes({0x81, 0xa5, 'S',  'o',  'n',  'a',  'r',  0x92, 0xcb, 0x7e, 0x37,
+                 0xe4, 0x3c, 0x88, 0x00, 0x75, 0x9c, 0xca, 0,    0,    0,    0}),
+          "Sonar[0]: expected a finite number");
   auto empty_map = bytes({0x80});
   refused(empty_map, "no Position");
   Commands c;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <msgpack.hpp>
 #include <span>
 
@@ -115,6 +116,8 @@ bool take(const Field &f, std::size_t i, const msgpack::object &o) {
       return false;
     f.ints[i] = std::int32_t(v);
   } else {
+    if (std::abs(v) > double(std::numeric_limits<float>::max()))
+      return false; // a float64 past float32's range would become an infinity (found by fuzzing)
     f.floats[i] = float(v);
   }
   return true;
