@@ -1,5 +1,6 @@
 #include "remote.hpp"
 
+#include <map>
 #include <thread>
 #include <unistd.h>
 
@@ -255,6 +256,7 @@ Status Client::watch(const std::vector<std::string> &names,
   dds_entity_t ws = dds_create_waitset(link_.participant);
   dds_waitset_attach(ws, dds_create_readcondition(rs, DDS_ANY_STATE), 0);
   dds_waitset_attach(ws, dds_create_readcondition(rx, DDS_ANY_STATE), 0);
+  std::map<std::string, std::uint64_t> shown; // the last seq shown of each name
   for (;;) {
     dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(500));
     // The liveliness (lease 2 s) of the bridge that answered is what says it is still there: a
@@ -283,6 +285,12 @@ Status Client::watch(const std::vector<std::string> &names,
         bool want = false;
         for (auto &g : names)
           want |= dds::glob(g, nm);
+        // Each write once: the bridge resends a quiet stream's last value (a lost best-effort
+        // sample must not leave a stale value), and a state comes on both readers.
+        auto [at, fresh] = shown.try_emplace(nm, v->seq);
+        if (!fresh && v->seq <= at->second)
+          continue;
+        at->second = v->seq;
         if (want)
           go_on = fn(to_sample(*v));
       }

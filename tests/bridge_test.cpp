@@ -612,6 +612,26 @@ protected:
   pid_t w = -1;
 };
 
+// Each write is shown once: the bridge's resend of a quiet stream (100 ms after its last write)
+// arrives too, and showed every value twice.
+TEST_F(RemoteWatch, ShowsEachWriteOnce) {
+  ASSERT_TRUE(ba.set("W/x", 2.0));
+  ASSERT_TRUE(
+      eventually([&] { return slurp_file(path).find("W/x = 2") != std::string::npos; }, 10s));
+  // The resend has gone out once the bridge counted one more sample published; then a new
+  // write, which arrives after it (one writer, in order).
+  const double published = num(ba, "Bridge/published");
+  ASSERT_TRUE(eventually([&] { return num(ba, "Bridge/published") > published; }, 10s));
+  ASSERT_TRUE(ba.set("W/x", 3.0));
+  ASSERT_TRUE(
+      eventually([&] { return slurp_file(path).find("W/x = 3") != std::string::npos; }, 10s));
+  std::string out = slurp_file(path);
+  std::size_t n = 0;
+  for (std::size_t at = 0; (at = out.find("W/x = 2", at)) != std::string::npos; ++at)
+    ++n;
+  EXPECT_EQ(n, 1u) << out;
+}
+
 // [hardening] fbctl --remote watch ends (exit 4, one line) when the bridge's liveliness is lost.
 TEST_F(RemoteWatch, EndsWhenTheBridgeIsLost) {
   auto [st, err] = kill_bridge();
