@@ -25,6 +25,17 @@ Result<dds::Link> raw_link() {
   return dds::open(o);
 }
 
+// Until writer w has matched a reader (the bridge's), at most 15 s.
+bool matched(dds_entity_t w) {
+  return eventually(
+      [&] {
+        dds_publication_matched_status_t pm{};
+        dds_get_publication_matched_status(w, &pm);
+        return pm.current_count >= 1;
+      },
+      15s);
+}
+
 Captured fbctl_remote(const std::string &bb, std::vector<std::string> args) {
   std::vector<std::string> argv{bin("fbctl"), "--remote", "--loopback", "--domain", domain(),
                                 "-b",         bb};
@@ -252,13 +263,7 @@ TEST(Bridge, MalformedSamplesRejectedRatesHoldImagesCross) {
     return dds_write(w, &s) == DDS_RETCODE_OK;
   };
   ASSERT_TRUE(eventually([&] { return num(bb, "Bridge/peers_alive") >= 1; }, 15s));
-  dds_publication_matched_status_t pm{};
-  ASSERT_TRUE(eventually(
-      [&] {
-        dds_get_publication_matched_status(w, &pm);
-        return pm.current_count >= 1;
-      },
-      15s));
+  ASSERT_TRUE(matched(w));
   ASSERT_TRUE(send("bad name!", Value{1.0}));
   ASSERT_TRUE(send("Typed/x", Value{std::string("not a number")}));
   ASSERT_TRUE(send("Empty/x", Value{}));
@@ -404,13 +409,7 @@ TEST(Bridge, AFloodOfNamesIsBoundedAndCounted) {
   dds_qos_t *qx = dds::qos_stream();
   dds_entity_t w = dds_create_writer(link->participant, link->stream, qx, nullptr);
   dds_delete_qos(qx);
-  ASSERT_TRUE(eventually(
-      [&] {
-        dds_publication_matched_status_t pm{};
-        dds_get_publication_matched_status(w, &pm);
-        return pm.current_count >= 1;
-      },
-      15s));
+  ASSERT_TRUE(matched(w));
   const long rss0 = rss_kb(pb.pid());
   constexpr int kBatches = 50, kBatch = 1000; // 50,000 names, 12x the readers' instance limit
   fb_dds_Variable v;
@@ -478,13 +477,7 @@ TEST(Bridge, HostileSamplesAreRejectedAndTheBridgeLivesOn) {
     bl.data._release = false;
     return dds_write(w, &s) == DDS_RETCODE_OK;
   };
-  ASSERT_TRUE(eventually(
-      [&] {
-        dds_publication_matched_status_t pm{};
-        dds_get_publication_matched_status(w, &pm);
-        return pm.current_count >= 1;
-      },
-      15s));
+  ASSERT_TRUE(matched(w));
   std::vector<std::uint8_t> empty, small(100, 7), jpeg, huge;
   cv::Mat colour(48, 64, CV_8UC3, cv::Scalar(0, 128, 255));
   cv::imencode(".jpg", colour, jpeg);
