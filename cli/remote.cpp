@@ -257,6 +257,28 @@ Status Client::watch(const std::vector<std::string> &names,
   dds_waitset_attach(ws, dds_create_readcondition(rs, DDS_ANY_STATE), 0);
   dds_waitset_attach(ws, dds_create_readcondition(rx, DDS_ANY_STATE), 0);
   std::map<std::string, std::uint64_t> shown; // the last seq shown of each name
+  // First each name's current value, as a local watch does: a stream (best effort, volatile)
+  // that went quiet before we matched would otherwise show nothing until its next write. The
+  // readers exist already, so a write after the snapshot still arrives (and one in both once).
+  // A read-only member cannot ask: it sees states (transient-local) and the next writes.
+  auto done = [&] {
+    dds_delete(ws);
+    dds_delete(rs);
+    dds_delete(rx);
+  };
+  if (!read_only_)
+    for (auto &g : names) {
+      auto now = snapshot(g);
+      if (!now) {
+        done();
+        return now.error();
+      }
+      for (auto &s : *now)
+        if (shown.try_emplace(s.name, s.seq).second && !fn(s)) {
+          done();
+          return {};
+        }
+    }
   for (;;) {
     dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(500));
     // The liveliness (lease 2 s) of the bridge that answered is what says it is still there: a
@@ -266,9 +288,7 @@ Status Client::watch(const std::vector<std::string> &names,
     for (auto &b : bridges())
       alive |= b.origin == bridge_ && b.alive;
     if (!alive) {
-      dds_delete(ws);
-      dds_delete(rs);
-      dds_delete(rx);
+      done();
       return {Errc::no_daemon,
               "fb-bridge for blackboard '" + bb_ + "' is gone (its DDS liveliness was lost)"};
     }
@@ -296,8 +316,10 @@ Status Client::watch(const std::vector<std::string> &names,
       }
       if (n > 0)
         dds_return_loan(r, samples, n);
-      if (!go_on)
+      if (!go_on) {
+        done();
         return {};
+      }
     }
   }
 }

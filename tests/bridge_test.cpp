@@ -582,6 +582,10 @@ protected:
     ASSERT_TRUE(a.ready());
     ASSERT_TRUE(ba.set("W/x", 1.0));
     pa = std::make_unique<BridgeProc>(a.name(), std::vector<std::string>{"--publish", "*"});
+    // W/x is a stream (best effort, volatile) and already quiet: sent, and resent 100 ms later,
+    // before the watch starts. The watch shows it all the same (it asks for the current values
+    // first, as a local watch reads them); before, it showed nothing until the next write.
+    ASSERT_TRUE(eventually([&] { return num(ba, "Bridge/published") >= 2; }, 15s));
     close(mkstemp(path));
     w = spawn({"/bin/sh", "-c",
                "exec " + bin("fbctl") + " --remote --loopback --domain " + domain() + " -b " +
