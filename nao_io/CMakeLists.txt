@@ -22,6 +22,13 @@ target_link_libraries(fb-video PRIVATE fb_video_session CLI11::CLI11)
 # fb_lola: LoLA's packet layer (fb/nao/lola.hpp): MessagePack through msgpack-c (header-only,
 # libmsgpack-cxx-dev), no Boost.
 find_package(msgpack CONFIG REQUIRED PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/msgpackc-cxx NO_DEFAULT_PATH)
-add_library(fb_lola STATIC src/lola.cpp)
+add_library(fb_lola STATIC src/lola.cpp src/lola_socket.cpp)
 target_link_libraries(fb_lola PUBLIC fb_nao_io fb_blackboard PRIVATE msgpackc-cxx)
 target_compile_definitions(fb_lola PRIVATE MSGPACK_NO_BOOST)
+
+# fb-lola: the robot's body through LoLA (lola/: the cycle's rules, the socket loop, a thin main).
+add_library(fb_lola_backend STATIC lola/backend.cpp lola/client.cpp)
+target_include_directories(fb_lola_backend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lola)
+target_link_libraries(fb_lola_backend PUBLIC fb_lola fb_blackboard)
+add_executable(fb-lola lola/fb_lola.cpp)
+target_link_libraries(fb-lola PRIVATE fb_lola_backend CLI11::CLI11)

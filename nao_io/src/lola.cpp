@@ -1,5 +1,6 @@
 #include "fb/nao/lola.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -123,15 +124,18 @@ bool take(const Field &f, std::size_t i, const msgpack::object &o) {
   return true;
 }
 
+// Bounded before anything is allocated: a hostile length cannot make msgpack-c reserve it.
+msgpack::unpack_limit limits() {
+  return msgpack::unpack_limit(64, 64, 256, 0, 0, 3);
+}
+
 Status unpack(const char *data, std::size_t size, const std::vector<Field> &fs) {
   if (size > kMaxPacket)
     return bad(std::to_string(size) + " bytes, more than " + std::to_string(kMaxPacket));
   msgpack::object_handle oh;
   try {
     std::size_t off = 0;
-    // Bounded before anything is allocated: a hostile length cannot make msgpack-c reserve it.
-    oh = msgpack::unpack(data, size, off, nullptr, nullptr,
-                         msgpack::unpack_limit(64, 64, 256, 0, 0, 3));
+    oh = msgpack::unpack(data, size, off, nullptr, nullptr, limits());
     if (off != size)
       return bad(std::to_string(size - off) + " bytes after the map");
   } catch (const std::exception &e) {
@@ -189,6 +193,42 @@ Result<Commands> decode_commands(const char *data, std::size_t size) {
   if (auto st = unpack(data, size, fields(c)); !st)
     return Error{st.code(), st.message()};
   return c;
+}
+
+void Framer::feed(const char *data, std::size_t size) {
+  if (at_ > 0) { // what was given out is gone: keep only what is pending
+    buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(at_));
+    at_ = 0;
+  }
+  buf_.insert(buf_.end(), data, data + size);
+}
+
+Framer::Next Framer::next(std::string_view &packet, std::string &why) {
+  const char *p = buf_.data() + at_;
+  const std::size_t n = pending();
+  if (n == 0)
+    return Next::more;
+  std::size_t off = 0;
+  try {
+    // Parsed to find its end; decode_* parses it again (a packet is ~1 KB: cheaper than copying
+    // msgpack-c's zone out).
+    msgpack::object_handle whole =
+        msgpack::unpack(p, std::min(n, kMaxPacket), off, nullptr, nullptr, limits());
+  } catch (const msgpack::insufficient_bytes &) {
+    if (n < kMaxPacket)
+      return Next::more;
+    why = std::to_string(n) + " bytes without a whole packet (at most " +
+          std::to_string(kMaxPacket) + ")";
+    buf_.clear(), at_ = 0;
+    return Next::bad;
+  } catch (const std::exception &e) {
+    why = std::string("not MessagePack within LoLA's limits (") + e.what() + ")";
+    buf_.clear(), at_ = 0;
+    return Next::bad;
+  }
+  packet = std::string_view(p, off);
+  at_ += off;
+  return Next::packet;
 }
 
 } // namespace fb::nao::lola

@@ -61,8 +61,8 @@ inline constexpr double kNeckHeight = 0.43;
 // (joints.hpp), its ground truth (sim/ in the simulator) and its actuators (actuators.hpp). A
 // second robot has all of them under its namespace (fb-sim --robot nao2=FILE: nao2/HeadYaw/...),
 // and its tree runs with ROOT = "nao2/ROOT" for each (launch/followball_second_robot.toml).
-inline constexpr std::array<std::string_view, 12> kRobotRoots = {
-    "Camera", "HeadYaw", "HeadPitch", "Walk", "Motion", "Joints",
-    "IMU",    "FSR",     "sim",       "legs", "head",   "body"};
+inline constexpr std::array<std::string_view, 14> kRobotRoots = {
+    "Camera", "HeadYaw", "HeadPitch", "Walk", "Motion", "Joints",  "IMU",
+    "FSR",    "sim",     "legs",      "head", "body",   "Battery", "LoLA"};
 
 } // namespace fb::nao

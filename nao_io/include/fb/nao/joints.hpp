@@ -10,6 +10,7 @@
 // Joints/<name>         double  the same, one joint by name (Joints/LKneePitch), for  backend
 //                               tools: fbctl watch, plots; engines read the vector
 // Joints/current        vector  25 A; 0 from the simulator (currents are not modelled) backend
+// Joints/temperature    vector  25 deg C, each motor's (LoLA's "Temperature")         backend
 // Joints/command        vector  25 rad: where each joint's servo should go           motion
 // Joints/stiffness      vector  25 in [0, 1]: the fraction of each motor's maximum   motion
 //                               torque its servo may use; 0 lets the joint go limp
@@ -19,6 +20,7 @@
 // FSR/left, FSR/right   vector  4 kg each: front left, front right, rear left, rear backend
 //                               right (LoLA's FSR order)
 // Joints/cycle          int     cycles since start, one every kCycle (83 Hz)          backend
+// Battery/charge        double  0..1 (LoLA's Battery[0]; the simulator's is full)     backend
 //
 // The head is also the Head's: a HeadYaw/HeadPitch velocity or target (fb/nao/io.hpp) younger
 // than the backend's command timeout moves the head joints; otherwise Joints/command's first two
@@ -46,6 +48,8 @@ inline constexpr std::string_view kImuAngles = "IMU/angles";
 inline constexpr std::string_view kFsrLeft = "FSR/left";
 inline constexpr std::string_view kFsrRight = "FSR/right";
 inline constexpr std::string_view kJointCycle = "Joints/cycle";
+inline constexpr std::string_view kJointTemperature = "Joints/temperature";
+inline constexpr std::string_view kBatteryCharge = "Battery/charge";
 // The walk's state the behaviour sees: true from a fall on (soft, protective, walks no more).
 inline constexpr std::string_view kMotionFallen = "Motion/fallen";
 

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fb/nao/nao_v6.hpp"
@@ -78,5 +79,25 @@ std::vector<char> encode(const Commands &c);
 // what was expected. Never throws, never allocates past kMaxPacket's worth.
 Result<Sensors> decode_sensors(const char *data, std::size_t size);
 Result<Commands> decode_commands(const char *data, std::size_t size);
+
+// The socket is a byte stream: a read may end inside a packet or hold more than one (the robot
+// writes one map per cycle, but nothing in a stream keeps that boundary). A Framer takes the bytes
+// as they come and gives the whole packets back, one at a time.
+class Framer {
+public:
+  enum class Next {
+    packet, // `packet` holds one whole MessagePack object (valid until the next feed or next)
+    more,   // nothing whole yet: feed more
+    bad,    // not MessagePack within LoLA's limits, or kMaxPacket bytes without a whole one:
+            // `why` says which; the bytes pending are dropped (the next read starts afresh)
+  };
+  void feed(const char *data, std::size_t size);
+  Next next(std::string_view &packet, std::string &why);
+  std::size_t pending() const { return buf_.size() - at_; }
+
+private:
+  std::vector<char> buf_;
+  std::size_t at_ = 0; // where the next packet starts
+};
 
 } // namespace fb::nao::lola
