@@ -4,7 +4,7 @@
 // and a top-down PNG of the run (the session: session.cpp).
 //   fb-sim [-b NAME] [--scenario FILE] [--model planar|nao] [--realtime | --lockstep]
 //          [--duration S] [--csv F] [--png F] [--no-camera] [--command-timeout S]
-//          [--until VAR=VALUE]... [--hold S] [--robot NS=SCENARIO]...
+//          [--until VAR=VALUE]... [--hold S] [--robot NS=SCENARIO]... [--lola PATH]
 // --lockstep drives the blackboard clock with sim time (fbd --clock external): every component
 // due at a tick steps before the world moves on, so a scenario and seed give one trajectory.
 #include <CLI/CLI.hpp>
@@ -40,6 +40,9 @@ int main(int argc, char **argv) {
   app.add_option(
       "--joints-csv", o.joints_csv,
       "--model nao: write the joints (measured, commanded), IMU and FSRs every cycle here");
+  app.add_option("--lola", o.lola,
+                 "--model nao: serve the Nao's joints, IMU and FSRs on LoLA's socket at this path "
+                 "(as the robot serves /tmp/robocup) and take its joint commands from there");
   app.add_option("--robot", o.robots,
                  "NS=SCENARIO: one more robot, its variables under NS/ (nao2/HeadYaw/position), "
                  "in a world of its own that SCENARIO starts; repeatable");

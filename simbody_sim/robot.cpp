@@ -7,6 +7,7 @@
 #include "fb/nao/camera.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
+#include "lola_server.hpp"
 #include "nao_world.hpp"
 #include "trajectory.hpp"
 #include "world.hpp"
@@ -33,6 +34,19 @@ Robot::Robot(const RobotOptions &o, Blackboard &bb, const Scenario &sc, Trajecto
   look_.noise_sigma = sc_.noise;
   look_.blur = sc_.blur;
   look_.brightness = sc_.lighting;
+  if (!o.lola.empty()) {
+    if (!nao_) {
+      std::fprintf(stderr, "fb-sim: --lola needs --model nao (LoLA is the articulated Nao's)\n");
+      throw Failed{1};
+    }
+    auto server = LolaServer::open(o.lola);
+    if (!server) {
+      std::fprintf(stderr, "fb-sim: --lola: %s\n", server.message().c_str());
+      throw Failed{1};
+    }
+    lola_ = std::move(*server);
+    lola_stiffness_.fill(1.0);
+  }
   declare();
 }
 
@@ -99,8 +113,22 @@ void Robot::declare() {
     declare_joints();
 }
 
-// The joint-level contract (fb/nao/joints.hpp): sensors written every cycle, commands read.
+// The joint-level contract (fb/nao/joints.hpp): sensors written every cycle, commands read; with
+// --lola, fb-lola's, and the simulator's own positions under sim/joints beside them.
 void Robot::declare_joints() {
+  // Ground truth and a hand for tests: sim/push [forward N, left N, duration s] pushes the torso
+  // (each write once); sim/torso_down is the sim time the torso or head first touched the ground.
+  push_ = {decl("sim/push", Type::vector)};
+  torso_down_ = decl("sim/torso_down", Type::float64);
+  if (lola_) {
+    gt_joints_ = decl("sim/joints", Type::vector);
+    lola_clients_ = decl("sim/lola_clients", Type::int64);
+    lola_rejected_ = decl("sim/lola_rejected", Type::int64);
+    lola_dropped_ = decl("sim/lola_dropped", Type::int64);
+    for (Handle h : {lola_clients_, lola_rejected_, lola_dropped_})
+      put(h, std::int64_t(0));
+    return;
+  }
   for (std::size_t j = 0; j < nao::v6::kJoints; ++j)
     joint_each_[j] = decl(nao::joint_variable(j), Type::float64);
   joint_pos_ = decl(nao::kJointPosition, Type::vector);
@@ -113,27 +141,28 @@ void Robot::declare_joints() {
   cycle_ = decl(nao::kJointCycle, Type::int64);
   joint_cmd_ = {decl(nao::kJointCommand, Type::vector)};
   joint_stiff_ = {decl(nao::kJointStiffness, Type::vector)};
-  // Ground truth and a hand for tests: sim/push [forward N, left N, duration s] pushes the torso
-  // (each write once); sim/torso_down is the sim time the torso or head first touched the ground.
-  push_ = {decl("sim/push", Type::vector)};
-  torso_down_ = decl("sim/torso_down", Type::float64);
 }
 
 void Robot::publish_joints() {
   auto vec = [](const auto &a) { return std::vector<double>(a.begin(), a.end()); };
   const auto q = nao_->joint_positions();
-  put(joint_pos_, vec(q));
-  for (std::size_t j = 0; j < q.size(); ++j)
-    put(joint_each_[j], q[j]);
-  put(joint_current_, std::vector<double>(nao::v6::kJoints, 0.0));
   const NaoImu m = nao_->imu();
-  put(gyro_, vec(m.gyroscope));
-  put(accel_, vec(m.accelerometer));
-  put(angles_, vec(m.angles));
   const auto f = nao_->fsr();
-  put(fsr_l_, std::vector<double>(f.begin(), f.begin() + 4));
-  put(fsr_r_, std::vector<double>(f.begin() + 4, f.end()));
-  put(cycle_, std::int64_t(cycle_count_++));
+  if (lola_) {
+    serve_lola();
+    put(gt_joints_, vec(q));
+  } else {
+    put(joint_pos_, vec(q));
+    for (std::size_t j = 0; j < q.size(); ++j)
+      put(joint_each_[j], q[j]);
+    put(joint_current_, std::vector<double>(nao::v6::kJoints, 0.0));
+    put(gyro_, vec(m.gyroscope));
+    put(accel_, vec(m.accelerometer));
+    put(angles_, vec(m.angles));
+    put(fsr_l_, std::vector<double>(f.begin(), f.begin() + 4));
+    put(fsr_r_, std::vector<double>(f.begin() + 4, f.end()));
+    put(cycle_, std::int64_t(cycle_count_++));
+  }
   if (traj_ && traj_->wants_joints()) {
     std::vector<double> row = vec(q);
     const auto c = nao_->joint_commands();
@@ -158,12 +187,14 @@ void Robot::publish(double t) {
   double dx = b[0] - r.x, dy = b[1] - r.y;
   double dist = std::hypot(dx, dy),
          bearing = std::remainder(std::atan2(dy, dx) - r.theta, 2 * M_PI);
-  put(yaw_pos_, plant_->head_yaw());
-  put(pitch_pos_, plant_->head_pitch());
+  if (!lola_) { // with --lola, fb-lola's (from the joints it was sent)
+    put(yaw_pos_, plant_->head_yaw());
+    put(pitch_pos_, plant_->head_pitch());
+    put(synchro_, std::int64_t(std::llround(t * 1000)));
+  }
   if (!nao_) // the articulated Nao's odometry is its walking engine's, from what its legs did
     put(odo_, std::vector<double>{r.x - sc_.world.robot.x, r.y - sc_.world.robot.y,
                                   r.theta - sc_.world.robot.theta});
-  put(synchro_, std::int64_t(std::llround(t * 1000)));
   put(gt_robot_, std::vector<double>{r.x, r.y, r.theta});
   put(gt_ball_, std::vector<double>{b[0], b[1], b[2]});
   last_dist_ = dist, last_bearing_ = bearing;
@@ -238,16 +269,17 @@ void Robot::take_commands() {
     plant_->set_walk(v[0], v[1], v[2]);
     walk_stopped_ = false;
   }
+  if (lola_) { // the joints, the head's included, are LoLA's client's
+    take_lola_commands(0);
+    if (fresh(push_))
+      push();
+    return;
+  }
   if (nao_) { // the head is the Head's while it commands it (fb/nao/joints.hpp)
     take_joint_commands(!stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) ||
                         !stale(pitch_t_.h));
-    if (fresh(push_)) {
-      auto v = std::get<std::vector<double>>(bb_.read(push_.h)->value);
-      if (v.size() == 3)
-        nao_->push(v[0], v[1], v[2]);
-      else
-        nao_->count_refused();
-    }
+    if (fresh(push_))
+      push();
   }
   bool yv = fresh(yaw_v_), pv = fresh(pitch_v_), yt = fresh(yaw_t_), pt = fresh(pitch_t_);
   if (head_by_velocity_ && stale(yaw_v_.h) && stale(pitch_v_.h)) {
@@ -306,6 +338,79 @@ void Robot::take_joint_commands(bool head_commanded) {
   std::copy(pos.begin(), pos.end(), p.begin());
   std::copy(stiff.begin(), stiff.end(), s.begin());
   nao_->set_joints(p, s, !head_commanded);
+}
+
+void Robot::push() {
+  auto v = std::get<std::vector<double>>(bb_.read(push_.h)->value);
+  if (v.size() == 3)
+    nao_->push(v[0], v[1], v[2]);
+  else
+    nao_->count_refused();
+}
+
+// The cycle's sensor packet, as the robot fills it: what the simulator does not model (currents,
+// touch, sonar) reads as a robot at rest does, the battery full.
+void Robot::serve_lola() {
+  nao::lola::Sensors s;
+  const auto q = nao_->joint_positions();
+  const NaoImu m = nao_->imu();
+  const auto f = nao_->fsr();
+  for (std::size_t j = 0; j < nao::v6::kJoints; ++j) {
+    s.position[j] = float(q[j]);
+    s.stiffness[j] = float(lola_stiffness_[j]);
+    s.temperature[j] = 27.0F;
+  }
+  for (std::size_t i = 0; i < 3; ++i)
+    s.gyroscope[i] = float(m.gyroscope[i]), s.accelerometer[i] = float(m.accelerometer[i]);
+  s.angles = {float(m.angles[0]), float(m.angles[1])};
+  for (std::size_t i = 0; i < 8; ++i)
+    s.fsr[i] = float(f[i]);
+  s.sonar = {5.0F, 5.0F}; // nothing in range
+  s.battery = {1.0F, 0.0F, 0.0F, 27.0F};
+  s.robot_config = {"fb-sim", "6.0.0", "fb-sim", "6.0.0"};
+  const bool had = lola_->connected();
+  lola_->send(s);
+  if (had && !lola_->connected())
+    put(lola_dropped_, ++dropped_);
+  put(lola_clients_, lola_->clients);
+}
+
+bool Robot::await_lola(bool first) {
+  if (!lola_)
+    return true;
+  if (first && !lola_->accept(30000))
+    return false;
+  take_lola_commands(1000);
+  return true;
+}
+
+// The client's newest command packet, taken at the next cycle; none for longer than the command
+// timeout (the client gone, frozen or late) and the standing posture at full stiffness holds.
+void Robot::take_lola_commands(int wait_ms) {
+  const bool had = lola_->connected();
+  auto c = lola_->receive(wait_ms);
+  if (had && !lola_->connected())
+    put(lola_dropped_, ++dropped_);
+  put(lola_rejected_, lola_->rejected);
+  if (c) {
+    nao::JointVector p, k;
+    for (std::size_t j = 0; j < nao::v6::kJoints; ++j)
+      p[j] = c->position[j], k[j] = c->stiffness[j];
+    nao_->set_joints(p, k, true);
+    lola_stiffness_ = k;
+    lola_command_t_ = nao_->time();
+    joints_stopped_ = false;
+  } else if (wait_ms > 0 && lola_->connected()) {
+    lola_->drop_late(); // a lockstep client that has not answered in a second is frozen
+    put(lola_dropped_, ++dropped_);
+  } else if (!joints_stopped_ && nao_->time() - lola_command_t_ > o_.command_timeout) {
+    nao::JointVector one;
+    one.fill(1.0);
+    nao_->set_joints(nao::kStandPosture, one, true);
+    lola_stiffness_ = one;
+    joints_stopped_ = true;
+    put(stale_h_, ++stale_stops_);
+  }
 }
 
 } // namespace fb::sim

@@ -19,6 +19,7 @@
 
 namespace fb::sim {
 
+class LolaServer;
 class NaoWorld;
 class Trajectory;
 
@@ -31,6 +32,9 @@ struct RobotOptions {
   std::string ns;               // "": the robot's variables under their own names
   bool no_camera = false;       // publish no frames
   double command_timeout = 0.5; // s of blackboard time: an older command is a stop
+  // The articulated Nao's LoLA socket (lola_server.hpp): its joints, IMU and FSRs go out there and
+  // its joint commands come in from there, not the blackboard ("": the blackboard's own).
+  std::string lola;
 };
 
 class Robot {
@@ -44,6 +48,9 @@ public:
   // The commands as they are now.
   void take_commands();
   void advance_to(double t);
+  // --lola in lockstep: waits for the client's reply to the sensors just sent (so they are on the
+  // blackboard before the components step); first, for the first client. False: none came.
+  bool await_lola(bool first);
   void finish(); // sim/done
   const Plant &plant() const { return *plant_; }
   const Field &field() const { return field_; }
@@ -74,6 +81,9 @@ private:
   void publish_joints();
   void take_joint_commands(bool head_commanded);
   void render_frame(const std::array<double, 3> &b);
+  void push();
+  void serve_lola();
+  void take_lola_commands(int wait_ms);
   bool stale(Handle h);
   bool fresh(In &in);
 
@@ -101,6 +111,11 @@ private:
   std::int64_t stale_stops_ = 0;
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t cycle_count_ = 0;
+  std::unique_ptr<LolaServer> lola_;
+  nao::JointVector lola_stiffness_{};           // as last commanded through LoLA
+  double lola_command_t_ = 0;                   // sim time of its last command packet
+  Handle gt_joints_, lola_clients_, lola_rejected_, lola_dropped_;
+  std::int64_t dropped_ = 0;
   double next_frame_ = 0;
 };
 

@@ -33,8 +33,9 @@ public:
                    traj_.failed().c_str());
       throw Failed{1};
     }
-    RobotOptions ro{"", o.no_camera, o.command_timeout};
+    RobotOptions ro{"", o.no_camera, o.command_timeout, o.lola};
     robots_.push_back(std::make_unique<Robot>(ro, bb, sc, &traj_));
+    ro.lola.clear(); // one socket: the first robot's
     for (auto &[ns, osc] : others) {
       ro.ns = ns;
       robots_.push_back(std::make_unique<Robot>(ro, bb, osc, nullptr));
@@ -129,6 +130,11 @@ int Session::run(const std::atomic<bool> &stop) {
     }
     if (until_done(t) || t + 1e-9 >= duration_)
       break;
+    if (o_.lockstep && !robots_[0]->await_lola(k == 0)) {
+      std::fprintf(stderr, "fb-sim: no LoLA client connected to %s within 30 s\n",
+                   o_.lola.c_str());
+      return 1;
+    }
     if (o_.lockstep) { // every component due at t steps on what we just published
       if (auto st = step_clock(t); !st) {
         std::fprintf(stderr, "fb-sim: %s\n", st.message().c_str());

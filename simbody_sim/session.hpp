@@ -24,6 +24,7 @@ struct SessionOptions {
   bool no_camera = false;
   double duration = 0; // > 0: overrides the scenario's
   double command_timeout = 0.5;
+  std::string lola; // --model nao: serve LoLA's socket here (the first robot's joints)
   // More robots, "NS=SCENARIO" each: under NS/ on the same clock, each in a world of its own.
   std::vector<std::string> robots;
 };

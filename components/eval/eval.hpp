@@ -61,6 +61,8 @@ struct RunOptions {
   double hold_s = 2;     // ... and hold this long
   std::string model;     // fb-sim --model: "" the scenario's (planar unless it says), or "nao" (and
                          // then the walking engine fb-walk joins the tree, a root of its own)
+  bool lola = false;     // the articulated Nao through LoLA: fb-sim --lola serves the socket and
+                         // fb-lola is the body's backend, the chain a robot runs
 };
 // One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
 // FollowBall/state=STOP --hold) and the verdict.

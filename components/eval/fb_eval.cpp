@@ -2,7 +2,7 @@
 // every component as its own process; a run succeeds when within 60 s of sim time FollowBall is
 // in STOP with the ball <= 0.25 m away and within ±10°, and all of it still holds 2 s later.
 //   fb-eval [--profile paper|hard] --random K [--seed S] | --scenario FILE...
-//           [--model planar|nao] [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
+//           [--model planar|nao] [--lola] [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -36,6 +36,10 @@ int main(int argc, char **argv) {
                  "fb-sim's model of the Nao: planar (fast; the default unless a scenario says) or "
                  "nao (articulated: it stands, and walks once a walking engine drives its joints)")
       ->check(CLI::IsMember({"planar", "nao"}));
+  bool lola = false;
+  app.add_flag("--lola", lola,
+               "with the articulated Nao, its joints through LoLA's socket: fb-sim --lola serves "
+               "it, fb-lola is the body's backend (the chain that runs on a Nao V6)");
   int jobs = 1;
   app.add_option("--jobs,-j", jobs, "runs at a time (each run is 7 processes in lockstep)")
       ->check(CLI::Range(1, 64));
@@ -58,7 +62,7 @@ int main(int argc, char **argv) {
       return rmdir(dir.c_str()), 1;
     runs.push_back(*r);
   }
-  run_all(runs, dir, RunOptions{.trace_dir = trace, .model = model}, jobs);
+  run_all(runs, dir, RunOptions{.trace_dir = trace, .model = model, .lola = lola}, jobs);
   std::string js = results_json(runs, seed, p, !files.empty());
   if (!json_out.empty())
     std::ofstream(json_out) << js;

@@ -78,6 +78,14 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
               "--hold",     std::to_string(o.hold_s)};
   if (!o.model.empty())
     sim.args.insert(sim.args.end(), {"--model", o.model});
+  if (model == "nao" && o.lola) { // fb-sim serves LoLA, fb-lola is the body's backend
+    std::string sock = file.substr(0, file.rfind('.')) + ".lola";
+    sim.args.insert(sim.args.end(), {"--lola", sock});
+    launch::Spec lola;
+    lola.name = "lola", lola.binary = "fb-lola", lola.component = false;
+    lola.args = {sock};
+    c.procs.push_back(lola);
+  }
   if (!o.trace_dir.empty()) {
     std::string stem = o.trace_dir + "/" + trace_stem(r);
     sim.args.insert(sim.args.end(), {"--csv", stem + ".csv", "--png", stem + ".png"});
