@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "fb/nao/lola_socket.hpp"
+#include "fb/os.hpp"
 #include "fb/types.hpp"
 
 namespace fb::sim {
@@ -85,7 +86,8 @@ std::optional<nao::lola::Commands> LolaServer::receive(int wait_ms) {
       break;
     }
     if (n > 0) {
-      framer_.feed(buf, std::size_t(n));
+      if (framer_.feed(buf, std::size_t(n), mono_ns()))
+        refuse("a truncated packet (its bytes stopped coming)");
       std::string_view packet;
       std::string why;
       for (auto next = framer_.next(packet, why); next != nao::lola::Framer::Next::more;

@@ -112,8 +112,8 @@ private:
   bool walk_stopped_ = true, head_by_velocity_ = false;
   std::uint64_t cycle_count_ = 0;
   std::unique_ptr<LolaServer> lola_;
-  nao::JointVector lola_stiffness_{};           // as last commanded through LoLA
-  double lola_command_t_ = 0;                   // sim time of its last command packet
+  nao::JointVector lola_stiffness_{}; // as last commanded through LoLA
+  double lola_command_t_ = 0;         // sim time of its last command packet
   Handle gt_joints_, lola_clients_, lola_rejected_, lola_dropped_;
   std::int64_t dropped_ = 0;
   double next_frame_ = 0;

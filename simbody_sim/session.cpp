@@ -131,8 +131,7 @@ int Session::run(const std::atomic<bool> &stop) {
     if (until_done(t) || t + 1e-9 >= duration_)
       break;
     if (o_.lockstep && !robots_[0]->await_lola(k == 0)) {
-      std::fprintf(stderr, "fb-sim: no LoLA client connected to %s within 30 s\n",
-                   o_.lola.c_str());
+      std::fprintf(stderr, "fb-sim: no LoLA client connected to %s within 30 s\n", o_.lola.c_str());
       return 1;
     }
     if (o_.lockstep) { // every component due at t steps on what we just published

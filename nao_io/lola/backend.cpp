@@ -168,7 +168,8 @@ void Backend::body(const Sensors &, Commands &c) {
 // The head joints: the Head's while it commands them, by velocity or by target.
 void Backend::head(const Sensors &s, Commands &c) {
   const bool yt = fresh(yaw_t_), pt = fresh(pitch_t_), yv = fresh(yaw_v_), pv = fresh(pitch_v_);
-  const bool mine = !stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) || !stale(pitch_t_.h);
+  const bool mine =
+      !stale(yaw_v_.h) || !stale(pitch_v_.h) || !stale(yaw_t_.h) || !stale(pitch_t_.h);
   if (!mine) {
     head_mine_ = false;
     return; // Joints/command's (or the standing posture's) head entries

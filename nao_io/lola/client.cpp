@@ -9,6 +9,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "fb/os.hpp"
+
 namespace fb::nao::lola {
 
 namespace {
@@ -81,7 +83,8 @@ std::string Connection::serve(const std::atomic<bool> &stop) {
     }
     last = std::chrono::steady_clock::now();
     said_silent = false;
-    framer_.feed(buf, std::size_t(n));
+    if (framer_.feed(buf, std::size_t(n), mono_ns()))
+      refuse("a truncated packet (its bytes stopped coming)");
     std::string_view packet;
     std::string why;
     for (;;) {

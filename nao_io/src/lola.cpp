@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <msgpack.hpp>
@@ -195,12 +196,31 @@ Result<Commands> decode_commands(const char *data, std::size_t size) {
   return c;
 }
 
-void Framer::feed(const char *data, std::size_t size) {
-  if (at_ > 0) { // what was given out is gone: keep only what is pending
-    buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(at_));
-    at_ = 0;
-  }
+bool Framer::feed(const char *data, std::size_t size, std::int64_t now_ns) {
+  const bool truncated = pending() > 0 && now_ns - last_feed_ > kPartialNs;
+  last_feed_ = now_ns;
+  // What was given out is gone, and so is a truncated packet: keep only what is pending.
+  buf_.erase(buf_.begin(), truncated ? buf_.end() : buf_.begin() + std::ptrdiff_t(at_));
+  at_ = 0;
   buf_.insert(buf_.end(), data, data + size);
+  return truncated;
+}
+
+namespace {
+
+bool is_map(char c) {
+  auto b = static_cast<unsigned char>(c);
+  return (b >= 0x80 && b <= 0x8f) || b == 0xde || b == 0xdf;
+}
+
+} // namespace
+
+// Every LoLA packet is a map: after bytes that are not one, the next byte that can begin a map
+// (fixmap 0x80-0x8f, map16 0xde, map32 0xdf) is where a packet may start again. What is skipped
+// is one refusal, and a good packet that came in the same read behind it is still read.
+void Framer::resync() {
+  auto from = buf_.begin() + std::ptrdiff_t(at_) + 1;
+  at_ = std::size_t(std::find_if(from, buf_.end(), is_map) - buf_.begin());
 }
 
 Framer::Next Framer::next(std::string_view &packet, std::string &why) {
@@ -208,6 +228,13 @@ Framer::Next Framer::next(std::string_view &packet, std::string &why) {
   const std::size_t n = pending();
   if (n == 0)
     return Next::more;
+  if (!is_map(*p)) {
+    char hex[8];
+    std::snprintf(hex, sizeof hex, "0x%02x", unsigned(static_cast<unsigned char>(*p)));
+    why = std::string("expected a map, not a packet starting with byte ") + hex;
+    resync();
+    return Next::bad;
+  }
   std::size_t off = 0;
   try {
     // Parsed to find its end; decode_* parses it again (a packet is ~1 KB: cheaper than copying
@@ -219,11 +246,11 @@ Framer::Next Framer::next(std::string_view &packet, std::string &why) {
       return Next::more;
     why = std::to_string(n) + " bytes without a whole packet (at most " +
           std::to_string(kMaxPacket) + ")";
-    buf_.clear(), at_ = 0;
+    resync();
     return Next::bad;
   } catch (const std::exception &e) {
     why = std::string("not MessagePack within LoLA's limits (") + e.what() + ")";
-    buf_.clear(), at_ = 0;
+    resync();
     return Next::bad;
   }
   packet = std::string_view(p, off);

@@ -17,9 +17,8 @@ Result<sockaddr_un> address(const std::string &path) {
   sockaddr_un a{};
   a.sun_family = AF_UNIX;
   if (path.empty() || path.size() >= sizeof a.sun_path)
-    return Error{Errc::invalid_argument,
-                 "bad LoLA socket path '" + path + "': expected 1 to " +
-                     std::to_string(sizeof a.sun_path - 1) + " bytes"};
+    return Error{Errc::invalid_argument, "bad LoLA socket path '" + path + "': expected 1 to " +
+                                             std::to_string(sizeof a.sun_path - 1) + " bytes"};
   std::memcpy(a.sun_path, path.c_str(), path.size() + 1);
   return a;
 }
@@ -51,7 +50,7 @@ Result<int> listen_at(const std::string &path) {
   auto a = address(path);
   if (!a)
     return a.error();
-  struct stat st{};
+  struct stat st {};
   if (lstat(path.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode))
       return Error{Errc::invalid_argument,

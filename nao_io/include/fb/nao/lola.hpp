@@ -89,15 +89,21 @@ public:
     packet, // `packet` holds one whole MessagePack object (valid until the next feed or next)
     more,   // nothing whole yet: feed more
     bad,    // not MessagePack within LoLA's limits, or kMaxPacket bytes without a whole one:
-            // `why` says which; the bytes pending are dropped (the next read starts afresh)
+            // `why` says which; skipped up to where a map may begin (a packet behind is kept)
   };
-  void feed(const char *data, std::size_t size);
+  // The robot writes each packet at once, so its bytes arrive together: bytes pending longer
+  // than kPartialNs when more come were a truncated packet. feed drops them then and says so
+  // (the caller counts a refusal), and the packet that follows is read whole.
+  static constexpr std::int64_t kPartialNs = 5'000'000;
+  bool feed(const char *data, std::size_t size, std::int64_t now_ns);
   Next next(std::string_view &packet, std::string &why);
   std::size_t pending() const { return buf_.size() - at_; }
 
 private:
+  void resync();
   std::vector<char> buf_;
-  std::size_t at_ = 0; // where the next packet starts
+  std::size_t at_ = 0;         // where the next packet starts
+  std::int64_t last_feed_ = 0; // when bytes last came
 };
 
 } // namespace fb::nao::lola
