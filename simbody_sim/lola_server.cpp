@@ -26,10 +26,11 @@ Result<std::unique_ptr<LolaServer>> LolaServer::open(const std::string &path) {
 }
 
 LolaServer::~LolaServer() {
-  if (client_ >= 0)
-    close(client_);
+  // The path first: a client that sees its connection end finds no server to connect to again.
   close(listen_);
   unlink(path_.c_str());
+  if (client_ >= 0)
+    close(client_);
 }
 
 bool LolaServer::accept(int wait_ms) {
@@ -71,7 +72,11 @@ void LolaServer::refuse(const std::string &why) {
 
 void LolaServer::send(const nao::lola::Sensors &s) {
   accept();
-  if (client_ >= 0 && !nao::lola::send_all(client_, nao::lola::encode(s), kSendTimeoutMs))
+  if (client_ < 0)
+    return;
+  if (nao::lola::send_all(client_, nao::lola::encode(s), kSendTimeoutMs))
+    ++sent;
+  else
     drop("it does not read its sensors");
 }
 

@@ -31,7 +31,7 @@ public:
   bool connected() const { return client_ >= 0; }
   // The client did not answer in time (lockstep): dropped, so a frozen one cannot stall the run.
   void drop_late() { drop("no reply within a second"); }
-  std::int64_t clients = 0, rejected = 0; // connections taken; packets refused
+  std::int64_t clients = 0, rejected = 0, sent = 0; // connections taken; packets refused, sent
 
 private:
   explicit LolaServer(const std::string &path, int fd) : path_(path), listen_(fd) {}

@@ -125,7 +125,8 @@ void Robot::declare_joints() {
     lola_clients_ = decl("sim/lola_clients", Type::int64);
     lola_rejected_ = decl("sim/lola_rejected", Type::int64);
     lola_dropped_ = decl("sim/lola_dropped", Type::int64);
-    for (Handle h : {lola_clients_, lola_rejected_, lola_dropped_})
+    lola_sent_ = decl("sim/lola_sent", Type::int64);
+    for (Handle h : {lola_clients_, lola_rejected_, lola_dropped_, lola_sent_})
       put(h, std::int64_t(0));
     return;
   }
@@ -371,26 +372,46 @@ void Robot::serve_lola() {
   const bool had = lola_->connected();
   lola_->send(s);
   if (had && !lola_->connected())
-    put(lola_dropped_, ++dropped_);
+    lost_lola_client();
   put(lola_clients_, lola_->clients);
+  put(lola_sent_, lola_->sent);
 }
 
 bool Robot::await_lola(bool first) {
   if (!lola_)
     return true;
-  if (first && !lola_->accept(30000))
-    return false;
+  if (first && !lola_->connected()) {
+    if (!lola_->accept(30000))
+      return false;
+    serve_lola(); // this cycle's packet, which went to no one
+  }
   take_lola_commands(1000);
   return true;
 }
 
-// The client's newest command packet, taken at the next cycle; none for longer than the command
-// timeout (the client gone, frozen or late) and the standing posture at full stiffness holds.
+// The standing posture at full stiffness: what the joints hold with no one commanding them.
+void Robot::stand_lola() {
+  nao::JointVector one;
+  one.fill(1.0);
+  nao_->set_joints(nao::kStandPosture, one, true);
+  lola_stiffness_ = one;
+  joints_stopped_ = true;
+  put(stale_h_, ++stale_stops_);
+}
+
+void Robot::lost_lola_client() {
+  put(lola_dropped_, ++dropped_);
+  if (!joints_stopped_)
+    stand_lola(); // gone for certain: no reason to hold its last command for the timeout
+}
+
+// The client's newest command packet, taken at the next cycle. None for longer than the command
+// timeout (the client frozen or late), or the client gone: the standing posture at full stiffness.
 void Robot::take_lola_commands(int wait_ms) {
   const bool had = lola_->connected();
   auto c = lola_->receive(wait_ms);
   if (had && !lola_->connected())
-    put(lola_dropped_, ++dropped_);
+    lost_lola_client();
   put(lola_rejected_, lola_->rejected);
   if (c) {
     nao::JointVector p, k;
@@ -402,14 +423,9 @@ void Robot::take_lola_commands(int wait_ms) {
     joints_stopped_ = false;
   } else if (wait_ms > 0 && lola_->connected()) {
     lola_->drop_late(); // a lockstep client that has not answered in a second is frozen
-    put(lola_dropped_, ++dropped_);
+    lost_lola_client();
   } else if (!joints_stopped_ && nao_->time() - lola_command_t_ > o_.command_timeout) {
-    nao::JointVector one;
-    one.fill(1.0);
-    nao_->set_joints(nao::kStandPosture, one, true);
-    lola_stiffness_ = one;
-    joints_stopped_ = true;
-    put(stale_h_, ++stale_stops_);
+    stand_lola(); // connected but silent (frozen, or too slow for the cycle)
   }
 }
 

@@ -84,6 +84,8 @@ private:
   void push();
   void serve_lola();
   void take_lola_commands(int wait_ms);
+  void stand_lola();
+  void lost_lola_client();
   bool stale(Handle h);
   bool fresh(In &in);
 
@@ -114,7 +116,7 @@ private:
   std::unique_ptr<LolaServer> lola_;
   nao::JointVector lola_stiffness_{}; // as last commanded through LoLA
   double lola_command_t_ = 0;         // sim time of its last command packet
-  Handle gt_joints_, lola_clients_, lola_rejected_, lola_dropped_;
+  Handle gt_joints_, lola_clients_, lola_rejected_, lola_dropped_, lola_sent_;
   std::int64_t dropped_ = 0;
   double next_frame_ = 0;
 };

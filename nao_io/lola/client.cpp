@@ -133,10 +133,10 @@ int run_client(Blackboard &bb, const ClientOptions &o, const std::atomic<bool> &
     backend->connected(true);
     std::string why = Connection(bb, *backend, o, *fd).serve(stop);
     close(*fd);
-    backend->connected(false);
-    if (!why.empty())
+    if (!why.empty()) // said before LoLA/connected turns false: a reader of it finds the line
       std::fprintf(stderr, "fb-lola: lost LoLA at %s (%s); connecting again\n", o.socket.c_str(),
                    why.c_str());
+    backend->connected(false);
   }
   return 0;
 }
