@@ -8,7 +8,7 @@
 
 set(fb_programs fbd fbctl fb-imgdump fb-launch fb-video fb-ballperception fb-head fb-turn
                 fb-gostraight fb-followball fb-posture fb-walk fb-eval fb-judge fb-bridge fb-sim fb-record
-                fb-replay fb-web fb-lola)
+                fb-replay fb-web fb-lola fb-camera)
 foreach(p ${fb_programs})
   if(TARGET ${p})
     install(TARGETS ${p} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -32,3 +32,11 @@ target_include_directories(fb_lola_backend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lo
 target_link_libraries(fb_lola_backend PUBLIC fb_lola fb_blackboard)
 add_executable(fb-lola lola/fb_lola.cpp)
 target_link_libraries(fb-lola PRIVATE fb_lola_backend CLI11::CLI11)
+
+# fb-camera: the robot's cameras through V4L2 (camera/: the sources, the backend, a thin main).
+add_library(fb_camera_backend STATIC camera/camera_backend.cpp camera/v4l2_source.cpp
+                                     camera/file_source.cpp)
+target_include_directories(fb_camera_backend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/camera)
+target_link_libraries(fb_camera_backend PUBLIC fb_nao_frame fb_blackboard)
+add_executable(fb-camera camera/fb_camera.cpp)
+target_link_libraries(fb-camera PRIVATE fb_camera_backend CLI11::CLI11)

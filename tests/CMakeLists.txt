@@ -81,6 +81,8 @@ gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 L
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
 add_dependencies(fbsim_test fb-sim fbctl)
+fb_test(camera_test fb_nao_frame)
+add_dependencies(camera_test fb-camera)
 fb_test(lola_backend_test fb_lola)
 add_dependencies(lola_backend_test fb-lola)
 fb_test(lola_session_test fb_launch_file nlohmann_json::nlohmann_json)

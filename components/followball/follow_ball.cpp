@@ -174,7 +174,7 @@ private:
                                    {},
                                    Flow::feedback}; // a child's: read as the last tick left it
   Input<std::string> model_{this, nao::kCameraModel,
-                            "v3 / v4: the field of view the bearing is computed with"};
+                            "v3 / v4 / v6: the field of view the bearing is computed with"};
   Input<std::vector<double>> imu_angles_{this, nao::kImuAngles,
                                          "the torso's roll, pitch (rad): the cameras tilt with it"};
   Input<std::vector<double>> odometry_{

@@ -118,7 +118,7 @@ private:
   Input<std::vector<double>> odometry_{
       this, nao::kWalkOdometry,
       "[x, y, theta]: the body's turn, to keep pointing at a lost target"};
-  Input<std::string> model_{this, nao::kCameraModel, "v3 / v4 (field of view)"};
+  Input<std::string> model_{this, nao::kCameraModel, "v3 / v4 / v6 (field of view)"};
   Input<std::int64_t> ring_{this, "./scan_ring",
                             "the ground a sweep looks at: 0 the feet (bottom camera, scan_pitch), "
                             "1 near (scan_pitch), 2 far (scan_pitch_far); never written: near and "

@@ -25,9 +25,13 @@ struct CameraModel {
   static CameraModel v4(int w = 640, int h = 480) {
     return {w, h, 60.9 * M_PI / 180, 47.6 * M_PI / 180};
   }
-  // By Camera/model's value; anything but "v4" is the V3 (the paper's robot).
+  // The V6's (OV5640 behind its lens; Aldebaran's "NAO V6 video camera": 56.3 x 43.7 deg).
+  static CameraModel v6(int w = 640, int h = 480) {
+    return {w, h, 56.3 * M_PI / 180, 43.7 * M_PI / 180};
+  }
+  // By Camera/model's value; anything but "v4" or "v6" is the V3 (the paper's robot).
   static CameraModel named(const std::string &model, int w = 640, int h = 480) {
-    return model == "v4" ? v4(w, h) : v3(w, h);
+    return model == "v4" ? v4(w, h) : model == "v6" ? v6(w, h) : v3(w, h);
   }
 
   // Pixel of a point given in the camera frame; nothing if it is behind the camera.

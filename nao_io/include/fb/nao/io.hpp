@@ -9,7 +9,8 @@
 // Camera/colorspace   string  "BGR", "HSV" or "YUV422"                           anyone
 // Camera/fps          int     frames per second, 1..30                           anyone
 // Camera/active       string  "top" or "bottom" (NaoCam's camera switch)         anyone
-// Camera/model        string  "v3" or "v4": the head's cameras (fields of view)  backend
+// Camera/model        string  "v3", "v4" or "v6": the head's cameras (fields of  backend
+//                             view, fb/nao/camera.hpp)
 // HeadYaw/position    double  rad, + = left; limits +-2.0857                     backend
 // HeadPitch/position  double  rad, + = down; limits -0.672 .. +0.515             backend
 // HeadYaw/velocity    double  rad/s command, clamped to +-8.27 (changeAngles)    Head
@@ -35,7 +36,7 @@ inline constexpr std::string_view kCameraResolution = "Camera/resolution";
 inline constexpr std::string_view kCameraColorspace = "Camera/colorspace";
 inline constexpr std::string_view kCameraFps = "Camera/fps";
 inline constexpr std::string_view kCameraActive = "Camera/active";
-// string, "v3" or "v4": which Nao head's cameras (their fields of view, fb/nao/camera.hpp) the
+// string, "v3", "v4" or "v6": which Nao head's cameras (their fields of view, fb/nao/camera.hpp) the
 // backend has. Written by the backend; behaviours take their geometry from it.
 inline constexpr std::string_view kCameraModel = "Camera/model";
 inline constexpr std::string_view kHeadYawPosition = "HeadYaw/position";
