@@ -83,8 +83,9 @@ fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader o
 add_dependencies(fbsim_test fb-sim fbctl)
 fb_test(camera_test fb_nao_frame)
 add_dependencies(camera_test fb-camera)
-fb_test(lola_backend_test fb_lola)
-add_dependencies(lola_backend_test fb-lola)
+fb_test(lola_backend_test fb_lola fb_nao_frame fb_launch_file)
+add_dependencies(lola_backend_test fb-lola fb-camera fb-walk fb-ballperception fb-head fb-turn
+                 fb-gostraight fb-followball)
 fb_test(lola_session_test fb_launch_file nlohmann_json::nlohmann_json)
 add_dependencies(lola_session_test fb-sim fb-lola fb-walk fb-eval fb-judge fb-ballperception fb-head
                  fb-turn fb-gostraight fb-followball)

@@ -196,7 +196,11 @@ TEST(LolaChain, AKilledFbLolaLeavesTheNaoStandingAndANewOneIsServed) {
   ASSERT_TRUE(s.until(t0 + 3));
   auto later = vec(s.bb, "sim/robot");
   ASSERT_EQ(stood.size(), 3u);
-  EXPECT_LT(std::hypot(later[0] - stood[0], later[1] - stood[1]), 0.02) << "goes nowhere";
+  // Settling from mid-step into the posture (whichever phase the kill fell in) moves the torso
+  // a few cm at most; walking on at half speed would be 13 cm in these 1.5 s.
+  EXPECT_LT(std::hypot(later[0] - stood[0], later[1] - stood[1]), 0.05)
+      << "goes nowhere: from " << stood[0] << "," << stood[1] << " to " << later[0] << ","
+      << later[1];
   EXPECT_FALSE(s.fell());
   s.start_lola();
   ASSERT_TRUE(eventually([&] { return num(s.bb, "sim/lola_clients") >= 2; }, 30s))
