@@ -10,7 +10,7 @@ FB_PACKAGES=(build-essential cmake ninja-build pkg-config
   fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags
   libzstd-dev liblz4-dev zlib1g-dev nodejs libwebsocketpp-dev libasio-dev chromium
   pybind11-dev python3-dev python3-numpy python3-pytest python3-opencv
-  iptables libnetfilter-queue-dev openssl libssl-dev libmsgpack-cxx-dev python3-msgpack)
+  iptables libnetfilter-queue-dev openssl libssl-dev libmsgpack-cxx-dev python3-msgpack patchelf)
 
 fb_install_deps() {
   local missing=()

@@ -246,3 +246,13 @@ if(TARGET _followball)
       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;FB_BUILD_DIR=${CMAKE_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
   endforeach()
 endif()
+
+# [lola] 5: the robot's bundle (scripts/robot-bundle) runs in an empty root with the old kernel's
+# fallbacks (scripts/robot-check). Not in sanitizer builds: their runtime is not the robot's.
+if(NOT FB_SANITIZE)
+  add_test(NAME RobotBuild.TheBundleRunsInAnEmptyRootWithTheOldKernelsFallbacks
+           COMMAND sh -c "rm -rf \"$1\" && ${CMAKE_SOURCE_DIR}/scripts/robot-bundle ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} \"$1\" && ${CMAKE_SOURCE_DIR}/scripts/robot-check \"$1\"; rc=$?; rm -rf \"$1\"; exit $rc"
+                   robot-check ${CMAKE_BINARY_DIR}/robot-bundle-test)
+  set_tests_properties(RobotBuild.TheBundleRunsInAnEmptyRootWithTheOldKernelsFallbacks PROPERTIES
+                       SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS integration)
+endif()
