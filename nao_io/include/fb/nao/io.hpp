@@ -36,8 +36,8 @@ inline constexpr std::string_view kCameraResolution = "Camera/resolution";
 inline constexpr std::string_view kCameraColorspace = "Camera/colorspace";
 inline constexpr std::string_view kCameraFps = "Camera/fps";
 inline constexpr std::string_view kCameraActive = "Camera/active";
-// string, "v3", "v4" or "v6": which Nao head's cameras (their fields of view, fb/nao/camera.hpp) the
-// backend has. Written by the backend; behaviours take their geometry from it.
+// string, "v3", "v4" or "v6": which Nao head's cameras (their fields of view, fb/nao/camera.hpp)
+// the backend has. Written by the backend; behaviours take their geometry from it.
 inline constexpr std::string_view kCameraModel = "Camera/model";
 inline constexpr std::string_view kHeadYawPosition = "HeadYaw/position";
 inline constexpr std::string_view kHeadPitchPosition = "HeadPitch/position";
