@@ -100,7 +100,7 @@ std::optional<nao::lola::Commands> LolaServer::receive(int wait_ms) {
         if (next == nao::lola::Framer::Next::bad) {
           refuse(why);
         } else if (auto c = nao::lola::decode_commands(packet.data(), packet.size())) {
-          got = std::move(*c);
+          got = *c;
         } else {
           refuse(c.message());
         }
