@@ -11,11 +11,11 @@
 int main(int argc, char **argv) {
   // Blocked before anything else, so a signal that arrives while fbd sets up still removes the
   // segment (run_daemon takes them from a signalfd).
-  sigset_t mask;
-  sigemptyset(&mask);
-  sigaddset(&mask, SIGINT);
-  sigaddset(&mask, SIGTERM);
+  sigset_t mask = fb::daemon_signals();
   sigprocmask(SIG_BLOCK, &mask, nullptr);
+  // A log reader gone (`fbd | head -1`, a closed terminal) must not kill fbd: a death by SIGPIPE
+  // would leave the segment behind. Its writes to stderr just fail.
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"fbd: the followball shared-memory blackboard daemon"};
   fb::DaemonOptions o;
   o.name = fb::Blackboard::default_name();

@@ -370,6 +370,64 @@ TEST(Faults, KillingLaunchLeavesNoProcessBehind) {
   unlink(f.c_str());
 }
 
+// [daily-use] 5: the terminal's Ctrl-C (SIGINT to the whole foreground process group) through
+// `fb-launch FILE 2>&1 | head -1`: only fb-launch takes it (every child leads a group of its own,
+// fbd too), so the shutdown runs in its order, fb-launch ending it with 0; the pipe's reader gone
+// after one line kills nobody by SIGPIPE; no segment is left in /dev/shm. (Before, fbd died of
+// SIGPIPE at its next log line and left its 18 MiB segment.)
+TEST(Faults, CtrlCThroughAPipeToHeadShutsDownInOrderAndLeavesNoSegment) {
+  std::string name = unique_name("bb");
+  RemoveSegment rm{name};
+  std::string f = launch_file("activate = [\"A\"]\n[blackboard]\nname = \"" + name +
+                              "\"\n"
+                              "[[component]]\nname = \"A\"\nbinary = \"fb-stub-component\"\n"
+                              "[[component]]\nname = \"B\"\nbinary = \"fb-stub-component\"\n");
+  const std::string rc_file = "/tmp/" + unique_name("rc") + ".txt";
+  pid_t sh = fork();
+  if (sh == 0) { // a shell leading its own group, as a terminal's foreground job
+    setpgid(0, 0);
+    execl("/bin/bash", "bash", "-c",
+          (bin("fb-launch") + " " + f + " 2>&1 | head -1 > /dev/null; echo ${PIPESTATUS[0]} > " +
+           rc_file)
+              .c_str(),
+          nullptr);
+    _exit(127);
+  }
+  setpgid(sh, sh);
+  pid_t fbd_pid = -1;
+  ASSERT_TRUE(eventually([&] {
+    auto bb = Blackboard::attach(name, "probe");
+    if (!bb || !component_is(*bb, "A", ComponentState::active) ||
+        !component_is(*bb, "B", ComponentState::inactive))
+      return false;
+    fbd_pid = bb->daemon_info().pid;
+    return true;
+  }));
+  ASSERT_TRUE(alive(fbd_pid)) << "fbd outlived the pipe's reader (no SIGPIPE)";
+  kill(-sh, SIGINT); // Ctrl-C
+  int st = wait_exit(sh, 20s);
+  ASSERT_NE(st, -1) << "the job did not end";
+  EXPECT_EQ(slurp_file(rc_file), "0\n") << "fb-launch's own shutdown, ended with 0";
+  EXPECT_TRUE(eventually([&] { return !alive(fbd_pid); }, 5s));
+  EXPECT_FALSE(std::filesystem::exists("/dev/shm/fb." + name)) << "no segment left";
+  unlink(f.c_str());
+  unlink(rc_file.c_str());
+}
+
+// [daily-use] 5: every signal fbd can catch that ends it by default removes its segment: SIGHUP
+// (its terminal closed) and SIGQUIT as SIGINT and SIGTERM do (those: "When something fails").
+TEST(Faults, HangupOrQuitToFbdRemovesItsSegment) {
+  for (int sig : {SIGHUP, SIGQUIT}) {
+    Fbd fbd;
+    ASSERT_TRUE(fbd.ready());
+    const std::string seg = "/dev/shm/fb." + fbd.name();
+    ASSERT_TRUE(std::filesystem::exists(seg));
+    int st = fbd.stop(sig);
+    EXPECT_EQ(exit_code(st), 0) << strsignal(sig);
+    EXPECT_FALSE(std::filesystem::exists(seg)) << strsignal(sig);
+  }
+}
+
 // Every live process's comm, parent and process group, from /proc.
 struct ProcRow {
   pid_t pid, ppid, pgrp;

@@ -441,6 +441,8 @@ TEST(FbWeb, BadInvocationsAreOneLineWithTheirExitCode) {
   ASSERT_EQ(fbd.stop(SIGKILL) != 0, true);
   EXPECT_EQ(exit_code(first.c.wait(std::chrono::milliseconds(10000))), 4) << first.err();
   EXPECT_NE(first.err().find("is gone"), std::string::npos) << first.err();
+  for (const char *tail : {"", ".lock"}) // a killed fbd's segment stays (by design): not ours
+    unlink(("/dev/shm/fb." + fbd.name() + tail).c_str());
 }
 
 TEST(Fbctl, WebRunsFbWebOnItsBlackboard) {

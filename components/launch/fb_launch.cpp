@@ -66,5 +66,6 @@ int main(int argc, char **argv) {
   for (int sg : {SIGINT, SIGTERM, SIGCHLD})
     sigaddset(&mask, sg);
   sigprocmask(SIG_BLOCK, &mask, nullptr);
+  std::signal(SIGPIPE, SIG_IGN); // `fb-launch ... | head -1`: the shutdown still runs, in order
   return fb::launch::run_launch(o);
 }

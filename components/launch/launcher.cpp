@@ -212,7 +212,10 @@ private:
       fargs.insert(fargs.end(), {"--capacity", std::to_string(*cfg_.capacity)});
     for (auto &p : cfg_.pools)
       fargs.insert(fargs.end(), {"--pool", p});
-    fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM); // SIGTERM: it removes the segment
+    // SIGTERM: it removes the segment. A group of its own, as every child's: the terminal's
+    // Ctrl-C reaches fb-launch alone, which deactivates the roots (stopping the walk) before it
+    // ends fbd; fbd seeing the Ctrl-C too would go first and leave the actuators unstopped.
+    fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM, true);
     for (int i = 0; i < 5000 && !bb_; ++i) {
       if (auto r = fb::Blackboard::attach(cfg_.name, "fb-launch")) {
         if (r->daemon_info().pid != fbd_) {

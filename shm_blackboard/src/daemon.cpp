@@ -79,10 +79,7 @@ public:
   Daemon(std::shared_ptr<Shared> s) : s_(std::move(s)), bb_(Access::make(s_)) {}
 
   int run() {
-    sigset_t mask;
-    sigemptyset(&mask);
-    sigaddset(&mask, SIGINT);
-    sigaddset(&mask, SIGTERM);
+    sigset_t mask = daemon_signals();
     sfd_ = signalfd(-1, &mask, SFD_CLOEXEC); // blocked since main(): none is lost
     tfd_ = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
     itimerspec its{{0, 10'000'000}, {0, 10'000'000}}; // 10 ms: new attachers tracked promptly
@@ -418,6 +415,14 @@ bool segment_config(const DaemonOptions &o, SegmentConfig &cfg) {
 }
 
 } // namespace
+
+sigset_t daemon_signals() {
+  sigset_t mask;
+  sigemptyset(&mask);
+  for (int sg : {SIGINT, SIGTERM, SIGHUP, SIGQUIT})
+    sigaddset(&mask, sg);
+  return mask;
+}
 
 int run_daemon(const DaemonOptions &o) {
   g_name = o.name;

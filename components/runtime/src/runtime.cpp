@@ -88,6 +88,7 @@ int Runtime::run(const RunOptions &o, Contract contract, std::unique_ptr<Compone
   sigaddset(&mask, SIGINT);
   sigaddset(&mask, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &mask, nullptr);
+  std::signal(SIGPIPE, SIG_IGN); // a log reader gone: its writes fail, the component goes on
   Shutdown sd;
   sd.name = contract.name;
   std::thread sig([&sd, mask] { sd.on_signal(mask); });

@@ -4,6 +4,7 @@
 // actuators safe, publishes its own health under sys/, and removes the segment on SIGINT/SIGTERM.
 #pragma once
 
+#include <csignal>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -20,10 +21,14 @@ struct DaemonOptions {
   std::uint32_t max_attach_per_process = 16;
 };
 
-// Runs an fbd until SIGINT or SIGTERM. The caller blocks both signals first (before anything
-// else, so none that arrives during set-up is lost: the segment is always removed). Bad options,
+// Runs an fbd until one of daemon_signals(). The caller blocks them first (before anything else,
+// so none that arrives during set-up is lost: the segment is always removed). Bad options,
 // a live fbd of the same name or a segment that cannot be created: one line on stderr and 1.
 // Otherwise 0 once the segment is removed.
 int run_daemon(const DaemonOptions &o);
+// The signals that shut fbd down cleanly (the segment removed, every waiter woken): SIGINT,
+// SIGTERM, SIGHUP (its terminal closed) and SIGQUIT. Its main blocks them before anything else;
+// run_daemon takes them from a signalfd.
+sigset_t daemon_signals();
 
 } // namespace fb
