@@ -68,9 +68,13 @@ add_dependencies(component_api_test fbctl fb-head)
 find_package(nlohmann_json REQUIRED)
 fb_test(fbctl_test nlohmann_json::nlohmann_json)
 add_dependencies(fbctl_test fbctl)
-add_executable(sim_test sim_test.cpp)
-target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
-gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+# Label sim is never run under a sanitizer (scripts/test: -LE sim), so a sanitizer build does not
+# build it either: each configuration builds only what it tests.
+if(NOT FB_SANITIZE)
+  add_executable(sim_test sim_test.cpp)
+  target_link_libraries(sim_test PRIVATE fb_sim_world fb_sim_render GTest::gtest_main)
+  gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS sim)
+endif()
 add_executable(frame_test frame_test.cpp)
 target_link_libraries(frame_test PRIVATE fb_nao_frame GTest::gtest_main)
 gtest_discover_tests(frame_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS unit)
@@ -79,21 +83,25 @@ target_link_libraries(nao_body_test PRIVATE fb_sim_world fb_sim_render GTest::gt
 # Label unit (not sim): it runs under ASan too, but for its minute of standing (scripts/test).
 gtest_discover_tests(nao_body_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
-fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
-add_dependencies(fbsim_test fb-sim fbctl)
+if(NOT FB_SANITIZE) # label sim (above)
+  fb_test(fbsim_test ${OpenCV_LIBS} fb_nao_io) # imgcodecs: the reference reader of fb-sim's PNG
+  add_dependencies(fbsim_test fb-sim fbctl)
+endif()
 fb_test(camera_test fb_nao_frame)
 add_dependencies(camera_test fb-camera)
 fb_test(lola_backend_test fb_lola fb_nao_frame fb_launch_file)
 add_dependencies(lola_backend_test fb-lola fb-camera fb-walk fb-ballperception fb-head fb-turn
                  fb-gostraight fb-followball)
-fb_test(lola_session_test fb_launch_file nlohmann_json::nlohmann_json)
-add_dependencies(lola_session_test fb-sim fb-lola fb-walk fb-eval fb-judge fb-ballperception fb-head
-                 fb-turn fb-gostraight fb-followball)
-fb_test(walk_session_test fb_nao_io)
-add_dependencies(walk_session_test fb-sim fb-walk)
-fb_test(followball_test fb_followball fb_launch_file nlohmann_json::nlohmann_json)
-add_dependencies(followball_test fbctl fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
-                 fb-judge)
+if(NOT FB_SANITIZE) # label sim (above)
+  fb_test(lola_session_test fb_launch_file nlohmann_json::nlohmann_json)
+  add_dependencies(lola_session_test fb-sim fb-lola fb-walk fb-eval fb-judge fb-ballperception fb-head
+                   fb-turn fb-gostraight fb-followball)
+  fb_test(walk_session_test fb_nao_io)
+  add_dependencies(walk_session_test fb-sim fb-walk)
+  fb_test(followball_test fb_followball fb_launch_file nlohmann_json::nlohmann_json)
+  add_dependencies(followball_test fbctl fb-sim fb-ballperception fb-head fb-turn fb-gostraight fb-followball fb-eval
+                   fb-judge)
+endif()
 # fb-eval's library alone: oracle, profiles, report.
 if(FB_BUILD_SIM)
   add_executable(eval_test eval_test.cpp)
@@ -114,9 +122,11 @@ add_dependencies(ros2_test fb-bridge)
 fb_test(security_test fb_dds)
 add_dependencies(security_test fb-bridge fbctl)
 # The remote-broker case, over a clean and an impaired link (fb-netem).
-fb_test(link_test)
-add_dependencies(link_test fb-bridge fb-netem fb-sim fb-ballperception fb-head fb-turn fb-gostraight
-                           fb-followball)
+if(NOT FB_SANITIZE) # label sim (above)
+  fb_test(link_test)
+  add_dependencies(link_test fb-bridge fb-netem fb-sim fb-ballperception fb-head fb-turn fb-gostraight
+                             fb-followball)
+endif()
 # A hostile DDS peer: a type named as followball.idl's Command with another layout, without type
 # information so Cyclone matches it by name and the bridge's reader cannot deserialise it.
 find_package(CycloneDDS REQUIRED)
@@ -127,13 +137,15 @@ target_link_libraries(fb-bad-sample PRIVATE fb_bad_sample_idl CycloneDDS::ddsc)
 fb_test(bridge_unit_test fb_bridge fb_nao_frame)
 fb_test(faults_test)
 add_dependencies(faults_test fbctl fb-sim fb-gostraight fb-head)
-add_executable(determinism_test determinism_test.cpp)
-target_link_libraries(determinism_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_json::nlohmann_json)
-target_compile_definitions(determinism_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-add_dependencies(determinism_test fb-eval fb-judge fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
-                 fb-gostraight fb-followball)
-# RUN_SERIAL: its CPU hogs must not slow the tests that run beside it.
-gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim RUN_SERIAL TRUE)
+if(NOT FB_SANITIZE) # label sim (above)
+  add_executable(determinism_test determinism_test.cpp)
+  target_link_libraries(determinism_test PRIVATE fb_blackboard GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(determinism_test PRIVATE FB_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(determinism_test fb-eval fb-judge fb-launch fbd fb-sim fb-ballperception fb-head fb-turn
+                   fb-gostraight fb-followball)
+  # RUN_SERIAL: its CPU hogs must not slow the tests that run beside it.
+  gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 900 LABELS sim RUN_SERIAL TRUE)
+endif()
 # Recording: the reference MCAP reader (@mcap/core, Foxglove's) from npm, installed into the build
 # folder once per build (the fixture), pinned by tests/helpers/npm/package-lock.json, with the
 # scripts that use it (an .mjs finds its packages from its own folder up).
