@@ -21,6 +21,9 @@ add_compile_options(-Wall -Wextra -Wno-missing-field-initializers -Wno-restrict)
 
 find_package(Threads REQUIRED)
 include(GNUInstallDirs)
+# From the programs' folder to the share folder (launch files, examples: cmake/CMakeLists.txt).
+file(RELATIVE_PATH FB_SHARE_FROM_BIN "/p/${CMAKE_INSTALL_BINDIR}"
+     "/p/${CMAKE_INSTALL_DATADIR}/followball")
 
 # The fuzzing configuration builds the library and its fuzz targets only (fuzz/CMakeLists.txt).
 option(FB_FUZZ "libFuzzer targets only (needs clang)" OFF)

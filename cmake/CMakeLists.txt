@@ -50,3 +50,15 @@ file(RELATIVE_PATH FB_PC_TO_PREFIX "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
 configure_file(followball.pc.in ${CMAKE_CURRENT_BINARY_DIR}/followball.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/followball.pc
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+# The share folder: the launch files (and the demo's scenario beside them) and the examples, at
+# <prefix>/share/followball. fb-launch finds it from its own folder (FB_SHARE_FROM_BIN) — a
+# launch file's ${share}, `fb-launch NAME` — and the build tree mirrors it with links to the
+# sources, so both work the same from a build and from an install.
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/launch ${CMAKE_SOURCE_DIR}/examples USE_SOURCE_PERMISSIONS
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/followball)
+set(fb_build_share ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/${FB_SHARE_FROM_BIN})
+file(MAKE_DIRECTORY ${fb_build_share})
+foreach(d launch examples)
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${d} ${fb_build_share}/${d} SYMBOLIC)
+endforeach()

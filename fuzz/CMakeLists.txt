@@ -17,6 +17,7 @@ add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/
 target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
                                                ${src}/daemon/bridge ${src}/record/include
                                                ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(fuzz_parsers PRIVATE FB_SHARE_FROM_BIN="${FB_SHARE_FROM_BIN}")
 target_link_libraries(fuzz_parsers PUBLIC fb_blackboard_test_internals fb_json tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
                                           ${OpenCV_LIBS} PkgConfig::ZSTD PkgConfig::LZ4 PkgConfig::ZLIB)
 

@@ -2,19 +2,24 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
-# Debian packages the build, the tests and the benchmarks need.
-FB_PACKAGES=(build-essential cmake ninja-build pkg-config
-  libgtest-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
-  cyclonedds-dev cyclonedds-tools libopencv-dev libeigen3-dev libsimbody-dev
-  iceoryx libiceoryx-posh-dev gnuplot-nox python3
+# Debian packages: what the programs need to build (all of them, scripts/demo's first run), and
+# what only the tests, the sanitizer and fuzz builds and the benchmarks need beside.
+FB_BUILD_PACKAGES=(build-essential cmake ninja-build pkg-config
+  libcli11-dev nlohmann-json3-dev libtomlplusplus-dev cyclonedds-dev cyclonedds-tools
+  libopencv-dev libeigen3-dev libsimbody-dev python3 libzstd-dev liblz4-dev zlib1g-dev
+  libwebsocketpp-dev libasio-dev pybind11-dev python3-dev python3-numpy libssl-dev
+  libmsgpack-cxx-dev)
+FB_TEST_PACKAGES=(libgtest-dev iceoryx libiceoryx-posh-dev gnuplot-nox
   fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags
-  libzstd-dev liblz4-dev zlib1g-dev nodejs libwebsocketpp-dev libasio-dev chromium
-  pybind11-dev python3-dev python3-numpy python3-pytest python3-opencv
-  iptables libnetfilter-queue-dev openssl libssl-dev libmsgpack-cxx-dev python3-msgpack patchelf)
+  nodejs chromium python3-pytest python3-opencv
+  iptables libnetfilter-queue-dev openssl python3-msgpack patchelf)
+FB_PACKAGES=("${FB_BUILD_PACKAGES[@]}" "${FB_TEST_PACKAGES[@]}")
 
+# fb_install_deps [build]: every package (and npm), or with "build" what building needs only.
 fb_install_deps() {
-  local missing=()
-  for p in "${FB_PACKAGES[@]}"; do
+  local missing=() want=("${FB_PACKAGES[@]}")
+  [ "${1:-}" = build ] && want=("${FB_BUILD_PACKAGES[@]}")
+  for p in "${want[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if ((${#missing[@]})); then
@@ -24,6 +29,7 @@ fb_install_deps() {
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
   fi
+  [ "${1:-}" = build ] && return 0
   # The tests' reference clients come from npm (tests/helpers/npm/): Debian's nodejs has npm apart,
   # NodeSource's nodejs has it inside.
   if ! command -v npm > /dev/null; then
@@ -33,10 +39,14 @@ fb_install_deps() {
   fi
 }
 
-# fb_build DIR [cmake args...]; $FB_TARGETS (space-separated): build only those (and what they need)
+# fb_build DIR [cmake args...]; $FB_TARGETS (space-separated): build only those (and what they
+# need). A new DIR with $FB_PROGRAMS_ONLY set is configured without the tests and benchmarks
+# (whose packages may be missing); scripts/test and scripts/bench turn them on again.
 fb_build() {
   local dir="$1"; shift
   # The configure log lives in the build folder: a build never dirties the tree.
+  [ -n "${FB_PROGRAMS_ONLY:-}" ] && [ ! -f "$dir/CMakeCache.txt" ] \
+    && set -- -DFB_BUILD_TESTS=OFF -DFB_BUILD_BENCH=OFF "$@"
   mkdir -p "$dir"
   cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" > "$dir/configure.log" 2>&1 \
     || { cat "$dir/configure.log"; return 1; }

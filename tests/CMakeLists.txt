@@ -247,6 +247,14 @@ if(NOT FB_SANITIZE)
                        TIMEOUT 300)
 endif()
 
+# [daily-use] 1: the install runs the demo by name from any folder (tests/helpers/install_demo_test.sh).
+if(NOT FB_SANITIZE AND FB_BUILD_SIM)
+  add_test(NAME Install.TheDemoRunsFromThePrefixByNameAnywhere
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/helpers/install_demo_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(Install.TheDemoRunsFromThePrefixByNameAnywhere PROPERTIES
+                       LABELS integration TIMEOUT 120)
+endif()
+
 # The Python package (python/): pytest against real fbds, one ctest per file. No bytecode or
 # pytest cache is written into the source tree.
 if(TARGET _followball)

@@ -311,11 +311,9 @@ TEST(FbSim, UntilWithHoldEndsOnceTheConditionHeldThatLong) {
 // joints, through the blackboard, in real time.
 TEST(FbSim, TheNaoStandLaunchFileHoldsTheArticulatedNaoUp) {
   const std::string name = unique_name("stand");
-  char here[4096];
-  ASSERT_NE(getcwd(here, sizeof here), nullptr);
-  ASSERT_EQ(chdir(FB_SOURCE_DIR), 0); // the file names its scenario relative to the checkout
-  pid_t launch = spawn({bin("fb-launch"), "launch/nao_stand.toml", "-n", name, "--duration", "6"});
-  ASSERT_EQ(chdir(here), 0);
+  // By its name in the share folder (the build tree's mirrors the install's), from wherever
+  // the test runs: the file names its scenario by ${launch_dir}.
+  pid_t launch = spawn({bin("fb-launch"), "nao_stand", "-n", name, "--duration", "6"});
   std::optional<Blackboard> bb;
   ASSERT_TRUE(eventually([&] {
     if (auto b = Blackboard::attach(name, "tester"))

@@ -109,11 +109,9 @@ TEST(LolaChain, ReachesTheBallInRealTime) {
       if (a == "/tmp/followball-sim.lola")
         a = sock, ++moved;
     if (p.name == "sim") {
-      for (auto &a : p.args) // the demo's files stay the demo's; the scenario from the tree
-        if (a.rfind("build/followball_demo", 0) == 0)
+      for (auto &a : p.args) // the demo's outputs stay the demo's
+        if (a.find("/followball_demo.") != std::string::npos)
           a = "/tmp/" + name + a.substr(a.rfind('.'));
-        else if (a.rfind("launch/", 0) == 0)
-          a = std::string(FB_SOURCE_DIR) + "/" + a;
       p.args.insert(p.args.end(),
                     {"--duration", "70", "--until", "FollowBall/state=STOP", "--hold", "2"});
     }

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <array>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "bridge.hpp"
@@ -14,6 +17,7 @@
 #include "fb/nao/io.hpp"
 #include "fb/step_order.hpp"
 #include "fb/types.hpp"
+#include "fb/usage.hpp"
 #include "follow_ball_fsm.hpp"
 #include "launch_file.hpp"
 #include "pid.hpp"
@@ -195,6 +199,66 @@ TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {
     EXPECT_FALSE(b) << line << " accepted";
     EXPECT_EQ(b.message().rfind("t.toml:", 0), 0u) << b.message();
   }
+}
+
+// [daily-use] 1: a launch file names its inputs by its own folder and its outputs by the run
+// directory, so it runs the same from the source tree, an install or anywhere else.
+TEST(LaunchFile, SubstitutionsAreTheFilesFolderTheShareFolderAndTheRunDirectory) {
+  launch::Places at{"/S/share", "/R/run"};
+  auto c = launch::parse_launch("[[process]]\nname = \"sim\"\nbinary = \"tools/sim\"\n"
+                                "args = [\"${launch_dir}/a.toml\", \"--png\", "
+                                "\"${run_dir}/b.png\", \"${share}/c\", \"$HOME\"]\n"
+                                "[[process]]\nname = \"t\"\nbinary = \"/bin/true\"\n",
+                                "/some/dir/x.toml", at);
+  ASSERT_TRUE(c) << c.message();
+  EXPECT_EQ(c->dir, "/some/dir");
+  EXPECT_EQ(c->procs[0].binary, "/some/dir/tools/sim") << "a relative path is the file's folder's";
+  EXPECT_EQ(c->procs[0].args, (std::vector<std::string>{"/some/dir/a.toml", "--png", "/R/run/b.png",
+                                                        "/S/share/c", "$HOME"}));
+  EXPECT_EQ(c->procs[1].binary, "/bin/true");
+  EXPECT_TRUE(c->uses_run_dir);
+  auto none =
+      launch::parse_launch("[[process]]\nname = \"t\"\nbinary = \"fb-sim\"\n", "y.toml", at);
+  ASSERT_TRUE(none) << none.message();
+  EXPECT_FALSE(none->uses_run_dir) << "no run directory made for a file that names none";
+  EXPECT_EQ(none->procs[0].binary, "fb-sim") << "a bare name stays fb-launch's folder's";
+  for (auto [arg, says] :
+       {std::pair{"${run_dri}/a", "did you mean 'run_dir'?"}, {"${launch_dir", "'}' closing"}}) {
+    auto b = launch::parse_launch("[[process]]\nname = \"t\"\nbinary = \"fb-sim\"\nargs = [\"" +
+                                      std::string(arg) + "\"]\n",
+                                  "z.toml", at);
+    ASSERT_FALSE(b) << arg << " accepted";
+    EXPECT_EQ(b.message().rfind("z.toml:4: key 'process[0].args'", 0), 0u) << b.message();
+    EXPECT_NE(b.message().find(says), std::string::npos) << b.message();
+  }
+}
+
+TEST(LaunchFile, ANameIsFoundInTheShareFolderAndAMisspeltOneGetsTheNearest) {
+  auto share = std::filesystem::temp_directory_path() / ("fb-share-" + std::to_string(getpid()));
+  std::filesystem::create_directories(share / "launch");
+  std::ofstream(share / "launch" / "robot_walk.toml") << "";
+  const std::string s = share.string(), want = s + "/launch/robot_walk.toml";
+  EXPECT_EQ(launch::find_launch("robot_walk", s).value(), want);
+  EXPECT_EQ(launch::find_launch("robot_walk.toml", s).value(), want);
+  EXPECT_EQ(launch::find_launch("some/where.toml", s).value(), "some/where.toml")
+      << "a path is itself; load_launch says what is wrong with it";
+  auto miss = launch::find_launch("robot_wlak", s);
+  ASSERT_FALSE(miss);
+  EXPECT_NE(miss.message().find("did you mean 'robot_walk'?"), std::string::npos) << miss.message();
+  auto far = launch::find_launch("kitchen", s);
+  ASSERT_FALSE(far);
+  EXPECT_NE(far.message().find("fb-launch --list"), std::string::npos) << far.message();
+  EXPECT_EQ(launch::shared_launch_files(s), std::vector<std::string>{"robot_walk"});
+  std::filesystem::remove_all(share);
+}
+
+TEST(Usage, DidYouMeanSuggestsANearNameOnly) {
+  std::vector<std::string> params{"kp_pan", "kp_tilt", "max_speed"};
+  EXPECT_EQ(fb::did_you_mean("kp_pann", params), " (did you mean 'kp_pan'?)");
+  EXPECT_EQ(fb::did_you_mean("kp_tlit", params), " (did you mean 'kp_tilt'?)") << "a swap is one";
+  EXPECT_EQ(fb::did_you_mean("MAX_SPEED", params), " (did you mean 'max_speed'?)");
+  EXPECT_EQ(fb::did_you_mean("gain", params), "") << "nothing near: no noise";
+  EXPECT_EQ(fb::did_you_mean("kp_pan", params), "") << "the name itself is no suggestion";
 }
 
 TEST(Scenario, ParsesAndNamesFileLineAndKeyOnError) {

@@ -1,33 +1,12 @@
-// fb-launch: starts a whole system from one TOML file — fbd, the component processes, plain
-// processes (a simulator) — activates the roots, restarts what its policy says, and stops
-// everything cleanly on SIGINT/SIGTERM (roots deactivated first, so actuators are left stopped).
+// fb-launch: starts a whole system from one TOML file (its format: launch_file.hpp) — fbd, the
+// component processes, plain processes (a simulator) — activates the roots, restarts what its
+// policy says, and stops everything cleanly on SIGINT/SIGTERM (roots deactivated first, so
+// actuators are left stopped).
 //
-//   fb-launch FILE [--name NAME] [--duration S] [--attach]
+//   fb-launch FILE|NAME [--name NAME] [--run-dir DIR] [--duration S] [--attach]
+//   fb-launch --list
 //
-//   [blackboard]                 # all keys optional
-//   name = "followball"          # --name wins
-//   capacity = 1024
-//   pools = ["4K:64", "1M:16"]
-//   clock = "wall"               # or "external" (a simulator drives it)
-//   [[component]]
-//   name = "Head"                # registered name
-//   binary = "fb-head"           # next to fb-launch, or a path
-//   args = []
-//   remap = { Turn = "Turn2" }   # --remap FROM=TO each (fb/component.hpp); a top-level remap
-//                                #   table applies to every component of the file
-//   freq = 10                    # Hz, else the contract's default
-//   params = { kp = 2.0 }
-//   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling
-//   max_restarts = 5             #   to 5 s, and give up after max_restarts within
-//   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
-//   cpus = [1]                   # optional, any table: the CPUs it may run on, and a
-//   priority = 50                #   SCHED_FIFO priority 1-99, where the user has the right
-//   [[process]]                  # not a component: started after the components and roots
-//   name = "sim"
-//   binary = "fb-sim"
-//   args = ["--realtime"]
-//   activate = ["FollowBall"]    # top level: roots, activated as operator "fb-launch"
-//
+// NAME: a launch file of the share folder (<prefix>/share/followball/launch/NAME.toml).
 // A malformed file gets an error naming the line and the key, and nothing is started.
 //
 // fb-launch owns what it started, and only that: on a name a live fbd already serves it refuses
@@ -38,29 +17,43 @@
 #include <CLI/CLI.hpp>
 
 #include <csignal>
+#include <cstdio>
 #include <unistd.h>
 
 #include "fb/os.hpp"
 #include "fb/usage.hpp"
+#include "launch_file.hpp"
 #include "launcher.hpp"
 
 // NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fb-launch: start fbd and a system of components from a TOML file"};
   fb::launch::LaunchOptions o;
-  app.add_option("FILE", o.file, "launch file (TOML)")->required();
+  bool list = false;
+  app.add_option("FILE", o.file, "launch file (TOML), or the name of one in the share folder");
   app.add_option("-n,--name", o.name, "blackboard name (overrides the file's)");
+  app.add_option("--run-dir", o.run_dir, "where ${run_dir} points (outputs)");
   app.add_option("--duration", o.duration,
                  "stop by itself after S seconds (0: run until signalled)");
   app.add_flag("--attach", o.attach,
                "run on a blackboard a live fbd already serves; never deactivate what it did not "
                "activate");
+  app.add_flag("--list", list, "print the share folder's launch files, one name a line");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
     return fb::usage_error(app, e, "fb-launch");
   }
   o.bin_dir = fb::self_dir();
+  if (list) {
+    for (auto &n : fb::launch::shared_launch_files(fb::launch::default_places(o.bin_dir, "").share))
+      std::printf("%s\n", n.c_str());
+    return 0;
+  }
+  if (o.file.empty()) {
+    std::fprintf(stderr, "fb-launch: FILE is required (see fb-launch --help)\n");
+    return 1;
+  }
   sigset_t mask;
   sigemptyset(&mask);
   for (int sg : {SIGINT, SIGTERM, SIGCHLD})

@@ -1,14 +1,19 @@
 #include "launch_file.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <sys/stat.h>
 #include <toml++/toml.h>
 #include <unistd.h>
+
+#include "fb/os.hpp"
+#include "fb/usage.hpp"
 
 namespace fb::launch {
 
@@ -105,6 +110,47 @@ std::vector<std::string> get_strings(const std::string &file, const toml::table 
   return out;
 }
 
+// ${launch_dir}, ${share} and ${run_dir} in S (the value of KEY at node N) replaced; any other
+// "${" is an error naming it, so a typo never reaches a process as a literal path.
+std::string substitute(const std::string &file, const toml::node &n, const std::string &key,
+                       const std::string &s, const Places &p, Config &c) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size();) {
+    std::size_t at = s.find("${", i);
+    if (at == std::string::npos) {
+      out += s.substr(i);
+      break;
+    }
+    out += s.substr(i, at - i);
+    std::size_t end = s.find('}', at);
+    if (end == std::string::npos)
+      bad(file, n, key, "'}' closing the '${' in '" + s + "'");
+    std::string var = s.substr(at + 2, end - at - 2);
+    if (var == "launch_dir")
+      out += c.dir;
+    else if (var == "share")
+      out += p.share;
+    else if (var == "run_dir")
+      out += p.run_dir, c.uses_run_dir = true;
+    else
+      bad(file, n, key,
+          "${launch_dir}, ${share} or ${run_dir}, not '${" + var + "}'" +
+              did_you_mean(var, {"launch_dir", "share", "run_dir"}));
+    i = end + 1;
+  }
+  return out;
+}
+
+// The entry's binary and args with their substitutions; a relative path is the file's folder's.
+void locate(const std::string &file, const toml::table &t, const std::string &ctx, const Places &p,
+            Config &c, Spec &s) {
+  s.binary = substitute(file, *t.get("binary"), ctx + "binary", s.binary, p, c);
+  if (s.binary.find('/') != std::string::npos && s.binary.front() != '/')
+    s.binary = c.dir + "/" + s.binary;
+  for (std::size_t i = 0; i < s.args.size(); ++i)
+    s.args[i] = substitute(file, *t.get("args")->as_array()->get(i), ctx + "args", s.args[i], p, c);
+}
+
 // The [blackboard] table: the fbd settings, checked as fbd would check them.
 
 // remap = { FROM = "TO", ... }: each FROM and TO a variable name (fb/types.hpp's rule).
@@ -189,7 +235,7 @@ void get_params(const std::string &file, const toml::table &t, const std::string
   }
 }
 
-Config parse_or_throw(std::string_view text, const std::string &file) {
+Config parse_or_throw(std::string_view text, const std::string &file, const Places &places) {
   toml::table root;
   try {
     root = toml::parse(text, file);
@@ -198,6 +244,7 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
                   std::string(e.description())};
   }
   Config c;
+  c.dir = std::filesystem::absolute(file).lexically_normal().parent_path().string();
   only_keys(file, root, "", {"blackboard", "component", "process", "activate", "remap"});
   std::vector<std::pair<std::string, std::string>> file_remap;
   if (auto *r = root.get("remap"))
@@ -234,6 +281,7 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
                 "' is not)");
       s.binary = get_string(file, t, "binary", ctx, true);
       s.args = get_strings(file, t, "args", ctx);
+      locate(file, t, ctx, places, c, s);
       if (comp) {
         s.remap = file_remap;
         if (auto *r = t.get("remap"))
@@ -284,15 +332,43 @@ Config parse_or_throw(std::string_view text, const std::string &file) {
 
 } // namespace
 
-Result<Config> parse_launch(std::string_view text, const std::string &file) {
+Places default_places(const std::string &bin_dir, const std::string &run) {
+  Places p;
+  std::error_code ec;
+  auto share = std::filesystem::path(bin_dir) / FB_SHARE_FROM_BIN;
+  auto canon = std::filesystem::weakly_canonical(share, ec);
+  p.share = (ec ? share.lexically_normal() : canon).string();
+  if (const char *e = std::getenv("FB_RUN_DIR"); e && *e) {
+    p.run_dir = e;
+    return p;
+  }
+  std::string state;
+  if (const char *x = std::getenv("XDG_STATE_HOME"); x && *x == '/')
+    state = x;
+  else if (const char *h = std::getenv("HOME"); h && *h == '/')
+    state = std::string(h) + "/.local/state";
+  else
+    state = "/tmp";
+  p.run_dir = state + "/followball/runs/" + run;
+  return p;
+}
+
+Result<Config> parse_launch(std::string_view text, const std::string &file, Places places) {
+  if (places.share.empty() || places.run_dir.empty()) {
+    Places d = default_places(fb::self_dir(), std::filesystem::path(file).stem().string());
+    if (places.share.empty())
+      places.share = d.share;
+    if (places.run_dir.empty())
+      places.run_dir = d.run_dir;
+  }
   try {
-    return parse_or_throw(text, file);
+    return parse_or_throw(text, file, places);
   } catch (const BadFile &b) { // the parse unwinds to here, and no further
     return Error{Errc::invalid_argument, b.msg};
   }
 }
 
-Result<Config> load_launch(const std::string &file) {
+Result<Config> load_launch(const std::string &file, Places places) {
   struct stat sb {};
   if (stat(file.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode))
     return Error{Errc::invalid_argument,
@@ -303,7 +379,32 @@ Result<Config> load_launch(const std::string &file) {
   ss << f.rdbuf();
   if (!f)
     return Error{Errc::invalid_argument, file + ": cannot read it"};
-  return parse_launch(ss.str(), file);
+  return parse_launch(ss.str(), file, std::move(places));
+}
+
+std::vector<std::string> shared_launch_files(const std::string &share) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (auto &e : std::filesystem::directory_iterator(share + "/launch", ec))
+    if (e.path().extension() == ".toml" && e.is_regular_file(ec))
+      names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+Result<std::string> find_launch(const std::string &arg, const std::string &share) {
+  if (access(arg.c_str(), F_OK) == 0 || arg.find('/') != std::string::npos)
+    return arg; // a path: load_launch says what is wrong with it
+  for (const std::string &c : {share + "/launch/" + arg, share + "/launch/" + arg + ".toml"}) {
+    struct stat sb {};
+    if (stat(c.c_str(), &sb) == 0 && S_ISREG(sb.st_mode))
+      return c;
+  }
+  std::string hint =
+      did_you_mean(std::filesystem::path(arg).stem().string(), shared_launch_files(share));
+  return Error{Errc::invalid_argument,
+               arg + ": no such file, nor a launch file of that name in " + share + "/launch" +
+                   (hint.empty() ? " (fb-launch --list names them)" : hint)};
 }
 
 } // namespace fb::launch

@@ -1,5 +1,33 @@
-// The launch file (format at the top of fb_launch.cpp): parsed whole before anything starts;
-// every error names FILE:LINE and the key.
+// The launch file: parsed whole before anything starts; every error names FILE:LINE and the key.
+//
+//   [blackboard]                 # all keys optional
+//   name = "followball"          # fb-launch --name wins
+//   capacity = 1024
+//   pools = ["4K:64", "1M:16"]
+//   clock = "wall"               # or "external" (a simulator drives it)
+//   [[component]]
+//   name = "Head"                # registered name
+//   binary = "fb-head"           # next to fb-launch; a path with a '/' is the launch file's
+//   args = []                    #   folder's when relative
+//   remap = { Turn = "Turn2" }   # --remap FROM=TO each (fb/component.hpp); a top-level remap
+//                                #   table applies to every component of the file
+//   freq = 10                    # Hz, else the contract's default
+//   params = { kp = 2.0 }
+//   restart = "never"            # never | on-crash | always; restarts back off 0.1 s doubling
+//   max_restarts = 5             #   to 5 s, and give up after max_restarts within
+//   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
+//   cpus = [1]                   # optional, any table: the CPUs it may run on, and a
+//   priority = 50                #   SCHED_FIFO priority 1-99, where the user has the right
+//   [[process]]                  # not a component: started after the components and roots
+//   name = "sim"
+//   binary = "fb-sim"
+//   args = ["--scenario", "${launch_dir}/demo_scenario.toml", "--csv", "${run_dir}/sim.csv"]
+//   activate = ["FollowBall"]    # top level: roots, activated as operator "fb-launch"
+//
+// In binary and args: ${launch_dir} is the launch file's folder (an input beside the file),
+// ${share} the installed share folder (<prefix>/share/followball, or the build tree's), ${run_dir}
+// where a run's outputs go (fb-launch --run-dir; created when used). Relative arguments are the
+// processes' own business: they run in fb-launch's working directory.
 #pragma once
 
 #include <cstdint>
@@ -44,6 +72,8 @@ struct Spec {
 };
 
 struct Config {
+  std::string dir; // the launch file's folder, absolute: ${launch_dir}
+  bool uses_run_dir = false;
   std::string name;
   std::optional<std::int64_t> capacity;
   std::vector<std::string> pools;
@@ -52,11 +82,26 @@ struct Config {
   std::vector<std::string> roots;
 };
 
+// What ${share} and ${run_dir} stand for; an empty one is default_places(the running binary's
+// folder, the launch file's stem)'s.
+struct Places {
+  std::string share, run_dir;
+};
+// share: BIN_DIR/../share/followball (the install's layout, mirrored in the build tree by
+// CMake; FB_SHARE_FROM_BIN); run_dir: $FB_RUN_DIR, else $XDG_STATE_HOME
+// (~/.local/state)/followball/runs/RUN.
+Places default_places(const std::string &bin_dir, const std::string &run);
+
 // The file parsed whole, or one line naming FILE:LINE and the key and what was expected
 // (Errc::invalid_argument). Never throws (a fuzzer holds it to that).
-Result<Config> parse_launch(std::string_view text, const std::string &file);
+Result<Config> parse_launch(std::string_view text, const std::string &file, Places places = {});
 // A file that cannot be read (a directory, say) is such an error too.
-Result<Config> load_launch(const std::string &file);
+Result<Config> load_launch(const std::string &file, Places places = {});
+// ARG itself when it names a file; else, for a bare name, SHARE/launch/ARG[.toml]; else one line
+// saying where it looked, with the nearest name there.
+Result<std::string> find_launch(const std::string &arg, const std::string &share);
+// The launch files SHARE/launch holds, by name (fb-launch --list).
+std::vector<std::string> shared_launch_files(const std::string &share);
 
 // launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
 // pools and clock, the roots, and each entry's name, binary, args, remap, freq, params, restart,

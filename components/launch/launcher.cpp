@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
+#include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -474,12 +475,27 @@ private:
 
 int run_launch(const LaunchOptions &o) {
   g_bin_dir = o.bin_dir;
-  auto loaded = load_launch(o.file);
+  Places places = default_places(
+      o.bin_dir, o.name.empty() ? std::filesystem::path(o.file).stem().string() : o.name);
+  if (!o.run_dir.empty())
+    places.run_dir = std::filesystem::absolute(o.run_dir).lexically_normal().string();
+  auto file = find_launch(o.file, places.share);
+  auto loaded = file ? load_launch(*file, places) : Result<Config>(file.error());
   if (!loaded) {
     std::fprintf(stderr, "fb-launch: %s\n", loaded.message().c_str());
     return 1;
   }
   Config cfg = std::move(*loaded);
+  if (cfg.uses_run_dir) {
+    std::error_code ec;
+    std::filesystem::create_directories(places.run_dir, ec);
+    if (ec) {
+      std::fprintf(stderr, "fb-launch: --run-dir %s: cannot create it (%s)\n",
+                   places.run_dir.c_str(), ec.message().c_str());
+      return 1;
+    }
+    log("outputs in %s", places.run_dir.c_str());
+  }
   if (!o.name.empty())
     cfg.name = o.name;
   if (cfg.name.empty())
@@ -489,13 +505,13 @@ int run_launch(const LaunchOptions &o) {
     std::string b = resolve(p.binary);
     if (stat(b.c_str(), &sb) != 0 || !S_ISREG(sb.st_mode) || access(b.c_str(), X_OK) != 0) {
       std::fprintf(stderr, "fb-launch: %s:%d: binary '%s' of '%s' not found or not executable\n",
-                   o.file.c_str(), p.line, b.c_str(), p.name.c_str());
+                   file->c_str(), p.line, b.c_str(), p.name.c_str());
       return 1;
     }
-    if (!params_fit_contract(p, b, o.file))
+    if (!params_fit_contract(p, b, *file))
       return 1;
   }
-  return Launcher(std::move(cfg), o.file, o.attach).run(o.duration);
+  return Launcher(std::move(cfg), *file, o.attach).run(o.duration);
 }
 
 } // namespace fb::launch

@@ -21,8 +21,6 @@ def until(cond, within, what):
 def test_python_ballperception_replaces_the_cpp_one_and_followball_reaches_the_ball(tmp_path):
     name = f"pysession{os.getpid()}"
     launch = open(os.path.join(ROOT, "launch", "followball_python.toml")).read()
-    launch = launch.replace('"examples/python/ball_perception.py"',
-                            '"' + os.path.join(ROOT, "examples/python/ball_perception.py") + '"')
     launch = launch[:launch.index("[[process]]")]  # the sim (the file's last entry): below
     assert 'binary = "fb-sim"' not in launch and "[[component]]" in launch
     f = tmp_path / "session.toml"
