@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "fb/blackboard.hpp"
+#include "fb/usage.hpp"
 #include "fbctl_common.hpp"
 #include "target.hpp"
 
@@ -29,12 +30,15 @@ void add_variable_commands(CLI::App &app, Args &a) {
   get->add_flag("-l,--long", a.lng, "add type, seq, stamp and writer");
   get->add_option("--out", a.out, "write an image blob as PNG to this file");
   json_flag(get);
-  auto *set = app.add_subcommand("set", "write a variable (declared with the value's type if new)");
+  auto *set = app.add_subcommand("set", "write a variable (a new one only with --declare)");
   set->add_option("NAME", a.one, "variable")->required();
   set->add_option("VALUE", a.value, "value; vectors as a JSON array")->required();
   set->add_option("--type", a.type, "bool, int, double, string or vector");
   set->add_flag("--force", a.force,
                 "write an actuator's command although a component holds it (logged by fbd)");
+  set->add_flag("--declare", a.declare,
+                "create it (with the value's type, or --type) if it does not exist: without, a "
+                "misspelt name is an error, not a new variable");
   auto *rm = app.add_subcommand("rm", "remove a variable (only its owner may, while it lives)");
   rm->add_option("NAME", a.one, "variable")->required();
   rm->add_flag("--force", a.force, "remove it past its owner, as an operator (said on stderr)");
@@ -72,8 +76,10 @@ void add_component_commands(CLI::App &app, Args &a) {
   a.freq_opt = act->add_option("--freq", a.freq, "step frequency, Hz");
   a.period_opt = act->add_option("--period", a.period, "step period, ms")->excludes(a.freq_opt);
   act->add_option("PARAM=VALUE", a.kvs, "parameters");
-  auto *dea = app.add_subcommand("deactivate", "deactivate a component (and what only it holds)");
+  auto *dea = app.add_subcommand(
+      "deactivate", "drop fbctl's hold on a component (it stops when nobody else holds it)");
   dea->add_option("COMPONENT", a.comp)->required();
+  dea->add_flag("--force", a.force, "drop every hold (fb-launch's, a parent's): it stops");
   auto *mod = app.add_subcommand("modulate", "change parameters (freq included) of a component");
   mod->add_option("COMPONENT", a.comp)->required();
   mod->add_option("PARAM=VALUE", a.kvs, "parameters")->required();
@@ -87,6 +93,7 @@ void add_board_commands(CLI::App &app, Args &a) {
   con->add_option("--offset", a.offset);
   auto *dis = app.add_subcommand("disconnect", "remove DST's link");
   dis->add_option("DST", a.dst)->required();
+  dis->add_flag("--force", a.force, "also when DST is an active component's");
   json_flag(app.add_subcommand("links", "list links"));
   auto *dmp = app.add_subcommand("dump", "parameters, variables and links as JSON (to a file)");
   dmp->add_option("GLOB", a.glob);
@@ -117,7 +124,7 @@ void dispatch(Target &t, const std::string &verb, const Args &a) {
   static const std::map<std::string, std::function<void(Target &, const Args &)>> verbs = {
       {"ls", [](Target &t, const Args &a) { t.ls(a.glob, a.lng); }},
       {"get", [](Target &t, const Args &a) { t.get(a.names, a.lng, a.out); }},
-      {"set", [](Target &t, const Args &a) { t.set(a.one, a.value, a.type, a.force); }},
+      {"set", [](Target &t, const Args &a) { t.set(a.one, a.value, a.type, a.force, a.declare); }},
       {"rm", [](Target &t, const Args &a) { t.remove(a.one, a.force); }},
       {"watch", [](Target &t, const Args &a) { t.watch(a.names, a.hz, a.count); }},
       {"hz", [](Target &t, const Args &a) { t.hz(a.one, a.window, a.duration); }},
@@ -127,10 +134,10 @@ void dispatch(Target &t, const std::string &verb, const Args &a) {
       {"order", [](Target &t, const Args &) { t.order(); }},
       {"info", [](Target &t, const Args &a) { t.info(a.comp); }},
       {"activate", [](Target &t, const Args &a) { t.activate(a.comp, a.kvs, rate_of(a)); }},
-      {"deactivate", [](Target &t, const Args &a) { t.deactivate(a.comp); }},
+      {"deactivate", [](Target &t, const Args &a) { t.deactivate(a.comp, a.force); }},
       {"modulate", [](Target &t, const Args &a) { t.modulate(a.comp, a.kvs); }},
       {"connect", [](Target &t, const Args &a) { t.connect(a.src, a.dst, a.gain, a.offset); }},
-      {"disconnect", [](Target &t, const Args &a) { t.disconnect(a.dst); }},
+      {"disconnect", [](Target &t, const Args &a) { t.disconnect(a.dst, a.force); }},
       {"links", [](Target &t, const Args &) { t.links(); }},
       {"dump", [](Target &t, const Args &a) { t.dump(a.glob); }},
       {"load", [](Target &t, const Args &a) { t.load(a.file); }},
@@ -171,10 +178,11 @@ int usage_failure(CLI::App &app, const CLI::ParseError &e, int argc, char **argv
     if (w.empty() || w[0] == '-')
       continue;
     bool known = false;
+    std::vector<std::string> verbs;
     for (auto *sc : app.get_subcommands({}))
-      known |= sc->get_name() == w;
+      known |= sc->get_name() == w, verbs.push_back(sc->get_name());
     if (!known)
-      what = "unknown command '" + w + "'";
+      what = "unknown command '" + w + "'" + did_you_mean(w, verbs);
     break;
   }
   std::fprintf(stderr, "fbctl: %s (see fbctl --help)\n", what.c_str());

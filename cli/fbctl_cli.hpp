@@ -13,7 +13,7 @@ namespace fb::cli {
 struct Args {
   std::string glob, type, until, out, src, dst, file, comp, value, one;
   std::vector<std::string> names, kvs;
-  bool lng = false, watch = false, force = false;
+  bool lng = false, watch = false, force = false, declare = false;
   double hz = 0, timeout = 0, freq = 0, period = 0, gain = 1, offset = 0, duration = 0;
   int count = 0, window = 100;
   CLI::Option *freq_opt = nullptr, *period_opt = nullptr; // given at all? (0 is refused)

@@ -12,10 +12,14 @@ namespace fb::cli {
 // ctx().bb, attached on first use (a failure is a Fail, exit 4 for a missing fbd).
 Blackboard &bb();
 
+// An error about NAME; a not_found one ends with the nearest variable the blackboard has.
+[[noreturn]] void fail_name(const Error &e, const std::string &name);
+void check_name(const Status &s, const std::string &name);
+
 void cmd_ls(const std::string &glob, bool lng);
 void cmd_get(const std::vector<std::string> &names, bool lng, const std::string &png);
-void cmd_set(const std::string &name, const std::string &value, const std::string &type,
-             bool force);
+void cmd_set(const std::string &name, const std::string &value, const std::string &type, bool force,
+             bool declare);
 void cmd_watch(const std::vector<std::string> &names, double hz, int count);
 void cmd_hz(const std::string &name, int window, double duration);
 void cmd_wait(const std::string &name, const std::string &until, double timeout);

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "fb/step_order.hpp"
+#include "fb/usage.hpp"
 #include "fbctl_common.hpp"
 #include "local.hpp"
 
@@ -204,10 +205,14 @@ Settings parse_settings(const std::string &comp, const std::vector<std::string> 
         t = p.type;
     if (t == Type::none) {
       std::string known;
+      std::vector<std::string> names{"freq"};
       for (auto &p : c->params)
-        known += (known.empty() ? "" : ", ") + p.name;
+        known += (known.empty() ? "" : ", ") + p.name, names.push_back(p.name);
+      std::string hint = did_you_mean(k, names);
       fail(2, "component '" + comp + "' has no parameter '" + printable(k) + "'" +
-                  (known.empty() ? "" : " (it has: " + known + ", freq)"));
+                  (!hint.empty()   ? hint
+                   : known.empty() ? ""
+                                   : " (it has: " + known + ", freq)"));
     }
     s.params.emplace_back(
         k, parse_as("parameter " + comp + "/" + k + " (" + type_name(t) + ")", v, t));

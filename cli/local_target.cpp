@@ -17,12 +17,12 @@ public:
   void get(const std::vector<std::string> &names, bool lng, const std::string &png) override {
     cmd_get(names, lng, png);
   }
-  void set(const std::string &name, const std::string &value, const std::string &type,
-           bool force) override {
-    cmd_set(name, value, type, force);
+  void set(const std::string &name, const std::string &value, const std::string &type, bool force,
+           bool declare) override {
+    cmd_set(name, value, type, force, declare);
   }
   void remove(const std::string &name, bool force) override {
-    check(force ? bb().remove_forced(name) : bb().remove(name));
+    check_name(force ? bb().remove_forced(name) : bb().remove(name), name);
     if (force) // the override is the operator's, and says so where the operator's log goes
       std::fprintf(stderr, "fbctl: removed '%s' (--force: past its owner, if it had one)\n",
                    printable(name).c_str());
@@ -44,20 +44,22 @@ public:
                 double freq_hz) override {
     check(fb::activate(bb(), comp, "fbctl", true, parse_settings(comp, kvs, freq_hz)));
   }
-  void deactivate(const std::string &comp) override {
-    auto c = component(bb(), comp);
-    if (!c)
-      fail(c.error());
-    check(fb::deactivate(bb(), comp, "fbctl", true));
+  void deactivate(const std::string &comp, bool force) override {
+    check(fb::operator_deactivate(bb(), comp, "fbctl", force));
+    if (force) // the override is the operator's, and says so where the operator's log goes
+      std::fprintf(stderr, "fbctl: deactivated '%s' (--force: every hold dropped)\n",
+                   printable(comp).c_str());
   }
   void modulate(const std::string &comp, const std::vector<std::string> &kvs) override {
     check(fb::modulate(bb(), comp, parse_settings(comp, kvs, 0)));
   }
   void connect(const std::string &src, const std::string &dst, double gain,
                double offset) override {
-    check(bb().connect(src, dst, gain, offset));
+    check_name(bb().connect(src, dst, gain, offset), bb().find(src) ? dst : src);
   }
-  void disconnect(const std::string &dst) override { check(bb().disconnect(dst)); }
+  void disconnect(const std::string &dst, bool force) override {
+    check_name(fb::operator_disconnect(bb(), dst, force), dst);
+  }
   void links() override { cmd_links(); }
   void dump(const std::string &glob) override { cmd_dump(glob); }
   void load(const std::string &file) override { cmd_load(file); }

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "fb/privileged.hpp"
+#include "fb/usage.hpp"
 #include "fbctl_common.hpp"
 #include "local.hpp"
 #include "snapshot.hpp"
@@ -31,6 +32,20 @@ Blackboard &bb() {
     b.emplace(std::move(*r));
   }
   return *b;
+}
+
+void fail_name(const Error &e, const std::string &name) {
+  if (e.code != Errc::not_found)
+    fail(e);
+  std::vector<std::string> names;
+  for (auto &v : bb().list("*"))
+    names.push_back(v.name);
+  fail(Error{e.code, e.message + did_you_mean(name, names)});
+}
+
+void check_name(const Status &s, const std::string &name) {
+  if (!s)
+    fail_name(s.error(), name);
 }
 
 static std::string age(std::uint64_t stamp) {
@@ -109,17 +124,25 @@ void cmd_get(const std::vector<std::string> &names, bool lng, const std::string 
   for (auto &n : names) {
     auto s = bb().get(n);
     if (!s)
-      fail(s.error());
+      fail_name(s.error(), n);
     ss.push_back(*s);
   }
   print_samples(ss, lng);
 }
 
-void cmd_set(const std::string &name, const std::string &value, const std::string &type,
-             bool force) {
+void cmd_set(const std::string &name, const std::string &value, const std::string &type, bool force,
+             bool declare) {
   if (auto st = validate_name(name); !st)
     fail(st.error());
   auto h = bb().find(name);
+  if (!h && !declare)
+    fail_name(Error{Errc::not_found, "no variable '" + name + "' on blackboard '" + ctx().bb +
+                                         "' (set --declare creates it)"},
+              name);
+  if (!h && name.find("/param/") != std::string::npos &&
+      component(bb(), name.substr(0, name.find('/'))))
+    fail(3, "'" + name + "': a component's parameters are its contract's (fbctl info " +
+                name.substr(0, name.find('/')) + " lists them); --declare makes none");
   Type t;
   if (h) {
     t = bb().type(*h).value();
@@ -161,7 +184,7 @@ void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
   for (auto &n : names) {
     auto h = bb().find(n);
     if (!h)
-      fail(h.error());
+      fail_name(h.error(), n);
     hs.push_back(*h);
   }
   int printed = 0;
@@ -207,7 +230,7 @@ void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
 void cmd_hz(const std::string &name, int window, double duration) {
   auto h = bb().find(name);
   if (!h)
-    fail(h.error());
+    fail_name(h.error(), name);
   auto sub = bb().subscribe(*h);
   if (!sub)
     fail(sub.error());

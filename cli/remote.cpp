@@ -196,8 +196,9 @@ Status Client::activate(const std::string &c,
                         const std::vector<std::pair<std::string, double>> &p) {
   return command(fb_dds_VERB_ACTIVATE, c, "", nullptr, p, 0, 0, nullptr);
 }
-Status Client::deactivate(const std::string &c) {
-  return command(fb_dds_VERB_DEACTIVATE, c, "", nullptr, {}, 0, 0, nullptr);
+// force travels as the command's gain (1), which deactivate and disconnect have no other use for.
+Status Client::deactivate(const std::string &c, bool force) {
+  return command(fb_dds_VERB_DEACTIVATE, c, "", nullptr, {}, force ? 1 : 0, 0, nullptr);
 }
 Status Client::modulate(const std::string &c,
                         const std::vector<std::pair<std::string, double>> &p) {
@@ -206,8 +207,8 @@ Status Client::modulate(const std::string &c,
 Status Client::connect(const std::string &src, const std::string &dst, double gain, double offset) {
   return command(fb_dds_VERB_CONNECT, src, dst, nullptr, {}, gain, offset, nullptr);
 }
-Status Client::disconnect(const std::string &dst) {
-  return command(fb_dds_VERB_DISCONNECT, "", dst, nullptr, {}, 0, 0, nullptr);
+Status Client::disconnect(const std::string &dst, bool force) {
+  return command(fb_dds_VERB_DISCONNECT, "", dst, nullptr, {}, force ? 1 : 0, 0, nullptr);
 }
 
 Result<std::vector<ComponentInfo>> Client::components() {

@@ -36,11 +36,11 @@ public:
   Status set(const std::string &name, const Value &v);
   Status activate(const std::string &comp,
                   const std::vector<std::pair<std::string, double>> &params);
-  Status deactivate(const std::string &comp);
+  Status deactivate(const std::string &comp, bool force);
   Status modulate(const std::string &comp,
                   const std::vector<std::pair<std::string, double>> &params);
   Status connect(const std::string &src, const std::string &dst, double gain, double offset);
-  Status disconnect(const std::string &dst);
+  Status disconnect(const std::string &dst, bool force);
   // The bridge's components (its fb_component instances), once all it announced have arrived.
   Result<std::vector<ComponentInfo>> components();
   std::vector<BridgeInfo> bridges();

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "fb/usage.hpp"
 #include "fbctl_common.hpp"
 #include "remote.hpp"
 #include "target.hpp"
@@ -85,9 +86,20 @@ void remote_get(const std::vector<std::string> &names, bool lng) {
   print_samples(ss, lng);
 }
 
-void remote_set(const std::string &name, const std::string &value, const std::string &type) {
+void remote_set(const std::string &name, const std::string &value, const std::string &type,
+                bool declare) {
   if (auto st = validate_name(name); !st)
     fail(st.error());
+  auto vs = rc().snapshot(name); // its type, if the bridge publishes it
+  bool known = vs && !vs->empty();
+  if (vs && !known && !declare) { // (a failed snapshot: the set below says why)
+    std::vector<std::string> names;
+    if (auto all = rc().snapshot("*"))
+      for (auto &v : *all)
+        names.push_back(v.name);
+    fail(2, "no variable '" + printable(name) + "' published by the bridge of '" + ctx().bb + "'" +
+                did_you_mean(name, names) + " (set --declare creates it)");
+  }
   Type t;
   if (!type.empty()) {
     auto want = parse_type(type);
@@ -95,8 +107,7 @@ void remote_set(const std::string &name, const std::string &value, const std::st
       fail(want.error());
     t = *want;
   } else {
-    auto vs = rc().snapshot(name); // its type, if the bridge publishes it
-    t = vs && !vs->empty() ? vs->front().type : infer(value);
+    t = known ? vs->front().type : infer(value);
   }
   if (t == Type::blob)
     fail(1, "blobs cannot be set from the command line");
@@ -166,9 +177,9 @@ public:
       fail(1, "get --out is not available with --remote");
     remote_get(names, lng);
   }
-  void set(const std::string &name, const std::string &value, const std::string &type,
-           bool) override {
-    remote_set(name, value, type);
+  void set(const std::string &name, const std::string &value, const std::string &type, bool,
+           bool declare) override {
+    remote_set(name, value, type, declare);
   }
   void watch(const std::vector<std::string> &names, double, int count) override {
     remote_watch(names, count);
@@ -190,7 +201,9 @@ public:
                 double freq_hz) override {
     check(rc().activate(comp, remote_params(kvs, freq_hz)));
   }
-  void deactivate(const std::string &comp) override { check(rc().deactivate(comp)); }
+  void deactivate(const std::string &comp, bool force) override {
+    check(rc().deactivate(comp, force));
+  }
   void modulate(const std::string &comp, const std::vector<std::string> &kvs) override {
     check(rc().modulate(comp, remote_params(kvs, 0)));
   }
@@ -198,7 +211,9 @@ public:
                double offset) override {
     check(rc().connect(src, dst, gain, offset));
   }
-  void disconnect(const std::string &dst) override { check(rc().disconnect(dst)); }
+  void disconnect(const std::string &dst, bool force) override {
+    check(rc().disconnect(dst, force));
+  }
   void links() override { unavailable("links"); }
   void order() override { unavailable("order"); }
   void dump(const std::string &) override { unavailable("dump"); }

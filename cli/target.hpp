@@ -15,8 +15,9 @@ public:
   // Variables.
   virtual void ls(const std::string &glob, bool lng) = 0;
   virtual void get(const std::vector<std::string> &names, bool lng, const std::string &png) = 0;
+  // A new variable only with declare.
   virtual void set(const std::string &name, const std::string &value, const std::string &type,
-                   bool force) = 0;
+                   bool force, bool declare) = 0;
   virtual void remove(const std::string &name, bool force) = 0;
   virtual void watch(const std::vector<std::string> &names, double hz, int count) = 0;
   virtual void hz(const std::string &name, int window, double duration) = 0;
@@ -29,12 +30,14 @@ public:
   virtual void info(const std::string &comp) = 0;
   virtual void activate(const std::string &comp, const std::vector<std::string> &kvs,
                         double freq_hz) = 0;
-  virtual void deactivate(const std::string &comp) = 0;
+  // The caller's own hold (fb::operator_deactivate), or with force every hold.
+  virtual void deactivate(const std::string &comp, bool force) = 0;
   virtual void modulate(const std::string &comp, const std::vector<std::string> &kvs) = 0;
   // Links.
   virtual void connect(const std::string &src, const std::string &dst, double gain,
                        double offset) = 0;
-  virtual void disconnect(const std::string &dst) = 0;
+  // Refused for an active component's variable unless force (fb::operator_disconnect).
+  virtual void disconnect(const std::string &dst, bool force) = 0;
   virtual void links() = 0;
   // The whole blackboard.
   virtual void dump(const std::string &glob) = 0;

@@ -191,7 +191,7 @@ TEST(Bridge, FbctlRemote) {
   r = fbctl_remote(a.name(), {"set", "Head/pan", "0.5"});
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(num(ba, "Head/pan"), 0.5);
-  r = fbctl_remote(a.name(), {"set", "Secret/x", "2"});
+  r = fbctl_remote(a.name(), {"set", "--declare", "Secret/x", "2"});
   EXPECT_EQ(r.rc, 3) << "refused";
   EXPECT_NE(r.err.find("does not allow 'Secret/x'"), std::string::npos) << r.err;
   EXPECT_EQ(num(ba, "Secret/x"), 1.0);

@@ -485,6 +485,34 @@ TEST(Faults, LaunchStopsWhatItsProcessesForked) {
   }
 }
 
+// [daily-use] 4: a process that cannot start (a wrong scenario path) ends the launch in order,
+// saying which and why, instead of leaving the system running on a frozen clock; optional = true
+// lets it go on; a required one's end ends the launch with its status.
+TEST(Faults, AFailureAtStartOrARequiredEndEndsTheLaunch) {
+  std::string f =
+      launch_file("[blackboard]\nclock = \"external\"\n[[process]]\nname = \"sim\"\n"
+                  "binary = \"fb-sim\"\nargs = [\"--scenario\", \"/nonexistent.toml\"]\n");
+  auto r = run_capture({bin("fb-launch"), f, "--name", unique_name("bb"), "--duration", "20"});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("/nonexistent.toml"), std::string::npos) << "fb-sim's own line: " << r.err;
+  EXPECT_NE(r.err.find("'sim' failed at start (exit 1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("segment removed"), std::string::npos) << "fbd stopped in order: " << r.err;
+  std::string opt = launch_file("[[process]]\nname = \"probe\"\nbinary = \"/bin/false\"\n"
+                                "optional = true\n");
+  r = run_capture({bin("fb-launch"), opt, "--name", unique_name("bb"), "--duration", "1"});
+  EXPECT_EQ(r.rc, 0) << "optional: the launch goes on\n" << r.err;
+  const std::string job = "/tmp/" + unique_name("job") + ".sh"; // it takes fb-launch's arguments
+  std::ofstream(job) << "#!/bin/sh\nsleep 2.5\n";
+  chmod(job.c_str(), 0755);
+  std::string req =
+      launch_file("[[process]]\nname = \"job\"\nbinary = \"" + job + "\"\nrequired = true\n");
+  r = run_capture({bin("fb-launch"), req, "--name", unique_name("bb"), "--duration", "60"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("'job' is required (its entry says so): stopping"), std::string::npos)
+      << r.err;
+  unlink(f.c_str()), unlink(opt.c_str()), unlink(req.c_str()), unlink(job.c_str());
+}
+
 TEST(Faults, RestartsBackOffAndGiveUp) {
   std::string f = launch_file("[[process]]\nname = \"quitter\"\nbinary = \"/bin/false\"\n"
                               "restart = \"always\"\nmax_restarts = 3\nrestart_window = 60\n");

@@ -64,12 +64,12 @@ protected:
 } // namespace
 
 TEST_F(Fbctl, SetGetAndTypesRoundTrip) {
-  EXPECT_EQ(ctl({"set", "BallPerception/x", "0.25"}).rc, 0);
-  EXPECT_EQ(ctl({"set", "BallPerception/n", "42"}).rc, 0);
-  EXPECT_EQ(ctl({"set", "Flag/on", "true"}).rc, 0);
-  EXPECT_EQ(ctl({"set", "Name/s", "orange ball"}).rc, 0);
-  EXPECT_EQ(ctl({"set", "V/v", "[1, 2.5, -3]"}).rc, 0);
-  EXPECT_EQ(ctl({"set", "T/forced", "7", "--type", "double"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "BallPerception/x", "0.25"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "BallPerception/n", "42"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "Flag/on", "true"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "Name/s", "orange ball"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "V/v", "[1, 2.5, -3]"}).rc, 0);
+  EXPECT_EQ(ctl({"set", "--declare", "T/forced", "7", "--type", "double"}).rc, 0);
   EXPECT_EQ(bb.get("BallPerception/n")->type, Type::int64) << "type from the value";
   EXPECT_EQ(bb.get("T/forced")->type, Type::float64) << "type from --type";
   auto g = ctl({"get", "BallPerception/x", "BallPerception/n", "Flag/on", "Name/s", "V/v"});
@@ -113,11 +113,18 @@ TEST_F(Fbctl, BadInputGetsOneLineTheExitCodeAndChangesNothing) {
       {{"set", "X/d", "2", "--type", "int"}, 1, "'X/d' is double, not int"},
       {{"set", "has space/x", "1"}, 1, "bad variable name 'has space/x'"},
       {{"set", "Ünï/x", "1"}, 1, "bad variable name"},
-      {{"set", "X/s", std::string(300, 'x'), "--type", "string"}, 1, "at most 255 bytes"},
-      {{"set", "X/v", "[1,\"a\"]", "--type", "vector"}, 1, "a JSON array of at most 64 numbers"},
+      {{"set", "--declare", "X/s", std::string(300, 'x'), "--type", "string"},
+       1,
+       "at most 255 bytes"},
+      {{"set", "--declare", "X/v", "[1,\"a\"]", "--type", "vector"},
+       1,
+       "a JSON array of at most 64 numbers"},
       {{"set", "X/d"}, 1, "VALUE"},
       {{"get", "Nope/x"}, 2, "no variable 'Nope/x'"},
       {{"frobnicate"}, 1, ""},
+      {{"wacth", "X/d"}, 1, "unknown command 'wacth' (did you mean 'watch'?)"},
+      {{"get", "X/dd"}, 2, "no variable 'X/dd' on blackboard"},
+      {{"set", "X/ii", "4"}, 2, "(set --declare creates it) (did you mean 'X/i'?)"},
       {{"connect", "X/d", "Nope/y"}, 2, "no variable 'Nope/y'"},
       {{"disconnect", "X/d"}, 2, "not connected"},
       {{"info", "Ghost"}, 2, "unknown component 'Ghost'"},
@@ -262,6 +269,51 @@ TEST_F(Fbctl, ActivateModulateDeactivateAndTheTree) {
   EXPECT_TRUE(eventually([&] { return component(bb, "Turn")->state == ComponentState::inactive; }));
   EXPECT_EQ(ctl({"activate", "GoStraight", "--period", "100"}).rc, 0);
   EXPECT_EQ(component(bb, "GoStraight")->freq_hz, 10.0);
+}
+
+// [daily-use] 4: a typo never becomes a new variable, and the operator's verbs undo only what
+// the operator did unless told --force.
+TEST_F(Fbctl, NoSilentWrongAction) {
+  start("Turn", {"--actuators", "legs"});
+  start("P", {"--children", "Turn"});
+  auto typo = ctl({"set", "Turn/param/gian", "2"});
+  EXPECT_EQ(typo.rc, 2) << typo.err;
+  EXPECT_NE(typo.err.find("did you mean 'Turn/param/gain'?"), std::string::npos) << typo.err;
+  EXPECT_FALSE(bb.find("Turn/param/gian")) << "nothing created";
+  auto decl = ctl({"set", "--declare", "Turn/param/gian", "2"});
+  EXPECT_EQ(decl.rc, 3) << "a component's parameters are its contract's: " << decl.err;
+  EXPECT_FALSE(bb.find("Turn/param/gian"));
+  EXPECT_EQ(ctl({"set", "--declare", "Notes/kp", "2"}).rc, 0) << "a new name, said so";
+  auto mod = ctl({"modulate", "Turn", "gian=1"});
+  EXPECT_NE(mod.err.find("did you mean 'gain'?"), std::string::npos) << mod.err;
+  auto who = ctl({"info", "Trun"});
+  EXPECT_NE(who.err.find("unknown component 'Trun'"), std::string::npos) << who.err;
+  EXPECT_NE(who.err.find("did you mean 'Turn'?"), std::string::npos) << who.err;
+  // Turn held by P (activated by fbctl) and by fbctl itself: deactivate drops fbctl's hold only.
+  ASSERT_EQ(ctl({"activate", "P"}).rc, 0);
+  ASSERT_TRUE(eventually([&] { return component(bb, "Turn")->state == ComponentState::active; }));
+  ASSERT_EQ(ctl({"activate", "Turn"}).rc, 0);
+  EXPECT_EQ(ctl({"deactivate", "Turn"}).rc, 0);
+  EXPECT_EQ(component(bb, "Turn")->state, ComponentState::active) << "P still holds it";
+  auto again = ctl({"deactivate", "Turn"});
+  EXPECT_EQ(again.rc, 3) << again.err;
+  EXPECT_NE(again.err.find("'fbctl' holds no activation of 'Turn' (held by: P; deactivate --force"),
+            std::string::npos)
+      << again.err;
+  // A link into an active component's namespace: refused, then forced.
+  ASSERT_TRUE(bb.set("Src/x", 1.0));
+  ASSERT_TRUE(bb.set("Turn/bearing", 0.0));
+  ASSERT_TRUE(bb.connect("Src/x", "Turn/bearing"));
+  auto dis = ctl({"disconnect", "Turn/bearing"});
+  EXPECT_EQ(dis.rc, 3) << dis.err;
+  EXPECT_NE(dis.err.find("'Turn', which is active"), std::string::npos) << dis.err;
+  EXPECT_EQ(bb.links().size(), 1u) << "the link stays";
+  EXPECT_EQ(ctl({"disconnect", "--force", "Turn/bearing"}).rc, 0);
+  EXPECT_TRUE(bb.links().empty());
+  auto force = ctl({"deactivate", "--force", "Turn"});
+  EXPECT_EQ(force.rc, 0) << force.err;
+  EXPECT_NE(force.err.find("every hold dropped"), std::string::npos) << force.err;
+  EXPECT_TRUE(eventually([&] { return component(bb, "Turn")->state == ComponentState::inactive; }));
 }
 
 TEST_F(Fbctl, DumpAndLoadRoundTripAllOrNothing) {

@@ -177,7 +177,7 @@ TEST(Guard, ASlotHogCannotLockTheOperatorOut) {
   r = run_capture(
       {bin("fbctl"), "-b", fbd.name(), "set", "--force", std::string(nao::kWalkTarget), "[0,0,0]"});
   EXPECT_EQ(r.rc, 0) << r.err;
-  r = run_capture({bin("fbctl"), "-b", fbd.name(), "deactivate", "Stub"});
+  r = run_capture({bin("fbctl"), "-b", fbd.name(), "deactivate", "--force", "Stub"});
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(eventually([&] { // deactivate returns once asked; the component then stops
     auto c = component(bb, "Stub");
@@ -239,8 +239,12 @@ TEST(Guard, GarbageInALiveSegmentsTablesCrashesNoOne) {
   links[0].src.store(0xfffffff0u), links[0].dst.store(0x7ffffff0u), links[0].used.store(1);
   auto *vars = reinterpret_cast<detail::VarSlot *>(base + h->vars_off);
   std::memset(vars[0].name, 'A', sizeof vars[0].name);
-  for (auto argv : std::vector<std::vector<std::string>>{
-           {"ls"}, {"get", "G/v3"}, {"set", "G/new", "1"}, {"links"}, {"daemon"}, {"rm", "G/v4"}}) {
+  for (auto argv : std::vector<std::vector<std::string>>{{"ls"},
+                                                         {"get", "G/v3"},
+                                                         {"set", "--declare", "G/new", "1"},
+                                                         {"links"},
+                                                         {"daemon"},
+                                                         {"rm", "G/v4"}}) {
     std::string verb = argv[0];
     argv.insert(argv.begin(), {bin("fbctl"), "-b", fbd.name()});
     auto r = run_capture(argv);

@@ -109,9 +109,10 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   c.procs[1].params = {{"gain", Value{0.5}}, {"mode", Value{std::int64_t(2)}}, {"on", Value{true}}};
   c.procs[2].restart = "on-crash", c.procs[2].max_restarts = 3, c.procs[2].restart_window_s = 9.5;
   c.procs[3].cpus = {0, 1}, c.procs[3].priority = 20;
+  c.procs[0].required = true;
   c.procs[4].remap = {{"HeadYaw", "nao2/HeadYaw"}, {"Turn", "Turn2"}}; // in key order, as TOML's
   launch::Spec sim;
-  sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
+  sim.name = "sim", sim.binary = "fb-sim", sim.component = false, sim.optional = true;
   // A scenario path as a user may have it: quotes, a backslash, a newline, a non-ASCII name.
   sim.args = {"--scenario", "/tmp/my \"odd\" dir\\x\n/ballé.toml", "--duration", "62"};
   c.procs.push_back(sim);
@@ -137,6 +138,8 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
     EXPECT_EQ(b.restart_window_s, a.restart_window_s);
     EXPECT_EQ(b.cpus, a.cpus);
     EXPECT_EQ(b.priority, a.priority);
+    EXPECT_EQ(b.required, a.required);
+    EXPECT_EQ(b.optional, a.optional);
     EXPECT_EQ(b.remap, a.remap) << text;
     ASSERT_EQ(b.params.size(), a.params.size()) << a.name;
     for (auto &[k, v] : a.params) {

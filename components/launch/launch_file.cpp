@@ -265,11 +265,11 @@ Config parse_or_throw(std::string_view text, const std::string &file, const Plac
       if (comp)
         only_keys(file, t, ctx,
                   {"name", "binary", "args", "remap", "freq", "params", "restart", "max_restarts",
-                   "restart_window", "cpus", "priority"});
+                   "restart_window", "cpus", "priority", "required", "optional"});
       else
         only_keys(file, t, ctx,
                   {"name", "binary", "args", "restart", "max_restarts", "restart_window", "cpus",
-                   "priority"});
+                   "priority", "required", "optional"});
       Spec s;
       s.component = comp;
       s.line = int(e.source().begin.line);
@@ -305,6 +305,15 @@ Config parse_or_throw(std::string_view text, const std::string &file, const Plac
         s.restart_window_s = w->value<double>().value();
       }
       placement(file, t, ctx, s);
+      for (auto [key, flag] : {std::pair{"required", &s.required}, {"optional", &s.optional}})
+        if (auto *b = t.get(key)) {
+          if (!b->is_boolean())
+            bad(file, *b, ctx + key, "true or false");
+          *flag = b->as_boolean()->get();
+        }
+      if (s.required && s.optional)
+        bad(file, *t.get("optional"), ctx + "optional",
+            "not both required and optional (a required entry's failure ends the launch)");
       if (auto *f = t.get("freq")) {
         double v = f->value<double>().value_or(0);
         if (!f->is_number() || !(v > 0 && v <= 1000)) // written so that NaN fails too

@@ -18,6 +18,8 @@
 //   restart_window = 60          #   restart_window seconds (a root giving up stops the system)
 //   cpus = [1]                   # optional, any table: the CPUs it may run on, and a
 //   priority = 50                #   SCHED_FIFO priority 1-99, where the user has the right
+//   required = true              # optional, any table: its end ends the launch (in order)
+//   optional = true              #   or its failure at start does not (by default it does)
 //   [[process]]                  # not a component: started after the components and roots
 //   name = "sim"
 //   binary = "fb-sim"
@@ -56,6 +58,10 @@ struct Spec {
   int max_restarts = 5;
   double restart_window_s = 60;
   bool component = true;
+  // required: its end ends the launch (exit 0 if it exited 0, else 1), after its restarts;
+  // optional: a failure at start (a non-zero exit within 2 s) does not end it, as it otherwise
+  // does.
+  bool required = false, optional = false;
   // Real-time placement, where the user has the right (never required): the CPUs it may run on
   // (empty: any) and a SCHED_FIFO priority (0: the normal scheduler).
   std::vector<int> cpus;
@@ -105,7 +111,8 @@ std::vector<std::string> shared_launch_files(const std::string &share);
 
 // launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
 // pools and clock, the roots, and each entry's name, binary, args, remap, freq, params, restart,
-// max_restarts, restart_window, cpus and priority), every string quoted by TOML's rules.
+// max_restarts, restart_window, cpus, priority, required and optional), every string quoted by
+// TOML's rules.
 std::string write_launch(const Config &c);
 // The FollowBall tree's five components, in the seed paper's order (BallPerception, Head, Turn,
 // GoStraight, FollowBall), each its fb-<name> binary.

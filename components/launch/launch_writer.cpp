@@ -58,6 +58,10 @@ toml::table entry(const Spec &s) {
   }
   if (s.priority)
     t.insert("priority", s.priority);
+  if (s.required)
+    t.insert("required", true);
+  if (s.optional)
+    t.insert("optional", true);
   return t;
 }
 

@@ -319,8 +319,8 @@ private:
         log("%s: stopping", st.message().c_str());
         return 4;
       }
-      if (int rc = reap())
-        return rc;
+      if (auto rc = reap()) // an exit status: the system stops
+        return *rc;
       for (auto &s : cfg_.procs)
         if (s.restart_at && mono_ns() >= s.restart_at)
           restart(s);
@@ -334,7 +334,7 @@ private:
     return false;
   }
 
-  int reap() {
+  std::optional<int> reap() {
     int st;
     pid_t p;
     while ((p = waitpid(-1, &st, WNOHANG)) > 0) {
@@ -348,18 +348,33 @@ private:
           continue;
         end_group(s.pid); // what it forked goes with it, also before a restart
         bool crashed = WIFSIGNALED(st) || (WIFEXITED(st) && WEXITSTATUS(st) != 0);
+        // Its own failure (a bad argument, a missing file) before it ran 2 s: the system it
+        // belongs to cannot run as written (a simulator that never starts freezes the clock).
+        bool failed_at_start = WIFEXITED(st) && WEXITSTATUS(st) != 0 && s.restarts == 0 &&
+                               mono_ns() - s.started_at < 2'000'000'000;
         log("'%s' (pid %d) %s", s.name.c_str(), p,
             crashed ? (WIFSIGNALED(st) ? strsignal(WTERMSIG(st)) : "failed") : "exited");
         s.pid = -1;
-        if (!(s.restart == "always" || (s.restart == "on-crash" && crashed)))
+        bool again = s.restart == "always" || (s.restart == "on-crash" && crashed);
+        if (again && schedule_restart(s))
           continue;
-        if (!schedule_restart(s) && is_root(s.name)) {
+        if (again && is_root(s.name)) {
           log("root '%s' gave up: stopping", s.name.c_str());
           return 3;
         }
+        if (s.required) {
+          log("'%s' is required (its entry says so): stopping", s.name.c_str());
+          return crashed ? 1 : 0;
+        }
+        if (failed_at_start && !again && !s.optional) {
+          log("'%s' failed at start (exit %d; its output above says why): stopping (optional = "
+              "true in its entry lets the launch go on without it)",
+              s.name.c_str(), WEXITSTATUS(st));
+          return 1;
+        }
       }
     }
-    return 0;
+    return std::nullopt;
   }
 
   // Back-off 0.1 s doubling to 5 s (reset after 10 s of good running); at most max_restarts in

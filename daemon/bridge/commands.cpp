@@ -77,15 +77,12 @@ Status Bridge::execute(const CommandSample &c, std::vector<VariableSample> &vars
   case Verb::activate:
   case Verb::modulate:
     return settle(c);
-  case Verb::deactivate: {
-    if (auto comp = component(bb_, c.name); !comp)
-      return comp.status();
-    return deactivate(bb_, c.name, "fbctl-remote", true);
-  }
+  case Verb::deactivate: // the remote operator's own hold; force (gain 1): every hold
+    return operator_deactivate(bb_, c.name, "fbctl-remote", c.gain == 1);
   case Verb::connect:
     return bb_.connect(c.name, c.name2, c.gain, c.offset);
   case Verb::disconnect:
-    return bb_.disconnect(c.name2);
+    return operator_disconnect(bb_, c.name2, c.gain == 1);
   default:
     return {Errc::invalid_argument, "unknown command"};
   }

@@ -266,6 +266,41 @@ Status release_hold(Blackboard &bb, std::string_view child, std::string_view req
   return {};
 }
 
+Status operator_deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
+                           bool force) {
+  if (force)
+    return deactivate(bb, child, requester, true);
+  auto c = component(bb, child);
+  if (!c)
+    return c.status();
+  bool mine = false;
+  std::string others;
+  for (auto &h : c->holders)
+    if (h.name == requester)
+      mine = true;
+    else
+      others += (others.empty() ? "" : ", ") + h.name;
+  if (!mine)
+    return {Errc::refused,
+            "'" + std::string(requester) + "' holds no activation of '" + std::string(child) + "'" +
+                (others.empty()
+                     ? " (it is not active)"
+                     : " (held by: " + others + "; deactivate --force drops every hold)")};
+  return release_hold(bb, child, requester);
+}
+
+Status operator_disconnect(Blackboard &bb, std::string_view dst, bool force) {
+  if (!force) {
+    std::string_view ns = dst.substr(0, dst.find('/'));
+    if (auto c = component(bb, ns); c && c->state == ComponentState::active)
+      return {Errc::refused, "'" + std::string(dst) + "' is in the namespace of '" +
+                                 std::string(ns) +
+                                 "', which is active: disconnecting changes it under a running "
+                                 "component (disconnect --force does it anyway)"};
+  }
+  return bb.disconnect(dst);
+}
+
 Status modulate(Blackboard &bb, std::string_view child, const Settings &st) {
   Shared &s = Access::shared(bb);
   if (gone(s))

@@ -4,6 +4,8 @@
 // used with the segment's meta_lock held.
 #pragma once
 
+#include "fb/usage.hpp"
+
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -174,8 +176,14 @@ inline Status check_settings(Registry &r, int i, const Settings &st) {
       std::string known;
       for (std::uint32_t k = 0; k < r.c(i).n_params; ++k)
         known += (k ? ", " : "") + str(r.c(i).params[k].name, sizeof r.c(i).params[k].name);
+      std::vector<std::string> names;
+      for (std::uint32_t k = 0; k < r.c(i).n_params; ++k)
+        names.push_back(str(r.c(i).params[k].name, sizeof r.c(i).params[k].name));
+      std::string hint = did_you_mean(p, names);
       return {Errc::not_found, "component '" + cn + "' has no parameter '" + p + "'" +
-                                   (known.empty() ? " (it has none)" : " (it has: " + known + ")")};
+                                   (!hint.empty()   ? hint
+                                    : known.empty() ? " (it has none)"
+                                                    : " (it has: " + known + ")")};
     }
     Type t = Type(spec->type);
     double x;
@@ -254,9 +262,18 @@ inline ComponentInfo info_of(Registry &r, int i) {
   return ci;
 }
 
+// Names the nearest registered component when there is one near (a typo), else asks whether
+// its process runs. Called under the meta lock, as every caller holds it.
 inline Status not_registered(const Shared &s, std::string_view n) {
+  std::vector<std::string> names;
+  CompSlot *cs = const_cast<Shared &>(s).comps();
+  for (int i = 0; i < kMaxComponents; ++i)
+    if (cs[i].used)
+      names.push_back(str(cs[i].name, sizeof cs[i].name));
+  std::string hint = did_you_mean(n, names);
   return {Errc::not_found, "unknown component '" + std::string(n) + "' on blackboard '" +
-                               s.bb_name + "' (is its process running?)"};
+                               s.bb_name + "'" +
+                               (hint.empty() ? " (is its process running?)" : hint)};
 }
 
 } // namespace fb::registry

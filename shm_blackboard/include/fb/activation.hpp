@@ -102,6 +102,14 @@ Status deactivate(Blackboard &bb, std::string_view child, std::string_view reque
 // Drops only the holds named requester (component or operator), never anyone else's: what a
 // launcher attached to a live system uses to undo exactly its own activations.
 Status release_hold(Blackboard &bb, std::string_view child, std::string_view requester);
+// An operator tool's deactivate (fbctl, fbctl --remote through fb-bridge): drops REQUESTER's
+// own hold, so what fb-launch or a parent activated stays active; with force every hold (the
+// operator's override). Without force, when REQUESTER holds none: refused, naming the holders.
+Status operator_deactivate(Blackboard &bb, std::string_view child, std::string_view requester,
+                           bool force);
+// disconnect(dst) unless DST is in an active component's namespace (Name/...: it reads or writes
+// it now, and would change under it): refused naming the component, unless force.
+Status operator_disconnect(Blackboard &bb, std::string_view dst, bool force);
 // Range-checked writes of Child/param/P and Child/freq; nothing is written if any is bad.
 Status modulate(Blackboard &bb, std::string_view child, const Settings &s);
 
