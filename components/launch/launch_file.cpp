@@ -213,6 +213,19 @@ void placement(const std::string &file, const toml::table &t, const std::string 
   }
 }
 
+// required = true / optional = true: what its end or its failure at start does to the launch.
+void get_flags(const std::string &file, const toml::table &t, const std::string &ctx, Spec &s) {
+  for (auto [key, flag] : {std::pair{"required", &s.required}, {"optional", &s.optional}})
+    if (auto *b = t.get(key)) {
+      if (!b->is_boolean())
+        bad(file, *b, ctx + key, "true or false");
+      *flag = b->as_boolean()->get();
+    }
+  if (s.required && s.optional)
+    bad(file, *t.get("optional"), ctx + "optional",
+        "not both required and optional (a required entry's failure ends the launch)");
+}
+
 // params = { name = value }: numbers and booleans, each key's line kept for later errors.
 void get_params(const std::string &file, const toml::table &t, const std::string &ctx, Spec &s) {
   if (auto *p = t.get("params")) {
@@ -305,15 +318,7 @@ Config parse_or_throw(std::string_view text, const std::string &file, const Plac
         s.restart_window_s = w->value<double>().value();
       }
       placement(file, t, ctx, s);
-      for (auto [key, flag] : {std::pair{"required", &s.required}, {"optional", &s.optional}})
-        if (auto *b = t.get(key)) {
-          if (!b->is_boolean())
-            bad(file, *b, ctx + key, "true or false");
-          *flag = b->as_boolean()->get();
-        }
-      if (s.required && s.optional)
-        bad(file, *t.get("optional"), ctx + "optional",
-            "not both required and optional (a required entry's failure ends the launch)");
+      get_flags(file, t, ctx, s);
       if (auto *f = t.get("freq")) {
         double v = f->value<double>().value_or(0);
         if (!f->is_number() || !(v > 0 && v <= 1000)) // written so that NaN fails too
