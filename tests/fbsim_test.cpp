@@ -334,9 +334,9 @@ TEST(FbSim, TheNaoStandLaunchFileHoldsTheArticulatedNaoUp) {
   EXPECT_EQ(wait_exit(launch), 0);
 }
 
-// The README's scenario example, as written there, is a scenario fb-sim runs (both models).
+// docs/simulation.md's scenario example, as written there, is a scenario fb-sim runs (both models).
 TEST(FbSim, TheReadmesScenarioExampleRuns) {
-  const std::string readme = slurp(std::string(FB_SOURCE_DIR) + "/README.md");
+  const std::string readme = slurp(std::string(FB_SOURCE_DIR) + "/docs/simulation.md");
   const std::string open = "A scenario is a small TOML file:\n\n```toml\n";
   auto at = readme.find(open);
   ASSERT_NE(at, std::string::npos);

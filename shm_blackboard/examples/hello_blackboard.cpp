@@ -1,4 +1,4 @@
-// The README's API example (tests/readme_example_test checks they stay identical).
+// docs/blackboard.md's API example (tests/readme_test.cpp checks they stay identical).
 #include <cstdio>
 #include <fb/blackboard.hpp>
 

@@ -1,4 +1,4 @@
-"""The README's Python example, run as written (taken from the README itself)."""
+"""docs/python.md's example, run as written (taken from the page itself)."""
 import os
 import re
 import subprocess
@@ -7,9 +7,8 @@ from conftest import ROOT, py_env
 
 
 def readme_example():
-    text = open(os.path.join(ROOT, "README.md")).read()
-    section = text[text.index("\n## Python\n"):]
-    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    text = open(os.path.join(ROOT, "docs", "python.md")).read()
+    return re.search(r"```python\n(.*?)```", text, re.S).group(1)
 
 
 def test_the_readme_example_runs_as_written(fbd):
