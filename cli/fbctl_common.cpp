@@ -163,18 +163,24 @@ json comp_json(const ComponentInfo &c, const std::function<json(const char *)> &
   return j;
 }
 
-static void print_tree(const std::vector<ComponentInfo> &cs, const std::string &n,
+// The components N holds (a component, or an operator when op), each drawn under PRE with its
+// branch: ├─ for all but the last, └─ for the last, │ down the side of those that follow.
+static void print_tree(const std::vector<ComponentInfo> &cs, const std::string &n, bool op,
                        const std::string &pre, std::set<std::string> &seen) {
-  for (auto &c : cs) {
-    bool child = false;
+  std::vector<const ComponentInfo *> kids;
+  for (auto &c : cs)
     for (auto &h : c.holders)
-      child |= h.component && h.name == n;
-    if (!child)
-      continue;
-    std::printf("%s└─ %s [%s, %.1f Hz]%s\n", pre.c_str(), c.name.c_str(), shown_state(c), c.freq_hz,
-                c.holders.size() > 1 ? " (shared)" : "");
+      if (h.component != op && h.name == n) {
+        kids.push_back(&c);
+        break;
+      }
+  for (std::size_t i = 0; i < kids.size(); ++i) {
+    const ComponentInfo &c = *kids[i];
+    bool last = i + 1 == kids.size();
+    std::printf("%s%s %s [%s, %.1f Hz]%s\n", pre.c_str(), last ? "└─" : "├─", c.name.c_str(),
+                shown_state(c), c.freq_hz, c.holders.size() > 1 ? " (shared)" : "");
     if (seen.insert(c.name).second)
-      print_tree(cs, c.name, pre + "   ", seen);
+      print_tree(cs, c.name, false, pre + (last ? "   " : "│  "), seen);
   }
 }
 
@@ -194,16 +200,7 @@ void show_tree(const std::vector<ComponentInfo> &cs) {
   std::set<std::string> seen;
   for (auto &op : ops) {
     std::printf("%s (operator)\n", op.c_str());
-    for (auto &c : cs) {
-      bool held = false;
-      for (auto &h : c.holders)
-        held |= !h.component && h.name == op;
-      if (!held)
-        continue;
-      std::printf("└─ %s [%s, %.1f Hz]\n", c.name.c_str(), shown_state(c), c.freq_hz);
-      if (seen.insert(c.name).second)
-        print_tree(cs, c.name, "   ", seen);
-    }
+    print_tree(cs, op, true, "", seen);
   }
   std::string idle;
   for (auto &c : cs)

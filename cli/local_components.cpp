@@ -34,7 +34,7 @@ void cmd_ps() {
     out_json({{"components", c}, {"processes", p}});
     return;
   }
-  std::printf("%-16s %-12s %7s %8s %8s %9s %9s %6s %6s %-10s %s\n", "COMPONENT", "STATE", "PID",
+  std::printf("%-16s %-12s %7s %9s %9s %9s %9s %5s %5s %-10s %s\n", "COMPONENT", "STATE", "PID",
               "FREQ", "ACTUAL", "JITTER99", "STEP", "CPU%", "WERR", "ACTUATORS", "HELD BY");
   for (auto &c : comps) {
     json j = local_comp_json(c);
@@ -51,20 +51,33 @@ void cmd_ps() {
     // Only a component that is stepping has a rate: a hung, inactive or crashed one shows '-'
     // instead of the last figure it published.
     bool stepping = c.state == ComponentState::active && c.alive && !c.hung;
-    auto fig = [&](double v, const char *unit) {
+    auto fig = [&](double v, bool us) { // a rate in Hz, or microseconds in µs, ms or s
       char b[32];
       if (!stepping || !std::isfinite(v))
         return std::string("-");
-      std::snprintf(b, sizeof b, "%.1f%s", v, unit);
+      if (!us)
+        std::snprintf(b, sizeof b, "%.1f", v);
+      else if (v < 1000)
+        std::snprintf(b, sizeof b, "%.0f µs", v);
+      else if (v < 1e6)
+        std::snprintf(b, sizeof b, "%.1f ms", v / 1e3);
+      else
+        std::snprintf(b, sizeof b, "%.2f s", v / 1e6);
       return std::string(b);
     };
+    auto hz = [&](double v) { return stepping && std::isfinite(v) ? fig(v, false) + " Hz" : "-"; };
     std::string state = shown_state(c);
     // Writes that failed and the component did not handle (fb::Output::write): 0 is the norm.
     double werr = f("write_errors");
-    std::printf("%-16s %-12s %7d %7.1fH %8s %9s %9s %6s %6.0f %-10s %s\n", c.name.c_str(),
-                state.c_str(), c.pid, c.freq_hz, fig(f("rate_hz"), "H").c_str(),
-                fig(f("jitter_us_p99"), "u").c_str(), fig(f("step_us_mean"), "u").c_str(),
-                fig(cpu_pct, "").c_str(), std::isfinite(werr) ? werr : 0.0,
+    char freq[32];
+    std::snprintf(freq, sizeof freq, "%.1f Hz", c.freq_hz);
+    // µs is two bytes, one column: printf pads by bytes, so those get one more.
+    auto wide = [](const std::string &s) { return 9 + int(s.find("µ") != std::string::npos); };
+    std::string jit = fig(f("jitter_us_p99"), true), step = fig(f("step_us_mean"), true);
+    std::printf("%-16s %-12s %7d %9s %9s %*s %*s %5s %5.0f %-10s %s\n", c.name.c_str(),
+                state.c_str(), c.pid, freq, hz(f("rate_hz")).c_str(), wide(jit), jit.c_str(),
+                wide(step), step.c_str(), fig(cpu_pct, false).c_str(),
+                std::isfinite(werr) ? werr : 0.0,
                 acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-5s %7s %-20s %s\n", "SLOT", "PID", "PROCESS", "STATE");

@@ -136,7 +136,7 @@ void remote_ps() {
     out_json({{"components", c}, {"bridges", b}});
     return;
   }
-  std::printf("%-16s %-12s %7s %8s %-10s %s\n", "COMPONENT", "STATE", "PID", "FREQ", "ACTUATORS",
+  std::printf("%-16s %-12s %7s %9s %-10s %s\n", "COMPONENT", "STATE", "PID", "FREQ", "ACTUATORS",
               "HELD BY");
   for (auto &c : *cs) {
     std::string acts, held;
@@ -144,7 +144,7 @@ void remote_ps() {
       acts += (acts.empty() ? "" : ",") + a;
     for (auto &h : c.holders)
       held += (held.empty() ? "" : ",") + h.name + (h.component ? "" : "(op)");
-    std::printf("%-16s %-12s %7d %7.1fH %-10s %s\n", c.name.c_str(), state_name(c.state), c.pid,
+    std::printf("%-16s %-12s %7d %6.1f Hz %-10s %s\n", c.name.c_str(), state_name(c.state), c.pid,
                 c.freq_hz, acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-40s %-16s %7s %-6s %9s %9s %9s\n", "BRIDGE", "BLACKBOARD", "PID", "STATE",

@@ -316,6 +316,26 @@ TEST_F(Fbctl, NoSilentWrongAction) {
   EXPECT_TRUE(eventually([&] { return component(bb, "Turn")->state == ComponentState::inactive; }));
 }
 
+// [daily-use] 10: the tree draws its branches, ps says its units.
+TEST_F(Fbctl, TreeDrawsItsBranchesAndPsSaysItsUnits) {
+  start("A");
+  start("B");
+  start("P", {"--children", "A,B"});
+  ASSERT_EQ(ctl({"activate", "P", "--freq", "20"}).rc, 0);
+  ASSERT_TRUE(eventually([&] {
+    return component(bb, "A")->state == ComponentState::active &&
+           component(bb, "B")->state == ComponentState::active;
+  }));
+  auto tree = ctl({"tree"}).out;
+  EXPECT_NE(tree.find("fbctl (operator)\n└─ P [active, 20.0 Hz]\n   ├─ A [active"), std::string::npos)
+      << tree;
+  EXPECT_NE(tree.find("\n   └─ B [active"), std::string::npos) << tree;
+  ASSERT_TRUE(eventually([&] { return ctl({"ps"}).out.find(" µs") != std::string::npos; }));
+  auto ps = ctl({"ps"}).out;
+  EXPECT_NE(ps.find("20.0 Hz"), std::string::npos) << ps;
+  EXPECT_EQ(ps.find("20.0H"), std::string::npos) << "no bare unit letters: " << ps;
+}
+
 TEST_F(Fbctl, DumpAndLoadRoundTripAllOrNothing) {
   ASSERT_TRUE(bb.set("Cfg/a", 1.0));
   ASSERT_TRUE(bb.set("Cfg/b", std::string("x")));
