@@ -77,8 +77,8 @@ void cmd_ps() {
     std::printf("%-16s %-12s %7d %9s %9s %*s %*s %5s %5.0f %-10s %s\n", c.name.c_str(),
                 state.c_str(), c.pid, freq, hz(f("rate_hz")).c_str(), wide(jit), jit.c_str(),
                 wide(step), step.c_str(), fig(cpu_pct, false).c_str(),
-                std::isfinite(werr) ? werr : 0.0,
-                acts.empty() ? "-" : acts.c_str(), held.empty() ? "-" : held.c_str());
+                std::isfinite(werr) ? werr : 0.0, acts.empty() ? "-" : acts.c_str(),
+                held.empty() ? "-" : held.c_str());
   }
   std::printf("\n%-5s %7s %-20s %s\n", "SLOT", "PID", "PROCESS", "STATE");
   for (auto &p : procs)

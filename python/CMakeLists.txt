@@ -21,8 +21,19 @@ foreach(f __init__.py __init__.pyi py.typed)
   configure_file(followball/${f} ${fb_py_dir}/${f} COPYONLY)
 endforeach()
 
-set(FB_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
+# Where an interpreter looks under a prefix: Debian's own folder for /usr, else the standard
+# layout of the interpreter built for (lib/python3.X/site-packages: what a venv or pyenv
+# Python, or PYTHONPATH=PREFIX/lib/python3.X/site-packages, finds).
+if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
+  set(fb_py_default "lib/python3/dist-packages")
+else()
+  execute_process(
+    COMMAND ${Python3_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_path('platlib', 'posix_prefix', {'base': '', 'platbase': ''}).lstrip('/'))"
+    OUTPUT_VARIABLE fb_py_default OUTPUT_STRIP_TRAILING_WHITESPACE)
+endif()
+set(FB_PYTHON_INSTALL_DIR "${fb_py_default}" CACHE STRING
     "where cmake --install puts the followball package (relative to the prefix)")
 install(TARGETS _followball LIBRARY DESTINATION ${FB_PYTHON_INSTALL_DIR}/followball)
 install(FILES followball/__init__.py followball/__init__.pyi followball/py.typed
         DESTINATION ${FB_PYTHON_INSTALL_DIR}/followball)
+install(CODE "message(STATUS \"followball's Python package: PYTHONPATH=\${CMAKE_INSTALL_PREFIX}/${FB_PYTHON_INSTALL_DIR}\")")

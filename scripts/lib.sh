@@ -12,7 +12,7 @@ FB_BUILD_PACKAGES=(build-essential cmake ninja-build pkg-config
 FB_TEST_PACKAGES=(libgtest-dev iceoryx libiceoryx-posh-dev gnuplot-nox
   fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags
   nodejs chromium python3-pytest python3-opencv
-  iptables libnetfilter-queue-dev openssl python3-msgpack patchelf)
+  iptables libnetfilter-queue-dev openssl python3-msgpack patchelf python3-venv)
 FB_PACKAGES=("${FB_BUILD_PACKAGES[@]}" "${FB_TEST_PACKAGES[@]}")
 
 # fb_install_deps [build]: every package (and npm), or with "build" what building needs only.

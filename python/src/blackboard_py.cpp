@@ -253,9 +253,12 @@ void bind_board_blobs(pyb::class_<Board, std::shared_ptr<Board>> &cls) {
       .def(
           "loan",
           [](const std::shared_ptr<Board> &b, const std::string &n, std::vector<ssize_t> shape,
-             const std::string &dtype, const pyb::object &format) {
-            auto h = take(b->bb().find(n));
-            pyb::dtype dt(dtype);
+             const pyb::object &dtype, const pyb::object &format) {
+            // A new name is declared a blob, as set() declares a value's type.
+            auto found = b->bb().find(n);
+            auto h = found ? *found : take(b->bb().declare(n, Type::blob));
+            // "uint8", np.uint8, np.dtype("float32"): whatever numpy takes as a dtype.
+            pyb::dtype dt = pyb::dtype::from_args(dtype);
             std::size_t bytes = std::size_t(dt.itemsize());
             for (ssize_t s : shape) {
               if (s <= 0)
@@ -285,7 +288,7 @@ void bind_board_blobs(pyb::class_<Board, std::shared_ptr<Board>> &cls) {
             l->arr = pyb::array(dt, shape, l->l->data().data(), base);
             return l;
           },
-          pyb::arg("name"), pyb::arg("shape"), pyb::arg("dtype") = "uint8",
+          pyb::arg("name"), pyb::arg("shape"), pyb::arg("dtype") = pyb::str("uint8"),
           pyb::arg("format") = pyb::none(),
           "A writable numpy array over a free chunk of the blob's pool (followball.Loan); "
           "format ('bgr8', 'gray8', ...) fills the image header from the shape.")

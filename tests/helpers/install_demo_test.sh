@@ -10,7 +10,8 @@
 set -euo pipefail
 BUILD="$1"
 T="$(mktemp -d /tmp/fb-install-XXXXXX)"
-trap 'rm -rf "$T"' EXIT
+FBD=""
+trap '[ -n "$FBD" ] && kill "$FBD" 2>/dev/null; rm -rf "$T"' EXIT
 fail() { echo "install_demo_test: $*" >&2; exit 1; }
 
 cmake --install "$BUILD" --prefix "$T/fb" > "$T/install.log" || { cat "$T/install.log"; fail "install failed"; }
@@ -34,4 +35,20 @@ ROWS=$(wc -l < "$OUT/followball_demo.csv")
 BALL=$(sed -n 2p "$OUT/followball_demo.csv" | cut -d, -f7,8)
 [ "$BALL" = "1.5,-0.25" ] || fail "the ball at $BALL: not the installed scenario's (1.5,-0.25)"
 [ -z "$(ls -A "$T/elsewhere")" ] || fail "files written into the working directory: $(ls -A)"
-echo "install_demo_test: followball_sim from the install ran; $ROWS trajectory rows in $OUT"
+# [daily-use] 9: the Python package from the same install, imported by an interpreter that is
+# not the distribution's (a venv of it: its own prefix, no dist-packages) through the PYTHONPATH
+# the install printed.
+PYDIR=$(sed -n "s/.*followball's Python package: PYTHONPATH=//p" "$T/install.log")
+[ -d "$PYDIR/followball" ] || fail "the install log names no Python folder with the package ('$PYDIR')"
+/usr/bin/python3 -m venv --without-pip "$T/venv" || fail "no venv"
+"$T/fb/bin/fbd" --name "$NAME" 2> "$T/fbd.log" &
+FBD=$!
+for _ in $(seq 100); do [ -e "/dev/shm/fb.$NAME" ] && break; sleep 0.05; done
+"$T/fb/bin/fbctl" -b "$NAME" set --declare Py/x 1.5
+GOT=$(PYTHONPATH="$PYDIR" "$T/venv/bin/python" -c "import followball, sys
+assert followball.__file__.startswith('$T/fb/'), followball.__file__
+assert sys.prefix == '$T/venv', sys.prefix
+print(followball.attach('$NAME').get('Py/x'))")
+kill "$FBD"; wait "$FBD" || true
+[ "$GOT" = 1.5 ] || fail "the venv's Python read '$GOT', not 1.5"
+echo "install_demo_test: followball_sim from the install ran; $ROWS trajectory rows in $OUT; a venv's Python imported the installed package"

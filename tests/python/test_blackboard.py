@@ -122,6 +122,23 @@ def test_a_loan_publishes_an_image_cpp_reads(fbd):
     assert bb.view("Cam/image").header["width"] == 64
 
 
+def test_a_loan_takes_numpy_dtypes_and_declares_a_new_name(fbd):
+    """[daily-use] 9: as set() declares a value, loan() declares a blob; dtype as numpy takes it."""
+    bb = fbd.bb
+    with bb.loan("Fresh/frame", (4, 6), dtype=np.uint8) as a:  # never declared before
+        assert a.dtype == np.uint8
+        a[:] = 7
+    with bb.view("Fresh/frame") as v:
+        assert (np.asarray(v) == 7).all() and v.nbytes == 24
+    with bb.loan("Fresh/floats", (3,), dtype=np.dtype("float32")) as f:
+        assert f.dtype == np.float32 and f.nbytes == 12
+        f[:] = 0.5
+    with bb.loan("Fresh/str", (2,), dtype="int16") as s:
+        assert s.dtype == np.int16
+    with pytest.raises(TypeError):
+        bb.loan("Fresh/bad", (2,), dtype=object())
+
+
 def test_subscribe_wait_and_watch(fbd):
     bb = fbd.bb
     bb.set("W/x", 0.0)
