@@ -423,6 +423,56 @@ TEST(FbRecord, EveryWriteIsRecordedOrCountedAsDropped) {
     unlink(f->c_str());
 }
 
+// [daily-use] 3: log times are epoch nanoseconds (Foxglove shows the date) and the file spans
+// the recording: a value written long before the start is logged at the start, its own stamp
+// kept; info tells the true duration and the blackboard's times through the recorded offset.
+TEST(FbRecord, LogTimesAreEpochAndTheFileSpansTheRecording) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("writer");
+  ASSERT_TRUE(bb.set("Old/x", Value{1.0}));
+  const std::uint64_t old_stamp = bb.get("Old/x")->stamp_ns;
+  ASSERT_TRUE(eventually([&] { return bb.now_ns() > old_stamp + 300'000'000; }));
+  auto epoch = [] {
+    timespec t{};
+    clock_gettime(CLOCK_REALTIME, &t);
+    return std::uint64_t(t.tv_sec) * 1'000'000'000u + std::uint64_t(t.tv_nsec);
+  };
+  const std::uint64_t before = epoch();
+  std::string out = tmp_file("epoch");
+  Child rec(
+      {bin("fb-record"), "-b", fbd.name(), "-o", out, "--include", "Old/*", "--include", "New/*"});
+  ASSERT_TRUE(eventually([&] { return records_of(fbd.name()) == 1; }));
+  ASSERT_TRUE(bb.set("New/x", Value{2.0}));
+  ASSERT_TRUE(eventually([&] { return bb.now_ns() > bb.get("New/x")->stamp_ns + 200'000'000; }));
+  EXPECT_EQ(exit_code(rec.stop(SIGINT)), 0);
+  const std::uint64_t after = epoch();
+  std::map<std::uint16_t, std::string> topics;
+  std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> seen; // log time, stamp
+  std::uint64_t off = 0;
+  mcap::Visitor v;
+  v.channel = [&](const mcap::Channel &c) {
+    topics[c.id] = c.topic, off = record::msg::clock_offset(c.metadata);
+  };
+  v.message = [&](const mcap::Message &m) {
+    EXPECT_GE(m.log_time, before) << topics[m.channel_id] << ": not before the recording";
+    EXPECT_LE(m.log_time, after) << topics[m.channel_id];
+    auto j = json::parse(m.data); // fb/registry's messages have no stamp of their own
+    seen[topics[m.channel_id]] = {m.log_time,
+                                  j.contains("stamp_ns") ? j["stamp_ns"].get<std::uint64_t>() : 0};
+  };
+  ASSERT_TRUE(mcap::scan(out, v).ok());
+  ASSERT_TRUE(seen.count("Old/x") && seen.count("New/x"));
+  EXPECT_EQ(seen["Old/x"].second, old_stamp) << "its own stamp kept in the message";
+  EXPECT_EQ(seen["New/x"].first - off, seen["New/x"].second) << "offset maps back exactly";
+  auto i = record::info(out);
+  ASSERT_TRUE(i.ok()) << i.message();
+  EXPECT_LE(i->end_ns - i->start_ns, after - before) << "the file spans the recording only";
+  auto r = run_capture({bin("fb-record"), "info", out});
+  EXPECT_NE(r.out.find(" UTC, from "), std::string::npos) << r.out;
+  unlink(out.c_str());
+}
+
 TEST(FbRecord, BadInputIsOneLineAnExitCodeAndNothingLeftBehind) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
@@ -472,19 +522,22 @@ Child lockstep_recorder(const Fbd &fbd, const std::string &out, const std::strin
   return c;
 }
 
-// Every message of the topics: [log time, stamp, value] each.
+// Every message of the topics: [log time on the blackboard clock, stamp, value] each.
 std::map<std::string, std::vector<json>> messages_of(const std::string &file,
                                                      const std::vector<std::string> &topics) {
   std::map<std::uint16_t, std::string> names;
   std::map<std::string, std::vector<json>> out;
   mcap::Visitor v;
-  v.channel = [&](const mcap::Channel &c) { names[c.id] = c.topic; };
+  std::map<std::uint16_t, std::uint64_t> off;
+  v.channel = [&](const mcap::Channel &c) {
+    names[c.id] = c.topic, off[c.id] = record::msg::clock_offset(c.metadata);
+  };
   v.message = [&](const mcap::Message &m) {
     const std::string &t = names[m.channel_id];
     if (std::find(topics.begin(), topics.end(), t) == topics.end())
       return;
     auto j = json::parse(m.data);
-    out[t].push_back({m.log_time, j["stamp_ns"], j["value"]});
+    out[t].push_back({m.log_time - off[m.channel_id], j["stamp_ns"], j["value"]});
   };
   EXPECT_TRUE(mcap::scan(file, v).ok());
   return out;

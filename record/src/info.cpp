@@ -1,9 +1,11 @@
 // fb-record info: what a recording holds, read from its whole data section (like `mcap info`,
 // but also for a file whose recorder was killed: it says where the readable part ends).
 #include <cstdio>
+#include <ctime>
 #include <nlohmann/json.hpp>
 
 #include "fb/record.hpp"
+#include "fb/record/messages.hpp"
 #include "fb/types.hpp"
 
 namespace fb::record {
@@ -52,6 +54,7 @@ Result<Info> info(const std::string &path) {
     ChannelInfo &ci = chans[c.id];
     ci.id = c.id, ci.topic = c.topic, ci.encoding = c.message_encoding;
     ci.schema = schema_names.count(c.schema_id) ? schema_names[c.schema_id] : "";
+    i.clock_offset_ns = msg::clock_offset(c.metadata);
   };
   v.message = [&](const mcap::Message &m) {
     auto it = chans.find(m.channel_id);
@@ -112,8 +115,15 @@ std::string format_info(const std::string &path, const Info &i) {
   add("state:       %s\n", state.c_str());
   for (auto &d : i.damaged)
     add("             %s\n", printable(d).c_str());
-  add("duration:    %.3f s (from %.3f s to %.3f s on the blackboard clock)\n", dur,
-      double(i.start_ns) / 1e9, double(i.end_ns) / 1e9);
+  char when[64] = "";
+  if (i.clock_offset_ns && i.messages) {
+    std::time_t secs = std::time_t(i.start_ns / 1'000'000'000u);
+    std::tm utc{};
+    gmtime_r(&secs, &utc);
+    std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S UTC, ", &utc);
+  }
+  add("duration:    %.3f s (%sfrom %.3f s to %.3f s on the blackboard clock)\n", dur, when,
+      double(i.start_ns - i.clock_offset_ns) / 1e9, double(i.end_ns - i.clock_offset_ns) / 1e9);
   std::string comps;
   for (auto &c : i.compressions)
     comps += (comps.empty() ? "" : ", ") + c;

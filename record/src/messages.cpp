@@ -1,6 +1,7 @@
 // The recorded messages' JSON. Foxglove's image schemas are its published JSON Schemas (fields
 // timestamp, frame_id, format|encoding, data as base64); our own fields ride beside them.
 #include "fb/record/messages.hpp"
+#include <charconv>
 
 #include <array>
 #include <cmath>
@@ -141,6 +142,15 @@ std::string sample_json(const Sample &s) {
                {"seq", s.seq},
                {"stamp_ns", s.stamp_ns},
                {"writer", s.writer}});
+}
+
+std::uint64_t clock_offset(const mcap::StringMap &md) {
+  auto it = md.find(kClockOffset);
+  if (it == md.end())
+    return 0;
+  std::uint64_t v = 0;
+  auto [end, ec] = std::from_chars(it->second.data(), it->second.data() + it->second.size(), v);
+  return ec == std::errc() && end == it->second.data() + it->second.size() ? v : 0;
 }
 
 std::string base64(const unsigned char *p, std::size_t n) {

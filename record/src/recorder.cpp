@@ -7,6 +7,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <ctime>
 #include <deque>
 #include <mutex>
 #include <optional>
@@ -94,6 +95,9 @@ private:
   std::uint16_t next_channel_ = 1, registry_channel_ = 0;
   std::string last_registry_;
   Clock::time_point start_ = Clock::now();
+  // The blackboard's time when recording began (no log time is earlier: the file spans the
+  // recording), and epoch minus blackboard time then (log time = blackboard time + it).
+  std::uint64_t bb_start_ = 0, epoch_off_ = 0;
   std::uint64_t tick_ns_ = 0; // lockstep: the tick being recorded (every message's log time)
   std::mutex qm_;
   std::condition_variable qcv_;
@@ -182,7 +186,8 @@ void Recorder::write_item(Item &it) {
   }
   if (it.sample) // here, not in the reader: the reader's only job is not to miss a write
     it.data = msg::sample_json(*it.sample);
-  if (!keep(w_.write(it.channel, it.seq, it.t, it.t, it.data)))
+  const std::uint64_t t = std::max(it.t, bb_start_) + epoch_off_;
+  if (!keep(w_.write(it.channel, it.seq, t, t, it.data)))
     return;
   if (!it.var) {
     registry_messages_ += it.channel == registry_channel_;
@@ -191,7 +196,7 @@ void Recorder::write_item(Item &it) {
   ++it.var->messages;
   if (it.var->pose_channel && it.sample) { // the same write again, as a pose for Foxglove's 3D
     std::string pose = msg::pose_json(*it.sample, it.var->yaw);
-    if (!pose.empty() && keep(w_.write(it.var->pose_channel, it.seq, it.t, it.t, pose)))
+    if (!pose.empty() && keep(w_.write(it.var->pose_channel, it.seq, t, t, pose)))
       ++it.var->pose_messages;
   }
 }
@@ -211,18 +216,23 @@ Follower::Lane Recorder::add(const VarInfo &v, Handle h) {
   }
   Item it;
   it.is_channel = true;
-  it.ch = {
-      var.channel,
-      msg::schema_for(v.type, image, o_.jpeg),
-      v.name,
-      "json",
-      {{"fb.type", type_name(v.type)}, {"fb.log_time", o_.lockstep_hz > 0 ? "tick" : "write"}}};
+  it.ch = {var.channel,
+           msg::schema_for(v.type, image, o_.jpeg),
+           v.name,
+           "json",
+           {{"fb.type", type_name(v.type)},
+            {"fb.log_time", o_.lockstep_hz > 0 ? "tick" : "write"},
+            {msg::kClockOffset, std::to_string(epoch_off_)}}};
   push(std::move(it));
   if (v.type == Type::vector && (v.name == "sim/robot" || v.name == "sim/ball")) {
     var.pose_channel = next_channel_++, var.yaw = v.name == "sim/robot";
     Item pose;
     pose.is_channel = true;
-    pose.ch = {var.pose_channel, msg::kPoseInFrame, v.name + "/pose", "json", {}};
+    pose.ch = {var.pose_channel,
+               msg::kPoseInFrame,
+               v.name + "/pose",
+               "json",
+               {{msg::kClockOffset, std::to_string(epoch_off_)}}};
     push(std::move(pose));
   }
   if (o_.lockstep_hz > 0)
@@ -402,13 +412,23 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
 }
 
 Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<void()> &started) {
+  // Taken once, before any channel: every channel carries it, so a file cut short by kill -9
+  // still maps back onto the blackboard's clock (fb-replay --lockstep, fb-record info).
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  bb_start_ = bb_.now_ns();
+  epoch_off_ = std::uint64_t(now.tv_sec) * 1'000'000'000u + std::uint64_t(now.tv_nsec) - bb_start_;
   for (auto &s : msg::schemas())
     if (auto st = w_.add_schema(s); !st)
       return st.error();
   registry_channel_ = next_channel_++;
   Item reg;
   reg.is_channel = true;
-  reg.ch = {registry_channel_, msg::kRegistry, kRegistryTopic, "json", {}};
+  reg.ch = {registry_channel_,
+            msg::kRegistry,
+            kRegistryTopic,
+            "json",
+            {{msg::kClockOffset, std::to_string(epoch_off_)}}};
   push(std::move(reg));
   std::thread writer([this] { write_loop(); });
   start_ = Clock::now();

@@ -110,14 +110,18 @@ private:
   std::uint64_t stepped_t_ = 0, group_t_ = 0;
   std::map<std::uint16_t, std::string> schemas_;
   std::map<std::uint16_t, Target> targets_;
+  std::map<std::uint16_t, std::uint64_t> clock_off_; // per channel: log time - blackboard time
+  std::uint64_t bb_time(const mcap::Message &m) { return m.log_time - clock_off_[m.channel_id]; }
 };
 
 Status Replayer::bounds() {
   bool any = false;
   mcap::Visitor v;
+  v.channel = [&](const mcap::Channel &c) { clock_off_[c.id] = msg::clock_offset(c.metadata); };
   v.message = [&](const mcap::Message &m) {
-    first_ = any ? std::min(first_, m.log_time) : m.log_time;
-    last_ = any ? std::max(last_, m.log_time) : m.log_time;
+    const std::uint64_t t = bb_time(m);
+    first_ = any ? std::min(first_, t) : t;
+    last_ = any ? std::max(last_, t) : t;
     any = true;
   };
   auto end = mcap::scan(o_.file, v);
@@ -279,11 +283,11 @@ Status Replayer::pass(const std::atomic<bool> &stop) {
   };
   v.message = [&](const mcap::Message &m) {
     auto it = targets_.find(m.channel_id);
-    if (!st || stop || it == targets_.end() || !it->second.selected || m.log_time < from_ ||
-        m.log_time > to_)
+    const std::uint64_t t = bb_time(m);
+    if (!st || stop || it == targets_.end() || !it->second.selected || t < from_ || t > to_)
       return;
-    heap.push({m.log_time, order++, m.channel_id, std::string(m.data)});
-    newest = std::max(newest, m.log_time);
+    heap.push({t, order++, m.channel_id, std::string(m.data)});
+    newest = std::max(newest, t);
     while (st && !stop && heap.top().t + kReorderNs < newest) {
       st = deliver(heap.top(), stop);
       heap.pop();

@@ -11,7 +11,7 @@ set -euo pipefail
 BUILD="$1"
 T="$(mktemp -d /tmp/fb-install-XXXXXX)"
 FBD=""
-trap '[ -n "$FBD" ] && kill "$FBD" 2>/dev/null; rm -rf "$T"' EXIT
+trap '{ [ -n "$FBD" ] && kill "$FBD"; } 2>/dev/null || true; rm -rf "$T"' EXIT
 fail() { echo "install_demo_test: $*" >&2; exit 1; }
 
 cmake --install "$BUILD" --prefix "$T/fb" > "$T/install.log" || { cat "$T/install.log"; fail "install failed"; }

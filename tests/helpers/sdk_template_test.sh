@@ -62,7 +62,7 @@ count="$("$T/fb/bin/fbctl" -b "$NAME" get Counter/count)"
 [ $((count % 2)) -eq 0 ] || fail "Counter/count $count is not a multiple of step=2"
 # The Python package from the install (when this build has it): it reads the same blackboard.
 if [ -e "$BUILD/python/followball/__init__.py" ]; then
-  PY="$T/fb/lib/python3/dist-packages"
+  PY=$(sed -n "s/.*followball's Python package: PYTHONPATH=//p" "$T/install.log") # as printed
   got="$(PYTHONPATH="$PY" /usr/bin/python3 -c "import followball, sys
 print(followball.__file__.startswith(sys.argv[1]), followball.attach(sys.argv[2]).get('Counter/count') % 2)" \
     "$PY" "$NAME")" || fail "the installed Python package does not import or attach"

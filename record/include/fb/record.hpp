@@ -70,7 +70,8 @@ struct ChannelInfo {
 };
 struct Info {
   std::string library, profile;
-  std::uint64_t start_ns = 0, end_ns = 0, messages = 0, chunks = 0;
+  std::uint64_t start_ns = 0, end_ns = 0, messages = 0, chunks = 0; // log times (epoch ns)
+  std::uint64_t clock_offset_ns = 0; // log time - blackboard time (0: a file from before)
   std::uint64_t file_bytes = 0, compressed = 0, uncompressed = 0;
   std::vector<std::string> compressions;
   std::vector<ChannelInfo> channels;

@@ -55,4 +55,9 @@ std::string base64(const unsigned char *p, std::size_t n);
 // The bytes of base64 text; false on a character outside the alphabet or a bad length.
 bool unbase64(std::string_view s, std::string &out);
 
+// A channel's "fb.clock_offset_ns": its messages' log time minus the blackboard's clock (log
+// times are epoch nanoseconds, so Foxglove shows the date; 0 in files from before it was kept).
+inline constexpr const char *kClockOffset = "fb.clock_offset_ns";
+std::uint64_t clock_offset(const mcap::StringMap &channel_metadata);
+
 } // namespace fb::record::msg
