@@ -412,7 +412,10 @@ void Robot::take_lola_commands(int wait_ms) {
   auto c = lola_->receive(wait_ms);
   if (had && !lola_->connected())
     lost_lola_client();
-  put(lola_rejected_, lola_->rejected);
+  // Called twice a cycle (waiting for the reply, then applying it): written when it changes, so
+  // a recorder sees each count once instead of a same-value write it has no time to read.
+  if (lola_->rejected != lola_rejected_seen_)
+    put(lola_rejected_, lola_rejected_seen_ = lola_->rejected);
   if (c) {
     nao::JointVector p, k;
     for (std::size_t j = 0; j < nao::v6::kJoints; ++j)

@@ -117,6 +117,7 @@ private:
   nao::JointVector lola_stiffness_{}; // as last commanded through LoLA
   double lola_command_t_ = 0;         // sim time of its last command packet
   Handle gt_joints_, lola_clients_, lola_rejected_, lola_dropped_, lola_sent_;
+  std::int64_t lola_rejected_seen_ = 0; // the count last written to sim/lola_rejected
   std::int64_t dropped_ = 0;
   double next_frame_ = 0;
 };

@@ -52,6 +52,28 @@ TEST_F(BlackboardTest, EveryTypeRoundTripsWithSeqStampAndWriter) {
   EXPECT_EQ(bb.read_as<double>(s).code(), Errc::type_mismatch);
 }
 
+// The write before the latest stays readable in the variable's second buffer until the next
+// write begins (what fb-record takes when it woke one write late), with its own stamp and value.
+TEST_F(BlackboardTest, TheWriteBeforeTheLatestIsHeldUntilTheNextBegins) {
+  auto h = bb.declare("Prev/x", Type::int64);
+  ASSERT_TRUE(h.ok());
+  EXPECT_EQ(Privileged::read_before(bb, *h).code(), Errc::not_found) << "never written";
+  ASSERT_TRUE(bb.write(*h, std::int64_t{1}));
+  EXPECT_EQ(Privileged::read_before(bb, *h).code(), Errc::not_found) << "written once";
+  ASSERT_TRUE(bb.write(*h, std::int64_t{2}));
+  ASSERT_TRUE(bb.write(*h, std::int64_t{3}));
+  auto before = Privileged::read_before(bb, *h);
+  ASSERT_TRUE(before.ok()) << before.message();
+  EXPECT_EQ(before->seq, 2u);
+  EXPECT_EQ(std::get<std::int64_t>(before->value), 2);
+  EXPECT_LE(before->stamp_ns, bb.read(*h)->stamp_ns);
+  auto v = bb.declare("Prev/v", Type::vector);
+  ASSERT_TRUE(bb.write(*v, std::vector<double>{1, 2, 3}));
+  ASSERT_TRUE(bb.write(*v, std::vector<double>{4}));
+  EXPECT_EQ(std::get<std::vector<double>>(Privileged::read_before(bb, *v)->value),
+            (std::vector<double>{1, 2, 3}));
+}
+
 TEST_F(BlackboardTest, PaperNamesAreValidAndBadNamesAreRejectedWithTheName) {
   EXPECT_TRUE(bb.declare("BallPerception/x", Type::float64));
   EXPECT_TRUE(bb.declare("Motion/Synchro", Type::int64));

@@ -439,10 +439,14 @@ TEST(FbRecord, LogTimesAreEpochAndTheFileSpansTheRecording) {
     return std::uint64_t(t.tv_sec) * 1'000'000'000u + std::uint64_t(t.tv_nsec);
   };
   const std::uint64_t before = epoch();
-  std::string out = tmp_file("epoch");
+  std::string out = tmp_file("epoch"), err_file = tmp_file("epoch", ".err");
+  int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   Child rec(
-      {bin("fb-record"), "-b", fbd.name(), "-o", out, "--include", "Old/*", "--include", "New/*"});
-  ASSERT_TRUE(eventually([&] { return records_of(fbd.name()) == 1; }));
+      {bin("fb-record"), "-b", fbd.name(), "-o", out, "--include", "Old/*", "--include", "New/*"},
+      efd);
+  ::close(efd);
+  ASSERT_TRUE(eventually( // its clock offset taken: it says so once started
+      [&] { return slurp_file(err_file).find("recording blackboard") != std::string::npos; }));
   ASSERT_TRUE(bb.set("New/x", Value{2.0}));
   ASSERT_TRUE(eventually([&] { return bb.now_ns() > bb.get("New/x")->stamp_ns + 200'000'000; }));
   EXPECT_EQ(exit_code(rec.stop(SIGINT)), 0);
@@ -470,7 +474,56 @@ TEST(FbRecord, LogTimesAreEpochAndTheFileSpansTheRecording) {
   EXPECT_LE(i->end_ns - i->start_ns, after - before) << "the file spans the recording only";
   auto r = run_capture({bin("fb-record"), "info", out});
   EXPECT_NE(r.out.find(" UTC, from "), std::string::npos) << r.out;
-  unlink(out.c_str());
+  unlink(out.c_str()), unlink(err_file.c_str());
+}
+
+// [daily-use] 3: a wall-clock recording under CPU load keeps every write: three variables
+// written at 100 Hz each (fb-sim's rate) for 4 s while two busy processes hold both cores; no
+// write is dropped. (Before the recorder read the blackboard's second buffer, a reader woken one
+// write late lost that write: 1 of 3 runs here at 200 Hz dropped one per variable.)
+TEST(FbRecord, AWallClockRecordingUnderLoadKeepsEveryWrite) {
+  Fbd fbd;
+  ASSERT_TRUE(fbd.ready());
+  auto bb = fbd.attach("writer");
+  std::vector<Handle> hs;
+  for (const char *n : {"Load/a", "Load/b", "Load/c"}) {
+    hs.push_back(*bb.declare(n, Type::int64));
+    ASSERT_TRUE(bb.write(hs.back(), std::int64_t{0}));
+  }
+  std::vector<pid_t> busy;
+  for (int i = 0; i < 2; ++i)
+    busy.push_back(spawn({"/bin/sh", "-c", "while :; do :; done"}));
+  std::string out = tmp_file("load"), err_file = tmp_file("load", ".err");
+  int efd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  Child rec({bin("fb-record"), "-b", fbd.name(), "-o", out, "--include", "Load/*"}, efd);
+  ASSERT_TRUE(eventually([&] { return records_of(fbd.name()) == 1; }));
+  const std::int64_t n = 400;
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  for (std::int64_t i = 1; i <= n; ++i) {
+    next.tv_nsec += 10'000'000;
+    if (next.tv_nsec >= 1'000'000'000)
+      next.tv_nsec -= 1'000'000'000, ++next.tv_sec;
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr); // the writers' pace
+    for (Handle h : hs)
+      ASSERT_TRUE(bb.write(h, i));
+  }
+  EXPECT_EQ(exit_code(rec.stop(SIGINT)), 0);
+  ::close(efd);
+  for (pid_t p : busy)
+    kill(p, SIGKILL), waitpid(p, nullptr, 0);
+  auto i = record::info(out);
+  ASSERT_TRUE(i.ok()) << i.message();
+  int channels = 0;
+  for (auto &c : i->channels)
+    if (c.topic.rfind("Load/", 0) == 0) {
+      ++channels;
+      EXPECT_EQ(c.dropped, 0u) << c.topic << "\n" << slurp_file(err_file);
+      EXPECT_EQ(c.messages, std::uint64_t(n + 1)) << c.topic << ": every write, the first too";
+    }
+  EXPECT_EQ(channels, 3);
+  for (auto *f : {&out, &err_file})
+    unlink(f->c_str());
 }
 
 TEST(FbRecord, BadInputIsOneLineAnExitCodeAndNothingLeftBehind) {

@@ -11,11 +11,14 @@
 #include <deque>
 #include <mutex>
 #include <optional>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <thread>
 #include <unistd.h>
 
 #include "fb/follower.hpp"
+#include "fb/privileged.hpp"
 #include "fb/record.hpp"
 #include "fb/record/messages.hpp"
 
@@ -98,6 +101,7 @@ private:
   // The blackboard's time when recording began (no log time is earlier: the file spans the
   // recording), and epoch minus blackboard time then (log time = blackboard time + it).
   std::uint64_t bb_start_ = 0, epoch_off_ = 0;
+  std::atomic<bool> said_priority_{false};
   std::uint64_t tick_ns_ = 0; // lockstep: the tick being recorded (every message's log time)
   std::mutex qm_;
   std::condition_variable qcv_;
@@ -147,6 +151,15 @@ void Recorder::hand_over(std::vector<Item> &items, bool block) {
 // blackboard keeps only the last value: a reader that waits a period loses a write).
 void lower_priority() {
   (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10); // refused: same priority, fine
+}
+
+// A scalar reader's only job is to read each write before the next one: where the process has
+// the right (root, CAP_SYS_NICE, an rtprio limit), it runs at the lowest real-time priority, so a
+// busy machine's ordinary processes cannot keep it from its microseconds of work; else as is.
+bool raise_priority() {
+  sched_param sp{};
+  sp.sched_priority = 1;
+  return pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
 }
 
 void Recorder::write_loop() {
@@ -252,6 +265,9 @@ public:
   void started() override {
     if (blob_)
       lower_priority();
+    else if (!raise_priority() && !r_.said_priority_.exchange(true))
+      std::fprintf(stderr, "fb-record: readers at normal priority (no right to SCHED_FIFO): on a "
+                           "busy machine a write may be dropped (counted)\n");
   }
   bool changed(Handle h) override {
     Var &v = r_.var_of(h);
@@ -294,6 +310,18 @@ void Recorder::take(Var &v, std::vector<Item> &out) {
   }
   if (s->seq == 0 || s->seq == v.last_seq)
     return;
+  if (v.last_seq && s->seq == v.last_seq + 2 && v.type != Type::blob) {
+    // One write late (the reader was not scheduled in time): the blackboard's second buffer
+    // still holds the write in between, unless a third began meanwhile.
+    if (auto before = Privileged::read_before(bb_, v.h); before && before->seq == v.last_seq + 1) {
+      Item b;
+      b.channel = v.channel, b.var = &v, b.seq = std::uint32_t(before->seq);
+      b.t = o_.lockstep_hz > 0 ? tick_ns_ : before->stamp_ns;
+      v.last_seq = before->seq;
+      b.sample = std::move(*before);
+      out.push_back(std::move(b));
+    }
+  }
   if (v.last_seq && s->seq > v.last_seq + 1)
     v.dropped += s->seq - v.last_seq - 1;
   v.last_seq = s->seq;

@@ -436,6 +436,10 @@ Result<Sample> Blackboard::read(Handle h) const {
   return read_sample(*s_, h, 0);
 }
 
+Result<Sample> Blackboard::read_before(Handle h) const {
+  return read_sample_before(*s_, h);
+}
+
 Result<Sample> Blackboard::get(std::string_view name) const {
   auto h = find(name);
   if (!h)

@@ -127,39 +127,8 @@ Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint6
   return {};
 }
 
-Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
-  if (auto e = check_handle(s, h); !e)
-    return e.error();
-  const VarSlot &v = s.var(h.index);
-  Sample out;
-  Type t = Type(v.type.load(std::memory_order_relaxed));
-  out.type = t;
-  out.name = std::string(v.name, strnlen(v.name, sizeof v.name));
-  std::uint32_t link = v.link_src.load(std::memory_order_acquire);
-  if (link && depth < kLinkDepth && (t == Type::int64 || t == Type::float64)) {
-    double d;
-    auto st = read_number(s, h, depth, d, out.seq, out.stamp_ns, false);
-    if (!st)
-      return st.error();
-    const VarSlot &src = s.var(link - 1);
-    std::uint64_t w[2 + kValueWords];
-    read_words(src, Type(src.type.load()), w);
-    out.writer_pid = std::int32_t(w[1] >> 32);
-    out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);
-    if (t == Type::int64)
-      out.value = std::int64_t(std::llround(d));
-    else
-      out.value = d;
-    if (!out.seq)
-      out.value = std::monostate{};
-    return out;
-  }
-  std::uint64_t w[2 + kValueWords];
-  out.seq = read_words(v, t, w);
-  if (v.gen.load(std::memory_order_acquire) != h.gen)
-    return removed_error(s, h).error();
-  if (!out.seq)
-    return out;
+// A buffer's words (stamp, writer, payload) into out's stamp, writer and value.
+static void decode_words(const Shared &s, Type t, const std::uint64_t *w, Sample &out) {
   out.stamp_ns = w[0];
   out.writer_pid = std::int32_t(w[1] >> 32);
   out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);
@@ -192,6 +161,60 @@ Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
   default:
     break;
   }
+}
+
+Result<Sample> read_sample(const Shared &s, Handle h, int depth) {
+  if (auto e = check_handle(s, h); !e)
+    return e.error();
+  const VarSlot &v = s.var(h.index);
+  Sample out;
+  Type t = Type(v.type.load(std::memory_order_relaxed));
+  out.type = t;
+  out.name = std::string(v.name, strnlen(v.name, sizeof v.name));
+  std::uint32_t link = v.link_src.load(std::memory_order_acquire);
+  if (link && depth < kLinkDepth && (t == Type::int64 || t == Type::float64)) {
+    double d;
+    auto st = read_number(s, h, depth, d, out.seq, out.stamp_ns, false);
+    if (!st)
+      return st.error();
+    const VarSlot &src = s.var(link - 1);
+    std::uint64_t w[2 + kValueWords];
+    read_words(src, Type(src.type.load()), w);
+    out.writer_pid = std::int32_t(w[1] >> 32);
+    out.writer = writer_name(s, std::uint32_t((w[1] >> 16) & 0xffff), out.writer_pid);
+    if (t == Type::int64)
+      out.value = std::int64_t(std::llround(d));
+    else
+      out.value = d;
+    if (!out.seq)
+      out.value = std::monostate{};
+    return out;
+  }
+  std::uint64_t w[2 + kValueWords];
+  out.seq = read_words(v, t, w);
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(s, h).error();
+  if (out.seq)
+    decode_words(s, t, w, out);
+  return out;
+}
+
+Result<Sample> read_sample_before(const Shared &s, Handle h) {
+  if (auto e = check_handle(s, h); !e)
+    return e.error();
+  const VarSlot &v = s.var(h.index);
+  Sample out;
+  out.type = Type(v.type.load(std::memory_order_relaxed));
+  out.name = std::string(v.name, strnlen(v.name, sizeof v.name));
+  if (v.link_src.load(std::memory_order_acquire))
+    return Error{Errc::not_found, "'" + out.name + "' is linked: it has no write of its own"};
+  std::uint64_t w[2 + kValueWords];
+  out.seq = read_words_before(v, out.type, w);
+  if (v.gen.load(std::memory_order_acquire) != h.gen)
+    return removed_error(s, h).error();
+  if (!out.seq)
+    return Error{Errc::not_found, "'" + out.name + "': the write before the latest is not held"};
+  decode_words(s, out.type, w, out);
   return out;
 }
 

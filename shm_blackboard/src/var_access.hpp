@@ -188,6 +188,28 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
   }
 }
 
+// The write before the current one, while the blackboard still holds it: its buffer is the one
+// the next write takes, so it is whole only while no write is under way (owner 0, and the control
+// word unchanged across the copy; a dead writer's kDirty is an owner too). Returns its seq, or 0
+// when it is not held (written fewer than twice, a write under way or done meanwhile).
+inline std::uint64_t read_words_before(const VarSlot &v, Type t, std::uint64_t *out) {
+  std::uint64_t c = v.ctrl.load(std::memory_order_acquire);
+  std::uint64_t seq = ctrl_seq(c);
+  if (seq < 2 || ctrl_owner(c) != 0)
+    return 0;
+  const std::uint64_t b = seq - 1;
+  out[0] = load_word(value_word(v, b, 0));
+  out[1] = load_word(value_word(v, b, 1));
+  std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
+  const std::uint64_t *rest = v.rest[b & 1];
+  if (n)
+    out[2] = load_word(v.word0[b & 1]);
+  for (std::size_t i = 1; i < n; ++i)
+    out[2 + i] = load_word(rest[i - 1]);
+  std::atomic_thread_fence(std::memory_order_acquire);
+  return v.ctrl.load(std::memory_order_relaxed) == c ? seq - 1 : 0;
+}
+
 // The scalar fast path: stamp and first payload word, both on line 0.
 inline std::uint64_t read_scalar(const VarSlot &v, std::uint64_t &stamp, std::uint64_t &w0) {
   for (;;) {
@@ -221,5 +243,7 @@ inline std::uint64_t effective_ctrl(const Shared &s, std::uint32_t idx) {
 Status read_number(const Shared &s, Handle h, int depth, double &out, std::uint64_t &seq,
                    std::uint64_t &stamp, bool want_bool);
 Result<Sample> read_sample(const Shared &s, Handle h, int depth);
+// read_words_before() as a Sample: not_found when that write is no longer held (or h is linked).
+Result<Sample> read_sample_before(const Shared &s, Handle h);
 
 } // namespace fb::detail

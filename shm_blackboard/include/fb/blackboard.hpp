@@ -190,6 +190,7 @@ private:
   Status write_replica(Handle h, const Value &v, std::uint64_t origin_seq,
                        std::uint64_t origin_stamp_ns);
   Status write_forced(Handle h, const Value &v);
+  Result<Sample> read_before(Handle h) const;
   Status step_clock_to(std::uint64_t t_ns, Deadline deadline);
 
   Status remove_var(std::string_view name, bool force);

@@ -28,6 +28,10 @@ struct Privileged {
   static Status write_forced(Blackboard &bb, Handle h, const Value &v) {
     return bb.write_forced(h, v);
   }
+  // The write before h's latest, while the blackboard still holds it (its second buffer, until
+  // the next write starts): what a recorder one write late reads instead of losing it.
+  // Errc::not_found once it is gone.
+  static Result<Sample> read_before(const Blackboard &bb, Handle h) { return bb.read_before(h); }
 };
 
 } // namespace fb
