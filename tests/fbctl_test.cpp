@@ -327,7 +327,8 @@ TEST_F(Fbctl, TreeDrawsItsBranchesAndPsSaysItsUnits) {
            component(bb, "B")->state == ComponentState::active;
   }));
   auto tree = ctl({"tree"}).out;
-  EXPECT_NE(tree.find("fbctl (operator)\n└─ P [active, 20.0 Hz]\n   ├─ A [active"), std::string::npos)
+  EXPECT_NE(tree.find("fbctl (operator)\n└─ P [active, 20.0 Hz]\n   ├─ A [active"),
+            std::string::npos)
       << tree;
   EXPECT_NE(tree.find("\n   └─ B [active"), std::string::npos) << tree;
   ASSERT_TRUE(eventually([&] { return ctl({"ps"}).out.find(" µs") != std::string::npos; }));
