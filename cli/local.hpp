@@ -1,6 +1,7 @@
 // fbctl on a blackboard's shared memory: the local Target (target.hpp).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,9 @@ namespace fb::cli {
 
 // ctx().bb, attached on first use (a failure is a Fail, exit 4 for a missing fbd).
 Blackboard &bb();
+// Runs a monitor (watch, tree --watch) and, each time it ends because fbd went away (exit 4),
+// waits for an fbd of the same name to come back (said on stderr) and runs it again there.
+void surviving_fbd(const std::function<void()> &monitor);
 
 // An error about NAME; a not_found one ends with the nearest variable the blackboard has.
 [[noreturn]] void fail_name(const Error &e, const std::string &name);

@@ -88,18 +88,20 @@ void cmd_ps() {
 void cmd_tree(bool watch) {
   if (!watch)
     return show_tree(components(bb()));
-  auto tick = bb().subscribe_periodic({2.0, false});
-  if (!tick)
-    fail(tick.error());
-  for (;;) {
-    std::printf("\033[H\033[2J");
-    show_tree(components(bb()));
-    std::fflush(stdout);
-    auto w = tick->wait();
-    if (!w)
-      fail(w.error());
-    tick->ack();
-  }
+  surviving_fbd([] {
+    auto tick = bb().subscribe_periodic({2.0, false});
+    if (!tick)
+      fail(tick.error());
+    for (;;) {
+      std::printf("\033[H\033[2J");
+      show_tree(components(bb()));
+      std::fflush(stdout);
+      auto w = tick->wait();
+      if (!w)
+        fail(w.error());
+      tick->ack();
+    }
+  });
 }
 
 // The step order as the contracts and links give it now, beside what each component published
@@ -223,9 +225,7 @@ Settings parse_settings(const std::string &comp, const std::vector<std::string> 
         known += (known.empty() ? "" : ", ") + p.name, names.push_back(p.name);
       std::string hint = did_you_mean(k, names);
       fail(2, "component '" + comp + "' has no parameter '" + printable(k) + "'" +
-                  (!hint.empty()   ? hint
-                   : known.empty() ? ""
-                                   : " (it has: " + known + ", freq)"));
+                  (known.empty() ? "" : " (it has: " + known + ", freq)") + hint);
     }
     s.params.emplace_back(
         k, parse_as("parameter " + comp + "/" + k + " (" + type_name(t) + ")", v, t));

@@ -6,12 +6,14 @@
 #include <cstring>
 #include <fnmatch.h>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
 #include <sys/stat.h>
 #include <thread>
 #include <unistd.h>
+#include <utility>
 
 #include "fb/privileged.hpp"
 #include "fb/usage.hpp"
@@ -23,15 +25,45 @@ namespace fb::cli {
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
+static std::optional<Blackboard> g_bb;
+
 Blackboard &bb() {
-  static std::optional<Blackboard> b;
-  if (!b) {
+  if (!g_bb) {
     auto r = Blackboard::attach(ctx().bb, "fbctl", AttachRole::operator_tool);
     if (!r)
       fail(r.error());
-    b.emplace(std::move(*r));
+    g_bb.emplace(std::move(*r));
   }
-  return *b;
+  return *g_bb;
+}
+
+static void until_fbd_is_back(const std::string &why) {
+  g_bb.reset();
+  std::fprintf(stderr, "fbctl: %s; waiting for an fbd of '%s' to come back\n", why.c_str(),
+               ctx().bb.c_str());
+  auto tick = std::chrono::milliseconds(100);
+  for (;;) {
+    auto r = Blackboard::attach(ctx().bb, "fbctl", AttachRole::operator_tool);
+    if (r) {
+      g_bb.emplace(std::move(*r));
+      std::fprintf(stderr, "fbctl: fbd of '%s' is back\n", ctx().bb.c_str());
+      return;
+    }
+    std::this_thread::sleep_for(tick); // polling a name that has no fbd: nothing to wait on
+  }
+}
+
+void surviving_fbd(const std::function<void()> &monitor) {
+  for (;;) {
+    try {
+      monitor();
+      return;
+    } catch (const Fail &f) {
+      if (f.code != exit_status(Errc::no_daemon))
+        throw;
+      until_fbd_is_back(f.msg);
+    }
+  }
 }
 
 void fail_name(const Error &e, const std::string &name) {
@@ -178,16 +210,23 @@ void cmd_set(const std::string &name, const std::string &value, const std::strin
                name.c_str());
 }
 
-void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
+// Until count lines (0: for ever) or fbd's end (a Fail with exit 4, which cmd_watch outlives).
+// again: on a restarted fbd, whose processes declare the names anew: wait for them.
+static void watch_board(const std::vector<std::string> &names, double hz, int count, int &printed,
+                        bool again) {
   std::vector<Handle> hs;
   std::vector<Subscription> subs;
   for (auto &n : names) {
     auto h = bb().find(n);
+    while (!h && again && h.code() == Errc::not_found) {
+      check(bb().alive());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100)); // a declaration has no event
+      h = bb().find(n);
+    }
     if (!h)
       fail_name(h.error(), n);
     hs.push_back(*h);
   }
-  int printed = 0;
   std::vector<std::uint64_t> last(hs.size(), UINT64_MAX);
   auto show = [&](std::size_t i) {
     auto s = bb().read(hs[i]);
@@ -225,6 +264,13 @@ void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
       show(i);
     tick->ack();
   }
+}
+
+void cmd_watch(const std::vector<std::string> &names, double hz, int count) {
+  int printed = 0;
+  bool again = false;
+  // A restarted fbd is a new blackboard of the same name: the watch goes on there.
+  surviving_fbd([&] { watch_board(names, hz, count, printed, std::exchange(again, true)); });
 }
 
 void cmd_hz(const std::string &name, int window, double duration) {

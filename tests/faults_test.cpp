@@ -98,6 +98,8 @@ struct Waiters {
 
 } // namespace
 
+// A component and a wait end (exit 4, one line); the monitors (watch, tree --watch) say so and
+// wait for an fbd of the name to come back ([daily-use] 7).
 TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
   Fbd fbd;
   RemoveSegment rm{fbd.name()};
@@ -105,11 +107,17 @@ TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
   Waiters w(fbd.name());
   const pid_t dead = fbd.pid();
   fbd.stop(SIGKILL);
-  for (auto &p : w.ps) {
-    EXPECT_EQ(p->exit_within(1s), 4) << p->err();
-    std::string want =
-        "blackboard '" + fbd.name() + "' is gone: fbd (pid " + std::to_string(dead) + ") died";
-    EXPECT_NE(p->err().find(want), std::string::npos) << p->err();
+  const std::string want =
+      "blackboard '" + fbd.name() + "' is gone: fbd (pid " + std::to_string(dead) + ") died";
+  for (std::size_t i : {0u, 3u}) { // the component, the wait
+    EXPECT_EQ(w.ps[i]->exit_within(1s), 4) << w.ps[i]->err();
+    EXPECT_NE(w.ps[i]->err().find(want), std::string::npos) << w.ps[i]->err();
+  }
+  for (std::size_t i : {1u, 2u, 4u}) { // the watches and tree --watch
+    EXPECT_TRUE(eventually([&] {
+      return w.ps[i]->err().find(want + "; waiting for an fbd of") != std::string::npos;
+    })) << w.ps[i]->err();
+    EXPECT_EQ(w.ps[i]->exit_within(0ms), -1) << "a monitor waits: " << w.ps[i]->err();
   }
   EXPECT_NE(w.ps[0]->err().find("fb-stub-component: blackboard"), std::string::npos)
       << "the component names itself: " << w.ps[0]->err();
@@ -120,10 +128,38 @@ TEST(Faults, SigtermToFbdWakesEveryKindOfWaiter) {
   ASSERT_TRUE(fbd.ready());
   Waiters w(fbd.name());
   fbd.stop(SIGTERM);
-  for (auto &p : w.ps) {
-    EXPECT_EQ(p->exit_within(1s), 4) << p->err();
-    EXPECT_NE(p->err().find("is gone: fbd"), std::string::npos) << p->err();
+  for (std::size_t i : {0u, 3u}) {
+    EXPECT_EQ(w.ps[i]->exit_within(1s), 4) << w.ps[i]->err();
+    EXPECT_NE(w.ps[i]->err().find("is gone: fbd"), std::string::npos) << w.ps[i]->err();
   }
+  for (std::size_t i : {1u, 2u, 4u})
+    EXPECT_TRUE(eventually([&] {
+      return w.ps[i]->err().find("is gone: fbd") != std::string::npos;
+    })) << w.ps[i]->err();
+}
+
+// [daily-use] 7: fbctl watch outlives a restart of fbd: it says fbd went and came back, and shows
+// the new blackboard's writes of the name.
+TEST(Faults, AWatchCarriesOnAcrossAnFbdRestart) {
+  const std::string name = unique_name("bb");
+  auto fbd = std::make_unique<Fbd>(std::vector<std::string>{}, name);
+  ASSERT_TRUE(fbd->ready());
+  ASSERT_TRUE(fbd->attach().set("W/x", 1.0));
+  Proc watch(
+      {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", bin("fbctl"), "-b", name, "watch", "W/x"});
+  ASSERT_TRUE(eventually([&] { return watch.err().find("W/x = 1") != std::string::npos; }));
+  fbd.reset(); // SIGTERM: fbd removes its segment
+  ASSERT_TRUE(
+      eventually([&] { return watch.err().find("waiting for an fbd") != std::string::npos; }));
+  fbd = std::make_unique<Fbd>(std::vector<std::string>{}, name);
+  ASSERT_TRUE(fbd->ready());
+  auto bb = fbd->attach();
+  ASSERT_TRUE(eventually([&] { return watch.err().find("is back") != std::string::npos; }, 5s))
+      << watch.err();
+  ASSERT_TRUE(bb.set("W/x", 7.0));
+  EXPECT_TRUE(eventually([&] { return watch.err().find("W/x = 7") != std::string::npos; }, 5s))
+      << watch.err();
+  EXPECT_EQ(watch.exit_within(0ms), -1) << watch.err();
 }
 
 TEST(Faults, EveryCallOfADeadAttachmentFails) {

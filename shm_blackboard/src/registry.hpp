@@ -181,9 +181,8 @@ inline Status check_settings(Registry &r, int i, const Settings &st) {
         names.push_back(str(r.c(i).params[k].name, sizeof r.c(i).params[k].name));
       std::string hint = did_you_mean(p, names);
       return {Errc::not_found, "component '" + cn + "' has no parameter '" + p + "'" +
-                                   (!hint.empty()   ? hint
-                                    : known.empty() ? " (it has none)"
-                                                    : " (it has: " + known + ")")};
+                                   (known.empty() ? " (it has none)" : " (it has: " + known + ")") +
+                                   hint};
     }
     Type t = Type(spec->type);
     double x;
