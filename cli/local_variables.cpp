@@ -41,16 +41,12 @@ static void until_fbd_is_back(const std::string &why) {
   g_bb.reset();
   std::fprintf(stderr, "fbctl: %s; waiting for an fbd of '%s' to come back\n", why.c_str(),
                ctx().bb.c_str());
-  auto tick = std::chrono::milliseconds(100);
-  for (;;) {
-    auto r = Blackboard::attach(ctx().bb, "fbctl", AttachRole::operator_tool);
-    if (r) {
-      g_bb.emplace(std::move(*r));
-      std::fprintf(stderr, "fbctl: fbd of '%s' is back\n", ctx().bb.c_str());
-      return;
-    }
-    std::this_thread::sleep_for(tick); // polling a name that has no fbd: nothing to wait on
-  }
+  static const std::atomic<bool> never{false}; // until Ctrl-C
+  auto r = Blackboard::attach_when_up(ctx().bb, "fbctl", never, AttachRole::operator_tool);
+  if (!r)
+    fail(r.error());
+  g_bb.emplace(std::move(*r));
+  std::fprintf(stderr, "fbctl: fbd of '%s' is back\n", ctx().bb.c_str());
 }
 
 void surviving_fbd(const std::function<void()> &monitor) {

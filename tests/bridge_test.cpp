@@ -165,6 +165,36 @@ TEST(Bridge, KillAndRestartResyncs) {
   EXPECT_TRUE(eventually([&] { return str(bb, "Mode/state") == "three"; }, 15s)) << pb->log();
 }
 
+// [daily-use] 7: fb-bridge outlives an fbd restart: it says so, waits, and bridges the next fbd of
+// the name (a new origin: that blackboard's seqs start again), so a PC sees its new values.
+TEST(Bridge, OutlivesAnFbdRestart) {
+  const std::string name = unique_name("bb");
+  auto a = std::make_unique<Fbd>(std::vector<std::string>{}, name);
+  ASSERT_TRUE(a->ready());
+  ASSERT_TRUE(a->attach("robot").set("Head/pan", 0.25));
+  BridgeProc pa(name, {"--publish", "Head/*"});
+  auto r = fbctl_remote(name, {"get", "Head/pan"});
+  ASSERT_EQ(r.rc, 0) << r.err << pa.log();
+  a.reset(); // SIGTERM: fbd ends and removes its segment
+  ASSERT_TRUE(eventually([&] {
+    return pa.log().find("waiting for an fbd of '" + name + "'") != std::string::npos;
+  })) << pa.log();
+  a = std::make_unique<Fbd>(std::vector<std::string>{}, name);
+  ASSERT_TRUE(a->ready());
+  auto ba = a->attach("robot");
+  ASSERT_TRUE(eventually([&] { return pa.log().find("is back") != std::string::npos; }, 5s))
+      << pa.log();
+  ASSERT_TRUE(ba.set("Head/pan", 0.75));
+  EXPECT_TRUE(eventually(
+      [&] {
+        auto g = fbctl_remote(name, {"get", "Head/pan"});
+        return g.rc == 0 && g.out == "0.75\n";
+      },
+      20s))
+      << pa.log();
+  EXPECT_GT(pa.pid(), 0) << "still the same bridge process";
+}
+
 // fbctl --remote: reads with no shared memory, writes and commands where allowed.
 TEST(Bridge, FbctlRemote) {
   Fbd a;

@@ -437,12 +437,26 @@ TEST(FbWeb, BadInvocationsAreOneLineWithTheirExitCode) {
   EXPECT_NE(r.err.find("cannot listen on 127.0.0.1:" + std::to_string(first.port)),
             std::string::npos)
       << r.err;
-  // fbd dies under it: one line, exit 4.
+  // fbd dies under it: one line, and it waits for the next fbd of the name ([daily-use] 7) on
+  // the same port, where the page (which retries) finds it again; a signal still ends it.
+  const std::string name = fbd.name();
   ASSERT_EQ(fbd.stop(SIGKILL) != 0, true);
-  EXPECT_EQ(exit_code(first.c.wait(std::chrono::milliseconds(10000))), 4) << first.err();
-  EXPECT_NE(first.err().find("is gone"), std::string::npos) << first.err();
   for (const char *tail : {"", ".lock"}) // a killed fbd's segment stays (by design): not ours
-    unlink(("/dev/shm/fb." + fbd.name() + tail).c_str());
+    unlink(("/dev/shm/fb." + name + tail).c_str());
+  EXPECT_TRUE(eventually([&] {
+    return first.err().find("waiting for an fbd of '" + name + "'") != std::string::npos;
+  })) << first.err();
+  EXPECT_NE(first.err().find("is gone"), std::string::npos) << first.err();
+  Fbd again({}, name);
+  ASSERT_TRUE(again.ready());
+  EXPECT_TRUE(eventually([&] { return first.err().find("is back") != std::string::npos; },
+                         std::chrono::seconds(5)))
+      << first.err();
+  EXPECT_TRUE(
+      eventually([&] { return http_get(first.port, "GET /").rfind("HTTP/1.1 200", 0) == 0; },
+                 std::chrono::seconds(5)))
+      << "the page on the same port: " << first.err();
+  EXPECT_EQ(exit_code(first.c.stop(SIGTERM)), 0) << first.err();
 }
 
 TEST(Fbctl, WebRunsFbWebOnItsBlackboard) {

@@ -115,22 +115,35 @@ int main(int argc, char **argv) {
   if (app.count("--ros2") && o.ros2.empty())
     o.ros2 = {"*"};
   o.cfg.ros2 = !o.ros2.empty();
-  auto net = CycloneTransport::open(o.dds, o.cfg.bb_name, o.ros2, !o.cfg.subscribe.empty());
-  if (!net) {
-    std::fprintf(stderr, "fb-bridge: %s\n", net.message().c_str());
-    return 1;
-  }
   std::string allow;
   for (auto &a : o.cfg.allow)
     allow += " " + a;
-  std::fprintf(
-      stderr,
-      "fb-bridge: blackboard '%s' on DDS domain %u%s; publish%s; subscribe%s; allow-write%s\n",
-      o.cfg.bb_name.c_str(), o.dds.domain, o.dds.loopback ? " (loopback)" : "",
-      listed(o.cfg.publish).c_str(), listed(o.cfg.subscribe).c_str(),
-      allow.empty() ? " (none)" : allow.c_str());
-  Bridge br(o.cfg, std::move(*bb), **net, dds::origin_id(o.cfg.bb_name));
-  int rc = br.run(g_stop);
-  net->reset(); // the participant goes first: no listener can run on the bridge after this
-  return rc;
+  // fbd gone (4): the bridge again on the next fbd of the name, until a signal. Each run its own
+  // origin: the new blackboard's seqs start again at 1, which peers would take for resends.
+  for (int run = 0;; ++run) {
+    auto net = CycloneTransport::open(o.dds, o.cfg.bb_name, o.ros2, !o.cfg.subscribe.empty());
+    if (!net) {
+      std::fprintf(stderr, "fb-bridge: %s\n", net.message().c_str());
+      return 1;
+    }
+    std::fprintf(
+        stderr,
+        "fb-bridge: blackboard '%s' on DDS domain %u%s; publish%s; subscribe%s; allow-write%s\n",
+        o.cfg.bb_name.c_str(), o.dds.domain, o.dds.loopback ? " (loopback)" : "",
+        listed(o.cfg.publish).c_str(), listed(o.cfg.subscribe).c_str(),
+        allow.empty() ? " (none)" : allow.c_str());
+    std::string origin = dds::origin_id(o.cfg.bb_name);
+    if (run)
+      origin = origin.substr(0, 56) + "~" + std::to_string(run);
+    Bridge br(o.cfg, std::move(*bb), **net, origin);
+    int rc = br.run(g_stop);
+    net->reset(); // the participant goes first: no listener can run on the bridge after this
+    if (rc != 4 || g_stop)
+      return rc;
+    std::fprintf(stderr, "fb-bridge: waiting for an fbd of '%s' to come back\n",
+                 o.cfg.bb_name.c_str());
+    if (bb = Blackboard::attach_when_up(o.cfg.bb_name, "fb-bridge", g_stop); !bb)
+      return g_stop ? 0 : 4;
+    std::fprintf(stderr, "fb-bridge: fbd of '%s' is back\n", o.cfg.bb_name.c_str());
+  }
 }

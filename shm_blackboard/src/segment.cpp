@@ -1,4 +1,5 @@
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include <sstream>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <thread>
 #include <unistd.h>
 
 #include "shared.hpp"
@@ -457,6 +459,19 @@ namespace fb {
 std::string Blackboard::default_name() {
   const char *e = std::getenv("FB_BLACKBOARD");
   return (e && *e) ? e : "default";
+}
+
+Result<Blackboard> Blackboard::attach_when_up(std::string_view name, std::string_view process_name,
+                                              const std::atomic<bool> &stop, AttachRole role) {
+  for (;;) {
+    auto r = attach(name, process_name, role);
+    if (r || r.code() != Errc::no_daemon)
+      return r;
+    if (stop.load())
+      return Error{Errc::timeout, "stopped before an fbd served '" + std::string(name) + "'"};
+    // A name nobody serves has no event to wait on: polled, ten times a second.
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
 }
 
 Result<Blackboard> Blackboard::attach(std::string_view name, std::string_view process_name,

@@ -72,6 +72,7 @@ public:
         ws_(handlers()) {}
 
   int run(const std::atomic<bool> &stop);
+  int port(Endpoint e) const { return ws_.port(e); }
 
 private:
   struct Client : Out {
@@ -369,13 +370,31 @@ int Server::run(const std::atomic<bool> &stop) {
 
 } // namespace
 
-int run(const Config &c, const std::atomic<bool> &stop) {
+int run(const Config &first, const std::atomic<bool> &stop) {
+  Config c = first;
   auto bb = Blackboard::attach(c.bb_name, "fb-web");
   if (!bb) {
     std::fprintf(stderr, "fb-web: %s\n", bb.message().c_str());
     return kGone;
   }
-  return Server(c, std::move(*bb)).run(stop);
+  // fbd gone: the same page and Foxglove ports on the next fbd of the name (the page and
+  // Foxglove reconnect by themselves), until a signal.
+  for (;;) {
+    {
+      Server s(c, std::move(*bb));
+      int rc = s.run(stop);
+      if (rc != kGone || stop)
+        return rc;
+      c.port = s.port(Endpoint::page);
+      if (c.foxglove_port >= 0)
+        c.foxglove_port = s.port(Endpoint::foxglove);
+    }
+    std::fprintf(stderr, "fb-web: waiting for an fbd of '%s' to come back\n", c.bb_name.c_str());
+    bb = Blackboard::attach_when_up(c.bb_name, "fb-web", stop);
+    if (!bb)
+      return stop ? 0 : kGone;
+    std::fprintf(stderr, "fb-web: fbd of '%s' is back\n", c.bb_name.c_str());
+  }
 }
 
 } // namespace fb::web

@@ -11,6 +11,7 @@
 // Thread-safe: one Blackboard may be used from many threads. Do not use it across fork().
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -91,6 +92,11 @@ public:
   // process holds at most fbd's --max-attach-per-process attachments (Errc::full past it).
   static Result<Blackboard> attach(std::string_view name = {}, std::string_view process_name = {},
                                    AttachRole role = AttachRole::process);
+  // attach() tried every 100 ms until an fbd serves the name (a monitor waiting out an fbd
+  // restart), or until stop is set (Errc::timeout). Any error but no_daemon ends it at once.
+  static Result<Blackboard> attach_when_up(std::string_view name, std::string_view process_name,
+                                           const std::atomic<bool> &stop,
+                                           AttachRole role = AttachRole::process);
   // $FB_BLACKBOARD, else "default".
   static std::string default_name();
 
