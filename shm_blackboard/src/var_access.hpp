@@ -160,6 +160,20 @@ inline std::size_t payload_words(Type t, std::uint16_t len) {
   }
 }
 
+// Buffer b's words into out (out[0..1] header, out[2..] payload), then an acquire fence: the
+// caller re-reads the control word to know whether they are whole.
+inline void copy_buffer(const VarSlot &v, Type t, std::uint64_t b, std::uint64_t *out) {
+  out[0] = load_word(value_word(v, b, 0));
+  out[1] = load_word(value_word(v, b, 1));
+  std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
+  const std::uint64_t *rest = v.rest[b & 1];
+  if (n)
+    out[2] = load_word(v.word0[b & 1]);
+  for (std::size_t i = 1; i < n; ++i)
+    out[2 + i] = load_word(rest[i - 1]);
+  std::atomic_thread_fence(std::memory_order_acquire);
+}
+
 // Copies the last complete value of v: out[0..1] header words, out[2..] payload. Returns its seq
 // (0: never written). Lock-free: retries only if a writer lapped us onto our own buffer.
 inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
@@ -168,16 +182,7 @@ inline std::uint64_t read_words(const VarSlot &v, Type t, std::uint64_t *out) {
     std::uint64_t seq = ctrl_seq(c);
     if (seq == 0)
       return 0;
-    const std::uint64_t b = seq;
-    out[0] = load_word(value_word(v, b, 0));
-    out[1] = load_word(value_word(v, b, 1));
-    std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
-    const std::uint64_t *rest = v.rest[b & 1];
-    if (n)
-      out[2] = load_word(v.word0[b & 1]);
-    for (std::size_t i = 1; i < n; ++i)
-      out[2 + i] = load_word(rest[i - 1]);
-    std::atomic_thread_fence(std::memory_order_acquire);
+    copy_buffer(v, t, seq, out);
     std::uint64_t c2 = v.ctrl.load(std::memory_order_relaxed);
     std::uint64_t s2 = ctrl_seq(c2);
     // Same seq: any writer is on the other buffer. seq+1 with no owner: the next write went to
@@ -197,16 +202,7 @@ inline std::uint64_t read_words_before(const VarSlot &v, Type t, std::uint64_t *
   std::uint64_t seq = ctrl_seq(c);
   if (seq < 2 || ctrl_owner(c) != 0)
     return 0;
-  const std::uint64_t b = seq - 1;
-  out[0] = load_word(value_word(v, b, 0));
-  out[1] = load_word(value_word(v, b, 1));
-  std::size_t n = payload_words(t, std::uint16_t(out[1] & 0xffff));
-  const std::uint64_t *rest = v.rest[b & 1];
-  if (n)
-    out[2] = load_word(v.word0[b & 1]);
-  for (std::size_t i = 1; i < n; ++i)
-    out[2 + i] = load_word(rest[i - 1]);
-  std::atomic_thread_fence(std::memory_order_acquire);
+  copy_buffer(v, t, seq - 1, out);
   return v.ctrl.load(std::memory_order_relaxed) == c ? seq - 1 : 0;
 }
 
