@@ -368,7 +368,9 @@ Places default_places(const std::string &bin_dir, const std::string &run) {
 }
 
 Result<Config> parse_launch(std::string_view text, const std::string &file, Places places) {
-  if (places.share.empty() || places.run_dir.empty()) {
+  // The defaults cost a readlink and the environment: only for a file that substitutes at all
+  // (every parse of the fuzzer, and most launch files, does not).
+  if ((places.share.empty() || places.run_dir.empty()) && text.find("${") != text.npos) {
     Places d = default_places(fb::self_dir(), std::filesystem::path(file).stem().string());
     if (places.share.empty())
       places.share = d.share;
