@@ -1,6 +1,6 @@
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_executable(fbctl fbctl.cpp fbctl_cli.cpp fbctl_common.cpp local_target.cpp local_variables.cpp
+add_executable(fbctl fbctl.cpp fbctl_cli.cpp fbctl_common.cpp local_target.cpp local_variables.cpp local_log.cpp
                      local_components.cpp snapshot.cpp)
 # fb_component for the step order's one derivation (fb/step_order.hpp): fbctl order.
 target_link_libraries(fbctl PRIVATE fb_blackboard fb_json fb_component CLI11::CLI11)

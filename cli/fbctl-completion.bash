@@ -3,7 +3,7 @@ _fbctl() {
   local cur prev verbs bb=()
   cur="${COMP_WORDS[COMP_CWORD]}"
   prev="${COMP_WORDS[COMP_CWORD-1]}"
-  verbs="ls get set rm watch hz wait ps tree order info activate deactivate modulate connect disconnect links dump load daemon record replay web"
+  verbs="ls get set rm watch hz wait ps tree order info activate deactivate modulate connect disconnect links dump load daemon log record replay web"
   local i verb=""
   for ((i = 1; i < COMP_CWORD; i++)); do
     case "${COMP_WORDS[i]}" in
@@ -19,7 +19,7 @@ _fbctl() {
     return
   fi
   case "$verb" in
-    info|activate|deactivate|modulate)
+    info|activate|deactivate|modulate|log)
       COMPREPLY=($(compgen -W "$(fbctl "${bb[@]}" ps --json 2>/dev/null | grep -o '"name": "[^"]*"' | cut -d'"' -f4)" -- "$cur")) ;;
     get|set|rm|watch|hz|wait|connect|disconnect|ls|dump)
       COMPREPLY=($(compgen -W "$(fbctl "${bb[@]}" ls --json 2>/dev/null | grep -o '"name": "[^"]*"' | cut -d'"' -f4)" -- "$cur")) ;;

@@ -5,6 +5,8 @@
 // targets: target.hpp.
 #include "fbctl_cli.hpp"
 
+#include "fb/logging.hpp"
+
 // NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
 int main(int argc, char **argv) {
   CLI::App app{"fbctl: see and steer a running followball system.\n"
@@ -12,6 +14,7 @@ int main(int argc, char **argv) {
                "daemon, 5 timeout."};
   fb::cli::Args args;
   fb::cli::add_commands(app, args);
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

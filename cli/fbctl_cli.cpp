@@ -100,6 +100,12 @@ void add_board_commands(CLI::App &app, Args &a) {
   auto *lod = app.add_subcommand("load", "load a dump: all or nothing");
   lod->add_option("FILE", a.file)->required();
   json_flag(app.add_subcommand("daemon", "the blackboard: capacity, use, pools, clock, uptime"));
+  auto *log = app.add_subcommand("log", "the log lines of every process (oldest first)");
+  log->add_option("NAME", a.one, "only these writers (a glob, e.g. 'Ball*')");
+  log->add_flag("-f,--follow", a.follow, "wait for new lines (across fbd restarts)");
+  log->add_option("--level", a.level, "the least level shown: debug, info, warn, error, fatal");
+  log->add_option("--count", a.count, "stop after this many lines");
+  json_flag(log);
   // ros2 bag's verbs under the one tool: fb-record and fb-replay on this blackboard, all their
   // options passed on (fbctl record --help is theirs); and the live monitor, fb-web.
   for (auto [verb, what] :
@@ -142,6 +148,7 @@ void dispatch(Target &t, const std::string &verb, const Args &a) {
       {"dump", [](Target &t, const Args &a) { t.dump(a.glob); }},
       {"load", [](Target &t, const Args &a) { t.load(a.file); }},
       {"daemon", [](Target &t, const Args &) { t.daemon(); }},
+      {"log", [](Target &t, const Args &a) { t.log(a.one, a.level, a.follow, a.count); }},
   };
   verbs.at(verb)(t, a);
 }

@@ -11,9 +11,9 @@ namespace fb::cli {
 
 // What the command line said, filled by CLI11 while it parses.
 struct Args {
-  std::string glob, type, until, out, src, dst, file, comp, value, one;
+  std::string glob, type, until, out, src, dst, file, comp, value, one, level;
   std::vector<std::string> names, kvs;
-  bool lng = false, watch = false, force = false, declare = false;
+  bool lng = false, watch = false, force = false, declare = false, follow = false;
   double hz = 0, timeout = 0, freq = 0, period = 0, gain = 1, offset = 0, duration = 0;
   int count = 0, window = 100;
   CLI::Option *freq_opt = nullptr, *period_opt = nullptr; // given at all? (0 is refused)

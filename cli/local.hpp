@@ -38,5 +38,7 @@ void cmd_info(const std::string &name);
 // PARAM=VALUE settings typed by the component's contract; freq 0 keeps the frequency.
 Settings parse_settings(const std::string &comp, const std::vector<std::string> &kvs, double freq);
 void cmd_daemon();
+// The log's lines from NAME (a glob; empty: all) at level or above; count 0: no limit.
+void cmd_log(const std::string &name, const std::string &level, bool follow, int count);
 
 } // namespace fb::cli

@@ -64,6 +64,9 @@ public:
   void dump(const std::string &glob) override { cmd_dump(glob); }
   void load(const std::string &file) override { cmd_load(file); }
   void daemon() override { cmd_daemon(); }
+  void log(const std::string &name, const std::string &level, bool follow, int count) override {
+    cmd_log(name, level, follow, count);
+  }
 };
 
 } // namespace

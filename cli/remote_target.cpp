@@ -219,6 +219,7 @@ public:
   void dump(const std::string &) override { unavailable("dump"); }
   void load(const std::string &) override { unavailable("load"); }
   void daemon() override { unavailable("daemon"); }
+  void log(const std::string &, const std::string &, bool, int) override { unavailable("log"); }
 };
 
 } // namespace

@@ -43,6 +43,8 @@ public:
   virtual void dump(const std::string &glob) = 0;
   virtual void load(const std::string &file) = 0;
   virtual void daemon() = 0;
+  // The blackboard's log (fb/log.hpp): NAME a glob of writers, level the least shown.
+  virtual void log(const std::string &name, const std::string &level, bool follow, int count) = 0;
 };
 
 // On ctx().bb's shared memory (attached on first use).

@@ -1,7 +1,7 @@
 # The installed SDK (cmake --install BUILD --prefix P): the programs, the headers and the static
 # libraries of the blackboard, the component runtime and the robot's I/O contract, a CMake
-# package (find_package(followball CONFIG): followball::blackboard, followball::component,
-# followball::nao_io) and followball.pc for pkg-config. This folder exists for that role alone.
+# package (find_package(followball CONFIG): followball::blackboard, followball::log,
+# followball::component, followball::nao_io) and followball.pc for pkg-config. This folder exists for that role alone.
 #
 # Static libraries: a component is one executable that runs on the robot by itself (nothing to
 # install beside it), and the library makes no ABI promise yet.
@@ -15,7 +15,7 @@ foreach(p ${fb_programs})
   endif()
 endforeach()
 
-install(TARGETS fb_blackboard fb_component fb_nao_io EXPORT followballTargets
+install(TARGETS fb_blackboard fb_log fb_component fb_nao_io EXPORT followballTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The user SDK's headers, named one by one (as Cyclone lists its public headers): what a component
 # or a tool needs. fbd's (daemon.hpp), the kernel probe's (kernel.hpp), the tools' usage line
@@ -23,13 +23,14 @@ install(TARGETS fb_blackboard fb_component fb_nao_io EXPORT followballTargets
 # (runtime_protocol.hpp), the privileged operations (privileged.hpp: the clock's driver, replica
 # and forced writes) and the frame conversions (frame.hpp, whose OpenCV library is not installed)
 # stay in the tree. tests/helpers/sdk_template_test.sh checks the installed list is exactly this one.
-set(fb_sdk_core activation.hpp blackboard.hpp blob.hpp follower.hpp os.hpp result.hpp
+set(fb_sdk_core activation.hpp blackboard.hpp blob.hpp follower.hpp log.hpp os.hpp result.hpp
                 subscription.hpp types.hpp waitset.hpp)
 set(fb_sdk_nao actuators.hpp camera.hpp io.hpp joints.hpp nao_v6.hpp)
 list(TRANSFORM fb_sdk_core PREPEND ${CMAKE_SOURCE_DIR}/shm_blackboard/include/fb/)
 list(TRANSFORM fb_sdk_nao PREPEND ${CMAKE_SOURCE_DIR}/nao_io/include/fb/nao/)
 install(FILES ${fb_sdk_core} ${CMAKE_SOURCE_DIR}/components/runtime/include/fb/component.hpp
               ${CMAKE_SOURCE_DIR}/components/runtime/include/fb/typed_record.hpp
+              ${CMAKE_SOURCE_DIR}/shm_blackboard/log/include/fb/logging.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fb)
 install(FILES ${fb_sdk_nao} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fb/nao)
 install(EXPORT followballTargets NAMESPACE followball::

@@ -10,7 +10,7 @@ target_include_directories(fb_component PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
 find_package(nlohmann_json REQUIRED)
 # The codec's header-only part (a parameter's JSON), from the build tree: not installed.
 target_include_directories(fb_component PRIVATE ${CMAKE_SOURCE_DIR}/shm_blackboard/codec/include)
-target_link_libraries(fb_component PUBLIC fb_blackboard PRIVATE $<BUILD_INTERFACE:CLI11::CLI11>
+target_link_libraries(fb_component PUBLIC fb_blackboard fb_log PRIVATE $<BUILD_INTERFACE:CLI11::CLI11>
                                                           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 set_target_properties(fb_component PROPERTIES EXPORT_NAME component POSITION_INDEPENDENT_CODE ON)
 
@@ -20,7 +20,7 @@ target_include_directories(fb_launch_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lau
 target_link_libraries(fb_launch_file PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
 target_compile_definitions(fb_launch_file PRIVATE FB_SHARE_FROM_BIN="${FB_SHARE_FROM_BIN}")
 add_library(fb_launcher STATIC launch/launcher.cpp launch/reaper.cpp)
-target_link_libraries(fb_launcher PUBLIC fb_launch_file fb_blackboard PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(fb_launcher PUBLIC fb_launch_file fb_blackboard fb_log PRIVATE nlohmann_json::nlohmann_json)
 add_executable(fb-launch launch/fb_launch.cpp)
 target_link_libraries(fb-launch PRIVATE fb_launcher CLI11::CLI11)
 
@@ -55,6 +55,6 @@ if(FB_BUILD_SIM) # fb-eval runs fb-sim, and reads its scenario files for the ora
   target_include_directories(fb_eval PUBLIC eval)
   target_link_libraries(fb_eval PUBLIC fb_blackboard fb_sim_scenario fb_nao_io fb_launch_file ${OpenCV_LIBS})
   add_executable(fb-eval eval/fb_eval.cpp)
-  target_link_libraries(fb-eval PRIVATE fb_eval CLI11::CLI11)
+  target_link_libraries(fb-eval PRIVATE fb_eval fb_log CLI11::CLI11)
   add_dependencies(fb-eval fb-judge fb-launch)
 endif()

@@ -1,5 +1,5 @@
 add_executable(fbd fbd.cpp)
-target_link_libraries(fbd PRIVATE fb_blackboard CLI11::CLI11)
+target_link_libraries(fbd PRIVATE fb_blackboard fb_log CLI11::CLI11)
 
 if(NOT FB_BUILD_BRIDGE)
   return()
@@ -58,4 +58,4 @@ idlc_generate(TARGET fb_ros2_idl FILES ${FB_ROS2_IDL} DEFAULT_EXTENSIBILITY fina
 add_library(fb_bridge_cyclone STATIC bridge/cyclone_transport.cpp bridge/ros2.cpp)
 target_link_libraries(fb_bridge_cyclone PUBLIC fb_bridge fb_dds fb_ros2_idl)
 add_executable(fb-bridge bridge/fb_bridge.cpp)
-target_link_libraries(fb-bridge PRIVATE fb_bridge_cyclone CLI11::CLI11)
+target_link_libraries(fb-bridge PRIVATE fb_bridge_cyclone fb_log CLI11::CLI11)

@@ -5,6 +5,7 @@
 
 #include "fb/blackboard.hpp"
 #include "fb/daemon.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 
 // NOLINTNEXTLINE(bugprone-exception-escape): only a bug throws here; terminate reports it.
@@ -32,11 +33,13 @@ int main(int argc, char **argv) {
   app.add_option("--mode", o.mode, "segment permissions, octal")->capture_default_str();
   app.add_option("--clock", clock, "blackboard clock: wall or external (driven by a simulator)")
       ->check(CLI::IsMember({"wall", "external"}));
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
     return fb::usage_error(app, e, "fbd");
   }
   o.external_clock = clock == "external";
+  o.log_level = fb::log::level();
   return fb::run_daemon(o);
 }

@@ -17,7 +17,7 @@ add_library(fb_video_session STATIC video/video_session.cpp)
 target_include_directories(fb_video_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/video)
 target_link_libraries(fb_video_session PUBLIC fb_nao_frame fb_blackboard)
 add_executable(fb-video video/fb_video.cpp)
-target_link_libraries(fb-video PRIVATE fb_video_session CLI11::CLI11)
+target_link_libraries(fb-video PRIVATE fb_video_session fb_log CLI11::CLI11)
 
 # fb_lola: LoLA's packet layer (fb/nao/lola.hpp): MessagePack through msgpack-c (header-only,
 # libmsgpack-cxx-dev), no Boost.
@@ -31,7 +31,7 @@ add_library(fb_lola_backend STATIC lola/backend.cpp lola/client.cpp)
 target_include_directories(fb_lola_backend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lola)
 target_link_libraries(fb_lola_backend PUBLIC fb_lola fb_blackboard)
 add_executable(fb-lola lola/fb_lola.cpp)
-target_link_libraries(fb-lola PRIVATE fb_lola_backend CLI11::CLI11)
+target_link_libraries(fb-lola PRIVATE fb_lola_backend fb_log CLI11::CLI11)
 
 # fb-camera: the robot's cameras through V4L2 (camera/: the sources, the backend, a thin main).
 add_library(fb_camera_backend STATIC camera/camera_backend.cpp camera/v4l2_source.cpp
@@ -39,4 +39,4 @@ add_library(fb_camera_backend STATIC camera/camera_backend.cpp camera/v4l2_sourc
 target_include_directories(fb_camera_backend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/camera)
 target_link_libraries(fb_camera_backend PUBLIC fb_nao_frame fb_blackboard)
 add_executable(fb-camera camera/fb_camera.cpp)
-target_link_libraries(fb-camera PRIVATE fb_camera_backend CLI11::CLI11)
+target_link_libraries(fb-camera PRIVATE fb_camera_backend fb_log CLI11::CLI11)

@@ -14,6 +14,6 @@ add_library(fb_record STATIC src/recorder.cpp src/messages.cpp src/info.cpp src/
 target_link_libraries(fb_record PUBLIC fb_mcap fb_blackboard PRIVATE fb_json fb_nao_frame ${OpenCV_LIBS}
                                                                    nlohmann_json::nlohmann_json)
 add_executable(fb-record fb_record.cpp record_cli.cpp)
-target_link_libraries(fb-record PRIVATE fb_record CLI11::CLI11)
+target_link_libraries(fb-record PRIVATE fb_record fb_log CLI11::CLI11)
 add_executable(fb-replay fb_replay.cpp)
-target_link_libraries(fb-replay PRIVATE fb_record CLI11::CLI11)
+target_link_libraries(fb-replay PRIVATE fb_record fb_log CLI11::CLI11)

@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 #include "record_cli.hpp"
 
@@ -26,6 +27,7 @@ int main(int argc, char **argv) {
   record::cli::Args a;
   a.rec.blackboard = Blackboard::default_name();
   record::cli::add_options(app, a);
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

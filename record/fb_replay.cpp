@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/record.hpp"
 #include "fb/usage.hpp"
 
@@ -42,6 +43,7 @@ int main(int argc, char **argv) {
   record::ReplayOptions o;
   o.blackboard = Blackboard::default_name();
   add_options(app, o);
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

@@ -8,7 +8,7 @@ FB_BUILD_PACKAGES=(build-essential cmake ninja-build pkg-config
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev cyclonedds-dev cyclonedds-tools
   libopencv-dev libeigen3-dev libsimbody-dev python3 libzstd-dev liblz4-dev zlib1g-dev
   libwebsocketpp-dev libasio-dev pybind11-dev python3-dev python3-numpy libssl-dev
-  libmsgpack-cxx-dev)
+  libmsgpack-cxx-dev libfmt-dev)
 FB_TEST_PACKAGES=(libgtest-dev iceoryx libiceoryx-posh-dev gnuplot-nox
   fastddsgen libfastrtps-dev clang libclang-rt-14-dev clang-format clang-tidy universal-ctags
   nodejs chromium python3-pytest python3-opencv

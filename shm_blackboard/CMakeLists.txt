@@ -1,7 +1,7 @@
 add_library(fb_blackboard
   src/futex.cpp src/segment.cpp src/types.cpp src/blackboard.cpp src/var_access.cpp
   src/blob.cpp src/subscription.cpp src/reclaim.cpp src/activation.cpp src/registration.cpp src/waitset.cpp src/liveness.cpp src/kernel.cpp
-  src/daemon.cpp src/encoded_image.cpp src/follower.cpp src/os.cpp)
+  src/daemon.cpp src/encoded_image.cpp src/follower.cpp src/os.cpp src/log_ring.cpp)
 add_library(fb::blackboard ALIAS fb_blackboard)
 target_include_directories(fb_blackboard PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -28,3 +28,12 @@ find_package(nlohmann_json REQUIRED)
 add_library(fb_json STATIC codec/json.cpp)
 target_include_directories(fb_json PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/codec/include)
 target_link_libraries(fb_json PUBLIC fb_blackboard nlohmann_json::nlohmann_json)
+
+# fb_log (log/): logging for components and tools (levels, fmt formatting, the rate limit; stderr
+# and the blackboard's log ring). Beside the core, not in it: the core links no package.
+find_package(fmt REQUIRED)
+add_library(fb_log STATIC log/logging.cpp)
+target_include_directories(fb_log PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/log/include>
+                                         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(fb_log PUBLIC fb_blackboard fmt::fmt)
+set_target_properties(fb_log PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME log)

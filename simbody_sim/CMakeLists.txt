@@ -26,4 +26,4 @@ add_library(fb_sim_session STATIC session.cpp robot.cpp lola_server.cpp trajecto
 target_link_libraries(fb_sim_session PUBLIC fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame
                                             fb_lola fb_blackboard PRIVATE PkgConfig::ZLIB)
 add_executable(fb-sim fb_sim.cpp)
-target_link_libraries(fb-sim PRIVATE fb_sim_session CLI11::CLI11)
+target_link_libraries(fb-sim PRIVATE fb_sim_session fb_log CLI11::CLI11)

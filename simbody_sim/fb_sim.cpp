@@ -13,6 +13,7 @@
 #include <csignal>
 
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 #include "session.hpp"
 
@@ -58,6 +59,7 @@ int main(int argc, char **argv) {
                  "with --until: stop once VAR=VALUE has held this many seconds without a break "
                  "(sim/until_at: [time, ball distance, bearing] when it began)")
       ->check(CLI::Range(0.0, 3600.0));
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

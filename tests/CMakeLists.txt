@@ -38,7 +38,7 @@ function(fb_test name)
   # integration tests of in-process concurrency, run again under ThreadSanitizer. (One label per
   # test: gtest_discover_tests cannot pass a list of labels.)
   set(label integration)
-  if(name STREQUAL "concurrency_test" OR name STREQUAL "blackboard_test" OR name STREQUAL "follower_test")
+  if(name MATCHES "^(concurrency|blackboard|follower|log)_test$")
     set(label tsan)
   elseif(name MATCHES "^(fbsim|followball|walk_session|lola_session|link)_test$")
     set(label sim)
@@ -54,6 +54,7 @@ fb_test(daemon_test)
 fb_test(concurrency_test)
 fb_test(follower_test)
 fb_test(os_test)
+fb_test(log_test fb_log)
 # The kernel fallbacks (fb/kernel.hpp), forced: the same suites again as on a Nao's 4.4 kernel
 # (no futex_waitv, no pidfd_open); fbd and every child they start inherit the variable.
 foreach(t blackboard_test subscription_test crash_test daemon_test)

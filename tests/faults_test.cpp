@@ -119,8 +119,8 @@ TEST(Faults, KillingFbdEndsEveryWaiterWithStatus4AndOneLine) {
     })) << w.ps[i]->err();
     EXPECT_EQ(w.ps[i]->exit_within(0ms), -1) << "a monitor waits: " << w.ps[i]->err();
   }
-  EXPECT_NE(w.ps[0]->err().find("fb-stub-component: blackboard"), std::string::npos)
-      << "the component names itself: " << w.ps[0]->err();
+  EXPECT_NE(w.ps[0]->err().find(" ERROR C: blackboard"), std::string::npos)
+      << "the component names itself, at level error: " << w.ps[0]->err();
 }
 
 TEST(Faults, SigtermToFbdWakesEveryKindOfWaiter) {

@@ -4,8 +4,10 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "fb/activation.hpp"
+#include "fb/log.hpp"
 
 using json = nlohmann::json;
 using namespace fb;
@@ -387,6 +389,54 @@ TEST_F(Fbctl, DaemonAndImageOut) {
   unlink(png.c_str());
   ASSERT_TRUE(bb.set("Not/image", 1.0));
   EXPECT_EQ(ctl({"get", "Not/image", "--out", png}).rc, 1);
+}
+
+// fbctl log: every process's lines with their level and writer (a component's runtime, a
+// component's own at debug where its FB_LOG_LEVEL lets them through, fbd's), filtered by writer
+// and level, as JSON, followed until --count; a bad level is one line and exit 1.
+TEST_F(Fbctl, LogShowsEachProcesssLinesAndFiltersThem) {
+  procs.push_back(std::make_unique<Proc>(
+      fb::spawn({bin("fb-stub-component"), "-b", fbd.name(), "--name", "Chatty"},
+                {.env = {"FB_LOG_LEVEL=debug"}})));
+  start("Quiet"); // the default level, info: its steps are not logged
+  ASSERT_TRUE(eventually([&] { return component(bb, "Chatty").ok(); }));
+  for (const char *c : {"Chatty", "Quiet"}) {
+    ASSERT_EQ(ctl({"activate", c}).rc, 0);
+    ASSERT_TRUE(eventually([&] {
+      auto s = bb.get(std::string(c) + "/out/steps");
+      return s && std::get<std::int64_t>(s->value) >= 3;
+    }));
+  }
+  auto all = ctl({"log"});
+  ASSERT_EQ(all.rc, 0) << all.err;
+  for (const char *want : {"INFO  Chatty: active\n", "DEBUG Chatty: step 3\n",
+                           "INFO  Quiet: active\n", "INFO  fbd: attached: Quiet (pid "})
+    EXPECT_NE(all.out.find(want), std::string::npos) << want << " in\n" << all.out;
+  EXPECT_EQ(all.out.find("DEBUG Quiet:"), std::string::npos) << all.out;
+  auto some = ctl({"log", "Chat*", "--level", "info"});
+  EXPECT_NE(some.out.find("INFO  Chatty: active"), std::string::npos) << some.out;
+  EXPECT_EQ(some.out.find("DEBUG"), std::string::npos) << some.out;
+  EXPECT_EQ(some.out.find("Quiet"), std::string::npos) << some.out;
+  auto js = ctl({"log", "Quiet", "--json", "--count", "1"});
+  auto j = json::parse(js.out, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << js.out;
+  EXPECT_EQ(j["name"], "Quiet");
+  EXPECT_EQ(j["level"], "info");
+  EXPECT_EQ(j["text"], "active");
+  EXPECT_GT(j["wall_ns"].get<std::int64_t>(), 1'600'000'000'000'000'000);
+  auto bad = ctl({"log", "--level", "loud"});
+  EXPECT_EQ(bad.rc, 1);
+  EXPECT_EQ(bad.err, "fbctl: bad --level 'loud': expected debug, info, warn, error or fatal\n");
+  Out follow;
+  std::thread t([&] {
+    follow = ctl({"log", "--follow", "--count", "1", "--level", "warn", "Late"});
+  });
+  bb.log(LogLevel::info, "not this one", "Late");
+  bb.log(LogLevel::warn, "this one", "Late");
+  t.join();
+  EXPECT_EQ(follow.rc, 0) << follow.err;
+  EXPECT_NE(follow.out.find("WARN  Late: this one\n"), std::string::npos) << follow.out;
+  EXPECT_EQ(follow.out.find("not this one"), std::string::npos) << follow.out;
 }
 
 TEST(FbctlHelp, EveryLevelHasHelp) {

@@ -258,6 +258,14 @@ TEST(FbRecord, ALiveSimSessionReadsInTheReferenceReader) {
   const json &schemas = indexed["schemas"];
   EXPECT_EQ(schemas["Camera/image"]["schema"], "foxglove.CompressedImage");
   EXPECT_EQ(schemas["Camera/image"]["schemaEncoding"], "jsonschema");
+  // The blackboard's log as foxglove.Log: fbd's line for fb-sim's attachment, on the epoch clock.
+  EXPECT_EQ(schemas["fb/log"]["schema"], "foxglove.Log");
+  bool attached = false;
+  for (auto &l : indexed["logs"])
+    attached |= l["name"] == "fbd" && l["level"] == 2 &&
+                l["message"].get<std::string>().find("attached: fb-sim") != std::string::npos &&
+                l["timestamp"]["sec"].get<std::int64_t>() > 1'600'000'000;
+  EXPECT_TRUE(attached) << indexed["logs"];
   EXPECT_EQ(schemas["Camera/image"]["messageEncoding"], "json");
   EXPECT_EQ(schemas["sim/time_s"]["schema"], "fb.Float64");
   EXPECT_EQ(schemas["Walk/target"]["schema"], "fb.Vector");

@@ -110,6 +110,8 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   c.procs[2].restart = "on-crash", c.procs[2].max_restarts = 3, c.procs[2].restart_window_s = 9.5;
   c.procs[3].cpus = {0, 1}, c.procs[3].priority = 20;
   c.procs[0].required = true;
+  c.procs[0].log_level = "debug";
+  c.log_level = "warn";
   c.procs[4].remap = {{"HeadYaw", "nao2/HeadYaw"}, {"Turn", "Turn2"}}; // in key order, as TOML's
   launch::Spec sim;
   sim.name = "sim", sim.binary = "fb-sim", sim.component = false, sim.optional = true;
@@ -125,6 +127,7 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   EXPECT_EQ(back.pools, c.pools);
   EXPECT_EQ(back.clock, c.clock);
   EXPECT_EQ(back.roots, c.roots);
+  EXPECT_EQ(back.log_level, c.log_level);
   ASSERT_EQ(back.procs.size(), c.procs.size()) << text;
   for (std::size_t i = 0; i < c.procs.size(); ++i) {
     const auto &a = c.procs[i], &b = back.procs[i];
@@ -140,6 +143,7 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
     EXPECT_EQ(b.priority, a.priority);
     EXPECT_EQ(b.required, a.required);
     EXPECT_EQ(b.optional, a.optional);
+    EXPECT_EQ(b.log_level, a.log_level);
     EXPECT_EQ(b.remap, a.remap) << text;
     ASSERT_EQ(b.params.size(), a.params.size()) << a.name;
     for (auto &[k, v] : a.params) {
@@ -192,6 +196,22 @@ TEST(Remap, RenamesFirstPartsTheLongestRuleWinning) {
   ASSERT_FALSE(bad);
   EXPECT_EQ(bad.message().rfind("r.toml:4:", 0), 0u) << bad.message();
   EXPECT_NE(bad.message().find("component[0].remap.Head"), std::string::npos) << bad.message();
+}
+
+TEST(LaunchFile, ALogLevelIsANamedLevelAtTheTopOrInAnEntry) {
+  auto c = launch::parse_launch("log_level = \"WARNING\"\n[[component]]\nname = \"A\"\n"
+                                "binary = \"fb-head\"\nlog_level = \"debug\"\n",
+                                "l.toml");
+  ASSERT_TRUE(c) << c.message();
+  EXPECT_EQ(c->log_level, "warn") << "kept as its canonical name";
+  EXPECT_EQ(c->procs[0].log_level, "debug");
+  auto bad = launch::parse_launch("[[process]]\nname = \"p\"\nbinary = \"x\"\n"
+                                  "log_level = \"loud\"\n",
+                                  "l.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.message(), "l.toml:4: key 'process[0].log_level': expected debug, info, warn, "
+                           "error or fatal")
+      << bad.message();
 }
 
 TEST(LaunchFile, RefusesNanAndInfWhereANumberIsExpected) {

@@ -214,7 +214,7 @@ TEST(FbWeb, ThePageShowsTheLiveSessionAndSteersWhatAllowWriteNames) {
   std::string shot = std::string(FB_BUILD_DIR) + "/web_monitor.png", err;
   json r = node("web_check.mjs",
                 {web.url(), "--shot", shot, "--modulate", "Head:kp_pan=2.5", "--probe", "web/probe",
-                 "--seconds", "4"},
+                 "--seconds", "4", "--log", "FollowBall: active"},
                 &err);
   stop = true;
   probe.join();
@@ -229,6 +229,8 @@ TEST(FbWeb, ThePageShowsTheLiveSessionAndSteersWhatAllowWriteNames) {
   EXPECT_TRUE(r["overlay"]["seen"].get<bool>()) << r["percept_text"];
   EXPECT_GE(r["plot_points"].get<int>(), 5);
   EXPECT_EQ(r["page_errors"].size(), 0u) << r["page_errors"];
+  // The log console: a component's line, with its level and writer, from the blackboard's log.
+  EXPECT_NE(r.value("console", "").find("INFO  FollowBall: active"), std::string::npos) << r;
   EXPECT_TRUE(r["reply"]["ok"].get<bool>()) << r["reply"];
   EXPECT_EQ(fbctl_get(s.fbd.name(), "Head/param/kp_pan"), "2.5");
   // The statistics `fbctl ps` lacked in lockstep: CPU and the wall-clock jitter of the steps.
@@ -284,7 +286,7 @@ TEST(FbWeb, AFoxgloveClientGetsTheCameraAndAVariableAndSteersWhatIsAllowed) {
   std::string err;
   json f = node("foxglove_check.mjs",
                 {"ws://127.0.0.1:" + std::to_string(web.fox), "Camera/image", "BallPerception/x",
-                 "--publish", "Head/param/kp_tilt={\"value\":2.5}", "--publish",
+                 "fb/log", "--publish", "Head/param/kp_tilt={\"value\":2.5}", "--publish",
                  "FollowBall/param/stop_dist={\"value\":0.3}", "--statuses", "1", "--steer",
                  R"({"verb":"modulate","component":"Head","params":{"kp_pan":4}})"},
                 &err);
@@ -300,6 +302,13 @@ TEST(FbWeb, AFoxgloveClientGetsTheCameraAndAVariableAndSteersWhatIsAllowed) {
   EXPECT_EQ(x["schema"], "fb.Float64");
   EXPECT_TRUE(x["last"]["value"].is_number()) << x;
   EXPECT_EQ(x["last"]["writer"], "BallPerception");
+  // The blackboard's log as foxglove.Log (the kept lines on subscription: fbd's, the components').
+  auto &lg = f["topics"]["fb/log"];
+  EXPECT_GE(lg["count"].get<int>(), 3) << f.dump(1);
+  EXPECT_EQ(lg["schema"], "foxglove.Log");
+  EXPECT_TRUE(lg["last"]["level"].is_number_integer()) << lg;
+  EXPECT_TRUE(lg["last"]["message"].is_string()) << lg;
+  EXPECT_GT(lg["last"]["timestamp"]["sec"].get<std::int64_t>(), 1'600'000'000) << "epoch time";
   ASSERT_EQ(f["steer"].size(), 1u) << f.dump(1);
   EXPECT_TRUE(f["steer"][0]["ok"].get<bool>()) << f["steer"];
   EXPECT_NE(f["statuses"].dump().find("does not allow 'FollowBall/param/stop_dist'"),

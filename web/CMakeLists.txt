@@ -25,4 +25,4 @@ target_include_directories(fb_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(fb_web PUBLIC fb_blackboard PRIVATE fb_record fb_json
                                                           Threads::Threads)
 add_executable(fb-web fb_web.cpp)
-target_link_libraries(fb-web PRIVATE fb_web CLI11::CLI11)
+target_link_libraries(fb-web PRIVATE fb_web fb_log CLI11::CLI11)

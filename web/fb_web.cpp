@@ -4,6 +4,7 @@
 #include <csignal>
 
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 #include "fb/web.hpp"
 
@@ -38,6 +39,7 @@ int main(int argc, char **argv) {
   app.add_option("--token", c.token,
                  "steering needs ?token=T on the URL (default: none on loopback, a random one "
                  "printed at start when bound beyond it)");
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "eval.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 
 using namespace fb::eval;
@@ -21,7 +22,8 @@ int main(int argc, char **argv) {
   int random = 0;
   std::uint64_t seed = 1;
   std::vector<std::string> files;
-  std::string profile = "paper", json_out, png_out, trace;
+  std::string profile = "paper", json_out, png_out, trace, model;
+  bool lola = false;
   auto *ro = app.add_option("--random", random, "this many random scenarios of the profile")
                  ->check(CLI::Range(1, 100000));
   app.add_option("--profile", profile, "paper (the paper's setting, default) or hard")
@@ -31,18 +33,17 @@ int main(int argc, char **argv) {
   app.add_option("--json", json_out, "write the results here");
   app.add_option("--png", png_out, "write a time-to-ball histogram here");
   app.add_option("--trace", trace, "write each run's trajectory here: NAME.csv and NAME.png");
-  std::string model;
   app.add_option("--model", model,
                  "fb-sim's model of the Nao: planar (fast; the default unless a scenario says) or "
                  "nao (articulated: it stands, and walks once a walking engine drives its joints)")
       ->check(CLI::IsMember({"planar", "nao"}));
-  bool lola = false;
   app.add_flag("--lola", lola,
                "with the articulated Nao, its joints through LoLA's socket: fb-sim --lola serves "
                "it, fb-lola is the body's backend (the chain that runs on a Nao V6)");
   int jobs = 1;
   app.add_option("--jobs,-j", jobs, "runs at a time (each run is 7 processes in lockstep)")
       ->check(CLI::Range(1, 64));
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

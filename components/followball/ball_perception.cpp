@@ -13,6 +13,7 @@
 
 #include "ball_detector.hpp"
 #include "fb/component.hpp"
+#include "fb/logging.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
 #include "percepts.hpp"
@@ -35,7 +36,7 @@ public:
     // A header that lies about its bytes (a remote peer's, a buggy backend's) is not read at all.
     if (auto st = validate_image(h, v->data().size()); !st) {
       if (!warned_)
-        std::fprintf(stderr, "BallPerception: Camera/image: %s\n", st.message().c_str());
+        log::warn("Camera/image: {}", st.message());
       warned_ = true;
       return publish({}, v->seq(), t0);
     }

@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <unistd.h>
 
+#include "fb/logging.hpp"
 #include "fb/os.hpp"
 #include "fb/usage.hpp"
 #include "launch_file.hpp"
@@ -39,6 +40,7 @@ int main(int argc, char **argv) {
                "run on a blackboard a live fbd already serves; never deactivate what it did not "
                "activate");
   app.add_flag("--list", list, "print the share folder's launch files, one name a line");
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

@@ -1,5 +1,7 @@
 #include "launch_file.hpp"
 
+#include "fb/log.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -213,6 +215,17 @@ void placement(const std::string &file, const toml::table &t, const std::string 
   }
 }
 
+// log_level = "warn": a level's name (fb/log.hpp), kept as its canonical name; "" if absent.
+std::string get_log_level(const std::string &file, const toml::table &t, const std::string &ctx) {
+  auto *n = t.get("log_level");
+  if (!n)
+    return {};
+  auto l = n->is_string() ? fb::parse_level(n->as_string()->get()) : std::nullopt;
+  if (!l)
+    bad(file, *n, ctx + "log_level", "debug, info, warn, error or fatal");
+  return std::string(fb::level_name(*l));
+}
+
 // required = true / optional = true: what its end or its failure at start does to the launch.
 void get_flags(const std::string &file, const toml::table &t, const std::string &ctx, Spec &s) {
   for (auto [key, flag] : {std::pair{"required", &s.required}, {"optional", &s.optional}})
@@ -224,6 +237,7 @@ void get_flags(const std::string &file, const toml::table &t, const std::string 
   if (s.required && s.optional)
     bad(file, *t.get("optional"), ctx + "optional",
         "not both required and optional (a required entry's failure ends the launch)");
+  s.log_level = get_log_level(file, t, ctx);
 }
 
 // params = { name = value }: numbers and booleans, each key's line kept for later errors.
@@ -258,7 +272,9 @@ Config parse_or_throw(std::string_view text, const std::string &file, const Plac
   }
   Config c;
   c.dir = std::filesystem::absolute(file).lexically_normal().parent_path().string();
-  only_keys(file, root, "", {"blackboard", "component", "process", "activate", "remap"});
+  only_keys(file, root, "",
+            {"blackboard", "component", "process", "activate", "remap", "log_level"});
+  c.log_level = get_log_level(file, root, "");
   std::vector<std::pair<std::string, std::string>> file_remap;
   if (auto *r = root.get("remap"))
     file_remap = get_remap(file, *r, "remap");
@@ -278,11 +294,11 @@ Config parse_or_throw(std::string_view text, const std::string &file, const Plac
       if (comp)
         only_keys(file, t, ctx,
                   {"name", "binary", "args", "remap", "freq", "params", "restart", "max_restarts",
-                   "restart_window", "cpus", "priority", "required", "optional"});
+                   "restart_window", "cpus", "priority", "required", "optional", "log_level"});
       else
         only_keys(file, t, ctx,
                   {"name", "binary", "args", "restart", "max_restarts", "restart_window", "cpus",
-                   "priority", "required", "optional"});
+                   "priority", "required", "optional", "log_level"});
       Spec s;
       s.component = comp;
       s.line = int(e.source().begin.line);

@@ -20,6 +20,8 @@
 //   priority = 50                #   SCHED_FIFO priority 1-99, where the user has the right
 //   required = true              # optional, any table: its end ends the launch (in order)
 //   optional = true              #   or its failure at start does not (by default it does)
+//   log_level = "debug"          # optional, any table or top level: $FB_LOG_LEVEL of its
+//                                #   processes (the entry's, the file's, else fb-launch's own)
 //   [[process]]                  # not a component: started after the components and roots
 //   name = "sim"
 //   binary = "fb-sim"
@@ -62,6 +64,7 @@ struct Spec {
   // optional: a failure at start (a non-zero exit within 2 s) does not end it, as it otherwise
   // does.
   bool required = false, optional = false;
+  std::string log_level; // debug .. fatal (fb/log.hpp); empty: the file's
   // Real-time placement, where the user has the right (never required): the CPUs it may run on
   // (empty: any) and a SCHED_FIFO priority (0: the normal scheduler).
   std::vector<int> cpus;
@@ -86,6 +89,7 @@ struct Config {
   std::string clock = "wall";
   std::vector<Spec> procs;
   std::vector<std::string> roots;
+  std::string log_level; // the file's default for its entries; empty: fb-launch's own
 };
 
 // What ${share} and ${run_dir} stand for; an empty one is default_places(the running binary's
@@ -111,7 +115,8 @@ std::vector<std::string> shared_launch_files(const std::string &share);
 
 // launch_writer.cpp: the text parse_launch reads back as c (the blackboard's name, capacity,
 // pools and clock, the roots, and each entry's name, binary, args, remap, freq, params, restart,
-// max_restarts, restart_window, cpus, priority, required and optional), every string quoted by
+// max_restarts, restart_window, cpus, priority, required, optional and log_level; the file's
+// log_level), every string quoted by
 // TOML's rules.
 std::string write_launch(const Config &c);
 // The FollowBall tree's five components, in the seed paper's order (BallPerception, Head, Turn,

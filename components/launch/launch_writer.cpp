@@ -62,6 +62,8 @@ toml::table entry(const Spec &s) {
     t.insert("required", true);
   if (s.optional)
     t.insert("optional", true);
+  if (!s.log_level.empty())
+    t.insert("log_level", s.log_level);
   return t;
 }
 
@@ -71,6 +73,8 @@ std::string write_launch(const Config &c) {
   toml::table root;
   if (!c.roots.empty())
     root.insert("activate", strings(c.roots));
+  if (!c.log_level.empty())
+    root.insert("log_level", c.log_level);
   toml::table bb;
   if (!c.name.empty())
     bb.insert("name", c.name);

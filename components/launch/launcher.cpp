@@ -21,6 +21,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/os.hpp"
 #include "launch_file.hpp"
 
@@ -42,20 +43,20 @@ std::string resolve(const std::string &b) {
 // The child dies with us (deathsig) and, with own_group, leads a process group of its own, which
 // stop() and the Reaper signal as a whole.
 pid_t start(const std::string &bin, const std::vector<std::string> &args, int deathsig,
-            bool own_group = false) {
+            bool own_group = false, std::vector<std::string> env = {}) {
   std::vector<std::string> argv{bin};
   argv.insert(argv.end(), args.begin(), args.end());
-  return fb::spawn(argv, {.death_signal = deathsig, .own_group = own_group});
+  return fb::spawn(argv, {.death_signal = deathsig, .own_group = own_group, .env = std::move(env)});
 }
 
 void log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 void log(const char *fmt, ...) {
+  char buf[1024];
   va_list ap;
   va_start(ap, fmt);
-  std::fprintf(stderr, "fb-launch: ");
-  std::vfprintf(stderr, fmt, ap);
-  std::fprintf(stderr, "\n");
+  std::vsnprintf(buf, sizeof buf, fmt, ap);
   va_end(ap);
+  fb::log::write(fb::LogLevel::info, buf);
 }
 
 // What `BINARY --contract --name NAME` prints (every fb::run_component binary can), or "" if it
@@ -206,6 +207,7 @@ private:
         return 4;
       }
       bb_.emplace(std::move(*live));
+      fb::log::attach(*bb_);
       return 0;
     }
     std::vector<std::string> fargs{"--name", cfg_.name, "--clock", cfg_.clock};
@@ -216,7 +218,7 @@ private:
     // SIGTERM: it removes the segment. A group of its own, as every child's: the terminal's
     // Ctrl-C reaches fb-launch alone, which deactivates the roots (stopping the walk) before it
     // ends fbd; fbd seeing the Ctrl-C too would go first and leave the actuators unstopped.
-    fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM, true);
+    fbd_ = start(g_bin_dir + "/fbd", fargs, SIGTERM, true, {"FB_LOG_LEVEL=" + level_for({})});
     for (int i = 0; i < 5000 && !bb_; ++i) {
       if (auto r = fb::Blackboard::attach(cfg_.name, "fb-launch")) {
         if (r->daemon_info().pid != fbd_) {
@@ -225,6 +227,7 @@ private:
           return 3;
         }
         bb_.emplace(std::move(*r));
+        fb::log::attach(*bb_);
       } else {
         int st;
         if (waitpid(fbd_, &st, WNOHANG) == fbd_) {
@@ -263,6 +266,13 @@ private:
     }
   }
 
+  // An entry's log level: its own, the file's, else ours (--log-level, $FB_LOG_LEVEL).
+  std::string level_for(const Spec &s) const {
+    return !s.log_level.empty()      ? s.log_level
+           : !cfg_.log_level.empty() ? cfg_.log_level
+                                     : std::string(fb::level_name(fb::log::level()));
+  }
+
   bool spawn_one(Spec &s) {
     std::vector<std::string> args{"--blackboard", cfg_.name};
     if (s.component)
@@ -270,7 +280,7 @@ private:
     for (auto &[from, to] : s.remap)
       args.insert(args.end(), {"--remap", from + "=" + to});
     args.insert(args.end(), s.args.begin(), s.args.end());
-    s.pid = start(resolve(s.binary), args, SIGKILL, true);
+    s.pid = start(resolve(s.binary), args, SIGKILL, true, {"FB_LOG_LEVEL=" + level_for(s)});
     s.started_at = mono_ns();
     if (s.pid < 0)
       return false;
@@ -463,6 +473,7 @@ private:
       }
       end_group(s.pid);
     }
+    fb::log::detach();
     bb_.reset();
     if (fbd_ > 0) {
       kill(fbd_, SIGTERM);

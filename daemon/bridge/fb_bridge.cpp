@@ -12,6 +12,7 @@
 
 #include "bridge.hpp"
 #include "cyclone_transport.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 
 using namespace fb;
@@ -96,6 +97,7 @@ int main(int argc, char **argv) {
   Options o;
   o.cfg.bb_name = Blackboard::default_name();
   add_options(app, o);
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

@@ -10,6 +10,7 @@
 
 #include "camera_backend.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/usage.hpp"
 
@@ -33,6 +34,7 @@ int main(int argc, char **argv) {
   app.add_option("--size", size, "the recorded frames' size: 640x480, 320x240 or 160x120");
   app.add_option("--frames", o.max_frames, "stop after this many frames (0: run on)")
       ->check(CLI::NonNegativeNumber);
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

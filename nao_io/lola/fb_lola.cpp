@@ -12,6 +12,7 @@
 #include <cstdio>
 
 #include "client.hpp"
+#include "fb/logging.hpp"
 #include "fb/usage.hpp"
 
 namespace {
@@ -29,6 +30,7 @@ int main(int argc, char **argv) {
                  "a joint or head command older than this many seconds of blackboard time counts "
                  "as its safe value (the standing posture; the head held)")
       ->check(CLI::Range(0.01, 3600.0));
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

@@ -14,6 +14,7 @@
 #include <csignal>
 
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "fb/nao/io.hpp"
 #include "fb/usage.hpp"
 #include "video_session.hpp"
@@ -43,6 +44,7 @@ int main(int argc, char **argv) {
       ->check(CLI::Range(fb::nao::kHeadYawMin, fb::nao::kHeadYawMax));
   app.add_option("--head-pitch", o.head_pitch, "HeadPitch/position to report, rad")
       ->check(CLI::Range(fb::nao::kHeadPitchMin, fb::nao::kHeadPitchMax));
+  fb::log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

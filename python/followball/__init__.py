@@ -20,11 +20,36 @@ from ._followball import (  # noqa: F401
 from . import _followball
 
 __all__ = [
-    "attach", "watch", "Blackboard", "Sample", "VarInfo", "Link", "BlobRef", "View", "Loan",
+    "attach", "watch", "log", "Blackboard", "Sample", "VarInfo", "Link", "BlobRef", "View", "Loan",
     "Subscription", "activate", "deactivate", "modulate", "component", "components",
     "Component", "Port", "Param", "run", "Error", "InvalidArgument", "NotFound", "TypeMismatch",
     "Full", "PoolExhausted", "TooLarge", "NoDaemon", "VersionMismatch", "PermissionDenied",
     "Exists", "Cycle", "Removed", "Timeout", "Refused", "SystemFailure"]
+
+
+class _Log:
+    """followball.log.info(f"ball at {d:.2f} m"): one line at that level, from this process (a
+    component's lines carry its name), to stderr and, inside a component, to the blackboard's
+    log (fbctl log, fb-web, fb/log in recordings). The level is --log-level or $FB_LOG_LEVEL
+    (else info); each returns whether the line was written (the level and the rate limit)."""
+
+    def debug(self, text):
+        return _followball._log("debug", str(text))
+
+    def info(self, text):
+        return _followball._log("info", str(text))
+
+    def warn(self, text):
+        return _followball._log("warn", str(text))
+
+    def error(self, text):
+        return _followball._log("error", str(text))
+
+    def fatal(self, text):
+        return _followball._log("fatal", str(text))
+
+
+log = _Log()
 
 
 def attach(name=None, process="python"):

@@ -9,6 +9,7 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 #include "fb/component.hpp"
+#include "fb/logging.hpp"
 #include "fb/nao/actuators.hpp"
 
 namespace fb::py {
@@ -223,6 +224,16 @@ void bind_components(pyb::module_ &m) {
       .value("str", Type::string)
       .value("list", Type::vector)
       .value("blob", Type::blob);
+  m.def(
+      "_log",
+      [](const std::string &level, const std::string &text) {
+        auto l = parse_level(level);
+        if (!l)
+          throw pyb::value_error(log::level_error(level));
+        return log::write(*l, text);
+      },
+      pyb::arg("level"), pyb::arg("text"),
+      "A line at that level (fb/logging.hpp): stderr and, in a component, the blackboard's log.");
   m.def(
       "activate",
       [](Board &b, const std::string &child, const pyb::object &freq, const pyb::object &params,

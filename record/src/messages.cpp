@@ -96,6 +96,21 @@ bool any_glob(const std::vector<std::string> &globs, const std::string &name) {
   return false;
 }
 
+static std::string log_schema() {
+  return json{{"title", "foxglove.Log"},
+              {"type", "object"},
+              {"properties",
+               {{"timestamp", time_schema()},
+                {"level", {{"type", "integer"}, {"minimum", 0}, {"maximum", 5}}},
+                {"message", {{"type", "string"}}},
+                {"name", {{"type", "string"}}},
+                {"file", {{"type", "string"}}},
+                {"line", {{"type", "integer"}, {"minimum", 0}}},
+                {"pid", {{"type", "integer"}}},
+                {"seq", {{"type", "integer"}}}}}}
+      .dump();
+}
+
 std::vector<mcap::Schema> schemas() {
   const char *js = "jsonschema";
   return {
@@ -110,6 +125,7 @@ std::vector<mcap::Schema> schemas() {
       {kCompressedImage, "foxglove.CompressedImage", js, image_schema(true)},
       {kRawImage, "foxglove.RawImage", js, image_schema(false)},
       {kPoseInFrame, "foxglove.PoseInFrame", js, pose_schema()},
+      {kLog, "foxglove.Log", js, log_schema()},
       {kRegistry, "fb.Registry", js,
        json{{"title", "fb.Registry"},
             {"type", "object"},
@@ -268,6 +284,18 @@ std::string pose_json(const Sample &s, bool yaw) {
                 {{"position", {{"x", p[0]}, {"y", p[1]}, {"z", z}}},
                  {"orientation",
                   {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(half)}, {"w", std::cos(half)}}}}}});
+}
+
+std::string log_json(const LogLine &l) {
+  std::int64_t t = std::max<std::int64_t>(l.wall_ns, 0);
+  return dump({{"timestamp", {{"sec", t / 1000000000}, {"nsec", t % 1000000000}}},
+               {"level", int(l.level)},
+               {"message", l.text},
+               {"name", l.name},
+               {"file", ""},
+               {"line", 0},
+               {"pid", l.pid},
+               {"seq", l.seq}});
 }
 
 std::string registry_json(const std::vector<ComponentInfo> &cs) {

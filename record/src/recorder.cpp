@@ -86,6 +86,7 @@ private:
   void write_loop();
   void write_item(Item &it); // the writer thread's
   void registry();
+  void take_log(); // the log's new lines, on the main thread
   void warn_drops();
   Report report(const std::string &ended);
 
@@ -95,7 +96,8 @@ private:
   std::deque<Var> vars_; // stable addresses; grown by the main thread only
   std::mutex vm_;        // by_handle_: the main thread adds, the workers look up
   std::map<std::pair<std::uint32_t, std::uint32_t>, Var *> by_handle_; // index, gen
-  std::uint16_t next_channel_ = 1, registry_channel_ = 0;
+  std::uint16_t next_channel_ = 1, registry_channel_ = 0, log_channel_ = 0;
+  std::optional<LogReader> log_; // the lines from the recording's start (selected(kLogTopic))
   std::string last_registry_;
   Clock::time_point start_ = Clock::now();
   // The blackboard's time when recording began (no log time is earlier: the file spans the
@@ -111,6 +113,7 @@ private:
   Status write_error_;
   std::uint64_t warned_dropped_ = 0;
   std::uint64_t registry_messages_ = 0; // the writer thread's (read once it is joined)
+  std::uint64_t log_messages_ = 0;      // the writer thread's too
   Follower follower_;                   // last: its workers use all of the above
 };
 
@@ -204,6 +207,7 @@ void Recorder::write_item(Item &it) {
     return;
   if (!it.var) {
     registry_messages_ += it.channel == registry_channel_;
+    log_messages_ += log_channel_ && it.channel == log_channel_;
     return;
   }
   ++it.var->messages;
@@ -361,6 +365,16 @@ void Recorder::registry() {
   push(std::move(it));
 }
 
+void Recorder::take_log() {
+  if (!log_)
+    return;
+  for (auto &l : log_->poll()) {
+    Item it;
+    it.channel = log_channel_, it.t = l.bb_ns, it.data = msg::log_json(l);
+    push(std::move(it));
+  }
+}
+
 void Recorder::warn_drops() {
   std::uint64_t total = 0;
   std::string which;
@@ -386,6 +400,7 @@ Result<std::string> Recorder::loop_wall(const std::atomic<bool> &stop) {
       return std::string(kEndedGone);
     follower_.scan();
     registry();
+    take_log();
     if (Clock::now() - last_warn >= 1s)
       warn_drops(), last_warn = Clock::now();
     if (duration_over())
@@ -426,6 +441,7 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
           take(v, pending);
       hand_over(pending, false);
       registry();
+      take_log();
       sub->ack();
     }
     if (Clock::now() - last_warn >= 1s)
@@ -458,6 +474,18 @@ Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<
             "json",
             {{msg::kClockOffset, std::to_string(epoch_off_)}}};
   push(std::move(reg));
+  if (selected(o_, msg::kLogTopic)) {
+    log_.emplace(bb_, LogReader::From::end);
+    log_channel_ = next_channel_++;
+    Item lg;
+    lg.is_channel = true;
+    lg.ch = {log_channel_,
+             msg::kLog,
+             msg::kLogTopic,
+             "json",
+             {{msg::kClockOffset, std::to_string(epoch_off_)}}};
+    push(std::move(lg));
+  }
   std::thread writer([this] { write_loop(); });
   start_ = Clock::now();
   Result<std::string> ended = std::string("stopped");
@@ -468,6 +496,7 @@ Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<
       started();
     ended = loop_wall(stop);
   }
+  take_log(); // the last scan period's lines
   follower_.stop();
   {
     std::lock_guard lk(qm_);
@@ -500,6 +529,10 @@ Report Recorder::report(const std::string &ended) {
   r.ended = ended;
   r.channels.push_back({kRegistryTopic, registry_messages_, 0});
   r.messages += registry_messages_;
+  if (log_channel_) {
+    r.channels.push_back({msg::kLogTopic, log_messages_, log_ ? log_->lost() : 0});
+    r.messages += log_messages_;
+  }
   for (auto &v : vars_) {
     r.channels.push_back({v.name, v.messages, v.dropped});
     r.messages += v.messages + v.pose_messages;

@@ -27,16 +27,30 @@ using namespace fb::detail;
 
 namespace {
 
-std::string g_name; // for the log prefix: one fbd per process
+// One fbd per process: its name in its log lines, its level, and its blackboard's log ring once
+// the segment exists (the lines before go to stderr only).
+std::string g_name;
+LogLevel g_level = LogLevel::info;
+Blackboard *g_bb = nullptr;
 
-void logf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-void logf(const char *fmt, ...) {
+void logf(LogLevel l, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void logf(LogLevel l, const char *fmt, ...) {
+  if (l < g_level)
+    return;
   char buf[1024];
   va_list ap;
   va_start(ap, fmt);
   std::vsnprintf(buf, sizeof buf, fmt, ap);
   va_end(ap);
-  std::fprintf(stderr, "fbd[%s]: %s\n", g_name.c_str(), buf);
+  LogLine line;
+  line.wall_ns = wall_clock_ns();
+  line.level = l;
+  line.name = "fbd[" + g_name + "]";
+  line.text = buf;
+  std::string out = format_line(line);
+  std::fwrite(out.data(), 1, out.size(), stderr);
+  if (g_bb)
+    g_bb->log(l, line.text, "fbd");
 }
 
 Result<std::uint64_t> parse_size(const std::string &s) {
@@ -76,7 +90,10 @@ struct Tracked {
 
 class Daemon {
 public:
-  Daemon(std::shared_ptr<Shared> s) : s_(std::move(s)), bb_(Access::make(s_)) {}
+  Daemon(std::shared_ptr<Shared> s) : s_(std::move(s)), bb_(Access::make(s_)) { g_bb = &bb_; }
+  ~Daemon() { g_bb = nullptr; }
+  Daemon(const Daemon &) = delete;
+  Daemon &operator=(const Daemon &) = delete;
 
   int run() {
     sigset_t mask = daemon_signals();
@@ -97,7 +114,7 @@ public:
         if (tag == -1) {
           signalfd_siginfo si;
           if (read(sfd_, &si, sizeof si) > 0)
-            logf("signal %s: shutting down", strsignal(int(si.ssi_signo)));
+            logf(LogLevel::info, "signal %s: shutting down", strsignal(int(si.ssi_signo)));
           return 0;
         }
         if (tag == -2) {
@@ -154,7 +171,7 @@ private:
       tracked_[i] = {pid, fd, ++gen_};
       if (fd >= 0)
         add_fd(fd, i, gen_);
-      logf("attached: %s (pid %d, slot %d)", p.name, pid, i);
+      logf(LogLevel::info, "attached: %s (pid %d, slot %d)", p.name, pid, i);
       publish_proc(i);
     }
   }
@@ -205,7 +222,7 @@ private:
                   "%.3f ms",
                   pid, p.name, r.locks, r.views, r.loans, r.subs, comps,
                   double(mono_ns() - t0) / 1e6);
-    logf("process died: %s", msg);
+    logf(LogLevel::warn, "process died: %s", msg);
     (void)bb_.set("sys/procs/deaths", std::int64_t(deaths));
     (void)bb_.set("sys/procs/last_death", std::string(msg));
     publish_proc(slot);
@@ -239,7 +256,7 @@ private:
     Header &h = *s_->hdr;
     int freed = sweep(*s_);
     if (freed)
-      logf("sweep freed %d orphaned chunk(s)", freed);
+      logf(LogLevel::info, "sweep freed %d orphaned chunk(s)", freed);
     std::int64_t now = mono_ns();
     int alive = 0;
     for (int i = 0; i < kMaxProcesses; ++i)
@@ -299,7 +316,8 @@ private:
       p.hung.store(hung);
       std::int32_t pid = p.pid.load();
       int n = hung ? suspend_actuators_of(bb_, i, pid) : resume_actuators_of(bb_, i, pid);
-      logf("%s (pid %d) %s%s", p.name, pid, hung ? "missed its heartbeat: hung" : "recovered",
+      logf(LogLevel::warn, "%s (pid %d) %s%s", p.name, pid,
+           hung ? "missed its heartbeat: hung" : "recovered",
            n ? (hung ? "; its actuators are at their safe values and released"
                      : "; its actuators are given back")
              : "");
@@ -315,9 +333,9 @@ private:
       if (n == overrides_[a])
         continue;
       overrides_[a] = n;
-      logf("operator override of actuator '%.*s' by %.*s (%llu so far)", int(sizeof acts[a].name),
-           acts[a].name, int(sizeof acts[a].override_by), acts[a].override_by,
-           (unsigned long long)n);
+      logf(LogLevel::warn, "operator override of actuator '%.*s' by %.*s (%llu so far)",
+           int(sizeof acts[a].name), acts[a].name, int(sizeof acts[a].override_by),
+           acts[a].override_by, (unsigned long long)n);
     }
   }
 
@@ -426,6 +444,7 @@ sigset_t daemon_signals() {
 
 int run_daemon(const DaemonOptions &o) {
   g_name = o.name;
+  g_level = o.log_level;
   SegmentConfig cfg;
   if (!segment_config(o, cfg))
     return 1;
@@ -438,7 +457,7 @@ int run_daemon(const DaemonOptions &o) {
     return 1;
   std::string path = segment_path(name);
   if (access(path.c_str(), F_OK) == 0) {
-    logf("replacing the stale segment %s left by a dead fbd", path.c_str());
+    logf(LogLevel::warn, "replacing the stale segment %s left by a dead fbd", path.c_str());
     unlink(path.c_str());
   }
   auto s = create_segment(name, cfg);
@@ -449,19 +468,19 @@ int run_daemon(const DaemonOptions &o) {
   std::string pool_txt;
   for (auto &[sz, n] : cfg.pools)
     pool_txt += " " + std::to_string(sz) + "x" + std::to_string(n);
-  logf("ready: %s, %u variables, pools%s, clock %s, %.1f MiB, mode %04o", path.c_str(), o.capacity,
-       pool_txt.c_str(), o.external_clock ? "external" : "wall", double((*s)->size) / 1048576.0,
-       cfg.mode);
-  logf("kernel: %s", kernel_summary().c_str());
   int rc;
   {
     Daemon d(*s);
+    logf(LogLevel::info, "ready: %s, %u variables, pools%s, clock %s, %.1f MiB, mode %04o",
+         path.c_str(), o.capacity, pool_txt.c_str(), o.external_clock ? "external" : "wall",
+         double((*s)->size) / 1048576.0, cfg.mode);
+    logf(LogLevel::info, "kernel: %s", kernel_summary().c_str());
     rc = d.run();
     d.shutdown();
   }
   unlink(path.c_str());
   unlink(lock_path.c_str());
-  logf("segment removed; bye");
+  logf(LogLevel::info, "segment removed; bye");
   return rc;
 }
 

@@ -1,7 +1,8 @@
 // The shared-memory segment: one fixed layout, created by fbd, mapped by every process.
 //
 //   Header | ProcSlot[128] | SubSlot[max_subs] | LinkSlot[max_links] | hash[hash_cap]
-//          | VarSlot[capacity] | ChunkSlot[total_chunks] | chunk payloads (pool by pool)
+//          | VarSlot[capacity] | LogSlot[kLogSlots] | ChunkSlot[total_chunks]
+//          | chunk payloads (pool by pool)
 //
 // Everything is addressed by index or offset, never by pointer, so each process may map the
 // segment anywhere. Bump kLayoutVersion on any change here.
@@ -14,13 +15,14 @@
 
 #include "fb/activation.hpp"
 #include "fb/blob.hpp"
+#include "fb/log.hpp"
 #include "fb/types.hpp"
 #include "futex.hpp"
 
 namespace fb::detail {
 
 inline constexpr std::uint64_t kMagic = 0x31424C4B4F424246ull; // "FBBOKLB1"
-inline constexpr std::uint32_t kLayoutVersion = 11;
+inline constexpr std::uint32_t kLayoutVersion = 12;
 inline constexpr std::size_t kValueWords = kMaxVectorLen; // 512 bytes: vector, string or blob ref
 inline constexpr int kMaxPools = 8;
 inline constexpr std::uint32_t kMaxSubs = 1024;
@@ -133,6 +135,17 @@ struct alignas(64) SubSlot {
   // releases (on the shared clock word every step woke every component of the tree).
   std::atomic<std::uint32_t> wake;
 };
+
+// One line of the log (fb/log.hpp). seq: 0 never written, 2n+1 while line n is written, 2n+2 once
+// it is whole. words: 0 wall_ns, 1 bb_ns, 2 pid << 32 | level << 24 | name_len << 16 | text_len,
+// 3 a checksum of the rest and n (a writer frozen mid-copy while the ring wrapped past it can tear
+// a slot another writer then completes: the checksum tells), 4..7 name, 8..30 text.
+struct alignas(64) LogSlot {
+  std::atomic<std::uint64_t> seq;
+  std::uint64_t words[31];
+};
+inline constexpr std::size_t kLogNameWord = 4, kLogTextWord = 8, kLogWords = 31;
+static_assert(sizeof(LogSlot) == 256);
 
 struct alignas(64) LinkSlot {
   std::atomic<std::uint32_t> used;
@@ -252,7 +265,8 @@ struct alignas(64) Header {
   std::uint64_t daemon_start_time;
   std::uint32_t capacity, user_capacity, hash_cap, total_chunks, pool_count;
   PoolDesc pools[kMaxPools];
-  std::uint64_t procs_off, subs_off, links_off, hash_off, vars_off, chunks_off, comps_off, acts_off;
+  std::uint64_t procs_off, subs_off, links_off, hash_off, vars_off, chunks_off, comps_off, acts_off,
+      logs_off;
 
   RobustMutex meta_lock; // declare/remove, links, registry, subscription table
   std::atomic<std::uint32_t> vars_used;
@@ -277,6 +291,12 @@ struct alignas(64) Header {
   std::atomic<std::uint32_t> any_waiters; // may over-count after a crash, never under
   std::int64_t epoch_mono_ns;
   std::uint32_t max_attach_per_process; // 0: no limit (fbd --max-attach-per-process)
+
+  // The log ring (LogSlot): lines claimed so far (the next line's n), and the futex word a
+  // reader sleeps on (+1 per line written).
+  alignas(64) std::atomic<std::uint64_t> log_head;
+  std::atomic<std::uint32_t> log_notify;
+  std::atomic<std::uint32_t> log_waiters; // may over-count after a crash, never under
 };
 
 // Test hook: called in the middle of a write (after half the payload is stored), so a test can

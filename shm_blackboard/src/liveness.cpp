@@ -61,6 +61,8 @@ void wake_everyone(Shared &s) {
   futex_wake(h.ack);
   h.any_notify.fetch_add(1, std::memory_order_seq_cst);
   futex_wake(h.any_notify);
+  h.log_notify.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake(h.log_notify);
 }
 
 void announce_gone(Shared &s, std::uint32_t why) {

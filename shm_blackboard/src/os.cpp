@@ -25,6 +25,20 @@ pid_t spawn(const std::vector<std::string> &argv, const SpawnOptions &o) {
   for (auto &s : argv)
     a.push_back(const_cast<char *>(s.c_str()));
   a.push_back(nullptr);
+  // The environment is built before the fork: the child of a threaded parent may not allocate.
+  std::vector<char *> env;
+  for (auto &e : o.env)
+    env.push_back(const_cast<char *>(e.c_str()));
+  for (char **e = environ; *e; ++e) {
+    std::string_view cur(*e);
+    bool replaced = false;
+    for (auto &n : o.env)
+      replaced |=
+          cur.substr(0, cur.find('=') + 1) == std::string_view(n).substr(0, n.find('=') + 1);
+    if (!replaced)
+      env.push_back(*e);
+  }
+  env.push_back(nullptr);
   int err_fd = -1;
   if (!o.stderr_to.empty() &&
       (err_fd = open(o.stderr_to.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644)) < 0)
@@ -47,7 +61,7 @@ pid_t spawn(const std::vector<std::string> &argv, const SpawnOptions &o) {
     sigset_t none;
     sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr); // a parent blocking signals for sigwait, say
-    execv(a[0], a.data());
+    execve(a[0], a.data(), env.data());
     _exit(127);
   }
   if (pid > 0 && o.own_group)

@@ -38,7 +38,7 @@ Status validate_blackboard_name(std::string_view name) {
 }
 
 struct Offsets {
-  std::uint64_t procs, subs, links, comps, acts, hash, vars, chunks, data, total;
+  std::uint64_t procs, subs, links, comps, acts, hash, vars, logs, chunks, data, total;
   std::uint32_t hash_cap, total_chunks;
 };
 
@@ -67,6 +67,8 @@ static Offsets compute(const SegmentConfig &cfg) {
   off = align_up(off + sizeof(std::uint32_t) * hcap, 64);
   o.vars = off;
   off = align_up(off + sizeof(VarSlot) * cap, 64);
+  o.logs = off;
+  off = align_up(off + sizeof(LogSlot) * kLogSlots, 64);
   o.chunks = off;
   off = align_up(off + sizeof(ChunkSlot) * std::uint64_t(o.total_chunks), 4096);
   o.data = off;
@@ -161,9 +163,9 @@ Shared::~Shared() {
 }
 
 void Shared::set_geometry() {
-  geo = {hdr->procs_off, hdr->subs_off,   hdr->links_off,   hdr->hash_off,
-         hdr->vars_off,  hdr->chunks_off, hdr->comps_off,   hdr->acts_off,
-         hdr->capacity,  hdr->hash_cap,   hdr->total_chunks};
+  geo = {hdr->procs_off, hdr->subs_off,   hdr->links_off, hdr->hash_off,
+         hdr->vars_off,  hdr->chunks_off, hdr->comps_off, hdr->acts_off,
+         hdr->logs_off,  hdr->capacity,   hdr->hash_cap,  hdr->total_chunks};
 }
 
 // A slot for this process: free, else the longest dead. An operator tool may also take the
@@ -272,6 +274,7 @@ Result<std::shared_ptr<Shared>> create_segment(const std::string &name, const Se
   h->chunks_off = o.chunks;
   h->comps_off = o.comps;
   h->acts_off = o.acts;
+  h->logs_off = o.logs;
   s->set_geometry();
   h->meta_lock.init();
   h->clock_external = cfg.external_clock ? 1 : 0;
@@ -362,7 +365,8 @@ Status validate_layout(const std::string &name, const Header &h, std::uint64_t s
   } fields[] = {{"procs_off", h.procs_off, o.procs}, {"subs_off", h.subs_off, o.subs},
                 {"links_off", h.links_off, o.links}, {"comps_off", h.comps_off, o.comps},
                 {"acts_off", h.acts_off, o.acts},    {"hash_off", h.hash_off, o.hash},
-                {"vars_off", h.vars_off, o.vars},    {"chunks_off", h.chunks_off, o.chunks}};
+                {"vars_off", h.vars_off, o.vars},    {"chunks_off", h.chunks_off, o.chunks},
+                {"logs_off", h.logs_off, o.logs}};
   for (auto &f : fields)
     if (f.got != f.want)
       return bad(f.field);

@@ -22,7 +22,7 @@ struct DaemonWatch;
 // outside the table.
 struct Geometry {
   std::uint64_t procs_off = 0, subs_off = 0, links_off = 0, hash_off = 0, vars_off = 0,
-                chunks_off = 0, comps_off = 0, acts_off = 0;
+                chunks_off = 0, comps_off = 0, acts_off = 0, logs_off = 0;
   std::uint32_t capacity = 0, hash_cap = 0, total_chunks = 0;
 };
 
@@ -62,6 +62,9 @@ struct Shared {
   }
   CompSlot *comps() const { return &at<CompSlot>(geo.comps_off, 0); }
   ActSlot *acts() const { return &at<ActSlot>(geo.acts_off, 0); }
+  LogSlot &log(std::uint64_t n) const {
+    return at<LogSlot>(geo.logs_off, std::uint32_t(n % kLogSlots));
+  }
   std::byte *chunk_data(std::uint32_t i) const { return base + chunk(i).data_offset; }
   std::uint64_t now() const;
 

@@ -2,7 +2,8 @@
 // fb-record's writer: the streaming reader (magic at both ends, every record, every chunk's CRC)
 // and the indexed reader (footer, summary CRC, statistics, chunk and message indexes). Prints
 // JSON: counts per topic from each, the schemas and encodings per topic, the statistics, and
-// writes the first message of IMAGE_TOPIC's decoded image bytes to OUT_IMAGE.
+// writes the first message of IMAGE_TOPIC's decoded image bytes to OUT_IMAGE; the first 50
+// messages of the log channel (fb/log, foxglove.Log) decoded, as logs.
 //   node mcap_check.mjs FILE [IMAGE_TOPIC OUT_IMAGE]
 // Exit 1 with the reader's error on stderr if either reader refuses the file.
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
@@ -55,9 +56,11 @@ async function indexedRead() {
     out.statistics = { messageCount: Number(st.messageCount), chunkCount: st.chunkCount, perTopic };
   }
   let image = null;
+  out.logs = [];
   for await (const m of reader.readMessages({ validateCrcs: true })) {
     const t = reader.channelsById.get(m.channelId).topic;
     out.counts[t] = (out.counts[t] ?? 0) + 1;
+    if (t === "fb/log" && out.logs.length < 50) out.logs.push(JSON.parse(new TextDecoder().decode(m.data)));
     if (t === imageTopic && !image) {
       const j = JSON.parse(new TextDecoder().decode(m.data));
       image = { format: j.format ?? j.encoding, width: j.width, height: j.height, bytes: 0 };

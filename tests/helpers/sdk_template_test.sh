@@ -26,7 +26,7 @@ done
 # The headers are the user SDK and nothing else (cmake/CMakeLists.txt's list): no fbd internals,
 # no tool-only header, each one compiling on its own against the install (and Eigen, which the
 # package's followball::nao_io asks for).
-want="fb/activation.hpp fb/blackboard.hpp fb/blob.hpp fb/component.hpp fb/follower.hpp fb/nao/actuators.hpp fb/nao/camera.hpp fb/nao/io.hpp fb/nao/joints.hpp fb/nao/nao_v6.hpp fb/os.hpp fb/result.hpp fb/subscription.hpp fb/typed_record.hpp fb/types.hpp fb/waitset.hpp"
+want="fb/activation.hpp fb/blackboard.hpp fb/blob.hpp fb/component.hpp fb/follower.hpp fb/log.hpp fb/logging.hpp fb/nao/actuators.hpp fb/nao/camera.hpp fb/nao/io.hpp fb/nao/joints.hpp fb/nao/nao_v6.hpp fb/os.hpp fb/result.hpp fb/subscription.hpp fb/typed_record.hpp fb/types.hpp fb/waitset.hpp"
 got="$(cd "$T/fb/include" && find . -type f | sed 's|^\./||' | LC_ALL=C sort | tr '\n' ' ' | sed 's/ $//')"
 [ "$got" = "$want" ] || fail "installed headers: '$got', expected '$want'"
 EIGEN="$(pkg-config --cflags eigen3)"

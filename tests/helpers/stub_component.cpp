@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "fb/component.hpp"
+#include "fb/logging.hpp"
 
 using namespace fb;
 
@@ -37,6 +38,7 @@ public:
   }
   void step() override {
     bump("X/out/steps");
+    log::debug("step {}", steps() + 1); // seen at FB_LOG_LEVEL=debug only
     if (throw_at && steps() + 1 == std::uint64_t(throw_at) && !thrown && (thrown = true))
       throw std::runtime_error("stub: step " + std::to_string(throw_at) + " fails");
     if (oversize) // over kMaxStringLen: refused by the blackboard, counted by the runtime

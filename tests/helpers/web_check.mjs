@@ -1,12 +1,13 @@
 // Drives fb-web's page in headless Chromium (Debian's, through puppeteer-core):
 //   node web_check.mjs URL --shot FILE.png [--modulate COMP:PARAM=VALUE] [--probe NAME]
-//        [--plot NAME] [--seconds S] [--chromium PATH]
+//        [--plot NAME] [--seconds S] [--log TEXT] [--chromium PATH]
 // Loads the page, waits (20 s at most each) for the components with FollowBall active, a camera
 // frame with the percept drawn, and points on the plot of --plot; saves a screenshot; changes
 // the parameter through the page's own controls (opens the component, types, presses modulate)
 // and waits for the reply; then watches --probe for S seconds (its value is the wall time of its
 // write, so the page measures write -> receipt). Prints one JSON line; exit 0 unless a wait
-// failed (the line then says which).
+// failed (the line then says which). With --log, it also waits for a line of the page's log
+// console that holds TEXT, and prints that line (as shown) as "console".
 import puppeteer from "puppeteer-core";
 
 const args = process.argv.slice(2);
@@ -14,6 +15,7 @@ const url = args[0];
 const opt = (k, d) => { const i = args.indexOf(k); return i > 0 ? args[i + 1] : d; };
 const shot = opt("--shot"), modulate = opt("--modulate"), probe = opt("--probe");
 const plot = opt("--plot", "BallPerception/x"), seconds = Number(opt("--seconds", "3"));
+const logText = opt("--log");
 const out = { steps: [] };
 let browser;
 
@@ -54,6 +56,12 @@ try {
     const s = window.fb.series.find((x) => x.label === n);
     return s && s.points.length >= 5;
   }, { timeout: 20000 }, plot));
+  if (logText) {
+    await step("log", () => page.waitForFunction((t) => [...document.querySelectorAll("#console div")]
+      .some((d) => d.textContent.includes(t)), { timeout: 20000 }, logText));
+    out.console = await page.evaluate((t) => [...document.querySelectorAll("#console div")]
+      .map((d) => d.textContent).find((x) => x.includes(t)), logText);
+  }
   Object.assign(out, await page.evaluate((n) => ({
     tree: document.getElementById("tree").textContent,
     frames: window.fb.frames, frame: window.fb.lastFrame, overlay: window.fb.overlay,

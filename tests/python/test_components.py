@@ -37,6 +37,9 @@ def test_activated_by_fbctl_it_steps_at_its_frequency(fbd, counter):
     hz = 40 / (stamps[-1] - stamps[0])
     # 40 Hz on the blackboard clock: never faster; slower only by ticks a loaded machine skipped
     assert 26 < hz < 41, hz
+    # followball.log from its step(): in the blackboard's log under the component's name
+    log = fbctl(fbd.name, "log", "Counter", "--level", "warn").stdout
+    assert "WARN  Counter: first step at gain 1.0\n" in log, log
     ps = fbctl(fbd.name, "ps").stdout
     line = next(l for l in ps.splitlines() if l.startswith("Counter"))
     assert "active" in line, ps

@@ -6,7 +6,10 @@ const WINDOW_MS = 30000;
 const now = () => performance.timeOrigin + performance.now();
 // What tests and scripts read: the state as the page sees it.
 const fb = window.fb = { hello: null, comps: null, vars: new Map(), frames: 0, overlay: null,
-  series: [], replies: [], latency: [], split: [], probe: params.get("probe"), messages: 0 };
+  series: [], replies: [], latency: [], split: [], probe: params.get("probe"), messages: 0,
+  log: [] };
+const LOG_KEPT = 500; // as the server keeps (hub.hpp kLogKept)
+const LEVELS = ["?", "DEBUG", "INFO", "WARN", "ERROR", "FATAL"];
 const percepts = new Map(); // Camera/image seq -> BallPerception/ball found in it
 let shown = null; // the image on the canvas: {img, meta, matched}
 let ws = null, nextId = 1, pending = new Map(), openContracts = new Set(), trail = [];
@@ -56,6 +59,7 @@ function connect() {
     else if (m.type === "components") onComponents(m);
     else if (m.type === "vars") onVars(m);
     else if (m.type === "reply") onReply(m);
+    else if (m.type === "log") onLog(m);
   };
 }
 function command(c, what) {
@@ -70,6 +74,28 @@ function onReply(m) {
   fb.replies.push({ id: m.id, what, ok: m.ok, code: m.code, message: m.message });
   log(what + ": " + (m.ok ? "ok" : "refused (" + m.code + "): " + m.message), m.ok);
 }
+// --- the log: the blackboard's log ring, as fb-web's hub keeps it ------------------------------
+function onLog(m) {
+  for (const l of m.lines) fb.log.push(l);
+  if (fb.log.length > LOG_KEPT) fb.log.splice(0, fb.log.length - LOG_KEPT);
+  showLog();
+}
+function showLog() {
+  const min = Number($("log-level").value), f = $("log-filter").value.toLowerCase();
+  const shownLines = fb.log.filter((l) => l.lv >= min &&
+    (!f || l.n.toLowerCase().includes(f) || l.x.toLowerCase().includes(f)));
+  const c = $("console"), atEnd = c.scrollTop + c.clientHeight >= c.scrollHeight - 4;
+  c.replaceChildren(...shownLines.map((l) => {
+    const t = new Date(l.t);
+    const hms = t.toTimeString().slice(0, 8) + "." + String(t.getMilliseconds()).padStart(3, "0");
+    return h("div", { class: "lv" + l.lv }, hms + " " + (LEVELS[l.lv] || "?").padEnd(5) + " " + l.n + ": " + l.x);
+  }));
+  $("log-count").textContent = shownLines.length + " of " + fb.log.length;
+  if (atEnd) c.scrollTop = c.scrollHeight;
+}
+$("log-level").onchange = showLog;
+$("log-filter").oninput = showLog;
+
 function onHello(m) {
   fb.hello = m;
   $("bb").textContent = m.blackboard;

@@ -94,6 +94,13 @@ std::uint32_t Channels::id_of(const Var &v, const std::string &camera) {
   return it->second;
 }
 
+std::uint32_t Channels::fixed(const std::string &topic) {
+  auto [it, added] = ids_.try_emplace(topic, next_);
+  if (added)
+    topics_[next_++] = topic;
+  return it->second;
+}
+
 const std::string *Channels::topic_of(std::uint32_t id) const {
   auto it = topics_.find(id);
   return it == topics_.end() ? nullptr : &it->second;
@@ -120,6 +127,17 @@ void Session::open(Out &out) {
                 {"metadata", {{"blackboard", bb_name_}}},
                 {"sessionId", std::to_string(getpid()) + "-" + std::to_string(mono_ns())}}
                .dump(-1, ' ', false, json::error_handler_t::replace));
+  log_channel_ = ch_.fixed(msg::kLogTopic);
+  advertised_[log_channel_] = msg::kLog;
+  out.text(json{{"op", "advertise"},
+                {"channels",
+                 {{{"id", log_channel_},
+                   {"topic", msg::kLogTopic},
+                   {"encoding", "json"},
+                   {"schemaName", schema(msg::kLog)->name},
+                   {"schema", schema(msg::kLog)->data},
+                   {"schemaEncoding", "jsonschema"}}}}}
+               .dump());
   if (allow_.empty())
     return;
   json def_req = {{"encoding", "json"},
@@ -181,7 +199,19 @@ void Session::flush(Out &out) {
                                                                  json::error_handler_t::replace));
   for (auto &m : msgs)
     out.binary(std::move(m));
+  send_log(out, subs_of);
   send_frame(out);
+}
+
+void Session::send_log(Out &out,
+                       const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of) {
+  auto it = subs_of.find(log_channel_);
+  if (!log_channel_ || it == subs_of.end())
+    return;
+  log_seen_ = hub_.log_since(log_seen_, [&](const LogEntry &e) {
+    for (std::uint32_t sub : it->second)
+      out.binary(message_data(sub, e.wall_ns, e.foxglove));
+  });
 }
 
 void Session::send_frame(Out &out) {

@@ -1,8 +1,9 @@
 // The Foxglove WebSocket protocol (foxglove.websocket.v1) over the hub, transport-free: what one
 // connection sends and how it answers what its client sends. Channels are the variables (JSON,
-// fb-record's schemas) and the camera (foxglove.CompressedImage); a client may publish to a
-// variable and call the service "fb/steer" (fb-web's steering command) only where --allow-write
-// names it (the variable's name; the command's VERB:TARGET). Refusals are status messages.
+// fb-record's schemas), the camera (foxglove.CompressedImage) and the log (fb/log, foxglove.Log); a
+// client may publish to a variable and call the service "fb/steer" (fb-web's steering command) only
+// where --allow-write names it (the variable's name; the command's VERB:TARGET). Refusals are
+// status messages.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +29,8 @@ class Channels {
 public:
   // The id of a variable shown as a channel (0: not one, e.g. a blob that is not the camera).
   std::uint32_t id_of(const Var &v, const std::string &camera);
+  // The id of a channel that is no variable (the log), the same for every connection.
+  std::uint32_t fixed(const std::string &topic);
   const std::string *topic_of(std::uint32_t id) const;
 
 private:
@@ -61,6 +64,7 @@ private:
   void client_publish(std::string_view b, Out &out);
   void service_call(std::string_view b, Out &out);
   void send_frame(Out &out);
+  void send_log(Out &out, const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of);
 
   Hub &hub_;
   Channels &ch_;
@@ -72,6 +76,8 @@ private:
   std::uint64_t frame_version_ = 0;
   bool counted_ = false;                           // in hub_.want_foxglove_frames
   std::map<std::uint32_t, std::string> published_; // client channel -> variable
+  std::uint32_t log_channel_ = 0;
+  std::uint64_t log_seen_ = 0; // the hub's log index sent (on subscription: its kept lines)
 };
 
 // Status message JSON (level 0 info, 1 warning, 2 error).

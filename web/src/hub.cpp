@@ -10,10 +10,13 @@
 #include <cstdio>
 #include <ctime>
 
-#include "components.hpp"
-#include "fb/record/messages.hpp"
+#include <nlohmann/json.hpp>
 #include <set>
 #include <utility>
+
+#include "components.hpp"
+#include "fb/codec/json.hpp"
+#include "fb/record/messages.hpp"
 
 namespace fb::web {
 
@@ -55,9 +58,10 @@ private:
 
 Hub::Hub(Blackboard bb, HubConfig c)
     : bb_(std::move(bb)), cfg_(std::move(c)),
-      follower_(bb_, {.added = [this](const VarInfo &v, Handle h) { return add(v, h); },
-                      .make_worker =
-                          [this](Follower::Lane) { return std::make_unique<Reader>(*this); }}) {}
+      follower_(
+          bb_, {.added = [this](const VarInfo &v, Handle h) { return add(v, h); },
+                .make_worker = [this](Follower::Lane) { return std::make_unique<Reader>(*this); }}),
+      log_(bb_) {}
 
 Hub::~Hub() {
   stop();
@@ -161,8 +165,40 @@ void Hub::scan() {
     update_components();
     any = true;
   }
+  any |= take_log();
   if (any)
     notify();
+}
+
+bool Hub::take_log() {
+  auto lines = log_.poll();
+  if (lines.empty())
+    return false;
+  std::lock_guard lk(mu_);
+  for (auto &l : lines) {
+    LogEntry e;
+    e.index = ++log_index_;
+    e.wall_ns = std::uint64_t(std::max<std::int64_t>(l.wall_ns, 0));
+    e.page = codec::dump({{"i", e.index},
+                          {"t", double(l.wall_ns) / 1e6},
+                          {"lv", int(l.level)},
+                          {"n", l.name},
+                          {"x", l.text}});
+    e.foxglove = record::msg::log_json(l);
+    log_lines_.push_back(std::move(e));
+    if (log_lines_.size() > kLogKept)
+      log_lines_.pop_front();
+  }
+  return true;
+}
+
+std::uint64_t Hub::log_since(std::uint64_t after,
+                             const std::function<void(const LogEntry &)> &f) const {
+  std::lock_guard lk(mu_);
+  for (auto &e : log_lines_)
+    if (e.index > after)
+      f(e);
+  return log_index_;
 }
 
 void Hub::update_components() {

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -17,6 +18,7 @@
 
 #include "fb/blackboard.hpp"
 #include "fb/follower.hpp"
+#include "fb/log.hpp"
 #include "fb/os.hpp"
 
 namespace fb::web {
@@ -50,6 +52,16 @@ struct Frame {
   std::vector<unsigned char> jpeg;
 };
 
+// A line of the blackboard's log (fb/log.hpp), as the page and Foxglove send it.
+struct LogEntry {
+  std::uint64_t index = 0; // 1, 2, ... in the order this hub read them
+  std::uint64_t wall_ns = 0;
+  std::string page;     // {"i","t","lv","n","x"}: index, wall ms, level 1-5, name, text
+  std::string foxglove; // foxglove.Log (fb-record's log_json)
+};
+// The log lines a hub keeps: a page that opens shows them, a Foxglove subscription gets them.
+inline constexpr std::size_t kLogKept = 500;
+
 struct HubConfig {
   double image_hz = 10; // at most this many frames a second are encoded
   int quality = 70;
@@ -76,6 +88,10 @@ public:
   // Calls f with the variable called name, if the hub has it, under the hub's lock.
   void with_var(const std::string &name, const std::function<void(const Var &)> &f) const;
   std::shared_ptr<const Frame> frame() const;
+  // Calls f for each kept log line past index after, oldest first, under the hub's lock; returns
+  // the newest index.
+  std::uint64_t log_since(std::uint64_t after,
+                          const std::function<void(const LogEntry &)> &f) const;
   // {"components":[...]} with contracts, parameters' values and statistics; its version.
   std::pair<std::string, std::uint64_t> components() const;
 
@@ -96,6 +112,7 @@ private:
   void take_blob_summary(Var &v, const VarInfo &info);
   void encode_frame();
   void update_components();
+  bool take_log(); // the log's new lines; whether there were any
   void notify();
 
   Blackboard bb_;
@@ -116,6 +133,9 @@ private:
   Handle camera_h_{};
   std::atomic<bool> have_camera_{false};
   std::int64_t next_components_ns_ = 0;
+  LogReader log_;                  // scan()'s
+  std::deque<LogEntry> log_lines_; // under mu_
+  std::uint64_t log_index_ = 0;
 };
 
 } // namespace fb::web

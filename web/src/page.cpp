@@ -72,6 +72,11 @@ void PageSession::flush(Out &out) {
   });
   if (!vars.empty())
     out.text("{\"type\":\"vars\",\"t\":" + precise(wall_ms()) + ",\"vars\":[" + vars + "]}");
+  std::string lines;
+  log_seen_ = hub_.log_since(
+      log_seen_, [&](const LogEntry &e) { lines += (lines.empty() ? "" : ",") + e.page; });
+  if (!lines.empty())
+    out.text("{\"type\":\"log\",\"lines\":[" + lines + "]}");
   if (!frames_)
     return;
   auto f = hub_.frame();

@@ -7,6 +7,8 @@
 //              (wall ms): only what changed since this client's last update
 //           binary: u32 LE n, n bytes of JSON (the frame's meta: name, seq, frame, width,
 //              height, format, camera, capture_ns), then the JPEG
+//           {"type":"log","lines":[{"i","t","lv","n","x"}]}  the log's lines not sent yet (the
+//              hub's last kLogKept at first): index, wall ms, level 1-5, writer, text
 //           {"type":"reply","id":N,"ok":B,"code":C,"message":M}
 //   client: {"type":"frames","on":B}   {"type":"command","id":N, ...a steering command...}
 #pragma once
@@ -37,7 +39,7 @@ private:
   std::vector<std::string> allow_;
   std::string bb_name_;
   double var_hz_;
-  std::uint64_t seen_version_ = 0, comps_version_ = 0, frame_version_ = 0;
+  std::uint64_t seen_version_ = 0, comps_version_ = 0, frame_version_ = 0, log_seen_ = 0;
   bool frames_ = false;
 };
 

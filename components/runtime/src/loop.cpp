@@ -2,6 +2,8 @@
 // the lockstep tick) until deactivated, on_deactivate; a callback that throws is contained.
 #include "runtime.hpp"
 
+#include "fb/logging.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -30,14 +32,15 @@ int Runtime::loop(Blackboard &bb, Component &c, const Contract &k, const RunOpti
         continue;
       }
       if (!refusal) { // the component said no: the activation fails with its message
-        std::fprintf(stderr, "%s: %s refused the activation: %s\n", prog(), n.c_str(),
-                     refusal.message().c_str());
+        log::warn("refused the activation: {}", refusal.message());
         // fbd gone: the next wait says so (exit 4)
         (void)refuse_activation(bb, n, refusal.message());
         continue;
       }
       stats.reset();
+      log::info("active");
       int rc = active(bb, c, k, o, *state_h, *freq_h, stats, stop);
+      log::info("inactive");
       bb.heartbeat(0); // not stepping: not watched
       int rd = guarded(bb, k, "on_deactivate", [&] { c.on_deactivate(); });
       (void)finish_deactivation(bb, n); // fbd gone: the next wait says so (exit 4)
@@ -78,7 +81,7 @@ int Runtime::guarded(Blackboard &bb, const Contract &k, const char *what, F &&fn
   }
   if (!bb.alive())
     return kGone;
-  std::fprintf(stderr, "%s: %s: %s() threw: %s\n", prog(), k.name.c_str(), what, why.c_str());
+  log::error("{}() threw: {}", what, why);
   std::string msg = std::string(what) + "() threw: " + why;
   if (std::string_view(what) == "step")
     (void)fail_component(bb, k.name, msg); // fbd gone: the loop exits 4 next
@@ -106,7 +109,7 @@ int Runtime::active(Blackboard &bb, Component &c, const Contract &k, const RunOp
     // Refused, not exited: the activation fails with this message and we stay available.
     if (sub.code() == Errc::no_daemon)
       return kGone;
-    std::fprintf(stderr, "%s: cannot step: %s\n", prog(), sub.message().c_str());
+    log::error("cannot step: {}", sub.message());
     (void)refuse_activation(bb, k.name, sub.message()); // fbd gone: the loop exits 4 next
     return kOk;
   }

@@ -9,6 +9,7 @@
 #include <pthread.h>
 #include <thread>
 
+#include "fb/logging.hpp"
 #include "fb/step_order.hpp"
 #include "fb/usage.hpp"
 #include "stats.hpp"
@@ -33,6 +34,7 @@ int Runtime::run(int argc, char **argv, Contract contract, std::unique_ptr<Compo
       ->check(CLI::Range(1.0, 3.6e6));
   bool print = false;
   app.add_flag("--contract", print, "print the contract as JSON and exit");
+  log::add_level_option(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {
@@ -82,6 +84,7 @@ int Runtime::run(const RunOptions &o, Contract contract, std::unique_ptr<Compone
     std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
     return kBadInput;
   }
+  log::set_name(contract.name);
   // Signals go to a thread that unregisters us, which wakes whatever the main loop waits on.
   sigset_t mask;
   sigemptyset(&mask);
@@ -98,17 +101,18 @@ int Runtime::run(const RunOptions &o, Contract contract, std::unique_ptr<Compone
     auto att = attach(o, contract.name, first, sd);
     if (!att) {
       if (!sd.stop)
-        std::fprintf(stderr, "%s: %s\n", prog(), att.message().c_str());
+        log::error("{}", att.message());
       rc = sd.stop ? kOk : kGone;
       break;
     }
     Blackboard bb = std::move(*att);
+    log::attach(bb);
     rc = session(bb, *comp, contract, o, sd);
+    log::detach();
     sd.detach(bb);
     if (rc != kGone || !o.reattach || sd.stop)
       break;
-    std::fprintf(stderr, "%s: waiting for a new fbd on '%s' (--reattach)\n", prog(),
-                 bb.blackboard_name().c_str());
+    log::warn("waiting for a new fbd on '{}' (--reattach)", bb.blackboard_name());
   }
   sd.finish();
   return rc;
@@ -135,7 +139,7 @@ int Runtime::session(Blackboard &bb, Component &comp, const Contract &contract, 
   comp.params_.clear();
   const std::string &n = contract.name;
   auto bad = [&](const Status &st) {
-    std::fprintf(stderr, "%s: %s\n", prog(), st.message().c_str());
+    log::error("{}", st.message());
     return st.code() == Errc::no_daemon                                              ? kGone
            : st.code() == Errc::invalid_argument || st.code() == Errc::type_mismatch ? kBadInput
                                                                                      : kRefused;
@@ -167,7 +171,7 @@ int Runtime::session(Blackboard &bb, Component &comp, const Contract &contract, 
   bind(comp);
   int rc = loop(bb, comp, contract, o, *stats, sd.stop);
   if (rc == kGone)
-    std::fprintf(stderr, "%s: %s\n", prog(), gone_line(bb).c_str());
+    log::error("{}", gone_line(bb));
   return rc;
 }
 
@@ -191,10 +195,7 @@ int Runtime::step_order(Blackboard &bb, const Contract &k) {
     std::string names;
     for (auto &c : so.cycle)
       names += (names.empty() ? "" : ", ") + c;
-    std::fprintf(stderr,
-                 "%s: step order: %s read what each other write (a cycle): declared "
-                 "orders used\n",
-                 prog(), names.c_str());
+    log::warn("step order: {} read what each other write (a cycle): declared orders used", names);
   }
   int o = so.order[k.name];
   if (auto h = bb.find(k.name + "/step_order"))

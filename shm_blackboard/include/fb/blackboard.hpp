@@ -53,6 +53,8 @@ struct LinkInfo {
   double gain = 1, offset = 0;
 };
 
+enum class LogLevel : std::uint8_t; // fb/log.hpp
+
 enum class ClockMode : std::uint8_t { wall, external };
 
 struct PoolInfo {
@@ -171,6 +173,11 @@ public:
   ClockMode clock_mode() const;
   // Earliest due time of any lockstep subscriber (UINT64_MAX if none).
   std::uint64_t next_due_ns() const;
+
+  // --- the log (fb/log.hpp; components and tools write through fb/logging.hpp) ----------------
+  // Appends one line under name (this attachment's process name if empty). Never blocks, never
+  // fails: the oldest line makes room, the text is cut to kLogTextBytes.
+  void log(LogLevel level, std::string_view text, std::string_view name = {});
 
   // --- introspection -----------------------------------------------------------------------
   DaemonInfo daemon_info() const;

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "fb/log.hpp"
+
 namespace fb {
 
 struct DaemonOptions {
@@ -19,6 +21,8 @@ struct DaemonOptions {
   bool external_clock = false;    // the clock is stepped by a simulator (fb-sim --lockstep)
   // Attachments one process may hold at once (fbd --max-attach-per-process; 0: no limit).
   std::uint32_t max_attach_per_process = 16;
+  // Lines below it are not logged (fbd --log-level); the rest go to stderr and the log ring.
+  LogLevel log_level = LogLevel::info;
 };
 
 // Runs an fbd until one of daemon_signals(). The caller blocks them first (before anything else,

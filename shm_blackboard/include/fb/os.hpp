@@ -36,6 +36,8 @@ struct SpawnOptions {
   // A descriptor the child's stderr is, or a file it is appended to (created 0644); neither: ours.
   int stderr_fd = -1;
   std::string stderr_to;
+  // NAME=VALUE entries set in the child's environment (the rest is ours).
+  std::vector<std::string> env;
 };
 
 // fork + exec of argv[0] (a path) with argv: the child starts with no blocked signal and SIGPIPE

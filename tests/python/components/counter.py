@@ -23,6 +23,8 @@ class Counter(followball.Component):
         if self.read("./fail", False):
             raise ValueError("asked to fail (./fail)")
         self.n += 1
+        if self.n == 1:
+            followball.log.warn(f"first step at gain {self.param('gain')}")
         self.write("./count", self.n)
         self.write("./t", self.now_s())
 

@@ -9,6 +9,7 @@
 
 #include "fb/activation.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/log.hpp"
 #include "fb/mcap.hpp"
 
 namespace fb::record::msg {
@@ -25,6 +26,7 @@ enum SchemaId : std::uint16_t {
   kRawImage,
   kRegistry,
   kPoseInFrame,
+  kLog,
 };
 std::vector<mcap::Schema> schemas();
 // The schema a variable of type t is recorded with (images: by the recorder's image choice).
@@ -47,6 +49,12 @@ std::string registry_json(const std::vector<ComponentInfo> &cs);
 // A simulator's ground truth ([x, y, theta] of the robot, or [x, y, z] of the ball) as
 // foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel; empty if too short.
 std::string pose_json(const Sample &s, bool yaw);
+
+// A line of the blackboard's log as foxglove.Log (timestamp: its wall clock; level: 1 debug ..
+// 5 fatal; message, name; file and line empty), with its pid and the log's seq beside.
+std::string log_json(const LogLine &l);
+// The topic of the log channel, in a recording and on the live endpoint.
+inline constexpr const char *kLogTopic = "fb/log";
 
 // Whether name matches one of the globs (fnmatch: *, ?, [..]): --include and --exclude.
 bool any_glob(const std::vector<std::string> &globs, const std::string &name);
