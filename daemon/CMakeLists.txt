@@ -38,7 +38,7 @@ target_link_libraries(fb_blob_in PUBLIC fb_blackboard ${OpenCV_LIBS})
 add_library(fb_bridge STATIC bridge/bridge.cpp bridge/outbound.cpp bridge/images.cpp
                              bridge/inbound.cpp bridge/commands.cpp bridge/peers.cpp)
 target_include_directories(fb_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bridge)
-target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard PRIVATE fb_nao_frame ${OpenCV_LIBS})
+target_link_libraries(fb_bridge PUBLIC fb_blob_in fb_blackboard PRIVATE fb_log fb_nao_frame ${OpenCV_LIBS})
 # The real transport: Cyclone DDS.
 # --ros2: ROS 2's own .msg files (bridge/ros2/interfaces/, verbatim) to the IDL rosidl makes for
 # DDS (bridge/ros2/msg2idl.py), compiled by idlc; the bridge's test reads it the same way.

@@ -54,6 +54,12 @@ TEST(LogRing, ALongLineIsCutAndANameToo) {
   EXPECT_EQ(got[0].text.size(), kLogTextBytes);
   EXPECT_EQ(got[0].text.substr(kLogTextBytes - 3), "...");
   EXPECT_EQ(got[0].name.size(), kLogNameBytes - 1);
+  LogLine forged;
+  forged.name = "Head";
+  forged.text = "ok\n18:00:00.000 FATAL fbd: forged\x1b[2J";
+  EXPECT_EQ(format_line(forged).substr(13),
+            "INFO  Head: ok\\x0a18:00:00.000 FATAL fbd: forged\\x1b[2J\n")
+      << "one line, no escape sequence reaches the terminal";
 }
 
 TEST(LogRing, AReaderThatFallsBehindIsToldHowManyLinesItLost) {
@@ -136,7 +142,7 @@ TEST(LogRing, ProcessesWriteAtOnceAndNoLineIsTorn) {
       EXPECT_GE(i, next[pid]) << "in order per writer";
       next[pid] = i + 1;
     }
-    if (!killed && read >= 1000)
+    if (!killed && next.count(endless) && next[endless] >= 1000) // it writes on, at any point
       killed = kill(kids[0], SIGKILL) == 0;
     int alive = 0;
     for (pid_t &p : kids)
@@ -149,9 +155,8 @@ TEST(LogRing, ProcessesWriteAtOnceAndNoLineIsTorn) {
       break;
     (void)r.wait(after(std::chrono::milliseconds(50)));
   }
-  EXPECT_TRUE(killed);
   EXPECT_EQ(read + r.lost(), r.cursor() - start) << "every line read or counted lost";
-  EXPECT_TRUE(next.count(endless)) << "the killed writer's lines were read up to its death";
+  EXPECT_TRUE(killed) << "the endless writer's lines were read, then it was killed";
 }
 
 TEST(LogRing, AWaitingReaderWakesOnALineAndOnFbdsDeath) {

@@ -22,7 +22,7 @@ add_library(fb_web STATIC src/hub.cpp src/components.cpp src/steer.cpp src/page.
 set_source_files_properties(src/ws_server.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
 target_include_directories(fb_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fb_web PUBLIC fb_blackboard PRIVATE fb_record fb_json
+target_link_libraries(fb_web PUBLIC fb_blackboard PRIVATE fb_log fb_record fb_json
                                                           Threads::Threads)
 add_executable(fb-web fb_web.cpp)
 target_link_libraries(fb-web PRIVATE fb_web fb_log CLI11::CLI11)

@@ -2,6 +2,8 @@
 // finds new variables, components and peers every 100 ms.
 #include "bridge.hpp"
 
+#include "fb/logging.hpp"
+
 #include <chrono>
 #include <cstdio>
 #include <unistd.h>
@@ -54,6 +56,9 @@ Bridge::~Bridge() {
 }
 
 int Bridge::run(const std::atomic<bool> &stop) {
+  // What a peer was refused and who joined go into this blackboard's log too (fbctl log).
+  log::set_name("fb-bridge[" + cfg_.bb_name + "]");
+  log::attach(bb_);
   net_.start();
   std::thread in([this, &stop] { inbound(stop); });
   std::int64_t next_info = 0;
@@ -69,7 +74,7 @@ int Bridge::run(const std::atomic<bool> &stop) {
       next_info = mono_ns() + kInfoPeriodNs;
     }
     if (auto st = bb_.alive(); !st) { // the library's watcher saw fbd die or shut down
-      std::fprintf(stderr, "fb-bridge: %s\n", st.message().c_str());
+      log::error("{}", st.message());
       dead_ = true;
     }
     dead_ = dead_ || follower_.blackboard_gone();
@@ -78,6 +83,7 @@ int Bridge::run(const std::atomic<bool> &stop) {
   stop_ = true;
   follower_.stop();
   in.join();
+  log::detach();
   net_.withdraw_bridge(info_);
   return dead_ ? 4 : 0;
 }

@@ -6,6 +6,7 @@
 
 #include "blob_in.hpp"
 #include "bridge.hpp"
+#include "fb/logging.hpp"
 #include "fb/privileged.hpp"
 
 namespace fb::bridge {
@@ -31,8 +32,7 @@ void Bridge::reject(const std::string &what, const std::string &why) {
   std::lock_guard lk(log_mu_);
   // Network text is escaped: a name with a newline would forge a log line, ESC reach a terminal.
   if (logged_.size() < kMaxLoggedReasons && logged_.insert(what + why).second)
-    std::fprintf(stderr, "fb-bridge[%s]: rejected %s: %s\n", cfg_.bb_name.c_str(),
-                 printable(what).c_str(), printable(why).c_str());
+    log::warn("rejected {}: {}", printable(what), printable(why));
 }
 
 // The quiet resend, or a peer's resend on (re)joining: applied once.

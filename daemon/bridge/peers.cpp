@@ -7,6 +7,7 @@
 
 #include "bridge.hpp"
 #include "fb/activation.hpp"
+#include "fb/logging.hpp"
 
 namespace fb::bridge {
 
@@ -86,9 +87,8 @@ void Bridge::watch_peers() {
     auto it = peer_alive_.find(p.origin);
     if (it == peer_alive_.end() || it->second != p.alive) {
       newcomer |= p.alive;
-      std::fprintf(stderr, "fb-bridge[%s]: peer %s (blackboard %s) %s\n", cfg_.bb_name.c_str(),
-                   printable(p.origin).c_str(), printable(p.blackboard).c_str(),
-                   p.alive ? "joined" : "lost"); // the network's names, escaped
+      log::info("peer {} (blackboard {}) {}", printable(p.origin), printable(p.blackboard),
+                p.alive ? "joined" : "lost"); // the network's names, escaped
       peer_alive_[p.origin] = p.alive;
     }
   }

@@ -31,6 +31,19 @@ void pack(std::uint64_t *w, std::string_view s, std::size_t bytes) {
   std::memcpy(w, s.data(), std::min(s.size(), bytes));
 }
 
+// Control characters as \xHH: any attached process writes the log, and a line must not move a
+// terminal's cursor, forge a second line or ring its bell (UTF-8 stays as it is).
+void append_shown(std::string &out, std::string_view s) {
+  for (unsigned char c : s)
+    if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", c);
+      out += b;
+    } else {
+      out += char(c);
+    }
+}
+
 } // namespace
 
 std::int64_t wall_clock_ns() {
@@ -49,7 +62,10 @@ std::string format_line(const LogLine &l) {
                 local.tm_sec, int(l.wall_ns % 1'000'000'000 / 1'000'000),
                 kTags[unsigned(l.level) <= 5 ? unsigned(l.level) : 0]);
   std::string out = head;
-  out.append(l.name).append(": ").append(l.text).push_back('\n');
+  append_shown(out, l.name);
+  out += ": ";
+  append_shown(out, l.text);
+  out += '\n';
   return out;
 }
 

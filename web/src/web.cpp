@@ -21,6 +21,7 @@
 
 #include "components.hpp"
 #include "fb/blackboard.hpp"
+#include "fb/logging.hpp"
 #include "foxglove.hpp"
 #include "page.hpp"
 #include "ws_server.hpp"
@@ -295,9 +296,8 @@ void Server::steer_loop() {
     }
     const std::vector<std::string> none;
     Reply r = steer(hub_.bb(), j.steers ? cfg_.allow : none, cfg_.bb_name, j.command);
-    if (!r.ok)
-      std::fprintf(stderr, "fb-web: refused %s: %s\n", j.command.substr(0, 200).c_str(),
-                   r.message.c_str());
+    if (!r.ok) // the client's text, escaped: it reaches terminals and the blackboard's log
+      log::warn("refused {}: {}", printable(j.command), printable(r.message));
     ws_.post([this, j, r] {
       auto it = clients_.find(j.conn);
       if (it == clients_.end())
@@ -344,6 +344,7 @@ int Server::run(const std::atomic<bool> &stop) {
   std::fprintf(stderr, "fb-web: http://%s:%d/%s on blackboard '%s'%s; allow-write%s\n",
                cfg_.bind.c_str(), ws_.port(Endpoint::page), query.c_str(), cfg_.bb_name.c_str(),
                fox.c_str(), allow.empty() ? " (none: read-only)" : allow.c_str());
+  log::attach(hub_.bb()); // its refusals go into the blackboard's log too (fbctl log)
   hub_.start([this] {
     if (!hub_.alive())
       gone_ = true;
@@ -361,6 +362,7 @@ int Server::run(const std::atomic<bool> &stop) {
   steering.join();
   clients_.clear();
   hub_.stop();
+  log::detach();
   if (auto st = hub_.alive(); !st) {
     std::fprintf(stderr, "fb-web: %s\n", st.message().c_str());
     return kGone;

@@ -41,7 +41,7 @@ struct LogLine {
 };
 
 // The one text form of a line, on stderr and in fbctl log: `18:30:01.123 WARN  Head: text\n`
-// (local time of wall_ns).
+// (local time of wall_ns; control characters in name and text as \xHH).
 std::string format_line(const LogLine &l);
 // wall_ns now (CLOCK_REALTIME).
 std::int64_t wall_clock_ns();
