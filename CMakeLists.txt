@@ -74,6 +74,23 @@ if(FB_BUILD_BENCH)
 endif()
 add_subdirectory(cmake)
 
+# At -O1 in Release: the tools' mains and command lines. CLI11 is header-only and most of these
+# files' compile time at -O3 (fbd.cpp 12.9 s at -O3, 6.4 at -O0), and none of their run time:
+# they parse arguments once and call into the libraries, which stay at -O3. (tests/ does the same
+# for the tests' own code.)
+set(fb_cli_sources daemon/fbd.cpp daemon/bridge/fb_bridge.cpp cli/fbctl.cpp cli/fbctl_cli.cpp
+    web/fb_web.cpp record/fb_record.cpp record/fb_replay.cpp record/record_cli.cpp
+    nao_io/lola/fb_lola.cpp nao_io/camera/fb_camera.cpp nao_io/video/fb_video.cpp
+    components/eval/fb_eval.cpp components/launch/fb_launch.cpp simbody_sim/fb_sim.cpp)
+foreach(f ${fb_cli_sources})
+  get_filename_component(d ${CMAKE_SOURCE_DIR}/${f} DIRECTORY)
+  string(REGEX REPLACE "/(bridge|lola|camera|video|eval|launch)$" "" d ${d})
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${f})
+    set_source_files_properties(${f} DIRECTORY ${d} PROPERTIES COMPILE_OPTIONS
+                                $<$<CONFIG:Release>:-O1>)
+  endif()
+endforeach()
+
 # The link graph of our targets (build/link_graph.txt: TARGET SOURCE_DIR DEP...), checked against
 # the layers of ARCHITECTURE.md by scripts/check-layers (ctest: Layering.Links).
 function(fb_collect_targets dir out)

@@ -20,7 +20,7 @@ if(TARGET fb-netem) # the impaired-link rows (tests/helpers/netem.cpp)
 endif()
 # Keeps the benchmark building and running; its figures are never a pass condition.
 add_test(NAME bench_quick COMMAND fb-bench --quick)
-set_tests_properties(bench_quick PROPERTIES TIMEOUT 300 LABELS bench)
+set_tests_properties(bench_quick PROPERTIES TIMEOUT 300 LABELS bench COST 35) # first: the longest
 
 # Peers, built when their Debian packages are there (scripts/ install them).
 find_package(iceoryx_posh CONFIG QUIET)

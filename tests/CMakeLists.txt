@@ -1,5 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# The tests' own code at -O1 in Release (record_test.cpp: 26 s at -O3, 16 s at -O1): what they
+# test is the libraries and programs, built as they ship; nothing here is timed (scripts/bench is).
+add_compile_options($<$<CONFIG:Release>:-O1>)
+# Not those that compute in their own process (a world, the gait, the detector: Eigen's and
+# Simbody's inline code is compiled here): at -O1 they ran up to twice as long.
+set_source_files_properties(sim_test.cpp walk_test.cpp nao_body_test.cpp ballperception_test.cpp
+                            PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release>:-O3>)
 
 # Tier unit: pure logic, no fbd, no other process.
 add_executable(unit_test unit_test.cpp)
@@ -9,7 +16,7 @@ gtest_discover_tests(unit_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS
 add_executable(walk_test walk_test.cpp)
 target_link_libraries(walk_test PRIVATE fb_walk GTest::gtest_main)
 # 180 s: the gait test takes ~20 s under ASan at -O0 (Eigen uninlined), 1 s in Release.
-gtest_discover_tests(walk_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit)
+gtest_discover_tests(walk_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 LABELS unit COST 12)
 # LoLA's packets against a second MessagePack implementation (Python's: tests/helpers/lola_check.py).
 add_executable(lola_test lola_test.cpp)
 target_link_libraries(lola_test PRIVATE fb_lola GTest::gtest_main)
@@ -28,6 +35,11 @@ pkg_check_modules(NFQ REQUIRED IMPORTED_TARGET libnetfilter_queue)
 add_executable(fb-netem helpers/netem.cpp)
 target_link_libraries(fb-netem PRIVATE PkgConfig::NFQ CLI11::CLI11)
 
+# The longest tests (seconds, as measured): ctest -j starts them first, so a fresh clone's run
+# does not end with one of them alone (ctest keeps measured costs only from a previous run).
+set(fb_cost_lola_session_test 60)
+set(fb_cost_link_test 25)
+set(fb_cost_security_test 12)
 function(fb_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE fb_blackboard_test_internals GTest::gtest_main ${ARGN})
@@ -43,7 +55,11 @@ function(fb_test name)
   elseif(name MATCHES "^(fbsim|followball|walk_session|lola_session|link)_test$")
     set(label sim)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS ${label})
+  set(cost 1)
+  if(DEFINED fb_cost_${name})
+    set(cost ${fb_cost_${name}})
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS ${label} COST ${cost})
 endfunction()
 
 fb_test(blackboard_test)
@@ -245,7 +261,7 @@ if(NOT FB_SANITIZE)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/helpers/sdk_template_test.sh ${CMAKE_BINARY_DIR}
                    ${CMAKE_SOURCE_DIR})
   set_tests_properties(Sdk.TemplateBuildsAgainstTheInstallAndRuns PROPERTIES LABELS integration
-                       TIMEOUT 300)
+                       TIMEOUT 300 COST 14)
 endif()
 
 # [daily-use] 1: the install runs the demo by name from any folder (tests/helpers/install_demo_test.sh).

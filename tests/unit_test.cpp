@@ -116,7 +116,8 @@ TEST(LaunchFile, WhatTheWriterWritesTheParserReadsBackAsItWas) {
   launch::Spec sim;
   sim.name = "sim", sim.binary = "fb-sim", sim.component = false, sim.optional = true;
   // A scenario path as a user may have it: quotes, a backslash, a newline, a non-ASCII name.
-  sim.args = {"--scenario", "/tmp/my \"odd\" dir\\x\n/ballé.toml", "--duration", "62"};
+  sim.args = {"--scenario", "/tmp/my \"odd\" dir\\x\n/ballé.toml", "--duration", "62",
+              "a literal ${x}"};
   c.procs.push_back(sim);
   std::string text = launch::write_launch(c);
   auto parsed = launch::parse_launch(text, "w.toml");
@@ -230,14 +231,17 @@ TEST(LaunchFile, SubstitutionsAreTheFilesFolderTheShareFolderAndTheRunDirectory)
   launch::Places at{"/S/share", "/R/run"};
   auto c = launch::parse_launch("[[process]]\nname = \"sim\"\nbinary = \"tools/sim\"\n"
                                 "args = [\"${launch_dir}/a.toml\", \"--png\", "
-                                "\"${run_dir}/b.png\", \"${share}/c\", \"$HOME\"]\n"
+                                "\"${run_dir}/b.png\", \"${share}/c\", \"$HOME\", "
+                                "\"echo $${HOME}/${share}\"]\n"
                                 "[[process]]\nname = \"t\"\nbinary = \"/bin/true\"\n",
                                 "/some/dir/x.toml", at);
   ASSERT_TRUE(c) << c.message();
   EXPECT_EQ(c->dir, "/some/dir");
   EXPECT_EQ(c->procs[0].binary, "/some/dir/tools/sim") << "a relative path is the file's folder's";
-  EXPECT_EQ(c->procs[0].args, (std::vector<std::string>{"/some/dir/a.toml", "--png", "/R/run/b.png",
-                                                        "/S/share/c", "$HOME"}));
+  EXPECT_EQ(c->procs[0].args,
+            (std::vector<std::string>{"/some/dir/a.toml", "--png", "/R/run/b.png", "/S/share/c",
+                                      "$HOME", "echo ${HOME}//S/share"}))
+      << "$${ is a literal ${";
   EXPECT_EQ(c->procs[1].binary, "/bin/true");
   EXPECT_TRUE(c->uses_run_dir);
   auto none =

@@ -11,6 +11,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "fb/activation.hpp"
@@ -228,6 +229,9 @@ TEST(FbWeb, ThePageShowsTheLiveSessionAndSteersWhatAllowWriteNames) {
   EXPECT_EQ(r["frame"]["width"], 640);
   EXPECT_TRUE(r["overlay"]["seen"].get<bool>()) << r["percept_text"];
   EXPECT_GE(r["plot_points"].get<int>(), 5);
+  // fb-web's history: the plot starts before the page was opened (fb-web read it earlier).
+  EXPECT_GT(r["plot_history"].get<int>(), 0) << r;
+  EXPECT_GT(r["history_ms"].get<double>(), 0) << r;
   EXPECT_EQ(r["page_errors"].size(), 0u) << r["page_errors"];
   // The log console: a component's line, with its level and writer, from the blackboard's log.
   EXPECT_NE(r.value("console", "").find("INFO  FollowBall: active"), std::string::npos) << r;
@@ -276,6 +280,46 @@ TEST(FbWeb, ReadOnlyByDefaultTheSameChangesAreRefusedAndNothingChanges) {
   EXPECT_NE(f["statuses"].dump().find("read-only"), std::string::npos) << f["statuses"];
   EXPECT_EQ(fbctl_get(s.fbd.name(), "Head/param/kp_pan"), "2");
   EXPECT_EQ(fbctl_get(s.fbd.name(), "Head/param/kp_tilt"), "1.5");
+}
+
+// [daily-use] 8: a layout made on a recording works live. A recording of the session and the
+// live endpoint on it offer the same channels (sys/ aside, which fb-record leaves out by
+// default), each with the same schema, and every one of them sends live (the registry, the log,
+// sim/robot/pose and sim/ball/pose for the 3D panel included), on the epoch clock.
+TEST(FbWeb, TheLiveEndpointOffersTheChannelsOfARecording) {
+  Session s;
+  std::string file = "/tmp/" + unique_name("parity") + ".mcap", err;
+  auto rec = run_capture({bin("fb-record"), "-b", s.fbd.name(), "-o", file, "--duration", "2"},
+                         std::chrono::milliseconds(60000));
+  ASSERT_EQ(rec.rc, 0) << rec.err;
+  auto read = run_capture({FB_NODE, kNpm + "/mcap_check.mjs", file});
+  unlink(file.c_str());
+  json ref = json::parse(read.out, nullptr, false);
+  ASSERT_TRUE(ref.is_object()) << read.err;
+  std::map<std::string, std::string> recorded, live;
+  std::vector<std::string> args;
+  for (auto &[topic, sch] : ref["indexed"]["schemas"].items()) {
+    recorded[topic] = sch["schema"];
+    if (ref["indexed"]["counts"].value(topic, 0) > 0) // written while it recorded
+      args.push_back(topic);
+  }
+  for (const char *t : {"fb/registry", "fb/log", "sim/robot/pose", "sim/ball/pose"})
+    EXPECT_TRUE(recorded.count(t)) << t << " recorded";
+  Web web(s.fbd.name(), {"--foxglove-port", "0"});
+  ASSERT_GT(web.fox, 0) << web.err();
+  args.insert(args.begin(), {"ws://127.0.0.1:" + std::to_string(web.fox), "--min", "1"});
+  json f = node("foxglove_check.mjs", args, &err);
+  ASSERT_TRUE(f.is_object()) << err;
+  for (auto &[topic, sch] : f["advertised"].items())
+    if (topic.rfind("sys/", 0) != 0)
+      live[topic] = sch;
+  EXPECT_EQ(live, recorded);
+  for (std::size_t i = 3; i < args.size(); ++i)
+    EXPECT_TRUE(f["topics"].contains(args[i]) && f["topics"][args[i]]["count"] >= 1)
+        << args[i] << " sent nothing live";
+  auto &pose = f["topics"]["sim/robot/pose"]["last"];
+  EXPECT_EQ(pose["frame_id"], "field") << pose;
+  EXPECT_TRUE(f["topics"]["fb/registry"]["last"]["components"].is_array());
 }
 
 TEST(FbWeb, AFoxgloveClientGetsTheCameraAndAVariableAndSteersWhatIsAllowed) {

@@ -112,8 +112,9 @@ std::vector<std::string> get_strings(const std::string &file, const toml::table 
   return out;
 }
 
-// ${launch_dir}, ${share} and ${run_dir} in S (the value of KEY at node N) replaced; any other
-// "${" is an error naming it, so a typo never reaches a process as a literal path.
+// ${launch_dir}, ${share} and ${run_dir} in S (the value of KEY at node N) replaced, and $${ as
+// a literal ${ (a shell snippet's own variable); any other "${" is an error naming it, so a
+// typo never reaches a process as a literal path.
 std::string substitute(const std::string &file, const toml::node &n, const std::string &key,
                        const std::string &s, const Places &p, Config &c) {
   std::string out;
@@ -124,6 +125,11 @@ std::string substitute(const std::string &file, const toml::node &n, const std::
       break;
     }
     out += s.substr(i, at - i);
+    if (at > i && s[at - 1] == '$') { // $${: a literal ${ (out already ends with its first $)
+      out += '{';
+      i = at + 2;
+      continue;
+    }
     std::size_t end = s.find('}', at);
     if (end == std::string::npos)
       bad(file, n, key, "'}' closing the '${' in '" + s + "'");

@@ -30,7 +30,8 @@
 //
 // In binary and args: ${launch_dir} is the launch file's folder (an input beside the file),
 // ${share} the installed share folder (<prefix>/share/followball, or the build tree's), ${run_dir}
-// where a run's outputs go (fb-launch --run-dir; created when used). Relative arguments are the
+// where a run's outputs go (fb-launch --run-dir; created when used); $${ is a literal ${ (for a
+// shell snippet's own variables), any other ${ an error. Relative arguments are the
 // processes' own business: they run in fb-launch's working directory.
 #pragma once
 

@@ -17,11 +17,27 @@ toml::array strings(const std::vector<std::string> &v) {
   return a;
 }
 
+// A binary or an argument as the parser takes it back: its value is the substituted one, so a
+// "${" in it is literal ($${).
+std::string literal(const std::string &s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s.compare(i, 2, "${") == 0)
+      out += '$';
+    out += s[i];
+  }
+  return out;
+}
+
 toml::table entry(const Spec &s) {
   const Spec defaults;
-  toml::table t{{"name", s.name}, {"binary", s.binary}};
-  if (!s.args.empty())
-    t.insert("args", strings(s.args));
+  toml::table t{{"name", s.name}, {"binary", literal(s.binary)}};
+  if (!s.args.empty()) {
+    toml::array a;
+    for (auto &arg : s.args)
+      a.push_back(literal(arg));
+    t.insert("args", std::move(a));
+  }
   if (!s.remap.empty()) {
     toml::table r;
     for (auto &[from, to] : s.remap)

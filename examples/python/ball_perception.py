@@ -23,21 +23,25 @@ class BallPerception(followball.Component):
     name = "BallPerception"
     doc = "finds the orange ball in the camera image (Python, OpenCV)"
     freq_hz = 10
-    inputs = [("Camera/image", "blob", "camera frame (BGR, HSV or YUV422)")]
-    outputs = [("./ball", list, "the percept, one record: [x, y, n, seen (1/0), Camera/image seq]"),
-               ("./x", float, "ball centroid, -1 left .. 1 right", -1, 1),
-               ("./y", float, "ball centroid, -1 top .. 1 bottom", -1, 1),
-               ("./n", int, "pixels of the ball blob"),
-               ("./seen", bool, "n >= min_pixels, or a faint smudge"),
-               ("./ms", float, "processing time of the last frame, ms")]
-    params = [("h_min", int, 5, 0, 179, "hue lower bound (OpenCV 0..179)"),
-              ("h_max", int, 25, 0, 179, "hue upper bound"),
-              ("s_min", int, 80, 0, 255, "saturation lower bound"),
-              ("v_min", int, 70, 0, 255, "value lower bound"),
-              ("min_pixels", int, 8, 1, 100000, "smallest blob that counts as the ball"),
-              ("faint_contrast", int, 10, 0, 255,
-               "no blob: a warm smudge this much warmer (R - B) than all around it is the ball "
-               "(far, blurred); 0 off")]
+    Port, Param = followball.Port, followball.Param
+    inputs = [Port("Camera/image", "blob", doc="camera frame (BGR, HSV or YUV422)")]
+    outputs = [
+        Port("./ball", list, doc="the percept, one record: [x, y, n, seen (1/0), Camera/image seq]"),
+        Port("./x", float, doc="ball centroid, -1 left .. 1 right", min=-1, max=1),
+        Port("./y", float, doc="ball centroid, -1 top .. 1 bottom", min=-1, max=1),
+        Port("./n", int, doc="pixels of the ball blob"),
+        Port("./seen", bool, doc="n >= min_pixels, or a faint smudge"),
+        Port("./ms", float, doc="processing time of the last frame, ms")]
+    params = [
+        Param("h_min", int, default=5, min=0, max=179, doc="hue lower bound (OpenCV 0..179)"),
+        Param("h_max", int, default=25, min=0, max=179, doc="hue upper bound"),
+        Param("s_min", int, default=80, min=0, max=255, doc="saturation lower bound"),
+        Param("v_min", int, default=70, min=0, max=255, doc="value lower bound"),
+        Param("min_pixels", int, default=8, min=1, max=100000,
+              doc="smallest blob that counts as the ball"),
+        Param("faint_contrast", int, default=10, min=0, max=255,
+              doc="no blob: a warm smudge this much warmer (R - B) than all around it is the ball "
+                  "(far, blurred); 0 off")]
 
     def step(self):
         t0 = time.perf_counter()

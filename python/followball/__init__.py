@@ -10,6 +10,7 @@
 Errors are followball.Error subclasses (NotFound, TypeMismatch, Refused, NoDaemon, ...) with
 .code and .exit_status, and the C++ API's one-line message.
 """
+import dataclasses
 import sys
 
 from ._followball import (  # noqa: F401
@@ -84,28 +85,50 @@ def _type(t, what):
         raise InvalidArgument(f"{what}: type {t!r}: expected bool, int, float, str, list or 'blob'")
 
 
-def Port(name, type=float, doc="", min=0.0, max=0.0, feedback=False):
-    """A contract's input or output: blackboard variable `name` ("./x" is Name/x)."""
-    return {"name": name, "type": type, "doc": doc, "min": min, "max": max, "feedback": feedback}
+@dataclasses.dataclass(frozen=True)
+class Port:
+    """A contract's input or output: blackboard variable `name` ("./x" is Name/x), e.g.
+    Port("./x", float, doc="ball centroid", min=-1, max=1). A misspelt keyword is a TypeError."""
+    name: str
+    type: object = float
+    doc: str = ""
+    min: float = 0.0
+    max: float = 0.0
+    feedback: bool = False
 
 
-def Param(name, type=float, default=0.0, min=0.0, max=0.0, doc=""):
-    """A contract's parameter (Name/param/NAME), range-checked by activate/modulate."""
-    return {"name": name, "type": type, "default": default, "min": min, "max": max, "doc": doc}
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """A contract's parameter (Name/param/NAME), range-checked by activate/modulate, e.g.
+    Param("kp", float, default=2.0, min=0, max=10, doc="gain")."""
+    name: str
+    type: object = float
+    default: float = 0.0
+    min: float = 0.0
+    max: float = 0.0
+    doc: str = ""
+
+
+def _fields(p, cls, what):
+    """A Port or Param as a dict, from one, a dict of its keywords or (older) a positional tuple."""
+    try:
+        if isinstance(p, cls):
+            return dataclasses.asdict(p)
+        if isinstance(p, (tuple, list)):
+            return dataclasses.asdict(cls(*p))
+        return dataclasses.asdict(cls(**p))
+    except TypeError as e:  # a misspelt keyword, too many values: named, not a traceback
+        raise InvalidArgument(f"{what}: {e} (expected a followball.{cls.__name__})") from None
 
 
 def _port(p, what):
-    if isinstance(p, (tuple, list)):
-        p = Port(*p)
-    p = dict(Port(**p))
+    p = _fields(p, Port, what)
     p["type"] = _type(p["type"], f"{what} '{p['name']}'")
     return p
 
 
 def _param(p, what):
-    if isinstance(p, (tuple, list)):
-        p = Param(*p)
-    p = dict(Param(**p))
+    p = _fields(p, Param, what)
     p["type"] = _type(p["type"], f"{what} '{p['name']}'")
     p["default"], p["min"], p["max"] = float(p["default"]), float(p["min"]), float(p["max"])
     return p

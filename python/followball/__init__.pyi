@@ -1,4 +1,5 @@
 # Type stubs of the followball package (the native part is followball._followball).
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Optional, Sequence, Union
 
 import numpy as np
@@ -126,10 +127,22 @@ def modulate(bb: Blackboard, child: str, freq_hz: Optional[float] = None,
 def component(bb: Blackboard, name: str) -> dict[str, Any]: ...
 def components(bb: Blackboard) -> list[dict[str, Any]]: ...
 
-def Port(name: str, type: TypeSpec = float, doc: str = "", min: float = 0.0, max: float = 0.0,
-         feedback: bool = False) -> dict[str, Any]: ...
-def Param(name: str, type: TypeSpec = float, default: float = 0.0, min: float = 0.0,
-          max: float = 0.0, doc: str = "") -> dict[str, Any]: ...
+@dataclass(frozen=True)
+class Port:
+    name: str
+    type: TypeSpec = float
+    doc: str = ""
+    min: float = 0.0
+    max: float = 0.0
+    feedback: bool = False
+@dataclass(frozen=True)
+class Param:
+    name: str
+    type: TypeSpec = float
+    default: float = 0.0
+    min: float = 0.0
+    max: float = 0.0
+    doc: str = ""
 
 class Component:
     name: Optional[str]

@@ -39,7 +39,7 @@ constexpr auto kScanEvery = 100ms;
 constexpr auto kChunkEvery = 1s;
 // Messages waiting for the writer beyond this are dropped (and counted), never buffered on.
 constexpr std::size_t kQueueBytes = 256u << 20;
-const char *kRegistryTopic = "fb/registry";
+using msg::kRegistryTopic;
 
 struct Var {
   Handle h;

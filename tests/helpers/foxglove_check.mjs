@@ -1,10 +1,11 @@
 // A Foxglove WebSocket client (@foxglove/ws-protocol, Foxglove's own) against fb-web:
 //   node foxglove_check.mjs ws://HOST:PORT TOPIC... [--publish TOPIC=JSON] [--steer JSON]
-//        [--statuses N]
-// Subscribes to each TOPIC, waits for 3 messages of each (10 s at most), decodes them (JSON; an
+//        [--statuses N] [--min M]
+// Subscribes to each TOPIC, waits for 3 (or M) messages of each (10 s at most), decodes them (JSON; an
 // image's data is base64 of a JPEG) and prints one JSON line: per topic the count, schema and the
 // last value; with --publish, the statuses the server sent after publishing; with --steer, the
 // fb/steer service's response. It also waits for N status messages (the refusals expected).
+// "advertised" lists every topic the server advertised, with its schema name.
 // Exit 0 when every topic got its messages, 1 otherwise.
 import wsProtocol from "@foxglove/ws-protocol";
 import WebSocket from "ws";
@@ -13,15 +14,17 @@ const { FoxgloveClient } = wsProtocol;
 
 const url = process.argv[2];
 const topics = [], publish = [], steer = [];
-let statuses = 0;
+let statuses = 0, min = 3;
 for (let i = 3; i < process.argv.length; ++i) {
   const a = process.argv[i];
   if (a === "--publish") publish.push(process.argv[++i]);
   else if (a === "--steer") steer.push(process.argv[++i]);
   else if (a === "--statuses") statuses = Number(process.argv[++i]);
+  else if (a === "--min") min = Number(process.argv[++i]);
   else topics.push(a);
 }
-const out = { topics: {}, statuses: [], steer: [], capabilities: null, subprotocol: null };
+const out = { topics: {}, statuses: [], steer: [], capabilities: null, subprotocol: null,
+  advertised: {} };
 const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
 const client = new FoxgloveClient({ ws });
 const byChannel = new Map(), bySub = new Map();
@@ -36,7 +39,7 @@ function finish(code) {
   process.exit(code);
 }
 function check() {
-  if (topics.every((t) => out.topics[t] && out.topics[t].count >= 3) &&
+  if (topics.every((t) => out.topics[t] && out.topics[t].count >= min) &&
       out.steer.length >= steer.length && out.statuses.length >= statuses)
     finish(0);
 }
@@ -46,6 +49,7 @@ client.on("status", (s) => { out.statuses.push(s.message); check(); });
 client.on("advertise", (chs) => {
   for (const ch of chs) {
     byChannel.set(ch.topic, ch);
+    out.advertised[ch.topic] = ch.schemaName;
     if (topics.includes(ch.topic) && !out.topics[ch.topic]) {
       out.topics[ch.topic] = { count: 0, schema: ch.schemaName, encoding: ch.encoding };
       bySub.set(client.subscribe(ch.id), ch.topic);

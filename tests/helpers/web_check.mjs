@@ -41,6 +41,7 @@ try {
   page.on("pageerror", (e) => errors.push(String(e)));
   const q = new URLSearchParams({ plot });
   if (probe) q.set("probe", probe);
+  const loadedAt = Date.now();
   await step("load", () => page.goto(url + "?" + q, { waitUntil: "load", timeout: 20000 }));
   await step("tree", () => page.waitForFunction(() => {
     const cs = window.fb.comps && window.fb.comps.components;
@@ -66,9 +67,12 @@ try {
     tree: document.getElementById("tree").textContent,
     frames: window.fb.frames, frame: window.fb.lastFrame, overlay: window.fb.overlay,
     plot_points: window.fb.series.find((x) => x.label === n).points.length,
+    plot_history: window.fb.series.find((x) => x.label === n).history || 0,
+    plot_oldest_ms: window.fb.series.find((x) => x.label === n).points[0][0],
     variables: window.fb.vars.size, percept_text: document.getElementById("percept").textContent,
     components: window.fb.comps.components.map((c) => ({ name: c.name, state: c.state, stats: c.stats })),
   }), plot));
+  out.history_ms = loadedAt - out.plot_oldest_ms; // how far before the page the plot reaches
   if (modulate) {
     const [, comp, param, value] = /^([^:]+):([^=]+)=(.*)$/.exec(modulate);
     await step("open-contract", async () => {

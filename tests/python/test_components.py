@@ -91,3 +91,22 @@ def test_killed_with_sigkill_it_reads_crashed_and_its_name_is_free_again(fbd, co
     assert followball.component(bb, "Counter")["pid"] == again.pid
     again.terminate()
     assert again.wait(10) == 0
+
+
+def test_a_contract_is_declared_by_keyword_and_a_misspelt_keyword_is_named():
+    class Keyed(followball.Component):
+        inputs = [followball.Port("./x", float, doc="x", min=-1, max=1)]
+        params = [followball.Param("kp", float, default=2.0, min=0, max=10, doc="gain"),
+                  {"name": "ki", "default": 0.5, "max": 1}]  # a dict of the same keywords
+
+    c = Keyed._contract()
+    assert c["inputs"][0]["min"] == -1 and c["inputs"][0]["doc"] == "x"
+    assert c["params"][0]["default"] == 2.0 and c["params"][1]["max"] == 1.0
+    with pytest.raises(TypeError):
+        followball.Param("kp", deafult=2.0)  # a dataclass: an unknown keyword is refused at once
+
+    class Misspelt(followball.Component):
+        params = [{"name": "kp", "deafult": 2.0}]
+
+    with pytest.raises(followball.InvalidArgument, match="Misspelt's contract: param: .*deafult"):
+        Misspelt._contract()

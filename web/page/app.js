@@ -60,6 +60,7 @@ function connect() {
     else if (m.type === "vars") onVars(m);
     else if (m.type === "reply") onReply(m);
     else if (m.type === "log") onLog(m);
+    else if (m.type === "history") onHistory(m);
   };
 }
 function command(c, what) {
@@ -103,6 +104,27 @@ function onHello(m) {
   $("allow").textContent = m.allow.length ? "allow-write: " + m.allow.join(" ") : "read-only";
   $("steer-mode").replaceChildren(m.allow.length ? "allowed: " + m.allow.join(" ")
     : h("span", { class: "ro" }, "read-only (fb-web --allow-write GLOB): changes are refused"));
+  askHistory([...new Set(fb.series.map((s) => s.name)), "sim/robot"]);
+}
+// The last minute fb-web kept: what came before this page opened, plotted and drawn as the trail.
+function askHistory(names) {
+  if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ type: "history", names }));
+}
+function onHistory(m) {
+  for (const [name, pts] of Object.entries(m.vars)) {
+    for (const s of fb.series) if (s.name === name) {
+      const first = s.points.length ? s.points[0][0] : Infinity;
+      const old = [];
+      for (const [t, v] of pts) {
+        const x = s.idx === null ? v : Array.isArray(v) ? v[s.idx] : null;
+        if (t < first && typeof x === "number") old.push([t, x]);
+      }
+      s.points.unshift(...old);
+      s.history = old.length;
+    }
+    if (name === "sim/robot")
+      trail.unshift(...pts.filter(([, v]) => Array.isArray(v)).map(([, v]) => [v[0], v[1]]));
+  }
 }
 
 // --- components -----------------------------------------------------------------------------
@@ -291,6 +313,7 @@ function addSeries(spec) {
   const name = m ? m[1] : spec, idx = m ? Number(m[2]) : null;
   if (fb.series.some((s) => s.name === name && s.idx === idx)) return;
   fb.series.push({ name, idx, label: spec, color: COLORS[fb.series.length % COLORS.length], points: [] });
+  askHistory([name]);
 }
 $("plot-add").onchange = () => { const v = $("plot-add").value.trim(); if (v) addSeries(v); $("plot-add").value = ""; };
 function renderPlot() {

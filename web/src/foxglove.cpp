@@ -55,7 +55,7 @@ const mcap::Schema *schema(std::uint16_t id) {
 
 std::uint16_t schema_of(const Var &v, const std::string &camera) {
   if (v.type == Type::blob)
-    return v.name == camera ? msg::kCompressedImage : 0;
+    return v.name == camera ? msg::kCompressedImage : !v.blob_json.empty() ? msg::kBlob : 0;
   return msg::schema_for(v.type, false, false);
 }
 
@@ -67,6 +67,17 @@ std::string message_data(std::uint32_t sub, std::uint64_t t_ns, const std::strin
   put64(b, t_ns);
   b += payload;
   return b;
+}
+
+json channel_json(std::uint32_t id, const std::string &topic, std::uint16_t schema_id) {
+  const mcap::Schema *s = schema(schema_id);
+  return {{"id", id},           {"topic", topic},
+          {"encoding", "json"}, {"schemaName", s->name},
+          {"schema", s->data},  {"schemaEncoding", "jsonschema"}};
+}
+
+bool has_pose(const Var &v) {
+  return v.type == Type::vector && (v.name == "sim/robot" || v.name == "sim/ball");
 }
 
 const char *kSteerRequestSchema =
@@ -127,16 +138,15 @@ void Session::open(Out &out) {
                 {"metadata", {{"blackboard", bb_name_}}},
                 {"sessionId", std::to_string(getpid()) + "-" + std::to_string(mono_ns())}}
                .dump(-1, ' ', false, json::error_handler_t::replace));
+  // The channels that are no variable, as a recording has them: the log and the registry.
   log_channel_ = ch_.fixed(msg::kLogTopic);
+  registry_channel_ = ch_.fixed(msg::kRegistryTopic);
   advertised_[log_channel_] = msg::kLog;
+  advertised_[registry_channel_] = msg::kRegistry;
   out.text(json{{"op", "advertise"},
                 {"channels",
-                 {{{"id", log_channel_},
-                   {"topic", msg::kLogTopic},
-                   {"encoding", "json"},
-                   {"schemaName", schema(msg::kLog)->name},
-                   {"schema", schema(msg::kLog)->data},
-                   {"schemaEncoding", "jsonschema"}}}}}
+                 {channel_json(log_channel_, msg::kLogTopic, msg::kLog),
+                  channel_json(registry_channel_, msg::kRegistryTopic, msg::kRegistry)}}}
                .dump());
   if (allow_.empty())
     return;
@@ -170,27 +180,27 @@ void Session::flush(Out &out) {
     std::uint32_t id = ch_.id_of(v, camera_);
     if (!id)
       return;
+    std::uint32_t pose_id = has_pose(v) ? ch_.fixed(v.name + "/pose") : 0;
     if (v.gone) {
-      if (advertised_.erase(id))
-        removed.push_back(id);
+      for (std::uint32_t c : {id, pose_id})
+        if (c && advertised_.erase(c))
+          removed.push_back(c);
       return;
     }
     if (!advertised_.count(id)) {
-      std::uint16_t sid = schema_of(v, camera_);
-      const mcap::Schema *s = schema(sid);
-      advertised_[id] = sid;
-      fresh.push_back({{"id", id},
-                       {"topic", v.name},
-                       {"encoding", "json"},
-                       {"schemaName", s->name},
-                       {"schema", s->data},
-                       {"schemaEncoding", "jsonschema"}});
+      advertised_[id] = schema_of(v, camera_);
+      fresh.push_back(channel_json(id, v.name, advertised_[id]));
     }
-    if (v.type == Type::blob || v.json.empty())
-      return;
-    if (auto it = subs_of.find(id); it != subs_of.end())
-      for (std::uint32_t sub : it->second)
-        msgs.push_back(message_data(sub, v.stamp_ns, v.json));
+    if (pose_id && !advertised_.count(pose_id)) {
+      advertised_[pose_id] = msg::kPoseInFrame;
+      fresh.push_back(channel_json(pose_id, v.name + "/pose", msg::kPoseInFrame));
+    }
+    const std::string &value = v.type == Type::blob ? v.blob_json : v.json; // camera: frames
+    const std::uint64_t t = v.stamp_ns + hub_.epoch_offset_ns();
+    for (auto [c, data] : {std::pair{id, &value}, std::pair{pose_id, &v.pose}})
+      if (auto it = subs_of.find(c); c && !data->empty() && it != subs_of.end())
+        for (std::uint32_t sub : it->second)
+          msgs.push_back(message_data(sub, t, *data));
   });
   if (!removed.empty())
     out.text(json{{"op", "unadvertise"}, {"channelIds", removed}}.dump());
@@ -200,7 +210,23 @@ void Session::flush(Out &out) {
   for (auto &m : msgs)
     out.binary(std::move(m));
   send_log(out, subs_of);
+  send_registry(out, subs_of, false);
   send_frame(out);
+}
+
+// The components as fb-web's page has them (fb/registry's schema: a components array, each entry
+// the recording's fields and more), when they changed or, with again, to a new subscription.
+void Session::send_registry(Out &out,
+                            const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of,
+                            bool again) {
+  auto it = subs_of.find(registry_channel_);
+  auto [comps, version] = hub_.components();
+  if (!registry_channel_ || it == subs_of.end() || comps.empty() ||
+      (version == registry_version_ && !again))
+    return;
+  registry_version_ = version;
+  for (std::uint32_t sub : it->second)
+    out.binary(message_data(sub, wall_clock_ns(), comps));
 }
 
 void Session::send_log(Out &out,
@@ -223,7 +249,7 @@ void Session::send_frame(Out &out) {
   frame_version_ = f->version;
   for (auto &[sub, chan] : subs_)
     if (const std::string *topic = ch_.topic_of(chan); topic && *topic == camera_)
-      out.binary(message_data(sub, f->capture_ns, f->foxglove));
+      out.binary(message_data(sub, f->capture_ns + hub_.epoch_offset_ns(), f->foxglove));
 }
 
 bool Session::wants_frames() const {
@@ -276,10 +302,14 @@ void Session::subscribe(const json &j, Out &out) {
     auto sub = field(s, "id").get<std::uint32_t>();
     subs_[sub] = chan;
     // The latest value at once: a state that rarely changes is seen without waiting for it.
-    hub_.with_var(*topic, [&](const Var &v) {
-      if (v.type != Type::blob && !v.json.empty())
-        out.binary(message_data(sub, v.stamp_ns, v.json));
+    const bool pose = advertised_[chan] == msg::kPoseInFrame;
+    hub_.with_var(pose ? topic->substr(0, topic->size() - 5) : *topic, [&](const Var &v) {
+      const std::string &data = pose ? v.pose : v.type == Type::blob ? v.blob_json : v.json;
+      if (!data.empty())
+        out.binary(message_data(sub, v.stamp_ns + hub_.epoch_offset_ns(), data));
     });
+    if (chan == registry_channel_)
+      send_registry(out, {{chan, {sub}}}, true);
   }
   if (wants_frames())
     frame_version_ = 0; // the camera's latest frame too

@@ -61,7 +61,9 @@ Hub::Hub(Blackboard bb, HubConfig c)
       follower_(
           bb_, {.added = [this](const VarInfo &v, Handle h) { return add(v, h); },
                 .make_worker = [this](Follower::Lane) { return std::make_unique<Reader>(*this); }}),
-      log_(bb_) {}
+      log_(bb_) {
+  epoch_off_ = std::uint64_t(std::max<std::int64_t>(wall_clock_ns(), 0)) - bb_.now_ns();
+}
 
 Hub::~Hub() {
   stop();
@@ -230,6 +232,43 @@ void Hub::take_blob_summary(Var &v, const VarInfo &info) {
   else
     std::snprintf(b, sizeof b, "blob %zu B", view->data().size());
   v.summary = b;
+  // A small blob that is no image (a contract) as a recording has it, for Foxglove.
+  v.blob_json = bh.format == PixelFormat::none && view->data().size() <= kBlobJsonMax
+                    ? msg::blob_json(*view, info.writer, false, 0)
+                    : std::string();
+}
+
+namespace {
+
+void keep_history(Var &v, const Sample &s, double now_ms) {
+  if (!s.seq)
+    return;
+  auto *vec = std::get_if<std::vector<double>>(&s.value);
+  bool number = s.type == Type::boolean || s.type == Type::int64 || s.type == Type::float64;
+  if (!number && !(vec && vec->size() <= kHistoryMaxVector))
+    return;
+  if (!v.history.empty() && now_ms - v.history.back().first < 1000.0 / kHistoryHz)
+    return;
+  v.history.emplace_back(now_ms, codec::dump(codec::to_json(s.value)));
+  while (!v.history.empty() && now_ms - v.history.front().first > kHistoryMs)
+    v.history.pop_front();
+}
+
+} // namespace
+
+std::string Hub::history_json(const std::vector<std::string> &names) const {
+  nlohmann::json vars = nlohmann::json::object();
+  std::lock_guard lk(mu_);
+  for (std::size_t i = 0; i < names.size() && i < 32; ++i) {
+    auto it = vars_.find(names[i]);
+    if (it == vars_.end() || it->second.history.empty())
+      continue;
+    nlohmann::json pts = nlohmann::json::array();
+    for (auto &[t, value] : it->second.history)
+      pts.push_back({t, nlohmann::json::parse(value, nullptr, false)});
+    vars[names[i]] = std::move(pts);
+  }
+  return codec::dump({{"type", "history"}, {"span_ms", kHistoryMs}, {"vars", vars}});
 }
 
 // One variable's latest value into the table (a write that came and went in between is simply
@@ -239,6 +278,10 @@ bool Hub::take(Handle h) {
   if (!s)
     return s.code() != Errc::removed; // removed: the next scan marks it gone
   std::string js = s->seq ? msg::sample_json(*s) : std::string();
+  std::string pose =
+      s->seq && s->type == Type::vector && (s->name == "sim/robot" || s->name == "sim/ball")
+          ? msg::pose_json(*s, s->name == "sim/robot")
+          : std::string();
   double now_ms = wall_ms();
   std::int64_t now = mono_ns();
   std::lock_guard lk(mu_);
@@ -254,7 +297,9 @@ bool Hub::take(Handle h) {
     v.rate_hz = double(s->seq - v.win_seq) / (double(now - v.win_start_ns) / 1e9);
     v.win_start_ns = now, v.win_seq = s->seq;
   }
+  keep_history(v, *s, now_ms);
   v.json = std::move(js);
+  v.pose = std::move(pose);
   v.seq = s->seq, v.stamp_ns = s->stamp_ns, v.writer = s->writer, v.read_wall_ms = now_ms;
   v.version = ++version_;
   return true;

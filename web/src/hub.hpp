@@ -30,8 +30,10 @@ struct Var {
   Handle h;
   std::string name;
   Type type = Type::none;
-  std::string json;    // {"value":..,"seq":..,"stamp_ns":..,"writer":..}; "" if never written
-  std::string summary; // a blob: what it is ("image 640x480 bgr8", "blob 812 B")
+  std::string json;      // {"value":..,"seq":..,"stamp_ns":..,"writer":..}; "" if never written
+  std::string summary;   // a blob: what it is ("image 640x480 bgr8", "blob 812 B")
+  std::string pose;      // sim/robot, sim/ball: also as foxglove.PoseInFrame (as recordings have)
+  std::string blob_json; // a blob of at most kBlobJsonMax bytes that is no image: as fb.Blob
   std::uint64_t seq = 0, stamp_ns = 0;
   std::string writer, link_src;
   double read_wall_ms = 0; // when fb-web read this value
@@ -41,7 +43,14 @@ struct Var {
   // the rate's window
   std::int64_t win_start_ns = 0;
   std::uint64_t win_seq = 0;
+  // The last kHistoryMs of a number or a short vector (at most kHistoryHz points a second, by
+  // fb-web's read time): what a page that opens now plots and draws as the trail.
+  std::deque<std::pair<double, std::string>> history; // wall ms, the value's JSON
 };
+inline constexpr std::size_t kBlobJsonMax = 64 * 1024;
+inline constexpr double kHistoryMs = 60000;
+inline constexpr double kHistoryHz = 10;
+inline constexpr std::size_t kHistoryMaxVector = 8;
 
 // The camera's latest frame, encoded once for every client.
 struct Frame {
@@ -80,6 +89,9 @@ public:
   void stop();
   // Ok until the blackboard goes.
   Status alive() const { return bb_.alive(); }
+  // Epoch minus the blackboard's clock, taken at the start (as fb-record takes it): what turns a
+  // stamp into the epoch time Foxglove shows, so live and recorded messages carry the same times.
+  std::uint64_t epoch_offset_ns() const { return epoch_off_; }
   Blackboard &bb() { return bb_; }
 
   // Calls f for each variable whose version is above since (in name order), under the hub's lock;
@@ -88,6 +100,9 @@ public:
   // Calls f with the variable called name, if the hub has it, under the hub's lock.
   void with_var(const std::string &name, const std::function<void(const Var &)> &f) const;
   std::shared_ptr<const Frame> frame() const;
+  // {"type":"history","span_ms":S,"vars":{NAME:[[t_ms, value], ...]}} of the named variables
+  // (those with a history; at most 32 names).
+  std::string history_json(const std::vector<std::string> &names) const;
   // Calls f for each kept log line past index after, oldest first, under the hub's lock; returns
   // the newest index.
   std::uint64_t log_since(std::uint64_t after,
@@ -117,6 +132,7 @@ private:
 
   Blackboard bb_;
   HubConfig cfg_;
+  std::uint64_t epoch_off_ = 0;
   std::function<void()> changed_;
   mutable std::mutex mu_; // vars_, version_'s increments, frame_, comps_
   std::map<std::string, Var> vars_;

@@ -100,6 +100,14 @@ void PageSession::on_text(std::string_view s, Out &out) {
   std::string type = j["type"];
   if (type == "frames")
     return frames(j["on"].is_boolean() && j["on"].get<bool>());
+  if (type == "history") {
+    std::vector<std::string> names;
+    if (j["names"].is_array())
+      for (auto &n : j["names"])
+        if (n.is_string())
+          names.push_back(n.get<std::string>());
+    return out.text(hub_.history_json(names));
+  }
   if (type == "command") {
     std::uint32_t id = j["id"].is_number_unsigned() ? j["id"].get<std::uint32_t>() : 0;
     j.erase("type");

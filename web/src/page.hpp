@@ -10,7 +10,10 @@
 //           {"type":"log","lines":[{"i","t","lv","n","x"}]}  the log's lines not sent yet (the
 //              hub's last kLogKept at first): index, wall ms, level 1-5, writer, text
 //           {"type":"reply","id":N,"ok":B,"code":C,"message":M}
+//           {"type":"history","span_ms":S,"vars":{NAME:[[t_ms, value], ...]}}  on request: the
+//              last minute of those variables, as fb-web read them (wall ms)
 //   client: {"type":"frames","on":B}   {"type":"command","id":N, ...a steering command...}
+//           {"type":"history","names":[NAME, ...]}  (at most 32 names answered)
 #pragma once
 
 #include <string>

@@ -53,8 +53,9 @@ std::string pose_json(const Sample &s, bool yaw);
 // A line of the blackboard's log as foxglove.Log (timestamp: its wall clock; level: 1 debug ..
 // 5 fatal; message, name; file and line empty), with its pid and the log's seq beside.
 std::string log_json(const LogLine &l);
-// The topic of the log channel, in a recording and on the live endpoint.
+// The topics of the log and the registry, in a recording and on the live endpoint.
 inline constexpr const char *kLogTopic = "fb/log";
+inline constexpr const char *kRegistryTopic = "fb/registry";
 
 // Whether name matches one of the globs (fnmatch: *, ?, [..]): --include and --exclude.
 bool any_glob(const std::vector<std::string> &globs, const std::string &name);

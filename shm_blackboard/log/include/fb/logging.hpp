@@ -10,7 +10,7 @@
 // from flooding the ring: what it holds back is counted in one warning when it lets lines through.
 #pragma once
 
-#include <fmt/format.h>
+#include <fmt/core.h>
 #include <string>
 #include <string_view>
 
