@@ -22,8 +22,15 @@ std::string python(const std::string &args) {
   return std::string("PYTHONPATH=") + FB_PYTHON_DIR + " " + FB_PYTHON + " " + kPeer + " " + args;
 }
 
+// The peer's JSON, or an empty object (its rows then have no samples) when it printed none: a
+// failing peer is said once and never ends the whole run.
 nlohmann::json run_json(const std::string &cmd) {
-  return nlohmann::json::parse(run_out(cmd), nullptr, false);
+  auto j = nlohmann::json::parse(run_out(cmd), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    std::fprintf(stderr, "fb-bench: the Python peer printed no JSON (its stderr above says why)\n");
+    return nlohmann::json::object();
+  }
+  return j;
 }
 
 std::vector<double> doubles(const nlohmann::json &j) {

@@ -14,7 +14,7 @@ pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 add_library(fuzz_parsers STATIC ${src}/components/launch/launch_file.cpp ${src}/simbody_sim/scenario.cpp
                                 ${src}/cli/snapshot.cpp ${src}/daemon/bridge/blob_in.cpp
                                 ${src}/record/src/mcap_reader.cpp ${src}/record/src/mcap_writer.cpp)
-target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli
+target_include_directories(fuzz_parsers PUBLIC ${src}/components/launch ${src}/simbody_sim ${src}/cli ${src}/nao_io/include
                                                ${src}/daemon/bridge ${src}/record/include
                                                ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(fuzz_parsers PRIVATE FB_SHARE_FROM_BIN="${FB_SHARE_FROM_BIN}")

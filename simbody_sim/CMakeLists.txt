@@ -20,7 +20,7 @@ find_package(tomlplusplus REQUIRED)
 add_library(fb_sim_scenario STATIC scenario.cpp)
 target_include_directories(fb_sim_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The core for its Result alone: errors are values here too.
-target_link_libraries(fb_sim_scenario PUBLIC fb_blackboard tomlplusplus::tomlplusplus)
+target_link_libraries(fb_sim_scenario PUBLIC fb_blackboard fb_nao_io tomlplusplus::tomlplusplus)
 # A session: the simulated Nao on a blackboard (the robot backend fb-sim runs).
 add_library(fb_sim_session STATIC session.cpp robot.cpp lola_server.cpp trajectory.cpp png.cpp)
 target_link_libraries(fb_sim_session PUBLIC fb_sim_world fb_sim_render fb_sim_scenario fb_nao_frame

@@ -1,10 +1,14 @@
 #include "scenario.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <sys/stat.h>
 #include <toml++/toml.h>
+
+#include "fb/nao/io.hpp"
+#include "fb/usage.hpp"
 
 namespace fb::sim {
 
@@ -25,6 +29,21 @@ double num(const toml::table &t, const char *k, double def, const std::string &c
     throw BadScenario{file + ":" + std::to_string(n->source().begin.line) + ": key '" + ctx + k +
                       "': expected a number"};
   return v;
+}
+
+// Every key of table t (named ctx, "robot.") is one of keys: a misspelt one ('head.pich') is an
+// error with its line and the nearest key, never a default silently kept.
+void only(const toml::table &t, const std::string &ctx, const std::string &file,
+          const std::vector<std::string> &keys) {
+  for (auto &[k, v] : t)
+    if (std::find(keys.begin(), keys.end(), std::string(k.str())) == keys.end()) {
+      std::string list;
+      for (auto &n : keys)
+        list += (list.empty() ? "" : ", ") + n;
+      throw BadScenario{file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" +
+                        ctx + std::string(k.str()) + "' (expected " + list + ")" +
+                        did_you_mean(k.str(), keys)};
+    }
 }
 
 Scenario parse_or_throw(std::string_view text, const std::string &file) {
@@ -61,15 +80,27 @@ Scenario parse_or_throw(std::string_view text, const std::string &file) {
     return n->as_table();
   };
   if (auto *r = tab("robot")) {
+    only(*r, "robot.", file, {"x", "y", "theta"});
     s.world.robot.x = num(*r, "x", 0, "robot.", file);
     s.world.robot.y = num(*r, "y", 0, "robot.", file);
     s.world.robot.theta = num(*r, "theta", 0, "robot.", file);
   }
   if (auto *h = tab("head")) {
+    only(*h, "head.", file, {"yaw", "pitch"});
     s.world.head_yaw = num(*h, "yaw", 0, "head.", file);
     s.world.head_pitch = num(*h, "pitch", 0.3, "head.", file);
+    // The Nao V6's head joints' ranges: a pose outside them is refused, not clamped.
+    if (s.world.head_yaw < nao::kHeadYawMin || s.world.head_yaw > nao::kHeadYawMax)
+      throw BadScenario{
+          file + ":" + std::to_string(h->get("yaw")->source().begin.line) +
+          ": key 'head.yaw': expected radians in [-2.0857, 2.0857] (HeadYaw's range)"};
+    if (s.world.head_pitch < nao::kHeadPitchMin || s.world.head_pitch > nao::kHeadPitchMax)
+      throw BadScenario{file + ":" + std::to_string(h->get("pitch")->source().begin.line) +
+                        ": key 'head.pitch': expected radians in [-0.672, 0.515] (HeadPitch's "
+                        "range)"};
   }
   if (auto *b = tab("ball")) {
+    only(*b, "ball.", file, {"x", "y", "vx", "vy"});
     s.world.ball = {num(*b, "x", 1, "ball.", file), num(*b, "y", 0, "ball.", file)};
     s.world.ball_velocity = {num(*b, "vx", 0, "ball.", file), num(*b, "vy", 0, "ball.", file)};
   }

@@ -167,6 +167,14 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
   } cases[] = {{"ball = { x = \"far\" }\n", ":1: key 'ball.x': expected a number"},
                {"camera = \"v9\"\n", ":1: key 'camera': expected \"v3\" or \"v4\""},
                {"speed = 3\n", ":1: unknown key 'speed'"},
+               // [perception] 4: sub-keys too, and head poses outside the joints' ranges
+               {"robot = { x = 0, heading = 1 }\n",
+                ":1: unknown key 'robot.heading' (expected x, y, theta)"},
+               {"ball = { x = 1, friction = 0.3 }\n", ":1: unknown key 'ball.friction'"},
+               {"head = { pich = 0.2 }\n", ":1: unknown key 'head.pich' (expected yaw, pitch) (did "
+                                           "you mean 'pitch'?)"},
+               {"head = { pitch = 0.9 }\n", ":1: key 'head.pitch': expected radians in"},
+               {"head = { yaw = -3 }\n", ":1: key 'head.yaw': expected radians in"},
                {"duration = -1\n", "key 'duration': expected seconds > 0"},
                {"robot = 3\n", ":1: key 'robot': expected a table"},
                {"lighting = 9\n", "key 'lighting': expected a brightness factor in 0.1..3"},

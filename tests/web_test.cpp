@@ -13,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "fb/activation.hpp"
 #include "launch_util.hpp"
@@ -303,7 +304,8 @@ TEST(FbWeb, TheLiveEndpointOffersTheChannelsOfARecording) {
     if (ref["indexed"]["counts"].value(topic, 0) > 0) // written while it recorded
       args.push_back(topic);
   }
-  for (const char *t : {"fb/registry", "fb/log", "sim/robot/pose", "sim/ball/pose"})
+  for (const char *t :
+       {"fb/registry", "fb/log", "sim/robot/pose", "sim/ball/pose", "fb/scene", "fb/tf"})
     EXPECT_TRUE(recorded.count(t)) << t << " recorded";
   Web web(s.fbd.name(), {"--foxglove-port", "0"});
   ASSERT_GT(web.fox, 0) << web.err();
@@ -320,6 +322,13 @@ TEST(FbWeb, TheLiveEndpointOffersTheChannelsOfARecording) {
   auto &pose = f["topics"]["sim/robot/pose"]["last"];
   EXPECT_EQ(pose["frame_id"], "field") << pose;
   EXPECT_TRUE(f["topics"]["fb/registry"]["last"]["components"].is_array());
+  // The 3D scene: the field, the robot and the ball as entities, the robot's frame.
+  std::set<std::string> ids;
+  for (auto &e : f["topics"]["fb/scene"]["last"]["entities"])
+    ids.insert(e["id"].get<std::string>());
+  EXPECT_EQ(ids, (std::set<std::string>{"field", "robot", "ball"})) << f["topics"]["fb/scene"];
+  EXPECT_EQ(f["topics"]["fb/tf"]["last"]["child_frame_id"], "robot");
+  EXPECT_GT(f["topics"]["fb/tf"]["last"]["timestamp"]["sec"].get<std::int64_t>(), 1'600'000'000);
 }
 
 TEST(FbWeb, AFoxgloveClientGetsTheCameraAndAVariableAndSteersWhatIsAllowed) {

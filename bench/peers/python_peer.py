@@ -53,7 +53,7 @@ def frames(bb, n):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     p = mod.BallPerception()
-    defaults = {q[0]: q[2] for q in mod.BallPerception.params}
+    defaults = {q.name: q.default for q in mod.BallPerception.params}
     p.param = defaults.__getitem__  # the contract's defaults, no runtime
     ms = []
     for i in range(n + 10):

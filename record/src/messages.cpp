@@ -111,6 +111,13 @@ static std::string log_schema() {
       .dump();
 }
 
+static std::string object_schema(const char *title, std::initializer_list<const char *> keys) {
+  json props = json::object();
+  for (const char *k : keys)
+    props[k] = json::object();
+  return json{{"title", title}, {"type", "object"}, {"properties", props}}.dump();
+}
+
 std::vector<mcap::Schema> schemas() {
   const char *js = "jsonschema";
   return {
@@ -126,6 +133,11 @@ std::vector<mcap::Schema> schemas() {
       {kRawImage, "foxglove.RawImage", js, image_schema(false)},
       {kPoseInFrame, "foxglove.PoseInFrame", js, pose_schema()},
       {kLog, "foxglove.Log", js, log_schema()},
+      {kSceneUpdate, "foxglove.SceneUpdate", js,
+       object_schema("foxglove.SceneUpdate", {"deletions", "entities"})},
+      {kFrameTransform, "foxglove.FrameTransform", js,
+       object_schema("foxglove.FrameTransform", {"timestamp", "parent_frame_id", "child_frame_id",
+                                                 "translation", "rotation"})},
       {kRegistry, "fb.Registry", js,
        json{{"title", "fb.Registry"},
             {"type", "object"},
@@ -272,13 +284,94 @@ std::string jpeg_json(const BlobView &v, const std::string &writer,
   return dump(j);
 }
 
-std::string pose_json(const Sample &s, bool yaw) {
+namespace {
+
+json stamp(std::uint64_t t) {
+  return {{"sec", t / 1000000000}, {"nsec", t % 1000000000}};
+}
+json xyz(double x, double y, double z) {
+  return {{"x", x}, {"y", y}, {"z", z}};
+}
+json yaw_quat(double yaw) {
+  return {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(yaw / 2)}, {"w", std::cos(yaw / 2)}};
+}
+json rgba(double r, double g, double b, double a = 1) {
+  return {{"r", r}, {"g", g}, {"b", b}, {"a", a}};
+}
+// One entity of a SceneUpdate, every primitive list present (Foxglove's schema has them all).
+json entity(const char *id, std::uint64_t t, json cubes, json spheres, json lines) {
+  json e{{"timestamp", stamp(t)}, {"frame_id", "field"},   {"id", id},
+         {"lifetime", stamp(0)},  {"frame_locked", false}, {"metadata", json::array()},
+         {"cubes", cubes},        {"spheres", spheres},    {"lines", lines}};
+  for (const char *k : {"arrows", "cylinders", "triangles", "texts", "models"})
+    e[k] = json::array();
+  return e;
+}
+
+} // namespace
+
+std::string scene_json(const std::vector<double> *robot, const std::vector<double> *ball,
+                       std::uint64_t t) {
+  const json flat = {{"position", xyz(0, 0, -0.005)}, {"orientation", yaw_quat(0)}};
+  json field_lines = json::array();
+  auto line = [&](const std::vector<std::pair<double, double>> &pts, bool loop) {
+    json ps = json::array();
+    for (auto [x, y] : pts)
+      ps.push_back(xyz(x, y, 0.001));
+    field_lines.push_back({{"type", loop ? 1 : 0},
+                           {"pose", {{"position", xyz(0, 0, 0)}, {"orientation", yaw_quat(0)}}},
+                           {"thickness", 0.05},
+                           {"scale_invariant", false},
+                           {"points", ps},
+                           {"color", rgba(1, 1, 1)},
+                           {"colors", json::array()},
+                           {"indices", json::array()}});
+  };
+  line({{-4.5, -3}, {4.5, -3}, {4.5, 3}, {-4.5, 3}}, true); // the field's 9 x 6 m
+  line({{0, -3}, {0, 3}}, false);                           // the halfway line
+  json entities = json::array();
+  entities.push_back(entity(
+      "field", t,
+      json::array(
+          {{{"pose", flat}, {"size", xyz(10.4, 7.4, 0.01)}, {"color", rgba(0.1, 0.5, 0.2)}}}),
+      json::array(), field_lines));
+  if (robot && robot->size() >= 3)
+    entities.push_back(entity("robot", t,
+                              json::array({{{"pose",
+                                             {{"position", xyz((*robot)[0], (*robot)[1], 0.287)},
+                                              {"orientation", yaw_quat((*robot)[2])}}},
+                                            {"size", xyz(0.31, 0.275, 0.574)}, // a Nao V6
+                                            {"color", rgba(0.3, 0.45, 0.9)}}}),
+                              json::array(), json::array()));
+  if (ball && ball->size() >= 2)
+    entities.push_back(entity("ball", t, json::array(),
+                              json::array({{{"pose",
+                                             {{"position", xyz((*ball)[0], (*ball)[1], 0.0325)},
+                                              {"orientation", yaw_quat(0)}}},
+                                            {"size", xyz(0.065, 0.065, 0.065)},
+                                            {"color", rgba(1, 0.45, 0)}}}),
+                              json::array()));
+  return dump({{"deletions", json::array()}, {"entities", entities}});
+}
+
+std::string transform_json(const std::vector<double> &robot, std::uint64_t t) {
+  if (robot.size() < 3)
+    return {};
+  return dump({{"timestamp", stamp(t)},
+               {"parent_frame_id", "field"},
+               {"child_frame_id", "robot"},
+               {"translation", xyz(robot[0], robot[1], 0)},
+               {"rotation", yaw_quat(robot[2])}});
+}
+
+std::string pose_json(const Sample &s, bool yaw, std::uint64_t epoch_off) {
   auto *v = std::get_if<std::vector<double>>(&s.value);
   if (!v || v->size() < 3)
     return {};
   const auto &p = *v;
   double z = yaw ? 0 : p[2], half = yaw ? p[2] / 2 : 0; // the robot: a heading about z
-  return dump({{"timestamp", {{"sec", s.stamp_ns / 1000000000}, {"nsec", s.stamp_ns % 1000000000}}},
+  const std::uint64_t t = s.stamp_ns + epoch_off;
+  return dump({{"timestamp", {{"sec", t / 1000000000}, {"nsec", t % 1000000000}}},
                {"frame_id", "field"},
                {"pose",
                 {{"position", {{"x", p[0]}, {"y", p[1]}, {"z", z}}},

@@ -15,6 +15,7 @@
 #include <sched.h>
 #include <sys/resource.h>
 #include <thread>
+#include <tuple>
 #include <unistd.h>
 
 #include "fb/follower.hpp"
@@ -85,6 +86,7 @@ private:
   void hand_over(std::vector<Item> &items, bool block);
   void write_loop();
   void write_item(Item &it); // the writer thread's
+  void write_scene(const Item &it, std::uint64_t t);
   void registry();
   void take_log(); // the log's new lines, on the main thread
   void warn_drops();
@@ -97,6 +99,9 @@ private:
   std::mutex vm_;        // by_handle_: the main thread adds, the workers look up
   std::map<std::pair<std::uint32_t, std::uint32_t>, Var *> by_handle_; // index, gen
   std::uint16_t next_channel_ = 1, registry_channel_ = 0, log_channel_ = 0;
+  std::uint16_t scene_channel_ = 0, tf_channel_ = 0; // with the first of sim/robot, sim/ball
+  std::optional<std::vector<double>> robot_, ball_;  // the writer thread's: the scene's state
+  std::uint64_t scene_messages_ = 0, tf_messages_ = 0;
   std::optional<LogReader> log_; // the lines from the recording's start (selected(kLogTopic))
   std::string last_registry_;
   Clock::time_point start_ = Clock::now();
@@ -212,10 +217,25 @@ void Recorder::write_item(Item &it) {
   }
   ++it.var->messages;
   if (it.var->pose_channel && it.sample) { // the same write again, as a pose for Foxglove's 3D
-    std::string pose = msg::pose_json(*it.sample, it.var->yaw);
+    std::string pose = msg::pose_json(*it.sample, it.var->yaw, epoch_off_);
     if (!pose.empty() && keep(w_.write(it.var->pose_channel, it.seq, t, t, pose)))
       ++it.var->pose_messages;
+    write_scene(it, t);
   }
+}
+
+// sim/robot or sim/ball moved: the 3D scene again, and the robot's frame.
+void Recorder::write_scene(const Item &it, std::uint64_t t) {
+  auto *v = std::get_if<std::vector<double>>(&it.sample->value);
+  if (!v || !scene_channel_)
+    return;
+  (it.var->yaw ? robot_ : ball_) = *v;
+  std::string scene = msg::scene_json(robot_ ? &*robot_ : nullptr, ball_ ? &*ball_ : nullptr, t);
+  if (w_.write(scene_channel_, it.seq, t, t, scene))
+    ++scene_messages_;
+  if (std::string tf = it.var->yaw ? msg::transform_json(*v, t) : std::string();
+      !tf.empty() && w_.write(tf_channel_, it.seq, t, t, tf))
+    ++tf_messages_;
 }
 
 // On the main thread: a variable to record (new, or declared again: a new channel of its name).
@@ -251,6 +271,17 @@ Follower::Lane Recorder::add(const VarInfo &v, Handle h) {
                "json",
                {{msg::kClockOffset, std::to_string(epoch_off_)}}};
     push(std::move(pose));
+    if (!scene_channel_) { // the 3D scene and the robot's frame, once
+      scene_channel_ = next_channel_++, tf_channel_ = next_channel_++;
+      for (auto [id, schema, topic] :
+           {std::tuple{scene_channel_, msg::kSceneUpdate, msg::kSceneTopic},
+            std::tuple{tf_channel_, msg::kFrameTransform, msg::kTransformTopic}}) {
+        Item ch;
+        ch.is_channel = true;
+        ch.ch = {id, schema, topic, "json", {{msg::kClockOffset, std::to_string(epoch_off_)}}};
+        push(std::move(ch));
+      }
+    }
   }
   if (o_.lockstep_hz > 0)
     return Follower::Lane::none; // the lockstep loop reads every variable itself, each tick
@@ -532,6 +563,11 @@ Report Recorder::report(const std::string &ended) {
   if (log_channel_) {
     r.channels.push_back({msg::kLogTopic, log_messages_, log_ ? log_->lost() : 0});
     r.messages += log_messages_;
+  }
+  if (scene_channel_) {
+    r.channels.push_back({msg::kSceneTopic, scene_messages_, 0});
+    r.channels.push_back({msg::kTransformTopic, tf_messages_, 0});
+    r.messages += scene_messages_ + tf_messages_;
   }
   for (auto &v : vars_) {
     r.channels.push_back({v.name, v.messages, v.dropped});

@@ -141,6 +141,8 @@ void Session::open(Out &out) {
   // The channels that are no variable, as a recording has them: the log and the registry.
   log_channel_ = ch_.fixed(msg::kLogTopic);
   registry_channel_ = ch_.fixed(msg::kRegistryTopic);
+  scene_channel_ = ch_.fixed(msg::kSceneTopic);
+  tf_channel_ = ch_.fixed(msg::kTransformTopic);
   advertised_[log_channel_] = msg::kLog;
   advertised_[registry_channel_] = msg::kRegistry;
   out.text(json{{"op", "advertise"},
@@ -174,6 +176,8 @@ void Session::flush(Out &out) {
   json fresh = json::array(), removed = json::array();
   std::vector<std::string> msgs;
   std::map<std::uint32_t, std::vector<std::uint32_t>> subs_of; // channel -> subscriptions
+  std::uint64_t moved = 0; // sim/robot or sim/ball written: the 3D scene's new stamp
+  bool robot_moved = false;
   for (auto &[sub, chan] : subs_)
     subs_of[chan].push_back(sub);
   seen_version_ = hub_.changed_since(seen_version_, [&](const Var &v) {
@@ -181,6 +185,10 @@ void Session::flush(Out &out) {
     if (!id)
       return;
     std::uint32_t pose_id = has_pose(v) ? ch_.fixed(v.name + "/pose") : 0;
+    if (pose_id && !v.gone && !v.pose.empty()) {
+      moved = std::max(moved, v.stamp_ns + hub_.epoch_offset_ns());
+      robot_moved |= v.name == "sim/robot";
+    }
     if (v.gone) {
       for (std::uint32_t c : {id, pose_id})
         if (c && advertised_.erase(c))
@@ -194,6 +202,12 @@ void Session::flush(Out &out) {
     if (pose_id && !advertised_.count(pose_id)) {
       advertised_[pose_id] = msg::kPoseInFrame;
       fresh.push_back(channel_json(pose_id, v.name + "/pose", msg::kPoseInFrame));
+    }
+    if (pose_id && !advertised_.count(scene_channel_)) { // with the first of the two, as recorded
+      advertised_[scene_channel_] = msg::kSceneUpdate;
+      advertised_[tf_channel_] = msg::kFrameTransform;
+      fresh.push_back(channel_json(scene_channel_, msg::kSceneTopic, msg::kSceneUpdate));
+      fresh.push_back(channel_json(tf_channel_, msg::kTransformTopic, msg::kFrameTransform));
     }
     const std::string &value = v.type == Type::blob ? v.blob_json : v.json; // camera: frames
     const std::uint64_t t = v.stamp_ns + hub_.epoch_offset_ns();
@@ -211,7 +225,25 @@ void Session::flush(Out &out) {
     out.binary(std::move(m));
   send_log(out, subs_of);
   send_registry(out, subs_of, false);
+  if (moved)
+    send_scene(out, subs_of, moved, robot_moved);
   send_frame(out);
+}
+
+// The 3D scene from the latest sim/robot and sim/ball, and the robot's frame when it moved.
+void Session::send_scene(Out &out,
+                         const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of,
+                         std::uint64_t t, bool robot_moved) {
+  std::vector<double> robot, ball;
+  hub_.with_var("sim/robot", [&](const Var &v) { robot = v.where; });
+  hub_.with_var("sim/ball", [&](const Var &v) { ball = v.where; });
+  std::string scene =
+      msg::scene_json(robot.empty() ? nullptr : &robot, ball.empty() ? nullptr : &ball, t);
+  std::string tf = robot_moved ? msg::transform_json(robot, t) : std::string();
+  for (auto [c, data] : {std::pair{scene_channel_, &scene}, std::pair{tf_channel_, &tf}})
+    if (auto it = subs_of.find(c); !data->empty() && it != subs_of.end())
+      for (std::uint32_t sub : it->second)
+        out.binary(message_data(sub, t, *data));
 }
 
 // The components as fb-web's page has them (fb/registry's schema: a components array, each entry
@@ -310,6 +342,8 @@ void Session::subscribe(const json &j, Out &out) {
     });
     if (chan == registry_channel_)
       send_registry(out, {{chan, {sub}}}, true);
+    if (chan == scene_channel_ || chan == tf_channel_)
+      send_scene(out, {{chan, {sub}}}, std::uint64_t(wall_clock_ns()), true);
   }
   if (wants_frames())
     frame_version_ = 0; // the camera's latest frame too

@@ -1,7 +1,8 @@
 // The Foxglove WebSocket protocol (foxglove.websocket.v1) over the hub, transport-free: what one
 // connection sends and how it answers what its client sends. Channels are the variables (JSON,
 // fb-record's schemas), the camera (foxglove.CompressedImage), the log (fb/log, foxglove.Log),
-// the registry (fb/registry) and sim/robot/pose, sim/ball/pose (foxglove.PoseInFrame): the
+// the registry (fb/registry), sim/robot/pose, sim/ball/pose (foxglove.PoseInFrame) and the 3D
+// scene (fb/scene: foxglove.SceneUpdate; fb/tf: foxglove.FrameTransform field -> robot): the
 // channels a recording has, with its epoch timestamps; a
 // client may publish to a variable and call the service "fb/steer" (fb-web's steering command) only
 // where --allow-write names it (the variable's name; the command's VERB:TARGET). Refusals are
@@ -69,6 +70,8 @@ private:
   void send_log(Out &out, const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of);
   void send_registry(Out &out, const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of,
                      bool again);
+  void send_scene(Out &out, const std::map<std::uint32_t, std::vector<std::uint32_t>> &subs_of,
+                  std::uint64_t t, bool robot_moved);
 
   Hub &hub_;
   Channels &ch_;
@@ -80,7 +83,7 @@ private:
   std::uint64_t frame_version_ = 0;
   bool counted_ = false;                           // in hub_.want_foxglove_frames
   std::map<std::uint32_t, std::string> published_; // client channel -> variable
-  std::uint32_t log_channel_ = 0, registry_channel_ = 0;
+  std::uint32_t log_channel_ = 0, registry_channel_ = 0, scene_channel_ = 0, tf_channel_ = 0;
   std::uint64_t registry_version_ = 0;
   std::uint64_t log_seen_ = 0; // the hub's log index sent (on subscription: its kept lines)
 };

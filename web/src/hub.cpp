@@ -299,6 +299,8 @@ bool Hub::take(Handle h) {
   }
   keep_history(v, *s, now_ms);
   v.json = std::move(js);
+  if (!pose.empty())
+    v.where = std::get<std::vector<double>>(s->value);
   v.pose = std::move(pose);
   v.seq = s->seq, v.stamp_ns = s->stamp_ns, v.writer = s->writer, v.read_wall_ms = now_ms;
   v.version = ++version_;

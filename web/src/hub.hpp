@@ -34,6 +34,7 @@ struct Var {
   std::string summary;   // a blob: what it is ("image 640x480 bgr8", "blob 812 B")
   std::string pose;      // sim/robot, sim/ball: also as foxglove.PoseInFrame (as recordings have)
   std::string blob_json; // a blob of at most kBlobJsonMax bytes that is no image: as fb.Blob
+  std::vector<double> where; // sim/robot, sim/ball: the value (the 3D scene is drawn from both)
   std::uint64_t seq = 0, stamp_ns = 0;
   std::string writer, link_src;
   double read_wall_ms = 0; // when fb-web read this value

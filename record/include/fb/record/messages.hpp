@@ -27,6 +27,8 @@ enum SchemaId : std::uint16_t {
   kRegistry,
   kPoseInFrame,
   kLog,
+  kSceneUpdate,
+  kFrameTransform,
 };
 std::vector<mcap::Schema> schemas();
 // The schema a variable of type t is recorded with (images: by the recorder's image choice).
@@ -47,8 +49,18 @@ std::string jpeg_json(const BlobView &v, const std::string &writer,
 // The registry as {"components":[...]}, each as fb::codec::to_json(ComponentInfo) writes it.
 std::string registry_json(const std::vector<ComponentInfo> &cs);
 // A simulator's ground truth ([x, y, theta] of the robot, or [x, y, z] of the ball) as
-// foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel; empty if too short.
-std::string pose_json(const Sample &s, bool yaw);
+// foxglove.PoseInFrame in the frame "field", for Foxglove's 3D panel, stamped at the write plus
+// epoch_off (epoch minus the blackboard's clock); empty if too short.
+std::string pose_json(const Sample &s, bool yaw, std::uint64_t epoch_off = 0);
+// The 3D scene for Foxglove's 3D panel: the field (9 x 6 m, its lines), the robot (a Nao-sized
+// box at [x, y, theta]) and the ball (a 65 mm sphere at [x, y]) as foxglove.SceneUpdate entities
+// in the frame "field"; and the robot's own frame as a foxglove.FrameTransform field -> robot.
+// Either may be null (not known yet); t_ns is epoch time.
+std::string scene_json(const std::vector<double> *robot, const std::vector<double> *ball,
+                       std::uint64_t t_ns);
+std::string transform_json(const std::vector<double> &robot, std::uint64_t t_ns);
+inline constexpr const char *kSceneTopic = "fb/scene";
+inline constexpr const char *kTransformTopic = "fb/tf";
 
 // A line of the blackboard's log as foxglove.Log (timestamp: its wall clock; level: 1 debug ..
 // 5 fatal; message, name; file and line empty), with its pid and the log's seq beside.
