@@ -96,7 +96,9 @@ FbdProc::FbdProc(const std::string &bin_dir, std::vector<std::string> extra,
   name = "bench_" + std::to_string(getpid()) + tag;
   std::vector<std::string> argv{bin_dir + "/fbd", "--name", name};
   argv.insert(argv.end(), extra.begin(), extra.end());
-  pid = fb::spawn(argv, {.stderr_to = "/dev/null"});
+  // SIGTERM when fb-bench dies however it dies: an fbd left behind keeps its segment and ctest's
+  // output pipe (a crashed quick run then hung until ctest's timeout).
+  pid = fb::spawn(argv, {.death_signal = SIGTERM, .stderr_to = "/dev/null"});
   for (int i = 0; i < 5000; ++i) { // polls fbd's start-up; the case starts after it
     if (fb::Blackboard::attach(name, "probe"))
       return;
@@ -112,7 +114,7 @@ FbdProc::~FbdProc() {
 }
 
 Proc::Proc(const std::vector<std::string> &argv)
-    : pid(fb::spawn(argv, {.stderr_to = "/dev/null"})) {}
+    : pid(fb::spawn(argv, {.death_signal = SIGTERM, .stderr_to = "/dev/null"})) {}
 
 Proc::~Proc() {
   kill(pid, SIGTERM);
