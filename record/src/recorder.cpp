@@ -489,10 +489,8 @@ Result<std::string> Recorder::loop_lockstep(const std::atomic<bool> &stop,
 Result<Report> Recorder::run(const std::atomic<bool> &stop, const std::function<void()> &started) {
   // Taken once, before any channel: every channel carries it, so a file cut short by kill -9
   // still maps back onto the blackboard's clock (fb-replay --lockstep, fb-record info).
-  timespec now{};
-  clock_gettime(CLOCK_REALTIME, &now);
   bb_start_ = bb_.now_ns();
-  epoch_off_ = std::uint64_t(now.tv_sec) * 1'000'000'000u + std::uint64_t(now.tv_nsec) - bb_start_;
+  epoch_off_ = std::uint64_t(wall_clock_ns()) - bb_start_;
   for (auto &s : msg::schemas())
     if (auto st = w_.add_schema(s); !st)
       return st.error();

@@ -53,14 +53,18 @@ std::int64_t wall_clock_ns() {
 }
 
 std::string format_line(const LogLine &l) {
-  static constexpr const char *kTags[] = {"?    ", "DEBUG", "INFO ", "WARN ", "ERROR", "FATAL"};
+  char tag[6] = "?    "; // the level's name in capitals, padded to 5
+  if (unsigned(l.level) >= 1 && unsigned(l.level) <= 5) {
+    std::string_view n = level_name(l.level);
+    for (std::size_t i = 0; i < 5; ++i)
+      tag[i] = i < n.size() ? char(std::toupper(static_cast<unsigned char>(n[i]))) : ' ';
+  }
   time_t sec = time_t(l.wall_ns / 1'000'000'000);
   tm local{};
   localtime_r(&sec, &local);
   char head[48];
   std::snprintf(head, sizeof head, "%02d:%02d:%02d.%03d %s ", local.tm_hour, local.tm_min,
-                local.tm_sec, int(l.wall_ns % 1'000'000'000 / 1'000'000),
-                kTags[unsigned(l.level) <= 5 ? unsigned(l.level) : 0]);
+                local.tm_sec, int(l.wall_ns % 1'000'000'000 / 1'000'000), tag);
   std::string out = head;
   append_shown(out, l.name);
   out += ": ";

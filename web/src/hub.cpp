@@ -249,7 +249,7 @@ void keep_history(Var &v, const Sample &s, double now_ms) {
     return;
   if (!v.history.empty() && now_ms - v.history.back().first < 1000.0 / kHistoryHz)
     return;
-  v.history.emplace_back(now_ms, codec::dump(codec::to_json(s.value)));
+  v.history.emplace_back(now_ms, s.value);
   while (!v.history.empty() && now_ms - v.history.front().first > kHistoryMs)
     v.history.pop_front();
 }
@@ -265,7 +265,7 @@ std::string Hub::history_json(const std::vector<std::string> &names) const {
       continue;
     nlohmann::json pts = nlohmann::json::array();
     for (auto &[t, value] : it->second.history)
-      pts.push_back({t, nlohmann::json::parse(value, nullptr, false)});
+      pts.push_back({t, codec::to_json(value)});
     vars[names[i]] = std::move(pts);
   }
   return codec::dump({{"type", "history"}, {"span_ms", kHistoryMs}, {"vars", vars}});

@@ -46,7 +46,7 @@ struct Var {
   std::uint64_t win_seq = 0;
   // The last kHistoryMs of a number or a short vector (at most kHistoryHz points a second, by
   // fb-web's read time): what a page that opens now plots and draws as the trail.
-  std::deque<std::pair<double, std::string>> history; // wall ms, the value's JSON
+  std::deque<std::pair<double, Value>> history; // wall ms, the value
 };
 inline constexpr std::size_t kBlobJsonMax = 64 * 1024;
 inline constexpr double kHistoryMs = 60000;
