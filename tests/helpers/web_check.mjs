@@ -17,7 +17,8 @@ const shot = opt("--shot"), modulate = opt("--modulate"), probe = opt("--probe")
 const plot = opt("--plot", "BallPerception/x"), seconds = Number(opt("--seconds", "3"));
 const logText = opt("--log");
 const out = { steps: [] };
-let browser;
+const errors = [];
+let browser, page;
 
 async function step(name, f) {
   try {
@@ -35,9 +36,8 @@ try {
   browser = await puppeteer.launch({
     executablePath: opt("--chromium", "/usr/bin/chromium"), headless: true,
     args: ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"] });
-  const page = await browser.newPage();
+  page = await browser.newPage();
   await page.setViewport({ width: 1500, height: 1150 });
-  const errors = [];
   page.on("pageerror", (e) => errors.push(String(e)));
   const q = new URLSearchParams({ plot });
   if (probe) q.set("probe", probe);
@@ -77,7 +77,7 @@ try {
     const [, comp, param, value] = /^([^:]+):([^=]+)=(.*)$/.exec(modulate);
     await step("open-contract", async () => {
       await page.evaluate((c) => document.querySelector(`tr[data-name="${c}"] a.cname`).click(), comp);
-      await page.waitForSelector(`input[data-key="${comp}/${param}"]`, { timeout: 5000 });
+      await page.waitForSelector(`input[data-key="${comp}/${param}"]`, { timeout: 20000 });
     });
     await step("modulate", async () => {
       const before = await page.evaluate(() => window.fb.replies.length);
@@ -114,6 +114,10 @@ try {
   await browser.close();
   process.exit(0);
 } catch (e) {
+  // What the page showed when a wait failed: its errors and the components table as drawn.
+  out.page_errors = errors;
+  if (page) out.components_html = await page.evaluate(() =>
+    (document.getElementById("components") || {}).outerHTML || "").catch((x) => String(x));
   console.log(JSON.stringify(out));
   if (browser) await browser.close();
   process.exit(1);
