@@ -1,8 +1,9 @@
 #include "render.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <opencv2/imgproc.hpp>
-#include <random>
 #include <vector>
 
 namespace fb::sim {
@@ -11,35 +12,69 @@ namespace {
 
 constexpr double kNear = 0.02;
 
-// Gaussian pixel noise from a bank drawn once per sigma and size (drawing 900k normal samples per
-// frame cost 10+ ms, most of a noisy run's time): twice the image's height of noise, split into
-// its positive and negative parts so two saturating 8-bit operations add it exactly (a pixel has
-// only one of them); each frame takes the rows from an offset its seed picks.
-struct NoiseBank {
+// Gaussian pixel noise drawn afresh for every frame from its seed: each 64-bit word of a
+// counter-based generator (splitmix64 of seed and index: no state, the same frame the same noise)
+// gives four 16-bit uniforms, each mapped to a grey-level offset through the normal quantile table
+// of this sigma. Independent patterns per frame and per seed (a shifted bank repeated phantoms in
+// the same columns), ~1 ms a 640x480 frame where drawing normals with cv::RNG cost 10+ ms.
+struct QuantileTable {
   double sigma = -1;
-  cv::Size size;
-  cv::Mat plus, minus;
+  std::vector<std::int16_t> offset; // 65536 quantiles of N(0, sigma), rounded
 };
 
-void add_noise(cv::Mat &out, double sigma, std::uint64_t seed) {
-  thread_local NoiseBank bank;
-  if (bank.sigma != sigma || bank.size != out.size()) {
-    cv::Mat n(out.rows * 2, out.cols, CV_16SC3);
-    cv::RNG rng(0x5eedULL);
-    rng.fill(n, cv::RNG::NORMAL, 0, sigma);
-    n.convertTo(bank.plus, CV_8UC3); // saturates the negatives to 0
-    cv::Mat neg = -n;
-    neg.convertTo(bank.minus, CV_8UC3); // and the positives
-    bank.sigma = sigma;
-    bank.size = out.size();
-  }
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL; // splitmix64: neighbouring seeds, far offsets
+// The standard normal's quantile (Acklam's rational approximation, relative error < 1.2e-9:
+// far below a grey level).
+double normal_quantile(double p) {
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                             6.680131188771972e+01, -1.328068155288572e+01};
+  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                             3.754408661907416e+00};
+  auto tail = [&](double q) {
+    return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+           ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  };
+  if (p < 0.02425)
+    return tail(std::sqrt(-2 * std::log(p)));
+  if (p > 1 - 0.02425)
+    return -tail(std::sqrt(-2 * std::log(1 - p)));
+  double q = p - 0.5, r = q * q;
+  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+}
+
+std::uint64_t splitmix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  int row = int((z ^ (z >> 31)) % std::uint64_t(out.rows));
-  cv::Rect r(0, row, out.cols, out.rows);
-  cv::add(out, bank.plus(r), out);
-  cv::subtract(out, bank.minus(r), out);
+  return z ^ (z >> 31);
+}
+
+void add_noise(cv::Mat &out, double sigma, std::uint64_t seed) {
+  thread_local QuantileTable tab;
+  if (tab.sigma != sigma) {
+    tab.offset.resize(1 << 16);
+    for (int i = 0; i < (1 << 16); ++i)
+      tab.offset[std::size_t(i)] = std::int16_t(
+          std::clamp(std::lround(sigma * normal_quantile((i + 0.5) / 65536.0)), -255L, 255L));
+    tab.sigma = sigma;
+  }
+  const std::uint64_t key = splitmix64(seed);
+  const std::int16_t *off = tab.offset.data();
+  for (int y = 0; y < out.rows; ++y) {
+    std::uint8_t *p = out.ptr<std::uint8_t>(y);
+    const int n = out.cols * out.channels();
+    for (int i = 0; i < n; i += 4) {
+      const std::uint64_t word = splitmix64(key ^ (std::uint64_t(y) << 32 | std::uint64_t(i)));
+      for (int k = 0; k < 4 && i + k < n; ++k) {
+        int v = p[i + k] + off[(word >> (16 * k)) & 0xffff];
+        p[i + k] = std::uint8_t(std::clamp(v, 0, 255));
+      }
+    }
+  }
 }
 
 // Sutherland-Hodgman against the plane x = kNear in camera coordinates.
@@ -149,12 +184,30 @@ void render(const nao::CameraModel &cam, const Eigen::Isometry3d &T_world_camera
       }
     }
   }
-  if (look.brightness != 1.0)
-    out.convertTo(out, -1, look.brightness, 0);
+  if (look.brightness * look.gain != 1.0)
+    out.convertTo(out, -1, look.brightness * look.gain, 0);
   if (look.blur > 0)
     cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur);
   if (look.noise_sigma > 0)
     add_noise(out, look.noise_sigma, seed);
+}
+
+void AutoExposure::update(const cv::Mat &bgr) {
+  if (!on || bgr.empty() || bgr.type() != CV_8UC3)
+    return;
+  double sum = 0;
+  int n = 0;
+  for (int y = 4; y < bgr.rows; y += 8) {
+    const std::uint8_t *p = bgr.ptr<std::uint8_t>(y);
+    for (int x = 4; x < bgr.cols; x += 8, ++n)
+      sum += 0.114 * p[3 * x] + 0.587 * p[3 * x + 1] + 0.299 * p[3 * x + 2];
+  }
+  double mean = n ? sum / n : 0;
+  if (mean >= lo && mean <= hi)
+    return;
+  // Proportional in the log: the gain that would bring the mean to the band's edge, part way.
+  double want = gain * (mean < lo ? lo : hi) / std::max(mean, 1.0);
+  gain = std::clamp(gain * std::pow(want / gain, rate), min_gain, max_gain);
 }
 
 } // namespace fb::sim

@@ -23,6 +23,20 @@ struct Look {
   double noise_sigma = 0;          // Gaussian pixel noise, grey levels
   double blur = 0;                 // Gaussian blur sigma, px
   double brightness = 1.0;         // lighting change
+  double gain = 1.0;               // the camera's exposure x gain (AutoExposure::gain)
+};
+
+// The camera's auto-exposure, as the Nao's sensors run one: the next frame's gain from this
+// frame's mean brightness, kept within [lo, hi] (grey levels of luma) by a gain in
+// [min_gain, max_gain], moving part of the way each frame (a sensor settles over a few frames).
+// Inside the band the gain stays as it is: a frame at the hall's usual light is never touched,
+// and a dark hall (lighting 0.15) is brought up as far as max_gain allows.
+struct AutoExposure {
+  bool on = true;
+  double lo = 70, hi = 170, min_gain = 0.5, max_gain = 4, rate = 0.6;
+  double gain = 1;
+  // Measures a rendered frame (BGR, before any colour-space conversion), on a sparse grid.
+  void update(const cv::Mat &bgr);
 };
 
 // A camera's world pose from the head link's, as the body carries it (Plant::head()).

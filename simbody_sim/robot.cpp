@@ -34,6 +34,7 @@ Robot::Robot(const RobotOptions &o, Blackboard &bb, const Scenario &sc, Trajecto
   look_.noise_sigma = sc_.noise;
   look_.blur = sc_.blur;
   look_.brightness = sc_.lighting;
+  exposure_[0].on = exposure_[1].on = sc_.auto_exposure;
   if (!o.lola.empty()) {
     if (!nao_) {
       std::fprintf(stderr, "fb-sim: --lola needs --model nao (LoLA is the articulated Nao's)\n");
@@ -232,8 +233,11 @@ void Robot::render_frame(const std::array<double, 3> &b) {
     return;
   // Rendered straight into the chunk readers will view: no copy of the frame.
   cv::Mat m(h, w, CV_8UC3, loan->data().data());
+  AutoExposure &ae = exposure_[bottom ? 1 : 0];
+  look_.gain = ae.gain;
   sim::render(cam, T, field_, Eigen::Vector3d(b[0], b[1], b[2]), look_, sc_.seed * 1000003 + frames,
               m);
+  ae.update(m); // the next frame's exposure, from this one (as a sensor's loop)
   auto lay = nao::to_colorspace(m, cs);
   loan->header() = {lay.size, std::uint32_t(w), std::uint32_t(h), lay.stride, lay.format,
                     0,        bb_.now_ns(),     frames++};

@@ -57,19 +57,9 @@ Scenario parse_or_throw(std::string_view text, const std::string &file) {
   } catch (const std::exception &e) {
     throw BadScenario{file + ": " + e.what()};
   }
-  for (auto &[k, v] : t) {
-    static const char *known[] = {"robot", "head",     "ball",     "camera", "field", "noise",
-                                  "blur",  "lighting", "duration", "seed",   "model"};
-    bool ok = false;
-    for (auto *n : known)
-      ok |= k.str() == n;
-    if (!ok)
-      throw BadScenario{
-          file + ":" + std::to_string(v.source().begin.line) + ": unknown key '" +
-          std::string(k.str()) +
-          "' (expected robot, head, ball, camera, field, noise, blur, lighting, duration, seed, "
-          "model)"};
-  }
+  only(t, "", file,
+       {"robot", "head", "ball", "camera", "field", "noise", "blur", "lighting", "auto_exposure",
+        "duration", "seed", "model"});
   auto tab = [&](const char *k) -> const toml::table * {
     const toml::node *n = t.get(k);
     if (!n)
@@ -100,8 +90,13 @@ Scenario parse_or_throw(std::string_view text, const std::string &file) {
                         "range)"};
   }
   if (auto *b = tab("ball")) {
-    only(*b, "ball.", file, {"x", "y", "vx", "vy"});
+    only(*b, "ball.", file, {"x", "y", "vx", "vy", "friction"});
     s.world.ball = {num(*b, "x", 1, "ball.", file), num(*b, "y", 0, "ball.", file)};
+    // The carpet's hold on a rolling ball: its deceleration, m/s^2 (BallRolling::decel).
+    s.world.rolling.decel = num(*b, "friction", s.world.rolling.decel, "ball.", file);
+    if (s.world.rolling.decel < 0 || s.world.rolling.decel > 10)
+      throw BadScenario{file + ":" + std::to_string(b->get("friction")->source().begin.line) +
+                        ": key 'ball.friction': expected a deceleration in 0..10 m/s^2"};
     s.world.ball_velocity = {num(*b, "vx", 0, "ball.", file), num(*b, "vy", 0, "ball.", file)};
   }
   if (auto *c = t.get("camera")) {
@@ -127,6 +122,12 @@ Scenario parse_or_throw(std::string_view text, const std::string &file) {
   if (s.lighting < 0.1 || s.lighting > 3)
     throw BadScenario{file + ": key 'lighting': expected a brightness factor in 0.1..3 (1 = as "
                              "rendered)"};
+  if (auto *ae = t.get("auto_exposure")) {
+    if (!ae->is_boolean())
+      throw BadScenario{file + ":" + std::to_string(ae->source().begin.line) +
+                        ": key 'auto_exposure': expected true or false"};
+    s.auto_exposure = ae->as_boolean()->get();
+  }
   if (auto *m = t.get("model"))
     if (!m->is_string() || !parse_model(m->as_string()->get(), s.world.model))
       throw BadScenario{file + ":" + std::to_string(m->source().begin.line) +

@@ -16,7 +16,8 @@ struct Scenario {
   WorldConfig world;
   std::string camera = "v3", field = "spl";
   double noise = 0, blur = 0, duration = 60;
-  double lighting = 1; // brightness factor of every frame (the lights of the hall)
+  double lighting = 1;       // brightness factor of every frame (the lights of the hall)
+  bool auto_exposure = true; // the cameras' exposure loop (render.hpp, AutoExposure)
   std::uint64_t seed = 1;
 };
 

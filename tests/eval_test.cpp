@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <unistd.h>
@@ -43,7 +44,7 @@ protected:
 TEST_F(Profiles, HardCoversWhatTheIssueAsksAndFbSimReadsEveryScenario) {
   runs_ = random_runs(Profile::hard, 200, 5, dir_);
   ASSERT_EQ(runs_.size(), 200u);
-  int rolling = 0, near = 0, far = 0, edge = 0;
+  int rolling = 0, near = 0, far = 0, edge = 0, dark = 0, noisy = 0;
   std::set<std::string> cams, fields;
   double fastest = 0;
   for (auto &r : runs_) {
@@ -69,10 +70,12 @@ TEST_F(Profiles, HardCoversWhatTheIssueAsksAndFbSimReadsEveryScenario) {
     EXPECT_NEAR(v, std::hypot(r.setup.vx, r.setup.vy), 1e-4);
     cams.insert(sc.camera), fields.insert(sc.field);
     EXPECT_EQ(sc.camera, r.setup.camera);
-    EXPECT_LE(sc.noise, 15);
+    EXPECT_LE(sc.noise, 25);
     EXPECT_LE(sc.blur, 5);
-    EXPECT_GE(sc.lighting, 0.6);
-    EXPECT_LE(sc.lighting, 1.4);
+    EXPECT_GE(sc.lighting, 0.15);
+    EXPECT_LE(sc.lighting, 1.6);
+    dark += sc.lighting<0.4, noisy += sc.noise> 15;
+    EXPECT_NEAR(sc.lighting, r.setup.lighting, 1e-5); // as written: 6 digits
     EXPECT_GE(w.head_yaw, fb::nao::kHeadYawMin);
     EXPECT_LE(w.head_yaw, fb::nao::kHeadYawMax);
     EXPECT_GE(w.head_pitch, fb::nao::kHeadPitchMin);
@@ -86,12 +89,28 @@ TEST_F(Profiles, HardCoversWhatTheIssueAsksAndFbSimReadsEveryScenario) {
   EXPECT_GT(near, 5) << "balls at the feet";
   EXPECT_GT(far, 10) << "and far away";
   EXPECT_GT(edge, 20) << "on the lines and in the corners";
+  EXPECT_GT(dark, 20) << "a dark hall (lighting 0.15-0.4: about 17%)";
+  EXPECT_GT(noisy, 50) << "noise above 15 (about 40%)";
   EXPECT_EQ(cams.size(), 2u);
   EXPECT_EQ(fields.size(), 2u);
   auto again = random_runs(Profile::hard, 3, 5, dir_);
   for (int i = 0; i < 3; ++i)
     EXPECT_EQ(again[std::size_t(i)].setup.dist0, runs_[std::size_t(i)].setup.dist0)
         << "one seed, one set of scenarios";
+}
+
+// A scenario file's own duration is its run's limit, its ball's friction the oracle's.
+TEST_F(Profiles, AFileRunKeepsItsDurationAndBallFriction) {
+  std::string f = dir_ + "/own.scen.toml";
+  runs_.push_back({.name = "own", .scenario = f});
+  std::ofstream(f) << "duration = 7\nball = { x = 2, y = 0, vx = 1, vy = 0, friction = 2 }\n";
+  auto r = file_run(f);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->limit_s, 7);
+  EXPECT_EQ(r->setup.ball_decel, 2);
+  RunSetup slippery = r->setup;
+  slippery.ball_decel = 0.4;
+  EXPECT_LT(oracle_s(r->setup), oracle_s(slippery)) << "a ball that stops sooner is met sooner";
 }
 
 TEST_F(Profiles, PaperIsTheTunedDistribution) {
@@ -111,7 +130,8 @@ TEST_F(Profiles, PaperIsTheTunedDistribution) {
 TEST(EvalReport, CategoriesCountTheirRuns) {
   std::vector<fb::eval::Run> runs(4);
   runs[0].setup = {.dist0 = 0.3, .bearing0 = 0.1}, runs[0].success = true, runs[0].time = 3;
-  runs[1].setup = {.dist0 = 3, .bearing0 = 3.0, .vx = 0.5, .camera = "v4"};
+  runs[1].setup = {
+      .dist0 = 3, .bearing0 = 3.0, .vx = 0.5, .noise = 20, .lighting = 0.2, .camera = "v4"};
   runs[2].setup = {.dist0 = 6, .bearing0 = -1.0, .field = "2009"}, runs[2].success = true;
   runs[3].setup = {.dist0 = 1, .bearing0 = 1.0};
   for (auto &r : runs)
@@ -135,7 +155,11 @@ TEST(EvalReport, CategoriesCountTheirRuns) {
   EXPECT_EQ(got["ball=rolling"], P(1, 0));
   EXPECT_EQ(got["camera=v4"], P(1, 0));
   EXPECT_EQ(got["field=2009"], P(1, 1));
-  EXPECT_EQ(got.size(), 14u) << j["categories"].dump();
+  EXPECT_EQ(got["light=dark"], P(1, 0));
+  EXPECT_EQ(got["light=lit"], P(3, 2));
+  EXPECT_EQ(got["noise=noisy"], P(1, 0));
+  EXPECT_EQ(got["noise=none"], P(3, 2));
+  EXPECT_EQ(got.size(), 18u) << j["categories"].dump();
 }
 
 // The articulated Nao's counts: a run that fell is counted in falls (and is no success), the

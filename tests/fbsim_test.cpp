@@ -170,7 +170,16 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
                // [perception] 4: sub-keys too, and head poses outside the joints' ranges
                {"robot = { x = 0, heading = 1 }\n",
                 ":1: unknown key 'robot.heading' (expected x, y, theta)"},
-               {"ball = { x = 1, friction = 0.3 }\n", ":1: unknown key 'ball.friction'"},
+               {"ball = { x = 1, fricton = 0.3 }\n",
+                ":1: unknown key 'ball.fricton' (expected x, y, vx, vy, friction) (did you mean "
+                "'friction'?)"},
+               {"[ball]\nx = 1\nfriction = -1\n", ":3: key 'ball.friction': expected a "
+                                                  "deceleration in 0..10 m/s^2"},
+               {"auto_exposure = 1\n", ":1: key 'auto_exposure': expected true or false"},
+               {"lightning = 0.5\n",
+                ":1: unknown key 'lightning' (expected robot, head, ball, "
+                "camera, field, noise, blur, lighting, auto_exposure, duration, "
+                "seed, model) (did you mean 'lighting'?)"},
                {"head = { pich = 0.2 }\n", ":1: unknown key 'head.pich' (expected yaw, pitch) (did "
                                            "you mean 'pitch'?)"},
                {"head = { pitch = 0.9 }\n", ":1: key 'head.pitch': expected radians in"},

@@ -15,6 +15,8 @@ struct RunSetup {
   double dist0 = 0, bearing0 = 0; // m, rad (from the robot's heading, + left)
   double vx = 0, vy = 0;          // the ball's initial velocity in the robot's frame, m/s
   bool noisy = false;
+  double noise = 0, lighting = 1; // the scenario's pixel noise sigma and brightness factor
+  double ball_decel = 0.4;        // m/s^2: the ball's friction (fb-sim's BallRolling::decel)
   std::string camera = "v3", field = "spl";
   std::string model = "planar"; // the scenario's own (fb-eval --model overrides it)
   bool rolling() const { return vx != 0 || vy != 0; }
@@ -23,7 +25,8 @@ struct RunSetup {
 struct Run {
   std::string name, scenario;
   RunSetup setup;
-  double oracle = 0; // s: the fastest any walk of the sim's limits could get there
+  double oracle = 0;   // s: the fastest any walk of the sim's limits could get there
+  double limit_s = 60; // s: the STOP must begin by then (a scenario file's `duration`)
   // Outcome.
   bool success = false, stopped = false;
   double time = 0;                  // s: when the STOP that held began (or the end of the run)
@@ -45,8 +48,8 @@ const char *profile_name(Profile p);
 //   paper: the ball 0.5-5 m at any bearing on the SPL field, v3 camera, a fifth rolling
 //          (0.1-0.4 m/s), a fifth with pixel noise 6.
 //   hard:  0.1-8 m at any bearing, up to the field's edges and corners (SPL or 2009), 30%
-//          rolling or kicked at up to 1.5 m/s in any direction, v3 or v4, noise 0-15, blur 0-5,
-//          lighting 0.6-1.4, the head anywhere within its limits.
+//          rolling or kicked at up to 1.5 m/s in any direction, v3 or v4, noise 0-25, blur 0-5,
+//          lighting 0.15-1.6 (a dark hall to a bright one), the head anywhere within its limits.
 std::vector<Run> random_runs(Profile p, int k, std::uint64_t seed, const std::string &dir);
 // A scenario file, read for its setup and oracle; nullopt after one line on stderr when bad.
 std::optional<Run> file_run(const std::string &file);
@@ -57,7 +60,6 @@ double oracle_s(const RunSetup &s);
 
 struct RunOptions {
   std::string trace_dir; // "": no trace; else NAME.csv and NAME.png from fb-sim
-  double limit_s = 60;   // the STOP must begin by then
   double hold_s = 2;     // ... and hold this long
   std::string model;     // fb-sim --model: "" the scenario's (planar unless it says), or "nao" (and
                          // then the walking engine fb-walk joins the tree, a root of its own)
@@ -74,7 +76,7 @@ void run_all(std::vector<Run> &runs, const std::string &dir, const RunOptions &o
 bool writable_dir(const std::string &dir);
 
 // The report: totals, percentiles and per-category rows (distance ring, bearing sector,
-// rolling, camera, field) as JSON; a time-to-ball histogram as PNG.
+// rolling, camera, light, noise, field) as JSON; a time-to-ball histogram as PNG.
 std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files);
 bool write_histogram(const std::vector<Run> &runs, const std::string &file);
 // One line for the progress of the i-th of n runs.

@@ -78,6 +78,12 @@ const std::vector<std::pair<const char *, std::function<std::string(const RunSet
        }},
       {"ball", [](const RunSetup &s) { return s.rolling() ? "rolling" : "still"; }},
       {"camera", [](const RunSetup &s) { return s.camera; }},
+      // [perception]: a dark hall (lighting < 0.4) and heavy noise (sigma > 15) on their own rows.
+      {"light", [](const RunSetup &s) { return s.lighting < 0.4 ? "dark" : "lit"; }},
+      {"noise",
+       [](const RunSetup &s) { return s.noise > 15  ? "noisy"
+                                      : s.noise > 0 ? "some"
+                                                    : "none"; }},
       {"field", [](const RunSetup &s) { return s.field; }}};
   return a;
 }

@@ -73,7 +73,7 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   launch::Spec sim;
   sim.name = "sim", sim.binary = "fb-sim", sim.component = false;
   sim.args = {"--scenario", r.scenario,
-              "--duration", std::to_string(o.limit_s + o.hold_s),
+              "--duration", std::to_string(r.limit_s + o.hold_s),
               "--until",    "FollowBall/state=STOP",
               "--hold",     std::to_string(o.hold_s)};
   if (!o.model.empty())
@@ -126,7 +126,7 @@ void judge(Run &r, Blackboard &bb, const RunOptions &o) {
   bool held = r.time - (*v)[0] + 1e-6 >= o.hold_s;
   r.miss = r.fell                          ? "fell"
            : !held                         ? "STOP did not hold"
-           : (*v)[0] > o.limit_s + 1e-9    ? "STOP after the limit"
+           : (*v)[0] > r.limit_s + 1e-9    ? "STOP after the limit"
            : !there((*v)[1], (*v)[2])      ? off("STOP began", (*v)[1], (*v)[2])
            : !there(r.distance, r.bearing) ? off("STOP ended", r.distance, r.bearing)
                                            : "";

@@ -72,11 +72,12 @@ Run draw(Profile p, std::mt19937_64 &rng, std::uint64_t seed, int i, const std::
     if (rolling)
       speed = 0.1 + 1.4 * U(rng);
     s.camera = U(rng) < 0.5 ? "v3" : "v4";
-    noise = 15 * U(rng), blur = 5 * U(rng), light = 0.6 + 0.8 * U(rng);
+    noise = 25 * U(rng), blur = 5 * U(rng), light = 0.15 + 1.45 * U(rng);
     yaw = nao::kHeadYawMin + (nao::kHeadYawMax - nao::kHeadYawMin) * U(rng);
     pitch = nao::kHeadPitchMin + (nao::kHeadPitchMax - nao::kHeadPitchMin) * U(rng);
     s.noisy = noise > 0;
   }
+  s.noise = noise, s.lighting = light;
   double a = -M_PI + 2 * M_PI * U(rng); // the roll's direction, world frame
   double vx = rolling ? speed * std::cos(a) : 0, vy = rolling ? speed * std::sin(a) : 0;
   s.dist0 = d, s.bearing0 = b;
@@ -133,6 +134,9 @@ std::optional<Run> file_run(const std::string &file) {
     s.bearing0 = std::remainder(std::atan2(dy, dx) - th, 2 * M_PI);
     set_velocity(s, th, w.ball_velocity[0], w.ball_velocity[1]);
     s.noisy = sc.noise > 0;
+    s.noise = sc.noise, s.lighting = sc.lighting;
+    s.ball_decel = w.rolling.decel;
+    r.limit_s = sc.duration; // the scenario's own limit
     s.camera = sc.camera, s.field = sc.field;
     s.model = fb::sim::model_name(w.model);
   }
@@ -143,7 +147,8 @@ std::optional<Run> file_run(const std::string &file) {
 double oracle_s(const RunSetup &s) {
   double px = s.dist0 * std::cos(s.bearing0), py = s.dist0 * std::sin(s.bearing0);
   double vx = s.vx, vy = s.vy;
-  const fb::sim::WorldConfig world; // fb-sim's walk limits and rolling resistance
+  fb::sim::WorldConfig world; // fb-sim's walk limits and rolling resistance
+  world.rolling.decel = s.ball_decel;
   auto need = [&] {
     return std::hypot(px, py) / world.walk.vx_max + std::abs(std::atan2(py, px)) / world.walk.w_max;
   };

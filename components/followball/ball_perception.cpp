@@ -14,8 +14,10 @@
 #include "ball_detector.hpp"
 #include "fb/component.hpp"
 #include "fb/logging.hpp"
+#include "fb/nao/camera.hpp"
 #include "fb/nao/frame.hpp"
 #include "fb/nao/io.hpp"
+#include "fb/nao/joints.hpp"
 #include "percepts.hpp"
 
 using namespace fb;
@@ -41,17 +43,19 @@ public:
       return publish({}, v->seq(), t0);
     }
     auto *px = const_cast<std::byte *>(v->data().data());
-    BallThresholds t{int(h_min_), int(h_max_),      int(s_min_),
-                     int(v_min_), int(min_pixels_), int(faint_contrast_)};
+    BallThresholds t{int(h_min_),      int(h_max_),          int(s_min_),         int(v_min_),
+                     int(min_pixels_), int(faint_contrast_), double(v_relative_), int(v_floor_)};
+    BallGate gate = gate_for(h);
+    const BallGate *g = ground_gate_ ? &gate : nullptr;
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
-      b = det_.detect_bgr(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t);
+      b = det_.detect_bgr(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t, g);
     } else if (h.format == PixelFormat::hsv8) {
-      b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t);
+      b = det_.detect(cv::Mat(int(h.height), int(h.width), CV_8UC3, px, h.stride), t, g);
     } else if (h.format == PixelFormat::yuv422) {
       // The real Nao's native format (YUYV): one conversion to BGR first.
-      b = det_.detect_bgr(nao::to_bgr(h, px, bgr_), t);
+      b = det_.detect_bgr(nao::to_bgr(h, px, bgr_), t, g);
     } else {
       return publish({}, v->seq(), t0);
     }
@@ -59,6 +63,20 @@ public:
   }
 
 private:
+  // Where the camera looked: the head's joints now, the pitch's motion since the last step
+  // widening the margin (the frame is up to a frame period older than the readings).
+  BallGate gate_for(const BlobHeader &h) {
+    BallGate g;
+    g.cam = nao::CameraModel::named(model_.value_or("v3"), int(h.width), int(h.height));
+    g.yaw = yaw_pos_.value_or(0.0), g.pitch = pitch_pos_.value_or(0.0);
+    g.bottom = camera_.value_or("top") == "bottom";
+    g.geo = nao::tilted_by(imu_angles_.value_or({}));
+    double t = now_s(),
+           rate = last_t_ > 0 && t > last_t_ ? (g.pitch - last_pitch_) / (t - last_t_) : 0;
+    last_t_ = t, last_pitch_ = g.pitch;
+    g.margin = gate_margin_ + std::min(0.3, std::abs(rate) * 0.05);
+    return g;
+  }
   void publish(BallSeen b, std::uint64_t frame, std::chrono::steady_clock::time_point t0) {
     if (!b.seen)
       b.x = b.y = 0;
@@ -67,6 +85,10 @@ private:
     y_.write(b.y);
     n_.write(std::int64_t(b.n));
     seen_.write(b.seen);
+    rejected_.write(std::int64_t(b.rejected_horizon + b.rejected_size));
+    rejected_horizon_.write(std::int64_t(b.rejected_horizon));
+    rejected_size_.write(std::int64_t(b.rejected_size));
+    v_floor_out_.write(std::int64_t(b.v_floor));
     ms_.write(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -77,6 +99,19 @@ private:
   Output<std::int64_t> n_{this, "./n", "pixels of the ball blob"};
   Output<bool> seen_{this, "./seen", "n >= min_pixels, or a faint smudge"};
   Output<double> ms_{this, "./ms", "processing time of the last frame, ms"};
+  Output<std::int64_t> rejected_{this, "./rejected", "blobs refused as the ball in this frame"};
+  Output<std::int64_t> rejected_horizon_{this, "./rejected/horizon",
+                                         "of them: above the horizon (their ray meets no ground)"};
+  Output<std::int64_t> rejected_size_{this, "./rejected/size",
+                                      "of them: too small or large for their ground distance"};
+  Output<std::int64_t> v_floor_out_{this, "./v_floor", "the brightness floor of this frame"};
+  Input<double> yaw_pos_{this, nao::kHeadYawPosition, "rad"};
+  Input<double> pitch_pos_{this, nao::kHeadPitchPosition, "rad"};
+  // FollowBall picks the camera from this percept: the frame's camera is the one it picked before.
+  Input<std::string> camera_{
+      this, nao::kCameraActive, "top / bottom (the frame's camera)", {}, Flow::feedback};
+  Input<std::string> model_{this, nao::kCameraModel, "v3 / v4 / v6: the field of view"};
+  Input<std::vector<double>> imu_angles_{this, nao::kImuAngles, "the torso's roll, pitch (rad)"};
   Param<std::int64_t> h_min_{this, "h_min", {5, 0, 179}, "hue lower bound (OpenCV 0..179)"};
   Param<std::int64_t> h_max_{this, "h_max", {25, 0, 179}, "hue upper bound"};
   Param<std::int64_t> s_min_{this, "s_min", {80, 0, 255}, "saturation lower bound"};
@@ -88,6 +123,16 @@ private:
                                       {10, 0, 255},
                                       "no blob: a warm smudge this much warmer (R - B) than all "
                                       "around it is the ball (far, blurred); 0 off"};
+  Param<double> v_relative_{this,
+                            "v_relative",
+                            {0.5, 0, 4},
+                            "brightness floor: min(v_min, this x the frame's mean V); 0: v_min"};
+  Param<std::int64_t> v_floor_{this, "v_floor", {16, 0, 255}, "the floor's lowest value"};
+  Param<bool> ground_gate_{
+      this, "ground_gate", {true}, "refuse blobs above the horizon or of a size no ball there has"};
+  Param<double> gate_margin_{
+      this, "gate_margin", {0.08, 0, 1}, "rad of error allowed in a blob's ray (joint lag, sway)"};
+  double last_t_ = 0, last_pitch_ = 0;
   bool warned_ = false; // one line for a bad header, not one per frame
   cv::Mat bgr_;
   BallDetector det_;

@@ -62,12 +62,8 @@ public:
     in.bottom = camera_in_.value_or("top") == "bottom";
     in.head_sweeps = head_sweeps_.value_or(0);
     auto cam = nao::CameraModel::named(model_.value_or("v3"));
-    if (in.seen) {           // where on the ground, by the camera model: right at the feet too
-      nao::HeadGeometry geo; // the torso's tilt, where the body reports one (the articulated Nao)
-      if (auto imu = imu_angles_.value_or({}); imu.size() == 2 && std::isfinite(imu[0]) &&
-                                               std::isfinite(imu[1]) && std::abs(imu[0]) < 0.5 &&
-                                               std::abs(imu[1]) < 0.5)
-        geo.torso_roll = imu[0], geo.torso_pitch = imu[1];
+    if (in.seen) { // where on the ground, by the camera model: right at the feet too
+      nao::HeadGeometry geo = nao::tilted_by(imu_angles_.value_or({}));
       if (auto g = nao::ground_point(cam, in.yaw, in.pitch, in.bottom, in.x, in.y, nao::kBallRadius,
                                      geo)) {
         in.ground_bearing = std::atan2(g->y(), g->x());

@@ -4,8 +4,10 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "fb/nao/io.hpp"
 
@@ -65,6 +67,16 @@ struct HeadGeometry {
   Eigen::Vector3d bottom_camera{0.05071, 0.0, 0.01774};
   double bottom_pitch = 39.7 * M_PI / 180;
 };
+
+// The geometry with the torso's tilt from IMU/angles (roll, pitch), where the body reports a
+// plausible one (the articulated Nao; the planar model has none: level).
+inline HeadGeometry tilted_by(const std::vector<double> &imu) {
+  HeadGeometry g;
+  if (imu.size() == 2 && std::isfinite(imu[0]) && std::isfinite(imu[1]) && std::abs(imu[0]) < 0.5 &&
+      std::abs(imu[1]) < 0.5)
+    g.torso_roll = imu[0], g.torso_pitch = imu[1];
+  return g;
+}
 
 // A camera's pose on the head (HeadPitch) link: where a V6 head carries it, pitched down.
 inline Eigen::Isometry3d camera_on_head(bool bottom, const HeadGeometry &g = {}) {
