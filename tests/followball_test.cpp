@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sys/stat.h>
 
 #include "fb/activation.hpp"
 #include "fb/nao/io.hpp"
@@ -191,6 +193,63 @@ TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
   d.update(0, 0, 0.1);
   EXPECT_DOUBLE_EQ(d.update(1.0, 0.5, 0.1), -5.0) << "derivative on the measurement";
   EXPECT_DOUBLE_EQ(d.update(-3.0, 0.5, 0.1), 0.0) << "a setpoint jump does not kick";
+}
+
+// [perception] 3: the first feet sweep goes edge to edge, so a ball at the feet 0.3 m to the right
+// is found before it ends (Head/sweeps still 0 when FollowBall leaves SEARCH); it counted the way
+// to the left edge as a sweep and left that ball for a turn (10.5 s to STOP before, 5.5 s after).
+TEST(Search, ABallAtTheFeetOnTheRightIsFoundWithinOneSweep) {
+  Fbd fbd{{"--clock", "external"}};
+  ASSERT_TRUE(fbd.ready());
+  Child comps = launch_followball(fbd);
+  std::string scen = "/tmp/" + unique_name("feet") + ".scen.toml";
+  std::ofstream(scen) << "ball = { x = 0.0, y = -0.3 }\n";
+  auto r = run_capture({bin("fb-sim"), "-b", fbd.name(), "--lockstep", "--scenario", scen,
+                        "--duration", "10", "--until", "FollowBall/state=TURN"},
+                       std::chrono::milliseconds(120000));
+  unlink(scen.c_str());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto bb = fbd.attach("probe");
+  auto at = bb.get("sim/until_at"), sweeps = bb.get("Head/sweeps"), t = bb.get("sim/time_s");
+  ASSERT_TRUE(at && at->seq) << "FollowBall never left SEARCH for TURN in 10 s";
+  ASSERT_TRUE(t && t->seq);
+  // Head/sweeps is written when a sweep ends: never written, none ended.
+  EXPECT_TRUE(!sweeps || !sweeps->seq || to_string(sweeps->value) == "0")
+      << "a whole sweep ended before the ball: " << to_string(sweeps->value);
+  EXPECT_LT(std::stod(to_string(t->value)), 2.5) << "the first sweep is ~1.5 s";
+}
+
+// [perception] 3: the final alignment converges without oscillating: a ball at the feet 16 deg
+// off is faced within 2.5 s, the bearing never swinging past 2 deg the other way (it swung
+// +-8 deg for 3.5 s when the 2 Hz decision turned the body; now BallPerception's 10 Hz bearing
+// is connected to Turn/rotation while aligning).
+TEST(Search, TheFinalAlignmentConvergesWithoutOscillating) {
+  std::string name = unique_name("align"), dir = "/tmp/" + name;
+  std::string scen = dir + ".scen.toml", out = dir + ".json";
+  std::ofstream(scen) << "ball = { x = 0.2, y = 0.0575 }\n";
+  ASSERT_EQ(mkdir(dir.c_str(), 0755), 0);
+  auto r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out, "--trace", dir},
+                       std::chrono::milliseconds(240000));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(slurp_file(out), nullptr, false);
+  ASSERT_TRUE(j.is_object() && j["per_run"].size() == 1) << slurp_file(out);
+  EXPECT_TRUE(j["per_run"][0]["success"].get<bool>()) << j["per_run"][0];
+  EXPECT_LT(j["per_run"][0]["time_s"].get<double>(), 2.5);
+  std::ifstream csv(dir + "/" + name + ".csv");
+  std::string line;
+  std::getline(csv, line); // t,...,ball_bearing (the last column)
+  double worst_other_way = 0;
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    double bearing = std::stod(line.substr(line.rfind(',') + 1));
+    worst_other_way = std::max(worst_other_way, -bearing); // the ball starts on the left (+)
+    ++rows;
+  }
+  EXPECT_GT(rows, 100);
+  EXPECT_LT(worst_other_way, 2 * M_PI / 180) << "it overshot";
+  std::filesystem::remove_all(dir);
+  unlink(scen.c_str());
+  unlink(out.c_str());
 }
 
 TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {

@@ -463,6 +463,7 @@ TEST(FollowBallDecisions, TurnIsDampedAsTheBearingCloses) {
 }
 
 // SEARCH that turned a full circle without a sighting walks on, then turns again.
+// ... after one more look at the feet: never walking away from a ball just behind.
 TEST(FollowBallDecisions, AFullCircleInVainWalksOnThenTurnsAgain) {
   using namespace fb::followball;
   FsmParams p;
@@ -474,6 +475,13 @@ TEST(FollowBallDecisions, AFullCircleInVainWalksOnThenTurnsAgain) {
   EXPECT_FALSE(decide(m, none, p).search_walk) << "half way round";
   none.body_theta = 6.2;
   auto c = decide(m, none, p);
+  EXPECT_FALSE(c.search_walk) << "the feet once more first";
+  EXPECT_EQ(*c.scan_ring, 0);
+  EXPECT_TRUE(c.rotation) << "still turning while it looks";
+  none.head_sweeps = 3; // the sweep under way ends (partly seen)
+  EXPECT_FALSE(decide(m, none, p).search_walk);
+  none.head_sweeps = 4; // a whole sweep of the feet
+  c = decide(m, none, p);
   EXPECT_TRUE(c.search_walk);
   EXPECT_DOUBLE_EQ(*c.translation, 1.0);
   EXPECT_FALSE(c.rotation);

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fcntl.h>
 #include <fstream>
@@ -29,10 +30,11 @@ namespace fb::eval {
 namespace {
 
 // $FB_EVAL_LOG names a file the runs' logs (fbd, fb-launch, the components) are appended to;
-// by default they are dropped.
+// by default they are dropped. A run dies with fb-eval (SIGTERM when it goes, however it goes:
+// fb-launch then stops its processes), never left waiting for a clock nobody drives.
 pid_t spawn(const std::vector<std::string> &argv) {
   const char *log = std::getenv("FB_EVAL_LOG");
-  return fb::spawn(argv, {.stderr_to = log && *log ? log : "/dev/null"});
+  return fb::spawn(argv, {.death_signal = SIGTERM, .stderr_to = log && *log ? log : "/dev/null"});
 }
 
 double num(Blackboard &bb, const char *n) {

@@ -8,8 +8,10 @@
 // written in one write so a reader sees all of it from the same frame; x, y, n and seen are also
 // written alone, after it (for links such as x -> Head/pan, and for people), and may be a frame
 // apart from each other.
+#include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "ball_detector.hpp"
 #include "fb/component.hpp"
@@ -59,7 +61,13 @@ public:
     } else {
       return publish({}, v->seq(), t0);
     }
-    publish(b, v->seq(), t0);
+    // Where on the ground, from the same joints the gate used: the bearing FollowBall's final
+    // alignment connects to Turn (at this rate, not at its 2 Hz decisions).
+    std::optional<Eigen::Vector2d> at;
+    if (b.seen)
+      at = nao::ground_point(gate.cam, gate.yaw, gate.pitch, gate.bottom, b.x, b.y,
+                             nao::kBallRadius, gate.geo);
+    publish(b, v->seq(), t0, at);
   }
 
 private:
@@ -77,7 +85,10 @@ private:
     g.margin = gate_margin_ + std::min(0.3, std::abs(rate) * 0.05);
     return g;
   }
-  void publish(BallSeen b, std::uint64_t frame, std::chrono::steady_clock::time_point t0) {
+  void publish(BallSeen b, std::uint64_t frame, std::chrono::steady_clock::time_point t0,
+               std::optional<Eigen::Vector2d> at = std::nullopt) {
+    bearing_.write(at ? std::atan2(at->y(), at->x()) : 0.0);
+    distance_.write(at ? at->norm() : 0.0);
     if (!b.seen)
       b.x = b.y = 0;
     ball_.write({b.x, b.y, std::int64_t(b.n), b.seen, std::int64_t(frame)});
@@ -99,6 +110,13 @@ private:
   Output<std::int64_t> n_{this, "./n", "pixels of the ball blob"};
   Output<bool> seen_{this, "./seen", "n >= min_pixels, or a faint smudge"};
   Output<double> ms_{this, "./ms", "processing time of the last frame, ms"};
+  Output<double> bearing_{this,
+                          "./bearing",
+                          "the ball's bearing from the body on the ground, rad, + left (0: not "
+                          "seen)",
+                          {-M_PI, M_PI}};
+  Output<double> distance_{this, "./distance",
+                           "the ball's ground distance from the body, m (0: not seen)"};
   Output<std::int64_t> rejected_{this, "./rejected", "blobs refused as the ball in this frame"};
   Output<std::int64_t> rejected_horizon_{this, "./rejected/horizon",
                                          "of them: above the horizon (their ray meets no ground)"};

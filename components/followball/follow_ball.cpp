@@ -28,6 +28,7 @@ public:
 
   Status on_activate() override {
     mem_ = {};
+    aligning_ = false;
     last_t_ = 0;
     // Linked first, so the children's step orders (taken when they are activated) see the links:
     // Head steps after BallPerception in a tick, on that tick's percept.
@@ -77,7 +78,9 @@ public:
     in.body_rate = last_t_ > 0 ? (in.body_theta - last_theta_) / in.dt : 0.0;
     last_t_ = t, last_theta_ = in.body_theta;
     followball::FsmState was = mem_.state;
-    followball::FsmCommands c = followball::decide(mem_, in, params(cam));
+    const followball::FsmParams p = params(cam);
+    followball::FsmCommands c = followball::decide(mem_, in, p);
+    align(in, p);
     if (c.camera_bottom)
       set_camera(*c.camera_bottom);
     if (c.state != was)
@@ -103,7 +106,8 @@ public:
   void on_deactivate() override {
     for (const char *c : {"Turn", "GoStraight", "Head", "BallPerception"})
       (void)deactivate(c); // not held (never activated, or already let go): nothing to undo
-    for (const char *link : {"Head/pan", "Head/tilt", "Head/seen"})
+    aligning_ = false;
+    for (const char *link : {"Head/pan", "Head/tilt", "Head/seen", "Turn/rotation"})
       (void)disconnect(link); // never connected (an activation refused early): nothing to undo
     state_out_.write(state_name(followball::FsmState::stop));
   }
@@ -122,6 +126,21 @@ private:
     p.half_fov = cam.hfov / 2;
     p.max_pan = nao::kHeadYawMax;
     return p;
+  }
+  // The final alignment at the ball (TURN within 2 hold_dist, the ball seen) runs at Turn's rate
+  // on BallPerception's 10 Hz ground bearing, not at this 2 Hz decision, which overshot a 16 deg
+  // correction by +-8 deg for 3 s (and not on the neck's yaw, which lags the ball by 0.1-0.2 rad
+  // while the body turns): while it lasts, BallPerception/bearing is connected to Turn/rotation
+  // with TURN's gain, the paper's direct connection. A BallPerception without a bearing (the
+  // Python one): the connection is refused, said in ./child_error, and the 2 Hz TURN goes on.
+  void align(const followball::FsmInputs &in, const followball::FsmParams &p) {
+    bool want = mem_.state == followball::FsmState::turn && in.seen &&
+                followball::within(in, 2 * p.hold_dist, p);
+    if (want == aligning_)
+      return;
+    aligning_ = want;
+    report(want ? connect("BallPerception/bearing", "Turn/rotation", -p.turn_gain / p.max_pan)
+                : disconnect("Turn/rotation"));
   }
   // The side effects of a change of state (decide() has changed mem_.state): who is active, and
   // what the head does.
@@ -205,6 +224,7 @@ private:
       this, "walk_hz", {5, 0.1, 100}, "Turn's and GoStraight's frequency (Table I)"};
   double last_t_ = 0, last_theta_ = 0; // the last decision's time and body heading
   followball::FsmMemory mem_;
+  bool aligning_ = false; // HeadYaw/position -> Turn/rotation connected (align)
   std::int64_t transitions_n_ = 0;
 };
 

@@ -98,7 +98,7 @@ inline std::ostream &operator<<(std::ostream &o, FsmState s) {
   return o << (s == FsmState::none ? "none" : state_name(s));
 }
 
-enum class SearchPhase { sweep, turn, walk };
+enum class SearchPhase { sweep, turn, check, walk };
 
 // What persists from one step to the next.
 struct FsmMemory {
@@ -106,13 +106,14 @@ struct FsmMemory {
   int lost = 0;                      // steps without the ball
   std::int64_t sweeps_at_search = 0; // Head/sweeps when SEARCH began
   SearchPhase phase = SearchPhase::sweep;
-  double turned_from = 0;   // body heading when the SEARCH turn began
-  int walked = 0;           // SEARCH's exploring steps so far
-  int last_side = 0;        // +1 left, -1 right: where the ball was last seen
-  int since_seen = 1 << 20; // steps since then
-  int default_side = 1;     // no recent sighting: alternate, starting left
-  int search_side = 1;      // the side this SEARCH turns to
-  Pid turn_pid{PidGains{}}; // TURN's controller on the bearing
+  double turned_from = 0;      // body heading when the SEARCH turn began
+  std::int64_t check_from = 0; // sweeps when the full circle ended (the look at the feet after)
+  int walked = 0;              // SEARCH's exploring steps so far
+  int last_side = 0;           // +1 left, -1 right: where the ball was last seen
+  int since_seen = 1 << 20;    // steps since then
+  int default_side = 1;        // no recent sighting: alternate, starting left
+  int search_side = 1;         // the side this SEARCH turns to
+  Pid turn_pid{PidGains{}};    // TURN's controller on the bearing
 };
 
 struct FsmCommands {
@@ -155,16 +156,21 @@ inline FsmState next_state(const FsmMemory &m, const FsmInputs &in, double beari
   return FsmState::walk;
 }
 
-// SEARCH covers the ground nearest first, one head sweep per ring: the feet (bottom camera),
-// then near and far (top camera), then far, near, far, feet, ...; after sweeps_before_turn sweeps
-// it also turns in place, toward the side the ball was last seen on if that was recent, else the
-// other way from last time. A full circle in vain (a ball too far or too blurred to see): it walks
-// on for explore_steps and turns again.
+// SEARCH covers the ground nearest first, one head sweep per ring: the feet (bottom camera; the
+// sweep goes edge to edge, both sides), then near and far (top camera), then far, feet, far,
+// near, feet, ...; after sweeps_before_turn sweeps it also turns in place, toward the side the ball
+// was last seen on if that was recent, else the other way from last time. A full circle in vain (a
+// ball too far or too blurred to see): one more look at the feet, still turning, then it walks on
+// for explore_steps and turns again.
 inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCommands &c) {
   std::int64_t k = std::max<std::int64_t>(0, in.head_sweeps - m.sweeps_at_search);
-  // Once turning, the far ring (beyond ~1.3 m: most of the field) gets every other sweep.
-  static constexpr std::int64_t kTurning[] = {2, 1, 2, 0};
-  std::int64_t ring = k < 2 ? k : kTurning[(k - 2) % 4];
+  // Once turning, the far ring (beyond ~1.3 m: most of the field) gets two sweeps in five and the
+  // feet two: a feet sweep begins within ~3.8 s of the last (3 rad of the turn, under half of
+  // it), so a ball at the feet is never left for a whole turn (it was every ~260 deg).
+  static constexpr std::int64_t kTurning[] = {2, 0, 2, 1, 0};
+  std::int64_t ring = k < 2 ? k : kTurning[(k - 2) % 5];
+  if (m.phase == SearchPhase::check)
+    ring = 0;
   c.scan_ring = ring;
   if (in.bottom != (ring == 0))
     c.camera_bottom = ring == 0;
@@ -177,13 +183,19 @@ inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCom
       m.default_side = -m.default_side;
   } else if (m.phase == SearchPhase::turn &&
              std::abs(in.body_theta - m.turned_from) >= 2 * M_PI - 0.2) {
+    // Never walk away from a ball that may be just behind: the feet once more first (the sweep
+    // under way when the circle closed, then a whole one).
+    m.phase = SearchPhase::check, m.check_from = k;
+    c.scan_ring = 0;
+    c.camera_bottom = in.bottom ? std::nullopt : std::optional<bool>(true);
+  } else if (m.phase == SearchPhase::check && k >= m.check_from + 2) {
     m.phase = SearchPhase::walk, m.walked = 0;
     c.search_walk = true;
   } else if (m.phase == SearchPhase::walk && ++m.walked > p.explore_steps) {
     m.phase = SearchPhase::turn, m.turned_from = in.body_theta;
     c.search_turn = true;
   }
-  if (m.phase == SearchPhase::turn)
+  if (m.phase == SearchPhase::turn || m.phase == SearchPhase::check)
     c.rotation = m.search_side > 0 ? -0.8 : 0.8; // -1 turns left (the paper's sign)
   if (m.phase == SearchPhase::walk)
     c.translation = 1.0, c.heading = 0.0;

@@ -25,6 +25,7 @@ public:
     tilt_.reset();
     last_ = now_s();
     had_target_ = false;
+    was_scanning_ = false;
     return {};
   }
   void step() override {
@@ -75,9 +76,18 @@ public:
       // one pitch alone cannot see both 0.5 m and 5 m away.
       // Back short of the yaw's limit (2.0857 rad): the neck is slowing there anyway.
       constexpr double kSweepEdge = 1.8;
+      if (!was_scanning_) {
+        // A scan begins mid-way: to the nearer edge first, then edge to edge. Only that full
+        // sweep counts, so the first sweep of a ring covers both sides (one that counted the way
+        // to the first edge saw half the feet, and a ball at the right was left for a turn).
+        partial_ = true;
+        dir_ = yaw >= 0 ? 1 : -1;
+      }
       if ((yaw > kSweepEdge && dir_ > 0) || (yaw < -kSweepEdge && dir_ < 0)) {
         dir_ = -dir_, far_ = !far_;
-        sweeps_out_.write(++sweeps_);
+        if (!partial_)
+          sweeps_out_.write(++sweeps_);
+        partial_ = false;
       }
       auto ring = ring_.read(); // given: that ring; else near and far in turn
       bool far = ring ? ring->value == 2 : far_;
@@ -91,6 +101,7 @@ public:
       yaw_rate = pan_.update(-pan, pan, dt);
       pitch_rate = tilt_.update(tilt, -tilt, dt);
     }
+    was_scanning_ = scanning;
     yaw_vel_.write(yaw_rate);
     pitch_vel_.write(pitch_rate);
   }
@@ -164,6 +175,7 @@ private:
   Pid pan_, tilt_;
   double last_ = 0;
   bool bottom_ = false, far_ = false;
+  bool was_scanning_ = false, partial_ = false; // partial_: on the way to a scan's first edge
   int dir_ = 1;
 };
 
