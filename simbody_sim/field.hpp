@@ -74,6 +74,18 @@ inline void place_ball(SimTK::State &s, const SimTK::MobilizedBody::Free &ball,
   ball.setUToFitAngularVelocity(s, cross(Vec3(0, 0, 1), v) / R);
 }
 
+// A scenario event on a running world: the ball put at `at` (nullptr: where it lies) rolling at v;
+// the caller re-initialises its time stepper from s (a state changed outside the integrator).
+inline void move_ball(const SimTK::MultibodySystem &system, SimTK::State &s,
+                      const SimTK::MobilizedBody::Free &ball, WorldConfig c,
+                      const std::array<double, 2> *at, std::array<double, 2> v) {
+  system.realize(s, SimTK::Stage::Position);
+  const SimTK::Vec3 p = ball.getBodyOriginLocation(s);
+  c.ball = at ? *at : std::array<double, 2>{p[0], p[1]};
+  c.ball_velocity = v;
+  place_ball(s, ball, c);
+}
+
 // The ball as both worlds report it (their Plant::ball and ball_velocity).
 inline std::array<double, 3> ball_position(const SimTK::MultibodySystem &system,
                                            const SimTK::State &s,

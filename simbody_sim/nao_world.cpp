@@ -216,6 +216,13 @@ void NaoWorld::set_head_target(double yaw, double yaw_speed, double pitch, doubl
   w.pitch_speed = clampc(num(pitch_speed, 0), 0, 1, w.clamped);
 }
 
+void NaoWorld::set_ball(const std::array<double, 2> *at, std::array<double, 2> v) {
+  Impl &w = *impl_;
+  State s = w.integ->getState();
+  move_ball(w.system, s, w.ball, w.cfg, at, v);
+  w.ts->initialize(s);
+}
+
 // Cycle by cycle: at each 12 ms boundary the servos take their commands (a LoLA robot's take
 // one packet per cycle), then the integrator runs to the next. The commands reach the physics by
 // invalidating the state's forces, not as an event: an event would restart the integrator's

@@ -31,6 +31,9 @@ public:
   virtual void set_walk(double fx, double fy, double fw) = 0;
   virtual void set_head_velocity(double yaw_rate, double pitch_rate) = 0;
   virtual void set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed) = 0;
+  // The ball put at `at` (nullptr: where it lies) with velocity v (world frame, m/s), rolling: a
+  // scenario event (the ball moved or kicked). The integration goes on from there.
+  virtual void set_ball(const std::array<double, 2> *at, std::array<double, 2> v) = 0;
   // Integrates to time t (s); never goes back.
   virtual void advance_to(double t) = 0;
   virtual double time() const = 0;

@@ -64,6 +64,13 @@ Handle Robot::decl(std::string_view n, Type t) {
 
 void Robot::advance_to(double t) {
   auto p0 = std::chrono::steady_clock::now();
+  // The scenario's events due by t: the physics to each one's time, the ball set, then on.
+  for (; next_event_ < sc_.events.size() && sc_.events[next_event_].t <= t; ++next_event_) {
+    const BallEvent &e = sc_.events[next_event_];
+    plant_->advance_to(e.t);
+    const std::array<double, 2> at{e.x, e.y};
+    plant_->set_ball(e.move ? &at : nullptr, {e.vx, e.vy});
+  }
   plant_->advance_to(t);
   physics_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - p0).count();
 }

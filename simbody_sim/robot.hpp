@@ -98,7 +98,8 @@ private:
   double dt_;
   Field field_;
   Look look_;
-  AutoExposure exposure_[2]; // the top camera's and the bottom's, each its own loop
+  std::size_t next_event_ = 0; // the scenario's first event not yet applied
+  AutoExposure exposure_[2];   // the top camera's and the bottom's, each its own loop
   const std::uint64_t stale_ns_;
   Handle image_, yaw_pos_, pitch_pos_, odo_, synchro_, active_cam_, resolution_, fps_, colorspace_;
   In walk_, yaw_v_, pitch_v_, yaw_t_, pitch_t_, joint_cmd_, joint_stiff_, push_;

@@ -46,6 +46,54 @@ void only(const toml::table &t, const std::string &ctx, const std::string &file,
     }
 }
 
+std::string line_of(const toml::node &n, const std::string &file) {
+  return file + ":" + std::to_string(n.source().begin.line);
+}
+
+// [[events]]: each t = seconds and one of ball = { x, y, vx, vy } (put there) or
+// kick = { vx, vy } (its velocity set where it lies); sorted by time.
+std::vector<BallEvent> parse_events(const toml::node &n, const std::string &file) {
+  const toml::array *a = n.as_array();
+  if (!a)
+    throw BadScenario{line_of(n, file) + ": key 'events': expected an array of tables "
+                                         "([[events]] with t and ball or kick)"};
+  std::vector<BallEvent> out;
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const toml::node &en = *a->get(i);
+    const std::string ctx = "events[" + std::to_string(i) + "].";
+    const toml::table *e = en.as_table();
+    if (!e)
+      throw BadScenario{line_of(en, file) + ": key '" + ctx.substr(0, ctx.size() - 1) +
+                        "': expected a table with t and ball or kick"};
+    only(*e, ctx, file, {"t", "ball", "kick"});
+    BallEvent ev;
+    ev.t = num(*e, "t", -1, ctx, file);
+    const toml::node *ball = e->get("ball"), *kick = e->get("kick");
+    if (ev.t < 0 || (ball != nullptr) == (kick != nullptr))
+      throw BadScenario{line_of(en, file) + ": key '" + ctx.substr(0, ctx.size() - 1) +
+                        "': expected t >= 0 (seconds) and one of ball = { x, y, vx, vy } or "
+                        "kick = { vx, vy }"};
+    const toml::node *what = ball ? ball : kick;
+    const toml::table *w = what->as_table();
+    if (!w)
+      throw BadScenario{line_of(*what, file) + ": key '" + ctx + (ball ? "ball" : "kick") +
+                        "': expected a table { ... }"};
+    const std::string wctx = ctx + (ball ? "ball." : "kick.");
+    if (ball) {
+      only(*w, wctx, file, {"x", "y", "vx", "vy"});
+      ev.move = true;
+      ev.x = num(*w, "x", 0, wctx, file), ev.y = num(*w, "y", 0, wctx, file);
+    } else {
+      only(*w, wctx, file, {"vx", "vy"});
+    }
+    ev.vx = num(*w, "vx", 0, wctx, file), ev.vy = num(*w, "vy", 0, wctx, file);
+    out.push_back(ev);
+  }
+  std::stable_sort(out.begin(), out.end(),
+                   [](const BallEvent &a, const BallEvent &b) { return a.t < b.t; });
+  return out;
+}
+
 Scenario parse_or_throw(std::string_view text, const std::string &file) {
   Scenario s;
   toml::table t;
@@ -59,7 +107,9 @@ Scenario parse_or_throw(std::string_view text, const std::string &file) {
   }
   only(t, "", file,
        {"robot", "head", "ball", "camera", "field", "noise", "blur", "lighting", "auto_exposure",
-        "duration", "seed", "model"});
+        "duration", "seed", "model", "events"});
+  if (auto *ev = t.get("events"))
+    s.events = parse_events(*ev, file);
   auto tab = [&](const char *k) -> const toml::table * {
     const toml::node *n = t.get(k);
     if (!n)

@@ -6,11 +6,20 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fb/result.hpp"
 #include "world.hpp"
 
 namespace fb::sim {
+
+// A change to the world at a time of the session (a scenario's [[events]]): the ball put somewhere
+// (move), or kicked where it lies (its velocity set).
+struct BallEvent {
+  double t = 0; // s of sim time
+  bool move = false;
+  double x = 0, y = 0, vx = 0, vy = 0;
+};
 
 struct Scenario {
   WorldConfig world;
@@ -19,6 +28,7 @@ struct Scenario {
   double lighting = 1;       // brightness factor of every frame (the lights of the hall)
   bool auto_exposure = true; // the cameras' exposure loop (render.hpp, AutoExposure)
   std::uint64_t seed = 1;
+  std::vector<BallEvent> events; // by time
 };
 
 // The file parsed whole, or one line "FILE:LINE: key 'ball.x': expected a number"

@@ -156,6 +156,13 @@ void World::set_head_target(double yaw, double yaw_speed, double pitch, double p
   w.pitch_speed = clampc(pitch_speed, 0, 1, w.clamped);
 }
 
+void World::set_ball(const std::array<double, 2> *at, std::array<double, 2> v) {
+  Impl &w = *impl_;
+  State s = w.integ->getState();
+  move_ball(w.system, s, w.ball, w.cfg, at, v);
+  w.ts->initialize(s);
+}
+
 void World::advance_to(double t) {
   if (t > time())
     impl_->ts->stepTo(t);

@@ -53,6 +53,7 @@ public:
   void set_walk(double fx, double fy, double fw) override;
   void set_head_velocity(double yaw_rate, double pitch_rate) override;
   void set_head_target(double yaw, double yaw_speed, double pitch, double pitch_speed) override;
+  void set_ball(const std::array<double, 2> *at, std::array<double, 2> v) override;
   void advance_to(double t) override;
   double time() const override;
   Pose2 robot() const override;

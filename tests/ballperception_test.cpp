@@ -209,8 +209,8 @@ TEST(BallPerception, TwoSeedsDrawIndependentNoise) {
   EXPECT_LT(worst, 0.05) << "two seeds' noise correlates at some row shift";
 }
 
-// A dark hall: the ball at 0.5 m and 2 m is found at lighting 0.15 and 0.2 with noise, by the
-// simulated camera's auto-exposure (converged over a few frames, as the sensor's) and, with the
+// A dark hall: the ball at 0.5 m and 2 m is found at lighting 0.15 and 0.2 (and 1.6) with noise, by
+// the simulated camera's auto-exposure (converged over a few frames, as the sensor's) and, with the
 // exposure off, by the brightness floor that follows the frame. The old fixed floor (V >= 70)
 // saw neither without exposure control.
 TEST(BallPerception, ABallIsSeenInADarkHall) {
@@ -219,7 +219,7 @@ TEST(BallPerception, ABallIsSeenInADarkHall) {
   cv::Mat bgr;
   int found_ae = 0, found_floor = 0, found_old = 0, cases = 0;
   double worst = 0;
-  for (double light : {0.15, 0.2})
+  for (double light : {0.15, 0.2, 1.6}) // and a bright hall: the range the issue names
     for (double d : {0.5, 2.0})
       for (bool bottom : {false, true}) {
         if (bottom != (d < 1))
@@ -244,14 +244,16 @@ TEST(BallPerception, ABallIsSeenInADarkHall) {
         found_ae += s.seen;
         if (s.seen)
           worst = std::max({worst, std::abs(s.x - g.x()), std::abs(s.y - g.y())});
-        EXPECT_GT(ae.gain, 2.5) << "lighting " << light;
+        if (light < 1)
+          EXPECT_GT(ae.gain, 2.5) << "lighting " << light;
         l.gain = 1, l.noise_sigma = 4; // no exposure control: the raw dark frame
         sim::render(cam, T, sim::Field{}, ball, l, 60, bgr);
         s = det.detect_bgr(bgr, {}, &gate);
         found_floor += s.seen;
         if (s.seen)
           worst = std::max({worst, std::abs(s.x - g.x()), std::abs(s.y - g.y())});
-        found_old += det.detect_bgr(bgr, {.faint_contrast = 0, .v_relative = 0}, &gate).seen;
+        if (light < 1)
+          found_old += det.detect_bgr(bgr, {.faint_contrast = 0, .v_relative = 0}, &gate).seen;
       }
   EXPECT_EQ(found_ae, cases);
   EXPECT_EQ(found_floor, cases);

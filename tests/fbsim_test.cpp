@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <optional>
+#include <sstream>
 
 #include "fb/activation.hpp"
 #include "fb/nao/joints.hpp"
@@ -78,6 +79,47 @@ TEST(FbSim, TheSameScenarioGivesTheSameTrajectory) {
   for (auto &c : csv)
     unlink(c.c_str());
   unlink(scen.c_str());
+}
+
+// [perception] 4: scenario events: the ball put elsewhere at t = 1 s, kicked where it lies at
+// t = 2 s; and its friction: a kick on a stickier carpet stops sooner.
+TEST(FbSim, ScenarioEventsMoveAndKickTheBall) {
+  auto ball_at = [](const std::string &csv, double t) { // ball_x, ball_y of the row at time t
+    std::istringstream in(slurp(csv));
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      std::vector<double> v;
+      std::istringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');)
+        v.push_back(std::stod(cell));
+      if (v.size() >= 8 && v[0] >= t - 1e-9)
+        return std::make_pair(v[6], v[7]);
+    }
+    return std::make_pair(double(NAN), double(NAN));
+  };
+  std::string csv[2];
+  for (int i = 0; i < 2; ++i) {
+    std::string scen = scenario(std::string("duration = 5\nball = { x = 1, y = 0, friction = ") +
+                                (i ? "1.2" : "0.4") +
+                                " }\n[[events]]\nt = 2\nkick = { vx = 0.6 }\n"
+                                "[[events]]\nt = 1\nball = { x = 2, y = 0.5 }\n");
+    Fbd fbd({"--clock", "external"});
+    ASSERT_TRUE(fbd.ready());
+    csv[i] = "/tmp/" + unique_name("events") + ".csv";
+    std::string err;
+    ASSERT_EQ(run_sim(fbd.name(), {"--scenario", scen, "--csv", csv[i]}, &err), 0) << err;
+    unlink(scen.c_str());
+  }
+  auto before = ball_at(csv[0], 0.9), moved = ball_at(csv[0], 1.5), kicked = ball_at(csv[0], 5);
+  EXPECT_NEAR(before.first, 1, 1e-3);
+  EXPECT_NEAR(moved.first, 2, 1e-3) << "put at (2, 0.5) at t = 1";
+  EXPECT_NEAR(moved.second, 0.5, 1e-3);
+  EXPECT_GT(kicked.first, 2.2) << "kicked along x at t = 2";
+  EXPECT_NEAR(kicked.second, 0.5, 0.02);
+  EXPECT_LT(ball_at(csv[1], 5).first, kicked.first - 0.1) << "the stickier carpet stops it sooner";
+  for (auto &c : csv)
+    unlink(c.c_str());
 }
 
 // The articulated Nao in lockstep is as deterministic as the planar body: the same scenario
@@ -176,10 +218,13 @@ TEST(FbSim, BadScenariosAndModesAreRefusedNamingTheKey) {
                {"[ball]\nx = 1\nfriction = -1\n", ":3: key 'ball.friction': expected a "
                                                   "deceleration in 0..10 m/s^2"},
                {"auto_exposure = 1\n", ":1: key 'auto_exposure': expected true or false"},
+               {"[[events]]\nt = 1\n", ":1: key 'events[0]': expected t >= 0 (seconds) and one of"},
+               {"[[events]]\nt = 1\nkick = { vx = 1, x = 2 }\n",
+                ":3: unknown key 'events[0].kick.x' (expected vx, vy)"},
                {"lightning = 0.5\n",
                 ":1: unknown key 'lightning' (expected robot, head, ball, "
                 "camera, field, noise, blur, lighting, auto_exposure, duration, "
-                "seed, model) (did you mean 'lighting'?)"},
+                "seed, model, events) (did you mean 'lighting'?)"},
                {"head = { pich = 0.2 }\n", ":1: unknown key 'head.pich' (expected yaw, pitch) (did "
                                            "you mean 'pitch'?)"},
                {"head = { pitch = 0.9 }\n", ":1: key 'head.pitch': expected radians in"},
