@@ -160,6 +160,8 @@ TEST(EvalReport, CategoriesCountTheirRuns) {
   EXPECT_EQ(got["noise=noisy"], P(1, 0));
   EXPECT_EQ(got["noise=none"], P(3, 2));
   EXPECT_EQ(got.size(), 18u) << j["categories"].dump();
+  EXPECT_EQ(j["per_run"][1]["lighting"], 0.2);
+  EXPECT_EQ(j["per_run"][1]["noise_sigma"], 20);
 }
 
 // The articulated Nao's counts: a run that fell is counted in falls (and is no success), the

@@ -197,7 +197,7 @@ TEST(Pid, ProportionalIntegralDerivativeLimitsAndAntiWindup) {
 
 // [perception] 3: the first feet sweep goes edge to edge, so a ball at the feet 0.3 m to the right
 // is found before it ends (Head/sweeps still 0 when FollowBall leaves SEARCH); it counted the way
-// to the left edge as a sweep and left that ball for a turn (10.5 s to STOP before, 5.5 s after).
+// to the left edge as a sweep and left that ball for a turn (10.5 s to STOP before, 4.5 s after).
 TEST(Search, ABallAtTheFeetOnTheRightIsFoundWithinOneSweep) {
   Fbd fbd{{"--clock", "external"}};
   ASSERT_TRUE(fbd.ready());

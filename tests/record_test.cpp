@@ -627,7 +627,12 @@ std::map<std::string, std::vector<json>> messages_of(const std::string &file,
 TEST(FbReplay, ALockstepReplayReproducesTheComponentsRecordedOutputs) {
   std::string orig = tmp_file("orig"), again = tmp_file("again"), e1 = tmp_file("e1", ".err"),
               e2 = tmp_file("e2", ".err"), scen = tmp_file("scen", ".toml");
-  std::ofstream(scen) << "ball = { x = 1.5, y = 0.7 }\nrobot = { theta = -0.3 }\ncamera = "
+  // The ball off to the right: SEARCH finds it, FollowBall walks to it with GoStraight alone. A
+  // handover between Turn and GoStraight writes Walk/target twice in one tick (the leaver's zero,
+  // the newcomer's first command), which a recorder that never blocks a writer counts as a drop;
+  // since SEARCH's scans start to the right, the ball off to the left (0.7 m) began with such a
+  // handover.
+  std::ofstream(scen) << "ball = { x = 1.5, y = -0.9 }\nrobot = { theta = 0.0 }\ncamera = "
                          "\"v3\"\nseed = 3\n";
   const std::vector<std::string> outputs{"BallPerception/ball", "HeadYaw/velocity",
                                          "HeadPitch/velocity", "FollowBall/state", "Walk/target"};

@@ -118,8 +118,9 @@ std::string run_json(const Run &r) {
          ", \"oracle_s\": " + jnum(r.oracle) + ", \"wall_s\": " + jnum(r.wall) +
          ", \"rolling\": " + jbool(s.rolling()) +
          ", \"ball_speed_mps\": " + jnum(std::hypot(s.vx, s.vy)) +
-         ", \"noise\": " + jbool(s.noisy) + ", \"camera\": \"" + s.camera + "\", \"field\": \"" +
-         s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) +
+         ", \"noise\": " + jbool(s.noisy) + ", \"noise_sigma\": " + jnum(s.noise) +
+         ", \"lighting\": " + jnum(s.lighting) + ", \"camera\": \"" + s.camera +
+         "\", \"field\": \"" + s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) +
          ", \"fell\": " + jbool(r.fell) + ", \"steps\": " + std::to_string(r.steps) +
          ", \"miss\": \"" + r.miss + "\"" + ", \"error\": \"" + r.error + "\"}";
 }

@@ -4,7 +4,7 @@
 // Phantoms from noise in a dark hall are neither: nearly all lie above the horizon (on the walls)
 // and the rest are far too small for where they are. The joint readings lag the frame a little
 // and the body sways, so every test allows `margin` of error in the ray's elevation, and a blob
-// at the image border (partly outside) or partly hidden is never too small.
+// at the image border (partly outside) or partly hidden needs only a sliver of the disc.
 #pragma once
 
 #include <algorithm>
@@ -23,7 +23,11 @@ struct BallGate {
   nao::HeadGeometry geo;     // the torso's tilt too, where the body reports one
   double margin = 0.08;      // rad: how far off the ray's elevation may be
   double min_fill = 0.2;     // a blob smaller than this part of the ball's disc is not the ball
-  double max_fill = 2.5;     // nor one larger than this many discs (+ max_extra pixels)
+  // ... and at the image border (the ball partly outside) this part: a sliver of a ball at the
+  // feet is hundreds of pixels, a speck of noise there tens (Head, following it to the border,
+  // once held a phantom at the edge for a whole run).
+  double min_fill_border = 0.03;
+  double max_fill = 2.5; // nor one larger than this many discs (+ max_extra pixels)
   double max_extra = 60;
 
   // The disc a ball shows along a ray of that depression: pi (fx R / D)^2 at the slant distance
@@ -46,7 +50,7 @@ struct BallGate {
     if (depression < -margin)
       return BallReject::above_horizon;
     // The farthest and the nearest ball the margin allows.
-    if (!at_border && n < min_fill * disc(T, depression - margin))
+    if (n < (at_border ? min_fill_border : min_fill) * disc(T, depression - margin))
       return BallReject::too_small;
     if (depression + margin > 0 && n > max_fill * disc(T, depression + margin) + max_extra)
       return BallReject::too_large;

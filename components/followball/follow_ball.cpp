@@ -138,9 +138,10 @@ private:
                 followball::within(in, 2 * p.hold_dist, p);
     if (want == aligning_)
       return;
-    aligning_ = want;
-    report(want ? connect("BallPerception/bearing", "Turn/rotation", -p.turn_gain / p.max_pan)
-                : disconnect("Turn/rotation"));
+    Status st = want ? connect("BallPerception/bearing", "Turn/rotation", -p.turn_gain / p.max_pan)
+                     : disconnect("Turn/rotation");
+    report(st);
+    aligning_ = want && st; // refused: the 2 Hz TURN goes on, and the next step asks again
   }
   // The side effects of a change of state (decide() has changed mem_.state): who is active, and
   // what the head does.

@@ -164,11 +164,12 @@ inline FsmState next_state(const FsmMemory &m, const FsmInputs &in, double beari
 // for explore_steps and turns again.
 inline void search(FsmMemory &m, const FsmInputs &in, const FsmParams &p, FsmCommands &c) {
   std::int64_t k = std::max<std::int64_t>(0, in.head_sweeps - m.sweeps_at_search);
-  // Once turning, the far ring (beyond ~1.3 m: most of the field) gets two sweeps in five and the
-  // feet two: a feet sweep begins within ~3.8 s of the last (3 rad of the turn, under half of
-  // it), so a ball at the feet is never left for a whole turn (it was every ~260 deg).
-  static constexpr std::int64_t kTurning[] = {2, 0, 2, 1, 0};
-  std::int64_t ring = k < 2 ? k : kTurning[(k - 2) % 5];
+  // Once turning, the far ring (beyond ~1.3 m: most of the field) gets every other sweep, all of
+  // them moving with the default turn (Head's scans start to the right): a pattern of two far
+  // sweeps in five, the feet twice (a feet sweep every ~3 rad of the turn), alternated their
+  // direction and missed 5 of 100 balls 3-5 m away, so the feet stay at one sweep in four.
+  static constexpr std::int64_t kTurning[] = {2, 1, 2, 0};
+  std::int64_t ring = k < 2 ? k : kTurning[(k - 2) % 4];
   if (m.phase == SearchPhase::check)
     ring = 0;
   c.scan_ring = ring;

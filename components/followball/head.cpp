@@ -77,11 +77,14 @@ public:
       // Back short of the yaw's limit (2.0857 rad): the neck is slowing there anyway.
       constexpr double kSweepEdge = 1.8;
       if (!was_scanning_) {
-        // A scan begins mid-way: to the nearer edge first, then edge to edge. Only that full
+        // A scan begins mid-way: to the right edge first, then edge to edge. Only that full
         // sweep counts, so the first sweep of a ring covers both sides (one that counted the way
         // to the first edge saw half the feet, and a ball at the right was left for a turn).
+        // Right first keeps SEARCH's far sweeps (every other one) moving left, with its default
+        // turn: going against it, a turn's far sweeps covered a third less ground and missed
+        // balls 3-5 m away (95/100 of the paper profile).
         partial_ = true;
-        dir_ = yaw >= 0 ? 1 : -1;
+        dir_ = -1;
       }
       if ((yaw > kSweepEdge && dir_ > 0) || (yaw < -kSweepEdge && dir_ < 0)) {
         dir_ = -dir_, far_ = !far_;
@@ -91,7 +94,8 @@ public:
       }
       auto ring = ring_.read(); // given: that ring; else near and far in turn
       bool far = ring ? ring->value == 2 : far_;
-      yaw_rate = dir_ * (far ? scan_speed_far_ : scan_speed_);
+      bool feet = ring && ring->value == 0;
+      yaw_rate = dir_ * (far ? scan_speed_far_ : feet ? scan_speed_feet_ : scan_speed_);
       double want = far ? scan_pitch_far_ : scan_pitch_;
       pitch_rate = std::clamp(4.0 * (want - pitch), -3.0, 3.0);
     } else {
@@ -152,6 +156,11 @@ private:
   Param<double> kp_tilt_{this, "kp_tilt", {1.5, 0, 20}, "rad/s per unit of tilt error"};
   Param<double> max_speed_{this, "max_speed", {0.4, 0, 1}, "fraction of the joints' top speed"};
   Param<double> scan_speed_{this, "scan_speed", {3.5, 0, 8}, "rad/s while scanning"};
+  Param<double> scan_speed_feet_{this,
+                                 "scan_speed_feet",
+                                 {5.0, 0, 8},
+                                 "rad/s while scanning the feet (a ball there is big: the edge to "
+                                 "edge sweep costs less)"};
   Param<double> scan_speed_far_{
       this,
       "scan_speed_far",
