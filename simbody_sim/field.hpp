@@ -80,7 +80,7 @@ inline void move_ball(const SimTK::MultibodySystem &system, SimTK::State &s,
                       const SimTK::MobilizedBody::Free &ball, WorldConfig c,
                       const std::array<double, 2> *at, std::array<double, 2> v) {
   system.realize(s, SimTK::Stage::Position);
-  const SimTK::Vec3 p = ball.getBodyOriginLocation(s);
+  const SimTK::Vec3 &p = ball.getBodyOriginLocation(s);
   c.ball = at ? *at : std::array<double, 2>{p[0], p[1]};
   c.ball_velocity = v;
   place_ball(s, ball, c);

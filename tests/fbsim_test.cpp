@@ -294,8 +294,9 @@ TEST(FbSim, TheArticulatedNaoPublishesTheJointContractAt83Hz) {
       spawn({bin("fb-sim"), "-b", fbd.name(), "--model", "nao", "--realtime", "--scenario",
              std::string(FB_SOURCE_DIR) + "/launch/demo_scenario.toml", "--duration", "30"});
   ASSERT_TRUE(eventually([&] {
-    auto c = bb.get("Joints/cycle");
-    return c && std::get<std::int64_t>(c->value) > 20;
+    auto c = bb.get("Joints/cycle"); // declared before its first write: no value until then
+    const auto *n = c && c->seq ? std::get_if<std::int64_t>(&c->value) : nullptr;
+    return n && *n > 20;
   }));
   auto ctl = [&](std::vector<std::string> a) {
     std::vector<std::string> argv{bin("fbctl"), "-b", fbd.name()};
