@@ -127,7 +127,9 @@ if(FB_BUILD_SIM)
 endif()
 add_executable(ballperception_test ballperception_test.cpp)
 target_link_libraries(ballperception_test PRIVATE fb_followball fb_sim_render GTest::gtest_main)
-gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS unit)
+# The dark-hall tests render and search 1,728 noisy frames each: ~2 min under ASan (TIMEOUT, and
+# COST so ctest starts them first).
+gtest_discover_tests(ballperception_test DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 360 LABELS unit COST 40)
 fb_test(video_test fb_sim_render fb_nao_frame)
 add_dependencies(video_test fb-video fb-ballperception fb-head)
 fb_test(bridge_test fb_dds fb_nao_frame nlohmann_json::nlohmann_json)
