@@ -41,12 +41,17 @@ struct BallGate {
     return M_PI * r * r;
   }
 
+  // How far below the horizon (rad) the ray through image point (x, y) of camera pose T points.
+  double depression_of(const Eigen::Isometry3d &T, double x, double y) const {
+    Eigen::Vector3d d =
+        T.linear() * cam.bearing(cam.cx() + x * cam.width / 2.0, cam.cy() + y * cam.height / 2.0);
+    return -std::asin(std::clamp(d.z(), -1.0, 1.0));
+  }
+
   // x, y: the blob's centroid in [-1,1]; n its pixels; at_border: it touches the image's edge.
   BallReject check(double x, double y, int n, bool at_border) const {
     Eigen::Isometry3d T = nao::camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
-    double u = cam.cx() + x * cam.width / 2.0, v = cam.cy() + y * cam.height / 2.0;
-    Eigen::Vector3d d = T.linear() * cam.bearing(u, v);
-    double depression = -std::asin(std::clamp(d.z(), -1.0, 1.0));
+    double depression = depression_of(T, x, y);
     if (depression < -margin)
       return BallReject::above_horizon;
     // The farthest and the nearest ball the margin allows.
@@ -63,9 +68,7 @@ struct BallGate {
   double faint_max_disc = 150;
   BallReject check_faint(double x, double y) const {
     Eigen::Isometry3d T = nao::camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
-    Eigen::Vector3d d =
-        T.linear() * cam.bearing(cam.cx() + x * cam.width / 2.0, cam.cy() + y * cam.height / 2.0);
-    double depression = -std::asin(std::clamp(d.z(), -1.0, 1.0));
+    double depression = depression_of(T, x, y);
     if (depression < -margin)
       return BallReject::above_horizon;
     return disc(T, depression - margin) > faint_max_disc ? BallReject::too_small : BallReject::none;
