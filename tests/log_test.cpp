@@ -18,10 +18,25 @@
 using namespace fb;
 using namespace fbtest;
 
+// fbd logs "attached: NAME (pid P, slot S)" from its own thread once it sees an attachment (the
+// CI's TSan run saw it land among a test's lines). A test that counts the lines after its attach
+// waits for that line first.
+static void wait_for_fbds_attach_line(Blackboard &bb) {
+  LogReader all(bb);
+  const std::string mine = "(pid " + std::to_string(getpid()) + ",";
+  ASSERT_TRUE(eventually([&] {
+    bool seen = false;
+    for (auto &l : all.poll())
+      seen |= l.name == "fbd" && l.text.find(mine) != std::string::npos;
+    return seen;
+  })) << "fbd says it saw the attachment";
+}
+
 TEST(LogRing, ALineComesBackWithItsFields) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("writer");
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   std::int64_t before = wall_clock_ns();
   bb.log(LogLevel::warn, "the ball is lost", "BallPerception");
@@ -47,6 +62,7 @@ TEST(LogRing, ALongLineIsCutAndANameToo) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   bb.log(LogLevel::info, std::string(1000, 'x'), std::string(100, 'n'));
   auto got = r.poll();
@@ -66,6 +82,7 @@ TEST(LogRing, AReaderThatFallsBehindIsToldHowManyLinesItLost) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   const int n = int(kLogSlots) + 37;
   for (int i = 0; i < n; ++i)
@@ -87,6 +104,7 @@ TEST(LogRing, AnUnfinishedLineCostsOnlyItself) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   detail::Access::shared(bb).hdr->log_head.fetch_add(1); // claimed, never written
   bb.log(LogLevel::error, "after the dead writer");
@@ -163,6 +181,7 @@ TEST(LogRing, AWaitingReaderWakesOnALineAndOnFbdsDeath) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   std::thread writer([&] {
     auto b = fbd.attach("late");
@@ -170,10 +189,12 @@ TEST(LogRing, AWaitingReaderWakesOnALineAndOnFbdsDeath) {
   });
   ASSERT_TRUE(r.wait(after(std::chrono::seconds(20)))) << "a line wakes it";
   writer.join();
-  bool found = false;
-  for (auto &l : r.poll())
-    found |= l.text == "wake up";
-  EXPECT_TRUE(found);
+  bool found = false; // fbd's "attached: late" may be the line that woke it
+  EXPECT_TRUE(eventually([&] {
+    for (auto &l : r.poll())
+      found |= l.text == "wake up";
+    return found;
+  }));
   kill(fbd.pid(), SIGKILL);
   auto st = r.wait(after(std::chrono::seconds(20)));
   ASSERT_FALSE(st);
@@ -186,6 +207,7 @@ TEST(Logging, TheLevelFiltersAndTheRateLimitSaysWhatItHeldBack) {
   Fbd fbd;
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach("api");
+  wait_for_fbds_attach_line(bb);
   LogReader r(bb, LogReader::From::end);
   log::set_name("Api");
   log::attach(bb);
