@@ -136,8 +136,10 @@ std::vector<Stats> python_cases(const std::string &bin_dir, bool quick) {
   j = run_json(python("frames " + fbd.name + " " + std::to_string(frames)));
   out.push_back(summarize(doubles(j["ms"]), "ballperception_frame", "python", "ms",
                           "examples/python/ball_perception.py per frame, one core: zero-copy view "
-                          "of Camera/image, blobs on a half-resolution grid (cvtColor, inRange, "
-                          "connectedComponentsWithStats), the largest one's box in full; " +
+                          "of Camera/image, noise and brightness floor, blobs on a "
+                          "half-resolution grid (cvtColor, inRange, "
+                          "connectedComponentsWithStats), the largest ones' boxes in full, "
+                          "solidity, the ground gate; " +
                               std::to_string(frames) + " frames after 10"));
   return out;
 }

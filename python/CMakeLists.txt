@@ -12,12 +12,12 @@ find_package(pybind11 CONFIG REQUIRED)
 set(FB_PYTHON ${Python3_EXECUTABLE} CACHE INTERNAL "the interpreter the package is built for")
 
 pybind11_add_module(_followball MODULE src/module.cpp src/convert.cpp src/blackboard_py.cpp
-                    src/component_py.cpp)
+                    src/component_py.cpp src/nao_py.cpp)
 target_link_libraries(_followball PRIVATE fb_component fb_blackboard fb_nao_io)
 set(fb_py_dir ${CMAKE_BINARY_DIR}/python/followball)
 set_target_properties(_followball PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${fb_py_dir})
 # The pure-Python files beside it in the build tree, so the package imports from there.
-foreach(f __init__.py __init__.pyi py.typed)
+foreach(f __init__.py __init__.pyi nao.py nao.pyi py.typed)
   configure_file(followball/${f} ${fb_py_dir}/${f} COPYONLY)
 endforeach()
 
@@ -34,6 +34,7 @@ endif()
 set(FB_PYTHON_INSTALL_DIR "${fb_py_default}" CACHE STRING
     "where cmake --install puts the followball package (relative to the prefix)")
 install(TARGETS _followball LIBRARY DESTINATION ${FB_PYTHON_INSTALL_DIR}/followball)
-install(FILES followball/__init__.py followball/__init__.pyi followball/py.typed
+install(FILES followball/__init__.py followball/__init__.pyi followball/nao.py
+              followball/nao.pyi followball/py.typed
         DESTINATION ${FB_PYTHON_INSTALL_DIR}/followball)
 install(CODE "message(STATUS \"followball's Python package: PYTHONPATH=\${CMAKE_INSTALL_PREFIX}/${FB_PYTHON_INSTALL_DIR}\")")

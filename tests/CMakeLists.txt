@@ -277,7 +277,7 @@ endif()
 # The Python package (python/): pytest against real fbds, one ctest per file. No bytecode or
 # pytest cache is written into the source tree.
 if(TARGET _followball)
-  foreach(t blackboard components session readme)
+  foreach(t blackboard components nao session readme)
     add_test(NAME Python.${t}
              COMMAND ${FB_PYTHON} -m pytest -q -p no:cacheprovider
                      ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)

@@ -163,8 +163,8 @@ namespace {
 
 // Where the camera of a test pose looked, for the ground gate (the robot at the origin facing +x;
 // the gate only needs the head's joints and the camera).
-BallGate gate_at(const nao::CameraModel &cam, double yaw, double pitch, bool bottom) {
-  BallGate g;
+nao::BallGate gate_at(const nao::CameraModel &cam, double yaw, double pitch, bool bottom) {
+  nao::BallGate g;
   g.cam = cam, g.yaw = yaw, g.pitch = pitch, g.bottom = bottom;
   return g;
 }
@@ -227,7 +227,7 @@ TEST(BallPerception, ABallIsSeenInADarkHall) {
         double pitch = bottom ? 0.3 : 0.35;
         auto T = nao::camera_pose(0, 0, 0, 0.1, pitch, bottom);
         Eigen::Vector3d ball(d, 0.05, nao::kBallRadius);
-        BallGate gate = gate_at(cam, 0.1, pitch, bottom);
+        nao::BallGate gate = gate_at(cam, 0.1, pitch, bottom);
         auto uv = cam.project(T.inverse() * ball);
         ASSERT_TRUE(uv);
         auto g = cam.normalized(uv->x(), uv->y());
@@ -244,8 +244,9 @@ TEST(BallPerception, ABallIsSeenInADarkHall) {
         found_ae += s.seen;
         if (s.seen)
           worst = std::max({worst, std::abs(s.x - g.x()), std::abs(s.y - g.y())});
-        if (light < 1)
+        if (light < 1) {
           EXPECT_GT(ae.gain, 2.5) << "lighting " << light;
+        }
         l.gain = 1, l.noise_sigma = 4; // no exposure control: the raw dark frame
         sim::render(cam, T, sim::Field{}, ball, l, 60, bgr);
         s = det.detect_bgr(bgr, {}, &gate);
@@ -290,7 +291,7 @@ TEST(BallPerception, NoFalseBallInNoisyDarkFrames) {
               sim::render(cam, Tk, field, Eigen::Vector3d(-50, -50, l.ball_radius), l,
                           300 + std::uint64_t(frames), bgr);
               ++frames;
-              BallGate gate = gate_at(cam, yaw, pitch, k % 2);
+              nao::BallGate gate = gate_at(cam, yaw, pitch, k % 2);
               BallSeen s = det.detect_bgr(bgr, {}, &gate);
               false_balls += s.seen;
               horizon += s.rejected_horizon, size += s.rejected_size;
@@ -314,7 +315,7 @@ TEST(BallPerception, ABlobAboveTheHorizonIsRejectedAndCounted) {
   sim::render(cam, T, sim::Field{}, Eigen::Vector3d(-50, -50, nao::kBallRadius), sim::Look{}, 1,
               bgr);
   cv::circle(bgr, cv::Point(320, 100), 12, cv::Scalar(0, 110, 255), cv::FILLED);
-  BallGate gate = gate_at(cam, 0, 0, false);
+  nao::BallGate gate = gate_at(cam, 0, 0, false);
   BallDetector det;
   EXPECT_TRUE(det.detect_bgr(bgr, {}).seen) << "without the gate it is a ball";
   BallSeen s = det.detect_bgr(bgr, {}, &gate);

@@ -12,6 +12,7 @@ import sys
 import time
 
 import followball
+from followball import nao
 
 
 def calls(bb, batches, n):
@@ -59,9 +60,13 @@ def frames(bb, n):
     for i in range(n + 10):
         t0 = time.perf_counter_ns()
         with bb.view("Camera/image") as img:
-            found = p.detect(img, False) or p.faint(img)
+            # where the bench's frame was rendered from: the top camera, head pitch 0.3
+            gate = nao.BallGate(width=img.shape[1], height=img.shape[0], pitch=0.3)
+            seen = p.detect(img, False, gate)
+            if not seen.seen:
+                seen = p.faint(img, seen, gate)
         t1 = time.perf_counter_ns()
-        if not found:
+        if not seen.seen:
             return 6
         if i >= 10:
             ms.append((t1 - t0) / 1e6)

@@ -17,7 +17,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "ball_gate.hpp"
+#include "fb/nao/ball_gate.hpp"
 
 namespace fb {
 
@@ -52,7 +52,7 @@ struct BallSeen {
   double x = 0, y = 0; // [-1,1], x right, y down, 0 = image centre
   int n = 0;           // pixels of the largest orange blob
   bool seen = false;
-  // Blobs the gate (ball_gate.hpp) refused in this frame, by reason.
+  // Blobs the gate (fb/nao/ball_gate.hpp) refused in this frame, by reason.
   int rejected_horizon = 0, rejected_size = 0, rejected_shape = 0;
   double solidity = 0; // of the blob taken (BallThresholds::min_solidity)
   int v_floor = 0;     // the brightness floor this frame was thresholded with
@@ -94,7 +94,8 @@ private:
 struct BallDetector {
   // OpenCV HSV (H 0..179), CV_8UC3.
   // gate: where the camera looked (nullptr: every blob may be the ball).
-  BallSeen detect(const cv::Mat &hsv, const BallThresholds &set, const BallGate *gate = nullptr) {
+  BallSeen detect(const cv::Mat &hsv, const BallThresholds &set,
+                  const nao::BallGate *gate = nullptr) {
     const double sigma = noise_sigma(hsv, 2);
     const BallThresholds t = for_noise(set, sigma);
     const int v = floor(hsv, t, [](const std::uint8_t *p) { return p[2]; });
@@ -106,7 +107,7 @@ struct BallDetector {
   }
   // BGR, CV_8UC3, through the colour table (hue and saturation; V = the largest channel).
   BallSeen detect_bgr(const cv::Mat &bgr, const BallThresholds &set,
-                      const BallGate *gate = nullptr) {
+                      const nao::BallGate *gate = nullptr) {
     const double sigma = noise_sigma(bgr, 1);
     const BallThresholds t = for_noise(set, sigma);
     BallThresholds hs = t;
@@ -118,9 +119,9 @@ struct BallDetector {
     if (r.seen || t.faint_contrast <= 0)
       return r;
     r = faint(bgr, t, r);
-    if (BallReject why = r.seen && gate ? gate->check_faint(r.x, r.y) : BallReject::none;
-        why != BallReject::none) {
-      ++(why == BallReject::above_horizon ? r.rejected_horizon : r.rejected_size);
+    if (nao::BallReject why = r.seen && gate ? gate->check_faint(r.x, r.y) : nao::BallReject::none;
+        why != nao::BallReject::none) {
+      ++(why == nao::BallReject::above_horizon ? r.rejected_horizon : r.rejected_size);
       r.seen = false, r.x = r.y = 0;
     }
     return r;
@@ -226,7 +227,8 @@ private:
   // The blobs by area, largest first (at most kCandidates): the first the gate lets through, with
   // min_pixels in full resolution, is the ball.
   template <class IsOrange>
-  BallSeen run(const cv::Mat &img, const BallThresholds &t, const BallGate *gate, IsOrange &&is) {
+  BallSeen run(const cv::Mat &img, const BallThresholds &t, const nao::BallGate *gate,
+               IsOrange &&is) {
     constexpr int kCandidates = 6;
     const int gw = img.cols / 2, gh = img.rows / 2;
     grid.create(gh, gw, CV_8UC1);
@@ -258,14 +260,14 @@ private:
       int left = stats.at<int>(*it, cv::CC_STAT_LEFT), topy = stats.at<int>(*it, cv::CC_STAT_TOP);
       bool border = left == 0 || topy == 0 || left + stats.at<int>(*it, cv::CC_STAT_WIDTH) >= gw ||
                     topy + stats.at<int>(*it, cv::CC_STAT_HEIGHT) >= gh;
-      BallReject why = gate ? gate->check(b.x, b.y, b.n, border) : BallReject::none;
-      if (why == BallReject::none) {
+      nao::BallReject why = gate ? gate->check(b.x, b.y, b.n, border) : nao::BallReject::none;
+      if (why == nao::BallReject::none) {
         b.rejected_horizon = r.rejected_horizon, b.rejected_size = r.rejected_size;
         b.rejected_shape = r.rejected_shape;
         b.seen = true;
         return b;
       }
-      ++(why == BallReject::above_horizon ? r.rejected_horizon : r.rejected_size);
+      ++(why == nao::BallReject::above_horizon ? r.rejected_horizon : r.rejected_size);
     }
     return r;
   }

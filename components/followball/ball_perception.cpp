@@ -47,8 +47,8 @@ public:
     auto *px = const_cast<std::byte *>(v->data().data());
     BallThresholds t{int(h_min_),      int(h_max_),          int(s_min_),         int(v_min_),
                      int(min_pixels_), int(faint_contrast_), double(v_relative_), int(v_floor_)};
-    BallGate gate = gate_for(h);
-    const BallGate *g = ground_gate_ ? &gate : nullptr;
+    nao::BallGate gate = gate_for(h);
+    const nao::BallGate *g = ground_gate_ ? &gate : nullptr;
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
@@ -65,16 +65,15 @@ public:
     // alignment connects to Turn (at this rate, not at its 2 Hz decisions).
     std::optional<Eigen::Vector2d> at;
     if (b.seen)
-      at = nao::ground_point(gate.cam, gate.yaw, gate.pitch, gate.bottom, b.x, b.y,
-                             nao::kBallRadius, gate.geo);
+      at = gate.ground(b.x, b.y);
     publish(b, v->seq(), t0, at);
   }
 
 private:
   // Where the camera looked: the head's joints now, the pitch's motion since the last step
   // widening the margin (the frame is up to a frame period older than the readings).
-  BallGate gate_for(const BlobHeader &h) {
-    BallGate g;
+  nao::BallGate gate_for(const BlobHeader &h) {
+    nao::BallGate g;
     g.cam = nao::CameraModel::named(model_.value_or("v3"), int(h.width), int(h.height));
     g.yaw = yaw_pos_.value_or(0.0), g.pitch = pitch_pos_.value_or(0.0);
     g.bottom = camera_.value_or("top") == "bottom";

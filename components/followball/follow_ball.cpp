@@ -131,8 +131,8 @@ private:
   // on BallPerception's 10 Hz ground bearing, not at this 2 Hz decision, which overshot a 16 deg
   // correction by +-8 deg for 3 s (and not on the neck's yaw, which lags the ball by 0.1-0.2 rad
   // while the body turns): while it lasts, BallPerception/bearing is connected to Turn/rotation
-  // with TURN's gain, the paper's direct connection. A BallPerception without a bearing (the
-  // Python one): the connection is refused, said in ./child_error, and the 2 Hz TURN goes on.
+  // with TURN's gain, the paper's direct connection. A BallPerception without a bearing (a
+  // user's own): the connection is refused, said in ./child_error, and the 2 Hz TURN goes on.
   void align(const followball::FsmInputs &in, const followball::FsmParams &p) {
     bool want = mem_.state == followball::FsmState::turn && in.seen &&
                 followball::within(in, 2 * p.hold_dist, p);

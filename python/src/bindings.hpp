@@ -24,5 +24,6 @@ private:
 
 void bind_blackboard(pybind11::module_ &m);
 void bind_components(pybind11::module_ &m);
+void bind_nao(pybind11::module_ &m);
 
 } // namespace fb::py

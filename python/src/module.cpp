@@ -9,4 +9,5 @@ PYBIND11_MODULE(_followball, m) {
   fb::py::register_errors(m);
   fb::py::bind_blackboard(m);
   fb::py::bind_components(m);
+  fb::py::bind_nao(m);
 }

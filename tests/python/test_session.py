@@ -1,6 +1,6 @@
 """A lockstep FollowBall session in which the Python BallPerception (examples/python/) replaces
-the C++ one, through fb-launch: FollowBall still reaches the ball, and the ball logger example
-logs the session."""
+the C++ one, through fb-launch: FollowBall still reaches the ball, the ground bearing its final
+alignment links to Turn is there, and the ball logger example logs the session."""
 import os
 import signal
 import subprocess
@@ -53,6 +53,12 @@ def test_python_ballperception_replaces_the_cpp_one_and_followball_reaches_the_b
         assert bb.get("sim/ball_distance") <= 0.25
         assert abs(bb.get("sim/ball_bearing")) <= 0.175
         assert bb.sample("BallPerception/ball").seq > 50  # the Python one's percepts
+        # Its ground bearing, which FollowBall's final alignment links to Turn/rotation: written
+        # every frame, and the link is one the blackboard takes (numbers into a double).
+        assert bb.sample("BallPerception/bearing").seq > 50
+        assert abs(bb.get("BallPerception/bearing")) < 0.2  # the ball ahead at STOP
+        bb.connect("BallPerception/bearing", "Turn/rotation", -0.5)
+        bb.disconnect("Turn/rotation")
         out = logger.communicate(timeout=60)[0].splitlines()
         assert logger.returncode == 0 and len(out) == 20 and any(" x " in l for l in out), out
     finally:

@@ -5,22 +5,24 @@
 // and the rest are far too small for where they are. The joint readings lag the frame a little
 // and the body sways, so every test allows `margin` of error in the ray's elevation, and a blob
 // at the image border (partly outside) or partly hidden needs only a sliver of the disc.
+// BallPerception (C++) and the Python example's (followball.nao.BallGate) use it alike.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "fb/nao/camera.hpp"
 
-namespace fb {
+namespace fb::nao {
 
 enum class BallReject { none, above_horizon, too_small, too_large };
 
 struct BallGate {
-  nao::CameraModel cam;
+  CameraModel cam;
   double yaw = 0, pitch = 0; // the head's joints when the frame was taken (rad)
   bool bottom = false;       // which camera
-  nao::HeadGeometry geo;     // the torso's tilt too, where the body reports one
+  HeadGeometry geo;          // the torso's tilt too, where the body reports one
   double margin = 0.08;      // rad: how far off the ray's elevation may be
   double min_fill = 0.2;     // a blob smaller than this part of the ball's disc is not the ball
   // ... and at the image border (the ball partly outside) this part: a sliver of a ball at the
@@ -33,11 +35,11 @@ struct BallGate {
   // The disc a ball shows along a ray of that depression: pi (fx R / D)^2 at the slant distance
   // D = h / sin(depression), h the camera's height over the ball's centre.
   double disc(const Eigen::Isometry3d &T, double dep) const {
-    double h = T.translation().z() - nao::kBallRadius;
+    double h = T.translation().z() - kBallRadius;
     if (dep <= 0 || h <= 0)
       return 0.0;
-    double D = std::max(h / std::sin(std::min(dep, M_PI / 2)), nao::kBallRadius * 1.01);
-    double r = cam.fx() * std::tan(std::asin(nao::kBallRadius / D));
+    double D = std::max(h / std::sin(std::min(dep, M_PI / 2)), kBallRadius * 1.01);
+    double r = cam.fx() * std::tan(std::asin(kBallRadius / D));
     return M_PI * r * r;
   }
 
@@ -50,7 +52,7 @@ struct BallGate {
 
   // x, y: the blob's centroid in [-1,1]; n its pixels; at_border: it touches the image's edge.
   BallReject check(double x, double y, int n, bool at_border) const {
-    Eigen::Isometry3d T = nao::camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
+    Eigen::Isometry3d T = camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
     double depression = depression_of(T, x, y);
     if (depression < -margin)
       return BallReject::above_horizon;
@@ -62,12 +64,18 @@ struct BallGate {
     return BallReject::none;
   }
 
+  // Where on the ground the ball's centre lies that (x, y) shows: the bearing and distance a
+  // percept reports, from the same joints the checks used.
+  std::optional<Eigen::Vector2d> ground(double x, double y) const {
+    return ground_point(cam, yaw, pitch, bottom, x, y, kBallRadius, geo);
+  }
+
   // A faint warm smudge (BallThresholds::faint_contrast) is a far ball or nothing: refused above
   // the horizon and where even the farthest ball the margin allows would be more than
   // faint_max_disc pixels (a near ball is big and saturated, never faint).
   double faint_max_disc = 150;
   BallReject check_faint(double x, double y) const {
-    Eigen::Isometry3d T = nao::camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
+    Eigen::Isometry3d T = camera_pose(0, 0, 0, yaw, pitch, bottom, geo);
     double depression = depression_of(T, x, y);
     if (depression < -margin)
       return BallReject::above_horizon;
@@ -75,4 +83,4 @@ struct BallGate {
   }
 };
 
-} // namespace fb
+} // namespace fb::nao
