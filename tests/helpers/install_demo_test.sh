@@ -46,7 +46,9 @@ FBD=$!
 for _ in $(seq 100); do [ -e "/dev/shm/fb.$NAME" ] && break; sleep 0.05; done
 "$T/fb/bin/fbctl" -b "$NAME" set --declare Py/x 1.5
 GOT=$(PYTHONPATH="$PYDIR" "$T/venv/bin/python" -c "import followball, sys
+from followball import nao
 assert followball.__file__.startswith('$T/fb/'), followball.__file__
+assert nao.BallGate(pitch=-0.4).check(0, 0, 300) == 'above_horizon'
 assert sys.prefix == '$T/venv', sys.prefix
 print(followball.attach('$NAME').get('Py/x'))")
 kill "$FBD"; wait "$FBD" || true
