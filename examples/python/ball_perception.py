@@ -91,6 +91,7 @@ class BallPerception(followball.Component):
     def __init__(self):
         super().__init__()
         self.last_t = self.last_pitch = 0.0
+        self.warned = False  # one line for joint readings that are no angles, not one per frame
 
     def step(self):
         t0 = time.perf_counter()
@@ -118,11 +119,18 @@ class BallPerception(followball.Component):
         rate = (pitch - self.last_pitch) / (t - self.last_t) if 0 < self.last_t < t else 0.0
         self.last_t, self.last_pitch = t, pitch
         model = self.read("Camera/model", "v3")
-        return nao.BallGate(model=model if model in ("v4", "v6") else "v3", width=shape[1],
-                            height=shape[0], yaw=float(self.read("HeadYaw/position", 0.0)),
-                            pitch=pitch, imu=self.read("IMU/angles", []),
-                            camera="bottom" if self.read("Camera/active") == "bottom" else "top",
-                            margin=self.param("gate_margin") + min(0.3, abs(rate) * 0.05))
+        bottom = self.read("Camera/active") == "bottom"
+        try:
+            return nao.BallGate(model=model if model in ("v4", "v6") else "v3", width=shape[1],
+                                height=shape[0], yaw=float(self.read("HeadYaw/position", 0.0)),
+                                pitch=pitch, imu=self.read("IMU/angles", []),
+                                camera="bottom" if bottom else "top",
+                                margin=self.param("gate_margin") + min(0.3, abs(rate) * 0.05))
+        except followball.InvalidArgument as e:  # a joint reading that is no angle (NaN)
+            if not self.warned:
+                followball.log.warn(f"no ground gate or bearing: {e}")
+            self.warned = True
+            return None
 
     @staticmethod
     def noise_sigma(img, channel):

@@ -93,6 +93,11 @@ def test_the_python_ballperception_refuses_and_finds_what_the_cpp_one_does(fbd):
         assert abs(bb.get("PyBall/n") - bb.get("BallPerception/n")) <= 0.05 * bb.get(
             "BallPerception/n")  # the C++ colour table rounds each channel to 6 bits
         assert bb.get("PyBall/v_floor") == bb.get("BallPerception/v_floor")
+        bb.set("HeadPitch/position", float("nan"))  # a reading that is no angle: no gate, no
+        after_steps(bb, ["PyBall"])                  # bearing, and the component steps on
+        assert followball.component(bb, "PyBall")["state"] == "active"
+        assert bb.get("PyBall/seen") and bb.get("PyBall/bearing") == 0.0
+        assert "no ground gate or bearing: yaw, pitch, margin" in fbctl(fbd.name, "log").stdout
     finally:
         for p in procs:
             p.terminate()
