@@ -139,8 +139,6 @@ TEST(FbCamera, NotACameraIsOneLineAndAMissingOneIsWaitedFor) {
   })) << slurp_file(log);
   other.stop(SIGKILL);
   EXPECT_EQ(exit_code(waiting.wait(10s)), 4) << slurp_file(log);
-  for (const char *tail :
-       {"", ".lock"}) // a killed fbd's segment stays (by design): not ours to keep
-    unlink(("/dev/shm/fb." + other.name() + tail).c_str());
+  remove_segment(other.name());
   unlink(log.c_str());
 }

@@ -47,14 +47,6 @@ bool alive(pid_t p) {
 }
 
 // kill -9 of fbd leaves its segment behind for the next fbd to replace: the tests remove it.
-struct RemoveSegment {
-  std::string name;
-  ~RemoveSegment() {
-    unlink(("/dev/shm/fb." + name).c_str());
-    unlink(("/dev/shm/fb." + name + ".lock").c_str());
-  }
-};
-
 std::vector<double> vec(Blackboard &bb, const char *n) {
   auto s = bb.get(n);
   return s && s->seq ? std::get<std::vector<double>>(s->value) : std::vector<double>{};

@@ -150,6 +150,19 @@ private:
   bool ready_ = false;
 };
 
+// A SIGKILLed fbd leaves its segment and lock file (by design: the next fbd of the name replaces
+// them), and a test's name never comes again: a test that kills one removes them, or test runs
+// fill /dev/shm (the log ring's wake-up test had left 48 of 18 MiB).
+inline void remove_segment(const std::string &name) {
+  for (const char *tail : {"", ".lock"})
+    unlink(("/dev/shm/fb." + name + tail).c_str());
+}
+// ... at scope exit.
+struct RemoveSegment {
+  std::string name;
+  ~RemoveSegment() { remove_segment(name); }
+};
+
 // Runs fn in a forked child process; the child's exit code is fn's return value. Call it before
 // the parent starts threads; the child must attach on its own.
 inline pid_t fork_child(const std::function<int()> &fn) {

@@ -179,6 +179,7 @@ TEST(LogRing, ProcessesWriteAtOnceAndNoLineIsTorn) {
 
 TEST(LogRing, AWaitingReaderWakesOnALineAndOnFbdsDeath) {
   Fbd fbd;
+  RemoveSegment rm{fbd.name()};
   ASSERT_TRUE(fbd.ready());
   auto bb = fbd.attach();
   wait_for_fbds_attach_line(bb);

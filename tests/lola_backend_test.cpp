@@ -321,9 +321,7 @@ TEST(FbLola, FbdsEndIsExitFourAndABadPathIsExitOne) {
     ASSERT_TRUE(s.server.cycle(standing()));
     s.fbd.stop(SIGKILL);
     EXPECT_EQ(exit_code(s.lola.wait(10s)), 4) << slurp_file(s.log);
-    for (const char *tail :
-         {"", ".lock"}) // a killed fbd's segment stays (by design): not ours to keep
-      unlink(("/dev/shm/fb." + s.fbd.name() + tail).c_str());
+    remove_segment(s.fbd.name());
   }
   Fbd fbd;
   auto r = run_capture({bin("fb-lola"), "/tmp/" + std::string(120, 'x'), "-b", fbd.name()}, 10s);

@@ -376,8 +376,7 @@ TEST(FbRecord, FbdsDeathEndsTheRecordingCompleteWithExitFour) {
     fbd.stop(SIGKILL);
     EXPECT_EQ(exit_code(rec.wait(std::chrono::milliseconds(10000))), 4)
         << (lockstep ? "lockstep" : "wall clock");
-    for (const char *tail : {"", ".lock"}) // a killed fbd's segment stays (by design): not ours
-      unlink(("/dev/shm/fb." + fbd.name() + tail).c_str());
+    remove_segment(fbd.name());
     EXPECT_TRUE(scan_file(out).end.complete) << "the file is finished";
     unlink(out.c_str());
   }

@@ -503,8 +503,7 @@ TEST(FbWeb, BadInvocationsAreOneLineWithTheirExitCode) {
   // the same port, where the page (which retries) finds it again; a signal still ends it.
   const std::string name = fbd.name();
   ASSERT_EQ(fbd.stop(SIGKILL) != 0, true);
-  for (const char *tail : {"", ".lock"}) // a killed fbd's segment stays (by design): not ours
-    unlink(("/dev/shm/fb." + name + tail).c_str());
+  remove_segment(name);
   EXPECT_TRUE(eventually([&] {
     return first.err().find("waiting for an fbd of '" + name + "'") != std::string::npos;
   })) << first.err();
