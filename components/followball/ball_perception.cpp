@@ -48,7 +48,14 @@ public:
     BallThresholds t{int(h_min_),      int(h_max_),          int(s_min_),         int(v_min_),
                      int(min_pixels_), int(faint_contrast_), double(v_relative_), int(v_floor_)};
     nao::BallGate gate = gate_for(h);
-    const nao::BallGate *g = ground_gate_ ? &gate : nullptr;
+    // A joint reading that is no angle (a peer's NaN) places the camera nowhere: no gate and no
+    // bearing for the frame (FollowBall links the bearing to Turn/rotation), said once.
+    const bool placed = std::isfinite(gate.yaw) && std::isfinite(gate.pitch);
+    if (!placed && !warned_joints_)
+      log::warn("HeadYaw/HeadPitch position {} {}: not angles: no ground gate or bearing", gate.yaw,
+                gate.pitch);
+    warned_joints_ |= !placed;
+    const nao::BallGate *g = ground_gate_ && placed ? &gate : nullptr;
     BallSeen b;
     // Read in place: BGR through the colour table, HSV by the thresholds directly.
     if (h.format == PixelFormat::bgr8) {
@@ -64,7 +71,7 @@ public:
     // Where on the ground, from the same joints the gate used: the bearing FollowBall's final
     // alignment connects to Turn (at this rate, not at its 2 Hz decisions).
     std::optional<Eigen::Vector2d> at;
-    if (b.seen)
+    if (b.seen && placed)
       at = gate.ground(b.x, b.y);
     publish(b, v->seq(), t0, at);
   }
@@ -80,7 +87,8 @@ private:
     g.geo = nao::tilted_by(imu_angles_.value_or({}));
     double t = now_s(),
            rate = last_t_ > 0 && t > last_t_ ? (g.pitch - last_pitch_) / (t - last_t_) : 0;
-    last_t_ = t, last_pitch_ = g.pitch;
+    if (std::isfinite(g.pitch))
+      last_t_ = t, last_pitch_ = g.pitch;
     g.margin = gate_margin_ + std::min(0.3, std::abs(rate) * 0.05);
     return g;
   }
@@ -150,7 +158,8 @@ private:
   Param<double> gate_margin_{
       this, "gate_margin", {0.08, 0, 1}, "rad of error allowed in a blob's ray (joint lag, sway)"};
   double last_t_ = 0, last_pitch_ = 0;
-  bool warned_ = false; // one line for a bad header, not one per frame
+  bool warned_ = false,
+       warned_joints_ = false; // one line for a bad header or joints, not per frame
   cv::Mat bgr_;
   BallDetector det_;
 };

@@ -117,7 +117,8 @@ class BallPerception(followball.Component):
         widening the margin (the frame is up to a frame period older than the readings)."""
         pitch, t = float(self.read("HeadPitch/position", 0.0)), self.now_s()
         rate = (pitch - self.last_pitch) / (t - self.last_t) if 0 < self.last_t < t else 0.0
-        self.last_t, self.last_pitch = t, pitch
+        if math.isfinite(pitch):
+            self.last_t, self.last_pitch = t, pitch
         model = self.read("Camera/model", "v3")
         bottom = self.read("Camera/active") == "bottom"
         try:

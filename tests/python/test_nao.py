@@ -94,10 +94,14 @@ def test_the_python_ballperception_refuses_and_finds_what_the_cpp_one_does(fbd):
             "BallPerception/n")  # the C++ colour table rounds each channel to 6 bits
         assert bb.get("PyBall/v_floor") == bb.get("BallPerception/v_floor")
         bb.set("HeadPitch/position", float("nan"))  # a reading that is no angle: no gate, no
-        after_steps(bb, ["PyBall"])                  # bearing, and the component steps on
-        assert followball.component(bb, "PyBall")["state"] == "active"
-        assert bb.get("PyBall/seen") and bb.get("PyBall/bearing") == 0.0
-        assert "no ground gate or bearing: yaw, pitch, margin" in fbctl(fbd.name, "log").stdout
+        after_steps(bb, names)                       # bearing (never NaN), and both step on
+        log = fbctl(fbd.name, "log").stdout
+        for n in names:
+            assert followball.component(bb, n)["state"] == "active", n
+            assert bb.get(f"{n}/seen") and bb.get(f"{n}/bearing") == 0.0, n
+            assert bb.get(f"{n}/distance") == 0.0, n
+            assert f"WARN  {n}: " in log and "no ground gate or bearing" in log, log
+        assert log.count("no ground gate or bearing") == 2, "once each, not once per frame"
     finally:
         for p in procs:
             p.terminate()
