@@ -54,6 +54,7 @@ if(FB_BUILD_SIM) # fb-eval runs fb-sim, and reads its scenario files for the ora
   add_library(fb_eval STATIC eval/scenarios.cpp eval/runner.cpp eval/report.cpp)
   target_include_directories(fb_eval PUBLIC eval)
   target_link_libraries(fb_eval PUBLIC fb_blackboard fb_sim_scenario fb_nao_io fb_launch_file ${OpenCV_LIBS})
+  target_link_libraries(fb_eval PRIVATE nlohmann_json::nlohmann_json) # a JSON string's escapes
   add_executable(fb-eval eval/fb_eval.cpp)
   target_link_libraries(fb-eval PRIVATE fb_eval fb_log CLI11::CLI11)
   add_dependencies(fb-eval fb-judge fb-launch)

@@ -252,6 +252,44 @@ TEST(Search, TheFinalAlignmentConvergesWithoutOscillating) {
   unlink(out.c_str());
 }
 
+// fb-eval --component: a user's own component judged in the tree's place. The Python
+// BallPerception (examples/python/) aligns to the ball at the feet as the C++ one does: its ground
+// bearing drives Turn in the final alignment. A wrong NAME or BINARY is one line, exit 1.
+TEST(FbEval, AComponentIsReplacedByTheUsersOwn) {
+  const std::string py = std::string(FB_BIN_DIR) + "/../python";
+  if (access((py + "/followball/__init__.py").c_str(), F_OK) != 0)
+    GTEST_SKIP() << "no Python package in this build";
+  std::string name = unique_name("pyalign"), scen = "/tmp/" + name + ".scen.toml",
+              out = "/tmp/" + name + ".json";
+  std::ofstream(scen) << "ball = { x = 0.2, y = 0.0575 }\n";
+  const std::string example = std::string(FB_SOURCE_DIR) + "/examples/python/ball_perception.py";
+  setenv("PYTHONPATH", py.c_str(), 1); // inherited by the runs' processes
+  auto r = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out, "--component",
+                        "BallPerception=" + example},
+                       std::chrono::milliseconds(240000));
+  unsetenv("PYTHONPATH");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(slurp_file(out), nullptr, false);
+  ASSERT_TRUE(j.is_object() && j["per_run"].size() == 1) << slurp_file(out);
+  EXPECT_EQ(j["components"]["BallPerception"], example);
+  EXPECT_TRUE(j["per_run"][0]["success"].get<bool>()) << j["per_run"][0];
+  EXPECT_LT(j["per_run"][0]["time_s"].get<double>(), 2.5) << "aligned as the C++ one does";
+  for (auto [arg, said] :
+       {std::pair{"Ballperception=x", "no component 'Ballperception' in the FollowBall tree (did "
+                                      "you mean 'BallPerception'?)"},
+        {"BallPerception", "expected NAME=BINARY"},
+        {"BallPerception=./no/such.py", "expected an executable file"}}) {
+    auto bad = run_capture({bin("fb-eval"), "--scenario", scen, "--component", arg},
+                           std::chrono::milliseconds(10000));
+    EXPECT_EQ(bad.rc, 1) << arg;
+    EXPECT_NE(bad.err.find(std::string("fb-eval: --component ") + arg + ": " + said),
+              std::string::npos)
+        << bad.err;
+  }
+  unlink(scen.c_str());
+  unlink(out.c_str());
+}
+
 TEST(FbEval, RunsRandomScenariosAndWritesTheJson) {
   std::string json = "/tmp/" + unique_name("eval") + ".json",
               png = "/tmp/" + unique_name("eval") + ".png";

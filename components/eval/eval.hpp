@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -65,7 +66,14 @@ struct RunOptions {
                          // then the walking engine fb-walk joins the tree, a root of its own)
   bool lola = false;     // the articulated Nao through LoLA: fb-sim --lola serves the socket and
                          // fb-lola is the body's backend, the chain a robot runs
+  // fb-eval --component NAME=BINARY: the tree's NAME runs BINARY instead (a user's own
+  // BallPerception, the Python one), judged as the tree's own.
+  std::map<std::string, std::string> components;
 };
+// Takes "NAME=BINARY" into o.components: NAME one of the FollowBall tree's components, BINARY an
+// executable file (made absolute: the launch file lives elsewhere) or a bare name fb-launch
+// finds beside itself or on PATH. "" when taken, else the line that says why not.
+std::string replace_component(RunOptions &o, const std::string &arg);
 // One scenario: fb-launch (fbd on an external clock, the components, fb-judge, fb-sim --until
 // FollowBall/state=STOP --hold) and the verdict.
 void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o);
@@ -77,7 +85,9 @@ bool writable_dir(const std::string &dir);
 
 // The report: totals, percentiles and per-category rows (distance ring, bearing sector,
 // rolling, camera, light, noise, field) as JSON; a time-to-ball histogram as PNG.
-std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files);
+// replaced: RunOptions::components, written as "components" when any.
+std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files,
+                         const std::map<std::string, std::string> &replaced = {});
 bool write_histogram(const std::vector<Run> &runs, const std::string &file);
 // One line for the progress of the i-th of n runs.
 std::string progress_line(const Run &r, std::size_t i, std::size_t n);

@@ -2,7 +2,8 @@
 // every component as its own process; a run succeeds when within 60 s of sim time FollowBall is
 // in STOP with the ball <= 0.25 m away and within ±10°, and all of it still holds 2 s later.
 //   fb-eval [--profile paper|hard] --random K [--seed S] | --scenario FILE...
-//           [--model planar|nao] [--lola] [--json OUT] [--png OUT] [--trace DIR] [--jobs N]
+//           [--model planar|nao] [--lola] [--component NAME=BINARY]... [--json OUT] [--png OUT]
+//           [--trace DIR] [--jobs N]
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -40,6 +41,10 @@ int main(int argc, char **argv) {
   app.add_flag("--lola", lola,
                "with the articulated Nao, its joints through LoLA's socket: fb-sim --lola serves "
                "it, fb-lola is the body's backend (the chain that runs on a Nao V6)");
+  std::vector<std::string> replaced;
+  app.add_option("--component", replaced,
+                 "NAME=BINARY: run BINARY as the tree's NAME (your own BallPerception, the "
+                 "Python one: BallPerception=examples/python/ball_perception.py); repeatable");
   int jobs = 1;
   app.add_option("--jobs,-j", jobs, "runs at a time (each run is 7 processes in lockstep)")
       ->check(CLI::Range(1, 64));
@@ -49,6 +54,10 @@ int main(int argc, char **argv) {
   } catch (const CLI::ParseError &e) {
     return fb::usage_error(app, e, "fb-eval");
   }
+  RunOptions o{.trace_dir = trace, .model = model, .lola = lola};
+  for (auto &arg : replaced)
+    if (std::string why = replace_component(o, arg); !why.empty())
+      return std::fprintf(stderr, "%s\n", why.c_str()), 1;
   if (!random && files.empty())
     return std::fprintf(stderr, "fb-eval: give --random K or --scenario FILE...\n"), 1;
   if (!trace.empty() && !writable_dir(trace))
@@ -63,8 +72,8 @@ int main(int argc, char **argv) {
       return rmdir(dir.c_str()), 1;
     runs.push_back(*r);
   }
-  run_all(runs, dir, RunOptions{.trace_dir = trace, .model = model, .lola = lola}, jobs);
-  std::string js = results_json(runs, seed, p, !files.empty());
+  run_all(runs, dir, o, jobs);
+  std::string js = results_json(runs, seed, p, !files.empty(), o.components);
   if (!json_out.empty())
     std::ofstream(json_out) << js;
   std::printf("%s  ...\n", js.substr(0, js.find("\"categories\"")).c_str());

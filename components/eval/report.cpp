@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -24,6 +25,11 @@ double pct(std::vector<double> v, double p) {
 
 std::string jnum(double d) {
   return std::isfinite(d) ? fb::to_string(fb::Value{d}) : "null";
+}
+// A JSON string: quotes, backslashes and control characters escaped, bytes that are not UTF-8
+// replaced (a scenario file's or a binary's path is the user's, any bytes).
+std::string jstr(const std::string &s) {
+  return nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 const char *jbool(bool b) {
   return b ? "true" : "false";
@@ -109,7 +115,7 @@ std::string categories_json(const std::vector<Run> &runs) {
 
 std::string run_json(const Run &r) {
   const RunSetup &s = r.setup;
-  return "    {\"name\": \"" + r.name + "\", \"success\": " + jbool(r.success) +
+  return "    {\"name\": " + jstr(r.name) + ", \"success\": " + jbool(r.success) +
          ", \"stopped\": " + jbool(r.stopped) + ", \"time_s\": " + jnum(r.time) +
          ", \"distance_m\": " + jnum(r.distance) +
          ", \"bearing_deg\": " + jnum(r.bearing * 180 / M_PI) +
@@ -127,28 +133,39 @@ std::string run_json(const Run &r) {
 
 } // namespace
 
-std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files) {
+// ",\n  "components": {"NAME": "BINARY", ...}" for the components run in place of the tree's own.
+static std::string components_json(const std::map<std::string, std::string> &replaced) {
+  if (replaced.empty())
+    return "";
+  std::string js = ",\n  \"components\": {";
+  for (auto &[name, binary] : replaced)
+    js += (js.back() == '{' ? "" : ", ") + jstr(name) + ": " + jstr(binary);
+  return js + "}";
+}
+
+std::string results_json(const std::vector<Run> &runs, std::uint64_t seed, Profile p, bool files,
+                         const std::map<std::string, std::string> &replaced) {
   std::vector<const Run *> all;
   all.reserve(runs.size());
   for (auto &r : runs)
     all.push_back(&r);
   Summary m = summarise(all);
   const auto &t = m.times;
-  std::string js = "{\n  \"profile\": \"" + std::string(files ? "files" : profile_name(p)) +
-                   "\",\n  \"runs\": " + std::to_string(runs.size()) +
-                   ",\n  \"successes\": " + std::to_string(m.ok) +
-                   ",\n  \"success_rate\": " + jnum(rate(m, runs.size())) +
-                   ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(t, 0.5)) +
-                   ", \"p90\": " + jnum(pct(t, 0.9)) +
-                   ", \"max\": " + jnum(t.empty() ? NAN : *std::max_element(t.begin(), t.end())) +
-                   "},\n  \"oracle_ratio_p50\": " + jnum(pct(m.ratios, 0.5)) +
-                   ",\n  \"rtf_p50\": " + jnum(pct(m.rtfs, 0.5)) +
-                   ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(m.overlap) +
-                   ",\n  \"head_limit_violations\": " + std::to_string(m.violations) +
-                   ",\n  \"falls\": " + std::to_string(m.falls) +
-                   ",\n  \"steps\": " + std::to_string(m.steps) +
-                   ",\n  \"seed\": " + std::to_string(seed) + ",\n  \"categories\": [\n" +
-                   categories_json(runs) + "\n  ],\n  \"per_run\": [\n";
+  std::string js =
+      "{\n  \"profile\": \"" + std::string(files ? "files" : profile_name(p)) +
+      "\",\n  \"runs\": " + std::to_string(runs.size()) +
+      ",\n  \"successes\": " + std::to_string(m.ok) +
+      ",\n  \"success_rate\": " + jnum(rate(m, runs.size())) +
+      ",\n  \"time_to_ball_s\": {\"p50\": " + jnum(pct(t, 0.5)) +
+      ", \"p90\": " + jnum(pct(t, 0.9)) +
+      ", \"max\": " + jnum(t.empty() ? NAN : *std::max_element(t.begin(), t.end())) +
+      "},\n  \"oracle_ratio_p50\": " + jnum(pct(m.ratios, 0.5)) +
+      ",\n  \"rtf_p50\": " + jnum(pct(m.rtfs, 0.5)) +
+      ",\n  \"turn_gostraight_overlap_cycles\": " + std::to_string(m.overlap) +
+      ",\n  \"head_limit_violations\": " + std::to_string(m.violations) +
+      ",\n  \"falls\": " + std::to_string(m.falls) + ",\n  \"steps\": " + std::to_string(m.steps) +
+      ",\n  \"seed\": " + std::to_string(seed) + components_json(replaced) +
+      ",\n  \"categories\": [\n" + categories_json(runs) + "\n  ],\n  \"per_run\": [\n";
   for (std::size_t i = 0; i < runs.size(); ++i)
     js += run_json(runs[i]) + (i + 1 < runs.size() ? ",\n" : "\n");
   return js + "  ]\n}\n";

@@ -1,11 +1,13 @@
 // One evaluation run: a launch file for fb-launch (fbd on an external clock, the five components,
 // the referee fb-judge, fb-sim until FollowBall has been in STOP for the hold), then the verdict
 // from the blackboard before fb-launch is stopped.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fcntl.h>
 #include <fstream>
 #include <mutex>
@@ -20,6 +22,7 @@
 #include "eval.hpp"
 #include "fb/blackboard.hpp"
 #include "fb/os.hpp"
+#include "fb/usage.hpp"
 #include "launch_file.hpp"
 
 extern char **environ;
@@ -63,8 +66,11 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   launch::Spec judge;
   judge.name = "Judge", judge.binary = "fb-judge";
   c.procs.push_back(judge);
-  for (auto &s : launch::followball_components())
+  for (auto &s : launch::followball_components()) {
+    if (auto it = o.components.find(s.name); it != o.components.end())
+      s.binary = it->second;
     c.procs.push_back(s);
+  }
   const std::string model = o.model.empty() ? r.setup.model : o.model;
   if (model == "nao") { // the legs' walking engine: Walk/target to joints
     launch::Spec walk;
@@ -97,6 +103,36 @@ void write_launch(const Run &r, const std::string &file, const RunOptions &o) {
   c.procs.push_back(sim);
   std::ofstream(file) << launch::write_launch(c);
 }
+
+} // namespace
+
+std::string replace_component(RunOptions &o, const std::string &arg) {
+  const std::string what = "fb-eval: --component " + arg + ": ";
+  auto eq = arg.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == arg.size())
+    return what + "expected NAME=BINARY (e.g. BallPerception=./my_perception.py)";
+  std::string name = arg.substr(0, eq), binary = arg.substr(eq + 1);
+  std::vector<std::string> names;
+  for (auto &s : launch::followball_components())
+    names.push_back(s.name);
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    return what + "no component '" + name + "' in the FollowBall tree" +
+           fb::did_you_mean(name, names);
+  if (binary.find('/') != std::string::npos) {
+    char *abs = realpath(binary.c_str(), nullptr);
+    struct stat st {};
+    bool ok = abs && stat(abs, &st) == 0 && S_ISREG(st.st_mode) && access(abs, X_OK) == 0;
+    std::string path = abs ? abs : "";
+    std::free(abs);
+    if (!ok)
+      return what + "expected an executable file";
+    binary = path;
+  }
+  o.components[name] = binary;
+  return "";
+}
+
+namespace {
 
 // The verdict: the STOP began by the limit with the ball <= 0.25 m away and within ±10°, and it
 // still held hold_s later (fb-sim ends then) with the ball still there.
