@@ -286,6 +286,17 @@ TEST(FbEval, AComponentIsReplacedByTheUsersOwn) {
               std::string::npos)
         << bad.err;
   }
+  // A replacement that never registers: fb-launch ends the run, and fb-eval says so at once.
+  auto t0 = std::chrono::steady_clock::now();
+  auto dead = run_capture({bin("fb-eval"), "--scenario", scen, "--json", out, "--component",
+                           "BallPerception=/bin/true"},
+                          std::chrono::milliseconds(60000));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(30)) << dead.err;
+  EXPECT_NE(dead.err.find("fb-launch ended (exit 1) before fb-sim was done"), std::string::npos)
+      << dead.err;
+  auto jd = nlohmann::json::parse(slurp_file(out), nullptr, false);
+  ASSERT_TRUE(jd.is_object()) << slurp_file(out);
+  EXPECT_FALSE(jd["per_run"][0]["success"].get<bool>());
   unlink(scen.c_str());
   unlink(out.c_str());
 }

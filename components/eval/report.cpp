@@ -128,7 +128,7 @@ std::string run_json(const Run &r) {
          ", \"lighting\": " + jnum(s.lighting) + ", \"camera\": \"" + s.camera +
          "\", \"field\": \"" + s.field + "\", \"overlap_cycles\": " + std::to_string(r.overlap) +
          ", \"fell\": " + jbool(r.fell) + ", \"steps\": " + std::to_string(r.steps) +
-         ", \"miss\": \"" + r.miss + "\"" + ", \"error\": \"" + r.error + "\"}";
+         ", \"miss\": " + jstr(r.miss) + ", \"error\": " + jstr(r.error) + "}";
 }
 
 } // namespace

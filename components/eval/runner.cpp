@@ -194,16 +194,20 @@ void run_one(Run &r, const std::string &dir, int idx, const RunOptions &o) {
   auto end = wall0 + 300s;
   bool done = false;
   while (l > 0 && !done && std::chrono::steady_clock::now() < end) {
+    // fb-launch ends a run whose process failed (a component that did not register, a sim that
+    // could not start): said at once, not after 300 s of reads of a blackboard that is gone.
+    if (int st; waitpid(l, &st, WNOHANG) == l) {
+      r.error = "fb-launch ended (" +
+                std::string(WIFEXITED(st) ? "exit " + std::to_string(WEXITSTATUS(st))
+                                          : "signal " + std::to_string(WTERMSIG(st))) +
+                ") before fb-sim was done; FB_EVAL_LOG=FILE keeps the runs' logs";
+      l = -1;
+      break;
+    }
     if (!bb) {
       if (auto a = Blackboard::attach(name, "fb-eval")) {
         bb.emplace(std::move(*a));
       } else {
-        int st;
-        if (waitpid(l, &st, WNOHANG) == l) {
-          r.error = "fb-launch exited";
-          l = -1;
-          break;
-        }
         std::this_thread::sleep_for(5ms); // fbd not up yet: nothing to wait on but time
         continue;
       }
